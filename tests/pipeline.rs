@@ -265,3 +265,60 @@ fn a_second_run_with_a_running_name_is_refused() {
     assert!(first.wait().unwrap().success());
     assert_eq!(leftovers(), Vec::<String>::new());
 }
+
+/// Starts a long lockstep run in its own process group (as a shell starts a command).
+fn start_long_run(name: &str) -> (std::process::Child, PathBuf) {
+    use std::os::unix::process::CommandExt;
+    let dir = scratch(name);
+    let child =
+        acrl(&["run", "--quiet", "--name", name, "--steps", "100000000", "--out", dir.to_str().unwrap()])
+            .process_group(0)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+    (child, dir)
+}
+
+/// A terminal's Ctrl-C: SIGINT to the whole foreground process group.
+fn ctrl_c(child: &std::process::Child) {
+    let pgid = rustix::process::Pid::from_raw(child.id() as i32).unwrap();
+    rustix::process::kill_process_group(pgid, rustix::process::Signal::INT).unwrap();
+}
+
+#[test]
+fn ctrl_c_stops_every_role_and_keeps_what_the_run_did() {
+    let _g = serial();
+    let (child, dir) = start_long_run("ctrl-c");
+    let ticking = wait_for(Duration::from_secs(30), || {
+        acrl::pipeline::control::status("ctrl-c").is_ok_and(|r| r.tick > 2000)
+    });
+    assert!(ticking, "the run started ticking");
+    ctrl_c(&child);
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(130), "the shell's code for an interrupt: {}", stderr(&o));
+    assert!(stderr(&o).contains("interrupted"), "{}", stderr(&o));
+    let s = summary(&dir);
+    assert_eq!(s["interrupted"], true);
+    let steps = s["steps"].as_u64().unwrap();
+    assert!(steps > 2000 && steps < 100_000_000, "partial: {steps} steps");
+    // The recording is finished (a summary section) and holds every tick the arm completed.
+    let topics = read_topics(&dir.join("recording.mcap"), &["joint_state", "action"]).unwrap();
+    assert!(topics["joint_state"].complete, "the recorder finished the file");
+    let recorded = topics["action"].messages.len() as u64;
+    assert!(recorded + 1 >= steps && recorded <= steps + 1, "{recorded} actions for {steps} steps");
+    assert_eq!(s["recording"]["dropped"], 0);
+    assert_eq!(leftovers(), Vec::<String>::new(), "nothing left in shared memory");
+
+    // Ctrl-C while the roles are still starting is an interrupt too, not a failed start.
+    let (child, dir) = start_long_run("ctrl-c-early");
+    let up = wait_for(Duration::from_secs(30), || {
+        acrl::pipeline::ipc::live_nodes("acrl/ctrl-c-early/").len() >= 4
+    });
+    assert!(up, "the roles are starting");
+    ctrl_c(&child);
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
+    assert_eq!(summary(&dir)["interrupted"], true);
+    assert_eq!(leftovers(), Vec::<String>::new(), "nothing left in shared memory");
+}

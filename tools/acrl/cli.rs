@@ -258,6 +258,23 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let outcome = match cli.command {
         Command::Run(args) => run_pipeline(args),
+        command => run_command(command).map(|()| ExitCode::SUCCESS),
+    };
+    match outcome {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("acrl: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// The exit code of a run stopped by Ctrl-C, as shells give a command killed by SIGINT.
+const INTERRUPTED: u8 = 130;
+
+fn run_command(command: Command) -> Result<(), String> {
+    match command {
+        Command::Run(args) => run_pipeline(args).map(|_| ()),
         Command::Status(a) => crate::pipeline::control::status(&a.run).map(|r| {
             print!("{}", crate::pipeline::control::format_status(&a.run, &r));
         }),
@@ -284,13 +301,6 @@ pub fn main() -> ExitCode {
                 println!("{}", path.display());
             }
         }),
-    };
-    match outcome {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("acrl: {e}");
-            ExitCode::FAILURE
-        }
     }
 }
 
@@ -316,7 +326,7 @@ fn run_swap(a: SwapArgs) -> Result<(), String> {
     Ok(())
 }
 
-fn run_pipeline(args: RunArgs) -> Result<(), String> {
+fn run_pipeline(args: RunArgs) -> Result<ExitCode, String> {
     let mut extra = Vec::new();
     if let Some(m) = args.mode {
         extra.push(format!("run.mode=\"{}\"", m.name()));
@@ -382,7 +392,8 @@ fn run_pipeline(args: RunArgs) -> Result<(), String> {
         f("steps_per_second"),
         s.get("learner_digest").and_then(|v| v.as_str()).unwrap_or("-")
     );
-    if s.get("interrupted").and_then(|v| v.as_bool()) == Some(true) {
+    let interrupted = s.get("interrupted").and_then(|v| v.as_bool()) == Some(true);
+    if interrupted {
         eprintln!("acrl run: interrupted; partial results");
     }
     eprintln!("wrote {}", out.join("summary.json").display());
@@ -391,7 +402,7 @@ fn run_pipeline(args: RunArgs) -> Result<(), String> {
         let at = tick.map_or(String::new(), |t| format!(" at tick {t}"));
         return Err(format!("device lost{at}, the arm held from then on: {fault}"));
     }
-    Ok(())
+    Ok(if interrupted { ExitCode::from(INTERRUPTED) } else { ExitCode::SUCCESS })
 }
 
 fn run_experiment(args: ExperimentArgs) -> Result<(), String> {

@@ -1,8 +1,9 @@
 //! One actor per joint (Section 3.1: "one set of actor parameters may be maintained for each
 //! action"): the policy weights `w_mu`, `w_sigma` with their accumulating traces.
 
-use crate::kernels::{self, ActorStep, ActorVectors, LiveSet};
+use crate::kernels::{self, ActorStep};
 use crate::policy;
+use crate::sparse::SparseTraces;
 use acrl_features::ActiveFeatures;
 use serde::{Deserialize, Serialize};
 
@@ -13,11 +14,8 @@ pub struct Actor {
     pub w_mu: Vec<f64>,
     /// Standard-deviation weights `w_sigma`.
     pub w_sigma: Vec<f64>,
-    /// Accumulating trace `e_mu`.
-    pub e_mu: Vec<f64>,
-    /// Accumulating trace `e_sigma`.
-    pub e_sigma: Vec<f64>,
-    live: LiveSet,
+    /// The accumulating traces `[e_mu, e_sigma]`, stored where either is non-zero.
+    pub e: SparseTraces<2>,
     threshold: f64,
 }
 
@@ -27,9 +25,7 @@ impl Actor {
         Self {
             w_mu: vec![0.0; n],
             w_sigma: vec![0.0; n],
-            e_mu: vec![0.0; n],
-            e_sigma: vec![0.0; n],
-            live: LiveSet::new(n),
+            e: SparseTraces::new(n),
             threshold: trace_threshold,
         }
     }
@@ -44,7 +40,17 @@ impl Actor {
         policy::std_dev(&self.w_sigma, x, sigma_min, log_sigma_max)
     }
 
-    /// Lines 10-13 for the action `a` taken in state `x` (`dense_x` as a 0/1 vector) with
+    /// `e_mu` as a dense vector.
+    pub fn e_mu(&self) -> Vec<f64> {
+        self.e.dense(0)
+    }
+
+    /// `e_sigma` as a dense vector.
+    pub fn e_sigma(&self) -> Vec<f64> {
+        self.e.dense(1)
+    }
+
+    /// Lines 10-13 for the action `a` taken in state `x` with
     /// policy `mu`, `sigma`:
     /// `e_mu <- lambda_w e_mu + (a - mu) x`, `w_mu <- w_mu + alpha_mu delta e_mu`,
     /// `e_sigma <- lambda_w e_sigma + [(a - mu)^2 - sigma^2] x`, `w_sigma <- w_sigma + alpha_sigma delta e_sigma`.
@@ -53,7 +59,6 @@ impl Actor {
         &mut self,
         delta: f64,
         x: &ActiveFeatures,
-        dense_x: &[f64],
         a: f64,
         mu: f64,
         sigma: f64,
@@ -69,25 +74,16 @@ impl Actor {
             step_sigma: alpha_sigma * delta,
             threshold: self.threshold,
         };
-        let vectors = ActorVectors {
-            e_mu: &mut self.e_mu,
-            w_mu: &mut self.w_mu,
-            e_sigma: &mut self.e_sigma,
-            w_sigma: &mut self.w_sigma,
-            live: &mut self.live,
-        };
-        kernels::actor_update(vectors, x, dense_x, step);
+        kernels::actor_update(&mut self.e, &mut self.w_mu, &mut self.w_sigma, x, step);
     }
 
     /// Sets `e_mu` and `e_sigma` to 0.
     pub fn clear_traces(&mut self) {
-        self.e_mu.iter_mut().for_each(|e| *e = 0.0);
-        self.e_sigma.iter_mut().for_each(|e| *e = 0.0);
-        self.live.clear();
+        self.e.clear();
     }
 
     /// How many features have a non-zero actor trace.
     pub fn live_traces(&self) -> usize {
-        self.live.len()
+        self.e.len()
     }
 }

@@ -50,9 +50,6 @@ pub struct ActorCritic {
     rng: Xoshiro256PlusPlus,
     /// `x(s)` of the previous tick, which the update of lines 7-13 refers to.
     previous: Option<ActiveFeatures>,
-    /// Scratch: `x(s)` as a dense 0/1 vector during the update, all zeros otherwise.
-    #[serde(skip)]
-    dense_x: Vec<f64>,
     actions: Vec<JointAction>,
     updates: u64,
     skipped: u64,
@@ -79,7 +76,6 @@ impl ActorCritic {
             actors: (0..joints).map(|_| Actor::new(num_features, t)).collect(),
             rng: Xoshiro256PlusPlus::seed_from_u64(seed),
             previous: None,
-            dense_x: vec![0.0; num_features],
             actions: vec![JointAction { a: 0.0, mu: 0.0, sigma: 0.0 }; joints],
             updates: 0,
             skipped: 0,
@@ -118,22 +114,12 @@ impl ActorCritic {
         let p = &self.params;
         // Line 7.
         let delta = r + p.gamma * self.critic.value(x_next) - self.critic.value(x);
-        if self.dense_x.len() != self.critic.v.len() {
-            // Restored from a state file, which does not carry the scratch vector.
-            self.dense_x = vec![0.0; self.critic.v.len()];
-        }
-        for &i in x.as_slice() {
-            self.dense_x[i as usize] = 1.0;
-        }
         // Lines 8-9.
-        self.critic.update(delta, x, &self.dense_x, p.alpha_v / self.m, p.lambda_v * p.gamma);
+        self.critic.update(delta, x, p.alpha_v / self.m, p.lambda_v * p.gamma);
         // Lines 10-13, once per joint.
         for (actor, act) in self.actors.iter_mut().zip(&self.actions) {
             let (am, asg) = (p.alpha_mu / self.m, p.alpha_sigma / self.m);
-            actor.update(delta, x, &self.dense_x, act.a, act.mu, act.sigma, am, asg, p.lambda_w);
-        }
-        for &i in x.as_slice() {
-            self.dense_x[i as usize] = 0.0;
+            actor.update(delta, x, act.a, act.mu, act.sigma, am, asg, p.lambda_w);
         }
         delta
     }

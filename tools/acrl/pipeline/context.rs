@@ -223,8 +223,12 @@ pub fn read_results(dir: &Path, role: Role) -> Option<serde_json::Value> {
     serde_json::from_str(&text).ok()
 }
 
-/// Whether the process was asked to terminate (SIGTERM or SIGINT).
+/// Whether the process was asked to terminate (SIGTERM or SIGINT), now or by a signal that an
+/// earlier wait already took.
 pub fn termination_requested(ipc: &Ipc) -> bool {
+    if STOP_REQUESTED.load(std::sync::atomic::Ordering::Relaxed) {
+        return true;
+    }
     let stop = ipc.node().wait(Duration::ZERO).is_err();
     if stop {
         STOP_REQUESTED.store(true, std::sync::atomic::Ordering::Relaxed);

@@ -20,6 +20,11 @@ use std::time::Duration;
 /// The iceoryx2 service flavour: inter-process, shared memory.
 pub type Svc = ipc::Service;
 
+/// The most publishers (and notifiers, and listeners) of one topic. The roles' status alone
+/// has one per role and the supervisor's, and the ports of a killed process stay registered
+/// until its node is cleaned up, for good where iceoryx2 fails to clean it: room for many
+/// generations, so a role restarted again and again can always open its ports.
+const MAX_PORTS: usize = 32;
 /// How many samples a topic keeps for a subscriber that connects late (a restarted process).
 const HISTORY: usize = 64;
 /// The most samples any subscriber can hold unread.
@@ -109,7 +114,7 @@ impl Ipc {
             .enable_safe_overflow(lossy)
             .history_size(if latest_only { 1 } else { HISTORY })
             .subscriber_max_buffer_size(MAX_BUFFER)
-            .max_publishers(8)
+            .max_publishers(MAX_PORTS)
             .max_subscribers(16)
             .max_nodes(32)
             .open_or_create()
@@ -125,8 +130,8 @@ impl Ipc {
             .event()
             // Only the default event id is used; a listener scans every id on each wake.
             .event_id_max_value(1)
-            .max_notifiers(16)
-            .max_listeners(16)
+            .max_notifiers(MAX_PORTS)
+            .max_listeners(MAX_PORTS)
             .max_nodes(32)
             .open_or_create()
             .map_err(|e| format!("cannot open event service {}: {e:?}", service_name(&self.run, topic)))
@@ -163,18 +168,30 @@ impl Ipc {
         topic: Topic,
         buffer: usize,
     ) -> Result<Inbox<T>, String> {
+        let reader = self.reader(topic, buffer)?;
+        let listener = self
+            .event(topic)?
+            .listener_builder()
+            .create()
+            .map_err(|e| format!("cannot listen on {}: {e:?}", service_name(&self.run, topic)))?;
+        Ok(Inbox { reader, listener })
+    }
+
+    /// A subscriber on `topic` holding up to `buffer` samples, without a listener: for a
+    /// receiver woken by another topic (the recorder), which then spares every publisher
+    /// of this topic a wake-up per sample.
+    pub fn reader<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        topic: Topic,
+        buffer: usize,
+    ) -> Result<Reader<T>, String> {
         let subscriber = self
             .pubsub::<T>(topic)?
             .subscriber_builder()
             .buffer_size(buffer.min(MAX_BUFFER))
             .create()
             .map_err(|e| format!("cannot subscribe to {}: {e:?}", service_name(&self.run, topic)))?;
-        let listener = self
-            .event(topic)?
-            .listener_builder()
-            .create()
-            .map_err(|e| format!("cannot listen on {}: {e:?}", service_name(&self.run, topic)))?;
-        Ok(Inbox { subscriber, listener, topic })
+        Ok(Reader { subscriber, topic })
     }
 
     /// A notifier on an event-only topic (no payload), such as [`Topic::Refresh`].
@@ -260,9 +277,8 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Outbox<T> {
 
 /// Receives samples on one topic; its listener wakes a WaitSet.
 pub struct Inbox<T: Debug + ZeroCopySend + Copy + 'static> {
-    subscriber: Subscriber<Svc, T, ()>,
+    reader: Reader<T>,
     listener: Listener<Svc>,
-    topic: Topic,
 }
 
 impl<T: Debug + ZeroCopySend + Copy + 'static> Inbox<T> {
@@ -278,16 +294,29 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Inbox<T> {
 
     /// The next sample, copied out of shared memory.
     pub fn receive(&self) -> Result<Option<T>, String> {
+        self.reader.receive()
+    }
+
+    /// The topic.
+    pub fn topic(&self) -> Topic {
+        self.reader.topic
+    }
+}
+
+/// Receives samples on one topic, woken by nothing of its own.
+pub struct Reader<T: Debug + ZeroCopySend + Copy + 'static> {
+    subscriber: Subscriber<Svc, T, ()>,
+    topic: Topic,
+}
+
+impl<T: Debug + ZeroCopySend + Copy + 'static> Reader<T> {
+    /// The next sample, copied out of shared memory.
+    pub fn receive(&self) -> Result<Option<T>, String> {
         match self.subscriber.receive() {
             Ok(Some(sample)) => Ok(Some(*sample)),
             Ok(None) => Ok(None),
             Err(e) => Err(format!("cannot receive on {}: {e:?}", self.topic.name())),
         }
-    }
-
-    /// The topic.
-    pub fn topic(&self) -> Topic {
-        self.topic
     }
 }
 
@@ -426,10 +455,13 @@ pub fn remove_idle_iceoryx2_files() {
             }
         }
     }
-    // The same for the static descriptions of services a killed process was creating.
-    if let Ok(entries) = std::fs::read_dir(root.join("services")) {
+    // The same for the static descriptions of services a killed process was creating, and
+    // for the sockets of its listeners (`<root>/iox2_*.event`).
+    for dir in [root.join("services"), root.clone()] {
+        let Ok(entries) = std::fs::read_dir(&dir) else { continue };
         for entry in entries.flatten() {
-            if entry.file_name().to_string_lossy().starts_with(&prefix) && entry.path().is_file() {
+            let is_file = entry.file_type().is_ok_and(|t| !t.is_dir());
+            if entry.file_name().to_string_lossy().starts_with(&prefix) && is_file {
                 let _ = std::fs::remove_file(entry.path());
             }
         }

@@ -20,9 +20,17 @@ pub fn compose(
 ) -> Result<Value, String> {
     let results: BTreeMap<Role, Value> =
         Role::ALL.into_iter().filter_map(|r| read_results(dir, r).map(|v| (r, v))).collect();
-    let arm = results.get(&Role::Arm).ok_or_else(|| {
-        format!("{}: the arm wrote no results (see logs/arm.log)", dir.join("results").display())
-    })?;
+    // Interrupted before the arm started, a run did no step; otherwise the arm always reports.
+    let steps = match results.get(&Role::Arm) {
+        Some(arm) => arm.get("ticks").cloned().unwrap_or(Value::Null),
+        None if interrupted => json!(0),
+        None => {
+            return Err(format!(
+                "{}: the arm wrote no results (see logs/arm.log)",
+                dir.join("results").display()
+            ));
+        }
+    };
     let get =
         |role: Role, key: &str| results.get(&role).and_then(|v| v.get(key)).cloned().unwrap_or(Value::Null);
     let mut latency = serde_json::Map::new();
@@ -42,7 +50,7 @@ pub fn compose(
     Ok(json!({
         "run": name,
         "mode": cfg.run.mode.name(),
-        "steps": arm.get("ticks").cloned().unwrap_or(Value::Null),
+        "steps": steps,
         "seed": cfg.run.seed,
         "reward": cfg.run.reward.name(),
         "human": cfg.run.human.name(),

@@ -4,7 +4,7 @@
 //! request (`acrl swap`), answers `acrl status`, shows progress, stops everything at the end
 //! or on Ctrl-C, writes `summary.json` and leaves nothing behind in shared memory.
 
-use super::context::{asked_to_stop, waitset};
+use super::context::{asked_to_stop, termination_requested, waitset};
 use super::ipc::{self, Ipc, Outbox, Svc};
 use super::persist::state_dir;
 use super::summary;
@@ -602,6 +602,11 @@ impl<'a> Supervisor<'a> {
             for p in self.procs.iter_mut().filter(|p| p.exit.is_none()) {
                 if let Ok(Some(status)) = p.child.try_wait() {
                     p.exit = Some(status);
+                    // Ctrl-C reaches every process of the terminal's group at once: a role
+                    // that stopped for it has not failed.
+                    if termination_requested(&self.ipc) {
+                        return Ok(true);
+                    }
                     return Err(format!(
                         "the {} process exited during start-up ({status}):\n{}",
                         p.role.name(),
@@ -659,6 +664,10 @@ impl<'a> Supervisor<'a> {
                 // publisher hands to new subscribers when it updates its connections.
                 self.info_out.refresh();
                 self.take_status(&status_in, &bar)?;
+                // Roles that stopped for the same Ctrl-C are not restarted.
+                if termination_requested(&self.ipc) {
+                    return Ok(true);
+                }
                 self.reap()?;
                 self.restart_due()?;
                 self.serve_control()?;

@@ -5,7 +5,7 @@
 //! segment, `recording-<generation>.mcap`, and counts what it missed while it was down.
 
 use crate::pipeline::context::{RoleContext, RoleResults, wait_attached, waitset};
-use crate::pipeline::ipc::{Inbox, RECORDER_BUFFER};
+use crate::pipeline::ipc::{RECORDER_BUFFER, Reader};
 use crate::pipeline::persist::Persist;
 use crate::record::{Recordable, Recording, TopicId};
 use acrl_shared::clock::now_ns;
@@ -30,7 +30,7 @@ struct RecordState {
 
 /// One subscribed topic and its channel in the recording.
 struct Tap<T: Recordable + Debug + ZeroCopySend + 'static> {
-    inbox: Inbox<T>,
+    reader: Reader<T>,
     topic: TopicId,
     name: &'static str,
     /// The newest `seq` written (a cell: the WaitSet holds a borrow of the inbox).
@@ -39,14 +39,14 @@ struct Tap<T: Recordable + Debug + ZeroCopySend + 'static> {
 
 impl<T: Recordable + Debug + ZeroCopySend + 'static> Tap<T> {
     fn open(ctx: &RoleContext, rec: &mut Recording, topic: Topic, st: &RecordState) -> Result<Self, String> {
-        let inbox = ctx.ipc.inbox::<T>(topic, RECORDER_BUFFER)?;
+        let reader = ctx.ipc.reader::<T>(topic, RECORDER_BUFFER)?;
         let name = topic.name();
         let id = rec.add_topic::<T>(name)?;
         let last = st.last_seq.get(name).copied();
         if let Some(last) = last {
             rec.expect_seq(id, last + 1)?;
         }
-        Ok(Self { inbox, topic: id, name, last: std::cell::Cell::new(last) })
+        Ok(Self { reader, topic: id, name, last: std::cell::Cell::new(last) })
     }
 
     /// Writes every pending sample that carries data (not the warm-up round's, not the end
@@ -54,7 +54,7 @@ impl<T: Recordable + Debug + ZeroCopySend + 'static> Tap<T> {
     /// earlier segment already holds); returns how many were written, and calls `on` for each.
     fn drain(&self, rec: &mut Recording, keep_end: bool, mut on: impl FnMut(&T)) -> Result<u64, String> {
         let mut n = 0;
-        while let Some(sample) = self.inbox.receive()? {
+        while let Some(sample) = self.reader.receive()? {
             on(&sample);
             let h = sample.header();
             if h.is_warmup() || (h.is_end() && !keep_end) || self.last.get().is_some_and(|l| h.seq <= l) {
@@ -76,22 +76,13 @@ struct Taps {
     rewards: Tap<Reward>,
     actions: Tap<Action>,
     feedback: Tap<HumanFeedback>,
-    status: Inbox<RoleStatus>,
+    status: Reader<RoleStatus>,
     status_topic: TopicId,
 }
 
 impl Taps {
     /// Writes everything pending; sets `ended` when the joint state closes the run.
     fn drain_all(&self, rec: &mut Recording, ended: &mut bool) -> Result<u64, String> {
-        for l in [
-            self.emg.inbox.listener(),
-            self.features.inbox.listener(),
-            self.rewards.inbox.listener(),
-            self.actions.inbox.listener(),
-            self.feedback.inbox.listener(),
-        ] {
-            let _ = l.try_wait(|_| {});
-        }
         let mut n = self.joints.drain(rec, true, |js| *ended |= js.header.is_end())?;
         n += self.emg.drain(rec, false, |_| {})?;
         n += self.features.drain(rec, false, |_| {})?;
@@ -147,18 +138,20 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
         actions: Tap::open(ctx, &mut rec, Topic::Action, &st)?,
         feedback: Tap::open(ctx, &mut rec, Topic::Feedback, &st)?,
         // Status messages come from many processes, each counting on its own: no gap counting.
-        status: ctx.ipc.inbox::<RoleStatus>(Topic::Status, 256)?,
+        status: ctx.ipc.reader::<RoleStatus>(Topic::Status, 256)?,
         status_topic: rec.add_topic::<RoleStatus>(Topic::Status.name())?,
     };
-    // Woken once per tick, by the joint state, it takes everything pending on every topic.
+    // Woken once per tick, by the joint state, it takes everything pending on every topic;
+    // it listens to no other topic, so their publishers have no wake-up to send it.
     // (It must also receive while the publishers are still sending: iceoryx2 0.10 does not
     // hand a subscriber the samples of a publisher that stopped sending before the
     // subscriber's first receive.)
     let refresh = ctx.refresh_listener()?;
     let ws = waitset()?;
-    let g_joint = ws.attach_notification(taps.joints.inbox.listener()).map_err(|e| format!("{e:?}"))?;
+    let tick = ctx.ipc.event_listener(Topic::JointState)?;
+    let g_joint = ws.attach_notification(&tick).map_err(|e| format!("{e:?}"))?;
     let g_refresh = ws.attach_notification(&refresh).map_err(|e| format!("{e:?}"))?;
-    let attached = [(&g_joint, taps.joints.inbox.listener()), (&g_refresh, &refresh)];
+    let attached = [(&g_joint, &tick), (&g_refresh, &refresh)];
     ctx.announce(RoleStatus::READY, 0);
 
     let mut ended = false;
