@@ -147,6 +147,12 @@ impl Teacher {
         due
     }
 
+    /// The fewest ticks between seeing a tick and a press due from it: after
+    /// [`Teacher::observe`] of tick `k`, every press due at or before `k + lead` is known.
+    pub fn lead(&self) -> u64 {
+        (self.delay_ticks.0.round() as u64).max(1)
+    }
+
     /// Whether the teacher is paying attention now.
     pub fn attentive(&self) -> bool {
         self.attentive
@@ -205,6 +211,28 @@ mod tests {
             let delay = (p.due_tick - p.seen_tick) as f64 / 33.0;
             assert!((0.19..=0.82).contains(&delay), "delay {delay}");
         }
+    }
+
+    #[test]
+    fn taking_presses_lead_ticks_ahead_gives_each_tick_the_same_presses() {
+        let mut p = params();
+        p.teacher.rate_hz = 10.0;
+        let error = |k: u64| (k % 50) as f64 / 100.0;
+        let mut on_time = Teacher::new(&p, 33.0, 4);
+        let mut ahead = Teacher::new(&p, 33.0, 4);
+        let lead = ahead.lead();
+        assert_eq!(lead, 7, "0.2 s at 33 Hz");
+        let mut early: Vec<Vec<Press>> = (0..lead).map(|t| ahead.take_due(t).as_slice().to_vec()).collect();
+        let mut pressed = 0;
+        for k in 0..5_000 {
+            let due = on_time.take_due(k).as_slice().to_vec();
+            pressed += due.len();
+            assert_eq!(due, early[k as usize], "tick {k}");
+            on_time.observe(k, error(k));
+            ahead.observe(k, error(k));
+            early.push(ahead.take_due(k + lead).as_slice().to_vec());
+        }
+        assert!(pressed > 1000, "{pressed} presses");
     }
 
     #[test]

@@ -1,7 +1,8 @@
 //! The `emg` role: EMG acquisition and conditioning. It publishes every raw sample with the
 //! conditioned `s_emg` after it. In lockstep it is driven by the ticks (the samples of tick
-//! k+1 are taken when tick k starts, so they are ready when k+1 senses); in realtime it
-//! samples on its own absolute 200 Hz deadlines from the first tick on.
+//! k+4 are taken when tick k starts, so they are ready long before k+4 senses, and the tick
+//! never waits for this process's wake-up on the other CPU); in realtime it samples on its own
+//! absolute 200 Hz deadlines from the first tick on.
 //!
 //! The raw samples come from the simulated person or, as `devices.emg` says, from a Myo
 //! armband (realtime only: it streams at its own 200 Hz) or from a replayed recording (in
@@ -28,6 +29,10 @@ use acrl_shared::{Config, Mode};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::time::Duration;
+
+/// How many ticks ahead of the arm the lockstep EMG runs. One would do if this process woke
+/// at once; on a VM, a wake-up on the other CPU takes about as long as a whole lockstep tick.
+const LOCKSTEP_LEAD: u64 = 4;
 
 /// How often an armband's samples are taken in (and thrown away) while the run has not ticked
 /// yet, so that they do not pile up in the line.
@@ -309,8 +314,20 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
             src.emitted_through = src.emitted_through.max(Some(tick));
             Ok(())
         };
+        // Ahead of the arm by `LOCKSTEP_LEAD` ticks, never past the run's last tick (its
+        // samples would come after the end, and a recording of the run would end in some).
+        let ahead = |seen: Option<u64>| {
+            seen.map_or(LOCKSTEP_LEAD - 1, |k| k + LOCKSTEP_LEAD).min(steps.saturating_sub(1))
+        };
+        let catch_up = |through: u64, src: &mut Source, device: &mut Option<Device>| -> Result<(), String> {
+            let from = src.emitted_through.map_or(0, |e| e + 1);
+            for tick in from..=through {
+                emit_through(tick, src, device)?;
+            }
+            Ok(())
+        };
         if src.emitted_through.is_none() {
-            emit_through(0, &mut src, &mut device)?;
+            catch_up(ahead(None), &mut src, &mut device)?;
             persist.save(0, &src)?;
         }
         loop {
@@ -326,12 +343,10 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
                 if js.header.is_end() {
                     return finish(ctx, src.taken, hop, device);
                 }
-                // A tick already seen (a restarted arm sends it again) emits nothing new; the
-                // run's last tick has no next one to sample for (its samples would come after
-                // the end, and a recording of the run would end in some of them).
-                let next = js.header.seq + 1;
-                if next < steps && src.emitted_through.is_none_or(|e| next > e) {
-                    emit_through(next, &mut src, &mut device)?;
+                // A tick already seen (a restarted arm sends it again) emits nothing new.
+                let through = ahead(Some(js.header.seq));
+                if src.emitted_through.is_none_or(|e| through > e) {
+                    catch_up(through, &mut src, &mut device)?;
                     persist.save(js.header.seq, &src)?;
                 }
             }

@@ -1,6 +1,9 @@
 //! The `feedback` role with the simulated teacher: it watches each tick's error and sends the
-//! presses that land on the next tick, then a mark that closes that tick's presses, so the
-//! reward of every tick carries exactly the presses due on it, in realtime and in lockstep.
+//! presses due on a later tick, then a mark that closes that tick's presses, so the reward of
+//! every tick carries exactly the presses due on it, in realtime and in lockstep. No press is
+//! due sooner than the teacher's shortest reaction delay (its `lead`, 7 ticks with the paper's
+//! parameters) after the tick it saw, so having seen tick `k` it closes tick `k + lead`: the
+//! reward of a tick never waits for the teacher's view of the tick before.
 //! The teacher's state is saved after every tick; a restarted teacher presses the same keys.
 
 use crate::pipeline::context::{RoleContext, RoleResults, hop_histogram, record_hop, wait_attached, waitset};
@@ -22,8 +25,10 @@ const RESEND: usize = 8;
 #[derive(Serialize, Deserialize)]
 struct FeedbackState {
     teacher: Teacher,
-    /// The next tick to watch; `None` before tick 0 has been closed.
+    /// The next tick to watch; `None` before the first ticks have been closed.
     next_tick: Option<u64>,
+    /// The newest tick closed.
+    closed_through: u64,
     /// The next message's sequence number.
     seq: u64,
     presses: u64,
@@ -72,6 +77,7 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
     let fresh = FeedbackState {
         teacher: Teacher::new(&cfg.feedback, cfg.run.rate_hz, stream_seed(cfg.run.seed, Stream::Teacher)),
         next_tick: None,
+        closed_through: 0,
         seq: 0,
         presses: 0,
         sent: Sent::new(RESEND),
@@ -87,9 +93,16 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
         st.sent.resend(&out)?;
     }
 
+    let lead = st.teacher.lead();
+    // The teacher runs `lead` ticks ahead of the loop, up to the tick after the last (which
+    // the reward's end of run waits for).
+    let last = cfg.run.steps;
     if st.next_tick.is_none() {
-        // Nothing is due at tick 0 (reactions take at least a tick), but it must be closed.
-        st.close(&out, ctx.generation, 0)?;
+        // Nothing is due before the teacher's first reaction, but those ticks must be closed.
+        for t in 0..lead.min(last + 1) {
+            st.close(&out, ctx.generation, t)?;
+        }
+        st.closed_through = lead.min(last + 1) - 1;
         st.next_tick = Some(0);
         persist.save(0, &st)?;
     }
@@ -111,7 +124,12 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
                 continue;
             }
             st.teacher.observe(k, js.theta - js.target);
-            st.close(&out, ctx.generation, k + 1)?;
+            // One tick a tick, but never a past one (a teacher started in the middle of a
+            // run closes from the tick after the one it sees first).
+            for t in (st.closed_through + 1).max(k + 1)..=(k + lead).min(last) {
+                st.close(&out, ctx.generation, t)?;
+                st.closed_through = t;
+            }
             st.next_tick = Some(k + 1);
             persist.save(k, &st)?;
         }
