@@ -56,9 +56,10 @@ impl Lcg {
 #[test]
 fn twenty_kills_at_random_leave_a_lockstep_run_bit_identical() {
     let _g = serial();
-    let (name, steps, seed) = ("chaos", 40_000u64, 4u64);
+    // Long enough for twenty kills 30-150 ms apart at full lockstep speed.
+    let (name, steps, seed) = ("chaos", 100_000u64, 4u64);
     let dir = scratch(name);
-    let mut run = start(name, &dir, &["--mode", "lockstep", "--steps", "40000", "--seed", "4"]);
+    let mut run = start(name, &dir, &["--mode", "lockstep", "--steps", "100000", "--seed", "4"]);
     assert!(wait_for(Duration::from_secs(30), || pid_of(name, "arm").is_some()), "the run started");
     let roles = ["emg", "features", "reward", "learner", "arm", "feedback", "record"];
     let mut rng = Lcg(2026);

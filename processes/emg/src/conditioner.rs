@@ -8,32 +8,47 @@ use serde::{Deserialize, Serialize};
 /// Turns raw EMG samples into the control signal `s_emg`, one sample at a time.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Conditioner {
-    /// 1 on the flexor channels, 0 elsewhere (a mask, so the sums run over all channels
-    /// in order without branches).
-    flexors: [f64; CHANNELS],
-    extensors: [f64; CHANNELS],
-    n_flexors: f64,
-    n_extensors: f64,
+    flexors: ChannelSet,
+    extensors: ChannelSet,
     tau: f64,
     s_emg: f64,
+}
+
+/// A set of channels, in channel order (so the sums over it are the same to the bit however
+/// the configuration lists them).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+struct ChannelSet {
+    channels: [u8; CHANNELS],
+    len: u8,
+}
+
+impl ChannelSet {
+    fn new(set: &[usize]) -> Self {
+        let mut channels = [0u8; CHANNELS];
+        let mut sorted: Vec<usize> = set.iter().copied().filter(|&c| c < CHANNELS).collect();
+        sorted.sort_unstable();
+        sorted.dedup();
+        for (slot, c) in channels.iter_mut().zip(&sorted) {
+            *slot = *c as u8;
+        }
+        Self { channels, len: sorted.len() as u8 }
+    }
+
+    /// The mean rectified activity of the set's channels.
+    #[inline]
+    fn mean_rectified(&self, raw: &RawEmg) -> f64 {
+        let set = &self.channels[..usize::from(self.len)];
+        let sum: f64 = set.iter().map(|&c| raw[usize::from(c)].abs()).fold(0.0, |acc, r| acc + r);
+        sum / f64::from(self.len)
+    }
 }
 
 impl Conditioner {
     /// A conditioner at `s_emg(0) = 0`.
     pub fn new(params: &EmgParams) -> Self {
-        let mask = |set: &[usize]| {
-            let mut m = [0.0; CHANNELS];
-            for &c in set {
-                m[c] = 1.0;
-            }
-            m
-        };
-        let (flexors, extensors) = (mask(&params.flexors), mask(&params.extensors));
         Self {
-            n_flexors: flexors.iter().sum(),
-            n_extensors: extensors.iter().sum(),
-            flexors,
-            extensors,
+            flexors: ChannelSet::new(&params.flexors),
+            extensors: ChannelSet::new(&params.extensors),
             tau: params.tau,
             s_emg: 0.0,
         }
@@ -41,13 +56,7 @@ impl Conditioner {
 
     /// `s_raw` of one sample: mean rectified flexor activity minus mean rectified extensor activity.
     pub fn s_raw(&self, raw: &RawEmg) -> f64 {
-        let (mut flex, mut ext) = (0.0, 0.0);
-        for ((r, f), e) in raw.iter().zip(&self.flexors).zip(&self.extensors) {
-            let rectified = r.abs();
-            flex += f * rectified;
-            ext += e * rectified;
-        }
-        flex / self.n_flexors - ext / self.n_extensors
+        self.flexors.mean_rectified(raw) - self.extensors.mean_rectified(raw)
     }
 
     /// Feeds one raw sample and returns the updated `s_emg`.

@@ -40,7 +40,12 @@ pub struct RoleContext {
     /// The data outboxes of the role, kept alive until the process ends (see [`Self::linger`]).
     kept: std::cell::RefCell<Vec<std::rc::Rc<dyn Refresh>>>,
     status_seq: u64,
+    /// When the role last told the supervisor how far it is.
+    announced_ns: u64,
 }
+
+/// How often a role tells the supervisor how far it is, at most.
+const PROGRESS_EVERY_NS: u64 = 100_000_000;
 
 impl RoleContext {
     /// Joins run `run` as `role`.
@@ -65,7 +70,19 @@ impl RoleContext {
         let realtime = rt::apply(role.name(), &cfg.realtime.for_role(role));
         let epoch_ns = info.header.t_origin_ns;
         let kept = std::cell::RefCell::new(Vec::new());
-        Ok(Self { role, dir, cfg, epoch_ns, generation, ipc, realtime, status, status_seq: 0, kept })
+        Ok(Self {
+            role,
+            dir,
+            cfg,
+            epoch_ns,
+            generation,
+            ipc,
+            realtime,
+            status,
+            status_seq: 0,
+            kept,
+            announced_ns: 0,
+        })
     }
 
     /// Announces `state` with the last completed `tick` to the supervisor.
@@ -80,8 +97,17 @@ impl RoleContext {
             generation: self.generation,
         };
         self.status_seq += 1;
+        self.announced_ns = now;
         // Status is advisory: a full or missing supervisor must not stop the role.
         let _ = self.status.send(status);
+    }
+
+    /// Announces [`RoleStatus::RUNNING`] with the last completed `tick`, at most every
+    /// [`PROGRESS_EVERY_NS`]: the supervisor's progress bar and `acrl status` show it.
+    pub fn progress(&mut self, tick: u64) {
+        if now_ns().saturating_sub(self.announced_ns) >= PROGRESS_EVERY_NS {
+            self.announce(RoleStatus::RUNNING, tick);
+        }
     }
 
     /// The run-wide refresh event: the supervisor fires it after a restarted role is ready,

@@ -137,7 +137,20 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sent<T> {
 
     /// Sends every kept sample again, oldest first (a restarted process, once it is ready).
     pub fn resend(&self, out: &Outbox<T>) -> Result<(), String> {
-        for s in &self.samples {
+        self.resend_from(out, 0)
+    }
+
+    /// Sends the kept samples again, oldest first, but those of the oldest group: samples of
+    /// a group (equal `group`) belong together, and the oldest one may have lost its first
+    /// samples to the window, where resending a group in part would be worse than not at all.
+    pub fn resend_whole(&self, out: &Outbox<T>, group: impl Fn(&T) -> u64) -> Result<(), String> {
+        let first = self.samples.front().map(&group);
+        let skip = self.samples.iter().take_while(|s| Some(group(s)) == first).count();
+        self.resend_from(out, skip)
+    }
+
+    fn resend_from(&self, out: &Outbox<T>, skip: usize) -> Result<(), String> {
+        for s in self.samples.iter().skip(skip) {
             out.send_quietly(*s)?;
         }
         out.wake();

@@ -11,7 +11,6 @@
 //! a row) ends the run at the tick it was lost: the arm says so, holds (it sends nothing more),
 //! ends the loop as at the last tick and reports the fault in its results.
 
-use super::PROGRESS_EVERY_NS;
 use crate::devices::{self, DeviceError, dynamixel::DynamixelArm, seconds};
 use crate::pipeline::context::{RoleContext, RoleResults, hop_histogram, record_hop, wait_attached, waitset};
 use crate::pipeline::ipc::{Inbox, LOOP_BUFFER, Outbox, Svc};
@@ -230,7 +229,6 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
 
     let started = now_ns();
     let first = st.next_tick;
-    let mut last_progress = started;
     let mut interrupted = false;
     while st.next_tick < steps {
         let k = st.next_tick;
@@ -291,11 +289,7 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
         if act.lost() {
             break;
         }
-        let now = now_ns();
-        if now - last_progress >= PROGRESS_EVERY_NS {
-            ctx.announce(RoleStatus::RUNNING, st.next_tick);
-            last_progress = now;
-        }
+        ctx.progress(st.next_tick);
     }
     let elapsed_s = (now_ns() - started) as f64 / 1e9;
     let header = Header::new(st.next_tick, now_ns(), now_ns()).with_flags(Header::END);

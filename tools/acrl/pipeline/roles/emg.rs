@@ -277,7 +277,10 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
         conditioner: Conditioner::new(&cfg.emg),
         taken: 0,
         emitted_through: None,
-        sent: Sent::new(2 * (cfg.emg.sample_rate_hz / cfg.run.rate_hz).ceil() as usize + 2),
+        // The samples of every tick taken ahead of the arm, and one more.
+        sent: Sent::new(
+            (LOCKSTEP_LEAD as usize + 2) * (cfg.emg.sample_rate_hz / cfg.run.rate_hz).ceil() as usize + 2,
+        ),
     };
     let (mut persist, restored) = Persist::open(ctx, &fresh)?;
     let resumed = restored.is_some();
@@ -293,7 +296,7 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
     }
 
     if lockstep || device.as_ref().is_some_and(Device::paced_by_ticks) {
-        // The samples of tick 0 before anything starts; then one tick ahead of the arm.
+        // The first ticks' samples before anything starts; then `LOCKSTEP_LEAD` ticks ahead of the arm.
         let emit_through = |tick: u64, src: &mut Source, device: &mut Option<Device>| -> Result<(), String> {
             let until = samples_through_tick(tick, emg_rate, rate);
             let t = now_ns();
@@ -348,6 +351,7 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
                 if src.emitted_through.is_none_or(|e| through > e) {
                     catch_up(through, &mut src, &mut device)?;
                     persist.save(js.header.seq, &src)?;
+                    ctx.progress(js.header.seq);
                 }
             }
             if woken.stop {
@@ -391,6 +395,7 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
                     publish(&out, n, tick, t, raw, s, false)?;
                     out.wake();
                     persist.save(tick, &src)?;
+                    ctx.progress(tick);
                 }
                 None => {
                     // Nothing more to send: the EMG goes stale and the arm holds until the end.
@@ -444,6 +449,7 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
             publish(&out, n, tick, t, raw, s, closes)?;
             out.wake();
             persist.save(tick, &src)?;
+            ctx.progress(tick);
             // Free-running, it only looks at the ticks for the end of the run (so it keeps
             // no hop latency in this mode: it does not wait for them).
             while let Some(js) = joints.receive()? {

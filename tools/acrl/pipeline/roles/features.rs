@@ -1,6 +1,6 @@
 //! The `features` role: normalizes the state `<theta, s_emg>` of each tick and tile-codes it
 //! into the active features `x(s)`. In lockstep it uses the EMG sample that closes the tick
-//! (taken one tick ahead, so normally already there); in realtime it uses the latest EMG value
+//! (taken ticks ahead, so normally already there); in realtime it uses the latest EMG value
 //! and says how old it is.
 
 use crate::pipeline::context::{RoleContext, RoleResults, hop_histogram, record_hop, wait_attached, waitset};
@@ -172,6 +172,7 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
             )?;
             st.next_tick = k + 1;
             persist.save(k, &st)?;
+            ctx.progress(k);
         }
     }
     finish(ctx, &st, hop_joint, hop_emg)

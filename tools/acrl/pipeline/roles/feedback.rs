@@ -17,9 +17,10 @@ use acrl_shared::seeds::{Stream, stream_seed};
 use acrl_shared::services::{Role, Topic};
 use serde::{Deserialize, Serialize};
 
-/// How many of its last messages a restarted teacher sends again: the marks of the last two
-/// ticks and more presses than a person gives in two ticks.
-const RESEND: usize = 8;
+/// How many of its last messages a restarted teacher keeps to send again (whole ticks only):
+/// the marks of more ticks than it runs ahead of the loop, and more presses than a person
+/// gives in them.
+const RESEND: usize = 16;
 
 /// All the teacher process must not lose.
 #[derive(Serialize, Deserialize)]
@@ -90,7 +91,9 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
     let mut hop = hop_histogram(Topic::JointState, Role::Feedback);
     ctx.announce(RoleStatus::READY, st.next_tick.unwrap_or(0));
     if resumed {
-        st.sent.resend(&out)?;
+        // The reward process drops what it holds of the old generation from the first tick
+        // it is sent again on: every message of that tick must come.
+        st.sent.resend_whole(&out, |m| m.due_tick)?;
     }
 
     let lead = st.teacher.lead();
@@ -132,6 +135,7 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
             }
             st.next_tick = Some(k + 1);
             persist.save(k, &st)?;
+            ctx.progress(k);
         }
         if woken.stop {
             return finish(ctx, &st, hop);

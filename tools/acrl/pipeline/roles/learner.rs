@@ -221,6 +221,7 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
             )?;
             st.next_tick = k + 1;
             persist.save(k, &st)?;
+            ctx.progress(k);
         }
     }
     finish(ctx, &st, hop_features, hop_reward)

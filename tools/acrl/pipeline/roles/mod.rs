@@ -26,9 +26,6 @@ pub struct RoleOptions {
     pub source: Option<String>,
 }
 
-/// How often a role tells the supervisor how far it is, at most.
-pub(crate) const PROGRESS_EVERY_NS: u64 = 100_000_000;
-
 /// Runs `role` in this process as part of run `run`.
 pub fn run(role: Role, run: &str, opts: &RoleOptions) -> Result<(), String> {
     let mut ctx = RoleContext::attach(role, run, opts.generation)?;

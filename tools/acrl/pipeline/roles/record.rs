@@ -178,6 +178,9 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
                 }
             }
             persist.save(written, &st)?;
+            if let Some(tick) = taps.joints.last.get() {
+                ctx.progress(tick);
+            }
         }
         if ended || woken.stop {
             // Whatever was published before the end is in the queues: take it all.

@@ -187,6 +187,7 @@ pub fn run(ctx: &mut RoleContext, source: Option<RewardSource>) -> Result<u64, S
             )?;
             st.next_tick = k + 1;
             persist.save(k, &st)?;
+            ctx.progress(k);
             if !delivered {
                 // A swapped-in source tells the supervisor it delivers, so the old one can go.
                 ctx.announce(RoleStatus::RUNNING, k);
