@@ -109,12 +109,16 @@ impl StateFile {
             std::fs::create_dir_all(dir).map_err(|e| io(format!("cannot create the folder: {e}")))?;
         }
         let existed = path.exists();
+        // A new file is made under another name and renamed into place once it has its
+        // header, so a process killed while creating it leaves no half-made state file that a
+        // later generation would have to refuse.
+        let creating = path.with_extension("creating");
         let file = OpenOptions::new()
             .read(true)
             .write(true)
             .create(true)
-            .truncate(false)
-            .open(path)
+            .truncate(!existed)
+            .open(if existed { path } else { &creating })
             .map_err(|e| io(format!("cannot open: {e}")))?;
         let len = file.metadata().map_err(|e| io(e.to_string()))?.len() as usize;
         if !existed || len == 0 {
@@ -128,6 +132,9 @@ impl StateFile {
             map[12..16].copy_from_slice(&role.to_le_bytes());
             map[16..24].copy_from_slice(&config_hash.to_le_bytes());
             map[24..32].copy_from_slice(&(capacity as u64).to_le_bytes());
+            if !existed {
+                std::fs::rename(&creating, path).map_err(|e| io(format!("cannot create: {e}")))?;
+            }
             return Ok((
                 Self { path: path.to_path_buf(), map, capacity, newest: 1, newest_tick: None },
                 None,

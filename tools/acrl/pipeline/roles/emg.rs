@@ -296,7 +296,7 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
     }
 
     if lockstep || device.as_ref().is_some_and(Device::paced_by_ticks) {
-        // The first ticks' samples before anything starts; then `LOCKSTEP_LEAD` ticks ahead of the arm.
+        // The first ticks' samples before anything starts; then ahead of the arm.
         let emit_through = |tick: u64, src: &mut Source, device: &mut Option<Device>| -> Result<(), String> {
             let until = samples_through_tick(tick, emg_rate, rate);
             let t = now_ns();
@@ -319,9 +319,10 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
         };
         // Ahead of the arm by `LOCKSTEP_LEAD` ticks, never past the run's last tick (its
         // samples would come after the end, and a recording of the run would end in some).
-        let ahead = |seen: Option<u64>| {
-            seen.map_or(LOCKSTEP_LEAD - 1, |k| k + LOCKSTEP_LEAD).min(steps.saturating_sub(1))
-        };
+        // A replay paced by the ticks of a realtime run stays one tick ahead: there the
+        // features take the newest sample, which must not be from a later tick than theirs.
+        let lead = if lockstep { LOCKSTEP_LEAD } else { 1 };
+        let ahead = |seen: Option<u64>| seen.map_or(lead - 1, |k| k + lead).min(steps.saturating_sub(1));
         let catch_up = |through: u64, src: &mut Source, device: &mut Option<Device>| -> Result<(), String> {
             let from = src.emitted_through.map_or(0, |e| e + 1);
             for tick in from..=through {
