@@ -1,8 +1,8 @@
 //! The continuous actor-critic of Algorithm 1 (Section 3.1), in small parts named as the paper
 //! names them: eligibility [`traces`], the Gaussian [`policy`] (`mu`, `sigma`), the TD
 //! [`critic`] (`v`, `e_v`), one [`actor`] per joint (`w_mu`, `w_sigma`, `e_mu`, `e_sigma`),
-//! the [`sparse`] storage of the traces and the per-tick loops over it in [`kernels`], and the [`agent`] that runs lines 3-14 once per
-//! control tick.
+//! the [`sparse`] storage of the traces and the per-tick loops over it in [`kernels`], and
+//! the [`agent`] that runs lines 3-14 once per control tick.
 //!
 //! Pure: no IPC, no clock, no I/O; every random draw comes from the agent's own seeded stream,
 //! so a run is reproducible to the bit.

@@ -14,7 +14,7 @@ const NOT_LIVE: u32 = u32::MAX;
 
 /// `W` eligibility traces over the same features (1 for the critic's `e_v`, 2 for an actor's
 /// `e_mu` and `e_sigma`), stored for the live features only.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct SparseTraces<const W: usize> {
     num_features: usize,
     /// The feature of each live entry.
@@ -152,6 +152,16 @@ impl<const W: usize> SparseTraces<W> {
     }
 }
 
+/// Equal traces: the same live entries with the same values, in the same order (the lookup
+/// table, which a restored copy has not rebuilt yet, does not count).
+impl<const W: usize> PartialEq for SparseTraces<W> {
+    fn eq(&self, other: &Self) -> bool {
+        self.num_features == other.num_features
+            && self.features == other.features
+            && self.values == other.values
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -179,6 +189,7 @@ mod tests {
         t.entry(2)[0] = 0.5;
         t.entry(4)[0] = 0.25;
         let mut r: SparseTraces<1> = serde_json::from_str(&serde_json::to_string(&t).unwrap()).unwrap();
+        assert_eq!(r, t, "equal before its lookup table is rebuilt");
         assert!(!r.decay_all(|e| e), "nothing became zero");
         r.entry(4)[0] += 1.0;
         assert_eq!((r.len(), r.get(4, 0), r.get(2, 0)), (2, 1.25, 0.5));

@@ -6,8 +6,9 @@
 //! the amount dropped is far below the weights' resolution. A threshold of 0 keeps every
 //! entry until it underflows, which is the update exactly as written.
 //!
-//! The loops that apply these to the trace vectors, fused with the weight updates, are in
-//! [`crate::kernels`].
+//! The loops over the sparse traces in [`crate::kernels`] apply [`decay`] to every stored
+//! entry and then add `x` where it is 1; [`replacing`] and [`accumulating`] are the per-entry
+//! definitions they must equal, bit for bit (the kernels' test holds them to it).
 
 /// `lambda * e`, or 0 once it has decayed to `threshold` or below.
 #[inline(always)]

@@ -1,8 +1,8 @@
 //! The `emg` role: EMG acquisition and conditioning. It publishes every raw sample with the
 //! conditioned `s_emg` after it. In lockstep it is driven by the ticks (the samples of tick
-//! k+4 are taken when tick k starts, so they are ready long before k+4 senses, and the tick
-//! never waits for this process's wake-up on the other CPU); in realtime it samples on its own
-//! absolute 200 Hz deadlines from the first tick on.
+//! `k + LOCKSTEP_LEAD` are taken when tick k starts, so they are ready long before that tick
+//! senses, and no tick waits for this process's wake-up on the other CPU); in realtime it
+//! samples on its own absolute 200 Hz deadlines from the first tick on.
 //!
 //! The raw samples come from the simulated person or, as `devices.emg` says, from a Myo
 //! armband (realtime only: it streams at its own 200 Hz) or from a replayed recording (in
