@@ -61,12 +61,24 @@ pub struct RoleRealtime {
     /// Touch a stack reserve and a heap reserve before the loop starts, so their first use on
     /// the hot path does not page-fault.
     pub prefault: bool,
+    /// While the role runs, keep every CPU out of the idle states that take longer than this
+    /// to wake from, microseconds (a Linux PM QoS request, `/dev/cpu_dma_latency`); 0 makes
+    /// an idle CPU poll instead of halting. Unset: the kernel's choice.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wakeup_latency_us: Option<u32>,
 }
 
 impl Default for RoleRealtime {
     /// The kernel's defaults: SCHED_OTHER at nice 0, any CPU, nothing locked or pre-faulted.
     fn default() -> Self {
-        Self { policy: Policy::Other, priority: 0, cpus: Vec::new(), mlockall: false, prefault: false }
+        Self {
+            policy: Policy::Other,
+            priority: 0,
+            cpus: Vec::new(),
+            mlockall: false,
+            prefault: false,
+            wakeup_latency_us: None,
+        }
     }
 }
 
@@ -89,6 +101,9 @@ pub struct RoleOverride {
     /// Replaces `default.prefault`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub prefault: Option<bool>,
+    /// Replaces `default.wakeup_latency_us`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wakeup_latency_us: Option<u32>,
 }
 
 impl RoleOverride {
@@ -105,6 +120,7 @@ impl RoleOverride {
             cpus: self.cpus.clone().unwrap_or_else(|| base.cpus.clone()),
             mlockall: self.mlockall.unwrap_or(base.mlockall),
             prefault: self.prefault.unwrap_or(base.prefault),
+            wakeup_latency_us: self.wakeup_latency_us.or(base.wakeup_latency_us),
         }
     }
 }

@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 /// Identifies the format.
 const MAGIC: [u8; 8] = *b"ACRLSTAT";
 /// Bumped whenever the layout or a payload's encoding changes.
-pub const STATE_VERSION: u32 = 2;
+pub const STATE_VERSION: u32 = 3;
 /// Header: magic, version, role code, config hash, slot capacity.
 const HEADER_LEN: usize = 8 + 4 + 4 + 8 + 8;
 /// Per slot: tick, payload length, checksum.
@@ -166,26 +166,40 @@ impl StateFile {
     /// Writes the state after tick `tick` into the older slot. Fails only if the payload does
     /// not fit the capacity the file was created with.
     pub fn write(&mut self, tick: u64, payload: &[u8]) -> Result<(), StateFileError> {
-        if payload.len() > self.capacity {
-            return Err(StateFileError::Io {
-                path: self.path.clone(),
-                message: format!(
-                    "a state of {} bytes exceeds the slot size {}",
-                    payload.len(),
-                    self.capacity
-                ),
-            });
-        }
+        let capacity = self.capacity;
+        self.write_with(tick, |slot| {
+            slot.get_mut(..payload.len())
+                .ok_or_else(|| {
+                    format!("a state of {} bytes exceeds the slot size {capacity}", payload.len())
+                })?
+                .copy_from_slice(payload);
+            Ok(payload.len())
+        })
+    }
+
+    /// Writes the state after tick `tick` into the older slot, letting `encode` write the
+    /// payload straight into it (no copy through a buffer) and return its length. An error of
+    /// `encode` (the payload does not fit, say) leaves that slot invalid and the newest one
+    /// as it was.
+    pub fn write_with(
+        &mut self,
+        tick: u64,
+        encode: impl FnOnce(&mut [u8]) -> Result<usize, String>,
+    ) -> Result<(), StateFileError> {
         let slot = 1 - self.newest;
         let o = self.slot_offset(slot);
         // Invalidate the slot first, so a half-written payload is never taken for a whole one.
         self.map[o + 16..o + 24].copy_from_slice(&0u64.to_le_bytes());
         std::sync::atomic::fence(std::sync::atomic::Ordering::Release);
-        self.map[o + SLOT_HEADER_LEN..o + SLOT_HEADER_LEN + payload.len()].copy_from_slice(payload);
+        let area = o + SLOT_HEADER_LEN..o + SLOT_HEADER_LEN + self.capacity;
+        let len = encode(&mut self.map[area.clone()])
+            .map_err(|message| StateFileError::Io { path: self.path.clone(), message })?
+            .min(self.capacity);
         self.map[o..o + 8].copy_from_slice(&tick.to_le_bytes());
-        self.map[o + 8..o + 16].copy_from_slice(&(payload.len() as u64).to_le_bytes());
+        self.map[o + 8..o + 16].copy_from_slice(&(len as u64).to_le_bytes());
         std::sync::atomic::fence(std::sync::atomic::Ordering::Release);
-        self.map[o + 16..o + 24].copy_from_slice(&checksum(tick, payload).to_le_bytes());
+        let sum = checksum(tick, &self.map[area.start..area.start + len]);
+        self.map[o + 16..o + 24].copy_from_slice(&sum.to_le_bytes());
         self.newest = slot;
         self.newest_tick = Some(tick);
         Ok(())

@@ -198,6 +198,9 @@ struct BenchArgs {
     /// 1 kHz for 100,000 (about an hour in all).
     #[arg(long)]
     full: bool,
+    /// Run only these parts, comma-separated: inprocess, lockstep, realtime, memory.
+    #[arg(long, value_name = "PARTS", value_parser = crate::bench::Parts::parse)]
+    only: Option<crate::bench::Parts>,
 }
 
 #[derive(Debug, Args)]
@@ -294,7 +297,11 @@ fn run_command(command: Command) -> Result<(), String> {
         Command::Experiment(args) => run_experiment(args),
         Command::Bench(args) => crate::bench::run_with(
             &args.out,
-            &crate::bench::BenchOptions { quick: args.quick, full: args.full },
+            &crate::bench::BenchOptions {
+                quick: args.quick,
+                full: args.full,
+                parts: args.only.unwrap_or_default(),
+            },
         ),
         Command::Report(args) => crate::report::run(&args.dir).map(|written| {
             for path in written {

@@ -24,7 +24,10 @@ impl Trajectory {
             return 0.0;
         }
         let half = self.p.period_s / 2.0;
-        let phase = t - (t / self.p.period_s).floor() * self.p.period_s;
+        // `t > 0`, so truncation is the floor; a cast, where `floor` is a library call on
+        // baseline x86-64, and this runs for every EMG sample.
+        let periods = (t / self.p.period_s) as u64 as f64;
+        let phase = t - periods * self.p.period_s;
         let (from, since) = if phase < half { (0.0, phase) } else { (1.0, phase - half) };
         // `from` is where this half's move starts: low (0) for the reach, high (1) for the retract.
         let to = 1.0 - from;

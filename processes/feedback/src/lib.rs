@@ -8,4 +8,4 @@ mod params;
 mod teacher;
 
 pub use params::{FeedbackParams, FeedbackParamsError, KeyName, KeyParams, TeacherParams};
-pub use teacher::{DuePresses, Press, Teacher};
+pub use teacher::{Press, Teacher};

@@ -22,27 +22,6 @@ pub struct Press {
     pub value: f64,
 }
 
-/// The presses due at one tick, in the order they were decided.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DuePresses {
-    len: usize,
-    presses: [Press; PENDING],
-}
-
-impl DuePresses {
-    /// The presses.
-    pub fn as_slice(&self) -> &[Press] {
-        &self.presses[..self.len]
-    }
-
-    /// The sum of their values: the tick's `r_h`.
-    pub fn r_h(&self) -> f64 {
-        self.as_slice().iter().map(|p| p.value).sum()
-    }
-}
-
-const NO_PRESS: Press = Press { due_tick: 0, seen_tick: 0, value: 0.0 };
-
 /// The simulated teacher.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Teacher {
@@ -127,24 +106,22 @@ impl Teacher {
         }
         let then = (self.seen >= self.lookback).then(|| self.recent[self.next]);
         self.recent[self.next] = error;
-        self.next = (self.next + 1) % self.lookback;
+        // A wrap, not `%`: no division on every tick.
+        self.next = if self.next + 1 == self.lookback { 0 } else { self.next + 1 };
         self.seen += 1;
         then
     }
 
-    /// Removes and returns the presses due at or before `tick`.
-    pub fn take_due(&mut self, tick: u64) -> DuePresses {
-        let mut due = DuePresses { len: 0, presses: [NO_PRESS; PENDING] };
-        let mut k = 0;
-        while k < self.pending.len() {
-            if self.pending[k].due_tick <= tick {
-                due.presses[due.len] = self.pending.remove(k);
-                due.len += 1;
-            } else {
-                k += 1;
-            }
-        }
-        due
+    /// Removes and returns the earliest-decided press due at or before `tick`, if any.
+    pub fn next_due(&mut self, tick: u64) -> Option<Press> {
+        let k = self.pending.iter().position(|p| p.due_tick <= tick)?;
+        Some(self.pending.remove(k))
+    }
+
+    /// Removes and yields the presses due at or before `tick`, in the order they were decided
+    /// (the sum of their values is the tick's `r_h`).
+    pub fn take_due(&mut self, tick: u64) -> impl Iterator<Item = Press> + '_ {
+        std::iter::from_fn(move || self.next_due(tick))
     }
 
     /// The fewest ticks between seeing a tick and a press due from it: after
@@ -196,7 +173,7 @@ mod tests {
         let mut t = Teacher::new(p, 33.0, 1);
         let mut out = Vec::new();
         for k in 0..ticks {
-            out.extend_from_slice(t.take_due(k).as_slice());
+            out.extend(t.take_due(k));
             t.observe(k, error(k));
         }
         out
@@ -222,15 +199,15 @@ mod tests {
         let mut ahead = Teacher::new(&p, 33.0, 4);
         let lead = ahead.lead();
         assert_eq!(lead, 7, "0.2 s at 33 Hz");
-        let mut early: Vec<Vec<Press>> = (0..lead).map(|t| ahead.take_due(t).as_slice().to_vec()).collect();
+        let mut early: Vec<Vec<Press>> = (0..lead).map(|t| ahead.take_due(t).collect()).collect();
         let mut pressed = 0;
         for k in 0..5_000 {
-            let due = on_time.take_due(k).as_slice().to_vec();
+            let due = on_time.take_due(k).collect::<Vec<_>>();
             pressed += due.len();
             assert_eq!(due, early[k as usize], "tick {k}");
             on_time.observe(k, error(k));
             ahead.observe(k, error(k));
-            early.push(ahead.take_due(k + lead).as_slice().to_vec());
+            early.push(ahead.take_due(k + lead).collect());
         }
         assert!(pressed > 1000, "{pressed} presses");
     }

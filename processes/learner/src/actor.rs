@@ -2,7 +2,7 @@
 //! action"): the policy weights `w_mu`, `w_sigma` with their accumulating traces.
 
 use crate::kernels::{self, ActorStep};
-use crate::policy;
+use crate::policy::{self, SigmaBounds};
 use crate::sparse::SparseTraces;
 use acrl_features::ActiveFeatures;
 use serde::{Deserialize, Serialize};
@@ -36,8 +36,8 @@ impl Actor {
     }
 
     /// Line 4, with the bounds of [`policy::std_dev`].
-    pub fn sigma(&self, x: &ActiveFeatures, sigma_min: f64, log_sigma_max: f64) -> f64 {
-        policy::std_dev(&self.w_sigma, x, sigma_min, log_sigma_max)
+    pub fn sigma(&self, x: &ActiveFeatures, bounds: &SigmaBounds) -> f64 {
+        policy::std_dev(&self.w_sigma, x, bounds)
     }
 
     /// `e_mu` as a dense vector.

@@ -7,7 +7,7 @@
 use crate::actor::Actor;
 use crate::critic::TdCritic;
 use crate::params::{LearnerParams, LearnerParamsError};
-use crate::policy;
+use crate::policy::{self, SigmaBounds};
 use acrl_features::ActiveFeatures;
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -43,6 +43,8 @@ pub enum UpdateOutcome {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ActorCritic {
     params: LearnerParams,
+    /// The bounds of `sigma`, from `params`.
+    sigma_bounds: SigmaBounds,
     /// `m`, the number of active features, by which the step sizes are divided.
     m: f64,
     critic: TdCritic,
@@ -71,6 +73,7 @@ impl ActorCritic {
         let t = params.trace_threshold;
         Ok(Self {
             params: params.clone(),
+            sigma_bounds: SigmaBounds::new(params.sigma_min, params.log_sigma_max),
             m: m.max(1) as f64,
             critic: TdCritic::new(num_features, t),
             actors: (0..joints).map(|_| Actor::new(num_features, t)).collect(),
@@ -99,10 +102,9 @@ impl ActorCritic {
         };
         // Line 14: s <- s'; then lines 3-5 in the new state.
         self.previous = Some(*x_next);
-        let p = &self.params;
         for (actor, out) in self.actors.iter().zip(self.actions.iter_mut()) {
             let mu = actor.mu(x_next);
-            let sigma = actor.sigma(x_next, p.sigma_min, p.log_sigma_max);
+            let sigma = actor.sigma(x_next, &self.sigma_bounds);
             let a = policy::sample(mu, sigma, &mut self.rng);
             *out = JointAction { a, mu, sigma };
         }

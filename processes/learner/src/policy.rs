@@ -4,6 +4,7 @@
 use acrl_features::ActiveFeatures;
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
+use serde::{Deserialize, Serialize};
 
 /// `w^T x(s)` for binary `x`: the sum of the active weights, in the fixed index order, so the
 /// same state gives the same value to the bit.
@@ -16,13 +17,30 @@ pub fn mean(w_mu: &[f64], x: &ActiveFeatures) -> f64 {
     dot(w_mu, x)
 }
 
+/// The bounds of line 4's `sigma`: at least `sigma_min` (Section 4), and an exponent of at
+/// most `log_sigma_max`, so that `sigma` is always finite. `ln sigma_min` is taken once here,
+/// not on every tick.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SigmaBounds {
+    min: f64,
+    ln_min: f64,
+    ln_max: f64,
+}
+
+impl SigmaBounds {
+    /// `sigma` in `[sigma_min, exp(log_sigma_max)]`.
+    pub fn new(sigma_min: f64, log_sigma_max: f64) -> Self {
+        Self { min: sigma_min, ln_min: sigma_min.ln(), ln_max: log_sigma_max }
+    }
+}
+
 /// Line 4: `sigma = exp(w_sigma^T x(s))`, bounded below by `sigma_min` (Section 4).
 ///
 /// The exponent is bounded to `[ln sigma_min, log_sigma_max]` first, so `sigma` is always finite
 /// and positive; a NaN exponent (which finite weights cannot produce) falls back to `sigma_min`.
-pub fn std_dev(w_sigma: &[f64], x: &ActiveFeatures, sigma_min: f64, log_sigma_max: f64) -> f64 {
+pub fn std_dev(w_sigma: &[f64], x: &ActiveFeatures, b: &SigmaBounds) -> f64 {
     let z = dot(w_sigma, x);
-    if z.is_nan() || z <= sigma_min.ln() { sigma_min } else { z.min(log_sigma_max).exp().max(sigma_min) }
+    if z.is_nan() || z <= b.ln_min { b.min } else { z.min(b.ln_max).exp().max(b.min) }
 }
 
 /// Line 5: `a ~ N(mu, sigma^2)`.
@@ -50,11 +68,11 @@ mod tests {
     #[test]
     fn sigma_is_bounded_below_and_never_infinite_or_nan() {
         let x = x(&[0, 1]);
-        assert_eq!(std_dev(&[0.0, 0.0], &x, 0.01, 10.0), 1.0);
-        assert_eq!(std_dev(&[-50.0, -50.0], &x, 0.01, 10.0), 0.01);
-        let huge = std_dev(&[1e300, 1e300], &x, 0.01, 10.0);
+        assert_eq!(std_dev(&[0.0, 0.0], &x, &SigmaBounds::new(0.01, 10.0)), 1.0);
+        assert_eq!(std_dev(&[-50.0, -50.0], &x, &SigmaBounds::new(0.01, 10.0)), 0.01);
+        let huge = std_dev(&[1e300, 1e300], &x, &SigmaBounds::new(0.01, 10.0));
         assert!(huge.is_finite() && (huge - 10f64.exp()).abs() < 1e-9);
-        assert_eq!(std_dev(&[f64::INFINITY, f64::NEG_INFINITY], &x, 0.01, 10.0), 0.01);
+        assert_eq!(std_dev(&[f64::INFINITY, f64::NEG_INFINITY], &x, &SigmaBounds::new(0.01, 10.0)), 0.01);
     }
 
     #[test]

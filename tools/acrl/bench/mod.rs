@@ -37,11 +37,61 @@ pub struct BenchOptions {
     /// The goals' full lengths: 33 Hz x 40,000 ticks (20 minutes each, idle and loaded) and
     /// 1 kHz x 100,000. Without it 33 Hz runs 2,000 ticks.
     pub full: bool,
+    /// The parts to run; all of them by default.
+    pub parts: Parts,
+}
+
+/// The parts of `acrl bench`, each of which can be run on its own (`--only`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Parts {
+    /// [`inprocess`].
+    pub inprocess: bool,
+    /// [`pipeline`] (and the ring).
+    pub lockstep: bool,
+    /// [`realtime`] (and the timer floor).
+    pub realtime: bool,
+    /// [`memory`].
+    pub memory: bool,
+}
+
+impl Default for Parts {
+    fn default() -> Self {
+        Self { inprocess: true, lockstep: true, realtime: true, memory: true }
+    }
+}
+
+impl Parts {
+    /// The names `--only` takes.
+    pub const NAMES: [&str; 4] = ["inprocess", "lockstep", "realtime", "memory"];
+
+    /// Parses a comma-separated list of [`Parts::NAMES`].
+    pub fn parse(list: &str) -> Result<Self, String> {
+        let mut parts = Self { inprocess: false, lockstep: false, realtime: false, memory: false };
+        for name in list.split(',').map(str::trim).filter(|n| !n.is_empty()) {
+            let flag = match name {
+                "inprocess" => &mut parts.inprocess,
+                "lockstep" => &mut parts.lockstep,
+                "realtime" => &mut parts.realtime,
+                "memory" => &mut parts.memory,
+                other => {
+                    return Err(format!(
+                        "unknown bench part '{other}' (expected {})",
+                        Self::NAMES.join(", ")
+                    ));
+                }
+            };
+            *flag = true;
+        }
+        if parts == (Self { inprocess: false, lockstep: false, realtime: false, memory: false }) {
+            return Err(format!("--only needs at least one of {}", Self::NAMES.join(", ")));
+        }
+        Ok(parts)
+    }
 }
 
 /// Runs every benchmark of `plan` (see [`run_with`]).
 pub fn run(out: &Path, plan: &BenchPlan) -> Result<(), String> {
-    run_with(out, &BenchOptions { quick: plan.quick, full: false })
+    run_with(out, &BenchOptions { quick: plan.quick, full: false, parts: Parts::default() })
 }
 
 /// Runs every benchmark, prints the tables, writes `bench.json`, the `.hgrm` files and the
@@ -64,33 +114,49 @@ pub fn run_with(out: &Path, opts: &BenchOptions) -> Result<(), String> {
     );
     report.insert("machine".into(), machine());
 
-    eprintln!("in-process learning step (no IPC) ...");
-    let inproc = inprocess::run(&plan);
-    println!("{}", inproc.table());
-    report.insert("inprocess".into(), inproc.to_json());
+    let parts = opts.parts;
+    let mut step_ns = None;
+    if parts.inprocess {
+        eprintln!("in-process learning step (no IPC) ...");
+        let inproc = inprocess::run(&plan);
+        println!("{}", inproc.table());
+        report.insert("inprocess".into(), inproc.to_json());
+        step_ns = Some(inproc.full_step_ns());
+    }
 
-    eprintln!("lockstep pipeline throughput and the bare iceoryx2 ring ...");
-    let tp = pipeline::run(out, &plan)?.with_step_floor(inproc.full_step_ns());
-    println!("{}", tp.table());
-    report.insert("lockstep".into(), tp.to_json());
+    if parts.lockstep {
+        eprintln!("lockstep pipeline throughput and the bare iceoryx2 ring ...");
+        let mut tp = pipeline::run(out, &plan)?;
+        if let Some(ns) = step_ns {
+            tp = tp.with_step_floor(ns);
+        }
+        println!("{}", tp.table());
+        report.insert("lockstep".into(), tp.to_json());
+    }
 
-    eprintln!("realtime pipeline latency and the timer floor ...");
-    let arm = Config::paper().realtime.for_role(Role::Arm);
-    let rt = realtime::run(out, opts, &arm)?;
-    println!("{}", rt.table());
-    report.insert("realtime".into(), rt.to_json());
+    let mut written = Vec::new();
+    if parts.realtime {
+        eprintln!("realtime pipeline latency and the timer floor ...");
+        let arm = Config::paper().realtime.for_role(Role::Arm);
+        let rt = realtime::run(out, opts, &arm)?;
+        println!("{}", rt.table());
+        report.insert("realtime".into(), rt.to_json());
+        written = rt.written;
+    }
 
-    eprintln!("resident memory of every role over a long lockstep run ...");
-    let mem = memory::run(out, opts)?;
-    println!("{}", mem.table());
-    report.insert("memory".into(), mem.to_json());
+    if parts.memory {
+        eprintln!("resident memory of every role over a long lockstep run ...");
+        let mem = memory::run(out, opts)?;
+        println!("{}", mem.table());
+        report.insert("memory".into(), mem.to_json());
+    }
 
     report.insert("seconds".into(), started.elapsed().as_secs_f64().into());
     let path = out.join("bench.json");
     let text = serde_json::to_string_pretty(&Value::Object(report))
         .map_err(|e| format!("{}: {e}", path.display()))?;
     std::fs::write(&path, text + "\n").map_err(|e| format!("{}: {e}", path.display()))?;
-    for p in &rt.written {
+    for p in &written {
         eprintln!("wrote {}", p.display());
     }
     eprintln!("wrote {}", path.display());

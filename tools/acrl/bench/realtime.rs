@@ -209,6 +209,9 @@ pub fn run(out: &Path, opts: &BenchOptions, arm: &RoleRealtime) -> Result<Realti
             cpus,
             mlockall: false,
             prefault: true,
+            // System-wide while any process holds it: the pipeline's roles hold it for the
+            // floor too, which is what the floor then measures.
+            wakeup_latency_us: arm.wakeup_latency_us,
         };
         let floor = floor::start(&format!("floor-{}", case.key()), case.rate_hz, limit, &settings)?;
         let mut args: Vec<String> = [

@@ -107,7 +107,7 @@ impl<'a> Trial<'a> {
         let (u_theta, u_emg) = self.norm.normalize(theta, s_emg);
         let x = self.tiles.encode(u_theta, u_emg);
         // Reward, with the presses due at this tick.
-        let r_h = self.teacher.take_due(k).r_h();
+        let r_h = self.teacher.take_due(k).map(|p| p.value).sum();
         let h = self.human.tick(cfg.reward.human_decay, r_h);
         let reward = self.source.reward(&cfg.reward, theta, target, h);
         // Learn and act (Algorithm 1); the teacher sees this tick; the arm moves.

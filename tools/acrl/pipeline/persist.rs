@@ -16,10 +16,9 @@ use std::path::{Path, PathBuf};
 /// Room for the state to grow beyond its size at the start (live trace lists, pending presses).
 const HEADROOM: usize = 64 * 1024;
 
-/// A role's state file and its serialization buffer.
+/// A role's state file.
 pub struct Persist {
     file: StateFile,
-    buf: Vec<u8>,
 }
 
 /// The state folder of a run.
@@ -90,16 +89,19 @@ impl Persist {
             }
             None => None,
         };
-        let cap = file.capacity();
-        Ok((Self { file, buf: vec![0; cap] }, restored))
+        Ok((Self { file }, restored))
     }
 
-    /// Writes `state` as the state after tick `tick`. No allocation: the buffer is the slot's size.
+    /// Writes `state` as the state after tick `tick`, encoded straight into the file's slot:
+    /// no allocation, no copy.
     pub fn save<S: Serialize>(&mut self, tick: u64, state: &S) -> Result<(), String> {
-        let used = postcard::to_slice(state, &mut self.buf)
-            .map_err(|e| format!("{}: cannot encode the state: {e}", self.file.path().display()))?
-            .len();
-        self.file.write(tick, &self.buf[..used]).map_err(|e| e.to_string())
+        self.file
+            .write_with(tick, |slot| {
+                postcard::to_slice(state, slot)
+                    .map(|used| used.len())
+                    .map_err(|e| format!("cannot encode the state: {e}"))
+            })
+            .map_err(|e| e.to_string())
     }
 }
 

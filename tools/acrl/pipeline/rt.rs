@@ -20,6 +20,12 @@ const HEAP_PREFAULT: usize = 4 * 1024 * 1024;
 const PAGE: usize = 4096;
 /// CAP_IPC_LOCK's bit in `CapEff` (linux/capability.h).
 const CAP_IPC_LOCK: u32 = 14;
+/// The CPU wake-up latency request of Linux PM QoS: the bound in force is the smallest one
+/// written by a process that holds the file open, so it ends with the process, crash or not.
+const PM_QOS: &str = "/dev/cpu_dma_latency";
+
+/// The open PM QoS request of this process (see [`Os::hold_wakeup_latency`]).
+static WAKEUP_LATENCY: std::sync::Mutex<Option<std::fs::File>> = std::sync::Mutex::new(None);
 
 /// What a role obtained of its real-time settings, read back from the system after applying
 /// them.
@@ -43,6 +49,9 @@ pub struct RtObtained {
     pub locked_kib: u64,
     /// Memory touched by the pre-fault (stack and heap reserve), KiB; 0 if not asked.
     pub prefaulted_kib: u64,
+    /// The wake-up latency bound this process holds for every CPU, microseconds.
+    #[serde(default)]
+    pub wakeup_latency_us: Option<u32>,
     /// One line per request the system refused or that was cut short, as printed.
     pub refused: Vec<String>,
 }
@@ -87,6 +96,9 @@ pub trait Os {
     fn mlockall(&mut self, future: bool) -> io::Result<()>;
     /// The process's locked memory (`VmLck`), KiB.
     fn locked_kib(&self) -> u64;
+    /// Holds, for the rest of the process's life, a PM QoS request that no CPU enters an idle
+    /// state slower than `us` microseconds to wake from.
+    fn hold_wakeup_latency(&mut self, us: u32) -> io::Result<()>;
 }
 
 /// The real system (Linux).
@@ -191,6 +203,15 @@ impl Os for System {
 
     fn locked_kib(&self) -> u64 {
         acrl_shared::process::locked_kib()
+    }
+
+    fn hold_wakeup_latency(&mut self, us: u32) -> io::Result<()> {
+        use std::io::Write;
+        let mut file = std::fs::OpenOptions::new().write(true).open(PM_QOS)?;
+        // The request is a binary s32; it stays in force while the file is open.
+        file.write_all(&i32::try_from(us).unwrap_or(i32::MAX).to_ne_bytes())?;
+        *WAKEUP_LATENCY.lock().unwrap_or_else(|p| p.into_inner()) = Some(file);
+        Ok(())
     }
 }
 
@@ -319,6 +340,20 @@ pub fn apply_with(
 
     let prefaulted_kib = if settings.prefault { prefault() / 1024 } else { 0 };
 
+    let mut wakeup_latency_us = None;
+    if let Some(us) = settings.wakeup_latency_us {
+        match os.hold_wakeup_latency(us) {
+            Ok(()) => wakeup_latency_us = Some(us),
+            Err(e) => {
+                let hint =
+                    if e.raw_os_error().is_some_and(|c| c == 1 || c == 13) { " (needs root)" } else { "" };
+                refuse(format!(
+                    "holding CPU wake-ups to {us} us refused: {PM_QOS}: {e}{hint}; idle CPUs may halt between ticks"
+                ));
+            }
+        }
+    }
+
     let now = os.sched().ok();
     RtObtained {
         role: role.to_string(),
@@ -329,6 +364,7 @@ pub fn apply_with(
         mlockall: mlock.to_string(),
         locked_kib: os.locked_kib(),
         prefaulted_kib: prefaulted_kib as u64,
+        wakeup_latency_us,
         refused,
     }
 }
@@ -421,6 +457,8 @@ mod tests {
         mapped_kib: u64,
         locked: u64,
         mlock_calls: Vec<bool>,
+        refuse_pm_qos: Option<i32>,
+        wakeup_latency: Option<u32>,
     }
 
     impl Fake {
@@ -436,12 +474,20 @@ mod tests {
                 mapped_kib: 40_000,
                 locked: 0,
                 mlock_calls: Vec::new(),
+                refuse_pm_qos: None,
+                wakeup_latency: None,
             }
         }
 
         /// An unprivileged user: no CAP_SYS_NICE, no CAP_IPC_LOCK, RLIMIT_MEMLOCK 8 MiB.
         fn nobody() -> Self {
-            Fake { refuse_rt: Some(1), refuse_nice: Some(13), cap_ipc_lock: false, ..Fake::root() }
+            Fake {
+                refuse_rt: Some(1),
+                refuse_nice: Some(13),
+                cap_ipc_lock: false,
+                refuse_pm_qos: Some(13),
+                ..Fake::root()
+            }
         }
     }
 
@@ -495,10 +541,17 @@ mod tests {
         fn locked_kib(&self) -> u64 {
             self.locked
         }
+        fn hold_wakeup_latency(&mut self, us: u32) -> io::Result<()> {
+            if let Some(e) = self.refuse_pm_qos {
+                return Err(io::Error::from_raw_os_error(e));
+            }
+            self.wakeup_latency = Some(us);
+            Ok(())
+        }
     }
 
     fn rt(policy: Policy, priority: i32, cpus: &[usize], mlockall: bool) -> RoleRealtime {
-        RoleRealtime { policy, priority, cpus: cpus.to_vec(), mlockall, prefault: false }
+        RoleRealtime { policy, priority, cpus: cpus.to_vec(), mlockall, ..RoleRealtime::default() }
     }
 
     fn run(os: &mut Fake, s: &RoleRealtime) -> (RtObtained, Vec<String>) {
@@ -541,6 +594,29 @@ mod tests {
         assert!(os.mlock_calls.is_empty());
         assert_eq!((got.policy.as_str(), got.priority, got.mlockall.as_str()), ("other", 0, "none"));
         assert_eq!(got.cpus, [1]);
+    }
+
+    #[test]
+    fn the_wakeup_latency_is_held_or_its_refusal_said_once() {
+        let s = RoleRealtime { wakeup_latency_us: Some(0), ..rt(Policy::Other, 0, &[], false) };
+        let mut root = Fake::root();
+        let (got, printed) = run(&mut root, &s);
+        assert!(printed.is_empty(), "{printed:?}");
+        assert_eq!((got.wakeup_latency_us, root.wakeup_latency), (Some(0), Some(0)));
+        let mut nobody = Fake::nobody();
+        let (got, printed) = run(&mut nobody, &s);
+        assert_eq!(printed.len(), 1, "{printed:?}");
+        assert!(printed[0].contains("holding CPU wake-ups to 0 us refused"), "{}", printed[0]);
+        assert!(
+            printed[0].contains("/dev/cpu_dma_latency") && printed[0].contains("needs root"),
+            "{}",
+            printed[0]
+        );
+        assert_eq!((got.wakeup_latency_us, nobody.wakeup_latency), (None, None));
+        // Not asked: not touched.
+        let mut root = Fake::root();
+        let (got, _) = run(&mut root, &rt(Policy::Other, 0, &[], false));
+        assert_eq!((got.wakeup_latency_us, root.wakeup_latency), (None, None));
     }
 
     #[test]

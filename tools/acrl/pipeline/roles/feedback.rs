@@ -40,7 +40,7 @@ struct FeedbackState {
 impl FeedbackState {
     /// Sends the presses due at `tick`, then the mark that closes it; one wake-up for all.
     fn close(&mut self, out: &Outbox<HumanFeedback>, generation: u32, tick: u64) -> Result<(), String> {
-        for p in self.teacher.take_due(tick).as_slice() {
+        while let Some(p) = self.teacher.next_due(tick) {
             self.send(out, generation, tick, p.value, HumanFeedback::PRESS)?;
             self.presses += 1;
         }
