@@ -62,10 +62,74 @@ pub struct RoleRealtime {
     /// the hot path does not page-fault.
     pub prefault: bool,
     /// While the role runs, keep every CPU out of the idle states that take longer than this
-    /// to wake from, microseconds (a Linux PM QoS request, `/dev/cpu_dma_latency`); 0 makes
-    /// an idle CPU poll instead of halting. Unset: the kernel's choice.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub wakeup_latency_us: Option<u32>,
+    /// to wake from (a Linux PM QoS request, `/dev/cpu_dma_latency`); 0 makes an idle CPU
+    /// poll instead of halting.
+    #[serde(default, skip_serializing_if = "WakeupLatency::is_kernel")]
+    pub wakeup_latency_us: WakeupLatency,
+}
+
+/// The `wakeup_latency_us` setting: a bound in microseconds, or `"kernel"`, no request (the
+/// kernel's choice, the default).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum WakeupLatency {
+    /// No request.
+    #[default]
+    Kernel,
+    /// No CPU enters an idle state slower than this many microseconds to wake from.
+    Us(u32),
+}
+
+impl WakeupLatency {
+    /// Whether no request is made.
+    pub fn is_kernel(&self) -> bool {
+        *self == Self::Kernel
+    }
+
+    /// The bound, if one is requested.
+    pub fn us(self) -> Option<u32> {
+        match self {
+            Self::Kernel => None,
+            Self::Us(us) => Some(us),
+        }
+    }
+}
+
+impl Serialize for WakeupLatency {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Self::Kernel => s.serialize_str("kernel"),
+            Self::Us(us) => s.serialize_u32(*us),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for WakeupLatency {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl serde::de::Visitor<'_> for V {
+            type Value = WakeupLatency;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("microseconds (0 or more) or \"kernel\"")
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Self::Value, E> {
+                u32::try_from(v).map(WakeupLatency::Us).map_err(|_| {
+                    E::custom(format!("{v}: expected microseconds from 0 to {} or \"kernel\"", u32::MAX))
+                })
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Self::Value, E> {
+                self.visit_i64(i64::try_from(v).unwrap_or(-1))
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Self::Value, E> {
+                match v {
+                    "kernel" => Ok(WakeupLatency::Kernel),
+                    other => Err(E::custom(format!(
+                        "\"{other}\": expected microseconds (0 or more) or \"kernel\""
+                    ))),
+                }
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 impl Default for RoleRealtime {
@@ -77,7 +141,7 @@ impl Default for RoleRealtime {
             cpus: Vec::new(),
             mlockall: false,
             prefault: false,
-            wakeup_latency_us: None,
+            wakeup_latency_us: WakeupLatency::Kernel,
         }
     }
 }
@@ -103,7 +167,7 @@ pub struct RoleOverride {
     pub prefault: Option<bool>,
     /// Replaces `default.wakeup_latency_us`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub wakeup_latency_us: Option<u32>,
+    pub wakeup_latency_us: Option<WakeupLatency>,
 }
 
 impl RoleOverride {
@@ -120,7 +184,7 @@ impl RoleOverride {
             cpus: self.cpus.clone().unwrap_or_else(|| base.cpus.clone()),
             mlockall: self.mlockall.unwrap_or(base.mlockall),
             prefault: self.prefault.unwrap_or(base.prefault),
-            wakeup_latency_us: self.wakeup_latency_us.or(base.wakeup_latency_us),
+            wakeup_latency_us: self.wakeup_latency_us.unwrap_or(base.wakeup_latency_us),
         }
     }
 }
@@ -264,6 +328,28 @@ mod tests {
         let rec = p.for_role(Role::Record);
         assert_eq!((rec.policy, rec.cpus.as_slice(), rec.mlockall), (Policy::Other, &[1][..], false));
         assert_eq!(p.for_role(Role::Learner), p.default);
+    }
+
+    #[test]
+    fn the_wakeup_latency_is_microseconds_or_kernel() {
+        let base =
+            "[default]\npolicy = \"other\"\npriority = 0\ncpus = []\nmlockall = false\nprefault = false\n";
+        let p = parse(&format!("{base}[arm]\nwakeup_latency_us = 0\n")).unwrap();
+        assert_eq!(p.for_role(Role::Arm).wakeup_latency_us, WakeupLatency::Us(0));
+        assert_eq!(p.for_role(Role::Emg).wakeup_latency_us, WakeupLatency::Kernel, "unset: no request");
+        // An override can take the request back, as the benchmark's kernel-default runs do.
+        let p =
+            parse(&format!("{base}wakeup_latency_us = 5\n[arm]\nwakeup_latency_us = \"kernel\"\n")).unwrap();
+        assert_eq!(
+            (p.default.wakeup_latency_us.us(), p.for_role(Role::Arm).wakeup_latency_us.us()),
+            (Some(5), None)
+        );
+        let again: RealtimeParams = toml::from_str(&toml::to_string(&p).unwrap()).unwrap();
+        assert_eq!(again, p, "written as read");
+        for bad in ["-1", "\"fast\"", "1.5"] {
+            let e = parse(&format!("{base}[arm]\nwakeup_latency_us = {bad}\n")).unwrap_err();
+            assert!(e.contains("wakeup_latency_us") && e.contains("kernel"), "{bad}: {e}");
+        }
     }
 
     #[test]

@@ -22,11 +22,18 @@ use std::process::{Command, Stdio};
 pub const FIFO_PRIORITY: i32 = 50;
 
 /// The `--set` overrides that give every role the kernel's defaults: SCHED_OTHER at nice 0,
-/// any CPU, nothing locked or pre-faulted.
+/// any CPU, nothing locked or pre-faulted, no wake-up latency request.
 pub fn kernel_overrides() -> Vec<String> {
     let mut v = Vec::new();
     for section in std::iter::once("default").chain(Role::ALL.map(Role::name)) {
-        for kv in ["policy=\"other\"", "priority=0", "cpus=[]", "mlockall=false", "prefault=false"] {
+        for kv in [
+            "policy=\"other\"",
+            "priority=0",
+            "cpus=[]",
+            "mlockall=false",
+            "prefault=false",
+            "wakeup_latency_us=\"kernel\"",
+        ] {
             v.push(format!("realtime.{section}.{kv}"));
         }
     }

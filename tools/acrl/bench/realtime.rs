@@ -16,7 +16,7 @@ use crate::report::curve_as;
 use crate::report::hgrm::Hgrm;
 use crate::report::plots::{self, Curve, Level};
 use acrl_shared::latency::LatencySummary;
-use acrl_shared::realtime::{Policy, RoleRealtime};
+use acrl_shared::realtime::{Policy, RoleRealtime, WakeupLatency};
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -211,7 +211,7 @@ pub fn run(out: &Path, opts: &BenchOptions, arm: &RoleRealtime) -> Result<Realti
             prefault: true,
             // System-wide while any process holds it: the pipeline's roles hold it for the
             // floor too, which is what the floor then measures.
-            wakeup_latency_us: arm.wakeup_latency_us,
+            wakeup_latency_us: if case.kernel { WakeupLatency::Kernel } else { arm.wakeup_latency_us },
         };
         let floor = floor::start(&format!("floor-{}", case.key()), case.rate_hz, limit, &settings)?;
         let mut args: Vec<String> = [

@@ -6,6 +6,8 @@
 //! Nothing here runs on the hot path: a role calls [`apply`] once, before its loop. Every system
 //! call goes through the [`Os`] trait so that the tests can refuse each request on purpose.
 
+#[cfg(test)]
+use acrl_shared::realtime::WakeupLatency;
 use acrl_shared::realtime::{Policy, RoleRealtime};
 use serde::{Deserialize, Serialize};
 use std::io;
@@ -341,7 +343,7 @@ pub fn apply_with(
     let prefaulted_kib = if settings.prefault { prefault() / 1024 } else { 0 };
 
     let mut wakeup_latency_us = None;
-    if let Some(us) = settings.wakeup_latency_us {
+    if let Some(us) = settings.wakeup_latency_us.us() {
         match os.hold_wakeup_latency(us) {
             Ok(()) => wakeup_latency_us = Some(us),
             Err(e) => {
@@ -598,7 +600,7 @@ mod tests {
 
     #[test]
     fn the_wakeup_latency_is_held_or_its_refusal_said_once() {
-        let s = RoleRealtime { wakeup_latency_us: Some(0), ..rt(Policy::Other, 0, &[], false) };
+        let s = RoleRealtime { wakeup_latency_us: WakeupLatency::Us(0), ..rt(Policy::Other, 0, &[], false) };
         let mut root = Fake::root();
         let (got, printed) = run(&mut root, &s);
         assert!(printed.is_empty(), "{printed:?}");
