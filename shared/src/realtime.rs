@@ -1,6 +1,7 @@
 //! Real-time settings of the role processes, from the `[realtime]` section of the
 //! configuration: per role, the scheduling policy and priority, the CPUs it may run on,
-//! whether it locks its memory and whether it pre-faults what the hot path touches.
+//! whether it locks its memory, whether it pre-faults what the hot path touches, and how fast
+//! an idle CPU must be able to wake while it runs.
 //!
 //! `[realtime.default]` applies to every role; `[realtime.<role>]` (`arm`, `emg`, `features`,
 //! `reward`, `learner`, `feedback`, `record`) overrides any of its keys for one role. The

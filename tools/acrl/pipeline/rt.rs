@@ -1,13 +1,12 @@
 //! Real-time setup of a role process: applies its [`RoleRealtime`] settings (scheduling policy
-//! and priority of the calling thread, CPU affinity, `mlockall`, pre-faulting) as far as the
-//! system grants them, warns once per refusal, and returns what was obtained, for the role's
+//! and priority of the calling thread, CPU affinity, `mlockall`, pre-faulting, and a wake-up
+//! latency request that keeps every CPU out of slow idle states while the process lives) as far
+//! as the system grants them, warns once per refusal, and returns what was obtained, for the role's
 //! results and the run's summary.
 //!
 //! Nothing here runs on the hot path: a role calls [`apply`] once, before its loop. Every system
 //! call goes through the [`Os`] trait so that the tests can refuse each request on purpose.
 
-#[cfg(test)]
-use acrl_shared::realtime::WakeupLatency;
 use acrl_shared::realtime::{Policy, RoleRealtime};
 use serde::{Deserialize, Serialize};
 use std::io;
@@ -446,6 +445,7 @@ fn describe(s: Sched) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use acrl_shared::realtime::WakeupLatency;
 
     /// A system that grants or refuses each request as told.
     struct Fake {
