@@ -104,6 +104,10 @@ impl Serialize for WakeupLatency {
     }
 }
 
+fn out_of_range<E: serde::de::Error>(v: impl std::fmt::Display) -> E {
+    E::custom(format!("{v}: expected microseconds from 0 to {} or \"kernel\"", u32::MAX))
+}
+
 impl<'de> Deserialize<'de> for WakeupLatency {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         struct V;
@@ -113,12 +117,10 @@ impl<'de> Deserialize<'de> for WakeupLatency {
                 f.write_str("microseconds (0 or more) or \"kernel\"")
             }
             fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Self::Value, E> {
-                u32::try_from(v).map(WakeupLatency::Us).map_err(|_| {
-                    E::custom(format!("{v}: expected microseconds from 0 to {} or \"kernel\"", u32::MAX))
-                })
+                u32::try_from(v).map(WakeupLatency::Us).map_err(|_| out_of_range(v))
             }
             fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Self::Value, E> {
-                self.visit_i64(i64::try_from(v).unwrap_or(-1))
+                u32::try_from(v).map(WakeupLatency::Us).map_err(|_| out_of_range(v))
             }
             fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Self::Value, E> {
                 match v {
@@ -347,7 +349,7 @@ mod tests {
         );
         let again: RealtimeParams = toml::from_str(&toml::to_string(&p).unwrap()).unwrap();
         assert_eq!(again, p, "written as read");
-        for bad in ["-1", "\"fast\"", "1.5"] {
+        for bad in ["-1", "\"fast\"", "1.5", "4294967296"] {
             let e = parse(&format!("{base}[arm]\nwakeup_latency_us = {bad}\n")).unwrap_err();
             assert!(e.contains("wakeup_latency_us") && e.contains("kernel"), "{bad}: {e}");
         }

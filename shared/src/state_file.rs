@@ -163,16 +163,15 @@ impl StateFile {
         slot_offset(self.capacity, slot)
     }
 
-    /// Writes the state after tick `tick` into the older slot. Fails only if the payload does
-    /// not fit the capacity the file was created with.
+    /// Writes `payload` as the state after tick `tick` into the older slot. Fails only if it
+    /// does not fit the capacity the file was created with.
     pub fn write(&mut self, tick: u64, payload: &[u8]) -> Result<(), StateFileError> {
         let capacity = self.capacity;
         self.write_with(tick, |slot| {
-            slot.get_mut(..payload.len())
-                .ok_or_else(|| {
-                    format!("a state of {} bytes exceeds the slot size {capacity}", payload.len())
-                })?
-                .copy_from_slice(payload);
+            let area = slot.get_mut(..payload.len()).ok_or_else(|| {
+                format!("a state of {} bytes exceeds the slot size {capacity}", payload.len())
+            })?;
+            area.copy_from_slice(payload);
             Ok(payload.len())
         })
     }
@@ -385,7 +384,13 @@ mod tests {
     fn oversized_state_is_an_error_not_a_panic() {
         let p = tmp("oversized");
         let (mut f, _) = StateFile::open(&p, 1, 7, 4).unwrap();
-        assert!(f.write(1, b"too long").is_err());
+        f.write(1, b"one").unwrap();
+        let e = f.write(2, b"too long").unwrap_err().to_string();
+        assert!(e.contains("exceeds") && e.contains(&p.display().to_string()), "{e}");
+        drop(f);
+        // The failed write touched only the older slot: the state of tick 1 is still there.
+        let (_, r) = StateFile::open(&p, 1, 7, 4).unwrap();
+        assert_eq!(r, Some(Restored { tick: 1, payload: b"one".to_vec() }));
         let _ = std::fs::remove_file(&p);
     }
 }

@@ -61,12 +61,15 @@ impl Default for Parts {
 }
 
 impl Parts {
+    /// No part.
+    const NONE: Self = Self { inprocess: false, lockstep: false, realtime: false, memory: false };
+
     /// The names `--only` takes.
     pub const NAMES: [&str; 4] = ["inprocess", "lockstep", "realtime", "memory"];
 
     /// Parses a comma-separated list of [`Parts::NAMES`].
     pub fn parse(list: &str) -> Result<Self, String> {
-        let mut parts = Self { inprocess: false, lockstep: false, realtime: false, memory: false };
+        let mut parts = Self::NONE;
         for name in list.split(',').map(str::trim).filter(|n| !n.is_empty()) {
             let flag = match name {
                 "inprocess" => &mut parts.inprocess,
@@ -82,10 +85,16 @@ impl Parts {
             };
             *flag = true;
         }
-        if parts == (Self { inprocess: false, lockstep: false, realtime: false, memory: false }) {
+        if parts == Self::NONE {
             return Err(format!("--only needs at least one of {}", Self::NAMES.join(", ")));
         }
         Ok(parts)
+    }
+
+    /// The names of the parts that run.
+    pub fn names(&self) -> Vec<&'static str> {
+        let on = [self.inprocess, self.lockstep, self.realtime, self.memory];
+        Self::NAMES.into_iter().zip(on).filter(|(_, on)| *on).map(|(n, _)| n).collect()
     }
 }
 
@@ -113,6 +122,7 @@ pub fn run_with(out: &Path, opts: &BenchOptions) -> Result<(), String> {
         .into(),
     );
     report.insert("machine".into(), machine());
+    report.insert("parts".into(), opts.parts.names().into());
 
     let parts = opts.parts;
     let mut step_ns = None;
@@ -172,4 +182,19 @@ fn machine() -> Value {
         .unwrap_or_default();
     let kernel = std::fs::read_to_string("/proc/sys/kernel/osrelease").unwrap_or_default().trim().to_string();
     json!({ "cpus": cpus, "model": model, "kernel": kernel })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Parts;
+
+    #[test]
+    fn only_takes_a_list_of_known_parts() {
+        let p = Parts::parse("lockstep, inprocess").unwrap();
+        assert_eq!(p.names(), ["inprocess", "lockstep"]);
+        assert_eq!(Parts::default().names(), Parts::NAMES);
+        let e = Parts::parse("inprocess,latency").unwrap_err();
+        assert!(e.contains("'latency'") && e.contains("realtime"), "{e}");
+        assert!(Parts::parse(" , ").unwrap_err().contains("at least one"));
+    }
 }
