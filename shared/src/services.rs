@@ -84,6 +84,9 @@ pub enum Topic {
     /// An event only: the supervisor asks every role to offer its recent samples again (a
     /// restarted process's new subscribers receive them as history).
     Refresh,
+    /// An event only: the arm wakes the roles off the tick's path (emg, feedback, record),
+    /// which read the joint states without a wake-up of their own, every few lockstep ticks.
+    Ticks,
     /// Request-response: `acrl status` and `acrl swap` talk to the supervisor.
     Control,
     /// [`crate::messages::Sources`], supervisor to every role: the active reward and feedback
@@ -108,6 +111,7 @@ impl Topic {
             Topic::Status => "status",
             Topic::Info => "info",
             Topic::Refresh => "refresh",
+            Topic::Ticks => "ticks",
             Topic::Control => "control",
             Topic::Sources => "sources",
         }

@@ -168,13 +168,19 @@ impl Ipc {
         topic: Topic,
         buffer: usize,
     ) -> Result<Inbox<T>, String> {
-        let reader = self.reader(topic, buffer)?;
-        let listener = self
-            .event(topic)?
-            .listener_builder()
-            .create()
-            .map_err(|e| format!("cannot listen on {}: {e:?}", service_name(&self.run, topic)))?;
-        Ok(Inbox { reader, listener })
+        self.inbox_woken_by(topic, topic, buffer)
+    }
+
+    /// A subscriber on `topic` holding up to `buffer` samples, with a listener on the event
+    /// `wake` instead of the topic's own: for a receiver that need not wake on every sample
+    /// (see [`super::pace`]).
+    pub fn inbox_woken_by<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        topic: Topic,
+        wake: Topic,
+        buffer: usize,
+    ) -> Result<Inbox<T>, String> {
+        Ok(Inbox { reader: self.reader(topic, buffer)?, listener: self.event_listener(wake)? })
     }
 
     /// A subscriber on `topic` holding up to `buffer` samples, without a listener: for a

@@ -14,6 +14,7 @@
 use crate::devices::{self, DeviceError, dynamixel::DynamixelArm, seconds};
 use crate::pipeline::context::{RoleContext, RoleResults, hop_histogram, record_hop, wait_attached, waitset};
 use crate::pipeline::ipc::{Inbox, LOOP_BUFFER, Outbox, Svc};
+use crate::pipeline::pace::OffPathWake;
 use crate::pipeline::persist::Persist;
 use acrl_arm::{ArmModel, TrackingError, Trajectory};
 use acrl_shared::clock::{now_ns, sleep_until_ns};
@@ -187,6 +188,7 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
     let deadline_ns = (cfg.run.deadline_ms * 1e6) as u64;
 
     let joint_out = ctx.outbox::<JointState>(Topic::JointState)?;
+    let off_path = OffPathWake::open(&ctx.ipc, &cfg)?;
     let action_in = ctx.ipc.inbox::<Action>(Topic::Action, LOOP_BUFFER)?;
     let refresh = ctx.refresh_listener()?;
     let ws = waitset()?;
@@ -212,7 +214,7 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
     ctx.announce(RoleStatus::READY, st.next_tick);
 
     if !resumed {
-        if !warm_up(&joint_out, &action_in, &ws, &attached)? {
+        if !warm_up(&joint_out, &off_path, &action_in, &ws, &attached)? {
             return Err("interrupted during the warm-up round".into());
         }
         st.epoch_ns = now_ns();
@@ -244,6 +246,11 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
         let target = traj.target(tick_time(k, cfg.run.rate_hz));
         let header = Header::new(k, t_sense, now_ns());
         joint_out.send(JointState { header, theta, target, misses: st.misses as u32, reserved: 0 })?;
+        if k == first {
+            off_path.now();
+        } else {
+            off_path.tick(k);
+        }
 
         // This tick's action: until the deadline in realtime, for as long as it takes in
         // lockstep (a restarted learner sends it, or has sent it already: then it comes as
@@ -275,6 +282,7 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
             let woken = wait_attached(&ws, &attached, timeout)?;
             if woken.fired(1) {
                 joint_out.refresh();
+                off_path.now();
             }
             if woken.stop {
                 interrupted = true;
@@ -299,6 +307,7 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
         misses: st.misses as u32,
         ..Default::default()
     })?;
+    off_path.now();
 
     let mae = st.tracking.mae();
     let done = st.next_tick;
@@ -365,6 +374,7 @@ fn tick_done(
 /// pay for setting up shared memory. Returns false if the process was asked to stop.
 fn warm_up(
     joint_out: &Outbox<JointState>,
+    off_path: &OffPathWake,
     action_in: &Inbox<Action>,
     ws: &WaitSet<Svc>,
     attached: &[(&WaitSetGuard<'_, '_, Svc>, &iceoryx2::port::listener::Listener<Svc>)],
@@ -372,6 +382,7 @@ fn warm_up(
     let now = now_ns();
     let header = Header::new(0, now, now).with_flags(Header::WARMUP);
     joint_out.send(JointState { header, ..Default::default() })?;
+    off_path.now();
     let until = now + WARMUP_TIMEOUT.as_nanos() as u64;
     loop {
         while let Some(a) = action_in.receive()? {

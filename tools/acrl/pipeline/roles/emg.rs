@@ -1,6 +1,6 @@
 //! The `emg` role: EMG acquisition and conditioning. It publishes every raw sample with the
 //! conditioned `s_emg` after it. In lockstep it is driven by the ticks (the samples of tick
-//! `k + LOCKSTEP_LEAD` are taken when tick k starts, so they are ready long before that tick
+//! `k + EMG_LEAD` are taken when tick k starts, so they are ready long before that tick
 //! senses, and no tick waits for this process's wake-up on the other CPU); in realtime it
 //! samples on its own absolute 200 Hz deadlines from the first tick on.
 //!
@@ -17,6 +17,7 @@ use crate::pipeline::context::{
     RoleContext, RoleResults, hop_histogram, record_hop, termination_requested, wait_attached, waitset,
 };
 use crate::pipeline::ipc::{LOOP_BUFFER, Outbox};
+use crate::pipeline::pace::EMG_LEAD;
 use crate::pipeline::persist::{Persist, Sent};
 use acrl_arm::Trajectory;
 use acrl_emg::{Conditioner, EmgSimulator, samples_through_tick};
@@ -29,10 +30,6 @@ use acrl_shared::{Config, Mode};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::time::Duration;
-
-/// How many ticks ahead of the arm the lockstep EMG runs. One would do if this process woke
-/// at once; on a VM, a wake-up on the other CPU takes about as long as a whole lockstep tick.
-const LOCKSTEP_LEAD: u64 = 4;
 
 /// How often an armband's samples are taken in (and thrown away) while the run has not ticked
 /// yet, so that they do not pile up in the line.
@@ -261,7 +258,7 @@ fn sample(n: u64, tick: u64, t_origin: u64, raw: [f64; 8], s_emg: f64, closes: b
 pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
     let cfg = ctx.cfg.clone();
     let out = ctx.outbox::<EmgSample>(Topic::Emg)?;
-    let joints = ctx.ipc.inbox::<JointState>(Topic::JointState, LOOP_BUFFER)?;
+    let joints = ctx.ipc.inbox_woken_by::<JointState>(Topic::JointState, Topic::Ticks, LOOP_BUFFER)?;
     let refresh = ctx.refresh_listener()?;
     let ws = waitset()?;
     let g_joint = ws.attach_notification(joints.listener()).map_err(|e| format!("{e:?}"))?;
@@ -279,7 +276,7 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
         emitted_through: None,
         // The samples of every tick taken ahead of the arm, and one more.
         sent: Sent::new(
-            (LOCKSTEP_LEAD as usize + 2) * (cfg.emg.sample_rate_hz / cfg.run.rate_hz).ceil() as usize + 2,
+            (EMG_LEAD as usize + 2) * (cfg.emg.sample_rate_hz / cfg.run.rate_hz).ceil() as usize + 2,
         ),
     };
     let (mut persist, restored) = Persist::open(ctx, &fresh)?;
@@ -317,11 +314,11 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
             src.emitted_through = src.emitted_through.max(Some(tick));
             Ok(())
         };
-        // Ahead of the arm by `LOCKSTEP_LEAD` ticks, never past the run's last tick (its
+        // Ahead of the arm by `EMG_LEAD` ticks, never past the run's last tick (its
         // samples would come after the end, and a recording of the run would end in some).
         // A replay paced by the ticks of a realtime run stays one tick ahead: there the
         // features take the newest sample, which must not be from a later tick than theirs.
-        let lead = if lockstep { LOCKSTEP_LEAD } else { 1 };
+        let lead = if lockstep { EMG_LEAD } else { 1 };
         let ahead = |seen: Option<u64>| seen.map_or(lead - 1, |k| k + lead).min(steps.saturating_sub(1));
         let catch_up = |through: u64, src: &mut Source, device: &mut Option<Device>| -> Result<(), String> {
             let from = src.emitted_through.map_or(0, |e| e + 1);

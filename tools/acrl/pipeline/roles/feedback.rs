@@ -69,7 +69,7 @@ impl FeedbackState {
 pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
     let cfg = ctx.cfg.clone();
     let out = ctx.outbox::<HumanFeedback>(Topic::Feedback)?;
-    let joints = ctx.ipc.inbox::<JointState>(Topic::JointState, LOOP_BUFFER)?;
+    let joints = ctx.ipc.inbox_woken_by::<JointState>(Topic::JointState, Topic::Ticks, LOOP_BUFFER)?;
     let refresh = ctx.refresh_listener()?;
     let ws = waitset()?;
     let g_joint = ws.attach_notification(joints.listener()).map_err(|e| format!("{e:?}"))?;
