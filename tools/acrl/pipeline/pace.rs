@@ -45,7 +45,7 @@ impl OffPathWake {
 
     /// After the joint state of tick `k` is sent: wakes them if `k` is one of their ticks.
     pub fn tick(&self, k: u64) {
-        if k % self.every == 0 {
+        if k.is_multiple_of(self.every) {
             self.now();
         }
     }
