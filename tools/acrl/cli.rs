@@ -74,6 +74,9 @@ struct SimDeviceArgs {
 struct RingArgs {
     #[arg(long)]
     ring: String,
+    /// 4: arm, features, reward, learner; 3: without the reward.
+    #[arg(long, default_value_t = 4)]
+    hops: usize,
     #[arg(long)]
     index: usize,
     #[arg(long)]
@@ -289,7 +292,8 @@ fn run_command(command: Command) -> Result<(), String> {
         Command::Arm(a) => roles::run(Role::Arm, &a.run, &a.options()),
         Command::Feedback(a) => roles::run(Role::Feedback, &a.run, &a.options()),
         Command::Record(a) => roles::run(Role::Record, &a.run, &a.options()),
-        Command::BenchRing(a) => crate::bench::ring::member(&a.ring, a.index, a.rounds),
+        Command::BenchRing(a) => crate::bench::ring::Path::with_hops(a.hops)
+            .and_then(|path| crate::bench::ring::member(&a.ring, path, a.index, a.rounds)),
         Command::SimDevice(a) => a
             .config
             .load(&[])

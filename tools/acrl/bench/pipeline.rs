@@ -1,9 +1,10 @@
 //! Lockstep throughput of the whole pipeline (every role in its own process), with and
 //! without the recorder, under the `[realtime]` settings of `config/paper.toml` and under the
 //! kernel's defaults (SCHED_OTHER, any CPU), measured side by side with the bare ring of
-//! [`super::ring`] (under the kernel's defaults, under SCHED_FIFO on any CPU, and under the
-//! configured settings), so the pipeline's cost is also given as a ratio to the IPC floor of
-//! the same run, and to the floor of IPC plus the in-process learning step.
+//! [`super::ring`] along the tick's path (under the kernel's defaults, under SCHED_FIFO on any
+//! CPU, and under the configured settings) and along its longest path (configured), so the
+//! pipeline's cost is also given as a ratio to the IPC floor of the same run, and to the floor
+//! of IPC plus the in-process learning step.
 //!
 //! Also the helper every pipeline benchmark runs `acrl run` through: a child process of this
 //! executable, whose `summary.json` it reads.
@@ -107,18 +108,43 @@ pub struct Throughput {
     without_recorder: Samples,
     kernel_with_recorder: Samples,
     applied: bool,
-    ring: Samples,
-    ring_p50_ns: Samples,
-    ring_fifo: Samples,
-    ring_fifo_p50_ns: Samples,
-    ring_configured: Samples,
-    ring_configured_p50_ns: Samples,
+    /// The tick's path ([`ring::Path::Tick`]) under the kernel's defaults.
+    ring: RingSamples,
+    /// The tick's path under SCHED_FIFO on any CPU.
+    ring_fifo: RingSamples,
+    /// The tick's path under the configured settings: the pipeline's IPC floor.
+    ring_configured: RingSamples,
+    /// The longest path ([`ring::Path::Longest`]) under the configured settings.
+    ring_longest: RingSamples,
     steps: u64,
     /// The in-process full step, ns, once known: the compute half of the floor.
     step_ns: Option<f64>,
 }
 
-/// Runs `repeats` rounds of (the ring under the kernel's defaults, under SCHED_FIFO, under the
+/// One ring's round trips per second and median round trip (ns), run after run.
+#[derive(Default)]
+struct RingSamples {
+    rounds_per_second: Vec<f64>,
+    p50_ns: Vec<f64>,
+}
+
+impl RingSamples {
+    fn push(&mut self, r: ring::RingFigures) -> f64 {
+        self.rounds_per_second.push(r.rounds_per_second);
+        self.p50_ns.push(r.p50_ns as f64);
+        r.rounds_per_second
+    }
+
+    fn rate(&self) -> Samples {
+        Samples::new(self.rounds_per_second.clone())
+    }
+
+    fn p50(&self) -> Samples {
+        Samples::new(self.p50_ns.clone())
+    }
+}
+
+/// Runs `repeats` rounds of (the rings under the kernel's defaults, under SCHED_FIFO, under the
 /// configured settings; the pipeline with the recorder, without it, with it under the kernel's
 /// defaults) in turn, so that slow phases of a shared machine hit all alike.
 pub fn run(out: &Path, plan: &BenchPlan) -> Result<Throughput, String> {
@@ -126,44 +152,38 @@ pub fn run(out: &Path, plan: &BenchPlan) -> Result<Throughput, String> {
     let configured = Config::paper().realtime;
     let fifo = fifo_anywhere();
     let kernel = kernel_overrides();
-    let mut v: [Vec<f64>; 9] = Default::default();
+    let (mut ring, mut ring_fifo, mut ring_conf, mut ring_longest) = Default::default();
+    let (mut with, mut without, mut kernel_with) = (Vec::new(), Vec::new(), Vec::new());
     let mut applied = false;
     for i in 0..repeats {
-        for (k, params) in [None, Some(&fifo), Some(&configured)].into_iter().enumerate() {
-            let r = ring::measure_with(steps, params)?;
-            v[2 * k].push(r.rounds_per_second);
-            v[2 * k + 1].push(r.p50_ns as f64);
-        }
+        let tick = ring::Path::Tick;
+        let r0 = RingSamples::push(&mut ring, ring::measure_with(tick, steps, None)?);
+        let r1 = RingSamples::push(&mut ring_fifo, ring::measure_with(tick, steps, Some(&fifo))?);
+        let r2 = RingSamples::push(&mut ring_conf, ring::measure_with(tick, steps, Some(&configured))?);
+        let longest = ring::measure_with(ring::Path::Longest, steps, Some(&configured))?;
+        let r3 = RingSamples::push(&mut ring_longest, longest);
         let (sps, a) = lockstep(out, &format!("bench-rec-{i}"), steps, true, &[])?;
-        v[6].push(sps);
+        with.push(sps);
         applied = a;
-        v[7].push(lockstep(out, &format!("bench-norec-{i}"), steps, false, &[])?.0);
-        v[8].push(lockstep(out, &format!("bench-kernel-{i}"), steps, true, &kernel)?.0);
+        without.push(lockstep(out, &format!("bench-norec-{i}"), steps, false, &[])?.0);
+        kernel_with.push(lockstep(out, &format!("bench-kernel-{i}"), steps, true, &kernel)?.0);
         eprintln!(
-            "  round {}/{repeats}: ring {:.0}/s (FIFO {:.0}/s, configured {:.0}/s); pipeline {:.0} steps/s with \
-             recorder, {:.0} without, {:.0} under the kernel's defaults",
+            "  round {}/{repeats}: 4-hop ring {r0:.0}/s (FIFO {r1:.0}/s, configured {r2:.0}/s; 3 hops configured \
+             {r3:.0}/s); pipeline {sps:.0} steps/s with recorder, {:.0} without, {:.0} under the kernel's defaults",
             i + 1,
-            v[0][i],
-            v[2][i],
-            v[4][i],
-            v[6][i],
-            v[7][i],
-            v[8][i]
+            without[i],
+            kernel_with[i]
         );
     }
-    let [ring, ring_p50, ring_fifo, ring_fifo_p50, ring_conf, ring_conf_p50, with, without, kernel] =
-        v.map(Samples::new);
     Ok(Throughput {
-        with_recorder: with,
-        without_recorder: without,
-        kernel_with_recorder: kernel,
+        with_recorder: Samples::new(with),
+        without_recorder: Samples::new(without),
+        kernel_with_recorder: Samples::new(kernel_with),
         applied,
         ring,
-        ring_p50_ns: ring_p50,
         ring_fifo,
-        ring_fifo_p50_ns: ring_fifo_p50,
         ring_configured: ring_conf,
-        ring_configured_p50_ns: ring_conf_p50,
+        ring_longest,
         steps,
         step_ns: None,
     })
@@ -187,12 +207,16 @@ impl Throughput {
     /// configured `[realtime]` runs with the configured ring, the kernel-scheduled run with the
     /// kernel-scheduled ring.
     pub fn table(&self) -> String {
-        let row = |name: &str, s: &Samples, floor: Option<&Samples>| {
+        let conf = self.ring_configured.rate();
+        let longest = self.ring_longest.rate();
+        let row = |name: &str, s: &Samples, floor: Option<&Samples>, also: Option<&Samples>| {
             let vs = floor.map_or(String::new(), |ring| {
                 let compute = self
                     .compute_floor(ring)
                     .map_or(String::new(), |f| format!(", IPC+compute {:>5.2}x", f / s.median()));
-                format!("   vs its ring {:>5.2}x{compute}", ring.median() / s.median())
+                let three =
+                    also.map_or(String::new(), |r| format!(", 3 hops {:>5.2}x", r.median() / s.median()));
+                format!("   vs its ring {:>5.2}x{compute}{three}", ring.median() / s.median())
             });
             format!(
                 "  {name:<52} median {:>8.0}/s   min {:>8.0}   max {:>8.0}{vs}\n",
@@ -205,48 +229,69 @@ impl Throughput {
             "Lockstep throughput ({} steps per run, all roles in their own processes; ratios: how many times slower):\n",
             self.steps
         );
-        t += &row("bare iceoryx2 ring, 3 hops, kernel scheduling", &self.ring, None);
-        t += &row(&format!("bare ring, SCHED_FIFO {FIFO_PRIORITY}, any CPU"), &self.ring_fifo, None);
-        t += &row("bare ring, the configured [realtime] (IPC floor)", &self.ring_configured, None);
-        if let Some(f) = self.compute_floor(&self.ring_configured) {
+        t += &row("bare iceoryx2 ring, 4 hops, kernel scheduling", &self.ring.rate(), None, None);
+        t += &row(
+            &format!("bare ring, 4 hops, SCHED_FIFO {FIFO_PRIORITY}, any CPU"),
+            &self.ring_fifo.rate(),
+            None,
+            None,
+        );
+        t += &row("bare ring, 4 hops, configured [realtime] (IPC floor)", &conf, None, None);
+        t += &row("bare ring, 3 hops (no reward), configured", &longest, None, None);
+        if let Some(f) = self.compute_floor(&conf) {
             t += &format!(
-                "  {:<52} {:>15.0}/s (configured ring + in-process full step)\n",
+                "  {:<52} {:>15.0}/s (configured 4-hop ring + in-process full step)\n",
                 "IPC + compute floor", f
             );
         }
         let note = if self.applied { "" } else { " (not applied yet)" };
-        let conf = Some(&self.ring_configured);
-        t += &row(&format!("pipeline with the recorder{note}"), &self.with_recorder, conf);
-        t += &row(&format!("pipeline without the recorder{note}"), &self.without_recorder, conf);
+        t += &row(
+            &format!("pipeline with the recorder{note}"),
+            &self.with_recorder,
+            Some(&conf),
+            Some(&longest),
+        );
+        t += &row(
+            &format!("pipeline without the recorder{note}"),
+            &self.without_recorder,
+            Some(&conf),
+            Some(&longest),
+        );
         t += &row(
             "pipeline with the recorder, kernel scheduling",
             &self.kernel_with_recorder,
-            Some(&self.ring),
+            Some(&self.ring.rate()),
+            None,
         );
         t += &format!(
-            "  ring round trip median {:.1} us (SCHED_FIFO any CPU {:.1} us, configured {:.1} us)\n",
-            self.ring_p50_ns.median() / 1e3,
-            self.ring_fifo_p50_ns.median() / 1e3,
-            self.ring_configured_p50_ns.median() / 1e3
+            "  4-hop ring round trip median {:.1} us (SCHED_FIFO any CPU {:.1} us, configured {:.1} us; 3 hops configured {:.1} us)\n",
+            self.ring.p50().median() / 1e3,
+            self.ring_fifo.p50().median() / 1e3,
+            self.ring_configured.p50().median() / 1e3,
+            self.ring_longest.p50().median() / 1e3
         );
         t
     }
 
     /// The figures as JSON.
     pub fn to_json(&self) -> Value {
-        let ring = self.ring_configured.median();
-        let kernel_ring = self.ring.median();
-        let floor = self.compute_floor(&self.ring_configured);
+        let ring = self.ring_configured.rate().median();
+        let longest = self.ring_longest.rate().median();
+        let kernel_ring = self.ring.rate().median();
+        let floor = self.compute_floor(&self.ring_configured.rate());
         json!({
             "steps": self.steps,
-            "ring_rounds_per_second": self.ring.to_json(),
-            "ring_round_trip_p50_ns": self.ring_p50_ns.to_json(),
-            "ring_fifo_rounds_per_second": self.ring_fifo.to_json(),
-            "ring_fifo_round_trip_p50_ns": self.ring_fifo_p50_ns.to_json(),
-            "ring_configured_rounds_per_second": self.ring_configured.to_json(),
-            "ring_configured_round_trip_p50_ns": self.ring_configured_p50_ns.to_json(),
+            "ring_hops": ring::Path::Tick.hops(),
+            "ring_rounds_per_second": self.ring.rate().to_json(),
+            "ring_round_trip_p50_ns": self.ring.p50().to_json(),
+            "ring_fifo_rounds_per_second": self.ring_fifo.rate().to_json(),
+            "ring_fifo_round_trip_p50_ns": self.ring_fifo.p50().to_json(),
+            "ring_configured_rounds_per_second": self.ring_configured.rate().to_json(),
+            "ring_configured_round_trip_p50_ns": self.ring_configured.p50().to_json(),
+            "ring_3_hops_configured_rounds_per_second": self.ring_longest.rate().to_json(),
+            "ring_3_hops_configured_round_trip_p50_ns": self.ring_longest.p50().to_json(),
             "ipc_compute_floor_steps_per_second": floor,
-            "ratios_note": "cost_ratio_*: the ring scheduled as the run (configured, or kernel) over the run; floor_ratio_*: configured ring + in-process step over the run",
+            "ratios_note": "cost_ratio_*: the 4-hop ring (arm, features, reward, learner) scheduled as the run (configured, or kernel) over the run; cost_ratio_3_hops_*: the configured 3-hop ring (no reward) over the run; floor_ratio_*: configured 4-hop ring + in-process step over the run",
             "realtime_applied_by_the_roles": self.applied,
             "with_recorder_steps_per_second": self.with_recorder.to_json(),
             "without_recorder_steps_per_second": self.without_recorder.to_json(),
@@ -254,6 +299,8 @@ impl Throughput {
             "cost_ratio_with_recorder": ring / self.with_recorder.median(),
             "cost_ratio_without_recorder": ring / self.without_recorder.median(),
             "cost_ratio_kernel_scheduling_with_recorder": kernel_ring / self.kernel_with_recorder.median(),
+            "cost_ratio_3_hops_with_recorder": longest / self.with_recorder.median(),
+            "cost_ratio_3_hops_without_recorder": longest / self.without_recorder.median(),
             "floor_ratio_with_recorder": floor.map(|f| f / self.with_recorder.median()),
             "floor_ratio_without_recorder": floor.map(|f| f / self.without_recorder.median()),
         })

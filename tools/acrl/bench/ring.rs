@@ -1,7 +1,13 @@
-//! The IPC floor: a bare iceoryx2 event chain with the pipeline's hop count. Three processes
-//! pass one sample around a ring (arm -> features -> learner -> arm, with the same payload
-//! types, services and wake-ups the pipeline uses) and do nothing else, so the ring's round
-//! trips per second are what the pipeline's lockstep loop could at best reach on this machine.
+//! The IPC floor: a bare iceoryx2 event chain with the pipeline's hop count. Its processes
+//! pass one sample around a ring (with the same payload types, services and wake-ups the
+//! pipeline uses) and do nothing else, so the ring's round trips per second are what the
+//! pipeline's lockstep loop could at best reach on this machine.
+//!
+//! A lockstep tick goes through four processes, one after another on the tick's CPU: the arm
+//! wakes features and reward, and the learner, woken by the features, takes the reward that is
+//! already there and wakes the arm. [`Path::Tick`] is that chain, arm -> features -> reward ->
+//! learner -> arm (4 hops, the one the pipeline is compared with); [`Path::Longest`] leaves out
+//! the reward, the longest path of the tick's data (3 hops).
 //!
 //! [`measure_with`] runs the members with real-time settings (they read them from [`RT_ENV`],
 //! as the hidden `bench-ring` command has no flag for them), so that what SCHED_FIFO and CPU
@@ -11,31 +17,70 @@ use crate::pipeline::context::{wait_once, waitset};
 use crate::pipeline::ipc::{self, Ipc, LOOP_BUFFER};
 use acrl_shared::clock::now_ns;
 use acrl_shared::latency::LatencyHistogram;
-use acrl_shared::messages::{Action, Features, Header, JointState};
+use acrl_shared::messages::{Action, Features, Header, JointState, Reward};
 use acrl_shared::realtime::RealtimeParams;
 use acrl_shared::services::Role;
 use acrl_shared::services::Topic;
 use std::process::{Command, Stdio};
 
-/// The ring's members, in the order a sample travels.
-const MEMBERS: [&str; 3] = ["arm", "features", "learner"];
+/// Which of the tick's paths a ring follows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Path {
+    /// Every process a lockstep tick goes through: arm, features, reward, learner (4 hops).
+    Tick,
+    /// The longest path of the tick's data: arm, features, learner (3 hops).
+    Longest,
+}
+
+impl Path {
+    /// The members, in the order the sample travels; each runs under its role's settings.
+    pub fn members(self) -> &'static [Role] {
+        match self {
+            Path::Tick => &[Role::Arm, Role::Features, Role::Reward, Role::Learner],
+            Path::Longest => &[Role::Arm, Role::Features, Role::Learner],
+        }
+    }
+
+    /// The number of hops of a round trip.
+    pub fn hops(self) -> usize {
+        self.members().len()
+    }
+
+    /// The path with `hops` hops.
+    pub fn with_hops(hops: usize) -> Result<Self, String> {
+        [Path::Tick, Path::Longest]
+            .into_iter()
+            .find(|p| p.hops() == hops)
+            .ok_or_else(|| format!("a ring has 3 or 4 hops, not {hops}"))
+    }
+}
+
+/// What `role` sends in the pipeline.
+fn output(role: Role) -> Topic {
+    match role {
+        Role::Arm => Topic::JointState,
+        Role::Features => Topic::Features,
+        Role::Reward => Topic::Reward,
+        _ => Topic::Action,
+    }
+}
 
 /// The environment variable that gives ring members real-time settings, a [`RealtimeParams`] as
-/// JSON of which each member applies its role's (arm, features, learner); unset, they keep what
-/// they inherit.
+/// JSON of which each member applies its role's; unset, they keep what they inherit.
 pub const RT_ENV: &str = "ACRL_BENCH_RING_RT";
 
 /// Runs member `index` of ring `ring` for `rounds` round trips. Member 0 starts each round and
 /// measures it; it prints `rounds_per_second p50_ns p99_ns` when done.
-pub fn member(ring: &str, index: usize, rounds: u64) -> Result<(), String> {
+pub fn member(ring: &str, path: Path, index: usize, rounds: u64) -> Result<(), String> {
     ipc::init_logging();
+    let members = path.members();
+    let role = *members.get(index).ok_or("ring index out of range")?;
     if let Ok(text) = std::env::var(RT_ENV) {
         let params: RealtimeParams =
             serde_json::from_str(&text).map_err(|e| format!("{RT_ENV}={text}: {e}"))?;
-        let role = [Role::Arm, Role::Features, Role::Learner].get(index).copied().unwrap_or(Role::Arm);
         crate::pipeline::rt::apply(&format!("bench-ring-{index}"), &params.for_role(role));
     }
-    let ipc = Ipc::new(ring, MEMBERS.get(index).ok_or("ring index out of range")?)?;
+    let ipc = Ipc::new(ring, role.name())?;
     let ws = waitset()?;
     match index {
         0 => {
@@ -79,8 +124,18 @@ pub fn member(ring: &str, index: usize, rounds: u64) -> Result<(), String> {
             let s = rtt.summary();
             println!("{} {} {}", rounds as f64 / secs, s.p50, s.p99);
         }
-        1 => forward::<JointState, Features>(&ipc, &ws, Topic::JointState, Topic::Features, rounds)?,
-        _ => forward::<Features, Action>(&ipc, &ws, Topic::Features, Topic::Action, rounds)?,
+        _ => {
+            let (from, to) = (output(members[index - 1]), output(role));
+            match (from, to) {
+                (Topic::JointState, Topic::Features) => {
+                    forward::<JointState, Features>(&ipc, &ws, from, to, rounds)?
+                }
+                (Topic::Features, Topic::Reward) => forward::<Features, Reward>(&ipc, &ws, from, to, rounds)?,
+                (Topic::Features, Topic::Action) => forward::<Features, Action>(&ipc, &ws, from, to, rounds)?,
+                (Topic::Reward, Topic::Action) => forward::<Reward, Action>(&ipc, &ws, from, to, rounds)?,
+                _ => return Err(format!("no ring hop from {} to {}", from.name(), to.name())),
+            }
+        }
     }
     Ok(())
 }
@@ -134,7 +189,7 @@ macro_rules! has_header {
         }
     )*};
 }
-has_header!(JointState, Features, Action);
+has_header!(JointState, Features, Reward, Action);
 
 /// One measurement of the ring: round trips per second, p50 and p99 of a round trip (ns).
 #[derive(Debug, Clone, Copy)]
@@ -147,13 +202,9 @@ pub struct RingFigures {
     pub p99_ns: u64,
 }
 
-/// Starts the three ring processes of this executable and returns member 0's figures.
-pub fn measure(rounds: u64) -> Result<RingFigures, String> {
-    measure_with(rounds, None)
-}
-
-/// [`measure`] with each member under its role's settings of `params`, if given.
-pub fn measure_with(rounds: u64, params: Option<&RealtimeParams>) -> Result<RingFigures, String> {
+/// Starts the ring processes of `path` from this executable, each under its role's settings of
+/// `params` if given, and returns member 0's figures.
+pub fn measure_with(path: Path, rounds: u64, params: Option<&RealtimeParams>) -> Result<RingFigures, String> {
     let env = params
         .map(serde_json::to_string)
         .transpose()
@@ -169,14 +220,15 @@ pub fn measure_with(rounds: u64, params: Option<&RealtimeParams>) -> Result<Ring
             Some(json) => cmd.env(RT_ENV, json),
             None => cmd.env_remove(RT_ENV),
         };
-        cmd.args(["bench-ring", "--ring", &ring, "--index", &i.to_string(), "--rounds", &rounds.to_string()])
+        let (hops, i, rounds) = (path.hops().to_string(), i.to_string(), rounds.to_string());
+        cmd.args(["bench-ring", "--ring", &ring, "--hops", &hops, "--index", &i, "--rounds", &rounds])
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
             .spawn()
             .map_err(|e| format!("cannot start a ring member: {e}"))
     };
-    let mut others = vec![spawn(2)?, spawn(1)?];
+    let mut others = (1..path.hops()).rev().map(spawn).collect::<Result<Vec<_>, _>>()?;
     let first = spawn(0)?.wait_with_output().map_err(|e| e.to_string())?;
     for o in &mut others {
         let _ = o.wait();
