@@ -84,9 +84,12 @@ pub enum Topic {
     /// An event only: the supervisor asks every role to offer its recent samples again (a
     /// restarted process's new subscribers receive them as history).
     Refresh,
-    /// An event only: the arm wakes the roles off the tick's path (emg, feedback, record),
+    /// An event only: the arm wakes the roles that run ahead of the loop (emg, feedback),
     /// which read the joint states without a wake-up of their own, every few lockstep ticks.
     Ticks,
+    /// An event only: the arm wakes the recorder, which reads every topic without a wake-up
+    /// of its own, every many lockstep ticks.
+    RecordTicks,
     /// Request-response: `acrl status` and `acrl swap` talk to the supervisor.
     Control,
     /// [`crate::messages::Sources`], supervisor to every role: the active reward and feedback
@@ -112,6 +115,7 @@ impl Topic {
             Topic::Info => "info",
             Topic::Refresh => "refresh",
             Topic::Ticks => "ticks",
+            Topic::RecordTicks => "record_ticks",
             Topic::Control => "control",
             Topic::Sources => "sources",
         }

@@ -1,9 +1,10 @@
 //! How often the roles off the tick's path are woken. Features and reward close every tick,
 //! so the arm's joint state wakes them on every tick. Emg and the simulated teacher run ticks
 //! ahead of the loop and the recorder behind it: they read the joint states as they come but
-//! are woken through [`Topic::Ticks`], which in lockstep the arm notifies only every few
-//! ticks. Each wake-up the arm spares is a message and a scheduling decision on the tick's
-//! CPU, and one wake-up fewer for the processes on the other one.
+//! are woken through events of their own ([`Topic::Ticks`], [`Topic::RecordTicks`]), which in
+//! lockstep the arm notifies only every few ticks. Each wake-up the arm spares is a message
+//! and a scheduling decision on the tick's CPU, and one wake-up fewer for the processes on
+//! the other one.
 
 use super::ipc::{Ipc, Svc};
 use acrl_feedback::Teacher;
@@ -13,14 +14,19 @@ use iceoryx2::port::notifier::Notifier;
 
 /// How many ticks ahead of the arm the lockstep EMG runs: on a VM a wake-up on the other CPU
 /// can take as long as a whole lockstep tick, and the EMG is woken only every
-/// [`off_path_every`] ticks.
+/// [`ahead_every`] ticks.
 pub const EMG_LEAD: u64 = 8;
 
-/// Every how many ticks the arm wakes the roles off the tick's path: in realtime on every
-/// tick (a tick is long; the keyboard and a paced replay want each one); in lockstep every
-/// half of the shortest lead those roles run ahead by, so that a tick finds its EMG and its
-/// teacher's marks ready even when their wake-up is late by a few ticks.
-pub fn off_path_every(cfg: &Config) -> u64 {
+/// Every how many lockstep ticks the recorder is woken. It waits for nothing and nothing
+/// waits for it; the samples of these ticks (some 10 a tick) wait in its buffers, which hold
+/// [`super::ipc::RECORDER_BUFFER`] per topic.
+pub const RECORD_EVERY: u64 = 64;
+
+/// Every how many ticks the arm wakes emg and feedback: in realtime on every tick (a tick is
+/// long; the keyboard and a paced replay want each one); in lockstep every half of the
+/// shortest lead they run ahead by, so that a tick finds its EMG and its teacher's marks ready
+/// even when their wake-up is late by a few ticks.
+pub fn ahead_every(cfg: &Config) -> u64 {
     if cfg.run.mode != Mode::Lockstep {
         return 1;
     }
@@ -31,29 +37,47 @@ pub fn off_path_every(cfg: &Config) -> u64 {
     (lead / 2).max(1)
 }
 
-/// The arm's wake-up of the roles off the tick's path.
+/// Every how many ticks the arm wakes the recorder: [`RECORD_EVERY`] in lockstep, every tick
+/// in realtime.
+pub fn record_every(cfg: &Config) -> u64 {
+    if cfg.run.mode == Mode::Lockstep { RECORD_EVERY } else { 1 }
+}
+
+/// The arm's wake-ups of the roles off the tick's path.
 pub struct OffPathWake {
-    notifier: Notifier<Svc>,
-    every: u64,
+    ahead: Notifier<Svc>,
+    record: Notifier<Svc>,
+    ahead_every: u64,
+    record_every: u64,
 }
 
 impl OffPathWake {
-    /// The notifier of [`Topic::Ticks`], woken every [`off_path_every`] ticks.
+    /// The notifiers of [`Topic::Ticks`] and [`Topic::RecordTicks`].
     pub fn open(ipc: &Ipc, cfg: &Config) -> Result<Self, String> {
-        Ok(Self { notifier: ipc.event_notifier(Topic::Ticks)?, every: off_path_every(cfg) })
+        Ok(Self {
+            ahead: ipc.event_notifier(Topic::Ticks)?,
+            record: ipc.event_notifier(Topic::RecordTicks)?,
+            ahead_every: ahead_every(cfg),
+            record_every: record_every(cfg),
+        })
     }
 
-    /// After the joint state of tick `k` is sent: wakes them if `k` is one of their ticks.
+    /// After the joint state of tick `k` is sent: wakes those whose tick `k` is.
     pub fn tick(&self, k: u64) {
-        if k.is_multiple_of(self.every) {
-            self.now();
+        // A failed wake-up is not fatal: they drain on their next one.
+        if k.is_multiple_of(self.ahead_every) {
+            let _ = self.ahead.notify();
+        }
+        if k.is_multiple_of(self.record_every) {
+            let _ = self.record.notify();
         }
     }
 
-    /// Wakes them now (the warm-up round, the end of the run, a refresh, a restarted arm's
-    /// first tick). A failed wake-up is not fatal: they drain on their next one.
+    /// Wakes them all now (the warm-up round, the end of the run, a refresh, a restarted
+    /// arm's first tick).
     pub fn now(&self) {
-        let _ = self.notifier.notify();
+        let _ = self.ahead.notify();
+        let _ = self.record.notify();
     }
 }
 
@@ -66,14 +90,15 @@ mod tests {
         let mut cfg = Config::paper();
         cfg.run.mode = Mode::Lockstep;
         // The teacher's shortest reaction, 0.2 s at 33 Hz, is 7 ticks: woken every 3.
-        assert_eq!(off_path_every(&cfg), 3);
+        assert_eq!(ahead_every(&cfg), 3);
+        assert_eq!(record_every(&cfg), RECORD_EVERY);
         cfg.run.human = HumanSource::None;
-        assert_eq!(off_path_every(&cfg), EMG_LEAD / 2);
+        assert_eq!(ahead_every(&cfg), EMG_LEAD / 2);
         cfg.run.human = HumanSource::Teacher;
         cfg.feedback.teacher.delay_min_s = 0.0;
-        assert_eq!(off_path_every(&cfg), 1, "a teacher that may press on the next tick");
+        assert_eq!(ahead_every(&cfg), 1, "a teacher that may press on the next tick");
         let mut realtime = Config::paper();
         realtime.run.mode = Mode::Realtime;
-        assert_eq!(off_path_every(&realtime), 1);
+        assert_eq!((ahead_every(&realtime), record_every(&realtime)), (1, 1));
     }
 }

@@ -141,14 +141,14 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
         status: ctx.ipc.reader::<RoleStatus>(Topic::Status, 256)?,
         status_topic: rec.add_topic::<RoleStatus>(Topic::Status.name())?,
     };
-    // Woken by the arm's ticks (every few, see `pace`), it takes everything pending on every topic;
+    // Woken by the arm every many ticks (see `pace`), it takes everything pending on every topic;
     // it listens to no other topic, so their publishers have no wake-up to send it.
     // (It must also receive while the publishers are still sending: iceoryx2 0.10 does not
     // hand a subscriber the samples of a publisher that stopped sending before the
     // subscriber's first receive.)
     let refresh = ctx.refresh_listener()?;
     let ws = waitset()?;
-    let tick = ctx.ipc.event_listener(Topic::Ticks)?;
+    let tick = ctx.ipc.event_listener(Topic::RecordTicks)?;
     let g_joint = ws.attach_notification(&tick).map_err(|e| format!("{e:?}"))?;
     let g_refresh = ws.attach_notification(&refresh).map_err(|e| format!("{e:?}"))?;
     let attached = [(&g_joint, &tick), (&g_refresh, &refresh)];
