@@ -445,10 +445,9 @@ impl Drop for DynamixelArm {
 mod tests {
     use super::*;
     use crate::devices::dynamixel_protocol::error;
-    use crate::devices::pty::{Ending, SimControl, SimPty};
+    use crate::devices::pty::{Ending, SimThread};
     use crate::devices::sim_servo::{self, Fault, SimServoOptions, SimServoReport};
     use acrl_shared::Config;
-    use std::thread::JoinHandle;
 
     fn params() -> (DynamixelParams, ArmParams) {
         let c = Config::paper();
@@ -458,40 +457,10 @@ mod tests {
     }
 
     /// A simulated servo served by a thread, behind a fresh link.
-    struct Sim {
-        link: PathBuf,
-        control: SimControl,
-        thread: Option<JoinHandle<Result<SimServoReport, String>>>,
-    }
+    type Sim = SimThread<SimServoReport>;
 
-    impl Sim {
-        fn start(name: &str, options: SimServoOptions) -> Self {
-            let link = std::env::temp_dir().join(format!("acrl-dxl-{}-{name}", std::process::id()));
-            let pty = SimPty::create(&link).unwrap();
-            let control = SimControl::new();
-            let c = control.clone();
-            let thread = Some(std::thread::spawn(move || sim_servo::serve_pty(pty, options, &c)));
-            Self { link, control, thread }
-        }
-
-        fn stop(mut self) -> SimServoReport {
-            self.control.stop();
-            self.thread.take().unwrap().join().unwrap().unwrap()
-        }
-
-        fn unplug(&mut self) -> SimServoReport {
-            self.control.unplug();
-            self.thread.take().unwrap().join().unwrap().unwrap()
-        }
-    }
-
-    impl Drop for Sim {
-        fn drop(&mut self) {
-            self.control.stop();
-            if let Some(t) = self.thread.take() {
-                let _ = t.join();
-            }
-        }
+    fn serve(name: &str, options: SimServoOptions) -> Sim {
+        SimThread::start("dxl", name, move |pty, c| sim_servo::serve_pty(pty, options, c))
     }
 
     #[test]
@@ -515,7 +484,7 @@ mod tests {
 
     #[test]
     fn drives_the_simulated_servo_and_lets_it_go_on_close() {
-        let sim = Sim::start("drive", SimServoOptions::default());
+        let sim = serve("drive", SimServoOptions::default());
         let (p, arm) = params();
         let mut servo = DynamixelArm::open(&sim.link, &p, &arm).unwrap();
         assert_eq!(servo.info().model_name, "XM430-W350");
@@ -554,7 +523,7 @@ mod tests {
 
     #[test]
     fn dropping_the_backend_turns_the_torque_off() {
-        let sim = Sim::start("drop", SimServoOptions::default());
+        let sim = serve("drop", SimServoOptions::default());
         let (p, arm) = params();
         let servo = DynamixelArm::open(&sim.link, &p, &arm).unwrap();
         drop(servo);
@@ -563,7 +532,7 @@ mod tests {
 
     #[test]
     fn a_servo_that_does_not_answer_is_a_clear_error_not_a_hang() {
-        let sim = Sim::start("mute", SimServoOptions { fault: Fault::Mute, ..Default::default() });
+        let sim = serve("mute", SimServoOptions { fault: Fault::Mute, ..Default::default() });
         let (p, arm) = params();
         let start = Instant::now();
         let e = DynamixelArm::open(&sim.link, &p, &arm).unwrap_err();
@@ -573,7 +542,7 @@ mod tests {
         assert!(e.message.contains("servo id 1 on"), "{e}");
         // A wrong id is the same silence.
         drop(sim);
-        let sim = Sim::start("wrong-id", SimServoOptions { id: 7, ..Default::default() });
+        let sim = serve("wrong-id", SimServoOptions { id: 7, ..Default::default() });
         let e = DynamixelArm::open(&sim.link, &p, &arm).unwrap_err();
         assert_eq!(e.kind, FaultKind::NoAnswer, "{e}");
     }
@@ -584,7 +553,7 @@ mod tests {
         let e = DynamixelArm::open(Path::new("/dev/nonexistent-ttyUSB9"), &p, &arm).unwrap_err();
         assert_eq!(e.kind, FaultKind::Unavailable);
         assert!(e.message.contains("no such device"), "{e}");
-        let sim = Sim::start("xl320", SimServoOptions { model: 350, ..Default::default() });
+        let sim = serve("xl320", SimServoOptions { model: 350, ..Default::default() });
         let e = DynamixelArm::open(&sim.link, &p, &arm).unwrap_err();
         assert!(e.message.contains("model number 350 is not an X-series servo"), "{e}");
         assert!(!sim.stop().servo.torque(), "nothing was enabled");
@@ -594,7 +563,7 @@ mod tests {
     fn error_statuses_carry_their_meaning_and_repeated_ones_give_the_servo_up() {
         let refuse =
             Fault::Refuse { address: table::GOAL_POSITION.address, error: error::RESULT_FAIL, after: 1 };
-        let sim = Sim::start("refuse", SimServoOptions { fault: refuse, ..Default::default() });
+        let sim = serve("refuse", SimServoOptions { fault: refuse, ..Default::default() });
         let (p, arm) = params();
         let mut servo = DynamixelArm::open(&sim.link, &p, &arm).unwrap();
         servo.sense().unwrap();
@@ -615,7 +584,7 @@ mod tests {
 
     #[test]
     fn a_shut_down_motor_is_reported_with_its_hardware_error() {
-        let sim = Sim::start("alert", SimServoOptions { fault: Fault::Alert(0x24), ..Default::default() });
+        let sim = serve("alert", SimServoOptions { fault: Fault::Alert(0x24), ..Default::default() });
         let (p, arm) = params();
         let e = DynamixelArm::open(&sim.link, &p, &arm).unwrap_err();
         assert_eq!(e.kind, FaultKind::ErrorStatus);
@@ -624,7 +593,7 @@ mod tests {
 
     #[test]
     fn unplugging_mid_run_gives_up_the_servo_with_a_clear_message() {
-        let mut sim = Sim::start("unplug", SimServoOptions::default());
+        let mut sim = serve("unplug", SimServoOptions::default());
         let (p, arm) = params();
         let mut servo = DynamixelArm::open(&sim.link, &p, &arm).unwrap();
         for _ in 0..5 {

@@ -489,10 +489,9 @@ fn refused(what: &str, result: u16) -> DeviceError {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::devices::pty::{SimControl, SimPty};
+    use crate::devices::pty::SimThread;
     use crate::devices::sim_dongle::{self, SimDongleOptions, SimDongleReport};
     use crate::devices::sim_servo;
-    use std::thread::JoinHandle;
 
     fn params() -> MyoParams {
         let mut p = acrl_shared::Config::paper().devices.myo;
@@ -502,45 +501,16 @@ mod tests {
         p
     }
 
-    struct Sim {
-        link: PathBuf,
-        control: SimControl,
-        thread: Option<JoinHandle<Result<SimDongleReport, String>>>,
-    }
+    /// A simulated dongle served by a thread, behind a fresh link.
+    type Sim = SimThread<SimDongleReport>;
 
-    impl Sim {
-        fn start(name: &str, options: SimDongleOptions) -> Self {
-            let link = std::env::temp_dir().join(format!("acrl-myo-{}-{name}", std::process::id()));
-            let pty = SimPty::create(&link).unwrap();
-            let control = SimControl::new();
-            let c = control.clone();
-            let thread = Some(std::thread::spawn(move || sim_dongle::serve_pty(pty, options, &c)));
-            Self { link, control, thread }
-        }
-
-        fn stop(mut self) -> SimDongleReport {
-            self.control.stop();
-            self.thread.take().unwrap().join().unwrap().unwrap()
-        }
-
-        fn unplug(&mut self) {
-            self.control.unplug();
-            self.thread.take().unwrap().join().unwrap().unwrap();
-        }
-    }
-
-    impl Drop for Sim {
-        fn drop(&mut self) {
-            self.control.stop();
-            if let Some(t) = self.thread.take() {
-                let _ = t.join();
-            }
-        }
+    fn serve(name: &str, options: SimDongleOptions) -> Sim {
+        SimThread::start("myo", name, move |pty, c| sim_dongle::serve_pty(pty, options, c))
     }
 
     #[test]
     fn connects_by_scanning_and_streams_raw_emg_at_200_hz() {
-        let sim = Sim::start("scan", SimDongleOptions::paper());
+        let sim = serve("scan", SimDongleOptions::paper());
         let mut m = MyoEmg::connect(&sim.link, &params()).unwrap();
         assert_eq!(m.address(), "d4:f5:13:7a:2b:01");
         assert_eq!(m.firmware_version(), "1.5.1970 (hardware revision 2)");
@@ -573,7 +543,7 @@ mod tests {
 
     #[test]
     fn connects_to_a_configured_address_and_not_to_an_absent_one() {
-        let sim = Sim::start("address", SimDongleOptions::paper());
+        let sim = serve("address", SimDongleOptions::paper());
         let mut p = params();
         p.address = Some("d4:f5:13:7a:2b:01".into());
         let mut m = MyoEmg::connect(&sim.link, &p).unwrap();
@@ -588,27 +558,23 @@ mod tests {
 
     #[test]
     fn a_line_that_does_not_speak_bgapi_is_a_clear_error() {
-        let link = std::env::temp_dir().join(format!("acrl-myo-{}-servo", std::process::id()));
-        let pty = SimPty::create(&link).unwrap();
-        let control = SimControl::new();
-        let c = control.clone();
-        let t = std::thread::spawn(move || sim_servo::serve_pty(pty, Default::default(), &c));
+        let servo =
+            SimThread::start("myo", "servo", |pty, c| sim_servo::serve_pty(pty, Default::default(), c));
         let start = Instant::now();
-        let e = MyoEmg::connect(&link, &params()).unwrap_err();
+        let e = MyoEmg::connect(&servo.link, &params()).unwrap_err();
         assert!(start.elapsed() < Duration::from_secs(1));
         assert!(
             e.message.contains("no response to gap_end_procedure within 300 ms (is it a BLED112 dongle?)"),
             "{e}"
         );
-        control.stop();
-        t.join().unwrap().unwrap();
+        servo.stop();
         let e = MyoEmg::connect(Path::new("/dev/nonexistent-ttyACM9"), &params()).unwrap_err();
         assert!(e.message.contains("no such device"), "{e}");
     }
 
     #[test]
     fn unplugging_the_dongle_mid_stream_is_a_clear_error_not_a_hang() {
-        let mut sim = Sim::start("unplug", SimDongleOptions::paper());
+        let mut sim = serve("unplug", SimDongleOptions::paper());
         let mut m = MyoEmg::connect(&sim.link, &params()).unwrap();
         for _ in 0..10 {
             m.next_sample().unwrap();
@@ -632,7 +598,7 @@ mod tests {
     fn the_armband_going_out_of_range_is_reported_with_the_reason() {
         let mut o = SimDongleOptions::paper();
         o.disconnect_after = Some(5);
-        let _sim = Sim::start("range", o.clone());
+        let _sim = serve("range", o.clone());
         let mut m = MyoEmg::connect(&_sim.link, &params()).unwrap();
         let e = (0..100).find_map(|_| m.next_sample().err()).unwrap();
         assert_eq!(e.kind, FaultKind::Gone);

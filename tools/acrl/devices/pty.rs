@@ -287,6 +287,59 @@ fn send<D: SimDevice>(pty: &mut SimPty, device: &mut D, out: &mut Output) -> Res
     pty.flush()
 }
 
+/// A simulated device served by a thread behind a fresh link, for the backends' tests: the
+/// thread is stopped and joined when this is dropped.
+#[cfg(test)]
+pub(crate) struct SimThread<R: Send + 'static> {
+    /// The link the backend under test opens.
+    pub link: PathBuf,
+    control: SimControl,
+    thread: Option<std::thread::JoinHandle<Result<R, String>>>,
+}
+
+#[cfg(test)]
+impl<R: Send + 'static> SimThread<R> {
+    /// Serves `serve` on a new pty behind the link `<tmp>/acrl-<kind>-<pid>-<name>`.
+    pub fn start(
+        kind: &str,
+        name: &str,
+        serve: impl FnOnce(SimPty, &SimControl) -> Result<R, String> + Send + 'static,
+    ) -> Self {
+        let link = std::env::temp_dir().join(format!("acrl-{kind}-{}-{name}", std::process::id()));
+        let pty = SimPty::create(&link).unwrap();
+        let control = SimControl::new();
+        let c = control.clone();
+        let thread = Some(std::thread::spawn(move || serve(pty, &c)));
+        Self { link, control, thread }
+    }
+
+    /// Stops the device and returns its report.
+    pub fn stop(mut self) -> R {
+        self.control.stop();
+        self.join()
+    }
+
+    /// Unplugs the device (its link disappears) and returns its report.
+    pub fn unplug(&mut self) -> R {
+        self.control.unplug();
+        self.join()
+    }
+
+    fn join(&mut self) -> R {
+        self.thread.take().expect("the device is still served").join().unwrap().unwrap()
+    }
+}
+
+#[cfg(test)]
+impl<R: Send + 'static> Drop for SimThread<R> {
+    fn drop(&mut self) {
+        self.control.stop();
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
