@@ -1,7 +1,8 @@
 //! Human feedback from a real keyboard (`acrl run --human keyboard`): a person's key presses,
 //! typed into a real terminal (a tmux pane) during a realtime run, are in the recording, each
 //! in the reward of the tick after it as the paper's decayed trace, and the terminal is given
-//! back usable, whether the person leaves with `q` or the run ends; without a terminal,
+//! back usable, whether the person leaves with `q`, the run ends or a swap gives the feedback
+//! to the simulated teacher; without a terminal,
 //! keyboard mode is refused with a message that suggests the simulated teacher.
 //!
 //! Every wait polls for a condition (the pane's content, a file) under a deadline; the only
@@ -428,4 +429,88 @@ fn without_a_terminal_keyboard_mode_is_refused_and_suggests_the_teacher() {
         "{e}"
     );
     assert_eq!(leftovers(), Vec::<String>::new(), "nothing left in shared memory");
+}
+
+#[test]
+fn a_swap_to_the_teacher_gives_an_attached_keyboard_its_terminal_back() {
+    if !tmux_installed() {
+        eprintln!(
+            "SKIPPED a_swap_to_the_teacher_gives_an_attached_keyboard_its_terminal_back: tmux is not installed"
+        );
+        return;
+    }
+    let _g = serial();
+    let name = "kb-swap";
+    let dir = scratch(name);
+    // The run, with the simulated teacher, in the background; 30 s at 33 Hz.
+    let mut run = Background(Some(
+        acrl(&[
+            "run", "--quiet", "--mode", "realtime", "--rate", "33", "--steps", "990", "--name", name, "--out",
+        ])
+        .arg(&dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap(),
+    ));
+    let running = wait_for(Duration::from_secs(30), || {
+        acrl(&["status", "--run", name]).output().is_ok_and(|o| o.status.success())
+    });
+    assert!(running, "the run did not start");
+    let swap = |to: &str| {
+        let o = acrl(&["swap", "--run", name, "feedback", to]).output().unwrap();
+        assert!(o.status.success(), "swap to {to}: {}", stderr(&o));
+    };
+    swap("keyboard");
+
+    // A person attaches from another terminal and presses a key.
+    let pane = Pane::start(name);
+    let exe = env!("CARGO_BIN_EXE_acrl");
+    pane.type_line(&format!("'{exe}' feedback --run {name} --keyboard; echo acrl-exit-$?"));
+    pane.wait_until("the dashboard of a running loop", Duration::from_secs(30), |s| {
+        s.contains("acrl keyboard feedback") && s.contains("· running")
+    });
+    pane.key("+");
+    pane.wait_until("the dashboard to count the press", Duration::from_secs(5), |s| {
+        s.lines().any(|l| l.contains("│presses ") && l.contains("+1  -0"))
+    });
+
+    // The teacher takes over: the keyboard says so and gives the terminal back; the run goes on.
+    swap("teacher");
+    let screen = pane.wait_until("the keyboard to leave", Duration::from_secs(10), |s| {
+        s.lines().any(|l| l.trim_end().starts_with("acrl-exit-") && !l.contains('$'))
+    });
+    assert!(has_line(&screen, "acrl-exit-0"), "{screen}");
+    let said = |text: &str| screen.lines().any(|l| l.contains(text));
+    assert!(
+        said(&format!("run {name} was swapped at tick")) && said("the simulated teacher gives its feedback"),
+        "{screen}"
+    );
+    assert!(said("1 positive and 0 negative presses from this keyboard"), "{screen}");
+    assert_eq!(pane.format("#{alternate_on} #{cursor_flag}"), "0 1", "main screen, cursor shown");
+    let finished = run.0.take().unwrap().wait_with_output().unwrap();
+    assert!(finished.status.success(), "{}", stderr(&finished));
+    // The teacher gave feedback after the keyboard: both are in the recording.
+    let sources: Vec<u64> = column_u64(&dir, "feedback", "source");
+    assert!(sources.contains(&u64::from(HumanFeedback::KEYBOARD)), "the keyboard's press is recorded");
+    let last_keyboard = sources.iter().rposition(|s| *s == u64::from(HumanFeedback::KEYBOARD)).unwrap();
+    assert!(
+        sources[last_keyboard..].contains(&u64::from(HumanFeedback::TEACHER)),
+        "the teacher gives feedback after the keyboard"
+    );
+    assert_eq!(leftovers(), Vec::<String>::new(), "nothing left in shared memory");
+}
+
+/// A run in the background, interrupted (as Ctrl-C would) if a failed test leaves it running.
+struct Background(Option<std::process::Child>);
+
+impl Drop for Background {
+    fn drop(&mut self) {
+        if let Some(mut child) = self.0.take() {
+            if let Some(pid) = rustix::process::Pid::from_raw(child.id() as i32) {
+                let _ = rustix::process::kill_process(pid, rustix::process::Signal::INT);
+            }
+            let _ = child.wait();
+        }
+    }
 }

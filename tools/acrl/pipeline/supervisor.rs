@@ -660,9 +660,11 @@ impl<'a> Supervisor<'a> {
                 if asked_to_stop(&r) {
                     return Ok(true);
                 }
-                // A restarted or attached role reads the run info from the history, which a
-                // publisher hands to new subscribers when it updates its connections.
+                // A restarted or attached role reads the run info and the sources from the
+                // history, which a publisher hands to new subscribers when it updates its
+                // connections.
                 self.info_out.refresh();
+                self.sources_out.refresh();
                 self.take_status(&status_in, &bar)?;
                 // Roles that stopped for the same Ctrl-C are not restarted.
                 if termination_requested(&self.ipc) {

@@ -4,19 +4,20 @@
 //! the loop's topics; it drains them on every frame, and draws on a thread of its own, so no
 //! publisher ever waits for it, not even when the terminal stops taking output.
 //!
-//! When the person leaves (`q`) or the run ends, the terminal is given back at once; the
-//! process stays a moment longer, until the reward process and the recorder have taken its
-//! last presses (iceoryx2 hands nobody the samples of a publisher that has gone).
+//! When the person leaves (`q`), the run ends or `acrl swap` gives the feedback to another
+//! source, the terminal is given back at once; the process stays a moment longer, until the
+//! reward process and the recorder have taken its last presses (iceoryx2 hands nobody the
+//! samples of a publisher that has gone).
 
 use crate::dashboard::{DashboardState, KeyAction, KeyBindings, TerminalGuard, is_tty, render, terminal};
 use crate::pipeline::context::{RoleContext, RoleResults, termination_requested};
-use crate::pipeline::ipc::{self, Inbox, Ipc, Outbox};
+use crate::pipeline::ipc::{self, Inbox, Ipc, Outbox, Reader};
 use crate::pipeline::persist::state_dir;
-use acrl_shared::Mode;
 use acrl_shared::clock::now_ns;
-use acrl_shared::messages::{Action, Header, HumanFeedback, JointState, Reward, RoleStatus};
+use acrl_shared::messages::{Action, Header, HumanFeedback, JointState, Reward, RoleStatus, Sources};
 use acrl_shared::services::{Role, Topic, node_name};
 use acrl_shared::state_file::{StateFile, config_hash};
+use acrl_shared::{HumanSource, Mode};
 use crossterm::event::{self, Event};
 use std::fmt::Debug;
 use std::sync::mpsc::{SyncSender, TrySendError, sync_channel};
@@ -56,6 +57,8 @@ enum Exit {
     RunEnded,
     /// SIGTERM or SIGINT from outside.
     Terminated,
+    /// `acrl swap` gave the run's feedback to another source (the simulated teacher, or none).
+    SwappedOut(HumanSource),
 }
 
 impl Exit {
@@ -65,6 +68,7 @@ impl Exit {
             Exit::Interrupt => "ctrl-c",
             Exit::RunEnded => "run ended",
             Exit::Terminated => "terminated",
+            Exit::SwappedOut(_) => "swapped out",
         }
     }
 }
@@ -269,6 +273,8 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
     };
     let state = Arc::new(Mutex::new(DashboardState::new(&cfg, ctx.ipc.run())));
     let mut presser = Presser { out: &out, seq, generation: ctx.generation, last_sent_ns: None };
+    let mut swaps = SwapWatch::open(&ctx.ipc)?;
+    swaps.swapped_to()?;
     ctx.announce(RoleStatus::READY, 0);
 
     let painter = Painter::start(Arc::clone(&state), bindings.clone())?;
@@ -284,6 +290,9 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
             }
             if termination_requested(&ctx.ipc) {
                 return Ok(Exit::Terminated);
+            }
+            if let Some(to) = swaps.swapped_to()? {
+                return Ok(Exit::SwappedOut(to));
             }
             painter.frame()?;
             // Keys until the next frame is due; a press goes out at once.
@@ -318,7 +327,7 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
     // (The topics wait meanwhile: their buffers outlast a terminal that takes its time.)
     let drawn = painter.stop()?;
     let exit = outcome?;
-    if matches!(exit, Exit::Quit | Exit::RunEnded) {
+    if matches!(exit, Exit::Quit | Exit::RunEnded | Exit::SwappedOut(_)) {
         farewell(exit, &run, &lock(&state).numbers());
         hand_over(&watch, &state, &ctx.ipc, presser.last_sent_ns)?;
     }
@@ -338,9 +347,36 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
     match exit {
         Exit::Interrupt => interrupt_foreground(),
         Exit::Terminated => ask_to_stop_again(),
-        Exit::Quit | Exit::RunEnded => {}
+        Exit::Quit | Exit::RunEnded | Exit::SwappedOut(_) => {}
     }
     written.map(|()| n.tick.map_or(0, |k| k + 1))
+}
+
+/// Watches the supervisor's announcements of the run's sources for a swap of the feedback
+/// away from the keyboard. A keyboard may give feedback to a run whose source is none (or the
+/// teacher's, gone by hand); only a change of the source after it started sends it away.
+struct SwapWatch {
+    sources: Reader<Sources>,
+    human: Option<HumanSource>,
+}
+
+impl SwapWatch {
+    fn open(ipc: &Ipc) -> Result<Self, String> {
+        Ok(Self { sources: ipc.reader(Topic::Sources, 4)?, human: None })
+    }
+
+    /// The source the feedback was swapped to, if it was swapped away from the keyboard.
+    fn swapped_to(&mut self) -> Result<Option<HumanSource>, String> {
+        let mut away = None;
+        while let Some(s) = self.sources.receive()? {
+            let Some(now) = HumanSource::from_code(s.human_source) else { continue };
+            if self.human.is_some_and(|was| was != now) {
+                away = (now != HumanSource::Keyboard).then_some(now);
+            }
+            self.human = Some(now);
+        }
+        Ok(away)
+    }
 }
 
 /// Another live feedback process of the run (the simulated teacher, or a keyboard in another
@@ -363,6 +399,17 @@ fn farewell(exit: Exit, run: &str, n: &crate::dashboard::state::Numbers) {
         Exit::RunEnded => println!(
             "acrl feedback: run {run} has ended at tick {tick}; {pos} positive and {neg} negative presses"
         ),
+        Exit::SwappedOut(to) => {
+            let to = match to {
+                HumanSource::Teacher => "the simulated teacher gives its feedback",
+                _ => "it takes no more human feedback",
+            };
+            println!(
+                "acrl feedback: run {run} was swapped at tick {tick}: {to}\nacrl feedback: {pos} positive and \
+                 {neg} negative presses from this keyboard\nacrl feedback: `acrl swap --run {run} feedback \
+                 keyboard`, then `acrl feedback --run {run} --keyboard`, gives feedback again"
+            )
+        }
         Exit::Interrupt | Exit::Terminated => {}
     }
 }
