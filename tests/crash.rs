@@ -182,6 +182,34 @@ fn ten_reward_swaps_give_every_tick_exactly_one_reward() {
 }
 
 #[test]
+fn a_teacher_swapped_into_a_lockstep_run_without_feedback_takes_over() {
+    let _g = serial();
+    let name = "teach-in";
+    let dir = scratch(name);
+    let steps = 160_000u64;
+    let mut run =
+        start(name, &dir, &["--mode", "lockstep", "--human", "none", "--steps", &steps.to_string()]);
+    assert!(wait_for(Duration::from_secs(30), || pid_of(name, "arm").is_some()), "the run started");
+    let out = acrl(&["swap", "--run", name, "feedback", "teacher"]).output().unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(run.try_wait().unwrap().is_none(), "the swap happened while the run went on");
+    // From the swap on the reward of every tick waits for the teacher's marks: the teacher,
+    // new to the run, must see the ticks it joined at, or the loop waits for it forever.
+    let ended = wait_for(Duration::from_secs(60), || run.try_wait().unwrap().is_some());
+    if !ended {
+        let pid = rustix::process::Pid::from_raw(run.id() as i32).unwrap();
+        let _ = rustix::process::kill_process(pid, rustix::process::Signal::INT);
+    }
+    let out = run.wait_with_output().unwrap();
+    assert!(ended, "the run stopped ticking after the swap");
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(summary(&dir)["steps"], steps);
+    let rec = read_topics(&dir.join("recording.mcap"), &["reward"]).unwrap();
+    let presses: u64 = rec["reward"].column_u64("presses").unwrap().iter().sum();
+    assert!(presses > 0, "the teacher's presses reached the reward");
+}
+
+#[test]
 fn a_corrupted_state_file_is_refused_and_fresh_starts_anew() {
     let _g = serial();
     let name = "corrupt";

@@ -320,12 +320,14 @@ impl<'a> Supervisor<'a> {
             p.tick = p.tick.max(st.tick);
             match st.state {
                 RoleStatus::READY => {
-                    let restarted = p.generation > 0;
+                    // A restart, or a process swapped in for another source (its first
+                    // generation, when the run started without that role).
+                    let joins_running_loop = p.generation > 0 || p.source.is_some();
                     p.ready = true;
                     if let Some(slot) = self.slots.get_mut(&role) {
                         slot.failing = 0;
                     }
-                    if restarted {
+                    if joins_running_loop {
                         // Its new subscribers need the samples it missed: everybody offers
                         // their recent ones again.
                         let _ = self.refresh.notify();
