@@ -105,6 +105,12 @@ impl Persist {
     }
 }
 
+/// How many of its last samples a role on the tick's path (features, reward, learner) keeps to
+/// send again. A restarted consumer resumes from its state's newest whole slot, which may be a
+/// tick older than the last tick it completed (it died while saving that one), while its
+/// producer may already be a tick further: three ticks cover the ticks it may need again.
+pub const TICK_PATH_RESEND: usize = 3;
+
 /// The last samples a role sent, kept in its state so that a restarted process sends them
 /// again. A sample whose consumer was restarting too when it was sent reached nobody, and the
 /// publisher's history died with the old process: without this, the loop would wait for it

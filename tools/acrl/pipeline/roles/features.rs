@@ -5,7 +5,7 @@
 
 use crate::pipeline::context::{RoleContext, RoleResults, hop_histogram, record_hop, wait_attached, waitset};
 use crate::pipeline::ipc::LOOP_BUFFER;
-use crate::pipeline::persist::{Persist, Sent};
+use crate::pipeline::persist::{Persist, Sent, TICK_PATH_RESEND};
 use acrl_shared::Mode;
 use acrl_shared::clock::now_ns;
 use acrl_shared::latency::LatencyHistogram;
@@ -81,7 +81,7 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
         latest_t: None,
         emg_seq: None,
         stale_ticks: 0,
-        sent: Sent::new(1),
+        sent: Sent::new(TICK_PATH_RESEND),
     };
     let (mut persist, restored) = Persist::open(ctx, &fresh)?;
     let resumed = restored.is_some();

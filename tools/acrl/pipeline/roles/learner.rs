@@ -7,7 +7,7 @@
 
 use crate::pipeline::context::{RoleContext, RoleResults, hop_histogram, record_hop, wait_attached, waitset};
 use crate::pipeline::ipc::LOOP_BUFFER;
-use crate::pipeline::persist::{Persist, Sent};
+use crate::pipeline::persist::{Persist, Sent, TICK_PATH_RESEND};
 use acrl_features::ActiveFeatures;
 use acrl_learner::{ActorCritic, UpdateOutcome};
 use acrl_shared::Mode;
@@ -101,8 +101,13 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
         stream_seed(cfg.run.seed, Stream::Learner),
     )
     .map_err(|e| e.to_string())?;
-    let fresh =
-        LearnerState { learner, next_tick: 0, held_stale: 0, sent: Sent::new(1), reward_generation: 0 };
+    let fresh = LearnerState {
+        learner,
+        next_tick: 0,
+        held_stale: 0,
+        sent: Sent::new(TICK_PATH_RESEND),
+        reward_generation: 0,
+    };
     let (mut persist, restored) = Persist::open(ctx, &fresh)?;
     let resumed = restored.is_some();
     let mut st = restored.map_or(fresh, |(_, s)| s);

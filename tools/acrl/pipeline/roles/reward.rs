@@ -6,7 +6,7 @@
 
 use crate::pipeline::context::{RoleContext, RoleResults, hop_histogram, record_hop, wait_attached, waitset};
 use crate::pipeline::ipc::{Inbox, LOOP_BUFFER};
-use crate::pipeline::persist::{Persist, Sent};
+use crate::pipeline::persist::{Persist, Sent, TICK_PATH_RESEND};
 use acrl_reward::{HumanTrace, RewardSource};
 use acrl_shared::clock::now_ns;
 use acrl_shared::latency::LatencyHistogram;
@@ -114,7 +114,7 @@ pub fn run(ctx: &mut RoleContext, source: Option<RewardSource>) -> Result<u64, S
         closed_through: None,
         feedback_seen: None,
         presses_used: 0,
-        sent: Sent::new(1),
+        sent: Sent::new(TICK_PATH_RESEND),
     };
     let (mut persist, restored) = Persist::open(ctx, &fresh)?;
     let resumed = restored.is_some();
