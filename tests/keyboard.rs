@@ -41,6 +41,15 @@ fn stderr(o: &Output) -> String {
 }
 
 /// Whether tmux can be run here.
+/// Whether tmux is installed; if not, says that `test` is skipped.
+fn tmux_or_skip(test: &str) -> bool {
+    let here = tmux_installed();
+    if !here {
+        eprintln!("SKIPPED {test}: tmux is not installed");
+    }
+    here
+}
+
 fn tmux_installed() -> bool {
     Command::new("tmux").arg("-V").output().is_ok_and(|o| o.status.success())
 }
@@ -359,10 +368,7 @@ fn check_results(dir: &Path, exit: &str) {
 
 #[test]
 fn key_presses_in_a_terminal_reach_the_reward_and_q_gives_the_terminal_back() {
-    if !tmux_installed() {
-        eprintln!(
-            "SKIPPED key_presses_in_a_terminal_reach_the_reward_and_q_gives_the_terminal_back: tmux is not installed"
-        );
+    if !tmux_or_skip("key_presses_in_a_terminal_reach_the_reward_and_q_gives_the_terminal_back") {
         return;
     }
     let _g = serial();
@@ -374,10 +380,7 @@ fn key_presses_in_a_terminal_reach_the_reward_and_q_gives_the_terminal_back() {
 
 #[test]
 fn key_presses_reach_the_reward_and_the_run_end_gives_the_terminal_back() {
-    if !tmux_installed() {
-        eprintln!(
-            "SKIPPED key_presses_reach_the_reward_and_the_run_end_gives_the_terminal_back: tmux is not installed"
-        );
+    if !tmux_or_skip("key_presses_reach_the_reward_and_the_run_end_gives_the_terminal_back") {
         return;
     }
     let _g = serial();
@@ -433,10 +436,7 @@ fn without_a_terminal_keyboard_mode_is_refused_and_suggests_the_teacher() {
 
 #[test]
 fn a_swap_to_the_teacher_gives_an_attached_keyboard_its_terminal_back() {
-    if !tmux_installed() {
-        eprintln!(
-            "SKIPPED a_swap_to_the_teacher_gives_an_attached_keyboard_its_terminal_back: tmux is not installed"
-        );
+    if !tmux_or_skip("a_swap_to_the_teacher_gives_an_attached_keyboard_its_terminal_back") {
         return;
     }
     let _g = serial();
