@@ -30,6 +30,25 @@ fn file_of(dir: &Path, role: &str, generation: u32) -> PathBuf {
     state_dir(dir).join(format!("{role}.g{generation}.state"))
 }
 
+/// Removes the half-made state files (`<role>.g<N>.creating`) of the generations of `role`
+/// before `generation`: each was left by a process killed while it created its state file,
+/// which never became a state to restore.
+fn remove_half_made(dir: &Path, role: &str, generation: u32) {
+    let prefix = format!("{role}.g");
+    let Ok(entries) = std::fs::read_dir(state_dir(dir)) else { return };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().to_string();
+        let older = name
+            .strip_prefix(&prefix)
+            .and_then(|n| n.strip_suffix(".creating"))
+            .and_then(|g| g.parse::<u32>().ok())
+            .is_some_and(|g| g < generation);
+        if older {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}
+
 /// The generations that have a state file for `role`, newest first.
 fn generations(dir: &Path, role: &str) -> Vec<u32> {
     let prefix = format!("{role}.g");
@@ -59,6 +78,7 @@ impl Persist {
         let size = postcard::to_stdvec(initial).map_err(|e| format!("{role} state: {e}"))?.len();
         let capacity = 2 * size + HEADROOM;
         let mine = file_of(&ctx.dir, role, ctx.generation);
+        remove_half_made(&ctx.dir, role, ctx.generation);
         let (file, restored) =
             StateFile::open(&mine, ctx.role.code(), hash, capacity).map_err(|e| e.to_string())?;
         let restored = match restored {
@@ -163,5 +183,36 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sent<T> {
         }
         out.wake();
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_half_made_files_of_older_generations_go_and_nothing_else() {
+        let dir = std::env::temp_dir().join(format!("acrl-persist-{}", std::process::id()));
+        let state = state_dir(&dir);
+        std::fs::create_dir_all(&state).unwrap();
+        let names = [
+            "reward.g0.creating",
+            "reward.g1.creating",
+            "reward.g2.creating",
+            "reward.g1.state",
+            "learner.g0.creating",
+        ];
+        for n in names {
+            std::fs::write(state.join(n), b"x").unwrap();
+        }
+        remove_half_made(&dir, "reward", 2);
+        let mut left: Vec<String> = std::fs::read_dir(&state)
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().to_string())
+            .collect();
+        left.sort();
+        assert_eq!(left, ["learner.g0.creating", "reward.g1.state", "reward.g2.creating"]);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
