@@ -32,9 +32,22 @@ pub fn ahead_every(cfg: &Config) -> u64 {
     }
     let mut lead = EMG_LEAD;
     if cfg.run.human == HumanSource::Teacher {
-        lead = lead.min(Teacher::new(&cfg.feedback, cfg.run.rate_hz, 0).lead());
+        lead = lead.min(teacher_lead(cfg));
     }
     (lead / 2).max(1)
+}
+
+/// The simulated teacher's lead: how many ticks past the last one it saw it has closed.
+fn teacher_lead(cfg: &Config) -> u64 {
+    Teacher::new(&cfg.feedback, cfg.run.rate_hz, 0).lead()
+}
+
+/// How many of its last joint states a restarted arm sends again, for the teacher, which reads
+/// them behind the tick: it is never more than its lead and one tick behind the arm (the
+/// reward of the next tick would wait for its marks, and the arm for that reward); one more
+/// for the arm restored from its older state slot.
+pub fn arm_resend(cfg: &Config) -> usize {
+    teacher_lead(cfg) as usize + 2
 }
 
 /// Every how many ticks the arm wakes the recorder: [`RECORD_EVERY`] in lockstep, every tick
@@ -97,6 +110,12 @@ mod tests {
         cfg.run.human = HumanSource::Teacher;
         cfg.feedback.teacher.delay_min_s = 0.0;
         assert_eq!(ahead_every(&cfg), 1, "a teacher that may press on the next tick");
+        // A slower teacher runs further ahead, and a restarted arm sends it more again.
+        assert_eq!(arm_resend(&Config::paper()), 9, "7 ticks of lead, and two more");
+        let mut slow = Config::paper();
+        slow.feedback.teacher.delay_min_s = 1.0;
+        slow.feedback.teacher.delay_max_s = 2.0;
+        assert_eq!(arm_resend(&slow), 35, "1 s at 33 Hz");
         let mut realtime = Config::paper();
         realtime.run.mode = Mode::Realtime;
         assert_eq!((ahead_every(&realtime), record_every(&realtime)), (1, 1));

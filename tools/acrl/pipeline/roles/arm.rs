@@ -14,7 +14,7 @@
 use crate::devices::{self, DeviceError, dynamixel::DynamixelArm, seconds};
 use crate::pipeline::context::{RoleContext, RoleResults, hop_histogram, record_hop, wait_attached, waitset};
 use crate::pipeline::ipc::{Inbox, LOOP_BUFFER, Outbox, Svc};
-use crate::pipeline::pace::OffPathWake;
+use crate::pipeline::pace::{self, OffPathWake};
 use crate::pipeline::persist::{Persist, Sent};
 use acrl_arm::{ArmModel, TrackingError, Trajectory};
 use acrl_shared::clock::{now_ns, sleep_until_ns};
@@ -43,15 +43,12 @@ struct ArmState {
     tracking: TrackingError,
     misses: u64,
     held: u64,
-    /// The last joint states sent: a restarted arm sends them again, for the roles that read
-    /// them behind the tick (the teacher, woken every few ticks, must see every tick; the
-    /// joint states a dead arm had sent and they had not read yet died with it).
+    /// The last joint states sent ([`pace::arm_resend`]): a restarted arm sends them again,
+    /// for the roles that read them behind the tick (the teacher, woken every few ticks, must
+    /// see every tick; the joint states a dead arm had sent and it had not read yet died with
+    /// the arm).
     sent: Sent<JointState>,
 }
-
-/// How many joint states a restarted arm sends again: more ticks than the teacher can be behind
-/// the arm (its reaction lead; then the reward waits for it and the arm for the reward).
-const RESEND: usize = 16;
 
 /// What moves the joint: the simulated one kept in [`ArmState`], or a servo.
 enum Actuator {
@@ -211,7 +208,7 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
         tracking: TrackingError::new(steps),
         misses: 0,
         held: 0,
-        sent: Sent::new(RESEND),
+        sent: Sent::new(pace::arm_resend(&cfg)),
     };
     let (mut persist, restored) = Persist::open(ctx, &fresh)?;
     let resumed = restored.is_some();
@@ -260,11 +257,7 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
         let header = Header::new(k, t_sense, now_ns());
         st.sent
             .send(&joint_out, JointState { header, theta, target, misses: st.misses as u32, reserved: 0 })?;
-        if k == first {
-            off_path.now();
-        } else {
-            off_path.tick(k);
-        }
+        off_path.tick(k);
 
         // This tick's action: until the deadline in realtime, for as long as it takes in
         // lockstep (a restarted learner sends it, or has sent it already: then it comes as
