@@ -103,8 +103,7 @@ impl ActorCritic {
         // Line 14: s <- s'; then lines 3-5 in the new state.
         self.previous = Some(*x_next);
         for (actor, out) in self.actors.iter().zip(self.actions.iter_mut()) {
-            let mu = actor.mu(x_next);
-            let sigma = actor.sigma(x_next, &self.sigma_bounds);
+            let (mu, sigma) = actor.policy(x_next, &self.sigma_bounds);
             let a = policy::sample(mu, sigma, &mut self.rng);
             *out = JointAction { a, mu, sigma };
         }
@@ -114,10 +113,8 @@ impl ActorCritic {
     /// Lines 7-13 for the transition `x -> x_next` with reward `r` and the actions last taken.
     fn update(&mut self, x: &ActiveFeatures, r: f64, x_next: &ActiveFeatures) -> f64 {
         let p = &self.params;
-        // Line 7.
-        let delta = r + p.gamma * self.critic.value(x_next) - self.critic.value(x);
-        // Lines 8-9.
-        self.critic.update(delta, x, p.alpha_v / self.m, p.lambda_v * p.gamma);
+        // Lines 7-9.
+        let delta = self.critic.update(r, p.gamma, x, x_next, p.alpha_v / self.m, p.lambda_v);
         // Lines 10-13, once per joint.
         for (actor, act) in self.actors.iter_mut().zip(&self.actions) {
             let (am, asg) = (p.alpha_mu / self.m, p.alpha_sigma / self.m);
@@ -170,10 +167,10 @@ impl ActorCritic {
                 h.update(x.to_le_bytes());
             }
         };
-        feed(&self.critic.v);
+        feed(&self.critic.v());
         for actor in &self.actors {
-            feed(&actor.w_mu);
-            feed(&actor.w_sigma);
+            feed(&actor.w_mu());
+            feed(&actor.w_sigma());
         }
         h.finalize().iter().map(|b| format!("{b:02x}")).collect()
     }
@@ -209,15 +206,18 @@ mod tests {
         // v = 0, so delta = r.
         assert_eq!(outcome, UpdateOutcome::Updated { delta: 1.0 });
         let m = 16.0;
+        let (v, w_mu, w_sigma) = (ac.critic().v(), ac.actors()[0].w_mu(), ac.actors()[0].w_sigma());
+        let close =
+            |got: f64, want: f64| assert!((got - want).abs() <= 1e-15 * want.abs(), "{got} != {want}");
         // e_v = x0, v = alpha_v/m * 1 * x0.
         for &i in x0.as_slice() {
-            assert_eq!(ac.critic().v[i as usize], 0.01 / m);
-            assert_eq!(ac.actors()[0].w_mu[i as usize], 0.005 / m * (a0.a - a0.mu));
+            close(v[i as usize], 0.01 / m);
+            close(w_mu[i as usize], 0.005 / m * (a0.a - a0.mu));
             let g = (a0.a - a0.mu).powi(2) - a0.sigma.powi(2);
-            assert_eq!(ac.actors()[0].w_sigma[i as usize], 0.005 / m * g);
+            close(w_sigma[i as usize], 0.005 / m * g);
         }
         let untouched = (0..491u32).find(|i| !x0.as_slice().contains(i)).unwrap();
-        assert_eq!(ac.critic().v[untouched as usize], 0.0);
+        assert_eq!(v[untouched as usize], 0.0);
     }
 
     #[test]

@@ -1,8 +1,9 @@
 //! The continuous actor-critic of Algorithm 1 (Section 3.1), in small parts named as the paper
 //! names them: eligibility [`traces`], the Gaussian [`policy`] (`mu`, `sigma`), the TD
 //! [`critic`] (`v`, `e_v`), one [`actor`] per joint (`w_mu`, `w_sigma`, `e_mu`, `e_sigma`),
-//! the [`sparse`] storage of the traces and the per-tick loops over it in [`kernels`], and
-//! the [`agent`] that runs lines 3-14 once per control tick.
+//! and the [`agent`] that runs lines 3-14 once per control tick. The weights and their
+//! [`traces`] are stored so that a tick costs time in proportion to the 16 active features,
+//! not to all 491.
 //!
 //! Pure: no IPC, no clock, no I/O; every random draw comes from the agent's own seeded stream,
 //! so a run is reproducible to the bit.
@@ -10,10 +11,8 @@
 pub mod actor;
 pub mod agent;
 pub mod critic;
-pub mod kernels;
 pub mod params;
 pub mod policy;
-pub mod sparse;
 pub mod traces;
 
 pub use agent::{ActorCritic, JointAction, UpdateOutcome};

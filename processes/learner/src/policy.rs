@@ -1,21 +1,10 @@
-//! The Gaussian policy of Algorithm 1, lines 3-5: `mu = w_mu^T x(s)`,
-//! `sigma = exp(w_sigma^T x(s))` bounded below by `sigma_min`, and `a ~ N(mu, sigma^2)`.
+//! The Gaussian policy of Algorithm 1, lines 4-5: `sigma = exp(w_sigma^T x(s))` bounded below
+//! by `sigma_min`, and `a ~ N(mu, sigma^2)`. The sums `w^T x(s)` of line 3-4 are
+//! [`crate::traces::TracedWeights::dot`].
 
-use acrl_features::ActiveFeatures;
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
-
-/// `w^T x(s)` for binary `x`: the sum of the active weights, in the fixed index order, so the
-/// same state gives the same value to the bit.
-pub fn dot(w: &[f64], x: &ActiveFeatures) -> f64 {
-    x.as_slice().iter().map(|&i| w[i as usize]).sum()
-}
-
-/// Line 3: `mu = w_mu^T x(s)`.
-pub fn mean(w_mu: &[f64], x: &ActiveFeatures) -> f64 {
-    dot(w_mu, x)
-}
 
 /// The bounds of line 4's `sigma`: at least `sigma_min` (Section 4), and an exponent of at
 /// most `log_sigma_max`, so that `sigma` is always finite. `ln sigma_min` is taken once here,
@@ -34,12 +23,13 @@ impl SigmaBounds {
     }
 }
 
-/// Line 4: `sigma = exp(w_sigma^T x(s))`, bounded below by `sigma_min` (Section 4).
+/// Line 4: `sigma = exp(z)` for the exponent `z = w_sigma^T x(s)`, bounded below by `sigma_min`
+/// (Section 4).
 ///
 /// The exponent is bounded to `[ln sigma_min, log_sigma_max]` first, so `sigma` is always finite
 /// and positive; a NaN exponent (which finite weights cannot produce) falls back to `sigma_min`.
-pub fn std_dev(w_sigma: &[f64], x: &ActiveFeatures, b: &SigmaBounds) -> f64 {
-    let z = dot(w_sigma, x);
+#[inline]
+pub fn std_dev(z: f64, b: &SigmaBounds) -> f64 {
     if z.is_nan() || z <= b.ln_min { b.min } else { z.min(b.ln_max).exp().max(b.min) }
 }
 
@@ -55,24 +45,14 @@ mod tests {
     use rand::SeedableRng;
     use rand_xoshiro::Xoshiro256PlusPlus;
 
-    fn x(indices: &[u32]) -> ActiveFeatures {
-        ActiveFeatures::from_slice(indices).unwrap()
-    }
-
-    #[test]
-    fn mean_sums_the_active_weights() {
-        let w = [1.0, 2.0, 4.0, 8.0];
-        assert_eq!(mean(&w, &x(&[1, 3])), 10.0);
-    }
-
     #[test]
     fn sigma_is_bounded_below_and_never_infinite_or_nan() {
-        let x = x(&[0, 1]);
-        assert_eq!(std_dev(&[0.0, 0.0], &x, &SigmaBounds::new(0.01, 10.0)), 1.0);
-        assert_eq!(std_dev(&[-50.0, -50.0], &x, &SigmaBounds::new(0.01, 10.0)), 0.01);
-        let huge = std_dev(&[1e300, 1e300], &x, &SigmaBounds::new(0.01, 10.0));
+        let b = SigmaBounds::new(0.01, 10.0);
+        assert_eq!(std_dev(0.0, &b), 1.0);
+        assert_eq!(std_dev(-100.0, &b), 0.01);
+        let huge = std_dev(2e300, &b);
         assert!(huge.is_finite() && (huge - 10f64.exp()).abs() < 1e-9);
-        assert_eq!(std_dev(&[f64::INFINITY, f64::NEG_INFINITY], &x, &SigmaBounds::new(0.01, 10.0)), 0.01);
+        assert_eq!(std_dev(f64::INFINITY + f64::NEG_INFINITY, &b), 0.01, "NaN");
     }
 
     #[test]

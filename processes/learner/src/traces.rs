@@ -1,71 +1,417 @@
-//! Eligibility traces over the binary features `x(s)` (Section 3.1): replacing traces for the
-//! critic (line 8) and accumulating traces for the actor (lines 10 and 12), one entry at a time.
+//! Weights with eligibility traces (Section 3.1), updated per tick in time proportional to the
+//! active features rather than to all 491.
 //!
-//! As RLPark's traces do, an entry that decays to `threshold` or below is set to exactly 0:
-//! it stops the entry from lingering through the slow subnormal range of floating point, and
-//! the amount dropped is far below the weights' resolution. A threshold of 0 keeps every
-//! entry until it underflows, which is the update exactly as written.
+//! Lines 8-13 touch every feature on every tick: each trace entry decays and the active ones
+//! grow, `e <- lambda e + g x(s)`, then every weight moves along its trace, `w <- w + step e`.
+//! With one decay for all entries, the two passes over every feature can be carried by two
+//! scalars. We keep, per feature, `E = e / c` and `u = w - D E`, where `c` is the product of the
+//! decays since the last fold and `D` is the sum of `step * c` over the same ticks. Then:
+//! - the decay of every entry, `e <- lambda e`, is `c <- lambda c` (`E` unchanged);
+//! - adding `g` to the entry of an active feature is `E_i += g / c` and `u_i -= D g / c`, which
+//!   leaves `w_i` as it was;
+//! - the update of every weight, `w <- w + step e`, is `D <- D + step c`;
+//! - `w_i = u_i + D E_i` and `e_i = c E_i` are read back where they are needed, at the active
+//!   features.
 //!
-//! The loops over the sparse traces in [`crate::kernels`] apply [`decay`] to every stored
-//! entry and then add `x` where it is 1; [`replacing`] and [`accumulating`] are the per-entry
-//! definitions they must equal, bit for bit (the kernels' test holds them to it).
+//! As `c` shrinks, `E` grows and `u` and `D E` cancel more, so before `c` falls below
+//! [`FOLD_BELOW`] (or after [`FOLD_EVERY`] ticks, for decays close to 1) the live entries are
+//! folded back into plain values: `u <- u + D E`, `E <- c E`, `D <- 0`, `c <- 1`. That bounds
+//! the rounding of every weight increment to a relative `2^-52 / FOLD_BELOW` (about `2e-13`).
+//!
+//! The fold is also where an entry that has decayed to the threshold or below is set to exactly
+//! 0 and forgotten, as RLPark's traces drop theirs: it keeps the list of live entries short
+//! (features active in the last few dozen ticks) and the entries out of the slow subnormal
+//! range. A threshold of 0 keeps every entry until it underflows.
 
-/// `lambda * e`, or 0 once it has decayed to `threshold` or below.
-#[inline(always)]
-pub fn decay(e: f64, lambda: f64, threshold: f64) -> f64 {
-    let d = lambda * e;
-    if d.abs() > threshold { d } else { 0.0 }
+use acrl_features::ActiveFeatures;
+use serde::{Deserialize, Serialize};
+
+/// The smallest product of decays `c` kept between folds: `2^-10`.
+pub const FOLD_BELOW: f64 = 1.0 / 1024.0;
+
+/// The most ticks between folds, whatever the decay.
+pub const FOLD_EVERY: u32 = 64;
+
+/// `W` weight vectors over the same features whose traces share one decay: 1 for the critic's
+/// `v` and `e_v`, 2 for an actor's `w_mu`, `w_sigma` and `e_mu`, `e_sigma`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TracedWeights<const W: usize> {
+    /// Per feature, its weights and traces, together so that a tick's accesses to one feature
+    /// share a cache line.
+    features: Vec<Entry<W>>,
+    /// Per vector, `D`: the sum of `step * c` since the last fold.
+    #[serde(with = "fixed")]
+    d: [f64; W],
+    /// `c`, the product of the decays since the last fold, and its inverse.
+    c: f64,
+    inv_c: f64,
+    /// Ticks since the last fold.
+    since_fold: u32,
+    /// The features whose scaled traces may be non-zero.
+    live: Vec<u32>,
+    threshold: f64,
 }
 
-/// Line 8, one entry: `min(1, lambda_v gamma e_v + x)`; `x` is 0 or 1.
-#[inline(always)]
-pub fn replacing(e: f64, lambda_gamma: f64, x: f64, threshold: f64) -> f64 {
-    (decay(e, lambda_gamma, threshold) + x).min(1.0)
+/// One feature's stored values.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+struct Entry<const W: usize> {
+    /// `u = w - D E` of each vector.
+    #[serde(with = "fixed")]
+    u: [f64; W],
+    /// The traces divided by `c`.
+    #[serde(with = "fixed")]
+    scaled_e: [f64; W],
+    /// Whether the feature is in the live list.
+    live: bool,
 }
 
-/// Lines 10 and 12, one entry: `lambda_w e + g x`; `x` is 0 or 1.
-#[inline(always)]
-pub fn accumulating(e: f64, lambda: f64, g: f64, x: f64, threshold: f64) -> f64 {
-    decay(e, lambda, threshold) + g * x
+impl<const W: usize> Entry<W> {
+    const ZERO: Self = Self { u: [0.0; W], scaled_e: [0.0; W], live: false };
+}
+
+impl<const W: usize> TracedWeights<W> {
+    /// Zero weights and traces over `n` features (Section 4: "initialized to 0"); trace entries
+    /// at `threshold` or below are dropped at the folds.
+    pub fn new(n: usize, threshold: f64) -> Self {
+        Self {
+            features: vec![Entry::ZERO; n],
+            d: [0.0; W],
+            c: 1.0,
+            inv_c: 1.0,
+            since_fold: 0,
+            live: Vec::with_capacity(n),
+            threshold,
+        }
+    }
+
+    /// The weights of `feature`.
+    #[inline]
+    fn weight(&self, feature: usize) -> [f64; W] {
+        let f = &self.features[feature];
+        std::array::from_fn(|w| f.u[w] + self.d[w] * f.scaled_e[w])
+    }
+
+    /// `w^T x(s)` of each vector for binary `x`: the sum of the active weights, in the fixed
+    /// order of the indices, so the same state gives the same value to the bit.
+    #[inline]
+    pub fn dot(&self, x: &ActiveFeatures) -> [f64; W] {
+        let (d, features) = (self.d, &self.features[..]);
+        let mut sum = [0.0; W];
+        for &i in x.as_slice() {
+            let f = &features[i as usize];
+            for w in 0..W {
+                sum[w] += f.u[w] + d[w] * f.scaled_e[w];
+            }
+        }
+        sum
+    }
+
+    /// `e <- lambda e` for every entry.
+    #[inline]
+    pub fn decay(&mut self, lambda: f64) {
+        let c = self.c * lambda;
+        self.since_fold += 1;
+        if c >= FOLD_BELOW && self.since_fold < FOLD_EVERY {
+            self.c = c;
+            self.inv_c = 1.0 / c;
+        } else {
+            self.fold(lambda);
+        }
+    }
+
+    /// `e <- e + g` at every feature of `x` (each distinct, as the tile coder's are). Returns
+    /// `w^T x(s)`, which the change leaves as it was.
+    #[inline]
+    pub fn add(&mut self, x: &ActiveFeatures, g: [f64; W]) -> [f64; W] {
+        let g_scaled: [f64; W] = std::array::from_fn(|w| g[w] * self.inv_c);
+        self.change_traces(x, |w, _| g_scaled[w])
+    }
+
+    /// `e <- value` at every feature of `x`. Returns `w^T x(s)`, which the change leaves as it
+    /// was.
+    #[inline]
+    pub fn set(&mut self, x: &ActiveFeatures, value: [f64; W]) -> [f64; W] {
+        let inv_c = self.inv_c;
+        self.change_traces(x, |w, scaled_e| value[w] * inv_c - scaled_e)
+    }
+
+    /// Adds `delta_e(w, E)` to the scaled trace `E` of vector `w` at every feature of `x`,
+    /// keeping `w` as it was, and returns `w^T x(s)`.
+    #[inline]
+    fn change_traces(&mut self, x: &ActiveFeatures, delta_e: impl Fn(usize, f64) -> f64) -> [f64; W] {
+        let d = self.d;
+        let (features, live) = (&mut self.features[..], &mut self.live);
+        let mut sum = [0.0; W];
+        for &i in x.as_slice() {
+            let f = &mut features[i as usize];
+            if !f.live {
+                f.live = true;
+                live.push(i);
+            }
+            for w in 0..W {
+                sum[w] += f.u[w] + d[w] * f.scaled_e[w];
+                let change = delta_e(w, f.scaled_e[w]);
+                f.scaled_e[w] += change;
+                f.u[w] -= d[w] * change;
+            }
+        }
+        sum
+    }
+
+    /// `w <- w + step e` for every feature, `step` per vector.
+    #[inline]
+    pub fn step(&mut self, step: [f64; W]) {
+        for (d, step) in self.d.iter_mut().zip(step) {
+            *d += step * self.c;
+        }
+    }
+
+    /// Sets every trace to 0; the weights are kept.
+    pub fn clear_traces(&mut self) {
+        self.fold(0.0);
+    }
+
+    /// Weight vector `w` over all features.
+    pub fn weights(&self, w: usize) -> Vec<f64> {
+        (0..self.features.len()).map(|i| self.weight(i)[w]).collect()
+    }
+
+    /// Trace `w` over all features.
+    pub fn traces(&self, w: usize) -> Vec<f64> {
+        self.features.iter().map(|f| self.c * f.scaled_e[w]).collect()
+    }
+
+    /// How many features have a trace entry that may be non-zero.
+    pub fn live(&self) -> usize {
+        self.live.len()
+    }
+
+    /// Folds `D` and `c` back into plain weights and traces, with one more decay by `lambda`,
+    /// and forgets the entries that have decayed to the threshold.
+    #[allow(clippy::needless_range_loop, reason = "w indexes four arrays alike")]
+    fn fold(&mut self, lambda: f64) {
+        let (c, d, threshold) = (self.c * lambda, self.d, self.threshold);
+        let (features, live) = (&mut self.features[..], &mut self.live);
+        let mut k = 0;
+        while k < live.len() {
+            let f = &mut features[live[k] as usize];
+            let mut zero = true;
+            for w in 0..W {
+                f.u[w] += d[w] * f.scaled_e[w];
+                let decayed = c * f.scaled_e[w];
+                f.scaled_e[w] = if decayed.abs() > threshold { decayed } else { 0.0 };
+                zero &= f.scaled_e[w] == 0.0;
+            }
+            if zero {
+                f.live = false;
+                live.swap_remove(k);
+            } else {
+                k += 1;
+            }
+        }
+        self.d = [0.0; W];
+        self.c = 1.0;
+        self.inv_c = 1.0;
+        self.since_fold = 0;
+    }
+}
+
+/// Serde for `[f64; W]`, which serde does not derive for a generic `W`.
+mod fixed {
+    use serde::de::Error;
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer, const W: usize>(v: &[f64; W], s: S) -> Result<S::Ok, S::Error> {
+        s.collect_seq(v)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>, const W: usize>(d: D) -> Result<[f64; W], D::Error> {
+        let v = Vec::<f64>::deserialize(d)?;
+        let n = v.len();
+        v.try_into().map_err(|_| D::Error::custom(format!("{n} values where {W} are expected")))
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    #[test]
-    fn replacing_trace_is_bounded_by_one() {
-        let mut e = 0.0;
-        for _ in 0..10 {
-            e = replacing(e, 0.63, 1.0, 0.0);
+    fn lcg(state: &mut u64) -> u64 {
+        *state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        *state >> 33
+    }
+
+    /// A random `x(s)`: up to 16 distinct features of `n`.
+    fn random_x(st: &mut u64, n: usize) -> ActiveFeatures {
+        let mut idx: Vec<u32> = (0..16).map(|_| (lcg(st) % n as u64) as u32).collect();
+        idx.sort();
+        idx.dedup();
+        ActiveFeatures::from_slice(&idx).unwrap()
+    }
+
+    fn uniform(st: &mut u64) -> f64 {
+        (lcg(st) % 2_000_000) as f64 / 1_000_000.0 - 1.0
+    }
+
+    /// Lines 8-13 as written: every entry of `e` and `w`, on every tick.
+    struct Dense<const W: usize> {
+        w: Vec<[f64; W]>,
+        e: Vec<[f64; W]>,
+    }
+
+    impl<const W: usize> Dense<W> {
+        fn new(n: usize) -> Self {
+            Self { w: vec![[0.0; W]; n], e: vec![[0.0; W]; n] }
         }
-        assert_eq!(e, 1.0);
-        assert_eq!(replacing(e, 0.63, 0.0, 0.0), 0.63);
+
+        /// `e <- min(cap, lambda e + g x)`, then `w <- w + step e`.
+        fn tick(&mut self, x: &ActiveFeatures, lambda: f64, g: [f64; W], cap: f64, step: [f64; W]) {
+            for (i, (w, e)) in self.w.iter_mut().zip(&mut self.e).enumerate() {
+                let xi = if x.as_slice().contains(&(i as u32)) { 1.0 } else { 0.0 };
+                for k in 0..W {
+                    e[k] = (lambda * e[k] + g[k] * xi).min(cap);
+                    w[k] += step[k] * e[k];
+                }
+            }
+        }
+    }
+
+    /// The largest difference between `ours` and `reference`, relative to the largest value.
+    fn relative_gap(ours: &[f64], reference: &[f64]) -> f64 {
+        let scale = reference.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let gap = ours.iter().zip(reference).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        gap / scale
+    }
+
+    fn column<const W: usize>(v: &[[f64; W]], k: usize) -> Vec<f64> {
+        v.iter().map(|e| e[k]).collect()
     }
 
     #[test]
-    fn accumulating_trace_sums_decayed_contributions() {
-        let e = accumulating(0.0, 0.3, 2.0, 1.0, 0.0);
-        let e = accumulating(e, 0.3, -1.0, 1.0, 0.0);
-        assert_eq!(e, 0.3 * 2.0 - 1.0);
-        assert_eq!(accumulating(e, 0.3, 5.0, 0.0, 0.0), 0.3 * e, "inactive: decay only");
+    fn accumulating_traces_follow_lines_10_to_13() {
+        let (n, lambda) = (491, 0.3);
+        let mut st = 1u64;
+        let (mut ours, mut dense) = (TracedWeights::<2>::new(n, 0.0), Dense::<2>::new(n));
+        for _ in 0..5000 {
+            let x = random_x(&mut st, n);
+            let g = [uniform(&mut st), uniform(&mut st)];
+            let step = [uniform(&mut st) * 1e-3, uniform(&mut st) * 1e-3];
+            // The reads of lines 3-4 come before the update.
+            let z = ours.dot(&x);
+            for k in 0..2 {
+                let want: f64 = x.as_slice().iter().map(|&i| dense.w[i as usize][k]).sum();
+                assert!((z[k] - want).abs() <= 1e-12 * want.abs().max(1e-3), "{} vs {want}", z[k]);
+            }
+            ours.decay(lambda);
+            ours.add(&x, g);
+            ours.step(step);
+            dense.tick(&x, lambda, g, f64::INFINITY, step);
+        }
+        for k in 0..2 {
+            assert!(relative_gap(&ours.weights(k), &column(&dense.w, k)) < 1e-12);
+            assert!(relative_gap(&ours.traces(k), &column(&dense.e, k)) < 1e-12);
+        }
     }
 
     #[test]
-    fn entries_at_or_below_the_threshold_become_zero() {
-        let mut e = 1.0;
-        let mut steps = 0;
-        while e != 0.0 {
-            e = accumulating(e, 0.5, 0.0, 0.0, 1e-3);
-            steps += 1;
+    fn replacing_traces_follow_lines_8_and_9() {
+        let (n, lambda_gamma) = (491, 0.63);
+        let mut st = 2u64;
+        let (mut ours, mut dense) = (TracedWeights::<1>::new(n, 0.0), Dense::<1>::new(n));
+        for _ in 0..5000 {
+            let x = random_x(&mut st, n);
+            let step = [uniform(&mut st) * 1e-2];
+            ours.decay(lambda_gamma);
+            ours.set(&x, [1.0]);
+            ours.step(step);
+            dense.tick(&x, lambda_gamma, [1.0], 1.0, step);
         }
-        assert_eq!(steps, 10, "0.5^9 = 0.00195 is kept, 0.5^10 is dropped");
-        // Without a threshold the entry only vanishes by underflow, after ~1075 halvings.
-        let (mut e, mut steps) = (1.0f64, 0);
-        while e != 0.0 {
-            e = accumulating(e, 0.5, 0.0, 0.0, 0.0);
-            steps += 1;
+        assert!(relative_gap(&ours.weights(0), &column(&dense.w, 0)) < 1e-12);
+        assert!(relative_gap(&ours.traces(0), &column(&dense.e, 0)) < 1e-12);
+    }
+
+    #[test]
+    fn decays_of_zero_and_one_are_exact_cases_too() {
+        for lambda in [0.0, 1.0] {
+            let (n, mut st) = (50, 3u64);
+            let (mut ours, mut dense) = (TracedWeights::<1>::new(n, 0.0), Dense::<1>::new(n));
+            for _ in 0..500 {
+                let x = random_x(&mut st, n);
+                let (g, step) = ([uniform(&mut st)], [uniform(&mut st) * 1e-3]);
+                ours.decay(lambda);
+                ours.add(&x, g);
+                ours.step(step);
+                dense.tick(&x, lambda, g, f64::INFINITY, step);
+            }
+            assert!(relative_gap(&ours.weights(0), &column(&dense.w, 0)) < 1e-12, "lambda {lambda}");
         }
-        assert!(steps > 1000);
+    }
+
+    #[test]
+    fn entries_decayed_to_the_threshold_are_dropped_and_the_weights_kept() {
+        let (n, lambda, threshold) = (491, 0.3, 1e-6);
+        let mut st = 4u64;
+        let (mut ours, mut dense) = (TracedWeights::<2>::new(n, threshold), Dense::<2>::new(n));
+        let mut most_live = 0;
+        for _ in 0..3000 {
+            let x = random_x(&mut st, n);
+            let g = [uniform(&mut st), uniform(&mut st)];
+            let step = [uniform(&mut st) * 1e-3, uniform(&mut st) * 1e-3];
+            ours.decay(lambda);
+            ours.add(&x, g);
+            ours.step(step);
+            dense.tick(&x, lambda, g, f64::INFINITY, step);
+            most_live = most_live.max(ours.live());
+        }
+        // 0.3^12 |g| < 1e-6: an entry lives some 12 ticks, and up to one fold interval more.
+        assert!(most_live < 20 * 16, "{most_live} live entries");
+        for k in 0..2 {
+            for (ours, reference) in ours.traces(k).iter().zip(column(&dense.e, k)) {
+                // A dropped remnant is at most the threshold, whether the entry was active again
+                // since or not.
+                assert!((ours - reference).abs() <= threshold + 1e-12 * reference.abs());
+            }
+            // What the dropped entries would still have added is below the threshold's order.
+            assert!(relative_gap(&ours.weights(k), &column(&dense.w, k)) < 1e-6);
+        }
+    }
+
+    #[test]
+    fn clearing_the_traces_keeps_the_weights() {
+        let mut t = TracedWeights::<1>::new(10, 0.0);
+        let x = ActiveFeatures::from_slice(&[2, 5]).unwrap();
+        t.decay(0.5);
+        t.set(&x, [1.0]);
+        t.step([0.25]);
+        t.clear_traces();
+        assert_eq!((t.live(), t.traces(0)), (0, vec![0.0; 10]));
+        assert_eq!(t.weights(0)[2], 0.25);
+        // Later ticks decay nothing that was cleared.
+        t.decay(0.5);
+        t.step([1.0]);
+        assert_eq!(t.weights(0)[5], 0.25);
+    }
+
+    #[test]
+    fn a_restored_copy_carries_on_to_the_bit() {
+        let (n, mut st) = (491, 5u64);
+        let mut a = TracedWeights::<2>::new(n, 1e-8);
+        let tick = |t: &mut TracedWeights<2>, st: &mut u64| {
+            let x = random_x(st, n);
+            t.decay(0.3);
+            t.add(&x, [uniform(st), uniform(st)]);
+            t.step([uniform(st) * 1e-3, uniform(st) * 1e-3]);
+        };
+        for _ in 0..103 {
+            tick(&mut a, &mut st);
+        }
+        let mut b: TracedWeights<2> = serde_json::from_str(&serde_json::to_string(&a).unwrap()).unwrap();
+        assert_eq!(a, b);
+        let mut st_b = st;
+        for _ in 0..100 {
+            tick(&mut a, &mut st);
+            tick(&mut b, &mut st_b);
+        }
+        assert_eq!(a, b);
     }
 }
