@@ -178,13 +178,19 @@ impl TileCoder {
     /// (values outside are clamped).
     pub fn encode(&self, theta: f64, s_emg: f64) -> ActiveFeatures {
         let u = [clamp01(theta), clamp01(s_emg)];
-        let mut active = ActiveFeatures::EMPTY;
-        for tiling in &self.tilings {
+        // Filled in place and counted once, with no bounds check or length update per tiling;
+        // validated parameters leave room for every index, so the zip ends with the tilings.
+        let mut indices = [0; MAX_ACTIVE];
+        for (slot, tiling) in indices.iter_mut().zip(&self.tilings) {
             // floor(u * n + offset) lies in [0, n]; the last tile also takes what is past it.
-            let cell = |d: usize| (u[d] * tiling.n + tiling.offset[d]).min(tiling.last) as u32;
-            let (i, j) = (cell(0), cell(1));
-            active.push(tiling.base + j * tiling.resolution as u32 + i);
+            // With u clamped the sum is never NaN, so a comparison does for `f64::min`.
+            let cell = |d: usize| {
+                let v = u[d] * tiling.n + tiling.offset[d];
+                (if v < tiling.last { v } else { tiling.last }) as u32
+            };
+            *slot = tiling.base + cell(1) * tiling.resolution as u32 + cell(0);
         }
+        let mut active = ActiveFeatures { len: self.tilings.len() as u8, indices };
         if let Some(b) = self.baseline {
             active.push(b);
         }
@@ -283,6 +289,36 @@ mod tests {
         assert_eq!(TileCoder::new(&p).unwrap_err(), TileParamsError::NoTilings);
         let p = TileParams { tilings: 20, ..TileParams::paper() };
         assert!(matches!(TileCoder::new(&p), Err(TileParamsError::TooManyActive { .. })));
+    }
+
+    #[test]
+    fn encode_gives_the_indices_of_the_direct_formula() {
+        // The formula as written in the paper's terms, with `f64::min` and one push per tiling.
+        let direct = |tc: &TileCoder, theta: f64, s_emg: f64| {
+            let u = [clamp01(theta), clamp01(s_emg)];
+            let mut active = ActiveFeatures::EMPTY;
+            for t in &tc.tilings {
+                let cell = |d: usize| (u[d] * t.n + t.offset[d]).min(t.last) as u32;
+                active.push(t.base + cell(1) * t.resolution as u32 + cell(0));
+            }
+            if let Some(b) = tc.baseline {
+                active.push(b);
+            }
+            active
+        };
+        let other = TileParams { tilings: 3, resolutions: vec![1, 4, 7], baseline: false };
+        // Every tile edge of every tiling of both (multiples of 1/120 and of 1/84) and between.
+        let steps = 120 * 7 * 2;
+        let edges = [-0.5, -0.0, f64::NAN, f64::INFINITY, 1.0 + f64::EPSILON, 1.0 - f64::EPSILON / 2.0];
+        let grid = (0..=steps).map(|a| a as f64 / steps as f64).chain(edges);
+        let values: Vec<f64> = grid.collect();
+        for tc in [paper(), TileCoder::new(&other).unwrap()] {
+            for &a in &values {
+                for &b in &values {
+                    assert_eq!(tc.encode(a, b), direct(&tc, a, b), "({a}, {b})");
+                }
+            }
+        }
     }
 
     #[test]
