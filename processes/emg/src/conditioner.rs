@@ -8,55 +8,45 @@ use serde::{Deserialize, Serialize};
 /// Turns raw EMG samples into the control signal `s_emg`, one sample at a time.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Conditioner {
-    flexors: ChannelSet,
-    extensors: ChannelSet,
+    /// Per channel, the bits of its value kept in the flexor sum (lane 0) and in the extensor
+    /// sum (lane 1): all but the sign for a channel of the set, none for the others.
+    keep: [[u64; 2]; CHANNELS],
+    /// How many channels each set has.
+    counts: [f64; 2],
     tau: f64,
     s_emg: f64,
 }
 
-/// A set of channels, in channel order (so the sums over it are the same to the bit however
-/// the configuration lists them).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-struct ChannelSet {
-    channels: [u8; CHANNELS],
-    len: u8,
-}
-
-impl ChannelSet {
-    fn new(set: &[usize]) -> Self {
-        let mut channels = [0u8; CHANNELS];
-        let mut sorted: Vec<usize> = set.iter().copied().filter(|&c| c < CHANNELS).collect();
-        sorted.sort_unstable();
-        sorted.dedup();
-        for (slot, c) in channels.iter_mut().zip(&sorted) {
-            *slot = *c as u8;
-        }
-        Self { channels, len: sorted.len() as u8 }
-    }
-
-    /// The mean rectified activity of the set's channels.
-    #[inline]
-    fn mean_rectified(&self, raw: &RawEmg) -> f64 {
-        let set = &self.channels[..usize::from(self.len)];
-        let sum: f64 = set.iter().map(|&c| raw[usize::from(c)].abs()).fold(0.0, |acc, r| acc + r);
-        sum / f64::from(self.len)
-    }
-}
+/// The bits of an `f64` but its sign: masking with it rectifies.
+const MAGNITUDE: u64 = !(1 << 63);
 
 impl Conditioner {
     /// A conditioner at `s_emg(0) = 0`.
     pub fn new(params: &EmgParams) -> Self {
-        Self {
-            flexors: ChannelSet::new(&params.flexors),
-            extensors: ChannelSet::new(&params.extensors),
-            tau: params.tau,
-            s_emg: 0.0,
+        let mut keep = [[0; 2]; CHANNELS];
+        for (lane, set) in [&params.flexors, &params.extensors].into_iter().enumerate() {
+            for &c in set.iter().filter(|&&c| c < CHANNELS) {
+                keep[c][lane] = MAGNITUDE;
+            }
         }
+        // A channel listed twice counts once.
+        let counts = [0, 1].map(|lane| keep.iter().filter(|k| k[lane] != 0).count() as f64);
+        Self { keep, counts, tau: params.tau, s_emg: 0.0 }
     }
 
     /// `s_raw` of one sample: mean rectified flexor activity minus mean rectified extensor activity.
     pub fn s_raw(&self, raw: &RawEmg) -> f64 {
-        self.flexors.mean_rectified(raw) - self.extensors.mean_rectified(raw)
+        // One AND rectifies a channel of the set and zeroes any other, and adding a zero changes
+        // no sum (x + 0 = x), so summing every channel in channel order adds to the bit what
+        // summing the set's channels would, with no index list and no branch. A non-finite
+        // value of a channel outside both sets is masked away as the set sums never saw it.
+        let mut sums = [0.0; 2];
+        for (r, keep) in raw.iter().zip(&self.keep) {
+            for (sum, mask) in sums.iter_mut().zip(keep) {
+                *sum += f64::from_bits(r.to_bits() & mask);
+            }
+        }
+        sums[0] / self.counts[0] - sums[1] / self.counts[1]
     }
 
     /// Feeds one raw sample and returns the updated `s_emg`.
@@ -104,6 +94,19 @@ mod tests {
         assert_eq!(c.s_raw(&raw), 0.5);
         let raw = [0.0, 0.0, 0.0, 0.0, -0.5, 0.5, 0.5, -0.5];
         assert_eq!(c.s_raw(&raw), -0.5);
+    }
+
+    #[test]
+    fn channel_sets_come_from_the_config_in_any_order() {
+        let raw = [0.5, -1.5, 2.0, -0.25, 3.0, -0.75, 1.0, f64::NAN];
+        let mut p = params();
+        (p.flexors, p.extensors) = (vec![2, 0, 5, 2], vec![6, 1]);
+        let c = Conditioner::new(&p);
+        // (|0.5| + |2| + |-0.75|) / 3 - (|-1.5| + |1|) / 2, summed in channel order; the NaN
+        // of channel 7, in neither set, is no part of it.
+        assert_eq!(c.s_raw(&raw), (0.5 + 2.0 + 0.75) / 3.0 - (1.5 + 1.0) / 2.0);
+        p.extensors.push(7);
+        assert!(Conditioner::new(&p).s_raw(&raw).is_nan());
     }
 
     #[test]
