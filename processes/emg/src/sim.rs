@@ -24,6 +24,12 @@ pub struct EmgSimulator {
 /// `sqrt(3)` scales a uniform on [-1, 1) to unit variance.
 const UNIFORM_TO_UNIT_VARIANCE: f64 = 1.732_050_807_568_877_2;
 
+/// A draw `u` of 32 bits is `u / 2^31 - 1`, uniform on [-1, 1), times `sqrt(3)`. That is
+/// `(u - 2^31) * (sqrt(3) / 2^31)`, and `u - 2^31` is `u` with its top bit flipped read as an
+/// `i32`: every step is exact but the one rounding of the product, so this gives the same
+/// bits, with the signed conversion baseline x86-64 has for two lanes at once.
+const I32_TO_WHITE: f64 = UNIFORM_TO_UNIT_VARIANCE / 2_147_483_648.0;
+
 impl EmgSimulator {
     /// A simulator with its noise drawn from the stream seeded by `seed`.
     pub fn new(params: &EmgParams, seed: u64) -> Self {
@@ -52,12 +58,12 @@ impl EmgSimulator {
         // White noise, uniform and of unit variance: one 64-bit draw for two channels.
         let mut white = [0.0; CHANNELS];
         for pair in white.chunks_exact_mut(2) {
-            let bits = self.rng.next_u64();
-            pair[0] = f64::from(bits as u32);
-            pair[1] = f64::from((bits >> 32) as u32);
+            let bits = self.rng.next_u64() ^ 0x8000_0000_8000_0000;
+            pair[0] = f64::from(bits as u32 as i32);
+            pair[1] = f64::from((bits >> 32) as u32 as i32);
         }
         for w in &mut white {
-            *w = (*w / 2_147_483_648.0 - 1.0) * UNIFORM_TO_UNIT_VARIANCE;
+            *w *= I32_TO_WHITE;
         }
         let band = self.band.apply_bank(&mut self.filters, &white);
         let mut raw = [0.0; CHANNELS];
