@@ -7,6 +7,8 @@ use serde::{Deserialize, Serialize};
 
 /// Turns raw EMG samples into the control signal `s_emg`, one sample at a time.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+// On a 16-byte boundary, so that the vector AND takes each channel's masks straight from memory.
+#[repr(align(16))]
 pub struct Conditioner {
     /// Per channel, the bits of its value kept in the flexor sum (lane 0) and in the extensor
     /// sum (lane 1): all but the sign for a channel of the set, none for the others.
@@ -50,6 +52,7 @@ impl Conditioner {
     }
 
     /// Feeds one raw sample and returns the updated `s_emg`.
+    #[inline] // into the loops over a tick's samples
     pub fn push(&mut self, raw: &RawEmg) -> f64 {
         let s_raw = self.s_raw(raw);
         if s_raw.is_finite() {
