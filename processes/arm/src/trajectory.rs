@@ -25,8 +25,9 @@ impl Trajectory {
         }
         let half = self.p.period_s / 2.0;
         // `t > 0`, so truncation is the floor; a cast, where `floor` is a library call on
-        // baseline x86-64, and this runs for every EMG sample.
-        let periods = (t / self.p.period_s) as u64 as f64;
+        // baseline x86-64, and this runs for every EMG sample. Signed, as baseline x86-64
+        // converts only signed integers in one instruction (the same floor below 2^63 periods).
+        let periods = (t / self.p.period_s) as i64 as f64;
         let phase = t - periods * self.p.period_s;
         let (from, since) = if phase < half { (0.0, phase) } else { (1.0, phase - half) };
         // `from` is where this half's move starts: low (0) for the reach, high (1) for the retract.

@@ -24,8 +24,9 @@ pub type RawEmg = [f64; CHANNELS];
 /// `n / emg_rate_hz` seconds, tick `k` senses at `k / control_rate_hz`, so the state of tick `k`
 /// holds the samples `0..=floor(k * emg_rate_hz / control_rate_hz)`.
 pub fn samples_through_tick(tick: u64, emg_rate_hz: f64, control_rate_hz: f64) -> u64 {
-    // Non-negative, so the cast is the floor.
-    (tick as f64 * emg_rate_hz / control_rate_hz) as u64 + 1
+    // Non-negative, so the cast is the floor. Signed casts, one instruction each on baseline
+    // x86-64 (unsigned ones take several), are the same below 2^63.
+    (tick as i64 as f64 * emg_rate_hz / control_rate_hz) as i64 as u64 + 1
 }
 
 #[cfg(test)]

@@ -10,8 +10,9 @@
 
 use super::bgapi::{self, Address, Command, Message, cmd, myo, result};
 use super::pty::{Ending, Output, SimControl, SimDevice, SimPty, serve_device};
-use acrl_arm::{Trajectory, TrajectoryParams};
+use acrl_arm::TrajectoryParams;
 use acrl_emg::{EmgParams, EmgSimulator};
+use acrl_shared::world::Intent;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
@@ -74,17 +75,14 @@ impl SimDongleOptions {
 #[derive(Debug, Clone)]
 struct Person {
     sim: EmgSimulator,
-    traj: Trajectory,
-    delay_s: f64,
-    rate_hz: f64,
+    intent: Intent,
     taken: u64,
 }
 
 impl Person {
     fn next(&mut self) -> [i8; myo::CHANNELS] {
-        let t = self.taken as f64 / self.rate_hz;
+        let raw = self.sim.next(self.intent.reach(self.taken));
         self.taken += 1;
-        let raw = self.sim.next(self.traj.reach(t - self.delay_s));
         raw.map(|v| (v * COUNTS_PER_UNIT).round().clamp(f64::from(i8::MIN), f64::from(i8::MAX)) as i8)
     }
 }
@@ -116,9 +114,7 @@ impl SimDongle {
     pub fn new(options: SimDongleOptions) -> Self {
         let person = Person {
             sim: EmgSimulator::new(&options.emg, options.seed),
-            traj: Trajectory::new(&options.target),
-            delay_s: options.emg.sim.delay_s,
-            rate_hz: myo::SAMPLE_RATE_HZ,
+            intent: Intent::new(&options.target, myo::SAMPLE_RATE_HZ, options.emg.sim.delay_s),
             taken: 0,
         };
         Self {

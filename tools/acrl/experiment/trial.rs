@@ -10,7 +10,7 @@ use acrl_learner::ActorCritic;
 use acrl_reward::{HumanTrace, RewardSource};
 use acrl_shared::Config;
 use acrl_shared::seeds::{Stream, stream_seed};
-use acrl_shared::world::{StateNormalizer, tick_time, tile_coder};
+use acrl_shared::world::{Intent, StateNormalizer, tick_time, tile_coder};
 
 /// What one tick produced, for the figures.
 #[derive(Debug, Clone, Copy)]
@@ -46,6 +46,7 @@ pub struct Trial<'a> {
     norm: StateNormalizer,
     traj: Trajectory,
     arm: ArmModel,
+    intent: Intent,
     emg_sim: EmgSimulator,
     conditioner: Conditioner,
     emg_taken: u64,
@@ -74,6 +75,7 @@ impl<'a> Trial<'a> {
             norm: StateNormalizer::new(cfg),
             traj: Trajectory::new(&cfg.target),
             arm: ArmModel::new(&cfg.arm, stream_seed(seed, Stream::Arm)),
+            intent: Intent::of(cfg),
             emg_sim: EmgSimulator::new(&cfg.emg, stream_seed(seed, Stream::Emg)),
             conditioner: Conditioner::new(&cfg.emg),
             emg_taken: 0,
@@ -92,12 +94,10 @@ impl<'a> Trial<'a> {
         let (emg_rate, rate) = (cfg.emg.sample_rate_hz, cfg.run.rate_hz);
         // EMG acquisition up to this tick's sensing time.
         let until = samples_through_tick(k, emg_rate, rate);
-        while self.emg_taken < until {
-            let t = self.emg_taken as f64 / emg_rate;
-            let raw = self.emg_sim.next(self.traj.reach(t - cfg.emg.sim.delay_s));
-            self.conditioner.push(&raw);
-            self.emg_taken += 1;
+        for n in self.emg_taken..until {
+            self.conditioner.push(&self.emg_sim.next(self.intent.reach(n)));
         }
+        self.emg_taken = self.emg_taken.max(until);
         let s_emg = self.conditioner.s_emg();
         // Sense.
         let theta = self.arm.theta();

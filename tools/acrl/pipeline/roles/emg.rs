@@ -19,13 +19,13 @@ use crate::pipeline::context::{
 use crate::pipeline::ipc::{LOOP_BUFFER, Outbox};
 use crate::pipeline::pace::EMG_LEAD;
 use crate::pipeline::persist::{Persist, Sent};
-use acrl_arm::Trajectory;
 use acrl_emg::{Conditioner, EmgSimulator, samples_through_tick};
 use acrl_shared::clock::{now_ns, sleep_until_ns};
 use acrl_shared::devices::{EmgBackend, ReplayPace};
 use acrl_shared::messages::{EmgSample, Header, JointState, RoleStatus};
 use acrl_shared::seeds::{Stream, stream_seed};
 use acrl_shared::services::{Role, Topic};
+use acrl_shared::world::Intent;
 use acrl_shared::{Config, Mode};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -48,18 +48,10 @@ struct Source {
     sent: Sent<EmgSample>,
 }
 
-/// What a sample's intent is computed from.
-struct Person {
-    traj: Trajectory,
-    rate_hz: f64,
-    delay_s: f64,
-}
-
 impl Source {
     /// Takes sample `self.taken` (time `taken / rate`) and returns it conditioned.
-    fn take(&mut self, p: &Person) -> ([f64; acrl_emg::CHANNELS], f64) {
-        let t = self.taken as f64 / p.rate_hz;
-        let raw = self.sim.next(p.traj.reach(t - p.delay_s));
+    fn take(&mut self, person: &Intent) -> ([f64; acrl_emg::CHANNELS], f64) {
+        let raw = self.sim.next(person.reach(self.taken));
         let s_emg = self.conditioner.push(&raw);
         self.taken += 1;
         (raw, s_emg)
@@ -264,11 +256,7 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
     let g_joint = ws.attach_notification(joints.listener()).map_err(|e| format!("{e:?}"))?;
     let g_refresh = ws.attach_notification(&refresh).map_err(|e| format!("{e:?}"))?;
     let attached = [(&g_joint, joints.listener()), (&g_refresh, &refresh)];
-    let person = Person {
-        traj: Trajectory::new(&cfg.target),
-        rate_hz: cfg.emg.sample_rate_hz,
-        delay_s: cfg.emg.sim.delay_s,
-    };
+    let person = Intent::of(&cfg);
     let fresh = Source {
         sim: EmgSimulator::new(&cfg.emg, stream_seed(cfg.run.seed, Stream::Emg)),
         conditioner: Conditioner::new(&cfg.emg),
