@@ -37,6 +37,7 @@ impl Conditioner {
     }
 
     /// `s_raw` of one sample: mean rectified flexor activity minus mean rectified extensor activity.
+    #[inline]
     pub fn s_raw(&self, raw: &RawEmg) -> f64 {
         // One AND rectifies a channel of the set and zeroes any other, and adding a zero changes
         // no sum (x + 0 = x), so summing every channel in channel order adds to the bit what
