@@ -91,19 +91,15 @@ impl<const W: usize> TracedWeights<W> {
         std::array::from_fn(|w| f.u[w] + self.d[w] * f.scaled_e[w])
     }
 
-    /// `w^T x(s)` of each vector for binary `x`: the sum of the active weights, in the fixed
-    /// order of the indices, so the same state gives the same value to the bit.
+    /// `w^T x(s)` of each vector for binary `x`: the sum of the active weights, in a fixed order
+    /// (see [`interleaved_sum`]), so the same state gives the same value to the bit.
     #[inline]
     pub fn dot(&self, x: &ActiveFeatures) -> [f64; W] {
         let (d, features) = (self.d, &self.features[..]);
-        let mut sum = [0.0; W];
-        for &i in x.as_slice() {
+        interleaved_sum(x, |i| {
             let f = &features[i as usize];
-            for w in 0..W {
-                sum[w] += f.u[w] + d[w] * f.scaled_e[w];
-            }
-        }
-        sum
+            std::array::from_fn(|w| f.u[w] + d[w] * f.scaled_e[w])
+        })
     }
 
     /// `e <- lambda e` for every entry.
@@ -141,21 +137,20 @@ impl<const W: usize> TracedWeights<W> {
     fn change_traces(&mut self, x: &ActiveFeatures, delta_e: impl Fn(usize, f64) -> f64) -> [f64; W] {
         let d = self.d;
         let (features, live) = (&mut self.features[..], &mut self.live);
-        let mut sum = [0.0; W];
-        for &i in x.as_slice() {
+        interleaved_sum(x, |i| {
             let f = &mut features[i as usize];
             if !f.live {
                 f.live = true;
                 live.push(i);
             }
-            for w in 0..W {
-                sum[w] += f.u[w] + d[w] * f.scaled_e[w];
+            std::array::from_fn(|w| {
+                let weight = f.u[w] + d[w] * f.scaled_e[w];
                 let change = delta_e(w, f.scaled_e[w]);
                 f.scaled_e[w] += change;
                 f.u[w] -= d[w] * change;
-            }
-        }
-        sum
+                weight
+            })
+        })
     }
 
     /// `w <- w + step e` for every feature, `step` per vector.
@@ -214,6 +209,35 @@ impl<const W: usize> TracedWeights<W> {
         self.inv_c = 1.0;
         self.since_fold = 0;
     }
+}
+
+/// Partial sums of [`interleaved_sum`].
+const LANES: usize = 4;
+
+/// The sum of `term(i)` over the features `i` of `x`, as `LANES` partial sums of every
+/// `LANES`-th term, added pairwise at the end. A fixed order, so the same `x` gives the same
+/// sum to the bit; and four chains of dependent additions rather than one, which is what the
+/// time of a tick's sums is bound by, each addition waiting for the one before.
+#[inline(always)]
+fn interleaved_sum<const W: usize>(x: &ActiveFeatures, mut term: impl FnMut(u32) -> [f64; W]) -> [f64; W] {
+    let mut partial = [[0.0; W]; LANES];
+    let mut chunks = x.as_slice().chunks_exact(LANES);
+    for chunk in &mut chunks {
+        for (sum, &i) in partial.iter_mut().zip(chunk) {
+            let t = term(i);
+            for w in 0..W {
+                sum[w] += t[w];
+            }
+        }
+    }
+    for (sum, &i) in partial.iter_mut().zip(chunks.remainder()) {
+        let t = term(i);
+        for w in 0..W {
+            sum[w] += t[w];
+        }
+    }
+    let [a, b, c, d] = partial;
+    std::array::from_fn(|w| (a[w] + b[w]) + (c[w] + d[w]))
 }
 
 /// Serde for `[f64; W]`, which serde does not derive for a generic `W`.
@@ -297,10 +321,9 @@ mod tests {
             let g = [uniform(&mut st), uniform(&mut st)];
             let step = [uniform(&mut st) * 1e-3, uniform(&mut st) * 1e-3];
             // The reads of lines 3-4 come before the update.
-            let z = ours.dot(&x);
-            for k in 0..2 {
+            for (k, z) in ours.dot(&x).into_iter().enumerate() {
                 let want: f64 = x.as_slice().iter().map(|&i| dense.w[i as usize][k]).sum();
-                assert!((z[k] - want).abs() <= 1e-12 * want.abs().max(1e-3), "{} vs {want}", z[k]);
+                assert!((z - want).abs() <= 1e-12 * want.abs().max(1e-3), "{z} vs {want}");
             }
             ours.decay(lambda);
             ours.add(&x, g);
