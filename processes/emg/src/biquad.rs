@@ -25,9 +25,15 @@ pub struct BiquadState {
 /// vector operation.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct BankState {
-    z1: [f64; CHANNELS],
-    z2: [f64; CHANNELS],
+    z1: PerChannel,
+    z2: PerChannel,
 }
+
+/// One value per channel, on a 16-byte boundary so that two-lane vector operations take their
+/// operands straight from memory.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[repr(align(16))]
+pub struct PerChannel(pub [f64; CHANNELS]);
 
 impl BandPass {
     /// A band-pass centred on `center_hz` with quality `q` at sample rate `rate_hz`.
@@ -54,9 +60,9 @@ impl BandPass {
     pub fn apply_bank(&self, s: &mut BankState, x: &[f64; CHANNELS]) -> [f64; CHANNELS] {
         let mut y = [0.0; CHANNELS];
         for c in 0..CHANNELS {
-            y[c] = self.b0 * x[c] + s.z1[c];
-            s.z1[c] = -self.a1 * y[c] + s.z2[c];
-            s.z2[c] = self.b2 * x[c] - self.a2 * y[c];
+            y[c] = self.b0 * x[c] + s.z1.0[c];
+            s.z1.0[c] = -self.a1 * y[c] + s.z2.0[c];
+            s.z2.0[c] = self.b2 * x[c] - self.a2 * y[c];
         }
         y
     }
