@@ -56,6 +56,14 @@ impl BandPass {
         f
     }
 
+    /// The same filter with its input scaled by `gain` first (the filter is linear, so the
+    /// scale moves into the numerator and costs nothing per sample).
+    pub fn with_input_gain(mut self, gain: f64) -> Self {
+        self.b0 *= gain;
+        self.b2 *= gain;
+        self
+    }
+
     /// Filters one input sample on each channel.
     pub fn apply_bank(&self, s: &mut BankState, x: &[f64; CHANNELS]) -> [f64; CHANNELS] {
         let mut y = [0.0; CHANNELS];

@@ -69,7 +69,7 @@ impl Conditioner {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::{EmgSimParams, EmgSimulator};
 
