@@ -4,6 +4,7 @@
 use crate::Config;
 use acrl_arm::{Trajectory, TrajectoryParams};
 use acrl_features::{Normalizer, TileCoder};
+use std::cell::Cell;
 
 /// The time, in seconds, at which tick `k` senses.
 pub fn tick_time(k: u64, rate_hz: f64) -> f64 {
@@ -17,12 +18,23 @@ pub struct Intent {
     traj: Trajectory,
     rate_hz: f64,
     delay_s: f64,
+    /// The hold last found, so that the samples in it (most samples) take its level at once.
+    hold: Cell<Hold>,
+}
+
+/// A level the demonstration holds over the times `[from, until)`.
+#[derive(Debug, Clone, Copy)]
+struct Hold {
+    from: f64,
+    until: f64,
+    level: f64,
 }
 
 impl Intent {
     /// The intent behind samples taken at `rate_hz` by a person `delay_s` behind `target`.
     pub fn new(target: &TrajectoryParams, rate_hz: f64, delay_s: f64) -> Self {
-        Self { traj: Trajectory::new(target), rate_hz, delay_s }
+        let none = Hold { from: f64::INFINITY, until: f64::NEG_INFINITY, level: 0.0 };
+        Self { traj: Trajectory::new(target), rate_hz, delay_s, hold: Cell::new(none) }
     }
 
     /// The intent behind the EMG of a configuration.
@@ -30,12 +42,21 @@ impl Intent {
         Self::new(&cfg.target, cfg.emg.sample_rate_hz, cfg.emg.sim.delay_s)
     }
 
-    /// The reach (0 retracted, 1 reached) when sample `n` is taken.
+    /// The reach (0 retracted, 1 reached) when sample `n` is taken: the trajectory's, to the bit.
     #[inline]
     pub fn reach(&self, n: u64) -> f64 {
         // A sample index is far below 2^63, and signed integers convert in one instruction on
         // baseline x86-64 (unsigned ones take five): the same time to the bit.
-        self.traj.reach(n as i64 as f64 / self.rate_hz - self.delay_s)
+        let t = n as i64 as f64 / self.rate_hz - self.delay_s;
+        let hold = self.hold.get();
+        if hold.from <= t && t < hold.until {
+            return hold.level;
+        }
+        let (reach, until) = self.traj.reach_held_until(t);
+        if let Some(until) = until {
+            self.hold.set(Hold { from: t, until, level: reach });
+        }
+        reach
     }
 }
 
@@ -74,11 +95,22 @@ mod tests {
     #[test]
     fn the_intent_of_sample_n_is_the_demonstration_delay_late() {
         let cfg = Config::paper();
-        let (intent, traj) = (Intent::of(&cfg), Trajectory::new(&cfg.target));
-        let (rate, delay) = (cfg.emg.sample_rate_hz, cfg.emg.sim.delay_s);
-        for n in (0..10_000).chain([u64::from(u32::MAX), 1 << 53]) {
-            assert_eq!(intent.reach(n), traj.reach(n as f64 / rate - delay), "sample {n}");
+        let mut quick = cfg.target.clone();
+        (quick.period_s, quick.transition_s) = (0.37, 0.05);
+        let mut jump = cfg.target.clone();
+        jump.transition_s = 0.0;
+        for (target, rate, delay) in
+            [(cfg.target.clone(), 200.0, 0.1), (quick, 1000.0, 0.013), (jump, 33.0, 0.0)]
+        {
+            let (intent, traj) = (Intent::new(&target, rate, delay), Trajectory::new(&target));
+            let direct = |n: u64| traj.reach(n as f64 / rate - delay);
+            // Sample after sample, as the trial and the emg role take them, then out of order.
+            let in_order = 0..200_000;
+            let scattered = (0..20_000u64).map(|i| i.wrapping_mul(0x9e37_79b9_7f4a_7c15) % (1 << 40));
+            for n in in_order.chain(scattered).chain([0, 1 << 53, 5, 4, 3]) {
+                assert_eq!(intent.reach(n).to_bits(), direct(n).to_bits(), "sample {n}");
+            }
         }
-        assert_eq!(intent.reach(0), 0.0, "retracted before the demonstration starts");
+        assert_eq!(Intent::of(&cfg).reach(0), 0.0, "retracted before the demonstration starts");
     }
 }

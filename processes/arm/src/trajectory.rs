@@ -20,24 +20,42 @@ impl Trajectory {
     /// How far into the reach the demonstration is at time `t` seconds: 0 retracted, 1 reached.
     /// Negative times are retracted.
     pub fn reach(&self, t: f64) -> f64 {
+        self.reach_held_until(t).0
+    }
+
+    /// [`Trajectory::reach`] at `t` and, where the demonstration holds a level (before it
+    /// starts, or with a move done), a time `until` such that every time in `[t, until)` has the
+    /// same reach to the bit: the EMG's intent, computed at every sample, then need not be
+    /// computed again until the hold ends.
+    #[inline]
+    pub fn reach_held_until(&self, t: f64) -> (f64, Option<f64>) {
         if t <= 0.0 {
-            return 0.0;
+            return (0.0, Some(0.0));
         }
         let half = self.p.period_s / 2.0;
         // `t > 0`, so truncation is the floor; a cast, where `floor` is a library call on
         // baseline x86-64, and this runs for every EMG sample. Signed, as baseline x86-64
         // converts only signed integers in one instruction (the same floor below 2^63 periods).
         let periods = (t / self.p.period_s) as i64 as f64;
-        let phase = t - periods * self.p.period_s;
-        let (from, since) = if phase < half { (0.0, phase) } else { (1.0, phase - half) };
+        let start = periods * self.p.period_s;
+        let phase = t - start;
+        let (from, since, end) = if phase < half {
+            (0.0, phase, start + half)
+        } else {
+            (1.0, phase - half, start + self.p.period_s)
+        };
         // `from` is where this half's move starts: low (0) for the reach, high (1) for the retract.
         let to = 1.0 - from;
         if since >= self.p.transition_s || self.p.transition_s == 0.0 {
-            return to;
+            // Each step above is monotone in `t`, so a later time of the same half period takes
+            // the same branches; stopping 1/1024 of a period short of the half's end, far more
+            // than the few ulps of rounding in `phase` below 2^30 periods, keeps it in that half.
+            let until = (periods < 1_073_741_824.0).then(|| end - self.p.period_s / 1024.0);
+            return (to, until);
         }
         let x = since / self.p.transition_s;
         let s = 0.5 - 0.5 * (std::f64::consts::PI * x).cos();
-        from + (to - from) * s
+        (from + (to - from) * s, None)
     }
 
     /// The target angle at time `t` seconds.
@@ -78,6 +96,29 @@ mod tests {
             assert!(v - prev < 0.02);
             prev = v;
         }
+    }
+
+    #[test]
+    fn a_hold_keeps_its_level_to_the_bit_until_it_ends() {
+        let t = traj();
+        let mut holds = 0;
+        for i in 0..4000 {
+            let at = i as f64 * 0.0123 - 3.0;
+            let (reach, until) = t.reach_held_until(at);
+            assert_eq!(reach.to_bits(), t.reach(at).to_bits());
+            let Some(until) = until else { continue };
+            holds += 1;
+            assert!(until - at <= 4.0, "a hold ends with its half period: {at} .. {until}");
+            for k in 0..=1000 {
+                let later = at + (until - at) * k as f64 / 1000.0;
+                if later < until {
+                    assert_eq!(t.reach(later).to_bits(), reach.to_bits(), "{at} .. {later} .. {until}");
+                }
+            }
+            let last = f64::from_bits(until.to_bits() - 1);
+            assert_eq!(t.reach(last.max(at)), reach, "just before {until}");
+        }
+        assert!(holds > 2000, "most times are in a hold: {holds}");
     }
 
     #[test]
