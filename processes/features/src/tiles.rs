@@ -88,16 +88,19 @@ impl ActiveFeatures {
     pub const EMPTY: Self = Self { len: 0, indices: [0; MAX_ACTIVE] };
 
     /// The active indices.
+    #[inline]
     pub fn as_slice(&self) -> &[u32] {
         &self.indices[..usize::from(self.len)]
     }
 
     /// How many features are active (`m`).
+    #[inline]
     pub fn len(&self) -> usize {
         usize::from(self.len)
     }
 
     /// True if no feature is active.
+    #[inline]
     pub fn is_empty(&self) -> bool {
         self.len == 0
     }

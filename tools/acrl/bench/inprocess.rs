@@ -6,11 +6,12 @@
 use super::BenchPlan;
 use super::stats::{Samples, human_ns};
 use crate::experiment::trial::Trial;
+use acrl_emg::{Conditioner, EmgSimulator, samples_through_tick};
 use acrl_reward::RewardSource;
 use acrl_shared::Config;
 use acrl_shared::process::rss_kib;
 use acrl_shared::seeds::{Stream, stream_seed};
-use acrl_shared::world::tile_coder;
+use acrl_shared::world::{Intent, tile_coder};
 use serde_json::{Value, json};
 use std::hint::black_box;
 use std::time::Instant;
@@ -20,6 +21,7 @@ pub struct InProcess {
     step: Samples,
     trial: Samples,
     tiles: Samples,
+    emg: Samples,
     learner: Samples,
     rss_start_kib: u64,
     rss_end_kib: u64,
@@ -68,6 +70,26 @@ pub fn run(plan: &BenchPlan) -> InProcess {
         tiles_ns.push(t0.elapsed().as_nanos() as f64 / BATCH as f64);
     }
 
+    // The EMG acquisition of a tick alone: the simulated samples it takes, conditioned.
+    let mut emg_ns = Vec::new();
+    let intent = Intent::of(&cfg);
+    let mut sim = EmgSimulator::new(&cfg.emg, stream_seed(5, Stream::Emg));
+    let mut conditioner = Conditioner::new(&cfg.emg);
+    let (emg_rate, rate) = (cfg.emg.sample_rate_hz, cfg.run.rate_hz);
+    let mut taken = 0;
+    for batch in 0..steps / BATCH {
+        let t0 = Instant::now();
+        for k in batch * BATCH..(batch + 1) * BATCH {
+            let until = samples_through_tick(k, emg_rate, rate);
+            for n in taken..until {
+                conditioner.push(&sim.next(intent.reach(n)));
+            }
+            taken = until;
+            black_box(conditioner.s_emg());
+        }
+        emg_ns.push(t0.elapsed().as_nanos() as f64 / BATCH as f64);
+    }
+
     // The learner step alone (update and action selection), on the states of a real trial.
     let mut trial = Trial::new(&cfg, source, 99, steps);
     let mut states = Vec::with_capacity(steps as usize);
@@ -110,6 +132,7 @@ pub fn run(plan: &BenchPlan) -> InProcess {
         step: Samples::new(step_ns),
         trial: Samples::new(trial_ns),
         tiles: Samples::new(tiles_ns),
+        emg: Samples::new(emg_ns),
         learner: Samples::new(learner_ns),
         rss_start_kib,
         rss_end_kib,
@@ -138,6 +161,7 @@ impl InProcess {
         t += &row("full step (EMG, arm, tiles, reward, learner)", &self.step);
         t += &row(&format!("trial of {} steps", self.trial_steps), &self.trial);
         t += &row("tile coding", &self.tiles);
+        t += &row("EMG acquisition (a tick's samples)", &self.emg);
         t += &row("learner step (update + action)", &self.learner);
         let growth = self.rss_end_kib as f64 / self.rss_start_kib.max(1) as f64 - 1.0;
         t += &format!(
@@ -157,6 +181,7 @@ impl InProcess {
             "trial_ns": self.trial.to_json(),
             "trial_steps": self.trial_steps,
             "tile_coding_ns": self.tiles.to_json(),
+            "emg_tick_ns": self.emg.to_json(),
             "learner_step_ns": self.learner.to_json(),
             "memory": {
                 "steps": self.memory_steps,
