@@ -10,8 +10,8 @@ use serde::{Deserialize, Serialize};
 // On a 16-byte boundary, so that the vector AND takes each channel's masks straight from memory.
 #[repr(align(16))]
 pub struct Conditioner {
-    /// Per channel, the bits of its value kept in the flexor sum (lane 0) and in the extensor
-    /// sum (lane 1): all but the sign for a channel of the set, none for the others.
+    /// Per channel, the bits of its rectified value kept in the flexor sum (lane 0) and in the
+    /// extensor sum (lane 1): all for a channel of the set, none for the others.
     keep: [[u64; 2]; CHANNELS],
     /// How many channels each set has.
     counts: [f64; 2],
@@ -19,16 +19,13 @@ pub struct Conditioner {
     s_emg: f64,
 }
 
-/// The bits of an `f64` but its sign: masking with it rectifies.
-const MAGNITUDE: u64 = !(1 << 63);
-
 impl Conditioner {
     /// A conditioner at `s_emg(0) = 0`.
     pub fn new(params: &EmgParams) -> Self {
         let mut keep = [[0; 2]; CHANNELS];
         for (lane, set) in [&params.flexors, &params.extensors].into_iter().enumerate() {
             for &c in set.iter().filter(|&&c| c < CHANNELS) {
-                keep[c][lane] = MAGNITUDE;
+                keep[c][lane] = u64::MAX;
             }
         }
         // A channel listed twice counts once.
@@ -39,14 +36,21 @@ impl Conditioner {
     /// `s_raw` of one sample: mean rectified flexor activity minus mean rectified extensor activity.
     #[inline]
     pub fn s_raw(&self, raw: &RawEmg) -> f64 {
-        // One AND rectifies a channel of the set and zeroes any other, and adding a zero changes
-        // no sum (x + 0 = x), so summing every channel in channel order adds to the bit what
-        // summing the set's channels would, with no index list and no branch. A non-finite
+        // One AND keeps a rectified channel of the set and zeroes any other, and adding a zero
+        // changes no sum (x + 0 = x), so summing every channel in channel order adds to the bit
+        // what summing the set's channels would, with no index list and no branch. A non-finite
         // value of a channel outside both sets is masked away as the set sums never saw it.
         let mut sums = [0.0; 2];
-        for (r, keep) in raw.iter().zip(&self.keep) {
-            for (sum, mask) in sums.iter_mut().zip(keep) {
-                *sum += f64::from_bits(r.to_bits() & mask);
+        for (pair, keep) in raw.chunks_exact(2).zip(self.keep.chunks_exact(2)) {
+            // Rectified a pair of channels at a time, as the simulator writes its samples: one
+            // channel at a time, the compiler merges each read with the next channel's into a
+            // 16-byte read straddling two of the simulator's stores, which cannot be forwarded
+            // from them and waits for them to reach the cache (four times a sample).
+            let rectified = [pair[0].abs(), pair[1].abs()];
+            for (r, keep) in rectified.iter().zip(keep) {
+                for (sum, mask) in sums.iter_mut().zip(keep) {
+                    *sum += f64::from_bits(r.to_bits() & mask);
+                }
             }
         }
         sums[0] / self.counts[0] - sums[1] / self.counts[1]
