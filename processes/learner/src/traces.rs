@@ -23,8 +23,9 @@
 //! (features active in the last few dozen ticks) and the entries out of the slow subnormal
 //! range. A threshold of 0 keeps every entry until it underflows.
 
+mod stored;
+
 use acrl_features::ActiveFeatures;
-use serde::{Deserialize, Serialize};
 
 /// The smallest product of decays `c` kept between folds: `2^-10`.
 pub const FOLD_BELOW: f64 = 1.0 / 1024.0;
@@ -34,32 +35,32 @@ pub const FOLD_EVERY: u32 = 64;
 
 /// `W` weight vectors over the same features whose traces share one decay: 1 for the critic's
 /// `v` and `e_v`, 2 for an actor's `w_mu`, `w_sigma` and `e_mu`, `e_sigma`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+///
+/// A state file holds `u` of every feature but the traces of the live features only (see
+/// `stored`), as many values as the plain weights and traces had.
+#[derive(Debug, Clone, PartialEq)]
 pub struct TracedWeights<const W: usize> {
     /// Per feature, its weights and traces, together so that a tick's accesses to one feature
     /// share a cache line.
     features: Vec<Entry<W>>,
     /// Per vector, `D`: the sum of `step * c` since the last fold.
-    #[serde(with = "fixed")]
     d: [f64; W],
     /// `c`, the product of the decays since the last fold, and its inverse.
     c: f64,
     inv_c: f64,
     /// Ticks since the last fold.
     since_fold: u32,
-    /// The features whose scaled traces may be non-zero.
+    /// The features whose scaled traces may be non-zero; every other feature's are exactly 0.
     live: Vec<u32>,
     threshold: f64,
 }
 
 /// One feature's stored values.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 struct Entry<const W: usize> {
     /// `u = w - D E` of each vector.
-    #[serde(with = "fixed")]
     u: [f64; W],
     /// The traces divided by `c`.
-    #[serde(with = "fixed")]
     scaled_e: [f64; W],
     /// Whether the feature is in the live list.
     live: bool,
@@ -238,22 +239,6 @@ fn interleaved_sum<const W: usize>(x: &ActiveFeatures, mut term: impl FnMut(u32)
     }
     let [a, b, c, d] = partial;
     std::array::from_fn(|w| (a[w] + b[w]) + (c[w] + d[w]))
-}
-
-/// Serde for `[f64; W]`, which serde does not derive for a generic `W`.
-mod fixed {
-    use serde::de::Error;
-    use serde::{Deserialize, Deserializer, Serializer};
-
-    pub fn serialize<S: Serializer, const W: usize>(v: &[f64; W], s: S) -> Result<S::Ok, S::Error> {
-        s.collect_seq(v)
-    }
-
-    pub fn deserialize<'de, D: Deserializer<'de>, const W: usize>(d: D) -> Result<[f64; W], D::Error> {
-        let v = Vec::<f64>::deserialize(d)?;
-        let n = v.len();
-        v.try_into().map_err(|_| D::Error::custom(format!("{n} values where {W} are expected")))
-    }
 }
 
 #[cfg(test)]
