@@ -53,7 +53,8 @@ pub fn run_acrl(out: &Path, name: &str, args: &[String]) -> Result<(PathBuf, Val
     let exe = std::env::current_exe().map_err(|e| format!("cannot find the acrl executable: {e}"))?;
     let dir = out.join(name);
     let o = Command::new(exe)
-        .args(["run", "--quiet", "--name", name, "--out"])
+        // Fresh: a folder left by an earlier bench holds a finished run, which would resume.
+        .args(["run", "--quiet", "--fresh", "--name", name, "--out"])
         .arg(&dir)
         .args(args)
         .stdin(Stdio::null())
