@@ -4,7 +4,6 @@
 use crate::Config;
 use acrl_arm::{Trajectory, TrajectoryParams};
 use acrl_features::{Normalizer, TileCoder};
-use std::cell::Cell;
 
 /// The time, in seconds, at which tick `k` senses.
 pub fn tick_time(k: u64, rate_hz: f64) -> f64 {
@@ -19,7 +18,7 @@ pub struct Intent {
     rate_hz: f64,
     delay_s: f64,
     /// The hold last found, so that the samples in it (most samples) take its level at once.
-    hold: Cell<Hold>,
+    hold: Hold,
 }
 
 /// A level the demonstration holds over the times `[from, until)`.
@@ -34,7 +33,7 @@ impl Intent {
     /// The intent behind samples taken at `rate_hz` by a person `delay_s` behind `target`.
     pub fn new(target: &TrajectoryParams, rate_hz: f64, delay_s: f64) -> Self {
         let none = Hold { from: f64::INFINITY, until: f64::NEG_INFINITY, level: 0.0 };
-        Self { traj: Trajectory::new(target), rate_hz, delay_s, hold: Cell::new(none) }
+        Self { traj: Trajectory::new(target), rate_hz, delay_s, hold: none }
     }
 
     /// The intent behind the EMG of a configuration.
@@ -44,17 +43,17 @@ impl Intent {
 
     /// The reach (0 retracted, 1 reached) when sample `n` is taken: the trajectory's, to the bit.
     #[inline]
-    pub fn reach(&self, n: u64) -> f64 {
+    pub fn reach(&mut self, n: u64) -> f64 {
         // A sample index is far below 2^63, and signed integers convert in one instruction on
         // baseline x86-64 (unsigned ones take five): the same time to the bit.
         let t = n as i64 as f64 / self.rate_hz - self.delay_s;
-        let hold = self.hold.get();
+        let hold = self.hold;
         if hold.from <= t && t < hold.until {
             return hold.level;
         }
         let (reach, until) = self.traj.reach_held_until(t);
         if let Some(until) = until {
-            self.hold.set(Hold { from: t, until, level: reach });
+            self.hold = Hold { from: t, until, level: reach };
         }
         reach
     }
@@ -102,7 +101,7 @@ mod tests {
         for (target, rate, delay) in
             [(cfg.target.clone(), 200.0, 0.1), (quick, 1000.0, 0.013), (jump, 33.0, 0.0)]
         {
-            let (intent, traj) = (Intent::new(&target, rate, delay), Trajectory::new(&target));
+            let (mut intent, traj) = (Intent::new(&target, rate, delay), Trajectory::new(&target));
             let direct = |n: u64| traj.reach(n as f64 / rate - delay);
             // Sample after sample, as the trial and the emg role take them, then out of order.
             let in_order = 0..200_000;

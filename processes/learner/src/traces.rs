@@ -45,7 +45,7 @@ pub struct TracedWeights<const W: usize> {
     features: Vec<Entry<W>>,
     /// Per vector, `D`: the sum of `step * c` since the last fold.
     d: [f64; W],
-    /// `c`, the product of the decays since the last fold, and its inverse.
+    /// `c`, the product of the decays since the last fold, and `1 / c`, taken once per tick.
     c: f64,
     inv_c: f64,
     /// Ticks since the last fold.
@@ -68,6 +68,12 @@ struct Entry<const W: usize> {
 
 impl<const W: usize> Entry<W> {
     const ZERO: Self = Self { u: [0.0; W], scaled_e: [0.0; W], live: false };
+
+    /// The weights `w = u + D E`, for the step sums `d`.
+    #[inline(always)]
+    fn weight(&self, d: &[f64; W]) -> [f64; W] {
+        std::array::from_fn(|w| self.u[w] + d[w] * self.scaled_e[w])
+    }
 }
 
 impl<const W: usize> TracedWeights<W> {
@@ -85,22 +91,12 @@ impl<const W: usize> TracedWeights<W> {
         }
     }
 
-    /// The weights of `feature`.
-    #[inline]
-    fn weight(&self, feature: usize) -> [f64; W] {
-        let f = &self.features[feature];
-        std::array::from_fn(|w| f.u[w] + self.d[w] * f.scaled_e[w])
-    }
-
     /// `w^T x(s)` of each vector for binary `x`: the sum of the active weights, in a fixed order
     /// (see [`interleaved_sum`]), so the same state gives the same value to the bit.
     #[inline]
     pub fn dot(&self, x: &ActiveFeatures) -> [f64; W] {
         let (d, features) = (self.d, &self.features[..]);
-        interleaved_sum(x, |i| {
-            let f = &features[i as usize];
-            std::array::from_fn(|w| f.u[w] + d[w] * f.scaled_e[w])
-        })
+        interleaved_sum(x, |i| features[i as usize].weight(&d))
     }
 
     /// `e <- lambda e` for every entry.
@@ -135,6 +131,7 @@ impl<const W: usize> TracedWeights<W> {
     /// Adds `delta_e(w, E)` to the scaled trace `E` of vector `w` at every feature of `x`,
     /// keeping `w` as it was, and returns `w^T x(s)`.
     #[inline]
+    #[allow(clippy::needless_range_loop, reason = "w indexes three arrays and names the vector")]
     fn change_traces(&mut self, x: &ActiveFeatures, delta_e: impl Fn(usize, f64) -> f64) -> [f64; W] {
         let d = self.d;
         let (features, live) = (&mut self.features[..], &mut self.live);
@@ -144,13 +141,13 @@ impl<const W: usize> TracedWeights<W> {
                 f.live = true;
                 live.push(i);
             }
-            std::array::from_fn(|w| {
-                let weight = f.u[w] + d[w] * f.scaled_e[w];
+            let weight = f.weight(&d);
+            for w in 0..W {
                 let change = delta_e(w, f.scaled_e[w]);
                 f.scaled_e[w] += change;
                 f.u[w] -= d[w] * change;
-                weight
-            })
+            }
+            weight
         })
     }
 
@@ -169,7 +166,7 @@ impl<const W: usize> TracedWeights<W> {
 
     /// Weight vector `w` over all features.
     pub fn weights(&self, w: usize) -> Vec<f64> {
-        (0..self.features.len()).map(|i| self.weight(i)[w]).collect()
+        self.features.iter().map(|f| f.weight(&self.d)[w]).collect()
     }
 
     /// Trace `w` over all features.
@@ -292,6 +289,21 @@ mod tests {
         gap / scale
     }
 
+    /// One tick of lines 10-13, through both.
+    fn accumulate<const W: usize>(
+        ours: &mut TracedWeights<W>,
+        dense: &mut Dense<W>,
+        x: &ActiveFeatures,
+        lambda: f64,
+        g: [f64; W],
+        step: [f64; W],
+    ) {
+        ours.decay(lambda);
+        ours.add(x, g);
+        ours.step(step);
+        dense.tick(x, lambda, g, f64::INFINITY, step);
+    }
+
     fn column<const W: usize>(v: &[[f64; W]], k: usize) -> Vec<f64> {
         v.iter().map(|e| e[k]).collect()
     }
@@ -310,10 +322,7 @@ mod tests {
                 let want: f64 = x.as_slice().iter().map(|&i| dense.w[i as usize][k]).sum();
                 assert!((z - want).abs() <= 1e-12 * want.abs().max(1e-3), "{z} vs {want}");
             }
-            ours.decay(lambda);
-            ours.add(&x, g);
-            ours.step(step);
-            dense.tick(&x, lambda, g, f64::INFINITY, step);
+            accumulate(&mut ours, &mut dense, &x, lambda, g, step);
         }
         for k in 0..2 {
             assert!(relative_gap(&ours.weights(k), &column(&dense.w, k)) < 1e-12);
@@ -346,10 +355,7 @@ mod tests {
             for _ in 0..500 {
                 let x = random_x(&mut st, n);
                 let (g, step) = ([uniform(&mut st)], [uniform(&mut st) * 1e-3]);
-                ours.decay(lambda);
-                ours.add(&x, g);
-                ours.step(step);
-                dense.tick(&x, lambda, g, f64::INFINITY, step);
+                accumulate(&mut ours, &mut dense, &x, lambda, g, step);
             }
             assert!(relative_gap(&ours.weights(0), &column(&dense.w, 0)) < 1e-12, "lambda {lambda}");
         }
@@ -365,10 +371,7 @@ mod tests {
             let x = random_x(&mut st, n);
             let g = [uniform(&mut st), uniform(&mut st)];
             let step = [uniform(&mut st) * 1e-3, uniform(&mut st) * 1e-3];
-            ours.decay(lambda);
-            ours.add(&x, g);
-            ours.step(step);
-            dense.tick(&x, lambda, g, f64::INFINITY, step);
+            accumulate(&mut ours, &mut dense, &x, lambda, g, step);
             most_live = most_live.max(ours.live());
         }
         // 0.3^12 |g| < 1e-6: an entry lives some 12 ticks, and up to one fold interval more.

@@ -72,7 +72,7 @@ pub fn run(plan: &BenchPlan) -> InProcess {
 
     // The EMG acquisition of a tick alone: the simulated samples it takes, conditioned.
     let mut emg_ns = Vec::new();
-    let intent = Intent::of(&cfg);
+    let mut intent = Intent::of(&cfg);
     let mut sim = EmgSimulator::new(&cfg.emg, stream_seed(5, Stream::Emg));
     let mut conditioner = Conditioner::new(&cfg.emg);
     let (emg_rate, rate) = (cfg.emg.sample_rate_hz, cfg.run.rate_hz);

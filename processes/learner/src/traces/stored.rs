@@ -18,7 +18,6 @@ struct Stored {
     live_e: Vec<f64>,
     d: Vec<f64>,
     c: f64,
-    inv_c: f64,
     since_fold: u32,
     threshold: f64,
 }
@@ -39,14 +38,13 @@ impl<F: Fn() -> I, I: Iterator<Item = f64>> Serialize for Values<F> {
 impl<const W: usize> Serialize for TracedWeights<W> {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         let features = &self.features;
-        let mut st = s.serialize_struct("TracedWeights", 8)?;
+        let mut st = s.serialize_struct("TracedWeights", 7)?;
         st.serialize_field("u", &Values(features.len() * W, || features.iter().flat_map(|f| f.u)))?;
         st.serialize_field("live", &self.live)?;
         let live_e = || self.live.iter().flat_map(|&i| features[i as usize].scaled_e);
         st.serialize_field("live_e", &Values(self.live.len() * W, live_e))?;
         st.serialize_field("d", &self.d[..])?;
         st.serialize_field("c", &self.c)?;
-        st.serialize_field("inv_c", &self.inv_c)?;
         st.serialize_field("since_fold", &self.since_fold)?;
         st.serialize_field("threshold", &self.threshold)?;
         st.end()
@@ -86,7 +84,8 @@ impl<'de, const W: usize> Deserialize<'de> for TracedWeights<W> {
             features,
             d,
             c: s.c,
-            inv_c: s.inv_c,
+            // What `decay` and the fold set it to.
+            inv_c: 1.0 / s.c,
             since_fold: s.since_fold,
             live: s.live,
             threshold: s.threshold,

@@ -50,7 +50,7 @@ struct Source {
 
 impl Source {
     /// Takes sample `self.taken` (time `taken / rate`) and returns it conditioned.
-    fn take(&mut self, person: &Intent) -> ([f64; acrl_emg::CHANNELS], f64) {
+    fn take(&mut self, person: &mut Intent) -> ([f64; acrl_emg::CHANNELS], f64) {
         let raw = self.sim.next(person.reach(self.taken));
         let s_emg = self.conditioner.push(&raw);
         self.taken += 1;
@@ -256,7 +256,7 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
     let g_joint = ws.attach_notification(joints.listener()).map_err(|e| format!("{e:?}"))?;
     let g_refresh = ws.attach_notification(&refresh).map_err(|e| format!("{e:?}"))?;
     let attached = [(&g_joint, joints.listener()), (&g_refresh, &refresh)];
-    let person = Intent::of(&cfg);
+    let mut person = Intent::of(&cfg);
     let fresh = Source {
         sim: EmgSimulator::new(&cfg.emg, stream_seed(cfg.run.seed, Stream::Emg)),
         conditioner: Conditioner::new(&cfg.emg),
@@ -282,39 +282,41 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
 
     if lockstep || device.as_ref().is_some_and(Device::paced_by_ticks) {
         // The first ticks' samples before anything starts; then ahead of the arm.
-        let emit_through = |tick: u64, src: &mut Source, device: &mut Option<Device>| -> Result<(), String> {
-            let until = samples_through_tick(tick, emg_rate, rate);
-            let t = now_ns();
-            while src.taken < until {
-                let n = src.taken;
-                let (raw, s) = match device {
-                    None => src.take(&person),
-                    Some(d) => match d.next_raw(tick) {
-                        Some((_, raw)) => (raw, src.condition(&raw)),
-                        // A lockstep run cannot tick without its EMG.
-                        None if lockstep => return Err(d.why_stopped()),
-                        None => break,
-                    },
-                };
-                src.sent.send_quietly(&out, sample(n, tick, t, raw, s, src.taken == until))?;
-            }
-            out.wake();
-            src.emitted_through = src.emitted_through.max(Some(tick));
-            Ok(())
-        };
+        let mut emit_through =
+            |tick: u64, src: &mut Source, device: &mut Option<Device>| -> Result<(), String> {
+                let until = samples_through_tick(tick, emg_rate, rate);
+                let t = now_ns();
+                while src.taken < until {
+                    let n = src.taken;
+                    let (raw, s) = match device {
+                        None => src.take(&mut person),
+                        Some(d) => match d.next_raw(tick) {
+                            Some((_, raw)) => (raw, src.condition(&raw)),
+                            // A lockstep run cannot tick without its EMG.
+                            None if lockstep => return Err(d.why_stopped()),
+                            None => break,
+                        },
+                    };
+                    src.sent.send_quietly(&out, sample(n, tick, t, raw, s, src.taken == until))?;
+                }
+                out.wake();
+                src.emitted_through = src.emitted_through.max(Some(tick));
+                Ok(())
+            };
         // Ahead of the arm by `EMG_LEAD` ticks, never past the run's last tick (its
         // samples would come after the end, and a recording of the run would end in some).
         // A replay paced by the ticks of a realtime run stays one tick ahead: there the
         // features take the newest sample, which must not be from a later tick than theirs.
         let lead = if lockstep { EMG_LEAD } else { 1 };
         let ahead = |seen: Option<u64>| seen.map_or(lead - 1, |k| k + lead).min(steps.saturating_sub(1));
-        let catch_up = |through: u64, src: &mut Source, device: &mut Option<Device>| -> Result<(), String> {
-            let from = src.emitted_through.map_or(0, |e| e + 1);
-            for tick in from..=through {
-                emit_through(tick, src, device)?;
-            }
-            Ok(())
-        };
+        let mut catch_up =
+            |through: u64, src: &mut Source, device: &mut Option<Device>| -> Result<(), String> {
+                let from = src.emitted_through.map_or(0, |e| e + 1);
+                for tick in from..=through {
+                    emit_through(tick, src, device)?;
+                }
+                Ok(())
+            };
         if src.emitted_through.is_none() {
             catch_up(ahead(None), &mut src, &mut device)?;
             persist.save(0, &src)?;
@@ -431,7 +433,7 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
             // The tick whose sensing this sample is the last one before.
             let tick = (n as f64 * rate / emg_rate).ceil() as u64;
             let closes = samples_through_tick(tick, emg_rate, rate) == n + 1;
-            let (raw, s) = src.take(&person);
+            let (raw, s) = src.take(&mut person);
             publish(&out, n, tick, t, raw, s, closes)?;
             out.wake();
             persist.save(tick, &src)?;
