@@ -7,50 +7,55 @@ use serde::{Deserialize, Serialize};
 
 /// Turns raw EMG samples into the control signal `s_emg`, one sample at a time.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-// On a 16-byte boundary, so that the vector AND takes each channel's masks straight from memory.
-#[repr(align(16))]
 pub struct Conditioner {
-    /// Per channel, the bits of its rectified value kept in the flexor sum (lane 0) and in the
-    /// extensor sum (lane 1): all for a channel of the set, none for the others.
+    /// The k-th flexor channel and the k-th extensor channel, in channel order, for
+    /// k below `pairs`; the shorter set is padded with channel 0, read and masked to 0.
+    channels: [[usize; 2]; CHANNELS],
+    /// Per pair, the bits of each read value kept: all but the sign (`|x|`), or none for padding.
     keep: [[u64; 2]; CHANNELS],
+    pairs: usize,
     /// How many channels each set has.
     counts: [f64; 2],
     tau: f64,
     s_emg: f64,
 }
 
+/// The bits of an `f64` other than its sign: `x & ABS = |x|`.
+const ABS: u64 = !(1 << 63);
+
 impl Conditioner {
     /// A conditioner at `s_emg(0) = 0`.
     pub fn new(params: &EmgParams) -> Self {
+        let mut channels = [[0; 2]; CHANNELS];
         let mut keep = [[0; 2]; CHANNELS];
+        let mut counts = [0.0; 2];
+        let mut pairs = 0;
         for (lane, set) in [&params.flexors, &params.extensors].into_iter().enumerate() {
-            for &c in set.iter().filter(|&&c| c < CHANNELS) {
-                keep[c][lane] = u64::MAX;
+            // In channel order, and a channel listed twice counts once.
+            let in_order = (0..CHANNELS).filter(|c| set.contains(c));
+            for (k, c) in in_order.enumerate() {
+                (channels[k][lane], keep[k][lane]) = (c, ABS);
+                counts[lane] += 1.0;
+                pairs = pairs.max(k + 1);
             }
         }
-        // A channel listed twice counts once.
-        let counts = [0, 1].map(|lane| keep.iter().filter(|k| k[lane] != 0).count() as f64);
-        Self { keep, counts, tau: params.tau, s_emg: 0.0 }
+        Self { channels, keep, pairs, counts, tau: params.tau, s_emg: 0.0 }
     }
 
     /// `s_raw` of one sample: mean rectified flexor activity minus mean rectified extensor activity.
     #[inline]
     pub fn s_raw(&self, raw: &RawEmg) -> f64 {
-        // One AND keeps a rectified channel of the set and zeroes any other, and adding a zero
-        // changes no sum (x + 0 = x), so summing every channel in channel order adds to the bit
-        // what summing the set's channels would, with no index list and no branch. A non-finite
-        // value of a channel outside both sets is masked away as the set sums never saw it.
+        // Each set's rectified channels summed in channel order, the two sets side by side.
+        // Adding a padding 0 to a sum of rectified values (never -0) changes no bit of it, and
+        // a non-finite value of a channel outside both sets is never read.
         let mut sums = [0.0; 2];
-        for (pair, keep) in raw.chunks_exact(2).zip(self.keep.chunks_exact(2)) {
-            // Rectified a pair of channels at a time, as the simulator writes its samples: one
-            // channel at a time, the compiler merges each read with the next channel's into a
-            // 16-byte read straddling two of the simulator's stores, which cannot be forwarded
-            // from them and waits for them to reach the cache (four times a sample).
-            let rectified = [pair[0].abs(), pair[1].abs()];
-            for (r, keep) in rectified.iter().zip(keep) {
-                for (sum, mask) in sums.iter_mut().zip(keep) {
-                    *sum += f64::from_bits(r.to_bits() & mask);
-                }
+        let pairs = self.pairs.min(CHANNELS);
+        for (channels, keep) in self.channels[..pairs].iter().zip(&self.keep[..pairs]) {
+            for lane in 0..2 {
+                // A channel is below `CHANNELS`, a power of two, so `%` leaves it as it is and
+                // spares the bounds check.
+                let value = raw[channels[lane] % CHANNELS];
+                sums[lane] += f64::from_bits(value.to_bits() & keep[lane]);
             }
         }
         sums[0] / self.counts[0] - sums[1] / self.counts[1]

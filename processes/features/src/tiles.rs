@@ -124,13 +124,19 @@ impl ActiveFeatures {
     }
 }
 
-/// One tiling: its resolution, its offset (in tile widths, per dimension) and its first index.
-#[derive(Debug, Clone, Copy)]
-struct Tiling {
-    resolution: usize,
-    /// `resolution` and `resolution - 1` as floats, kept to spare the conversions per state.
+/// The tilings of one resolution: `n` tiles per dimension in each.
+#[derive(Debug, Clone)]
+struct Level {
+    /// `n` and `n - 1` as floats, kept to spare the conversions per state.
     n: f64,
     last: f64,
+    resolution: u32,
+    tilings: Vec<Tiling>,
+}
+
+/// One tiling: its offset (in tile widths, per dimension) and its first index.
+#[derive(Debug, Clone, Copy)]
+struct Tiling {
     offset: [f64; 2],
     base: u32,
 }
@@ -138,8 +144,9 @@ struct Tiling {
 /// The tile coder `x(s)` of Section 4.
 #[derive(Debug, Clone)]
 pub struct TileCoder {
-    tilings: Vec<Tiling>,
+    levels: Vec<Level>,
     num_features: usize,
+    num_tilings: usize,
     baseline: Option<u32>,
 }
 
@@ -152,19 +159,22 @@ impl TileCoder {
     pub fn new(params: &TileParams) -> Result<Self, TileParamsError> {
         params.validate()?;
         let nt = params.tilings;
-        let mut tilings = Vec::with_capacity(nt * params.resolutions.len());
         let mut base = 0usize;
+        let mut levels = Vec::with_capacity(params.resolutions.len());
         for &n in &params.resolutions {
-            for t in 0..nt {
-                let offset = [(t % nt) as f64 / nt as f64, ((3 * t) % nt) as f64 / nt as f64];
-                let (nf, last) = (n as f64, (n - 1) as f64);
-                tilings.push(Tiling { resolution: n, n: nf, last, offset, base: base as u32 });
-                base += n * n;
-            }
+            let tilings = (0..nt)
+                .map(|t| {
+                    let offset = [(t % nt) as f64 / nt as f64, ((3 * t) % nt) as f64 / nt as f64];
+                    let tiling = Tiling { offset, base: base as u32 };
+                    base += n * n;
+                    tiling
+                })
+                .collect();
+            levels.push(Level { n: n as f64, last: (n - 1) as f64, resolution: n as u32, tilings });
         }
         let baseline = params.baseline.then_some(base as u32);
         let num_features = base + usize::from(params.baseline);
-        Ok(Self { tilings, num_features, baseline })
+        Ok(Self { levels, num_features, num_tilings: nt * params.resolutions.len(), baseline })
     }
 
     /// The length of `x(s)` (491 for the paper's parameters).
@@ -174,30 +184,39 @@ impl TileCoder {
 
     /// The number of active features `m` (16 for the paper's parameters).
     pub fn num_active(&self) -> usize {
-        self.tilings.len() + usize::from(self.baseline.is_some())
+        self.num_tilings + usize::from(self.baseline.is_some())
     }
 
     /// The active features of the normalized state `(theta, s_emg)`, each in [0, 1]
     /// (values outside are clamped).
     pub fn encode(&self, theta: f64, s_emg: f64) -> ActiveFeatures {
         let u = [clamp01(theta), clamp01(s_emg)];
-        // Filled in place and counted once, with no bounds check or length update per tiling;
-        // validated parameters leave room for every index, so the zip ends with the tilings.
         let mut indices = [0; MAX_ACTIVE];
-        for (slot, tiling) in indices.iter_mut().zip(&self.tilings) {
-            // floor(u * n + offset) lies in [0, n]; the last tile also takes what is past it.
-            // With u clamped the sum is never NaN, so a comparison does for `f64::min`.
-            let cell = |d: usize| {
-                let v = u[d] * tiling.n + tiling.offset[d];
-                (if v < tiling.last { v } else { tiling.last }) as u32
-            };
-            *slot = tiling.base + cell(1) * tiling.resolution as u32 + cell(0);
+        // Filled in place, with no length update per tiling. Validated parameters have at most
+        // `MAX_ACTIVE` indices, a power of two, so `k % MAX_ACTIVE` is `k`, and spares the check.
+        let mut k = 0;
+        for level in &self.levels {
+            // `u n` is the same in every tiling of a level.
+            let scaled = [u[0] * level.n, u[1] * level.n];
+            for tiling in &level.tilings {
+                // floor(u n + offset) lies in [0, n]; the last tile also takes what is past it.
+                // With u clamped the sum is never NaN, so a comparison does for `f64::min`.
+                let cell = |d: usize| {
+                    let v = scaled[d] + tiling.offset[d];
+                    let v = if v < level.last { v } else { level.last };
+                    // SAFETY: `u` is in [0, 1] and the offset in [0, 1), so `v` is finite and in
+                    // [0, n - 1] after the comparison, where the conversion truncates exactly; the
+                    // checked cast would clamp it to [0, 2^32) again, twice per tiling.
+                    unsafe { v.to_int_unchecked::<u32>() }
+                };
+                indices[k % MAX_ACTIVE] = tiling.base + cell(1) * level.resolution + cell(0);
+                k += 1;
+            }
         }
-        let mut active = ActiveFeatures { len: self.tilings.len() as u8, indices };
         if let Some(b) = self.baseline {
-            active.push(b);
+            indices[k % MAX_ACTIVE] = b;
         }
-        active
+        ActiveFeatures { len: self.num_active() as u8, indices }
     }
 }
 
@@ -235,9 +254,10 @@ mod tests {
                 let idx = x.as_slice();
                 assert_eq!(idx.len(), 16);
                 // Tiling k owns the index block [base_k, base_k + n_k^2).
-                for (k, tiling) in tc.tilings.iter().enumerate() {
+                let tilings = tc.levels.iter().flat_map(|l| l.tilings.iter().map(move |t| (l, t)));
+                for (k, (level, tiling)) in tilings.enumerate() {
                     let lo = tiling.base;
-                    let hi = lo + (tiling.resolution * tiling.resolution) as u32;
+                    let hi = lo + level.resolution * level.resolution;
                     assert!((lo..hi).contains(&idx[k]), "tiling {k} gave {}", idx[k]);
                 }
                 assert_eq!(idx[15], 490, "the baseline unit is always active");
@@ -300,9 +320,11 @@ mod tests {
         let direct = |tc: &TileCoder, theta: f64, s_emg: f64| {
             let u = [clamp01(theta), clamp01(s_emg)];
             let mut active = ActiveFeatures::EMPTY;
-            for t in &tc.tilings {
-                let cell = |d: usize| (u[d] * t.n + t.offset[d]).min(t.last) as u32;
-                active.push(t.base + cell(1) * t.resolution as u32 + cell(0));
+            for level in &tc.levels {
+                for t in &level.tilings {
+                    let cell = |d: usize| (u[d] * level.n + t.offset[d]).min(level.last) as u32;
+                    active.push(t.base + cell(1) * level.resolution + cell(0));
+                }
             }
             if let Some(b) = tc.baseline {
                 active.push(b);
