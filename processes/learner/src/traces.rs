@@ -185,9 +185,13 @@ impl<const W: usize> TracedWeights<W> {
     fn fold(&mut self, lambda: f64) {
         let (c, d, threshold) = (self.c * lambda, self.d, self.threshold);
         let (features, live) = (&mut self.features[..], &mut self.live);
-        let mut k = 0;
-        while k < live.len() {
-            let f = &mut features[live[k] as usize];
+        // The live entries are kept in their order, without a branch on whether each one
+        // stays: which do is as good as random, and a mispredicted branch per entry cost more
+        // than the fold's arithmetic.
+        let mut kept = 0;
+        for k in 0..live.len() {
+            let i = live[k];
+            let f = &mut features[i as usize];
             let mut zero = true;
             for w in 0..W {
                 f.u[w] += d[w] * f.scaled_e[w];
@@ -195,13 +199,11 @@ impl<const W: usize> TracedWeights<W> {
                 f.scaled_e[w] = if decayed.abs() > threshold { decayed } else { 0.0 };
                 zero &= f.scaled_e[w] == 0.0;
             }
-            if zero {
-                f.live = false;
-                live.swap_remove(k);
-            } else {
-                k += 1;
-            }
+            f.live = !zero;
+            live[kept] = i;
+            kept += usize::from(!zero);
         }
+        live.truncate(kept);
         self.d = [0.0; W];
         self.c = 1.0;
         self.inv_c = 1.0;
