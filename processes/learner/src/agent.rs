@@ -88,10 +88,19 @@ impl ActorCritic {
     /// One tick: learn from `reward` for the transition into `x_next` (lines 6-14), then select
     /// the actions in `x_next` (lines 3-5). A missing or non-finite reward skips the update.
     pub fn step(&mut self, reward: Option<f64>, x_next: &ActiveFeatures) -> (&[JointAction], UpdateOutcome) {
-        let outcome = match (self.previous, reward) {
+        // `x(s)` is borrowed where it is, not copied out: the copy's reads of what the copy had
+        // just written waited for its stores.
+        let Self { params: p, m, critic, actors, actions, previous, .. } = self;
+        let outcome = match (previous.as_ref(), reward) {
             (None, _) => UpdateOutcome::FirstTick,
             (Some(x), Some(r)) if r.is_finite() => {
-                let delta = self.update(&x, r, x_next);
+                // Lines 7-9.
+                let delta = critic.update(r, p.gamma, x, x_next, p.alpha_v / *m, p.lambda_v);
+                // Lines 10-13, once per joint.
+                for (actor, act) in actors.iter_mut().zip(actions.iter()) {
+                    let (am, asg) = (p.alpha_mu / *m, p.alpha_sigma / *m);
+                    actor.update(delta, x, act.a, act.mu, act.sigma, am, asg, p.lambda_w);
+                }
                 self.updates += 1;
                 UpdateOutcome::Updated { delta }
             }
@@ -108,19 +117,6 @@ impl ActorCritic {
             *out = JointAction { a, mu, sigma };
         }
         (&self.actions, outcome)
-    }
-
-    /// Lines 7-13 for the transition `x -> x_next` with reward `r` and the actions last taken.
-    fn update(&mut self, x: &ActiveFeatures, r: f64, x_next: &ActiveFeatures) -> f64 {
-        let p = &self.params;
-        // Lines 7-9.
-        let delta = self.critic.update(r, p.gamma, x, x_next, p.alpha_v / self.m, p.lambda_v);
-        // Lines 10-13, once per joint.
-        for (actor, act) in self.actors.iter_mut().zip(&self.actions) {
-            let (am, asg) = (p.alpha_mu / self.m, p.alpha_sigma / self.m);
-            actor.update(delta, x, act.a, act.mu, act.sigma, am, asg, p.lambda_w);
-        }
-        delta
     }
 
     /// Forgets the previous state and clears the eligibility traces, so that no update spans
