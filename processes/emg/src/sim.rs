@@ -19,6 +19,10 @@ pub struct EmgSimulator {
     /// `retracted + per_reach * reach`: one multiply and one add per channel and sample.
     retracted: PerChannel,
     per_reach: PerChannel,
+    /// The amplitudes at the reach `amplitude_reach`, the last one seen: the reach holds its
+    /// level for most samples, and then they are not computed again.
+    amplitude: PerChannel,
+    amplitude_reach: f64,
     rng: Xoshiro256PlusPlus,
 }
 
@@ -57,6 +61,8 @@ impl EmgSimulator {
             filters: BankState::default(),
             retracted: PerChannel(std::array::from_fn(|c| sim.rest + retract_gain[c])),
             per_reach: PerChannel(std::array::from_fn(|c| reach_gain[c] - retract_gain[c])),
+            amplitude: PerChannel::default(),
+            amplitude_reach: f64::NAN,
             rng: Xoshiro256PlusPlus::seed_from_u64(seed),
         }
     }
@@ -71,11 +77,14 @@ impl EmgSimulator {
             pair.copy_from_slice(&centered_pair(self.rng.next_u64()));
         }
         let band = self.band.apply_bank(&mut self.filters, &centered);
-        let mut raw = [0.0; CHANNELS];
-        for c in 0..CHANNELS {
-            raw[c] = band[c] * (self.retracted.0[c] + self.per_reach.0[c] * reach);
+        // Not equal to the NaN it starts with, so the first sample computes them.
+        if reach != self.amplitude_reach {
+            for c in 0..CHANNELS {
+                self.amplitude.0[c] = self.retracted.0[c] + self.per_reach.0[c] * reach;
+            }
+            self.amplitude_reach = reach;
         }
-        raw
+        std::array::from_fn(|c| band[c] * self.amplitude.0[c])
     }
 }
 
