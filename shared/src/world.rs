@@ -77,7 +77,6 @@ impl StateNormalizer {
     }
 
     /// `(theta, s_emg)` normalized to [0, 1].
-    #[inline]
     pub fn normalize(&self, theta: f64, s_emg: f64) -> (f64, f64) {
         (self.theta.normalize(theta), self.s_emg.normalize(s_emg))
     }

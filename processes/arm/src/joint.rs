@@ -28,7 +28,6 @@ impl Joint {
     }
 
     /// Applies the increment `a` and returns the new angle.
-    #[inline]
     pub fn apply(&mut self, a: f64) -> f64 {
         self.theta = self.command(self.theta, a);
         self.theta

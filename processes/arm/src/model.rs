@@ -30,7 +30,6 @@ impl ArmModel {
     }
 
     /// Applies the increment `a` (clipped to the step and the range) and returns the new angle.
-    #[inline]
     pub fn apply(&mut self, a: f64) -> f64 {
         match self {
             Self::Ideal(j) => j.apply(a),

@@ -59,7 +59,6 @@ impl Trajectory {
     }
 
     /// The target angle at time `t` seconds.
-    #[inline]
     pub fn target(&self, t: f64) -> f64 {
         self.p.low + (self.p.high - self.p.low) * self.reach(t)
     }

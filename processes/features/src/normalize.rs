@@ -38,7 +38,6 @@ impl Normalizer {
     }
 
     /// `value` mapped to [0, 1]; a NaN maps to 0 so that it can never index out of range.
-    #[inline]
     pub fn normalize(&self, value: f64) -> f64 {
         let u = (value - self.min) / (self.max - self.min);
         if u.is_nan() { 0.0 } else { u.clamp(0.0, 1.0) }

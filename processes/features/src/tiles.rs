@@ -31,6 +31,8 @@ pub enum TileParamsError {
     ZeroResolution { level: usize },
     /// More active features than [`MAX_ACTIVE`].
     TooManyActive { active: usize },
+    /// More features than a `u32` index can name.
+    TooManyFeatures { features: u128 },
 }
 
 impl std::fmt::Display for TileParamsError {
@@ -41,6 +43,9 @@ impl std::fmt::Display for TileParamsError {
             Self::ZeroResolution { level } => write!(f, "resolution level {level} is 0"),
             Self::TooManyActive { active } => {
                 write!(f, "{active} active features exceed the limit of {MAX_ACTIVE}")
+            }
+            Self::TooManyFeatures { features } => {
+                write!(f, "{features} features exceed the limit of {} (32-bit indices)", u32::MAX)
             }
         }
     }
@@ -68,6 +73,11 @@ impl TileParams {
         let active = self.tilings * self.resolutions.len() + usize::from(self.baseline);
         if active > MAX_ACTIVE {
             return Err(TileParamsError::TooManyActive { active });
+        }
+        let per_tiling: u128 = self.resolutions.iter().map(|&n| (n as u128) * (n as u128)).sum();
+        let features = per_tiling * self.tilings as u128 + u128::from(self.baseline);
+        if features > u128::from(u32::MAX) {
+            return Err(TileParamsError::TooManyFeatures { features });
         }
         Ok(())
     }
@@ -205,7 +215,8 @@ impl TileCoder {
                     let v = scaled[d] + tiling.offset[d];
                     let v = if v < level.last { v } else { level.last };
                     // SAFETY: `u` is in [0, 1] and the offset in [0, 1), so `v` is finite and in
-                    // [0, n - 1] after the comparison, where the conversion truncates exactly; the
+                    // [0, n - 1] after the comparison, below 2^32 as validated parameters have
+                    // fewer features than that; the conversion truncates it exactly, where the
                     // checked cast would clamp it to [0, 2^32) again, twice per tiling.
                     unsafe { v.to_int_unchecked::<u32>() }
                 };
@@ -312,6 +323,9 @@ mod tests {
         assert_eq!(TileCoder::new(&p).unwrap_err(), TileParamsError::NoTilings);
         let p = TileParams { tilings: 20, ..TileParams::paper() };
         assert!(matches!(TileCoder::new(&p), Err(TileParamsError::TooManyActive { .. })));
+        // Indices are 32-bit (and the cell conversion relies on it): 65,536^2 tiles do not fit.
+        let p = TileParams { tilings: 1, resolutions: vec![65_536], baseline: false };
+        assert_eq!(TileCoder::new(&p).unwrap_err(), TileParamsError::TooManyFeatures { features: 1 << 32 });
     }
 
     #[test]
