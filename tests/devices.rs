@@ -356,7 +356,14 @@ fn a_servo_unplugged_mid_run_is_held_reported_and_the_run_ends_cleanly() {
     let s = summary(&dir);
     let lost = s["device_lost_at_tick"].as_u64().unwrap();
     assert!((30..1000).contains(&lost), "lost at tick {lost}");
-    assert_eq!(s["steps"], lost, "the run ended at the tick the servo was lost");
+    // The loss is found by the tick's read (the tick is never sensed: `lost` ticks ran) or by
+    // the write of its action (the tick ran, held: `lost + 1`), whichever transfer the unplug
+    // falls before; either way the run ends there.
+    let steps = s["steps"].as_u64().unwrap();
+    assert!(
+        steps == lost || steps == lost + 1,
+        "the run ended at tick {steps}, the servo was lost at {lost}"
+    );
     assert!(s["device_fault"].as_str().unwrap().contains(link.to_str().unwrap()), "{}", s["device_fault"]);
     assert_eq!(s["devices"]["servo"]["torque_off"], false, "a gone servo cannot be let go");
     assert_eq!(s["interrupted"], false);
@@ -364,7 +371,8 @@ fn a_servo_unplugged_mid_run_is_held_reported_and_the_run_ends_cleanly() {
     assert!(log.contains(&format!("holding, the run ends at tick {lost}")), "{log}");
     // Every role finished: the closing sample went round, the recording is complete.
     let rec = read_topics(&dir.join("recording.mcap"), &["joint_state", "action"]).unwrap();
-    assert_eq!(rec["joint_state"].column("theta").unwrap().len() as u64, lost + 1);
+    // Each tick run, and the closing sample.
+    assert_eq!(rec["joint_state"].column("theta").unwrap().len() as u64, steps + 1);
     assert_eq!(s["recording"]["dropped"], 0);
     // The servo was left holding its last goal, torque on, until its line went.
     assert_eq!(field(end.last().unwrap(), "torque"), "on");

@@ -49,6 +49,7 @@ impl Conditioner {
         // Adding a padding 0 to a sum of rectified values (never -0) changes no bit of it, and
         // a non-finite value of a channel outside both sets is never read.
         let mut sums = [0.0; 2];
+        // Never more than `CHANNELS` pairs; the `min` tells the compiler so, sparing the checks.
         let pairs = self.pairs.min(CHANNELS);
         for (channels, keep) in self.channels[..pairs].iter().zip(&self.keep[..pairs]) {
             for lane in 0..2 {

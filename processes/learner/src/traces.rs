@@ -112,12 +112,12 @@ impl<const W: usize> TracedWeights<W> {
         }
     }
 
-    /// `e <- e + g` at every feature of `x` (each distinct, as the tile coder's are). Returns
-    /// `w^T x(s)`, which the change leaves as it was.
+    /// `e <- e + g` at every feature of `x` (each distinct, as the tile coder's are); `w` is
+    /// left as it was.
     #[inline]
-    pub fn add(&mut self, x: &ActiveFeatures, g: [f64; W]) -> [f64; W] {
+    pub fn add(&mut self, x: &ActiveFeatures, g: [f64; W]) {
         let g_scaled: [f64; W] = std::array::from_fn(|w| g[w] * self.inv_c);
-        self.change_traces(x, |w, _| g_scaled[w])
+        self.change_traces(x, |w, _| g_scaled[w]);
     }
 
     /// `e <- value` at every feature of `x`. Returns `w^T x(s)`, which the change leaves as it
