@@ -134,57 +134,83 @@ impl ActiveFeatures {
     }
 }
 
-/// The tilings of one resolution: `n` tiles per dimension in each.
-#[derive(Debug, Clone)]
-struct Level {
-    /// `n` and `n - 1` as floats, kept to spare the conversions per state.
-    n: f64,
-    last: f64,
-    resolution: u32,
-    tilings: Vec<Tiling>,
-}
-
-/// One tiling: its offset (in tile widths, per dimension) and its first index.
+/// One tiling: `n` tiles per dimension, its offset (in tile widths, per dimension) and its
+/// first index.
 #[derive(Debug, Clone, Copy)]
 struct Tiling {
+    n: u32,
     offset: [f64; 2],
     base: u32,
+}
+
+/// The tilings of the parameters, level by level. Each tiling has exactly `n^2` tiles, as the
+/// paper's feature count requires; our choice where the paper is silent: tiling `t` of `N_T`
+/// is shifted by `t/N_T` of a tile width along `theta` and `3t/N_T` (mod 1) along `s_emg`
+/// (asymmetric offsets, so that tilings do not all line up on the diagonal), and a shifted
+/// tiling's edge tiles absorb the overhang, so 0 and 1 fall inside the first and last tile.
+fn tilings(params: &TileParams) -> impl Iterator<Item = Tiling> + '_ {
+    let nt = params.tilings;
+    let mut base = 0u32;
+    params.resolutions.iter().flat_map(move |&n| (0..nt).map(move |t| (n, t))).map(move |(n, t)| {
+        let offset = [(t % nt) as f64 / nt as f64, ((3 * t) % nt) as f64 / nt as f64];
+        let tiling = Tiling { n: n as u32, offset, base };
+        // Validated parameters have fewer than 2^32 features.
+        base += (n * n) as u32;
+        tiling
+    })
+}
+
+/// The coder's rows, one per active feature, as columns: the loop over a state's rows then
+/// reads each column contiguously and codes several rows at once, with the same operations per
+/// row as one at a time.
+///
+/// A row is a tiling, or the baseline unit as a row that always picks its one tile (`n = 0`,
+/// no offset, base the unit's index).
+#[derive(Debug, Clone)]
+struct Rows {
+    /// `n` and `n - 1` as floats.
+    n: [f64; MAX_ACTIVE],
+    last: [f64; MAX_ACTIVE],
+    offset: [[f64; MAX_ACTIVE]; 2],
+    resolution: [u32; MAX_ACTIVE],
+    base: [u32; MAX_ACTIVE],
+    len: usize,
 }
 
 /// The tile coder `x(s)` of Section 4.
 #[derive(Debug, Clone)]
 pub struct TileCoder {
-    levels: Vec<Level>,
+    /// The tilings, then the baseline, in their order in [`ActiveFeatures`].
+    rows: Rows,
     num_features: usize,
-    num_tilings: usize,
-    baseline: Option<u32>,
 }
 
 impl TileCoder {
-    /// Builds the tilings. Each tiling has exactly `n^2` tiles, as the paper's feature count
-    /// requires; our choice where the paper is silent: tiling `t` of `N_T` is shifted by
-    /// `t/N_T` of a tile width along `theta` and `3t/N_T` (mod 1) along `s_emg` (asymmetric
-    /// offsets, so that tilings do not all line up on the diagonal), and a shifted tiling's
-    /// edge tiles absorb the overhang, so 0 and 1 fall inside the first and last tile.
+    /// Builds the tilings (see [`tilings`]).
     pub fn new(params: &TileParams) -> Result<Self, TileParamsError> {
         params.validate()?;
-        let nt = params.tilings;
-        let mut base = 0usize;
-        let mut levels = Vec::with_capacity(params.resolutions.len());
-        for &n in &params.resolutions {
-            let tilings = (0..nt)
-                .map(|t| {
-                    let offset = [(t % nt) as f64 / nt as f64, ((3 * t) % nt) as f64 / nt as f64];
-                    let tiling = Tiling { offset, base: base as u32 };
-                    base += n * n;
-                    tiling
-                })
-                .collect();
-            levels.push(Level { n: n as f64, last: (n - 1) as f64, resolution: n as u32, tilings });
+        let mut all: Vec<Tiling> = tilings(params).collect();
+        let end = all.last().map_or(0, |t| t.base + t.n * t.n);
+        if params.baseline {
+            all.push(Tiling { n: 0, offset: [0.0; 2], base: end });
         }
-        let baseline = params.baseline.then_some(base as u32);
-        let num_features = base + usize::from(params.baseline);
-        Ok(Self { levels, num_features, num_tilings: nt * params.resolutions.len(), baseline })
+        let mut rows = Rows {
+            n: [0.0; MAX_ACTIVE],
+            last: [0.0; MAX_ACTIVE],
+            offset: [[0.0; MAX_ACTIVE]; 2],
+            resolution: [0; MAX_ACTIVE],
+            base: [0; MAX_ACTIVE],
+            len: all.len(),
+        };
+        for (r, t) in all.iter().enumerate() {
+            rows.n[r] = f64::from(t.n);
+            rows.last[r] = f64::from(t.n.saturating_sub(1));
+            rows.offset[0][r] = t.offset[0];
+            rows.offset[1][r] = t.offset[1];
+            rows.resolution[r] = t.n;
+            rows.base[r] = t.base;
+        }
+        Ok(Self { rows, num_features: end as usize + usize::from(params.baseline) })
     }
 
     /// The length of `x(s)` (491 for the paper's parameters).
@@ -194,40 +220,34 @@ impl TileCoder {
 
     /// The number of active features `m` (16 for the paper's parameters).
     pub fn num_active(&self) -> usize {
-        self.num_tilings + usize::from(self.baseline.is_some())
+        self.rows.len
     }
 
     /// The active features of the normalized state `(theta, s_emg)`, each in [0, 1]
     /// (values outside are clamped).
     pub fn encode(&self, theta: f64, s_emg: f64) -> ActiveFeatures {
         let u = [clamp01(theta), clamp01(s_emg)];
-        let mut indices = [0; MAX_ACTIVE];
-        // Filled in place, with no length update per tiling. Validated parameters have at most
-        // `MAX_ACTIVE` indices, a power of two, so `k % MAX_ACTIVE` is `k`, and spares the check.
-        let mut k = 0;
-        for level in &self.levels {
-            // `u n` is the same in every tiling of a level.
-            let scaled = [u[0] * level.n, u[1] * level.n];
-            for tiling in &level.tilings {
-                // floor(u n + offset) lies in [0, n]; the last tile also takes what is past it.
-                // With u clamped the sum is never NaN, so a comparison does for `f64::min`.
-                let cell = |d: usize| {
-                    let v = scaled[d] + tiling.offset[d];
-                    let v = if v < level.last { v } else { level.last };
-                    // SAFETY: `u` is in [0, 1] and the offset in [0, 1), so `v` is finite and in
-                    // [0, n - 1] after the comparison, below 2^32 as validated parameters have
-                    // fewer features than that; the conversion truncates it exactly, where the
-                    // checked cast would clamp it to [0, 2^32) again, twice per tiling.
-                    unsafe { v.to_int_unchecked::<u32>() }
-                };
-                indices[k % MAX_ACTIVE] = tiling.base + cell(1) * level.resolution + cell(0);
-                k += 1;
-            }
+        let rows = &self.rows;
+        // Built where it is returned: a copy would read whole what was written in parts,
+        // which waits for the parts.
+        let mut x = ActiveFeatures { len: rows.len as u8, indices: [0; MAX_ACTIVE] };
+        // Validated parameters have at most `MAX_ACTIVE` rows; the `min` tells the compiler so.
+        for r in 0..rows.len.min(MAX_ACTIVE) {
+            // floor(u n + offset) lies in [0, n]; the last tile also takes what is past it.
+            // With u clamped the sum is never NaN, so a comparison does for `f64::min`.
+            let cell = |d: usize| {
+                let v = u[d] * rows.n[r] + rows.offset[d][r];
+                let v = if v < rows.last[r] { v } else { rows.last[r] };
+                // SAFETY: `u` is in [0, 1] and the offset in [0, 1), so `v` is finite and in
+                // [0, n - 1] after the comparison, below 2^16 as validated parameters have fewer
+                // than 2^32 features; the conversion truncates it exactly, where the checked
+                // cast would clamp it again. Signed, as AVX2 converts four signed values at
+                // once and no unsigned ones.
+                unsafe { v.to_int_unchecked::<i32>() as u32 }
+            };
+            x.indices[r] = rows.base[r] + cell(1) * rows.resolution[r] + cell(0);
         }
-        if let Some(b) = self.baseline {
-            indices[k % MAX_ACTIVE] = b;
-        }
-        ActiveFeatures { len: self.num_active() as u8, indices }
+        x
     }
 }
 
@@ -265,10 +285,9 @@ mod tests {
                 let idx = x.as_slice();
                 assert_eq!(idx.len(), 16);
                 // Tiling k owns the index block [base_k, base_k + n_k^2).
-                let tilings = tc.levels.iter().flat_map(|l| l.tilings.iter().map(move |t| (l, t)));
-                for (k, (level, tiling)) in tilings.enumerate() {
+                for (k, tiling) in tilings(&TileParams::paper()).enumerate() {
                     let lo = tiling.base;
-                    let hi = lo + level.resolution * level.resolution;
+                    let hi = lo + tiling.n * tiling.n;
                     assert!((lo..hi).contains(&idx[k]), "tiling {k} gave {}", idx[k]);
                 }
                 assert_eq!(idx[15], 490, "the baseline unit is always active");
@@ -331,17 +350,18 @@ mod tests {
     #[test]
     fn encode_gives_the_indices_of_the_direct_formula() {
         // The formula as written in the paper's terms, with `f64::min` and one push per tiling.
-        let direct = |tc: &TileCoder, theta: f64, s_emg: f64| {
+        let direct = |params: &TileParams, theta: f64, s_emg: f64| {
             let u = [clamp01(theta), clamp01(s_emg)];
             let mut active = ActiveFeatures::EMPTY;
-            for level in &tc.levels {
-                for t in &level.tilings {
-                    let cell = |d: usize| (u[d] * level.n + t.offset[d]).min(level.last) as u32;
-                    active.push(t.base + cell(1) * level.resolution + cell(0));
-                }
+            let mut end = 0;
+            for t in tilings(params) {
+                let n = f64::from(t.n);
+                let cell = |d: usize| (u[d] * n + t.offset[d]).min(n - 1.0) as u32;
+                active.push(t.base + cell(1) * t.n + cell(0));
+                end = t.base + t.n * t.n;
             }
-            if let Some(b) = tc.baseline {
-                active.push(b);
+            if params.baseline {
+                active.push(end);
             }
             active
         };
@@ -351,10 +371,12 @@ mod tests {
         let edges = [-0.5, -0.0, f64::NAN, f64::INFINITY, 1.0 + f64::EPSILON, 1.0 - f64::EPSILON / 2.0];
         let grid = (0..=steps).map(|a| a as f64 / steps as f64).chain(edges);
         let values: Vec<f64> = grid.collect();
-        for tc in [paper(), TileCoder::new(&other).unwrap()] {
+        let with_baseline = TileParams { baseline: true, ..other.clone() };
+        for params in [TileParams::paper(), other, with_baseline] {
+            let tc = TileCoder::new(&params).unwrap();
             for &a in &values {
                 for &b in &values {
-                    assert_eq!(tc.encode(a, b), direct(&tc, a, b), "({a}, {b})");
+                    assert_eq!(tc.encode(a, b), direct(&params, a, b), "({a}, {b})");
                 }
             }
         }
