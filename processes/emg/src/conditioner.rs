@@ -8,12 +8,9 @@ use serde::{Deserialize, Serialize};
 /// Turns raw EMG samples into the control signal `s_emg`, one sample at a time.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Conditioner {
-    /// The k-th flexor channel and the k-th extensor channel, in channel order, for
-    /// k below `pairs`; the shorter set is padded with channel 0, read and masked to 0.
-    channels: [[usize; 2]; CHANNELS],
-    /// Per pair, the bits of each read value kept: all but the sign (`|x|`), or none for padding.
+    /// Per channel, the bits of its value kept for the flexor sum and for the extensor sum: all
+    /// but the sign (`|x|`) if the channel is in the set, none if not.
     keep: [[u64; 2]; CHANNELS],
-    pairs: usize,
     /// How many channels each set has.
     counts: [f64; 2],
     tau: f64,
@@ -26,36 +23,27 @@ const ABS: u64 = !(1 << 63);
 impl Conditioner {
     /// A conditioner at `s_emg(0) = 0`.
     pub fn new(params: &EmgParams) -> Self {
-        let mut channels = [[0; 2]; CHANNELS];
         let mut keep = [[0; 2]; CHANNELS];
         let mut counts = [0.0; 2];
-        let mut pairs = 0;
         for (lane, set) in [&params.flexors, &params.extensors].into_iter().enumerate() {
-            // In channel order, and a channel listed twice counts once.
-            let in_order = (0..CHANNELS).filter(|c| set.contains(c));
-            for (k, c) in in_order.enumerate() {
-                (channels[k][lane], keep[k][lane]) = (c, ABS);
+            // A channel listed twice counts once.
+            for c in (0..CHANNELS).filter(|c| set.contains(c)) {
+                keep[c][lane] = ABS;
                 counts[lane] += 1.0;
-                pairs = pairs.max(k + 1);
             }
         }
-        Self { channels, keep, pairs, counts, tau: params.tau, s_emg: 0.0 }
+        Self { keep, counts, tau: params.tau, s_emg: 0.0 }
     }
 
     /// `s_raw` of one sample: mean rectified flexor activity minus mean rectified extensor activity.
     #[inline]
     pub fn s_raw(&self, raw: &RawEmg) -> f64 {
-        // Each set's rectified channels summed in channel order, the two sets side by side.
-        // Adding a padding 0 to a sum of rectified values (never -0) changes no bit of it, and
-        // a non-finite value of a channel outside both sets is never read.
+        // Each set's rectified channels summed in channel order, the two sets side by side,
+        // over every channel: one outside a set adds its masked value, 0, which changes no bit
+        // of a sum of rectified values (never -0), and a non-finite value there is masked too.
         let mut sums = [0.0; 2];
-        // Never more than `CHANNELS` pairs; the `min` tells the compiler so, sparing the checks.
-        let pairs = self.pairs.min(CHANNELS);
-        for (channels, keep) in self.channels[..pairs].iter().zip(&self.keep[..pairs]) {
+        for (value, keep) in raw.iter().zip(&self.keep) {
             for lane in 0..2 {
-                // A channel is below `CHANNELS`, a power of two, so `%` leaves it as it is and
-                // spares the bounds check.
-                let value = raw[channels[lane] % CHANNELS];
                 sums[lane] += f64::from_bits(value.to_bits() & keep[lane]);
             }
         }
@@ -121,6 +109,26 @@ pub(crate) mod tests {
         assert_eq!(c.s_raw(&raw), (0.5 + 2.0 + 0.75) / 3.0 - (1.5 + 1.0) / 2.0);
         p.extensors.push(7);
         assert!(Conditioner::new(&p).s_raw(&raw).is_nan());
+    }
+
+    #[test]
+    fn s_raw_is_the_plain_mean_difference_to_the_bit() {
+        // The means as written: each set's channels in channel order, rectified, summed, divided.
+        let mean = |raw: &RawEmg, set: &[usize]| {
+            let in_order: Vec<usize> = (0..CHANNELS).filter(|c| set.contains(c)).collect();
+            in_order.iter().map(|&c| raw[c].abs()).sum::<f64>() / in_order.len() as f64
+        };
+        let mut p = params();
+        let mut sim = EmgSimulator::new(&p, 3);
+        for sets in [(vec![0, 1, 2, 3], vec![4, 5, 6, 7]), (vec![2, 0, 5], vec![6, 1])] {
+            (p.flexors, p.extensors) = sets;
+            let c = Conditioner::new(&p);
+            for n in 0..10_000 {
+                let raw = sim.next(f64::from(n % 100) / 99.0);
+                let want = mean(&raw, &p.flexors) - mean(&raw, &p.extensors);
+                assert_eq!(c.s_raw(&raw).to_bits(), want.to_bits(), "{raw:?}");
+            }
+        }
     }
 
     #[test]
