@@ -211,32 +211,38 @@ impl<const W: usize> TracedWeights<W> {
     }
 }
 
-/// Partial sums of [`interleaved_sum`].
-const LANES: usize = 4;
-
-/// The sum of `term(i)` over the features `i` of `x`, as `LANES` partial sums of every
-/// `LANES`-th term, added pairwise at the end. A fixed order, so the same `x` gives the same
-/// sum to the bit; and four chains of dependent additions rather than one, which is what the
-/// time of a tick's sums is bound by, each addition waiting for the one before.
+/// The sum of `term(i)` over the features `i` of `x`, as four partial sums of every fourth
+/// term, added pairwise at the end. A fixed order, so the same `x` gives the same sum to the
+/// bit; and four chains of dependent additions rather than one, which is what the time of a
+/// tick's sums is bound by, each addition waiting for the one before.
+///
+/// The partial sums are four named values, not an array indexed by lane: the compiler keeps
+/// those in registers, where the array went through memory, and reading it back whole after
+/// writing it in parts waited for the writes.
 #[inline(always)]
 fn interleaved_sum<const W: usize>(x: &ActiveFeatures, mut term: impl FnMut(u32) -> [f64; W]) -> [f64; W] {
-    let mut partial = [[0.0; W]; LANES];
-    let mut chunks = x.as_slice().chunks_exact(LANES);
-    for chunk in &mut chunks {
-        for (sum, &i) in partial.iter_mut().zip(chunk) {
-            let t = term(i);
-            for w in 0..W {
-                sum[w] += t[w];
-            }
+    fn add<const W: usize>(sum: &mut [f64; W], t: [f64; W]) {
+        for (s, t) in sum.iter_mut().zip(t) {
+            *s += t;
         }
     }
-    for (sum, &i) in partial.iter_mut().zip(chunks.remainder()) {
-        let t = term(i);
-        for w in 0..W {
-            sum[w] += t[w];
-        }
+    let [mut a, mut b, mut c, mut d] = [[0.0; W]; 4];
+    let (quads, rest) = x.as_slice().as_chunks::<4>();
+    for &[i, j, k, l] in quads {
+        add(&mut a, term(i));
+        add(&mut b, term(j));
+        add(&mut c, term(k));
+        add(&mut d, term(l));
     }
-    let [a, b, c, d] = partial;
+    if let Some(&i) = rest.first() {
+        add(&mut a, term(i));
+    }
+    if let Some(&j) = rest.get(1) {
+        add(&mut b, term(j));
+    }
+    if let Some(&k) = rest.get(2) {
+        add(&mut c, term(k));
+    }
     std::array::from_fn(|w| (a[w] + b[w]) + (c[w] + d[w]))
 }
 
