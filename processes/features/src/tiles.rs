@@ -87,15 +87,21 @@ impl TileParams {
 ///
 /// Every index is distinct and below [`TileCoder::num_features`]; the order is fixed (resolution
 /// level, then tiling, then the baseline), so sums over them are reproducible to the bit.
+///
+/// The set knows its largest index, so that a user of the indices checks them against its own
+/// length once rather than at every index (see [`ActiveFeatures::end`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(into = "Vec<u32>", try_from = "Vec<u32>")]
 pub struct ActiveFeatures {
     len: u8,
+    /// The largest of the indices, 0 for an empty set.
+    largest: u32,
     indices: [u32; MAX_ACTIVE],
 }
 
 impl ActiveFeatures {
     /// An empty set, to be filled with [`ActiveFeatures::push`].
-    pub const EMPTY: Self = Self { len: 0, indices: [0; MAX_ACTIVE] };
+    pub const EMPTY: Self = Self { len: 0, largest: 0, indices: [0; MAX_ACTIVE] };
 
     /// The active indices.
     #[inline]
@@ -115,10 +121,18 @@ impl ActiveFeatures {
         self.len == 0
     }
 
+    /// One past the largest index, 0 for an empty set: every index is below it, so a vector of
+    /// at least this length can be indexed by every index unchecked.
+    #[inline]
+    pub fn end(&self) -> usize {
+        if self.len == 0 { 0 } else { self.largest as usize + 1 }
+    }
+
     /// Appends an index; panics only past [`MAX_ACTIVE`], which validated parameters rule out.
     pub fn push(&mut self, index: u32) {
         self.indices[usize::from(self.len)] = index;
         self.len += 1;
+        self.largest = self.largest.max(index);
     }
 
     /// Rebuilds a set from indices carried in a message; `None` if there are too many.
@@ -131,6 +145,21 @@ impl ActiveFeatures {
             set.push(i);
         }
         Some(set)
+    }
+}
+
+impl From<ActiveFeatures> for Vec<u32> {
+    fn from(x: ActiveFeatures) -> Self {
+        x.as_slice().to_vec()
+    }
+}
+
+impl TryFrom<Vec<u32>> for ActiveFeatures {
+    type Error = String;
+
+    fn try_from(indices: Vec<u32>) -> Result<Self, String> {
+        Self::from_slice(&indices)
+            .ok_or_else(|| format!("{} active features exceed the limit of {MAX_ACTIVE}", indices.len()))
     }
 }
 
@@ -230,7 +259,8 @@ impl TileCoder {
         let rows = &self.rows;
         // Built where it is returned: a copy would read whole what was written in parts,
         // which waits for the parts.
-        let mut x = ActiveFeatures { len: rows.len as u8, indices: [0; MAX_ACTIVE] };
+        let mut x = ActiveFeatures { len: rows.len as u8, largest: 0, indices: [0; MAX_ACTIVE] };
+        let mut largest = 0;
         // Validated parameters have at most `MAX_ACTIVE` rows; the `min` tells the compiler so.
         for r in 0..rows.len.min(MAX_ACTIVE) {
             // floor(u n + offset) lies in [0, n]; the last tile also takes what is past it.
@@ -246,7 +276,9 @@ impl TileCoder {
                 unsafe { v.to_int_unchecked::<i32>() as u32 }
             };
             x.indices[r] = rows.base[r] + cell(1) * rows.resolution[r] + cell(0);
+            largest = largest.max(x.indices[r]);
         }
+        x.largest = largest;
         x
     }
 }
@@ -383,10 +415,28 @@ mod tests {
     }
 
     #[test]
-    fn active_features_round_trip_through_a_slice() {
+    fn active_features_round_trip_through_a_slice_and_serde() {
         let tc = paper();
         let x = tc.encode(0.2, 0.9);
         assert_eq!(ActiveFeatures::from_slice(x.as_slice()), Some(x));
         assert_eq!(ActiveFeatures::from_slice(&[0; MAX_ACTIVE + 1]), None);
+        let json = serde_json::to_string(&x).unwrap();
+        assert_eq!(serde_json::from_str::<ActiveFeatures>(&json).unwrap(), x);
+        let too_many = serde_json::to_string(&vec![0u32; MAX_ACTIVE + 1]).unwrap();
+        assert!(
+            serde_json::from_str::<ActiveFeatures>(&too_many).unwrap_err().to_string().contains("exceed")
+        );
+    }
+
+    #[test]
+    fn every_index_is_below_the_end() {
+        let tc = paper();
+        for (a, b) in [(0.0, 0.0), (0.3, 0.7), (1.0, 1.0)] {
+            let x = tc.encode(a, b);
+            assert_eq!(x.end(), *x.as_slice().iter().max().unwrap() as usize + 1);
+            assert_eq!(x.end(), 491, "the baseline is the last feature");
+        }
+        assert_eq!(ActiveFeatures::EMPTY.end(), 0);
+        assert_eq!(ActiveFeatures::from_slice(&[7, 2, 30]).unwrap().end(), 31);
     }
 }

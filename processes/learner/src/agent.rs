@@ -144,6 +144,11 @@ impl ActorCritic {
         self.skipped
     }
 
+    /// How many features the weights have: every index of a state's features must be below.
+    pub fn num_features(&self) -> usize {
+        self.critic.num_features()
+    }
+
     /// The critic.
     pub fn critic(&self) -> &TdCritic {
         &self.critic

@@ -63,6 +63,11 @@ impl TdCritic {
         self.v.traces(0)
     }
 
+    /// How many features `v` has.
+    pub fn num_features(&self) -> usize {
+        self.v.num_features()
+    }
+
     /// How many entries of `e_v` may be non-zero.
     pub fn live_traces(&self) -> usize {
         self.v.live()

@@ -95,8 +95,19 @@ impl<const W: usize> TracedWeights<W> {
     /// (see [`interleaved_sum`]), so the same state gives the same value to the bit.
     #[inline]
     pub fn dot(&self, x: &ActiveFeatures) -> [f64; W] {
+        self.check(x);
         let (d, features) = (self.d, &self.features[..]);
-        interleaved_sum(x, |i| features[i as usize].weight(&d))
+        // SAFETY: `i < x.end() <= features.len()`, checked above.
+        interleaved_sum(x, |i| unsafe { features.get_unchecked(i as usize) }.weight(&d))
+    }
+
+    /// Panics unless every index of `x` names a feature. Once per pass, so that the pass
+    /// indexes unchecked: a check at every index cost two instructions of the dozen or so a
+    /// feature takes.
+    #[inline(always)]
+    fn check(&self, x: &ActiveFeatures) {
+        let n = self.features.len();
+        assert!(x.end() <= n, "feature index {} is not below the {n} features", x.end() - 1);
     }
 
     /// `e <- lambda e` for every entry.
@@ -133,10 +144,12 @@ impl<const W: usize> TracedWeights<W> {
     #[inline]
     #[allow(clippy::needless_range_loop, reason = "w indexes three arrays and names the vector")]
     fn change_traces(&mut self, x: &ActiveFeatures, delta_e: impl Fn(usize, f64) -> f64) -> [f64; W] {
+        self.check(x);
         let d = self.d;
         let (features, live) = (&mut self.features[..], &mut self.live);
         interleaved_sum(x, |i| {
-            let f = &mut features[i as usize];
+            // SAFETY: `i < x.end() <= features.len()`, checked above.
+            let f = unsafe { features.get_unchecked_mut(i as usize) };
             if !f.live {
                 f.live = true;
                 live.push(i);
@@ -174,6 +187,11 @@ impl<const W: usize> TracedWeights<W> {
         self.features.iter().map(|f| self.c * f.scaled_e[w]).collect()
     }
 
+    /// How many features there are.
+    pub fn num_features(&self) -> usize {
+        self.features.len()
+    }
+
     /// How many features have a trace entry that may be non-zero.
     pub fn live(&self) -> usize {
         self.live.len()
@@ -191,7 +209,9 @@ impl<const W: usize> TracedWeights<W> {
         let mut kept = 0;
         for k in 0..live.len() {
             let i = live[k];
-            let f = &mut features[i as usize];
+            // SAFETY: a live index was an index of a checked `x`, or was checked against the
+            // features when read from a state file.
+            let f = unsafe { features.get_unchecked_mut(i as usize) };
             let mut zero = true;
             for w in 0..W {
                 f.u[w] += d[w] * f.scaled_e[w];
@@ -432,5 +452,17 @@ mod tests {
             tick(&mut b, &mut st_b);
         }
         assert_eq!(a, b);
+    }
+
+    #[test]
+    fn an_index_beyond_the_features_is_refused_before_any_is_read() {
+        let mut t = TracedWeights::<1>::new(10, 0.0);
+        let beyond = ActiveFeatures::from_slice(&[3, 10]).unwrap();
+        let dot = std::panic::catch_unwind(|| t.dot(&beyond)).unwrap_err();
+        assert_eq!(dot.downcast_ref::<String>().unwrap(), "feature index 10 is not below the 10 features");
+        let mut add = t.clone();
+        assert!(std::panic::catch_unwind(move || add.add(&beyond, [1.0])).is_err());
+        t.add(&ActiveFeatures::from_slice(&[3, 9]).unwrap(), [1.0]);
+        assert_eq!(t.live(), 2);
     }
 }

@@ -200,6 +200,10 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
             let reward = got.of(k, st.reward_generation);
             let x = ActiveFeatures::from_slice(&f.active[..(f.n_active as usize).min(f.active.len())])
                 .ok_or("features sample with too many active indices")?;
+            if x.end() > st.learner.num_features() {
+                let n = st.learner.num_features();
+                return Err(format!("features sample of tick {k} names feature {} of {n}", x.end() - 1));
+            }
             let (acts, outcome) = st.learner.step(reward.map(|r| r.total), &x);
             let act = acts[0];
             let (update, delta) = match outcome {
