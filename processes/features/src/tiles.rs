@@ -257,8 +257,7 @@ impl TileCoder {
     pub fn encode(&self, theta: f64, s_emg: f64) -> ActiveFeatures {
         let u = [clamp01(theta), clamp01(s_emg)];
         let rows = &self.rows;
-        // Built where it is returned: a copy would read whole what was written in parts,
-        // which waits for the parts.
+        // Built in the place it is returned to, not copied there.
         let mut x = ActiveFeatures { len: rows.len as u8, largest: 0, indices: [0; MAX_ACTIVE] };
         let mut largest = 0;
         // Validated parameters have at most `MAX_ACTIVE` rows; the `min` tells the compiler so.
