@@ -5,13 +5,12 @@
 
 use super::BenchPlan;
 use super::stats::{Samples, human_ns};
-use crate::experiment::trial::Trial;
-use acrl_emg::{Conditioner, EmgSimulator, samples_through_tick};
+use crate::experiment::trial::{EmgAcquisition, Trial};
 use acrl_reward::RewardSource;
 use acrl_shared::Config;
 use acrl_shared::process::rss_kib;
 use acrl_shared::seeds::{Stream, stream_seed};
-use acrl_shared::world::{Intent, tile_coder};
+use acrl_shared::world::tile_coder;
 use serde_json::{Value, json};
 use std::hint::black_box;
 use std::time::Instant;
@@ -72,20 +71,11 @@ pub fn run(plan: &BenchPlan) -> InProcess {
 
     // The EMG acquisition of a tick alone: the simulated samples it takes, conditioned.
     let mut emg_ns = Vec::new();
-    let mut intent = Intent::of(&cfg);
-    let mut sim = EmgSimulator::new(&cfg.emg, stream_seed(5, Stream::Emg));
-    let mut conditioner = Conditioner::new(&cfg.emg);
-    let (emg_rate, rate) = (cfg.emg.sample_rate_hz, cfg.run.rate_hz);
-    let mut taken = 0;
+    let mut emg = EmgAcquisition::new(&cfg, 5);
     for batch in 0..steps / BATCH {
         let t0 = Instant::now();
         for k in batch * BATCH..(batch + 1) * BATCH {
-            let until = samples_through_tick(k, emg_rate, rate);
-            for n in taken..until {
-                conditioner.push(&sim.next(intent.reach(n)));
-            }
-            taken = until;
-            black_box(conditioner.s_emg());
+            black_box(emg.through_tick(k));
         }
         emg_ns.push(t0.elapsed().as_nanos() as f64 / BATCH as f64);
     }

@@ -38,6 +38,43 @@ pub struct TrialOutcome {
     pub learner_digest: String,
 }
 
+/// The simulated person's EMG, taken and conditioned through each tick's sensing time.
+pub struct EmgAcquisition {
+    intent: Intent,
+    sim: EmgSimulator,
+    conditioner: Conditioner,
+    /// The samples per second and the ticks per second.
+    emg_rate: f64,
+    rate: f64,
+    /// Samples taken so far.
+    taken: u64,
+}
+
+impl EmgAcquisition {
+    /// The EMG of a configuration, its noise drawn from the EMG stream of `seed`.
+    pub fn new(cfg: &Config, seed: u64) -> Self {
+        Self {
+            intent: Intent::of(cfg),
+            sim: EmgSimulator::new(&cfg.emg, stream_seed(seed, Stream::Emg)),
+            conditioner: Conditioner::new(&cfg.emg),
+            emg_rate: cfg.emg.sample_rate_hz,
+            rate: cfg.run.rate_hz,
+            taken: 0,
+        }
+    }
+
+    /// Takes the samples through tick `k`'s sensing time and returns `s_emg` then.
+    #[inline(always)] // into the tick: as a call it cost the step about 1.5%
+    pub fn through_tick(&mut self, k: u64) -> f64 {
+        let until = samples_through_tick(k, self.emg_rate, self.rate);
+        for n in self.taken..until {
+            self.conditioner.push(&self.sim.next(self.intent.reach(n)));
+        }
+        self.taken = self.taken.max(until);
+        self.conditioner.s_emg()
+    }
+}
+
 /// The world and the learner of one trial, stepped tick by tick.
 pub struct Trial<'a> {
     cfg: &'a Config,
@@ -46,10 +83,7 @@ pub struct Trial<'a> {
     norm: StateNormalizer,
     traj: Trajectory,
     arm: ArmModel,
-    intent: Intent,
-    emg_sim: EmgSimulator,
-    conditioner: Conditioner,
-    emg_taken: u64,
+    emg: EmgAcquisition,
     teacher: Teacher,
     human: HumanTrace,
     learner: ActorCritic,
@@ -75,10 +109,7 @@ impl<'a> Trial<'a> {
             norm: StateNormalizer::new(cfg),
             traj: Trajectory::new(&cfg.target),
             arm: ArmModel::new(&cfg.arm, stream_seed(seed, Stream::Arm)),
-            intent: Intent::of(cfg),
-            emg_sim: EmgSimulator::new(&cfg.emg, stream_seed(seed, Stream::Emg)),
-            conditioner: Conditioner::new(&cfg.emg),
-            emg_taken: 0,
+            emg: EmgAcquisition::new(cfg, seed),
             teacher: Teacher::new(&cfg.feedback, cfg.run.rate_hz, stream_seed(seed, Stream::Teacher)),
             human: HumanTrace::default(),
             learner,
@@ -91,14 +122,8 @@ impl<'a> Trial<'a> {
     /// One tick: acquire EMG, sense, code the state, reward, learn and act, apply.
     pub fn step(&mut self) -> TickRecord {
         let (cfg, k) = (self.cfg, self.k);
-        let (emg_rate, rate) = (cfg.emg.sample_rate_hz, cfg.run.rate_hz);
-        // EMG acquisition up to this tick's sensing time.
-        let until = samples_through_tick(k, emg_rate, rate);
-        for n in self.emg_taken..until {
-            self.conditioner.push(&self.emg_sim.next(self.intent.reach(n)));
-        }
-        self.emg_taken = self.emg_taken.max(until);
-        let s_emg = self.conditioner.s_emg();
+        let rate = cfg.run.rate_hz;
+        let s_emg = self.emg.through_tick(k);
         // Sense.
         let theta = self.arm.theta();
         let target = self.traj.target(tick_time(k, rate));
