@@ -456,7 +456,7 @@ fn a_swap_to_the_teacher_gives_an_attached_keyboard_its_terminal_back() {
     let running = wait_for(Duration::from_secs(30), || {
         acrl(&["status", "--run", name]).output().is_ok_and(|o| o.status.success())
     });
-    assert!(running, "the run did not start");
+    assert!(running, "the run did not start: {}", run.interrupt());
     let swap = |to: &str| {
         let o = acrl(&["swap", "--run", name, "feedback", to]).output().unwrap();
         assert!(o.status.success(), "swap to {to}: {}", stderr(&o));
@@ -504,13 +504,19 @@ fn a_swap_to_the_teacher_gives_an_attached_keyboard_its_terminal_back() {
 /// A run in the background, interrupted (as Ctrl-C would) if a failed test leaves it running.
 struct Background(Option<std::process::Child>);
 
+impl Background {
+    /// Interrupts the run and returns what it wrote to its standard error.
+    fn interrupt(&mut self) -> String {
+        let Some(child) = self.0.take() else { return String::new() };
+        if let Some(pid) = rustix::process::Pid::from_raw(child.id() as i32) {
+            let _ = rustix::process::kill_process(pid, rustix::process::Signal::INT);
+        }
+        child.wait_with_output().map(|o| stderr(&o)).unwrap_or_else(|e| e.to_string())
+    }
+}
+
 impl Drop for Background {
     fn drop(&mut self) {
-        if let Some(mut child) = self.0.take() {
-            if let Some(pid) = rustix::process::Pid::from_raw(child.id() as i32) {
-                let _ = rustix::process::kill_process(pid, rustix::process::Signal::INT);
-            }
-            let _ = child.wait();
-        }
+        self.interrupt();
     }
 }
