@@ -7,6 +7,7 @@ pub mod control;
 pub mod ipc;
 pub mod pace;
 pub mod persist;
+pub mod results;
 pub mod roles;
 pub mod rt;
 pub mod summary;
