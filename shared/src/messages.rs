@@ -227,6 +227,37 @@ impl HumanFeedback {
     pub const NEXT_TICK: u64 = u64::MAX;
 }
 
+/// A sample of one of the loop's data topics: it starts with a [`Header`]. The role runtime
+/// reads the header (de-duplication, hops, end marks) and sends the warm-up and end marks as
+/// otherwise empty samples.
+pub trait Stamped: Copy + Default + std::fmt::Debug + ZeroCopySend + 'static {
+    /// The sample's header.
+    fn header(&self) -> &Header;
+    /// The sample's header, to set.
+    fn header_mut(&mut self) -> &mut Header;
+    /// An empty sample that carries only `header` (a warm-up echo, an end mark).
+    fn marker(header: Header) -> Self {
+        let mut s = Self::default();
+        *s.header_mut() = header;
+        s
+    }
+}
+
+macro_rules! stamped {
+    ($($t:ty),*) => {$(
+        impl Stamped for $t {
+            fn header(&self) -> &Header {
+                &self.header
+            }
+            fn header_mut(&mut self) -> &mut Header {
+                &mut self.header
+            }
+        }
+    )*};
+}
+
+stamped!(JointState, EmgSample, Features, Reward, Action, HumanFeedback, Sources, RoleStatus);
+
 /// What the supervisor says is active: the reward source and the human feedback source, with
 /// the generations of the processes that provide them.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]

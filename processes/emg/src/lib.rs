@@ -5,12 +5,16 @@
 //! belong to which control tick is [`samples_through_tick`], a pure function of the two rates,
 //! so the multi-process pipeline and the in-process experiment cut the stream identically.
 
+mod acquisition;
 mod biquad;
 mod conditioner;
+mod intent;
 mod params;
 mod sim;
 
+pub use acquisition::EmgAcquisition;
 pub use conditioner::Conditioner;
+pub use intent::Intent;
 pub use params::{EmgParams, EmgParamsError, EmgSimParams};
 pub use sim::EmgSimulator;
 

@@ -5,7 +5,8 @@
 
 use super::BenchPlan;
 use super::stats::{Samples, human_ns};
-use crate::experiment::trial::{EmgAcquisition, Trial};
+use crate::experiment::trial::Trial;
+use acrl_shared::world::emg_acquisition;
 use acrl_reward::RewardSource;
 use acrl_shared::Config;
 use acrl_shared::process::rss_kib;
@@ -71,7 +72,7 @@ pub fn run(plan: &BenchPlan) -> InProcess {
 
     // The EMG acquisition of a tick alone: the simulated samples it takes, conditioned.
     let mut emg_ns = Vec::new();
-    let mut emg = EmgAcquisition::new(&cfg, 5);
+    let mut emg = emg_acquisition(&cfg, 5);
     for batch in 0..steps / BATCH {
         let t0 = Instant::now();
         for k in batch * BATCH..(batch + 1) * BATCH {

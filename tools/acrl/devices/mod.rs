@@ -10,12 +10,15 @@
 //! The protocols are pure ([`dynamixel_protocol`], [`bgapi`]); the I/O is in thin wrappers.
 //! Which backend a run uses is configuration (`devices.arm`, `devices.emg`), never code.
 
+pub mod actuator;
 pub mod bgapi;
 pub mod dynamixel;
 pub mod dynamixel_protocol;
+pub mod emg_source;
 pub mod myo;
 pub mod pty;
 pub mod replay;
+pub mod report;
 pub mod sim_dongle;
 pub mod sim_servo;
 
@@ -236,10 +239,10 @@ pub fn run_sim_device_with(
     // Its first run installs the signal handlers: before the link appears, so that whoever sees
     // the link may stop the device.
     const SLICE: Duration = Duration::from_millis(20);
-    let ws = crate::pipeline::context::waitset()?;
+    let ws = crate::pipeline::runtime::wait::waitset()?;
     let _tick = ws.attach_interval(SLICE).map_err(|e| format!("simulated device: {e:?}"))?;
     let first = ws.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::ZERO);
-    if crate::pipeline::context::asked_to_stop(&first) {
+    if crate::pipeline::runtime::wait::asked_to_stop(&first) {
         return Ok(());
     }
     let pty = pty::SimPty::create(link)?;
@@ -280,7 +283,7 @@ pub fn run_sim_device_with(
     let unplug_at = unplug_after_s.map(|s| Instant::now() + seconds(s));
     while !serving.is_finished() {
         let r = ws.wait_and_process_once(|_| CallbackProgression::Continue);
-        if crate::pipeline::context::asked_to_stop(&r) {
+        if crate::pipeline::runtime::wait::asked_to_stop(&r) {
             control.stop();
         }
         if unplug_at.is_some_and(|t| Instant::now() >= t) {

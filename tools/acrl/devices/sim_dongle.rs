@@ -12,7 +12,7 @@ use super::bgapi::{self, Address, Command, Message, cmd, myo, result};
 use super::pty::{Ending, Output, SimControl, SimDevice, SimPty, serve_device};
 use acrl_arm::TrajectoryParams;
 use acrl_emg::{EmgParams, EmgSimulator};
-use acrl_shared::world::Intent;
+use acrl_emg::Intent;
 use std::path::Path;
 use std::time::{Duration, Instant};
 

@@ -3,14 +3,14 @@
 //! pipeline steps them, so both give the same numbers to the bit.
 
 use acrl_arm::{ArmModel, Mae, TrackingError, Trajectory};
-use acrl_emg::{Conditioner, EmgSimulator, samples_through_tick};
+use acrl_emg::EmgAcquisition;
 use acrl_features::TileCoder;
 use acrl_feedback::Teacher;
 use acrl_learner::ActorCritic;
 use acrl_reward::{HumanTrace, RewardSource};
 use acrl_shared::Config;
 use acrl_shared::seeds::{Stream, stream_seed};
-use acrl_shared::world::{Intent, StateNormalizer, tick_time, tile_coder};
+use acrl_shared::world::{StateNormalizer, emg_acquisition, tick_time, tile_coder};
 
 /// What one tick produced, for the figures.
 #[derive(Debug, Clone, Copy)]
@@ -36,43 +36,6 @@ pub struct TrialOutcome {
     pub mae: Mae,
     /// The learner's digest.
     pub learner_digest: String,
-}
-
-/// The simulated person's EMG, taken and conditioned through each tick's sensing time.
-pub struct EmgAcquisition {
-    intent: Intent,
-    sim: EmgSimulator,
-    conditioner: Conditioner,
-    /// The samples per second and the ticks per second.
-    emg_rate: f64,
-    rate: f64,
-    /// Samples taken so far.
-    taken: u64,
-}
-
-impl EmgAcquisition {
-    /// The EMG of a configuration, its noise drawn from the EMG stream of `seed`.
-    pub fn new(cfg: &Config, seed: u64) -> Self {
-        Self {
-            intent: Intent::of(cfg),
-            sim: EmgSimulator::new(&cfg.emg, stream_seed(seed, Stream::Emg)),
-            conditioner: Conditioner::new(&cfg.emg),
-            emg_rate: cfg.emg.sample_rate_hz,
-            rate: cfg.run.rate_hz,
-            taken: 0,
-        }
-    }
-
-    /// Takes the samples through tick `k`'s sensing time and returns `s_emg` then.
-    #[inline(always)] // into the tick: as a call it cost the step about 1.5%
-    pub fn through_tick(&mut self, k: u64) -> f64 {
-        let until = samples_through_tick(k, self.emg_rate, self.rate);
-        for n in self.taken..until {
-            self.conditioner.push(&self.sim.next(self.intent.reach(n)));
-        }
-        self.taken = self.taken.max(until);
-        self.conditioner.s_emg()
-    }
 }
 
 /// The world and the learner of one trial, stepped tick by tick.
@@ -109,7 +72,7 @@ impl<'a> Trial<'a> {
             norm: StateNormalizer::new(cfg),
             traj: Trajectory::new(&cfg.target),
             arm: ArmModel::new(&cfg.arm, stream_seed(seed, Stream::Arm)),
-            emg: EmgAcquisition::new(cfg, seed),
+            emg: emg_acquisition(cfg, seed),
             teacher: Teacher::new(&cfg.feedback, cfg.run.rate_hz, stream_seed(seed, Stream::Teacher)),
             human: HumanTrace::default(),
             learner,

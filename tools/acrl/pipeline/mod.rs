@@ -2,13 +2,12 @@
 //! fixed-size samples through iceoryx2 shared memory ([`ipc`]), started and watched by the
 //! supervisor (`acrl run`, [`supervisor`]).
 
-pub mod context;
 pub mod control;
 pub mod ipc;
 pub mod pace;
-pub mod persist;
 pub mod results;
 pub mod roles;
 pub mod rt;
+pub mod runtime;
 pub mod summary;
 pub mod supervisor;

@@ -1,6 +1,7 @@
 //! What each role reports when its work ends (`results/<role>.json`): one typed report per
 //! role, the fields every role has and those of its own, read back typed by the summary.
 
+pub use crate::devices::report::{DeviceFault, MyoReport, ReplayReport, ServoReport};
 use super::rt::RtObtained;
 use acrl_shared::latency::LatencySummary;
 use serde::de::DeserializeOwned;
@@ -53,26 +54,6 @@ pub struct ArmResults {
     pub fault: DeviceFault,
 }
 
-/// What became of a Dynamixel servo.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
-pub struct ServoReport {
-    pub model: String,
-    pub model_number: u16,
-    pub firmware: u8,
-    pub tick_range: [u32; 2],
-    pub errors: u64,
-    pub torque_off: bool,
-}
-
-/// A device given up during the run: its message (naming it) and the tick it was lost at.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct DeviceFault {
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub device_fault: Option<String>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub device_lost_at_tick: Option<u64>,
-}
-
 /// The EMG role's results.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct EmgResults {
@@ -85,24 +66,6 @@ pub struct EmgResults {
     pub replay: Option<ReplayReport>,
     #[serde(default, flatten)]
     pub fault: DeviceFault,
-}
-
-/// What a Myo armband streamed.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
-pub struct MyoReport {
-    pub address: String,
-    pub firmware: String,
-    pub notifications: u64,
-}
-
-/// What a replay played.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
-pub struct ReplayReport {
-    pub source: String,
-    pub recorded_samples: u64,
-    pub laps: u64,
-    pub pace: String,
-    pub ended_at_tick: Option<u64>,
 }
 
 /// The features role's results.
@@ -141,7 +104,7 @@ pub struct TeacherResults {
 pub struct KeyboardResults {
     pub presses_positive: u64,
     pub presses_negative: u64,
-    pub last_tick: u64,
+    pub last_tick: Option<u64>,
     /// How the person left: `quit key`, `ctrl-c`, `run ended`, `terminated`, `swapped out`.
     pub exit: String,
     pub frames: u64,

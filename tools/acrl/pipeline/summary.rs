@@ -1,7 +1,6 @@
 //! The run's `summary.json`, composed from what each role wrote into `results/`, and the
 //! latency table printed at the end of a run.
 
-use super::context::read_results;
 use super::supervisor::Process;
 use acrl_shared::Config;
 use acrl_shared::latency::{LatencySummary, latency_table};
@@ -123,4 +122,10 @@ pub fn table(summary: &Value) -> String {
         }
     }
     latency_table(&rows)
+}
+
+/// Reads a role's results file.
+fn read_results(dir: &Path, role: Role) -> Option<Value> {
+    let text = std::fs::read_to_string(super::results::results_path(dir, role.name())).ok()?;
+    serde_json::from_str(&text).ok()
 }

@@ -10,9 +10,11 @@
 //! samples of a publisher that has gone).
 
 use crate::dashboard::{DashboardState, KeyAction, KeyBindings, TerminalGuard, is_tty, render, terminal};
-use crate::pipeline::context::{RoleContext, RoleResults, termination_requested};
+use crate::pipeline::results::KeyboardResults;
+use crate::pipeline::runtime::Session;
+use crate::pipeline::runtime::wait::termination_requested;
 use crate::pipeline::ipc::{self, Inbox, Ipc, Outbox, Reader};
-use crate::pipeline::persist::state_dir;
+use crate::pipeline::runtime::state::state_dir;
 use acrl_shared::clock::now_ns;
 use acrl_shared::messages::{Action, Header, HumanFeedback, JointState, Reward, RoleStatus, Sources};
 use acrl_shared::services::{Role, Topic, node_name};
@@ -114,7 +116,7 @@ struct Sequence {
 
 impl Sequence {
     /// The sequence of the run, going on at `at_least` or above.
-    fn open(ctx: &RoleContext, at_least: u64) -> Result<Self, String> {
+    fn open(ctx: &Session, at_least: u64) -> Result<Self, String> {
         let path = state_dir(&ctx.dir).join(SEQUENCE_FILE);
         let hash = config_hash(&ctx.cfg.to_toml());
         let (file, restored) =
@@ -136,7 +138,7 @@ impl Sequence {
 
 /// The next sequence number of the run's keyboard processes (0 if none has pressed): a
 /// simulated teacher that takes over from a keyboard continues above it.
-pub(super) fn keyboard_sequence(ctx: &RoleContext) -> u64 {
+pub(super) fn keyboard_sequence(ctx: &Session) -> u64 {
     let path = state_dir(&ctx.dir).join(SEQUENCE_FILE);
     let hash = config_hash(&ctx.cfg.to_toml());
     StateFile::read(&path, Role::Feedback.code(), hash).ok().flatten().map_or(0, |r| r.tick)
@@ -240,7 +242,7 @@ fn lock(state: &Mutex<DashboardState>) -> MutexGuard<'_, DashboardState> {
 
 /// Runs the keyboard feedback until the person leaves, the run ends or the process is asked
 /// to stop; returns the tick after the last one seen.
-pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
+pub fn run(ctx: &mut Session) -> Result<u64, String> {
     let run = ctx.ipc.run().to_string();
     if !is_tty() {
         return Err(format!("{NO_TTY}; for a running pipeline: acrl swap --run {run} feedback teacher"));
@@ -334,15 +336,15 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
     drop(watch);
     let s = lock(&state);
     let n = s.numbers();
-    let mut results = RoleResults { ticks: s.ticks_seen(), ..Default::default() };
-    let extra = &mut results.extra;
-    extra.insert("presses_positive".into(), n.presses_positive.into());
-    extra.insert("presses_negative".into(), n.presses_negative.into());
-    extra.insert("last_tick".into(), n.tick.into());
-    extra.insert("exit".into(), exit.name().into());
-    extra.insert("frames".into(), drawn.frames.into());
-    extra.insert("frames_per_second".into(), (drawn.frames as f64 / drawn.seconds.max(1e-9)).into());
-    let written = ctx.write_results(&results);
+    let results = KeyboardResults {
+        presses_positive: n.presses_positive,
+        presses_negative: n.presses_negative,
+        last_tick: n.tick,
+        exit: exit.name().to_string(),
+        frames: drawn.frames,
+        frames_per_second: drawn.frames as f64 / drawn.seconds.max(1e-9),
+    };
+    let written = ctx.write_results(s.ticks_seen(), &[], results);
     // Passed on whether or not the results could be written.
     match exit {
         Exit::Interrupt => interrupt_foreground(),

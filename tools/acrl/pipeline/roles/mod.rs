@@ -1,5 +1,5 @@
-//! The role processes: each binds one pure core to its iceoryx2 services, the clock and the
-//! run folder, and knows nothing of the mathematics it runs.
+//! The role processes: each declares its wiring, its state and its step, and the role runtime
+//! ([`super::runtime`]) runs it; none knows the tick protocol, nor the mathematics it runs.
 
 mod arm;
 mod emg;
@@ -10,7 +10,7 @@ mod learner;
 mod record;
 mod reward;
 
-use super::context::RoleContext;
+use super::runtime::{Session, clock, free, tick};
 use acrl_reward::RewardSource;
 use acrl_shared::HumanSource;
 use acrl_shared::messages::RoleStatus;
@@ -28,41 +28,54 @@ pub struct RoleOptions {
 
 /// Runs `role` in this process as part of run `run`.
 pub fn run(role: Role, run: &str, opts: &RoleOptions) -> Result<(), String> {
-    let mut ctx = RoleContext::attach(role, run, opts.generation)?;
+    let mut session = Session::attach(role, run, opts.generation)?;
     let mut keyboard = false;
+    let cfg = session.cfg.clone();
     let outcome = match role {
-        Role::Arm => arm::run(&mut ctx),
-        Role::Emg => emg::run(&mut ctx),
-        Role::Features => features::run(&mut ctx),
+        Role::Arm => clock::run(&mut session, arm::ArmRole::new(&cfg)),
+        Role::Emg => {
+            let emg = emg::EmgRole::new(&session);
+            if emg::EmgRole::driven_by_ticks(&cfg) { tick::run(&mut session, emg) } else { free::run(&mut session, emg) }
+        }
+        Role::Features => tick::run(&mut session, features::FeaturesRole::new(&cfg)),
         Role::Reward => {
             let source = opts.source.as_deref().map(str::parse::<RewardSource>).transpose();
-            reward::run(&mut ctx, source.map_err(|e| e.to_string())?)
+            let source = source.map_err(|e| e.to_string())?;
+            tick::run(&mut session, reward::RewardRole::new(&cfg, source, opts.generation))
         }
-        Role::Learner => learner::run(&mut ctx),
+        Role::Learner => {
+            let learner = learner::LearnerRole::new(&cfg)?;
+            tick::run(&mut session, learner)
+        }
         Role::Feedback => {
             let source = match opts.source.as_deref() {
-                None => ctx.cfg.run.human,
+                None => cfg.run.human,
                 Some(s) => {
                     HumanSource::from_name(s).ok_or_else(|| format!("unknown feedback source '{s}'"))?
                 }
             };
             keyboard = source == HumanSource::Keyboard;
-            if keyboard { keyboard::run(&mut ctx) } else { feedback::run(&mut ctx) }
+            if keyboard {
+                keyboard::run(&mut session)
+            } else {
+                let teacher = feedback::TeacherRole::new(&session);
+                tick::run(&mut session, teacher)
+            }
         }
-        Role::Record => record::run(&mut ctx),
+        Role::Record => record::run(&mut session),
     };
     match &outcome {
         Ok(tick) => {
-            ctx.announce(RoleStatus::FINISHED, *tick);
+            session.announce(RoleStatus::FINISHED, *tick);
             // The samples this process published stay readable only while it lives: it waits
             // until the supervisor lets it go, once the recorder has taken everything. (The
             // recorder is the last reader; a person's keyboard process, which the recorder
             // reads continuously, may be attached by hand: nobody would let it go.)
             if role != Role::Record && !keyboard {
-                ctx.linger();
+                session.linger();
             }
         }
-        Err(_) => ctx.announce(RoleStatus::FAILED, 0),
+        Err(_) => session.announce(RoleStatus::FAILED, 0),
     }
     outcome.map(|_| ())
 }

@@ -4,9 +4,11 @@
 //! behind); a gap in a topic's sequence numbers is counted. A restarted recorder writes a new
 //! segment, `recording-<generation>.mcap`, and counts what it missed while it was down.
 
-use crate::pipeline::context::{RoleContext, RoleResults, wait_attached, waitset};
 use crate::pipeline::ipc::{RECORDER_BUFFER, Reader};
-use crate::pipeline::persist::Persist;
+use crate::pipeline::results::{RecordResults, RecordingReport};
+use crate::pipeline::runtime::Session;
+use crate::pipeline::runtime::state::Persist;
+use crate::pipeline::runtime::wait::{wait_attached, waitset};
 use crate::record::{Recordable, Recording, TopicId};
 use acrl_shared::clock::now_ns;
 use acrl_shared::messages::{Action, EmgSample, Features, HumanFeedback, JointState, Reward, RoleStatus};
@@ -38,7 +40,7 @@ struct Tap<T: Recordable + Debug + ZeroCopySend + 'static> {
 }
 
 impl<T: Recordable + Debug + ZeroCopySend + 'static> Tap<T> {
-    fn open(ctx: &RoleContext, rec: &mut Recording, topic: Topic, st: &RecordState) -> Result<Self, String> {
+    fn open(ctx: &Session, rec: &mut Recording, topic: Topic, st: &RecordState) -> Result<Self, String> {
         let reader = ctx.ipc.reader::<T>(topic, RECORDER_BUFFER)?;
         let name = topic.name();
         let id = rec.add_topic::<T>(name)?;
@@ -117,7 +119,7 @@ fn segment(dir: &Path, generation: u32) -> std::path::PathBuf {
     }
 }
 
-pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
+pub fn run(ctx: &mut Session) -> Result<u64, String> {
     let (mut persist, restored) = Persist::open(ctx, &RecordState::default())?;
     let mut st = restored.map_or_else(RecordState::default, |(_, s)| s);
     let path = segment(&ctx.dir, ctx.generation);
@@ -189,10 +191,12 @@ pub fn run(ctx: &mut RoleContext) -> Result<u64, String> {
         }
     }
     let summary = rec.finish()?;
-    let mut results = RoleResults { ticks: written, ..Default::default() };
-    let mut recording = serde_json::to_value(&summary).map_err(|e| format!("recording summary: {e}"))?;
-    recording["segments"] = serde_json::json!(st.segments);
-    results.extra.insert("recording".into(), recording);
-    ctx.write_results(&results)?;
+    let recording = RecordingReport {
+        path: summary.path,
+        messages: summary.messages,
+        dropped: summary.dropped,
+        segments: st.segments.clone(),
+    };
+    ctx.write_results(written, &[], RecordResults { recording })?;
     Ok(written)
 }

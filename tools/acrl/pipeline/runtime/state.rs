@@ -3,8 +3,8 @@
 //! starts. A restarted or swapped-in process (a higher generation) takes over from the newest
 //! state of the generations before it.
 
-use super::context::RoleContext;
-use super::ipc::Outbox;
+use super::session::Session;
+use crate::pipeline::ipc::Outbox;
 use acrl_shared::state_file::{StateFile, config_hash};
 use iceoryx2::prelude::ZeroCopySend;
 use serde::de::DeserializeOwned;
@@ -70,7 +70,7 @@ impl Persist {
     /// Opens this process's state file and restores the newest state of this generation or,
     /// for a new generation, of the newest earlier one. `initial` sizes the file.
     pub fn open<S: Serialize + DeserializeOwned>(
-        ctx: &RoleContext,
+        ctx: &Session,
         initial: &S,
     ) -> Result<(Self, Option<(u64, S)>), String> {
         let role = ctx.role.name();
@@ -163,17 +163,17 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sent<T> {
         Ok(())
     }
 
-    /// Sends every kept sample again, oldest first (a restarted process, once it is ready).
-    pub fn resend(&self, out: &Outbox<T>) -> Result<(), String> {
-        self.resend_from(out, 0)
-    }
-
-    /// Sends the kept samples again, oldest first, but those of the oldest group: samples of
-    /// a group (equal `group`) belong together, and the oldest one may have lost its first
-    /// samples to the window, where resending a group in part would be worse than not at all.
-    pub fn resend_whole(&self, out: &Outbox<T>, group: impl Fn(&T) -> u64) -> Result<(), String> {
-        let first = self.samples.front().map(&group);
-        let skip = self.samples.iter().take_while(|s| Some(group(s)) == first).count();
+    /// Sends the kept samples again, oldest first (a restarted process, once it is ready).
+    /// Samples of a group (equal `group`) belong together, and the oldest one may have lost
+    /// its first samples to the window, where resending a group in part would be worse than
+    /// not at all: with groups, the oldest is left out. `group` gives `None` for ungrouped
+    /// samples: all are sent.
+    pub fn resend(&self, out: &Outbox<T>, group: impl Fn(&T) -> Option<u64>) -> Result<(), String> {
+        let first = self.samples.front().and_then(&group);
+        let skip = match first {
+            None => 0,
+            Some(_) => self.samples.iter().take_while(|s| group(s) == first).count(),
+        };
         self.resend_from(out, skip)
     }
 

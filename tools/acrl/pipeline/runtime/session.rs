@@ -1,9 +1,12 @@
-//! What every role process starts from: it joins a running pipeline by its run name, reads
-//! the run's folder and resolved configuration from the supervisor's info service, and
-//! announces itself on the status service.
+//! A role process's session with its run: it joins a running pipeline by its run name, reads
+//! the run's folder and resolved configuration from the supervisor's info service, announces
+//! itself on the status service, keeps its outboxes alive until it is let go, and writes its
+//! results.
 
-use super::ipc::{Inbox, Ipc, Outbox, Refresh, init_logging};
-use super::rt::{self, RtObtained};
+use super::super::ipc::{Inbox, Ipc, Outbox, Refresh, init_logging};
+use super::super::results::{RESULTS_SCHEMA, RoleReport, write_report};
+use super::super::rt::{self, RtObtained};
+use super::wait::{STOP_REQUESTED, wait_attached, waitset};
 use acrl_shared::Config;
 use acrl_shared::clock::now_ns;
 use acrl_shared::latency::LatencyHistogram;
@@ -11,8 +14,7 @@ use acrl_shared::messages::{Header, RoleStatus, RunInfo};
 use acrl_shared::services::{Role, Topic, check_run_name};
 use iceoryx2::prelude::*;
 use serde::Serialize;
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Duration;
 
 /// How long a role waits for the supervisor's run info before giving up.
@@ -21,7 +23,7 @@ const INFO_TIMEOUT: Duration = Duration::from_secs(10);
 const LINGER_LIMIT: Duration = Duration::from_secs(30);
 
 /// A role's view of the run it is part of.
-pub struct RoleContext {
+pub struct Session {
     /// Which role this process plays.
     pub role: Role,
     /// The run folder.
@@ -47,7 +49,7 @@ pub struct RoleContext {
 /// How often a role tells the supervisor how far it is, at most.
 const PROGRESS_EVERY_NS: u64 = 100_000_000;
 
-impl RoleContext {
+impl Session {
     /// Joins run `run` as `role`.
     pub fn attach(role: Role, run: &str, generation: u32) -> Result<Self, String> {
         init_logging();
@@ -111,8 +113,8 @@ impl RoleContext {
     }
 
     /// The run-wide refresh event: the supervisor fires it after a restarted role is ready,
-    /// and every role then offers its recent samples again ([`super::ipc::Outbox::refresh`]).
-    pub fn refresh_listener(&self) -> Result<iceoryx2::port::listener::Listener<super::ipc::Svc>, String> {
+    /// and every role then offers its recent samples again ([`Outbox::refresh`]).
+    pub fn refresh_listener(&self) -> Result<iceoryx2::port::listener::Listener<super::super::ipc::Svc>, String> {
         self.ipc.event_listener(Topic::Refresh)
     }
 
@@ -158,21 +160,29 @@ impl RoleContext {
         }
     }
 
-    /// Writes this role's results and latency histograms into the run folder.
-    pub fn write_results(&self, results: &RoleResults) -> Result<(), String> {
-        for h in &results.histograms {
+    /// Writes this role's latency histograms (`latency/<name>.hgrm`) and its results
+    /// (`results/<role>.json`) into the run folder.
+    pub fn write_results<T: Serialize>(
+        &self,
+        ticks: u64,
+        histograms: &[LatencyHistogram],
+        of_role: T,
+    ) -> Result<(), String> {
+        for h in histograms {
             let path = self.dir.join("latency").join(format!("{}.hgrm", h.name()));
             h.write_hgrm(&path).map_err(|e| format!("{}: {e}", path.display()))?;
         }
-        let dir = self.dir.join("results");
-        std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-        let path = dir.join(format!("{}.json", self.role.name()));
-        let mut value = results.to_json(self.role, self.generation);
-        if let Some(obj) = value.as_object_mut() {
-            obj.insert("realtime".into(), serde_json::to_value(&self.realtime).expect("plain data"));
-        }
-        let json = serde_json::to_string_pretty(&value).expect("plain data serializes");
-        std::fs::write(&path, json + "\n").map_err(|e| format!("{}: {e}", path.display()))
+        let report = RoleReport {
+            schema_version: RESULTS_SCHEMA,
+            role: self.role.name().to_string(),
+            pid: std::process::id(),
+            generation: self.generation,
+            ticks,
+            latency_ns: histograms.iter().map(|h| (h.name().to_string(), h.summary())).collect(),
+            realtime: self.realtime.clone(),
+            of_role,
+        };
+        write_report(&self.dir, &report).map_err(|e| e.to_string())
     }
 }
 
@@ -196,43 +206,6 @@ fn read_run_info(ipc: &Ipc) -> Result<RunInfo, String> {
     }
 }
 
-/// What a role reports at the end of its run.
-#[derive(Default)]
-pub struct RoleResults {
-    /// Ticks the role completed.
-    pub ticks: u64,
-    /// Its latency histograms.
-    pub histograms: Vec<LatencyHistogram>,
-    /// Role-specific figures (MAEs, digest, counts).
-    pub extra: BTreeMap<String, serde_json::Value>,
-}
-
-#[derive(Serialize)]
-struct ResultsFile<'a> {
-    role: &'a str,
-    pid: u32,
-    generation: u32,
-    ticks: u64,
-    latency_ns: BTreeMap<String, acrl_shared::latency::LatencySummary>,
-    #[serde(flatten)]
-    extra: &'a BTreeMap<String, serde_json::Value>,
-}
-
-impl RoleResults {
-    fn to_json(&self, role: Role, generation: u32) -> serde_json::Value {
-        let latency_ns = self.histograms.iter().map(|h| (h.name().to_string(), h.summary())).collect();
-        serde_json::to_value(ResultsFile {
-            role: role.name(),
-            pid: std::process::id(),
-            generation,
-            ticks: self.ticks,
-            latency_ns,
-            extra: &self.extra,
-        })
-        .expect("plain data serializes")
-    }
-}
-
 /// The inbound hop latency of a topic into a role: publish to receive, in ns.
 pub fn hop_histogram(topic: Topic, role: Role) -> LatencyHistogram {
     LatencyHistogram::new(&format!("{}-{}", topic.name(), role.name()))
@@ -243,111 +216,4 @@ pub fn record_hop(h: &mut LatencyHistogram, header: &Header, now: u64) {
     h.record(now.saturating_sub(header.t_pub_ns));
 }
 
-/// Reads a role's results file.
-pub fn read_results(dir: &Path, role: Role) -> Option<serde_json::Value> {
-    let text = std::fs::read_to_string(dir.join("results").join(format!("{}.json", role.name()))).ok()?;
-    serde_json::from_str(&text).ok()
-}
 
-/// Whether the process was asked to terminate (SIGTERM or SIGINT), now or by a signal that an
-/// earlier wait already took.
-pub fn termination_requested(ipc: &Ipc) -> bool {
-    if STOP_REQUESTED.load(std::sync::atomic::Ordering::Relaxed) {
-        return true;
-    }
-    let stop = ipc.node().wait(Duration::ZERO).is_err();
-    if stop {
-        STOP_REQUESTED.store(true, std::sync::atomic::Ordering::Relaxed);
-    }
-    stop
-}
-
-/// Builds a WaitSet that hands termination signals back to the caller.
-pub fn waitset() -> Result<WaitSet<super::ipc::Svc>, String> {
-    WaitSetBuilder::new()
-        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
-        .create::<super::ipc::Svc>()
-        .map_err(|e| format!("cannot create a WaitSet: {e:?}"))
-}
-
-/// Set once this process has seen a request to stop (iceoryx2 hands a signal to one wait only).
-static STOP_REQUESTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
-
-/// Whether a WaitSet wait ended because the process was asked to stop (SIGTERM, SIGINT).
-pub fn asked_to_stop<E>(r: &Result<iceoryx2::waitset::WaitSetRunResult, E>) -> bool {
-    use iceoryx2::waitset::WaitSetRunResult;
-    let stop = matches!(r, Ok(WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt));
-    if stop {
-        STOP_REQUESTED.store(true, std::sync::atomic::Ordering::Relaxed);
-    }
-    stop
-}
-
-/// What woke a [`wait_once`].
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct Woken {
-    /// The process was asked to stop (SIGTERM, SIGINT).
-    pub stop: bool,
-    /// Bit i is set if the i-th attachment fired.
-    pub fired: u32,
-}
-
-impl Woken {
-    /// Whether attachment `i` fired.
-    pub fn fired(&self, i: usize) -> bool {
-        self.fired & (1 << i) != 0
-    }
-}
-
-/// Waits once on `ws` (at most `timeout`, if given) and consumes the wake-ups of
-/// `listeners`; returns true if the process was asked to stop.
-pub fn wait_once(
-    ws: &WaitSet<super::ipc::Svc>,
-    listeners: &[&iceoryx2::port::listener::Listener<super::ipc::Svc>],
-    timeout: Option<Duration>,
-) -> Result<bool, String> {
-    let drain = |_| {
-        for l in listeners {
-            let _ = l.try_wait(|_| {});
-        }
-        CallbackProgression::Continue
-    };
-    let r = match timeout {
-        Some(t) => ws.wait_and_process_once_with_timeout(drain, t),
-        None => ws.wait_and_process_once(drain),
-    };
-    if asked_to_stop(&r) {
-        return Ok(true);
-    }
-    r.map(|_| false).map_err(|e| format!("waiting for samples: {e:?}"))
-}
-
-/// Waits once on `ws` (at most `timeout`, if given) and consumes the wake-ups of the
-/// attachments that fired, saying which.
-pub fn wait_attached(
-    ws: &WaitSet<super::ipc::Svc>,
-    attached: &[(
-        &WaitSetGuard<'_, '_, super::ipc::Svc>,
-        &iceoryx2::port::listener::Listener<super::ipc::Svc>,
-    )],
-    timeout: Option<Duration>,
-) -> Result<Woken, String> {
-    let mut fired = 0u32;
-    let on = |id: WaitSetAttachmentId<super::ipc::Svc>| {
-        for (i, (guard, listener)) in attached.iter().enumerate() {
-            if id.has_event_from(guard) {
-                let _ = listener.try_wait(|_| {});
-                fired |= 1 << i;
-            }
-        }
-        CallbackProgression::Continue
-    };
-    let r = match timeout {
-        Some(t) => ws.wait_and_process_once_with_timeout(on, t),
-        None => ws.wait_and_process_once(on),
-    };
-    if asked_to_stop(&r) {
-        return Ok(Woken { stop: true, fired });
-    }
-    r.map(|_| Woken { stop: false, fired }).map_err(|e| format!("waiting for samples: {e:?}"))
-}

@@ -1,0 +1,210 @@
+//! The loop of the role that is the loop's clock, the arm: each tick it senses, publishes the
+//! joint state, waits for that tick's action (until the deadline in realtime, for as long as
+//! it takes in lockstep) and applies it or holds. The runtime does the protocol around it:
+//! the warm-up round before tick 0, the epoch, the ticks missed while a realtime arm was down,
+//! the resend of its last joint states after a restart, the wake-ups of the roles off the
+//! tick's path, the end mark, the state saved after every tick, sense-to-act and the hop.
+
+use super::session::{Session, hop_histogram, record_hop};
+use super::state::{Persist, Sent};
+use super::wait::{wait_attached, waitset};
+use crate::pipeline::ipc::LOOP_BUFFER;
+use crate::pipeline::pace::{self, OffPathWake};
+use acrl_shared::Mode;
+use acrl_shared::clock::{now_ns, sleep_until_ns};
+use acrl_shared::latency::LatencyHistogram;
+use acrl_shared::messages::{Action, Header, JointState, RoleStatus, Stamped};
+use acrl_shared::services::Topic;
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+use std::time::Duration;
+
+/// How long the warm-up round may take.
+const WARMUP_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// How the clock's run went, for its results.
+#[derive(Debug, Clone, Copy)]
+pub struct ClockRun {
+    /// Seconds from its first tick to its end.
+    pub elapsed_s: f64,
+    /// Ticks it stepped in this process.
+    pub stepped: u64,
+    /// It was asked to stop before the run's last tick.
+    pub interrupted: bool,
+    /// The deadline of an action, ns.
+    pub deadline_ns: u64,
+}
+
+/// The role that is the loop's clock.
+pub trait ClockRole {
+    /// All it must not lose.
+    type State: Serialize + DeserializeOwned;
+    /// What it reports at the end.
+    type Results: Serialize;
+
+    /// Its state at the start of a run.
+    fn fresh(&self) -> Self::State;
+    /// Opens what it needs (a servo) once its state is known; `resumed` for a restart.
+    fn open(&mut self, st: &Self::State, resumed: bool) -> Result<(), String>;
+    /// Senses tick `k`; `None` if the joint is lost: the run ends before it.
+    fn sense(&mut self, st: &mut Self::State, k: u64) -> Option<JointState>;
+    /// Closes tick `k` with its action (`None`: none came in time), sensed at `t_sense`;
+    /// returns the sense-to-act latency if the action was applied.
+    fn act(&mut self, st: &mut Self::State, k: u64, action: Option<Action>, t_sense: u64) -> Option<u64>;
+    /// `n` ticks went by while a realtime arm was down: the joint held.
+    fn missed(&mut self, st: &mut Self::State, n: u64);
+    /// Whether the run must end now (the joint is lost).
+    fn lost(&self) -> bool;
+    /// The closing joint state, after the last tick.
+    fn last(&mut self, st: &Self::State) -> JointState;
+    /// Its results, at the end.
+    fn finish(&mut self, st: &Self::State, run: ClockRun) -> Self::Results;
+}
+
+/// What the clock's state file holds.
+#[derive(Serialize, Deserialize)]
+struct Saved<S> {
+    /// The next tick to sense.
+    next_tick: u64,
+    /// When tick 0 sensed (realtime ticks are `epoch + k * period`).
+    epoch_ns: u64,
+    /// The last joint states sent ([`pace::arm_resend`]): a restarted arm sends them again,
+    /// for the roles that read them behind the tick (the teacher, woken every few ticks, must
+    /// see every tick; the joint states a dead arm had sent and it had not read yet died with
+    /// the arm).
+    sent: Sent<JointState>,
+    role: S,
+}
+
+/// Runs the clock `role` until the run's last tick, a lost joint or a stop request; returns
+/// the ticks done.
+pub fn run<R: ClockRole>(session: &mut Session, mut role: R) -> Result<u64, String> {
+    let cfg = session.cfg.clone();
+    let steps = cfg.run.steps;
+    let realtime = cfg.run.mode == Mode::Realtime;
+    let period_ns = (1e9 / cfg.run.rate_hz) as u64;
+    let deadline_ns = (cfg.run.deadline_ms * 1e6) as u64;
+    let joint_out = session.outbox::<JointState>(Topic::JointState)?;
+    let off_path = OffPathWake::open(&session.ipc, &cfg)?;
+    let actions = session.ipc.inbox::<Action>(Topic::Action, LOOP_BUFFER)?;
+    let refresh = session.refresh_listener()?;
+    let ws = waitset()?;
+    let g_action = ws.attach_notification(actions.listener()).map_err(|e| format!("{e:?}"))?;
+    let g_refresh = ws.attach_notification(&refresh).map_err(|e| format!("{e:?}"))?;
+    let attached = [(&g_action, actions.listener()), (&g_refresh, &refresh)];
+
+    let fresh = Saved { next_tick: 0, epoch_ns: 0, sent: Sent::new(pace::arm_resend(&cfg)), role: role.fresh() };
+    let (mut persist, restored) = Persist::open(session, &fresh)?;
+    let resumed = restored.is_some();
+    let mut st = restored.map_or(fresh, |(_, s)| s);
+    role.open(&st.role, resumed)?;
+    let mut sense_to_act = LatencyHistogram::new("sense_to_act");
+    let mut hop = hop_histogram(Topic::Action, session.role);
+    session.announce(RoleStatus::READY, st.next_tick);
+
+    // Waits for `seq`'s action until `due` (if given); `Err(true)` if asked to stop.
+    let await_action = |seq: u64, due: Option<u64>, hop: &mut LatencyHistogram| -> Result<Result<Option<Action>, bool>, String> {
+        loop {
+            while let Some(a) = actions.receive()? {
+                if a.header.is_warmup() {
+                    if seq == u64::MAX {
+                        return Ok(Ok(Some(a)));
+                    }
+                    continue;
+                }
+                record_hop(hop, &a.header, now_ns());
+                if a.header.seq == seq {
+                    return Ok(Ok(Some(a)));
+                }
+            }
+            let timeout = match due {
+                Some(due) => match due.saturating_sub(now_ns()) {
+                    0 => return Ok(Ok(None)),
+                    left => Some(Duration::from_nanos(left)),
+                },
+                None => None,
+            };
+            let woken = wait_attached(&ws, &attached, timeout)?;
+            if woken.fired(1) {
+                // A restarted role asks everybody to offer their recent samples again.
+                joint_out.refresh();
+                off_path.now();
+            }
+            if woken.stop {
+                return Ok(Err(true));
+            }
+        }
+    };
+
+    if !resumed {
+        // One round of the loop before tick 0 makes every process connect to every service,
+        // so the first ticks do not pay for setting up shared memory.
+        let now = now_ns();
+        joint_out.send(JointState::marker(Header::new(0, now, now).with_flags(Header::WARMUP)))?;
+        off_path.now();
+        match await_action(u64::MAX, Some(now + WARMUP_TIMEOUT.as_nanos() as u64), &mut hop)? {
+            Ok(Some(_)) => {}
+            Ok(None) => {
+                return Err(format!(
+                    "the loop did not close within {WARMUP_TIMEOUT:?} of warm-up: is every role running? (see the logs)"
+                ));
+            }
+            Err(_) => return Err("interrupted during the warm-up round".into()),
+        }
+        st.epoch_ns = now_ns();
+    } else {
+        if realtime {
+            // Time went on while the arm was down: the ticks it missed are gone (the joint held).
+            let now_tick = (now_ns().saturating_sub(st.epoch_ns) / period_ns).min(steps);
+            if now_tick > st.next_tick {
+                role.missed(&mut st.role, now_tick - st.next_tick);
+                st.next_tick = now_tick;
+            }
+        }
+        st.sent.resend(&joint_out, |_| None)?;
+        off_path.now();
+    }
+
+    let started = now_ns();
+    let first = st.next_tick;
+    let mut interrupted = false;
+    while st.next_tick < steps {
+        let k = st.next_tick;
+        if realtime {
+            sleep_until_ns(st.epoch_ns + k * period_ns);
+        }
+        let t_sense = now_ns();
+        let Some(mut js) = role.sense(&mut st.role, k) else { break };
+        js.header = Header::new(k, t_sense, now_ns());
+        st.sent.send(&joint_out, js)?;
+        off_path.tick(k);
+        // A restarted learner sends this tick's action, or has sent it already: then it comes
+        // as history once the supervisor asks everybody to refresh.
+        let action = match await_action(k, realtime.then_some(t_sense + deadline_ns), &mut hop)? {
+            Ok(a) => a,
+            Err(_) => {
+                interrupted = true;
+                break;
+            }
+        };
+        if let Some(latency) = role.act(&mut st.role, k, action, t_sense) {
+            sense_to_act.record(latency);
+        }
+        st.next_tick = k + 1;
+        persist.save(k, &st)?;
+        if role.lost() {
+            break;
+        }
+        session.progress(st.next_tick);
+    }
+    let elapsed_s = (now_ns() - started) as f64 / 1e9;
+    let mut last = role.last(&st.role);
+    last.header = Header::new(st.next_tick, now_ns(), now_ns()).with_flags(Header::END);
+    joint_out.send(last)?;
+    off_path.now();
+
+    let run = ClockRun { elapsed_s, stepped: st.next_tick - first, interrupted, deadline_ns };
+    let results = role.finish(&st.role, run);
+    session.write_results(st.next_tick, &[sense_to_act, hop], results)?;
+    Ok(st.next_tick)
+}

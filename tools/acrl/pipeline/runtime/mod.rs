@@ -1,0 +1,23 @@
+//! The role runtime: everything a role process does around its own work, in one place.
+//!
+//! A role joins its run through a [`Session`] (the run folder, the configuration, its
+//! generation, its status and results). A role that the loop's ticks drive declares a
+//! [`TickRole`]: which topic wakes it, which it only reads, its state and its step; the
+//! [`tick`] loop does the protocol: waiting, the warm-up round, end marks, ordering and
+//! de-duplication by `seq`, the resend after a restart, saving and restoring the state after
+//! every tick, hop latencies, progress and results. A role that runs on its own clock (the
+//! EMG sampling free in realtime) declares a [`FreeRole`] for the [`free`] loop, and the arm,
+//! the loop's clock, a [`ClockRole`] for the [`clock`] loop. The recorder, which reads
+//! everything and paces itself, uses the session, the waits and the state file directly.
+
+pub mod clock;
+pub mod free;
+pub mod session;
+pub mod state;
+pub mod tick;
+pub mod wait;
+
+pub use clock::{ClockRole, ClockRun};
+pub use free::FreeRole;
+pub use session::Session;
+pub use tick::{Emit, Ready, Tick, TickRole, Wiring};
