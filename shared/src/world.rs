@@ -13,7 +13,12 @@ pub fn tick_time(k: u64, rate_hz: f64) -> f64 {
 
 /// The simulated person's EMG of a configuration, its noise drawn from `seed`'s EMG stream.
 pub fn emg_acquisition(cfg: &Config, seed: u64) -> EmgAcquisition {
-    EmgAcquisition::new(&cfg.emg, Intent::of_target(&cfg.target, &cfg.emg), cfg.run.rate_hz, stream_seed(seed, Stream::Emg))
+    EmgAcquisition::new(
+        &cfg.emg,
+        Intent::of_target(&cfg.target, &cfg.emg),
+        cfg.run.rate_hz,
+        stream_seed(seed, Stream::Emg),
+    )
 }
 
 /// The state normalization of Section 4 for a configuration: the joint range for `theta`,
@@ -43,4 +48,3 @@ impl StateNormalizer {
 pub fn tile_coder(cfg: &Config) -> TileCoder {
     TileCoder::new(&cfg.tiles).expect("validated")
 }
-

@@ -66,8 +66,7 @@ mod tests {
         (quick.period_s, quick.transition_s) = (0.37, 0.05);
         let mut jump = paper.clone();
         jump.transition_s = 0.0;
-        for (target, rate, delay) in
-            [(paper.clone(), 200.0, 0.1), (quick, 1000.0, 0.013), (jump, 33.0, 0.0)]
+        for (target, rate, delay) in [(paper.clone(), 200.0, 0.1), (quick, 1000.0, 0.013), (jump, 33.0, 0.0)]
         {
             let (mut intent, traj) = (Intent::new(&target, rate, delay), Trajectory::new(&target));
             let direct = |n: u64| traj.reach(n as f64 / rate - delay);
@@ -78,6 +77,10 @@ mod tests {
                 assert_eq!(intent.reach(n).to_bits(), direct(n).to_bits(), "sample {n}");
             }
         }
-        assert_eq!(Intent::new(&paper, 200.0, 0.1).reach(0), 0.0, "retracted before the demonstration starts");
+        assert_eq!(
+            Intent::new(&paper, 200.0, 0.1).reach(0),
+            0.0,
+            "retracted before the demonstration starts"
+        );
     }
 }

@@ -6,11 +6,11 @@
 use super::BenchPlan;
 use super::stats::{Samples, human_ns};
 use crate::experiment::trial::Trial;
-use acrl_shared::world::emg_acquisition;
 use acrl_reward::RewardSource;
 use acrl_shared::Config;
 use acrl_shared::process::rss_kib;
 use acrl_shared::seeds::{Stream, stream_seed};
+use acrl_shared::world::emg_acquisition;
 use acrl_shared::world::tile_coder;
 use serde_json::{Value, json};
 use std::hint::black_box;

@@ -13,8 +13,8 @@
 //! as the hidden `bench-ring` command has no flag for them), so that what SCHED_FIFO and CPU
 //! pinning do to this machine's wake-ups is measured beside the default in the same run.
 
-use crate::pipeline::runtime::wait::{wait_once, waitset};
 use crate::pipeline::ipc::{self, Ipc, LOOP_BUFFER};
+use crate::pipeline::runtime::wait::{wait_once, waitset};
 use acrl_shared::clock::now_ns;
 use acrl_shared::latency::LatencyHistogram;
 use acrl_shared::messages::{Action, Features, Header, JointState, Reward};

@@ -44,7 +44,9 @@ impl Actuator {
             path.display()
         );
         if p.home && !resumed {
-            let at = arm.home(cfg.arm.theta_0, HOME_TOLERANCE, seconds(p.home_timeout_s)).map_err(|e| e.to_string())?;
+            let at = arm
+                .home(cfg.arm.theta_0, HOME_TOLERANCE, seconds(p.home_timeout_s))
+                .map_err(|e| e.to_string())?;
             eprintln!("acrl arm: homed to {at:.4} rad");
         }
         Ok(Self::Servo(Box::new(Servo { arm, errors: 0, lost: None })))
@@ -125,7 +127,9 @@ impl Actuator {
             torque_off,
         };
         let fault = match lost {
-            Some((message, tick)) => DeviceFault { device_fault: Some(message), device_lost_at_tick: Some(tick) },
+            Some((message, tick)) => {
+                DeviceFault { device_fault: Some(message), device_lost_at_tick: Some(tick) }
+            }
             None => DeviceFault::default(),
         };
         (Some(servo), fault)

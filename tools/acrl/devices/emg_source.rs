@@ -49,7 +49,11 @@ impl EmgSource {
         let Some(mut source) = open_emg(cfg).map_err(|e| e.to_string())? else { return Ok(None) };
         match &mut source {
             EmgDevice::Myo(m) => {
-                eprintln!("acrl emg: Myo {} (firmware {}) streaming raw EMG", m.address(), m.firmware_version());
+                eprintln!(
+                    "acrl emg: Myo {} (firmware {}) streaming raw EMG",
+                    m.address(),
+                    m.firmware_version()
+                );
             }
             EmgDevice::Replay(r) => {
                 let rec = r.recording();

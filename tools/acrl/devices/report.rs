@@ -39,4 +39,3 @@ pub struct ReplayReport {
     pub pace: String,
     pub ended_at_tick: Option<u64>,
 }
-

@@ -11,8 +11,8 @@
 use super::bgapi::{self, Address, Command, Message, cmd, myo, result};
 use super::pty::{Ending, Output, SimControl, SimDevice, SimPty, serve_device};
 use acrl_arm::TrajectoryParams;
-use acrl_emg::{EmgParams, EmgSimulator};
 use acrl_emg::Intent;
+use acrl_emg::{EmgParams, EmgSimulator};
 use std::path::Path;
 use std::time::{Duration, Instant};
 

@@ -1,8 +1,8 @@
 //! What each role reports when its work ends (`results/<role>.json`): one typed report per
 //! role, the fields every role has and those of its own, read back typed by the summary.
 
-pub use crate::devices::report::{DeviceFault, MyoReport, ReplayReport, ServoReport};
 use super::rt::RtObtained;
+pub use crate::devices::report::{DeviceFault, MyoReport, ReplayReport, ServoReport};
 use acrl_shared::latency::LatencySummary;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -148,7 +148,10 @@ pub fn results_path(dir: &Path, role: &str) -> PathBuf {
 }
 
 /// Reads the results of `role` in run folder `dir`; `Ok(None)` if it wrote none.
-pub fn read_report<T: DeserializeOwned>(dir: &Path, role: &str) -> Result<Option<RoleReport<T>>, ResultsError> {
+pub fn read_report<T: DeserializeOwned>(
+    dir: &Path,
+    role: &str,
+) -> Result<Option<RoleReport<T>>, ResultsError> {
     let path = results_path(dir, role);
     let text = match std::fs::read_to_string(&path) {
         Ok(t) => t,
@@ -173,7 +176,8 @@ pub fn read_report<T: DeserializeOwned>(dir: &Path, role: &str) -> Result<Option
 pub fn write_report<T: Serialize>(dir: &Path, report: &RoleReport<T>) -> Result<(), ResultsError> {
     let path = results_path(dir, &report.role);
     if let Some(parent) = path.parent() {
-        std::fs::create_dir_all(parent).map_err(|source| ResultsError::Write { path: path.clone(), source })?;
+        std::fs::create_dir_all(parent)
+            .map_err(|source| ResultsError::Write { path: path.clone(), source })?;
     }
     let json = serde_json::to_string_pretty(report).expect("plain data serializes");
     std::fs::write(&path, json + "\n").map_err(|source| ResultsError::Write { path, source })

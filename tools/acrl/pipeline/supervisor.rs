@@ -4,9 +4,9 @@
 //! request (`acrl swap`), answers `acrl status`, shows progress, stops everything at the end
 //! or on Ctrl-C, writes `summary.json` and leaves nothing behind in shared memory.
 
-use super::runtime::wait::{asked_to_stop, termination_requested, waitset};
 use super::ipc::{self, Ipc, Outbox, Svc};
 use super::runtime::state::state_dir;
+use super::runtime::wait::{asked_to_stop, termination_requested, waitset};
 use super::summary;
 use acrl_reward::RewardSource;
 use acrl_shared::clock::now_ns;

@@ -62,8 +62,8 @@ impl EmgRole {
     /// Whether the ticks drive it (lockstep, or a replay each tick takes its samples from), or
     /// it runs on its own clock.
     pub fn driven_by_ticks(cfg: &Config) -> bool {
-        let paced_replay =
-            matches!(cfg.devices.emg, EmgBackend::Replay { .. }) && cfg.devices.replay.pace == ReplayPace::Lockstep;
+        let paced_replay = matches!(cfg.devices.emg, EmgBackend::Replay { .. })
+            && cfg.devices.replay.pace == ReplayPace::Lockstep;
         cfg.run.mode == Mode::Lockstep || paced_replay
     }
 
@@ -74,7 +74,12 @@ impl EmgRole {
     }
 
     /// Sends the samples of every tick not sent yet through `through`.
-    fn catch_up(&mut self, st: &mut EmgState, out: &mut Emit<'_, EmgSample>, through: u64) -> Result<(), String> {
+    fn catch_up(
+        &mut self,
+        st: &mut EmgState,
+        out: &mut Emit<'_, EmgSample>,
+        through: u64,
+    ) -> Result<(), String> {
         let from = st.emitted_through.map_or(0, |e| e + 1);
         for tick in from..=through {
             self.emit_through(st, out, tick)?;
@@ -83,7 +88,12 @@ impl EmgRole {
     }
 
     /// Sends the samples of tick `tick`: those taken by the time it senses.
-    fn emit_through(&mut self, st: &mut EmgState, out: &mut Emit<'_, EmgSample>, tick: u64) -> Result<(), String> {
+    fn emit_through(
+        &mut self,
+        st: &mut EmgState,
+        out: &mut Emit<'_, EmgSample>,
+        tick: u64,
+    ) -> Result<(), String> {
         let until = samples_through_tick(tick, self.cfg.emg.sample_rate_hz, self.cfg.run.rate_hz);
         let t = now_ns();
         while st.acq.taken() < until {
@@ -158,7 +168,12 @@ impl TickRole for EmgRole {
         self.catch_up(st, out, self.ahead(None))
     }
 
-    fn step(&mut self, st: &mut EmgState, tick: &Tick<JointState>, out: &mut Emit<'_, EmgSample>) -> Result<(), String> {
+    fn step(
+        &mut self,
+        st: &mut EmgState,
+        tick: &Tick<JointState>,
+        out: &mut Emit<'_, EmgSample>,
+    ) -> Result<(), String> {
         let through = self.ahead(Some(tick.k));
         if st.emitted_through.is_none_or(|e| through > e) {
             self.catch_up(st, out, through)?;
@@ -201,7 +216,8 @@ impl FreeRole for EmgRole {
             Some(d) => d.start_at(epoch_ns),
             // After an outage the samples of the time it was down do not exist.
             None => {
-                let now = (now_ns().saturating_sub(epoch_ns) as f64 / (1e9 / self.cfg.emg.sample_rate_hz)) as u64;
+                let now =
+                    (now_ns().saturating_sub(epoch_ns) as f64 / (1e9 / self.cfg.emg.sample_rate_hz)) as u64;
                 now.saturating_sub(st.acq.taken())
             }
         };

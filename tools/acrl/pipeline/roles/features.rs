@@ -77,7 +77,13 @@ impl TickRole for FeaturesRole {
     }
 
     fn fresh(&self) -> EmgSeen {
-        EmgSeen { closed: vec![(u64::MAX, 0.0); CLOSED], latest: 0.0, latest_t: None, emg_seq: None, stale_ticks: 0 }
+        EmgSeen {
+            closed: vec![(u64::MAX, 0.0); CLOSED],
+            latest: 0.0,
+            latest_t: None,
+            emg_seq: None,
+            stale_ticks: 0,
+        }
     }
 
     fn take(&mut self, st: &mut EmgSeen, _next_tick: u64, e: &EmgSample) {
@@ -97,7 +103,12 @@ impl TickRole for FeaturesRole {
         if self.lockstep && st.closed(tick.k).is_none() { Ready::Wait(None) } else { Ready::Now }
     }
 
-    fn step(&mut self, st: &mut EmgSeen, tick: &Tick<JointState>, out: &mut Emit<'_, Features>) -> Result<(), String> {
+    fn step(
+        &mut self,
+        st: &mut EmgSeen,
+        tick: &Tick<JointState>,
+        out: &mut Emit<'_, Features>,
+    ) -> Result<(), String> {
         let js = &tick.sample;
         let (s_emg, age) = match st.closed(tick.k) {
             Some(s) if self.lockstep => (s, 0),

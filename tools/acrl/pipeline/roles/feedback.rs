@@ -6,15 +6,15 @@
 //! reward of a tick never waits for the teacher's view of the tick before. A restarted
 //! teacher presses the same keys.
 
+use super::sequence::keyboard_sequence;
 use crate::pipeline::results::TeacherResults;
-use crate::pipeline::runtime::tick::Saved;
 use crate::pipeline::runtime::{Emit, Session, Tick, TickRole, Wiring};
 use acrl_feedback::Teacher;
 use acrl_shared::Config;
 use acrl_shared::clock::now_ns;
 use acrl_shared::messages::{Header, HumanFeedback, JointState};
 use acrl_shared::seeds::{Stream, stream_seed};
-use acrl_shared::services::{Role, Topic};
+use acrl_shared::services::Topic;
 use serde::{Deserialize, Serialize};
 
 /// How many of its last messages a restarted teacher keeps to send again (whole ticks only):
@@ -29,7 +29,7 @@ pub struct FeedbackState {
     /// The newest tick closed.
     closed_through: u64,
     /// The next message's sequence number.
-    seq: u64,
+    pub(super) seq: u64,
     presses: u64,
 }
 
@@ -38,7 +38,7 @@ pub struct TeacherRole {
     cfg: Config,
     generation: u32,
     /// The teacher's messages number from here at least: above a person's presses at the
-    /// keyboard earlier in the run (see [`teacher_sequence`]).
+    /// keyboard earlier in the run (see `sequence`).
     seq_floor: u64,
     lead: u64,
 }
@@ -47,11 +47,21 @@ impl TeacherRole {
     pub fn new(session: &Session) -> Self {
         let cfg = session.cfg.clone();
         let lead = Teacher::new(&cfg.feedback, cfg.run.rate_hz, 0).lead();
-        Self { cfg, generation: session.generation, seq_floor: super::keyboard::keyboard_sequence(session), lead }
+        Self {
+            cfg,
+            generation: session.generation,
+            seq_floor: keyboard_sequence(session),
+            lead,
+        }
     }
 
     /// Sends the presses due at `tick`, then the mark that closes it.
-    fn close(&self, st: &mut FeedbackState, out: &mut Emit<'_, HumanFeedback>, tick: u64) -> Result<(), String> {
+    fn close(
+        &self,
+        st: &mut FeedbackState,
+        out: &mut Emit<'_, HumanFeedback>,
+        tick: u64,
+    ) -> Result<(), String> {
         while let Some(p) = st.teacher.next_due(tick) {
             self.send(st, out, tick, p.value, HumanFeedback::PRESS)?;
             st.presses += 1;
@@ -74,7 +84,15 @@ impl TeacherRole {
         let header = Header::new(st.seq, now, now);
         st.seq += 1;
         let source = HumanFeedback::TEACHER;
-        out.send(HumanFeedback { header, due_tick, value, kind, source, generation: self.generation, reserved: 0 })
+        out.send(HumanFeedback {
+            header,
+            due_tick,
+            value,
+            kind,
+            source,
+            generation: self.generation,
+            reserved: 0,
+        })
     }
 }
 
@@ -100,7 +118,11 @@ impl TickRole for TeacherRole {
     }
 
     fn fresh(&self) -> FeedbackState {
-        let teacher = Teacher::new(&self.cfg.feedback, self.cfg.run.rate_hz, stream_seed(self.cfg.run.seed, Stream::Teacher));
+        let teacher = Teacher::new(
+            &self.cfg.feedback,
+            self.cfg.run.rate_hz,
+            stream_seed(self.cfg.run.seed, Stream::Teacher),
+        );
         FeedbackState { teacher, closed_through: 0, seq: 0, presses: 0 }
     }
 
@@ -112,7 +134,12 @@ impl TickRole for TeacherRole {
         Ok(())
     }
 
-    fn step(&mut self, st: &mut FeedbackState, tick: &Tick<JointState>, out: &mut Emit<'_, HumanFeedback>) -> Result<(), String> {
+    fn step(
+        &mut self,
+        st: &mut FeedbackState,
+        tick: &Tick<JointState>,
+        out: &mut Emit<'_, HumanFeedback>,
+    ) -> Result<(), String> {
         let (k, js) = (tick.k, &tick.sample);
         st.teacher.observe(k, js.theta - js.target);
         // Up to the tick after the last, which the reward's end of run waits for; one tick a
@@ -133,28 +160,4 @@ impl TickRole for TeacherRole {
     fn finish(&mut self, st: &FeedbackState) -> TeacherResults {
         TeacherResults { presses: st.presses }
     }
-}
-
-/// The generation of the newest simulated teacher of the run that saved a state, and the
-/// sequence number it would have sent next: a keyboard process that follows it on the feedback
-/// topic takes that generation and continues from that number, so the reward process and the
-/// recorder, which skip a message whose `seq` they have seen, take its presses. `None` if no
-/// teacher has saved a state in this run (or none that this build reads).
-pub(super) fn teacher_sequence(session: &Session) -> Option<(u32, u64)> {
-    let role = Role::Feedback;
-    let dir = crate::pipeline::runtime::state::state_dir(&session.dir);
-    let prefix = format!("{}.g", role.name());
-    let mut generations: Vec<u32> = std::fs::read_dir(&dir)
-        .ok()?
-        .flatten()
-        .filter_map(|e| e.file_name().to_str()?.strip_prefix(&prefix)?.strip_suffix(".state")?.parse().ok())
-        .collect();
-    generations.sort_unstable_by(|a, b| b.cmp(a));
-    let hash = acrl_shared::state_file::config_hash(&session.cfg.to_toml());
-    generations.into_iter().find_map(|g| {
-        let path = dir.join(format!("{prefix}{g}.state"));
-        let restored = acrl_shared::state_file::StateFile::read(&path, role.code(), hash).ok()??;
-        let st: Saved<FeedbackState, HumanFeedback> = postcard::from_bytes(&restored.payload).ok()?;
-        Some((g, st.role.seq))
-    })
 }

@@ -10,15 +10,15 @@
 //! samples of a publisher that has gone).
 
 use crate::dashboard::{DashboardState, KeyAction, KeyBindings, TerminalGuard, is_tty, render, terminal};
+use crate::pipeline::ipc::{self, Inbox, Ipc, Outbox, Reader};
+use super::sequence::{Sequence, teacher_sequence};
 use crate::pipeline::results::KeyboardResults;
 use crate::pipeline::runtime::Session;
 use crate::pipeline::runtime::wait::termination_requested;
-use crate::pipeline::ipc::{self, Inbox, Ipc, Outbox, Reader};
-use crate::pipeline::runtime::state::state_dir;
 use acrl_shared::clock::now_ns;
 use acrl_shared::messages::{Action, Header, HumanFeedback, JointState, Reward, RoleStatus, Sources};
 use acrl_shared::services::{Role, Topic, node_name};
-use acrl_shared::state_file::{StateFile, config_hash};
+
 use acrl_shared::{HumanSource, Mode};
 use crossterm::event::{self, Event};
 use std::fmt::Debug;
@@ -45,8 +45,6 @@ const HAND_OVER_LIMIT: Duration = Duration::from_secs(5);
 /// press have their reward: the first carries the press; the recorder, woken by the same
 /// ticks, has the others to take it as well.
 const HAND_OVER_TICKS: u64 = 3;
-/// Where the keyboard's message sequence is kept, in the run's state folder.
-const SEQUENCE_FILE: &str = "keyboard.state";
 
 /// How the person left.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -103,45 +101,6 @@ impl Watch {
         drain(&self.rewards, |s| state.on_reward(s))?;
         drain(&self.status, |s| state.on_status(s))
     }
-}
-
-/// The feedback topic's message sequence as this keyboard continues it: above what the
-/// simulated teacher sent before it and what an earlier keyboard process of the run sent
-/// (kept in `state/keyboard.state`), so that the reward process and the recorder, which skip
-/// a message whose `seq` they have seen, take every press of a person who left and came back.
-struct Sequence {
-    file: StateFile,
-    next: u64,
-}
-
-impl Sequence {
-    /// The sequence of the run, going on at `at_least` or above.
-    fn open(ctx: &Session, at_least: u64) -> Result<Self, String> {
-        let path = state_dir(&ctx.dir).join(SEQUENCE_FILE);
-        let hash = config_hash(&ctx.cfg.to_toml());
-        let (file, restored) =
-            StateFile::open(&path, Role::Feedback.code(), hash, 8).map_err(|e| e.to_string())?;
-        // The slot's tick is the next number itself, which rises with every write.
-        let next = restored.map_or(0, |r| r.tick).max(at_least);
-        Ok(Self { file, next })
-    }
-
-    /// Takes the next number. It is saved before the message goes out: a crash right after
-    /// can leave a gap, never hand a number out twice.
-    fn take(&mut self) -> Result<u64, String> {
-        let seq = self.next;
-        self.next += 1;
-        self.file.write(self.next, &self.next.to_le_bytes()).map_err(|e| e.to_string())?;
-        Ok(seq)
-    }
-}
-
-/// The next sequence number of the run's keyboard processes (0 if none has pressed): a
-/// simulated teacher that takes over from a keyboard continues above it.
-pub(super) fn keyboard_sequence(ctx: &Session) -> u64 {
-    let path = state_dir(&ctx.dir).join(SEQUENCE_FILE);
-    let hash = config_hash(&ctx.cfg.to_toml());
-    StateFile::read(&path, Role::Feedback.code(), hash).ok().flatten().map_or(0, |r| r.tick)
 }
 
 /// Sends presses.
@@ -263,7 +222,7 @@ pub fn run(ctx: &mut Session) -> Result<u64, String> {
     let bindings = KeyBindings::new(&cfg.feedback)?;
     // After a simulated teacher: its generation (the reward process takes the newest) and
     // the sequence above its messages.
-    let teacher = super::feedback::teacher_sequence(ctx);
+    let teacher = teacher_sequence(ctx);
     ctx.generation = ctx.generation.max(teacher.map_or(0, |(g, _)| g));
     let seq = Sequence::open(ctx, teacher.map_or(0, |(_, next)| next))?;
     let out = ctx.ipc.outbox::<HumanFeedback>(Topic::Feedback)?;

@@ -62,7 +62,8 @@ impl LearnerRole {
 
     /// The reward of tick `k`, if one of the newest generation has come.
     fn reward_of(&self, k: u64, newest_generation: u32) -> Option<Reward> {
-        self.by_tick[(k % REWARDS as u64) as usize].filter(|r| r.header.seq == k && r.generation >= newest_generation)
+        self.by_tick[(k % REWARDS as u64) as usize]
+            .filter(|r| r.header.seq == k && r.generation >= newest_generation)
     }
 }
 
@@ -120,7 +121,12 @@ impl TickRole for LearnerRole {
         }
     }
 
-    fn step(&mut self, st: &mut LearnerState, tick: &Tick<Features>, out: &mut Emit<'_, Action>) -> Result<(), String> {
+    fn step(
+        &mut self,
+        st: &mut LearnerState,
+        tick: &Tick<Features>,
+        out: &mut Emit<'_, Action>,
+    ) -> Result<(), String> {
         let (k, f) = (tick.k, &tick.sample);
         if tick.after_gap {
             // Ticks were missed (realtime, after an outage): no update spans the gap.

@@ -9,6 +9,7 @@ pub mod keyboard;
 mod learner;
 mod record;
 mod reward;
+mod sequence;
 
 use super::runtime::{Session, clock, free, tick};
 use acrl_reward::RewardSource;
@@ -35,7 +36,11 @@ pub fn run(role: Role, run: &str, opts: &RoleOptions) -> Result<(), String> {
         Role::Arm => clock::run(&mut session, arm::ArmRole::new(&cfg)),
         Role::Emg => {
             let emg = emg::EmgRole::new(&session);
-            if emg::EmgRole::driven_by_ticks(&cfg) { tick::run(&mut session, emg) } else { free::run(&mut session, emg) }
+            if emg::EmgRole::driven_by_ticks(&cfg) {
+                tick::run(&mut session, emg)
+            } else {
+                free::run(&mut session, emg)
+            }
         }
         Role::Features => tick::run(&mut session, features::FeaturesRole::new(&cfg)),
         Role::Reward => {

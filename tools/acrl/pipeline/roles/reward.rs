@@ -131,7 +131,12 @@ impl TickRole for RewardRole {
         if marks_due && st.closed_through.is_none_or(|c| c < tick.k) { Ready::Wait(None) } else { Ready::Now }
     }
 
-    fn step(&mut self, st: &mut RewardState, tick: &Tick<JointState>, out: &mut Emit<'_, Reward>) -> Result<(), String> {
+    fn step(
+        &mut self,
+        st: &mut RewardState,
+        tick: &Tick<JointState>,
+        out: &mut Emit<'_, Reward>,
+    ) -> Result<(), String> {
         let js = &tick.sample;
         let (r_h, n) = st.take_due(tick.k);
         st.presses_used += u64::from(n);

@@ -93,7 +93,8 @@ pub fn run<R: ClockRole>(session: &mut Session, mut role: R) -> Result<u64, Stri
     let g_refresh = ws.attach_notification(&refresh).map_err(|e| format!("{e:?}"))?;
     let attached = [(&g_action, actions.listener()), (&g_refresh, &refresh)];
 
-    let fresh = Saved { next_tick: 0, epoch_ns: 0, sent: Sent::new(pace::arm_resend(&cfg)), role: role.fresh() };
+    let fresh =
+        Saved { next_tick: 0, epoch_ns: 0, sent: Sent::new(pace::arm_resend(&cfg)), role: role.fresh() };
     let (mut persist, restored) = Persist::open(session, &fresh)?;
     let resumed = restored.is_some();
     let mut st = restored.map_or(fresh, |(_, s)| s);
@@ -103,7 +104,10 @@ pub fn run<R: ClockRole>(session: &mut Session, mut role: R) -> Result<u64, Stri
     session.announce(RoleStatus::READY, st.next_tick);
 
     // Waits for `seq`'s action until `due` (if given); `Err(true)` if asked to stop.
-    let await_action = |seq: u64, due: Option<u64>, hop: &mut LatencyHistogram| -> Result<Result<Option<Action>, bool>, String> {
+    let await_action = |seq: u64,
+                        due: Option<u64>,
+                        hop: &mut LatencyHistogram|
+     -> Result<Result<Option<Action>, bool>, String> {
         loop {
             while let Some(a) = actions.receive()? {
                 if a.header.is_warmup() {

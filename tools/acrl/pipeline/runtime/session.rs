@@ -114,7 +114,9 @@ impl Session {
 
     /// The run-wide refresh event: the supervisor fires it after a restarted role is ready,
     /// and every role then offers its recent samples again ([`Outbox::refresh`]).
-    pub fn refresh_listener(&self) -> Result<iceoryx2::port::listener::Listener<super::super::ipc::Svc>, String> {
+    pub fn refresh_listener(
+        &self,
+    ) -> Result<iceoryx2::port::listener::Listener<super::super::ipc::Svc>, String> {
         self.ipc.event_listener(Topic::Refresh)
     }
 
@@ -215,5 +217,3 @@ pub fn hop_histogram(topic: Topic, role: Role) -> LatencyHistogram {
 pub fn record_hop(h: &mut LatencyHistogram, header: &Header, now: u64) {
     h.record(now.saturating_sub(header.t_pub_ns));
 }
-
-

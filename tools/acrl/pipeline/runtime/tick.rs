@@ -191,7 +191,12 @@ struct Hops {
 
 impl<R: TickRole> Inputs<R> {
     /// Takes in the sources and the read-only topic.
-    fn drain_reads(&self, role: &mut R, st: &mut Saved<R::State, R::Out>, hops: &mut Hops) -> Result<(), String> {
+    fn drain_reads(
+        &self,
+        role: &mut R,
+        st: &mut Saved<R::State, R::Out>,
+        hops: &mut Hops,
+    ) -> Result<(), String> {
         if let Some(sources) = &self.sources {
             while let Some(s) = sources.receive()? {
                 role.on_sources(&s);
@@ -286,7 +291,9 @@ pub fn run<R: TickRole>(session: &mut Session, mut role: R) -> Result<u64, Strin
             let h = *s.header();
             if h.is_end() {
                 if w.forward_end {
-                    out.send(R::Out::marker(Header::new(h.seq, h.t_origin_ns, now_ns()).with_flags(Header::END)))?;
+                    out.send(R::Out::marker(
+                        Header::new(h.seq, h.t_origin_ns, now_ns()).with_flags(Header::END),
+                    ))?;
                 }
                 return finish(session, &mut role, &st, hops);
             }

@@ -82,10 +82,7 @@ pub fn wait_once(
 /// attachments that fired, saying which.
 pub fn wait_attached(
     ws: &WaitSet<Svc>,
-    attached: &[(
-        &WaitSetGuard<'_, '_, Svc>,
-        &iceoryx2::port::listener::Listener<Svc>,
-    )],
+    attached: &[(&WaitSetGuard<'_, '_, Svc>, &iceoryx2::port::listener::Listener<Svc>)],
     timeout: Option<Duration>,
 ) -> Result<Woken, String> {
     let mut fired = 0u32;
