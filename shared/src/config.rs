@@ -1,9 +1,12 @@
 //! The one typed configuration of a run, loaded from TOML.
 //!
-//! `config/paper.toml` holds every parameter of the paper and is built into the binary; a
-//! user's file is laid over it (only the keys it names change), then `--set key=value`
-//! overrides. Unknown keys, wrong types and out-of-range values are refused with the file, the
-//! key and the value at fault, before anything runs.
+//! `config/paper.toml` holds every parameter of the paper and `config/realtime.toml` the
+//! scheduling of the role processes (`[realtime]`, tuned for a 2-core machine); both are built
+//! into the binary, the second laid over the first. A user's file is laid over them (only the
+//! keys it names change), then `--set key=value` overrides. `realtime = "kernel"`, in the
+//! user's file or as `--set realtime=kernel`, drops `config/realtime.toml`: every role then
+//! runs with the kernel's scheduling. Unknown keys, wrong types and out-of-range values are
+//! refused with the file, the key and the value at fault, before anything runs.
 
 use acrl_arm::{ArmParams, TrajectoryParams};
 use acrl_emg::EmgParams;
@@ -16,6 +19,15 @@ use std::path::Path;
 
 /// The paper's parameters, as shipped in `config/paper.toml`.
 pub const PAPER_TOML: &str = include_str!("../../config/paper.toml");
+
+/// The `[realtime]` settings laid over [`PAPER_TOML`] by default, as shipped in
+/// `config/realtime.toml`.
+pub const REALTIME_TOML: &str = include_str!("../../config/realtime.toml");
+
+/// The value of `realtime` (`realtime = "kernel"` in a file, `--set realtime=kernel`) that
+/// drops [`REALTIME_TOML`]: every role gets the kernel's scheduling, and later keys under
+/// `realtime` apply on top of that.
+pub const REALTIME_KERNEL: &str = "kernel";
 
 /// How the control loop is clocked.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -196,19 +208,23 @@ impl std::error::Error for ConfigError {}
 
 /// The origin name of the built-in parameters.
 const BUILT_IN: &str = "config/paper.toml (built in)";
+/// The origin name of the built-in `[realtime]` settings.
+const REALTIME_BUILT_IN: &str = "config/realtime.toml (built in)";
 /// The origin name of command-line overrides.
 const COMMAND_LINE: &str = "--set";
 
 impl Config {
-    /// The paper's configuration.
+    /// The paper's configuration, with the built-in `[realtime]` settings.
     pub fn paper() -> Self {
         Self::load(None, &[]).expect("the built-in config/paper.toml is valid")
     }
 
-    /// Loads the built-in paper parameters, lays `file` over them if given, then the
-    /// `key=value` overrides, and validates the result.
+    /// Loads the built-in paper parameters and `[realtime]` settings, lays `file` over them if
+    /// given, then the `key=value` overrides, and validates the result. A `realtime = "kernel"`
+    /// in either drops the built-in `[realtime]` settings ([`REALTIME_KERNEL`]).
     pub fn load(file: Option<&Path>, overrides: &[String]) -> Result<Self, ConfigError> {
         let mut table = parse(PAPER_TOML, BUILT_IN)?;
+        merge(&mut table, parse(REALTIME_TOML, REALTIME_BUILT_IN)?);
         let mut user = toml::Table::new();
         let mut origin = BUILT_IN.to_string();
         if let Some(path) = file {
@@ -219,11 +235,27 @@ impl Config {
                 message: format!("cannot read: {e}"),
             })?;
             user = parse(&text, &origin)?;
+            if let Some(value) = user.remove("realtime") {
+                match realtime_layer(value, &origin)? {
+                    Some(layer) => {
+                        user.insert("realtime".into(), layer);
+                    }
+                    None => reset_realtime(&mut table),
+                }
+            }
             merge(&mut table, user.clone());
         }
         let mut set = toml::Table::new();
         for kv in overrides {
             let (key, value) = parse_override(kv)?;
+            if key == "realtime" {
+                // `--set realtime=kernel` resets the section before every other `--set` key.
+                match realtime_layer(value, COMMAND_LINE)? {
+                    Some(layer) => insert_dotted(&mut set, &key, layer),
+                    None => reset_realtime(&mut table),
+                }
+                continue;
+            }
             insert_dotted(&mut set, &key, value);
         }
         merge(&mut table, set.clone());
@@ -240,6 +272,7 @@ impl Config {
                 }
                 match prefix.rsplit_once('.') {
                     Some((parent, _)) => prefix = parent,
+                    None if prefix == "realtime" => return REALTIME_BUILT_IN.into(),
                     None => return BUILT_IN.into(),
                 }
             }
@@ -297,6 +330,7 @@ impl Config {
         self.reward.validate().map_err(|e| (at("reward", e.key), e.problem))?;
         self.feedback.validate().map_err(|e| (at("feedback", e.key), e.problem))?;
         self.devices.validate(&self.arm).map_err(|e| (at("devices", e.key), e.problem))?;
+        self.realtime.validate().map_err(|e| (at("realtime", &e.key), e.problem))?;
         Ok(())
     }
 
@@ -323,6 +357,25 @@ fn parse(text: &str, origin: &str) -> Result<toml::Table, ConfigError> {
         key: String::new(),
         message: e.to_string().trim_end().to_string(),
     })
+}
+
+/// A layer's value of `realtime`: `Some` table to lay over the section, or `None` for
+/// [`REALTIME_KERNEL`], which resets it.
+fn realtime_layer(value: toml::Value, origin: &str) -> Result<Option<toml::Value>, ConfigError> {
+    match value {
+        toml::Value::String(s) if s == REALTIME_KERNEL => Ok(None),
+        v @ toml::Value::Table(_) => Ok(Some(v)),
+        other => Err(ConfigError {
+            origin: origin.into(),
+            key: "realtime".into(),
+            message: format!("{other}: expected a table or \"{REALTIME_KERNEL}\""),
+        }),
+    }
+}
+
+/// Resets `[realtime]` to the kernel's scheduling for every role (an empty section).
+fn reset_realtime(table: &mut toml::Table) {
+    table.insert("realtime".into(), toml::Value::Table(toml::Table::new()));
 }
 
 /// `key=value`, the value read as TOML (a number, a boolean, an array, a quoted string) or,
@@ -460,6 +513,7 @@ mod tests {
             ("tiles.resolutions=[3, 0, 8]", "tiles.resolutions", "0"),
             ("arm.theta_min=2.0", "arm.theta_max", "2"),
             ("run.rate_hz=0", "run.rate_hz", "0"),
+            ("realtime.arm.priority=120", "realtime.arm.priority", "120"),
         ] {
             let e = Config::load(None, &[set.into()]).unwrap_err();
             assert_eq!(e.key, key, "{e}");
@@ -475,6 +529,45 @@ mod tests {
         assert_eq!(e.origin, f.0.display().to_string());
         let e = Config::load(Some(Path::new("/nonexistent/acrl.toml")), &[]).unwrap_err();
         assert!(e.message.contains("cannot read"));
+    }
+
+    #[test]
+    fn the_realtime_settings_are_laid_over_the_paper_and_can_be_reset() {
+        use crate::realtime::{Policy, RealtimeParams};
+        use crate::services::Role;
+        // config/paper.toml holds no scheduling; config/realtime.toml is laid over it by default.
+        assert!(!parse(PAPER_TOML, BUILT_IN).unwrap().contains_key("realtime"));
+        let built_in: toml::Table = parse(REALTIME_TOML, REALTIME_BUILT_IN).unwrap();
+        let tuned = Config::paper().realtime;
+        assert_eq!(tuned, built_in["realtime"].clone().try_into::<RealtimeParams>().unwrap());
+        assert_eq!(tuned.for_role(Role::Arm).policy, Policy::Fifo);
+        // A file's [realtime] keys change only what they name.
+        let f = file("[realtime.arm]\npriority = 60\n");
+        let arm = Config::load(Some(&f.0), &[]).unwrap().realtime.for_role(Role::Arm);
+        assert_eq!((arm.policy, arm.priority, arm.cpus.as_slice()), (Policy::Fifo, 60, &[1][..]));
+        // `realtime = "kernel"` resets the section, from a file or from the command line.
+        let kernel = RealtimeParams::default();
+        let f = file("realtime = \"kernel\"\n[run]\nsteps = 10\n");
+        let c = Config::load(Some(&f.0), &[]).unwrap();
+        assert_eq!((c.realtime, c.run.steps), (kernel.clone(), 10));
+        assert_eq!(Config::load(None, &["realtime=kernel".into()]).unwrap().realtime, kernel);
+        // Other `--set` keys apply on top of the reset, whatever their order.
+        for sets in
+            [["realtime=kernel", "realtime.arm.cpus=[1]"], ["realtime.arm.cpus=[1]", "realtime=kernel"]]
+        {
+            let sets: Vec<String> = sets.map(String::from).to_vec();
+            let p = Config::load(None, &sets).unwrap().realtime;
+            assert_eq!(p.for_role(Role::Arm).cpus, [1], "{sets:?}");
+            assert_eq!(p.for_role(Role::Arm).policy, Policy::Other, "{sets:?}");
+            assert_eq!(p.for_role(Role::Learner), kernel.default, "{sets:?}");
+        }
+        // The reset survives the run folder's config.toml.
+        let c = Config::load(None, &["realtime=kernel".into()]).unwrap();
+        assert_eq!(Config::from_resolved(&c.to_toml(), "x").unwrap(), c);
+        // Anything else is refused, naming the key.
+        let e = Config::load(None, &["realtime=fast".into()]).unwrap_err();
+        assert_eq!((e.origin.as_str(), e.key.as_str()), ("--set", "realtime"));
+        assert!(e.message.contains("kernel"), "{e}");
     }
 
     #[test]

@@ -6,7 +6,8 @@
 //! `[realtime.default]` applies to every role; `[realtime.<role>]` (`arm`, `emg`, `features`,
 //! `reward`, `learner`, `feedback`, `record`) overrides any of its keys for one role. The
 //! settings are requests: the role process applies what the system grants and records what it
-//! obtained (`tools/acrl/pipeline/rt.rs`).
+//! obtained (`tools/acrl/pipeline/rt.rs`). The built-in settings are `config/realtime.toml`
+//! (see [`crate::config`]); an empty section is the kernel's defaults.
 
 use crate::services::Role;
 use serde::{Deserialize, Serialize};
@@ -356,7 +357,7 @@ mod tests {
     }
 
     #[test]
-    fn the_measured_defaults_of_paper_toml() {
+    fn the_built_in_defaults_of_realtime_toml() {
         let p = crate::Config::paper().realtime;
         p.validate().unwrap();
         // The tick's path shares CPU 1 under SCHED_FIFO; the rest runs on CPU 0.
