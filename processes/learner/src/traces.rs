@@ -102,7 +102,7 @@ impl<const W: usize> TracedWeights<W> {
     }
 
     /// Panics unless every index of `x` names a feature. Once per pass, so that the pass
-    /// indexes unchecked: a check at every index cost two instructions of the dozen or so a
+    /// indexes unchecked: a check at every index would add to the few instructions that each
     /// feature takes.
     #[inline(always)]
     fn check(&self, x: &ActiveFeatures) {

@@ -64,7 +64,7 @@ impl EmgAcquisition {
     }
 
     /// Takes the samples through tick `k`'s sensing time and returns `s_emg` then.
-    #[inline(always)] // into the tick: as a call it cost the step about 1.5%
+    #[inline(always)] // into the tick: the call's overhead is a visible share of a step
     pub fn through_tick(&mut self, k: u64) -> f64 {
         let until = samples_through_tick(k, self.emg_rate, self.rate);
         for n in self.taken..until {
