@@ -215,7 +215,7 @@ struct ReportArgs {
 /// Where the configuration comes from; shared by every command that runs something.
 #[derive(Debug, Args)]
 pub struct ConfigArgs {
-    /// A TOML file laid over the paper's parameters (config/paper.toml).
+    /// A TOML file laid over the built-in config/paper.toml and config/realtime.toml.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// Override one parameter, e.g. --set learner.alpha_mu=0.01 (repeatable).
