@@ -285,13 +285,13 @@ fn run_command(command: Command) -> Result<(), String> {
             print!("{}", crate::pipeline::control::format_status(&a.run, &r));
         }),
         Command::Swap(a) => run_swap(a),
-        Command::Emg(a) => roles::run(Role::Emg, &a.run, &a.options()),
-        Command::Features(a) => roles::run(Role::Features, &a.run, &a.options()),
-        Command::Reward(a) => roles::run(Role::Reward, &a.run, &a.options()),
-        Command::Learner(a) => roles::run(Role::Learner, &a.run, &a.options()),
-        Command::Arm(a) => roles::run(Role::Arm, &a.run, &a.options()),
-        Command::Feedback(a) => roles::run(Role::Feedback, &a.run, &a.options()),
-        Command::Record(a) => roles::run(Role::Record, &a.run, &a.options()),
+        Command::Emg(a) => roles::run(Role::Emg, &a.run, &a.options()).map_err(String::from),
+        Command::Features(a) => roles::run(Role::Features, &a.run, &a.options()).map_err(String::from),
+        Command::Reward(a) => roles::run(Role::Reward, &a.run, &a.options()).map_err(String::from),
+        Command::Learner(a) => roles::run(Role::Learner, &a.run, &a.options()).map_err(String::from),
+        Command::Arm(a) => roles::run(Role::Arm, &a.run, &a.options()).map_err(String::from),
+        Command::Feedback(a) => roles::run(Role::Feedback, &a.run, &a.options()).map_err(String::from),
+        Command::Record(a) => roles::run(Role::Record, &a.run, &a.options()).map_err(String::from),
         Command::BenchRing(a) => crate::bench::ring::Path::with_hops(a.hops)
             .and_then(|path| crate::bench::ring::member(&a.ring, path, a.index, a.rounds)),
         Command::SimDevice(a) => a

@@ -11,7 +11,7 @@
 
 use crate::devices::actuator::Actuator;
 use crate::pipeline::results::ArmResults;
-use crate::pipeline::runtime::{ClockRole, ClockRun};
+use crate::pipeline::runtime::{ClockRole, ClockRun, RoleError};
 use acrl_arm::{ArmModel, TrackingError, Trajectory};
 use acrl_shared::Config;
 use acrl_shared::clock::now_ns;
@@ -64,8 +64,8 @@ impl ClockRole for ArmRole {
         }
     }
 
-    fn open(&mut self, _st: &ArmState, resumed: bool) -> Result<(), String> {
-        self.act = Actuator::open(&self.cfg, resumed)?;
+    fn open(&mut self, _st: &ArmState, resumed: bool) -> Result<(), RoleError> {
+        self.act = Actuator::open(&self.cfg, resumed).map_err(RoleError::Device)?;
         Ok(())
     }
 

@@ -15,7 +15,7 @@
 use crate::devices::emg_source::EmgSource;
 use crate::pipeline::pace::EMG_LEAD;
 use crate::pipeline::results::EmgResults;
-use crate::pipeline::runtime::{Emit, FreeRole, Session, Tick, TickRole, Wiring};
+use crate::pipeline::runtime::{Emit, FreeRole, RoleError, Session, Tick, TickRole, Wiring};
 use acrl_emg::{EmgAcquisition, RawEmg, samples_through_tick};
 use acrl_shared::clock::{now_ns, sleep_until_ns};
 use acrl_shared::devices::{EmgBackend, ReplayPace};
@@ -79,7 +79,7 @@ impl EmgRole {
         st: &mut EmgState,
         out: &mut Emit<'_, EmgSample>,
         through: u64,
-    ) -> Result<(), String> {
+    ) -> Result<(), RoleError> {
         let from = st.emitted_through.map_or(0, |e| e + 1);
         for tick in from..=through {
             self.emit_through(st, out, tick)?;
@@ -93,7 +93,7 @@ impl EmgRole {
         st: &mut EmgState,
         out: &mut Emit<'_, EmgSample>,
         tick: u64,
-    ) -> Result<(), String> {
+    ) -> Result<(), RoleError> {
         let until = samples_through_tick(tick, self.cfg.emg.sample_rate_hz, self.cfg.run.rate_hz);
         let t = now_ns();
         while st.acq.taken() < until {
@@ -103,7 +103,7 @@ impl EmgRole {
                 Some(d) => match d.next_raw(tick) {
                     Some((_, raw)) => (raw, st.acq.condition(&raw)),
                     // A lockstep run cannot tick without its EMG.
-                    None if self.lockstep => return Err(d.why_stopped()),
+                    None if self.lockstep => return Err(RoleError::Device(d.why_stopped())),
                     None => break,
                 },
             };
@@ -158,13 +158,13 @@ impl TickRole for EmgRole {
         EmgState { acq: emg_acquisition(&self.cfg, self.cfg.run.seed), emitted_through: None }
     }
 
-    fn open(&mut self, st: &EmgState) -> Result<(), String> {
-        self.device = EmgSource::open(&self.cfg, st.acq.taken())?;
+    fn open(&mut self, st: &EmgState) -> Result<(), RoleError> {
+        self.device = EmgSource::open(&self.cfg, st.acq.taken()).map_err(RoleError::Device)?;
         Ok(())
     }
 
     /// The first ticks' samples before anything starts.
-    fn prime(&mut self, st: &mut EmgState, out: &mut Emit<'_, EmgSample>) -> Result<(), String> {
+    fn prime(&mut self, st: &mut EmgState, out: &mut Emit<'_, EmgSample>) -> Result<(), RoleError> {
         self.catch_up(st, out, self.ahead(None))
     }
 
@@ -173,7 +173,7 @@ impl TickRole for EmgRole {
         st: &mut EmgState,
         tick: &Tick<JointState>,
         out: &mut Emit<'_, EmgSample>,
-    ) -> Result<(), String> {
+    ) -> Result<(), RoleError> {
         let through = self.ahead(Some(tick.k));
         if st.emitted_through.is_none_or(|e| through > e) {
             self.catch_up(st, out, through)?;
@@ -196,7 +196,7 @@ impl FreeRole for EmgRole {
         TickRole::fresh(self)
     }
 
-    fn open(&mut self, st: &EmgState) -> Result<(), String> {
+    fn open(&mut self, st: &EmgState) -> Result<(), RoleError> {
         TickRole::open(self, st)
     }
 
@@ -224,7 +224,7 @@ impl FreeRole for EmgRole {
         st.acq.skip(gone_by);
     }
 
-    fn next(&mut self, st: &mut EmgState, out: &mut Emit<'_, EmgSample>) -> Result<Option<u64>, String> {
+    fn next(&mut self, st: &mut EmgState, out: &mut Emit<'_, EmgSample>) -> Result<Option<u64>, RoleError> {
         let (emg_rate, rate) = (self.cfg.emg.sample_rate_hz, self.cfg.run.rate_hz);
         let period_ns = 1e9 / rate;
         // The tick whose sensing a sample taken at `t` comes before.

@@ -4,7 +4,7 @@
 //! and says how old it is.
 
 use crate::pipeline::results::FeaturesResults;
-use crate::pipeline::runtime::{Emit, Ready, Tick, TickRole, Wiring};
+use crate::pipeline::runtime::{Emit, Ready, RoleError, Tick, TickRole, Wiring};
 use acrl_features::TileCoder;
 use acrl_shared::messages::{EmgSample, Features, JointState, MAX_ACTIVE};
 use acrl_shared::services::Topic;
@@ -108,7 +108,7 @@ impl TickRole for FeaturesRole {
         st: &mut EmgSeen,
         tick: &Tick<JointState>,
         out: &mut Emit<'_, Features>,
-    ) -> Result<(), String> {
+    ) -> Result<(), RoleError> {
         let js = &tick.sample;
         let (s_emg, age) = match st.closed(tick.k) {
             Some(s) if self.lockstep => (s, 0),

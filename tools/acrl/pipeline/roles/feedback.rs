@@ -8,7 +8,7 @@
 
 use super::sequence::keyboard_sequence;
 use crate::pipeline::results::TeacherResults;
-use crate::pipeline::runtime::{Emit, Session, Tick, TickRole, Wiring};
+use crate::pipeline::runtime::{Emit, RoleError, Session, Tick, TickRole, Wiring};
 use acrl_feedback::Teacher;
 use acrl_shared::Config;
 use acrl_shared::clock::now_ns;
@@ -47,12 +47,7 @@ impl TeacherRole {
     pub fn new(session: &Session) -> Self {
         let cfg = session.cfg.clone();
         let lead = Teacher::new(&cfg.feedback, cfg.run.rate_hz, 0).lead();
-        Self {
-            cfg,
-            generation: session.generation,
-            seq_floor: keyboard_sequence(session),
-            lead,
-        }
+        Self { cfg, generation: session.generation, seq_floor: keyboard_sequence(session), lead }
     }
 
     /// Sends the presses due at `tick`, then the mark that closes it.
@@ -61,7 +56,7 @@ impl TeacherRole {
         st: &mut FeedbackState,
         out: &mut Emit<'_, HumanFeedback>,
         tick: u64,
-    ) -> Result<(), String> {
+    ) -> Result<(), RoleError> {
         while let Some(p) = st.teacher.next_due(tick) {
             self.send(st, out, tick, p.value, HumanFeedback::PRESS)?;
             st.presses += 1;
@@ -78,7 +73,7 @@ impl TeacherRole {
         due_tick: u64,
         value: f64,
         kind: u32,
-    ) -> Result<(), String> {
+    ) -> Result<(), RoleError> {
         let now = now_ns();
         st.seq = st.seq.max(self.seq_floor);
         let header = Header::new(st.seq, now, now);
@@ -127,7 +122,7 @@ impl TickRole for TeacherRole {
     }
 
     /// Nothing is due before the teacher's first reaction, but those ticks must be closed.
-    fn prime(&mut self, st: &mut FeedbackState, out: &mut Emit<'_, HumanFeedback>) -> Result<(), String> {
+    fn prime(&mut self, st: &mut FeedbackState, out: &mut Emit<'_, HumanFeedback>) -> Result<(), RoleError> {
         for t in 0..self.lead.min(self.cfg.run.steps + 1) {
             self.close(st, out, t)?;
         }
@@ -139,7 +134,7 @@ impl TickRole for TeacherRole {
         st: &mut FeedbackState,
         tick: &Tick<JointState>,
         out: &mut Emit<'_, HumanFeedback>,
-    ) -> Result<(), String> {
+    ) -> Result<(), RoleError> {
         let (k, js) = (tick.k, &tick.sample);
         st.teacher.observe(k, js.theta - js.target);
         // Up to the tick after the last, which the reward's end of run waits for; one tick a

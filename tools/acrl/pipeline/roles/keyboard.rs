@@ -9,9 +9,9 @@
 //! reward process and the recorder have taken its last presses (iceoryx2 hands nobody the
 //! samples of a publisher that has gone).
 
+use super::sequence::{Sequence, teacher_sequence};
 use crate::dashboard::{DashboardState, KeyAction, KeyBindings, TerminalGuard, is_tty, render, terminal};
 use crate::pipeline::ipc::{self, Inbox, Ipc, Outbox, Reader};
-use super::sequence::{Sequence, teacher_sequence};
 use crate::pipeline::results::KeyboardResults;
 use crate::pipeline::runtime::Session;
 use crate::pipeline::runtime::wait::termination_requested;
@@ -310,7 +310,7 @@ pub fn run(ctx: &mut Session) -> Result<u64, String> {
         Exit::Terminated => ask_to_stop_again(),
         Exit::Quit | Exit::RunEnded | Exit::SwappedOut(_) => {}
     }
-    written.map(|()| n.tick.map_or(0, |k| k + 1))
+    written.map(|()| n.tick.map_or(0, |k| k + 1)).map_err(String::from)
 }
 
 /// Watches the supervisor's announcements of the run's sources for a swap of the feedback

@@ -7,7 +7,7 @@
 
 use crate::pipeline::results::LearnerResults;
 use crate::pipeline::runtime::state::TICK_PATH_RESEND;
-use crate::pipeline::runtime::{Emit, Ready, Tick, TickRole, Wiring};
+use crate::pipeline::runtime::{Emit, Ready, RoleError, Tick, TickRole, Wiring};
 use acrl_features::ActiveFeatures;
 use acrl_learner::{ActorCritic, UpdateOutcome};
 use acrl_shared::messages::{Action, Features, Reward};
@@ -46,11 +46,11 @@ pub struct LearnerRole {
 }
 
 impl LearnerRole {
-    pub fn new(cfg: &Config) -> Result<Self, String> {
+    pub fn new(cfg: &Config) -> Result<Self, RoleError> {
         let tiles = tile_coder(cfg);
         let seed = stream_seed(cfg.run.seed, Stream::Learner);
         let initial = ActorCritic::new(&cfg.learner, tiles.num_features(), tiles.num_active(), 1, seed)
-            .map_err(|e| e.to_string())?;
+            .map_err(|e| RoleError::Usage(e.to_string()))?;
         Ok(Self {
             initial,
             realtime: cfg.run.mode == Mode::Realtime,
@@ -126,7 +126,7 @@ impl TickRole for LearnerRole {
         st: &mut LearnerState,
         tick: &Tick<Features>,
         out: &mut Emit<'_, Action>,
-    ) -> Result<(), String> {
+    ) -> Result<(), RoleError> {
         let (k, f) = (tick.k, &tick.sample);
         if tick.after_gap {
             // Ticks were missed (realtime, after an outage): no update spans the gap.
@@ -134,10 +134,10 @@ impl TickRole for LearnerRole {
         }
         let reward = self.reward_of(k, st.reward_generation);
         let x = ActiveFeatures::from_slice(&f.active[..(f.n_active as usize).min(f.active.len())])
-            .ok_or_else(|| format!("the features sample of tick {k} has too many active indices"))?;
+            .ok_or_else(|| bad(k, "too many active indices".to_string()))?;
         if x.end() > st.learner.num_features() {
             let n = st.learner.num_features();
-            return Err(format!("the features sample of tick {k} names feature {} of {n}", x.end() - 1));
+            return Err(bad(k, format!("names feature {} of {n}", x.end() - 1)));
         }
         let (acts, outcome) = st.learner.step(reward.map(|r| r.total), &x);
         let act = acts[0];
@@ -169,4 +169,9 @@ impl TickRole for LearnerRole {
             held_for_stale_emg: st.held_stale,
         }
     }
+}
+
+/// A features sample the learner cannot take.
+fn bad(tick: u64, detail: String) -> RoleError {
+    RoleError::BadSample { topic: "features", tick, detail }
 }

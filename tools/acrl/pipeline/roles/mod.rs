@@ -11,7 +11,7 @@ mod record;
 mod reward;
 mod sequence;
 
-use super::runtime::{Session, clock, free, tick};
+use super::runtime::{RoleError, Session, clock, free, tick};
 use acrl_reward::RewardSource;
 use acrl_shared::HumanSource;
 use acrl_shared::messages::RoleStatus;
@@ -28,7 +28,7 @@ pub struct RoleOptions {
 }
 
 /// Runs `role` in this process as part of run `run`.
-pub fn run(role: Role, run: &str, opts: &RoleOptions) -> Result<(), String> {
+pub fn run(role: Role, run: &str, opts: &RoleOptions) -> Result<(), RoleError> {
     let mut session = Session::attach(role, run, opts.generation)?;
     let mut keyboard = false;
     let cfg = session.cfg.clone();
@@ -45,7 +45,7 @@ pub fn run(role: Role, run: &str, opts: &RoleOptions) -> Result<(), String> {
         Role::Features => tick::run(&mut session, features::FeaturesRole::new(&cfg)),
         Role::Reward => {
             let source = opts.source.as_deref().map(str::parse::<RewardSource>).transpose();
-            let source = source.map_err(|e| e.to_string())?;
+            let source = source.map_err(|e| RoleError::Usage(e.to_string()))?;
             tick::run(&mut session, reward::RewardRole::new(&cfg, source, opts.generation))
         }
         Role::Learner => {
@@ -55,19 +55,18 @@ pub fn run(role: Role, run: &str, opts: &RoleOptions) -> Result<(), String> {
         Role::Feedback => {
             let source = match opts.source.as_deref() {
                 None => cfg.run.human,
-                Some(s) => {
-                    HumanSource::from_name(s).ok_or_else(|| format!("unknown feedback source '{s}'"))?
-                }
+                Some(s) => HumanSource::from_name(s)
+                    .ok_or_else(|| RoleError::Usage(format!("unknown feedback source '{s}'")))?,
             };
             keyboard = source == HumanSource::Keyboard;
             if keyboard {
-                keyboard::run(&mut session)
+                keyboard::run(&mut session).map_err(RoleError::Terminal)
             } else {
                 let teacher = feedback::TeacherRole::new(&session);
                 tick::run(&mut session, teacher)
             }
         }
-        Role::Record => record::run(&mut session),
+        Role::Record => record::run(&mut session).map_err(RoleError::Ipc),
     };
     match &outcome {
         Ok(tick) => {

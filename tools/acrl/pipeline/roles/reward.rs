@@ -6,7 +6,7 @@
 
 use crate::pipeline::results::RewardResults;
 use crate::pipeline::runtime::state::TICK_PATH_RESEND;
-use crate::pipeline::runtime::{Emit, Ready, Tick, TickRole, Wiring};
+use crate::pipeline::runtime::{Emit, Ready, RoleError, Tick, TickRole, Wiring};
 use acrl_reward::{HumanTrace, RewardParams, RewardSource};
 use acrl_shared::messages::{HumanFeedback, JointState, Reward, Sources};
 use acrl_shared::services::Topic;
@@ -136,7 +136,7 @@ impl TickRole for RewardRole {
         st: &mut RewardState,
         tick: &Tick<JointState>,
         out: &mut Emit<'_, Reward>,
-    ) -> Result<(), String> {
+    ) -> Result<(), RoleError> {
         let js = &tick.sample;
         let (r_h, n) = st.take_due(tick.k);
         st.presses_used += u64::from(n);

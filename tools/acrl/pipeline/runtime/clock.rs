@@ -5,6 +5,7 @@
 //! the resend of its last joint states after a restart, the wake-ups of the roles off the
 //! tick's path, the end mark, the state saved after every tick, sense-to-act and the hop.
 
+use super::error::{RoleError, wait_error};
 use super::session::{Session, hop_histogram, record_hop};
 use super::state::{Persist, Sent};
 use super::wait::{wait_attached, waitset};
@@ -45,7 +46,7 @@ pub trait ClockRole {
     /// Its state at the start of a run.
     fn fresh(&self) -> Self::State;
     /// Opens what it needs (a servo) once its state is known; `resumed` for a restart.
-    fn open(&mut self, st: &Self::State, resumed: bool) -> Result<(), String>;
+    fn open(&mut self, st: &Self::State, resumed: bool) -> Result<(), RoleError>;
     /// Senses tick `k`; `None` if the joint is lost: the run ends before it.
     fn sense(&mut self, st: &mut Self::State, k: u64) -> Option<JointState>;
     /// Closes tick `k` with its action (`None`: none came in time), sensed at `t_sense`;
@@ -78,7 +79,7 @@ struct Saved<S> {
 
 /// Runs the clock `role` until the run's last tick, a lost joint or a stop request; returns
 /// the ticks done.
-pub fn run<R: ClockRole>(session: &mut Session, mut role: R) -> Result<u64, String> {
+pub fn run<R: ClockRole>(session: &mut Session, mut role: R) -> Result<u64, RoleError> {
     let cfg = session.cfg.clone();
     let steps = cfg.run.steps;
     let realtime = cfg.run.mode == Mode::Realtime;
@@ -89,8 +90,9 @@ pub fn run<R: ClockRole>(session: &mut Session, mut role: R) -> Result<u64, Stri
     let actions = session.ipc.inbox::<Action>(Topic::Action, LOOP_BUFFER)?;
     let refresh = session.refresh_listener()?;
     let ws = waitset()?;
-    let g_action = ws.attach_notification(actions.listener()).map_err(|e| format!("{e:?}"))?;
-    let g_refresh = ws.attach_notification(&refresh).map_err(|e| format!("{e:?}"))?;
+    let g_action =
+        ws.attach_notification(actions.listener()).map_err(wait_error("cannot attach to a WaitSet"))?;
+    let g_refresh = ws.attach_notification(&refresh).map_err(wait_error("cannot attach to a WaitSet"))?;
     let attached = [(&g_action, actions.listener()), (&g_refresh, &refresh)];
 
     let fresh =
@@ -107,7 +109,7 @@ pub fn run<R: ClockRole>(session: &mut Session, mut role: R) -> Result<u64, Stri
     let await_action = |seq: u64,
                         due: Option<u64>,
                         hop: &mut LatencyHistogram|
-     -> Result<Result<Option<Action>, bool>, String> {
+     -> Result<Result<Option<Action>, bool>, RoleError> {
         loop {
             while let Some(a) = actions.receive()? {
                 if a.header.is_warmup() {
@@ -149,11 +151,9 @@ pub fn run<R: ClockRole>(session: &mut Session, mut role: R) -> Result<u64, Stri
         match await_action(u64::MAX, Some(now + WARMUP_TIMEOUT.as_nanos() as u64), &mut hop)? {
             Ok(Some(_)) => {}
             Ok(None) => {
-                return Err(format!(
-                    "the loop did not close within {WARMUP_TIMEOUT:?} of warm-up: is every role running? (see the logs)"
-                ));
+                return Err(RoleError::WarmupTimeout(WARMUP_TIMEOUT));
             }
-            Err(_) => return Err("interrupted during the warm-up round".into()),
+            Err(_) => return Err(RoleError::Interrupted("the warm-up round")),
         }
         st.epoch_ns = now_ns();
     } else {

@@ -3,6 +3,7 @@
 //! first one and to stop at the end mark; between its samples the runtime offers its history
 //! on a refresh, saves its state and reports progress.
 
+use super::error::{RoleError, wait_error};
 use super::session::Session;
 use super::state::Persist;
 use super::tick::Emit;
@@ -30,7 +31,7 @@ pub trait FreeRole {
     fn fresh(&self) -> Self::State;
     /// Opens what it needs once its state is known (a device), before it says it is ready:
     /// an error here stops the run at start-up with this message.
-    fn open(&mut self, _st: &Self::State) -> Result<(), String> {
+    fn open(&mut self, _st: &Self::State) -> Result<(), RoleError> {
         Ok(())
     }
     /// Before the run's first tick, how often [`FreeRole::idle`] is called (`None`: never).
@@ -43,20 +44,22 @@ pub trait FreeRole {
     fn start(&mut self, st: &mut Self::State, epoch_ns: u64);
     /// Sends its next samples, keeping its own pace (it sleeps until their time); returns the
     /// tick they belong to, or `None` when it has nothing more to send for now.
-    fn next(&mut self, st: &mut Self::State, out: &mut Emit<'_, Self::Out>) -> Result<Option<u64>, String>;
+    fn next(&mut self, st: &mut Self::State, out: &mut Emit<'_, Self::Out>)
+    -> Result<Option<u64>, RoleError>;
     /// Its results, at the end.
     fn finish(&mut self, st: &Self::State) -> Self::Results;
 }
 
 /// Runs `role` in this process until the run's end mark or a stop request; returns the number
 /// of the last tick it sent samples for, plus one.
-pub fn run<R: FreeRole>(session: &mut Session, mut role: R) -> Result<u64, String> {
+pub fn run<R: FreeRole>(session: &mut Session, mut role: R) -> Result<u64, RoleError> {
     let out = session.outbox::<R::Out>(R::OUT)?;
     let joints = session.ipc.inbox_woken_by::<JointState>(Topic::JointState, Topic::Ticks, LOOP_BUFFER)?;
     let refresh = session.refresh_listener()?;
     let ws = waitset()?;
-    let g_joint = ws.attach_notification(joints.listener()).map_err(|e| format!("{e:?}"))?;
-    let g_refresh = ws.attach_notification(&refresh).map_err(|e| format!("{e:?}"))?;
+    let g_joint =
+        ws.attach_notification(joints.listener()).map_err(wait_error("cannot attach to a WaitSet"))?;
+    let g_refresh = ws.attach_notification(&refresh).map_err(wait_error("cannot attach to a WaitSet"))?;
     let attached = [(&g_joint, joints.listener()), (&g_refresh, &refresh)];
     let (mut persist, restored) = Persist::open(session, &role.fresh())?;
     let mut st = restored.map_or_else(|| role.fresh(), |(_, s)| s);
@@ -118,7 +121,7 @@ pub fn run<R: FreeRole>(session: &mut Session, mut role: R) -> Result<u64, Strin
     finish(session, &mut role, &st, ticks)
 }
 
-fn finish<R: FreeRole>(session: &Session, role: &mut R, st: &R::State, ticks: u64) -> Result<u64, String> {
+fn finish<R: FreeRole>(session: &Session, role: &mut R, st: &R::State, ticks: u64) -> Result<u64, RoleError> {
     let results = role.finish(st);
     session.write_results(ticks, &[], results)?;
     Ok(ticks)

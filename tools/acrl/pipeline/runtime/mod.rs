@@ -11,6 +11,7 @@
 //! everything and paces itself, uses the session, the waits and the state file directly.
 
 pub mod clock;
+pub mod error;
 pub mod free;
 pub mod session;
 pub mod state;
@@ -18,6 +19,7 @@ pub mod tick;
 pub mod wait;
 
 pub use clock::{ClockRole, ClockRun};
+pub use error::RoleError;
 pub use free::FreeRole;
 pub use session::Session;
 pub use tick::{Emit, Ready, Tick, TickRole, Wiring};

@@ -6,6 +6,7 @@
 use super::super::ipc::{Inbox, Ipc, Outbox, Refresh, init_logging};
 use super::super::results::{RESULTS_SCHEMA, RoleReport, write_report};
 use super::super::rt::{self, RtObtained};
+use super::error::RoleError;
 use super::wait::{STOP_REQUESTED, wait_attached, waitset};
 use acrl_shared::Config;
 use acrl_shared::clock::now_ns;
@@ -51,22 +52,19 @@ const PROGRESS_EVERY_NS: u64 = 100_000_000;
 
 impl Session {
     /// Joins run `run` as `role`.
-    pub fn attach(role: Role, run: &str, generation: u32) -> Result<Self, String> {
+    pub fn attach(role: Role, run: &str, generation: u32) -> Result<Self, RoleError> {
         init_logging();
-        check_run_name(run)?;
+        check_run_name(run).map_err(RoleError::Usage)?;
         let ipc = Ipc::new(run, role.name())?;
         if !ipc.run_exists(run)? {
-            return Err(format!(
-                "no run named '{run}' is running (start one with `acrl run --name {run}`, or see `acrl status`)"
-            ));
+            return Err(RoleError::NoSuchRun { run: run.to_string() });
         }
         let info = read_run_info(&ipc)?;
-        let dir = info.dir().ok_or("the run info carries no valid run folder")?;
+        let dir = info.dir().ok_or_else(|| RoleError::NoRunFolder { run: run.to_string() })?;
         let config_path = dir.join("config.toml");
         let text = std::fs::read_to_string(&config_path)
-            .map_err(|e| format!("{}: cannot read the run's configuration: {e}", config_path.display()))?;
-        let cfg =
-            Config::from_resolved(&text, &config_path.display().to_string()).map_err(|e| e.to_string())?;
+            .map_err(|source| RoleError::ReadConfig { path: config_path.clone(), source })?;
+        let cfg = Config::from_resolved(&text, &config_path.display().to_string())?;
         let status = ipc.outbox::<RoleStatus>(Topic::Status)?;
         // Before any thread starts and before the loop: scheduling, affinity, locked memory.
         let realtime = rt::apply(role.name(), &cfg.realtime.for_role(role));
@@ -169,10 +167,11 @@ impl Session {
         ticks: u64,
         histograms: &[LatencyHistogram],
         of_role: T,
-    ) -> Result<(), String> {
+    ) -> Result<(), RoleError> {
         for h in histograms {
             let path = self.dir.join("latency").join(format!("{}.hgrm", h.name()));
-            h.write_hgrm(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+            h.write_hgrm(&path)
+                .map_err(|e| RoleError::Histogram { path: path.clone(), detail: e.to_string() })?;
         }
         let report = RoleReport {
             schema_version: RESULTS_SCHEMA,
@@ -184,12 +183,12 @@ impl Session {
             realtime: self.realtime.clone(),
             of_role,
         };
-        write_report(&self.dir, &report).map_err(|e| e.to_string())
+        Ok(write_report(&self.dir, &report)?)
     }
 }
 
 /// Waits for the supervisor's [`RunInfo`] (kept as history on the info service).
-fn read_run_info(ipc: &Ipc) -> Result<RunInfo, String> {
+fn read_run_info(ipc: &Ipc) -> Result<RunInfo, RoleError> {
     let inbox: Inbox<RunInfo> = ipc.inbox(Topic::Info, 4)?;
     let deadline = std::time::Instant::now() + INFO_TIMEOUT;
     loop {
@@ -198,12 +197,12 @@ fn read_run_info(ipc: &Ipc) -> Result<RunInfo, String> {
         }
         let left = deadline.saturating_duration_since(std::time::Instant::now());
         if left.is_zero() {
-            return Err(format!("the supervisor of run '{}' did not send its run info", ipc.run()));
+            return Err(RoleError::NoRunInfo { run: ipc.run().to_string() });
         }
         // The supervisor re-offers its history to new subscribers and wakes them.
         let _ = inbox.listener().timed_wait(|_| {}, left.min(Duration::from_millis(100)));
         if ipc.node().wait(Duration::ZERO).is_err() {
-            return Err("interrupted".into());
+            return Err(RoleError::Interrupted("joining the run"));
         }
     }
 }

@@ -3,6 +3,7 @@
 //! starts. A restarted or swapped-in process (a higher generation) takes over from the newest
 //! state of the generations before it.
 
+use super::error::RoleError;
 use super::session::Session;
 use crate::pipeline::ipc::Outbox;
 use acrl_shared::state_file::{StateFile, config_hash};
@@ -72,15 +73,16 @@ impl Persist {
     pub fn open<S: Serialize + DeserializeOwned>(
         ctx: &Session,
         initial: &S,
-    ) -> Result<(Self, Option<(u64, S)>), String> {
+    ) -> Result<(Self, Option<(u64, S)>), RoleError> {
         let role = ctx.role.name();
         let hash = config_hash(&ctx.cfg.to_toml());
-        let size = postcard::to_stdvec(initial).map_err(|e| format!("{role} state: {e}"))?.len();
-        let capacity = 2 * size + HEADROOM;
         let mine = file_of(&ctx.dir, role, ctx.generation);
+        let codec = |detail: String| RoleError::StateCodec { path: mine.clone(), detail };
+        let size =
+            postcard::to_stdvec(initial).map_err(|e| codec(format!("cannot encode the state: {e}")))?.len();
+        let capacity = 2 * size + HEADROOM;
         remove_half_made(&ctx.dir, role, ctx.generation);
-        let (file, restored) =
-            StateFile::open(&mine, ctx.role.code(), hash, capacity).map_err(|e| e.to_string())?;
+        let (file, restored) = StateFile::open(&mine, ctx.role.code(), hash, capacity)?;
         let restored = match restored {
             Some(r) => Some(r),
             None => {
@@ -88,7 +90,7 @@ impl Persist {
                 let mut found = None;
                 for g in generations(&ctx.dir, role).into_iter().filter(|g| *g < ctx.generation) {
                     let path = file_of(&ctx.dir, role, g);
-                    let r = StateFile::read(&path, ctx.role.code(), hash).map_err(|e| e.to_string())?;
+                    let r = StateFile::read(&path, ctx.role.code(), hash)?;
                     if r.is_some() {
                         found = r;
                         break;
@@ -100,10 +102,7 @@ impl Persist {
         let restored = match restored {
             Some(r) => {
                 let state: S = postcard::from_bytes(&r.payload).map_err(|e| {
-                    format!(
-                        "{}: refused: the state does not decode ({e}); delete it, or run with --fresh",
-                        mine.display()
-                    )
+                    codec(format!("refused: the state does not decode ({e}); delete it, or run with --fresh"))
                 })?;
                 Some((r.tick, state))
             }
@@ -114,14 +113,14 @@ impl Persist {
 
     /// Writes `state` as the state after tick `tick`, encoded straight into the file's slot:
     /// no allocation, no copy.
-    pub fn save<S: Serialize>(&mut self, tick: u64, state: &S) -> Result<(), String> {
+    pub fn save<S: Serialize>(&mut self, tick: u64, state: &S) -> Result<(), RoleError> {
         self.file
             .write_with(tick, |slot| {
                 postcard::to_slice(state, slot)
                     .map(|used| used.len())
                     .map_err(|e| format!("cannot encode the state: {e}"))
             })
-            .map_err(|e| e.to_string())
+            .map_err(RoleError::from)
     }
 }
 

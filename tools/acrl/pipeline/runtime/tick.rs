@@ -12,6 +12,7 @@
 //!    up), step it, wake the receivers once, save the state, report progress;
 //! 4. at the end mark or a stop request: write the role's results and latency histograms.
 
+use super::error::{RoleError, wait_error};
 use super::session::{Session, hop_histogram, record_hop};
 use super::state::{Persist, Sent};
 use super::wait::{wait_attached, waitset};
@@ -94,12 +95,13 @@ impl<'a, T: Stamped> Emit<'a, T> {
     }
 
     /// Sends `sample`.
-    pub fn send(&mut self, sample: T) -> Result<(), String> {
+    pub fn send(&mut self, sample: T) -> Result<(), RoleError> {
         self.any = true;
         match &mut self.sent {
             Some(sent) => sent.send_quietly(self.out, sample),
             None => self.out.send_quietly(sample),
         }
+        .map_err(RoleError::Ipc)
     }
 
     /// Wakes the receivers if anything was sent.
@@ -132,12 +134,12 @@ pub trait TickRole {
     fn fresh(&self) -> Self::State;
     /// Opens what it needs once its state is known (a device), before it says it is ready:
     /// an error here stops the run at start-up with this message.
-    fn open(&mut self, _st: &Self::State) -> Result<(), String> {
+    fn open(&mut self, _st: &Self::State) -> Result<(), RoleError> {
         Ok(())
     }
     /// Sends what a fresh state sends before the first tick (the first ticks' EMG, the
     /// teacher's first marks).
-    fn prime(&mut self, _st: &mut Self::State, _out: &mut Emit<'_, Self::Out>) -> Result<(), String> {
+    fn prime(&mut self, _st: &mut Self::State, _out: &mut Emit<'_, Self::Out>) -> Result<(), RoleError> {
         Ok(())
     }
     /// Takes a sample of the read-only topic; `next_tick` is the next tick to step.
@@ -154,7 +156,7 @@ pub trait TickRole {
         st: &mut Self::State,
         tick: &Tick<Self::Ticks>,
         out: &mut Emit<'_, Self::Out>,
-    ) -> Result<(), String>;
+    ) -> Result<(), RoleError>;
     /// For a resend after a restart: the group a sample belongs to. Samples of a group belong
     /// together, and the oldest group may have lost its first samples to the window: it is
     /// not sent again. `None`: every kept sample is sent again.
@@ -196,7 +198,7 @@ impl<R: TickRole> Inputs<R> {
         role: &mut R,
         st: &mut Saved<R::State, R::Out>,
         hops: &mut Hops,
-    ) -> Result<(), String> {
+    ) -> Result<(), RoleError> {
         if let Some(sources) = &self.sources {
             while let Some(s) = sources.receive()? {
                 role.on_sources(&s);
@@ -216,7 +218,7 @@ impl<R: TickRole> Inputs<R> {
 
 /// Runs `role` in this process until the run's end mark or a stop request; returns the next
 /// tick it would have stepped.
-pub fn run<R: TickRole>(session: &mut Session, mut role: R) -> Result<u64, String> {
+pub fn run<R: TickRole>(session: &mut Session, mut role: R) -> Result<u64, RoleError> {
     let w = role.wiring();
     let realtime = session.cfg.run.mode == Mode::Realtime;
     let out = session.outbox::<R::Out>(R::OUT)?;
@@ -230,15 +232,19 @@ pub fn run<R: TickRole>(session: &mut Session, mut role: R) -> Result<u64, Strin
     let refresh = session.refresh_listener()?;
     // Woken by the ticks; the read-only topic is waited for only while a tick is not ready.
     let ws = waitset()?;
-    let g_ticks = ws.attach_notification(inputs.ticks.listener()).map_err(|e| format!("{e:?}"))?;
-    let g_refresh = ws.attach_notification(&refresh).map_err(|e| format!("{e:?}"))?;
+    let g_ticks =
+        ws.attach_notification(inputs.ticks.listener()).map_err(wait_error("cannot attach to a WaitSet"))?;
+    let g_refresh = ws.attach_notification(&refresh).map_err(wait_error("cannot attach to a WaitSet"))?;
     let on_tick = [(&g_ticks, inputs.ticks.listener()), (&g_refresh, &refresh)];
     let ws_reads = waitset()?;
     let g_reads = match &inputs.reads {
-        Some(r) => Some(ws_reads.attach_notification(r.listener()).map_err(|e| format!("{e:?}"))?),
+        Some(r) => Some(
+            ws_reads.attach_notification(r.listener()).map_err(wait_error("cannot attach to a WaitSet"))?,
+        ),
         None => None,
     };
-    let g_refresh2 = ws_reads.attach_notification(&refresh).map_err(|e| format!("{e:?}"))?;
+    let g_refresh2 =
+        ws_reads.attach_notification(&refresh).map_err(wait_error("cannot attach to a WaitSet"))?;
     let mut on_reads = vec![(&g_refresh2, &refresh)];
     if let (Some(g), Some(r)) = (&g_reads, &inputs.reads) {
         on_reads.insert(0, (g, r.listener()));
@@ -359,7 +365,7 @@ fn finish<R: TickRole>(
     role: &mut R,
     st: &Saved<R::State, R::Out>,
     hops: Hops,
-) -> Result<u64, String> {
+) -> Result<u64, RoleError> {
     let results = role.finish(&st.role);
     let mut all = vec![hops.ticks];
     all.extend(hops.reads);

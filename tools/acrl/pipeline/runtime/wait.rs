@@ -2,6 +2,7 @@
 //! the one flag that remembers such a request (iceoryx2 hands a signal to one wait only).
 
 use super::super::ipc::{Ipc, Svc};
+use super::error::RoleError;
 use iceoryx2::prelude::*;
 use std::time::Duration;
 
@@ -19,11 +20,11 @@ pub fn termination_requested(ipc: &Ipc) -> bool {
 }
 
 /// Builds a WaitSet that hands termination signals back to the caller.
-pub fn waitset() -> Result<WaitSet<Svc>, String> {
+pub fn waitset() -> Result<WaitSet<Svc>, RoleError> {
     WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
         .create::<Svc>()
-        .map_err(|e| format!("cannot create a WaitSet: {e:?}"))
+        .map_err(|e| RoleError::Wait { what: "cannot create a WaitSet", detail: format!("{e:?}") })
 }
 
 /// Set once this process has seen a request to stop (iceoryx2 hands a signal to one wait only).
@@ -61,7 +62,7 @@ pub fn wait_once(
     ws: &WaitSet<Svc>,
     listeners: &[&iceoryx2::port::listener::Listener<Svc>],
     timeout: Option<Duration>,
-) -> Result<bool, String> {
+) -> Result<bool, RoleError> {
     let drain = |_| {
         for l in listeners {
             let _ = l.try_wait(|_| {});
@@ -75,7 +76,7 @@ pub fn wait_once(
     if asked_to_stop(&r) {
         return Ok(true);
     }
-    r.map(|_| false).map_err(|e| format!("waiting for samples: {e:?}"))
+    r.map(|_| false).map_err(|e| RoleError::Wait { what: "waiting for samples", detail: format!("{e:?}") })
 }
 
 /// Waits once on `ws` (at most `timeout`, if given) and consumes the wake-ups of the
@@ -84,7 +85,7 @@ pub fn wait_attached(
     ws: &WaitSet<Svc>,
     attached: &[(&WaitSetGuard<'_, '_, Svc>, &iceoryx2::port::listener::Listener<Svc>)],
     timeout: Option<Duration>,
-) -> Result<Woken, String> {
+) -> Result<Woken, RoleError> {
     let mut fired = 0u32;
     let on = |id: WaitSetAttachmentId<Svc>| {
         for (i, (guard, listener)) in attached.iter().enumerate() {
@@ -102,5 +103,6 @@ pub fn wait_attached(
     if asked_to_stop(&r) {
         return Ok(Woken { stop: true, fired });
     }
-    r.map(|_| Woken { stop: false, fired }).map_err(|e| format!("waiting for samples: {e:?}"))
+    r.map(|_| Woken { stop: false, fired })
+        .map_err(|e| RoleError::Wait { what: "waiting for samples", detail: format!("{e:?}") })
 }

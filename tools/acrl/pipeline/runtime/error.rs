@@ -1,0 +1,85 @@
+//! What stops a role process, each naming the run, file, service or tick at fault.
+
+use super::super::results::ResultsError;
+use acrl_shared::config::ConfigError;
+use acrl_shared::state_file::StateFileError;
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// Why a role process stopped before its work was done.
+#[derive(Debug, thiserror::Error)]
+pub enum RoleError {
+    /// Joining: no run of that name is running.
+    #[error("no run named '{run}' is running (start one with `acrl run --name {run}`, or see `acrl status`)")]
+    NoSuchRun { run: String },
+    /// Joining: the supervisor did not say where the run's folder is.
+    #[error("the supervisor of run '{run}' did not send its run info")]
+    NoRunInfo { run: String },
+    /// Joining: the run info names no usable folder.
+    #[error("the run info of run '{run}' carries no valid run folder")]
+    NoRunFolder { run: String },
+    /// The run's resolved configuration cannot be read.
+    #[error("{}: cannot read the run's configuration: {source}", path.display())]
+    ReadConfig { path: PathBuf, source: std::io::Error },
+    /// The run's resolved configuration does not load.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// A service of the run could not be opened, sent on or received from (the message names
+    /// the service).
+    #[error("{0}")]
+    Ipc(String),
+    /// A WaitSet could not be made or waited on.
+    #[error("{what}: {detail}")]
+    Wait { what: &'static str, detail: String },
+    /// The role's state file is unusable or could not be written.
+    #[error(transparent)]
+    State(#[from] StateFileError),
+    /// The role's state does not encode or decode.
+    #[error("{}: {detail}", path.display())]
+    StateCodec { path: PathBuf, detail: String },
+    /// The role's results could not be written.
+    #[error(transparent)]
+    Results(#[from] ResultsError),
+    /// A latency histogram could not be written.
+    #[error("{}: {detail}", path.display())]
+    Histogram { path: PathBuf, detail: String },
+    /// A device failed (the message names it).
+    #[error("{0}")]
+    Device(String),
+    /// A sample that the role cannot take.
+    #[error("{topic} sample of tick {tick}: {detail}")]
+    BadSample { topic: &'static str, tick: u64, detail: String },
+    /// The warm-up round did not close.
+    #[error("the loop did not close within {0:?} of warm-up: is every role running? (see the logs)")]
+    WarmupTimeout(Duration),
+    /// A stop request came before the loop had started.
+    #[error("interrupted during {0}")]
+    Interrupted(&'static str),
+    /// What the role was started with cannot be used.
+    #[error("{0}")]
+    Usage(String),
+    /// The person's terminal (the keyboard role) failed.
+    #[error("{0}")]
+    Terminal(String),
+}
+
+/// The ipc layer's errors are messages that name the service at fault.
+impl From<String> for RoleError {
+    fn from(message: String) -> Self {
+        Self::Ipc(message)
+    }
+}
+
+/// For callers outside the roles (the supervisor, the benches) that report messages.
+impl From<RoleError> for String {
+    fn from(e: RoleError) -> Self {
+        e.to_string()
+    }
+}
+
+/// A WaitSet attachment or wait that failed.
+pub(super) fn wait_error(
+    what: &'static str,
+) -> impl Fn(iceoryx2::waitset::WaitSetAttachmentError) -> RoleError {
+    move |e| RoleError::Wait { what, detail: format!("{e:?}") }
+}
