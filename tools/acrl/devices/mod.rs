@@ -224,7 +224,8 @@ pub fn run_sim_device_with(
     unplug_after_s: Option<f64>,
     cfg: &Config,
 ) -> Result<(), String> {
-    use iceoryx2::prelude::CallbackProgression;
+    use iceoryx2::prelude::*;
+    use iceoryx2::waitset::{WaitSetRunError, WaitSetRunResult};
     if let Some(s) = unplug_after_s
         && !(s.is_finite() && s >= 0.0)
     {
@@ -239,10 +240,16 @@ pub fn run_sim_device_with(
     // Its first run installs the signal handlers: before the link appears, so that whoever sees
     // the link may stop the device.
     const SLICE: Duration = Duration::from_millis(20);
-    let ws = crate::pipeline::runtime::wait::waitset()?;
+    let ws = WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+        .create::<ipc::Service>()
+        .map_err(|e| format!("simulated device: cannot create a WaitSet: {e:?}"))?;
+    let stop = |r: &Result<WaitSetRunResult, WaitSetRunError>| {
+        matches!(r, Ok(WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt))
+    };
     let _tick = ws.attach_interval(SLICE).map_err(|e| format!("simulated device: {e:?}"))?;
     let first = ws.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::ZERO);
-    if crate::pipeline::runtime::wait::asked_to_stop(&first) {
+    if stop(&first) {
         return Ok(());
     }
     let pty = pty::SimPty::create(link)?;
@@ -283,7 +290,7 @@ pub fn run_sim_device_with(
     let unplug_at = unplug_after_s.map(|s| Instant::now() + seconds(s));
     while !serving.is_finished() {
         let r = ws.wait_and_process_once(|_| CallbackProgression::Continue);
-        if crate::pipeline::runtime::wait::asked_to_stop(&r) {
+        if stop(&r) {
             control.stop();
         }
         if unplug_at.is_some_and(|t| Instant::now() >= t) {
