@@ -394,23 +394,22 @@ fn run_pipeline(args: RunArgs) -> Result<ExitCode, String> {
     };
     let s = supervisor::run(&plan)?;
     print!("{}", summary::table(&s));
-    let f = |k: &str| s.get(k).and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
+    let f = |v: Option<f64>| v.unwrap_or(f64::NAN);
     println!(
         "MAE all {:.4}  last 10k {:.4}  last 5k {:.4}   {:.0} steps/s   learner {}",
-        f("mae_all"),
-        f("mae_last10k"),
-        f("mae_last5k"),
-        f("steps_per_second"),
-        s.get("learner_digest").and_then(|v| v.as_str()).unwrap_or("-")
+        f(s.mae_all),
+        f(s.mae_last10k),
+        f(s.mae_last5k),
+        f(s.steps_per_second),
+        s.learner_digest.as_deref().unwrap_or("-")
     );
-    let interrupted = s.get("interrupted").and_then(|v| v.as_bool()) == Some(true);
+    let interrupted = s.interrupted;
     if interrupted {
         eprintln!("acrl run: interrupted; partial results");
     }
-    eprintln!("wrote {}", out.join("summary.json").display());
-    if let Some(fault) = s.get("device_fault").and_then(|v| v.as_str()) {
-        let tick = s.get("device_lost_at_tick").and_then(|v| v.as_u64());
-        let at = tick.map_or(String::new(), |t| format!(" at tick {t}"));
+    eprintln!("wrote {}", summary::summary_path(&out).display());
+    if let Some(fault) = &s.device_fault {
+        let at = s.device_lost_at_tick.map_or(String::new(), |t| format!(" at tick {t}"));
         return Err(format!("device lost{at}, the arm held from then on: {fault}"));
     }
     Ok(if interrupted { ExitCode::from(INTERRUPTED) } else { ExitCode::SUCCESS })

@@ -4,14 +4,14 @@
 //! samples).
 
 use super::BenchPlan;
-use super::stats::{Samples, human_ns};
+use super::stats::{SampleStats, Samples, human_ns};
 use crate::experiment::trial::{EmgAcquisition, Trial};
 use acrl_reward::RewardSource;
 use acrl_shared::Config;
 use acrl_shared::process::rss_kib;
 use acrl_shared::seeds::{Stream, stream_seed};
 use acrl_shared::world::tile_coder;
-use serde_json::{Value, json};
+use serde::{Deserialize, Serialize};
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -164,20 +164,40 @@ impl InProcess {
         t
     }
 
-    /// The figures as JSON (ns).
-    pub fn to_json(&self) -> Value {
-        json!({
-            "full_step_ns": self.step.to_json(),
-            "trial_ns": self.trial.to_json(),
-            "trial_steps": self.trial_steps,
-            "tile_coding_ns": self.tiles.to_json(),
-            "emg_tick_ns": self.emg.to_json(),
-            "learner_step_ns": self.learner.to_json(),
-            "memory": {
-                "steps": self.memory_steps,
-                "rss_start_kib": self.rss_start_kib,
-                "rss_end_kib": self.rss_end_kib,
+    /// The figures for `bench.json`.
+    pub fn report(&self) -> InProcessReport {
+        InProcessReport {
+            full_step_ns: self.step.stats(),
+            trial_ns: self.trial.stats(),
+            trial_steps: self.trial_steps,
+            tile_coding_ns: self.tiles.stats(),
+            emg_tick_ns: self.emg.stats(),
+            learner_step_ns: self.learner.stats(),
+            memory: InProcessMemory {
+                steps: self.memory_steps,
+                rss_start_kib: self.rss_start_kib,
+                rss_end_kib: self.rss_end_kib,
             },
-        })
+        }
     }
+}
+
+/// The in-process figures in `bench.json` (ns).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct InProcessReport {
+    pub full_step_ns: SampleStats,
+    pub trial_ns: SampleStats,
+    pub trial_steps: u64,
+    pub tile_coding_ns: SampleStats,
+    pub emg_tick_ns: SampleStats,
+    pub learner_step_ns: SampleStats,
+    pub memory: InProcessMemory,
+}
+
+/// Resident memory of the process across a long in-process run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct InProcessMemory {
+    pub steps: u64,
+    pub rss_start_kib: u64,
+    pub rss_end_kib: u64,
 }

@@ -7,9 +7,10 @@
 
 use super::BenchOptions;
 use crate::pipeline::ipc;
+use crate::pipeline::results::read_report;
 use acrl_shared::process::{RssProbe, field_kib};
 use acrl_shared::services::Role;
-use serde_json::{Value, json};
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -32,8 +33,18 @@ pub struct RoleMemory {
     pub warm_kib: Option<u64>,
     /// At the end, KiB.
     pub end_kib: Option<u64>,
-    /// `role` (its own results) or `sampled` (read from outside).
-    pub source: &'static str,
+    /// Where the figures come from.
+    pub source: MemorySource,
+}
+
+/// Where a role's memory figures come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MemorySource {
+    /// Its own results (`rss_kib`).
+    Role,
+    /// Read from outside, from `/proc/<pid>/status`.
+    Sampled,
 }
 
 impl RoleMemory {
@@ -136,14 +147,17 @@ pub fn run(out: &Path, opts: &BenchOptions) -> Result<Memory, String> {
         let own = read_probe(&dir, role)?;
         let sampled = seen.get(role.name());
         let m = match own {
-            Some(p) => {
-                RoleMemory { role: role.name().into(), warm_kib: p.warm, end_kib: p.end, source: "role" }
-            }
+            Some(p) => RoleMemory {
+                role: role.name().into(),
+                warm_kib: p.warm,
+                end_kib: p.end,
+                source: MemorySource::Role,
+            },
             None => RoleMemory {
                 role: role.name().into(),
                 warm_kib: sampled.and_then(|s| s.warm),
                 end_kib: sampled.and_then(|s| s.end),
-                source: "sampled",
+                source: MemorySource::Sampled,
             },
         };
         roles.push(m);
@@ -153,15 +167,8 @@ pub fn run(out: &Path, opts: &BenchOptions) -> Result<Memory, String> {
 
 /// A role's own `rss_kib` figures from `results/<role>.json`, if it reports them.
 fn read_probe(dir: &Path, role: Role) -> Result<Option<RssProbe>, String> {
-    let path = dir.join("results").join(format!("{}.json", role.name()));
-    let Ok(text) = std::fs::read_to_string(&path) else { return Ok(None) };
-    let v: Value = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
-    match v.get("rss_kib") {
-        None | Some(Value::Null) => Ok(None),
-        Some(p) => serde_json::from_value(p.clone())
-            .map(Some)
-            .map_err(|e| format!("{}: rss_kib: {e}", path.display())),
-    }
+    let report = read_report::<()>(dir, role.name()).map_err(|e| e.to_string())?;
+    Ok(report.and_then(|r| r.rss_kib))
 }
 
 impl Memory {
@@ -175,7 +182,7 @@ impl Memory {
         for r in &self.roles {
             let kib = |v: Option<u64>| v.map_or_else(|| "-".to_string(), |v| format!("{v} KiB"));
             let growth = r.growth().map_or_else(|| "-".to_string(), |g| format!("{:+.2}%", g * 100.0));
-            let how = if r.source == "role" {
+            let how = if r.source == MemorySource::Role {
                 "reported by the role (after its warm-up tick, at its end)"
             } else {
                 "sampled from outside (/proc/<pid>/status: 2 s after start, last before its results)"
@@ -191,21 +198,39 @@ impl Memory {
         t
     }
 
-    /// The figures as JSON (KiB).
-    pub fn to_json(&self) -> Value {
-        let roles: Vec<Value> = self
+    /// The figures for `bench.json` (KiB).
+    pub fn report(&self) -> MemoryReport {
+        let roles = self
             .roles
             .iter()
-            .map(|r| {
-                json!({
-                    "role": r.role,
-                    "warm_kib": r.warm_kib,
-                    "end_kib": r.end_kib,
-                    "growth": r.growth(),
-                    "source": r.source,
-                })
+            .map(|r| RoleMemoryReport {
+                role: r.role.clone(),
+                warm_kib: r.warm_kib,
+                end_kib: r.end_kib,
+                growth: r.growth(),
+                source: r.source,
             })
             .collect();
-        json!({ "steps": self.steps, "goal_growth": GOAL_GROWTH, "roles": roles })
+        MemoryReport { steps: self.steps, goal_growth: GOAL_GROWTH, roles }
     }
+}
+
+/// The memory figures in `bench.json` (KiB).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MemoryReport {
+    pub steps: u64,
+    /// [`GOAL_GROWTH`].
+    pub goal_growth: f64,
+    pub roles: Vec<RoleMemoryReport>,
+}
+
+/// One role's resident memory in `bench.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RoleMemoryReport {
+    pub role: String,
+    pub warm_kib: Option<u64>,
+    pub end_kib: Option<u64>,
+    /// From warm-up to the end, as a fraction.
+    pub growth: Option<f64>,
+    pub source: MemorySource,
 }

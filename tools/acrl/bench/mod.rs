@@ -11,6 +11,7 @@
 
 pub mod floor;
 pub mod inprocess;
+pub mod json;
 pub mod load;
 pub mod memory;
 pub mod pipeline;
@@ -20,7 +21,7 @@ pub mod stats;
 
 use acrl_shared::Config;
 use acrl_shared::services::Role;
-use serde_json::{Value, json};
+use json::{BENCH_SCHEMA, BenchJson, Machine};
 use std::path::Path;
 
 /// What to measure, as the command line gives it today.
@@ -109,20 +110,24 @@ pub fn run_with(out: &Path, opts: &BenchOptions) -> Result<(), String> {
     std::fs::create_dir_all(out).map_err(|e| format!("{}: cannot create: {e}", out.display()))?;
     let plan = BenchPlan { quick: opts.quick };
     let started = std::time::Instant::now();
-    let mut report = serde_json::Map::new();
-    report.insert(
-        "mode".into(),
-        if opts.full {
-            "full"
-        } else if opts.quick {
-            "quick"
-        } else {
-            "default"
-        }
-        .into(),
-    );
-    report.insert("machine".into(), machine());
-    report.insert("parts".into(), opts.parts.names().into());
+    let mode = if opts.full {
+        "full"
+    } else if opts.quick {
+        "quick"
+    } else {
+        "default"
+    };
+    let mut report = BenchJson {
+        schema_version: BENCH_SCHEMA,
+        mode: mode.to_string(),
+        machine: Machine::this(),
+        parts: opts.parts.names().into_iter().map(String::from).collect(),
+        inprocess: None,
+        lockstep: None,
+        realtime: None,
+        memory: None,
+        seconds: 0.0,
+    };
 
     let parts = opts.parts;
     let mut step_ns = None;
@@ -130,7 +135,7 @@ pub fn run_with(out: &Path, opts: &BenchOptions) -> Result<(), String> {
         eprintln!("in-process learning step (no IPC) ...");
         let inproc = inprocess::run(&plan);
         println!("{}", inproc.table());
-        report.insert("inprocess".into(), inproc.to_json());
+        report.inprocess = Some(inproc.report());
         step_ns = Some(inproc.full_step_ns());
     }
 
@@ -141,7 +146,7 @@ pub fn run_with(out: &Path, opts: &BenchOptions) -> Result<(), String> {
             tp = tp.with_step_floor(ns);
         }
         println!("{}", tp.table());
-        report.insert("lockstep".into(), tp.to_json());
+        report.lockstep = Some(tp.report());
     }
 
     let mut written = Vec::new();
@@ -150,7 +155,7 @@ pub fn run_with(out: &Path, opts: &BenchOptions) -> Result<(), String> {
         let arm = Config::paper().realtime.for_role(Role::Arm);
         let rt = realtime::run(out, opts, &arm)?;
         println!("{}", rt.table());
-        report.insert("realtime".into(), rt.to_json());
+        report.realtime = Some(rt.report());
         written = rt.written;
     }
 
@@ -158,30 +163,18 @@ pub fn run_with(out: &Path, opts: &BenchOptions) -> Result<(), String> {
         eprintln!("resident memory of every role over a long lockstep run ...");
         let mem = memory::run(out, opts)?;
         println!("{}", mem.table());
-        report.insert("memory".into(), mem.to_json());
+        report.memory = Some(mem.report());
     }
 
-    report.insert("seconds".into(), started.elapsed().as_secs_f64().into());
+    report.seconds = started.elapsed().as_secs_f64();
     let path = out.join("bench.json");
-    let text = serde_json::to_string_pretty(&Value::Object(report))
-        .map_err(|e| format!("{}: {e}", path.display()))?;
+    let text = serde_json::to_string_pretty(&report).expect("plain data serializes");
     std::fs::write(&path, text + "\n").map_err(|e| format!("{}: {e}", path.display()))?;
     for p in &written {
         eprintln!("wrote {}", p.display());
     }
     eprintln!("wrote {}", path.display());
     Ok(())
-}
-
-fn machine() -> Value {
-    let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let model = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with("model name")).map(|l| l.to_string()))
-        .and_then(|l| l.split_once(':').map(|(_, m)| m.trim().to_string()))
-        .unwrap_or_default();
-    let kernel = std::fs::read_to_string("/proc/sys/kernel/osrelease").unwrap_or_default().trim().to_string();
-    json!({ "cpus": cpus, "model": model, "kernel": kernel })
 }
 
 #[cfg(test)]

@@ -11,11 +11,12 @@
 
 use super::BenchPlan;
 use super::ring;
-use super::stats::Samples;
+use super::stats::{SampleStats, Samples};
+use crate::pipeline::summary::{self, RunSummary};
 use acrl_shared::Config;
 use acrl_shared::realtime::{Policy, RealtimeParams, RoleRealtime};
 use acrl_shared::services::Role;
-use serde_json::{Value, json};
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
@@ -49,7 +50,7 @@ pub fn fifo_anywhere() -> RealtimeParams {
 
 /// Runs `acrl run --quiet --name NAME --out OUT/NAME ARGS...` and returns the run folder and
 /// its summary. The error carries the run's own error output.
-pub fn run_acrl(out: &Path, name: &str, args: &[String]) -> Result<(PathBuf, Value), String> {
+pub fn run_acrl(out: &Path, name: &str, args: &[String]) -> Result<(PathBuf, RunSummary), String> {
     let exe = std::env::current_exe().map_err(|e| format!("cannot find the acrl executable: {e}"))?;
     let dir = out.join(name);
     let o = Command::new(exe)
@@ -72,16 +73,16 @@ pub fn run_acrl(out: &Path, name: &str, args: &[String]) -> Result<(PathBuf, Val
 }
 
 /// A run folder's `summary.json`.
-pub fn read_summary(dir: &Path) -> Result<Value, String> {
-    let path = dir.join("summary.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+pub fn read_summary(dir: &Path) -> Result<RunSummary, String> {
+    summary::read(dir)
+        .map_err(|e| e.to_string())?
+        .ok_or_else(|| format!("{}: the run wrote no summary", summary::summary_path(dir).display()))
 }
 
 /// Whether the roles of a run applied its `[realtime]` settings (they then report what they
 /// obtained in the summary's `realtime`).
-pub fn applied_realtime(summary: &Value) -> bool {
-    summary.get("realtime").is_some_and(|v| !v.is_null())
+pub fn applied_realtime(summary: &RunSummary) -> bool {
+    !summary.realtime.is_empty()
 }
 
 fn lockstep(
@@ -98,9 +99,11 @@ fn lockstep(
     for set in extra {
         args.extend(["--set".to_string(), set.clone()]);
     }
-    let (_, v) = run_acrl(out, name, &args)?;
-    let sps = v["steps_per_second"].as_f64().ok_or_else(|| format!("{name}: no steps_per_second"))?;
-    Ok((sps, applied_realtime(&v)))
+    let (dir, s) = run_acrl(out, name, &args)?;
+    let sps = s.steps_per_second.ok_or_else(|| {
+        format!("{}: no steps_per_second (the arm reported none)", summary::summary_path(&dir).display())
+    })?;
+    Ok((sps, applied_realtime(&s)))
 }
 
 /// The figures.
@@ -274,36 +277,72 @@ impl Throughput {
         t
     }
 
-    /// The figures as JSON.
-    pub fn to_json(&self) -> Value {
+    /// The figures for `bench.json`.
+    pub fn report(&self) -> LockstepReport {
         let ring = self.ring_configured.rate().median();
         let longest = self.ring_longest.rate().median();
         let kernel_ring = self.ring.rate().median();
         let floor = self.compute_floor(&self.ring_configured.rate());
-        json!({
-            "steps": self.steps,
-            "ring_hops": ring::Path::Tick.hops(),
-            "ring_rounds_per_second": self.ring.rate().to_json(),
-            "ring_round_trip_p50_ns": self.ring.p50().to_json(),
-            "ring_fifo_rounds_per_second": self.ring_fifo.rate().to_json(),
-            "ring_fifo_round_trip_p50_ns": self.ring_fifo.p50().to_json(),
-            "ring_configured_rounds_per_second": self.ring_configured.rate().to_json(),
-            "ring_configured_round_trip_p50_ns": self.ring_configured.p50().to_json(),
-            "ring_3_hops_configured_rounds_per_second": self.ring_longest.rate().to_json(),
-            "ring_3_hops_configured_round_trip_p50_ns": self.ring_longest.p50().to_json(),
-            "ipc_compute_floor_steps_per_second": floor,
-            "ratios_note": "cost_ratio_*: the 4-hop ring (arm, features, reward, learner) scheduled as the run (configured, or kernel) over the run; cost_ratio_3_hops_*: the configured 3-hop ring (no reward) over the run; floor_ratio_*: configured 4-hop ring + in-process step over the run",
-            "realtime_applied_by_the_roles": self.applied,
-            "with_recorder_steps_per_second": self.with_recorder.to_json(),
-            "without_recorder_steps_per_second": self.without_recorder.to_json(),
-            "kernel_scheduling_with_recorder_steps_per_second": self.kernel_with_recorder.to_json(),
-            "cost_ratio_with_recorder": ring / self.with_recorder.median(),
-            "cost_ratio_without_recorder": ring / self.without_recorder.median(),
-            "cost_ratio_kernel_scheduling_with_recorder": kernel_ring / self.kernel_with_recorder.median(),
-            "cost_ratio_3_hops_with_recorder": longest / self.with_recorder.median(),
-            "cost_ratio_3_hops_without_recorder": longest / self.without_recorder.median(),
-            "floor_ratio_with_recorder": floor.map(|f| f / self.with_recorder.median()),
-            "floor_ratio_without_recorder": floor.map(|f| f / self.without_recorder.median()),
-        })
+        let with = self.with_recorder.median();
+        let without = self.without_recorder.median();
+        LockstepReport {
+            steps: self.steps,
+            ring_hops: ring::Path::Tick.hops(),
+            ring_rounds_per_second: self.ring.rate().stats(),
+            ring_round_trip_p50_ns: self.ring.p50().stats(),
+            ring_fifo_rounds_per_second: self.ring_fifo.rate().stats(),
+            ring_fifo_round_trip_p50_ns: self.ring_fifo.p50().stats(),
+            ring_configured_rounds_per_second: self.ring_configured.rate().stats(),
+            ring_configured_round_trip_p50_ns: self.ring_configured.p50().stats(),
+            ring_3_hops_configured_rounds_per_second: self.ring_longest.rate().stats(),
+            ring_3_hops_configured_round_trip_p50_ns: self.ring_longest.p50().stats(),
+            ipc_compute_floor_steps_per_second: floor,
+            ratios_note: RATIOS_NOTE.to_string(),
+            realtime_applied_by_the_roles: self.applied,
+            with_recorder_steps_per_second: self.with_recorder.stats(),
+            without_recorder_steps_per_second: self.without_recorder.stats(),
+            kernel_scheduling_with_recorder_steps_per_second: self.kernel_with_recorder.stats(),
+            cost_ratio_with_recorder: ring / with,
+            cost_ratio_without_recorder: ring / without,
+            cost_ratio_kernel_scheduling_with_recorder: kernel_ring / self.kernel_with_recorder.median(),
+            cost_ratio_3_hops_with_recorder: longest / with,
+            cost_ratio_3_hops_without_recorder: longest / without,
+            floor_ratio_with_recorder: floor.map(|f| f / with),
+            floor_ratio_without_recorder: floor.map(|f| f / without),
+        }
     }
+}
+
+/// What the ratios of [`LockstepReport`] compare, as `bench.json` says it.
+const RATIOS_NOTE: &str = "cost_ratio_*: the 4-hop ring (arm, features, reward, learner) scheduled as the run \
+    (configured, or kernel) over the run; cost_ratio_3_hops_*: the configured 3-hop ring (no reward) over the run; \
+    floor_ratio_*: configured 4-hop ring + in-process step over the run";
+
+/// The lockstep figures in `bench.json`: rates per second, round trips in ns.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LockstepReport {
+    pub steps: u64,
+    pub ring_hops: usize,
+    pub ring_rounds_per_second: SampleStats,
+    pub ring_round_trip_p50_ns: SampleStats,
+    pub ring_fifo_rounds_per_second: SampleStats,
+    pub ring_fifo_round_trip_p50_ns: SampleStats,
+    pub ring_configured_rounds_per_second: SampleStats,
+    pub ring_configured_round_trip_p50_ns: SampleStats,
+    pub ring_3_hops_configured_rounds_per_second: SampleStats,
+    pub ring_3_hops_configured_round_trip_p50_ns: SampleStats,
+    /// Null until the in-process step was measured in the same bench.
+    pub ipc_compute_floor_steps_per_second: Option<f64>,
+    pub ratios_note: String,
+    pub realtime_applied_by_the_roles: bool,
+    pub with_recorder_steps_per_second: SampleStats,
+    pub without_recorder_steps_per_second: SampleStats,
+    pub kernel_scheduling_with_recorder_steps_per_second: SampleStats,
+    pub cost_ratio_with_recorder: f64,
+    pub cost_ratio_without_recorder: f64,
+    pub cost_ratio_kernel_scheduling_with_recorder: f64,
+    pub cost_ratio_3_hops_with_recorder: f64,
+    pub cost_ratio_3_hops_without_recorder: f64,
+    pub floor_ratio_with_recorder: Option<f64>,
+    pub floor_ratio_without_recorder: Option<f64>,
 }

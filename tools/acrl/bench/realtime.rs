@@ -12,12 +12,15 @@ use super::floor::{self, FloorFigures};
 use super::load::Load;
 use super::pipeline::{applied_realtime, run_acrl};
 use super::stats::human_ns;
+use crate::pipeline::rt::RtObtained;
+use crate::pipeline::summary::summary_path;
 use crate::report::curve_as;
 use crate::report::hgrm::Hgrm;
 use crate::report::plots::{self, Curve, Level};
 use acrl_shared::latency::LatencySummary;
 use acrl_shared::realtime::{Policy, RoleRealtime, WakeupLatency};
-use serde_json::{Value, json};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -99,8 +102,9 @@ pub struct RtRun {
     pub distribution: Option<Hgrm>,
     /// The timer loop beside the run.
     pub floor: FloorFigures,
-    /// What each role obtained of its real-time settings (`summary.json`'s `realtime`), or null.
-    pub obtained: Value,
+    /// What each role obtained of its real-time settings (`summary.json`'s `realtime`), if the
+    /// roles applied them.
+    pub obtained: Option<BTreeMap<String, RtObtained>>,
 }
 
 impl RtRun {
@@ -236,9 +240,10 @@ pub fn run(out: &Path, opts: &BenchOptions, arm: &RoleRealtime) -> Result<Realti
         let load_what = load.as_ref().map(|l| l.describe().to_string());
         drop(load);
         let (dir, summary) = result?;
-        let sense_to_act = summary["latency_ns"]["sense_to_act"].clone();
-        let sense_to_act: LatencySummary = serde_json::from_value(sense_to_act)
-            .map_err(|e| format!("{}: latency_ns.sense_to_act: {e}", dir.join("summary.json").display()))?;
+        let sense_to_act = *summary
+            .latency_ns
+            .get("sense_to_act")
+            .ok_or_else(|| format!("{}: no latency_ns.sense_to_act", summary_path(&dir).display()))?;
         let hgrm_path = dir.join("latency").join("sense_to_act.hgrm");
         let distribution = Hgrm::read(&hgrm_path).ok();
         if hgrm_path.exists() {
@@ -250,12 +255,12 @@ pub fn run(out: &Path, opts: &BenchOptions, arm: &RoleRealtime) -> Result<Realti
         let run = RtRun {
             case,
             load: load_what,
-            ticks: summary["steps"].as_u64().unwrap_or(0),
-            misses: summary["deadline_misses"].as_u64().unwrap_or(0),
+            ticks: summary.steps,
+            misses: summary.deadline_misses.unwrap_or(0),
             sense_to_act,
             distribution,
             floor,
-            obtained: if applied_realtime(&summary) { summary["realtime"].clone() } else { Value::Null },
+            obtained: applied_realtime(&summary).then(|| summary.realtime.clone()),
         };
         eprintln!(
             "    {} ticks, {} misses, sense-to-act p99.9 {}; floor {} of {} wake-ups late",
@@ -388,49 +393,102 @@ impl Realtime {
         t
     }
 
-    /// The figures as JSON (ns).
-    pub fn to_json(&self) -> Value {
-        let floor_json = |f: &FloorFigures| {
-            json!({
-                "rate_hz": f.rate_hz,
-                "wakes": f.wakes,
-                "misses": f.misses,
-                "miss_rate": f.miss_rate(),
-                "wake_latency_ns": f.latency.summary(),
-                "realtime": f.rt,
-            })
-        };
-        let runs: Vec<Value> = self
+    /// The figures for `bench.json` (ns).
+    pub fn report(&self) -> RealtimeReport {
+        let runs = self
             .runs
             .iter()
-            .map(|r| {
-                json!({
-                    "case": r.case.key(),
-                    "rate_hz": r.case.rate_hz,
-                    "steps": r.case.steps,
-                    "deadline_ns": (r.case.deadline_ms * 1e6) as u64,
-                    "load": r.load,
-                    "kernel_scheduling": r.case.kernel,
-                    "ticks": r.ticks,
-                    "misses": r.misses,
-                    "miss_rate": r.miss_rate(),
-                    "sense_to_act_ns": r.sense_to_act,
-                    "floor": floor_json(&r.floor),
-                    "miss_ratio_to_floor": r.ratio(),
-                    "realtime_obtained": r.obtained,
-                })
+            .map(|r| RtRunReport {
+                case: r.case.key(),
+                rate_hz: r.case.rate_hz,
+                steps: r.case.steps,
+                deadline_ns: (r.case.deadline_ms * 1e6) as u64,
+                load: r.load.clone(),
+                kernel_scheduling: r.case.kernel,
+                ticks: r.ticks,
+                misses: r.misses,
+                miss_rate: r.miss_rate(),
+                sense_to_act_ns: r.sense_to_act,
+                floor: FloorReport::of(&r.floor),
+                miss_ratio_to_floor: r.ratio(),
+                realtime_obtained: r.obtained.clone(),
             })
             .collect();
-        let alone: Vec<Value> = self
+        let timer_alone = self
             .alone
             .iter()
-            .map(|a| {
-                let mut v = floor_json(&a.figures);
-                v["case"] = a.key.clone().into();
-                v["label"] = a.label.clone().into();
-                v
+            .map(|a| AloneReport {
+                floor: FloorReport::of(&a.figures),
+                case: a.key.clone(),
+                label: a.label.clone(),
             })
             .collect();
-        json!({ "load": self.load, "runs": runs, "timer_alone": alone })
+        RealtimeReport { load: self.load.clone(), runs, timer_alone }
+    }
+}
+
+/// The realtime figures in `bench.json` (ns).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RealtimeReport {
+    /// What the load was; empty if no case ran loaded.
+    pub load: String,
+    pub runs: Vec<RtRunReport>,
+    pub timer_alone: Vec<AloneReport>,
+}
+
+/// One realtime pipeline run and the timer loop beside it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RtRunReport {
+    /// [`Case::key`].
+    pub case: String,
+    pub rate_hz: f64,
+    pub steps: u64,
+    pub deadline_ns: u64,
+    pub load: Option<String>,
+    pub kernel_scheduling: bool,
+    pub ticks: u64,
+    pub misses: u64,
+    pub miss_rate: f64,
+    pub sense_to_act_ns: LatencySummary,
+    pub floor: FloorReport,
+    /// Null if the timer loop lost no tick.
+    pub miss_ratio_to_floor: Option<f64>,
+    /// Null if the roles did not apply their `[realtime]` settings.
+    pub realtime_obtained: Option<BTreeMap<String, RtObtained>>,
+}
+
+/// A timer loop run alone.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AloneReport {
+    #[serde(flatten)]
+    pub floor: FloorReport,
+    /// e.g. `fifo-load`.
+    pub case: String,
+    /// e.g. `SCHED_FIFO 50, load`.
+    pub label: String,
+}
+
+/// What a timer loop measured.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FloorReport {
+    pub rate_hz: f64,
+    pub wakes: u64,
+    pub misses: u64,
+    pub miss_rate: f64,
+    pub wake_latency_ns: LatencySummary,
+    /// What the loop's thread obtained of its real-time settings.
+    pub realtime: RtObtained,
+}
+
+impl FloorReport {
+    fn of(f: &FloorFigures) -> Self {
+        Self {
+            rate_hz: f.rate_hz,
+            wakes: f.wakes,
+            misses: f.misses,
+            miss_rate: f.miss_rate(),
+            wake_latency_ns: f.latency.summary(),
+            realtime: f.rt.clone(),
+        }
     }
 }

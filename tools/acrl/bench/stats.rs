@@ -1,6 +1,6 @@
 //! Summaries of repeated measurements: the median and its spread.
 
-use serde_json::{Value, json};
+use serde::{Deserialize, Serialize};
 
 /// A set of measurements of one quantity, in nanoseconds.
 #[derive(Debug, Clone)]
@@ -29,17 +29,29 @@ impl Samples {
         self.quantile(0.5)
     }
 
-    /// `{"median", "p10", "p90", "min", "max", "n"}`.
-    pub fn to_json(&self) -> Value {
-        json!({
-            "median": self.median(),
-            "p10": self.quantile(0.1),
-            "p90": self.quantile(0.9),
-            "min": self.quantile(0.0),
-            "max": self.quantile(1.0),
-            "n": self.sorted.len(),
-        })
+    /// The median, the spread and the count, as `bench.json` gives them.
+    pub fn stats(&self) -> SampleStats {
+        SampleStats {
+            median: self.median(),
+            p10: self.quantile(0.1),
+            p90: self.quantile(0.9),
+            min: self.quantile(0.0),
+            max: self.quantile(1.0),
+            n: self.sorted.len(),
+        }
     }
+}
+
+/// A set of measurements in `bench.json`: its median, 10th and 90th percentiles, extremes and
+/// count (the figures of an empty set are `null`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SampleStats {
+    pub median: f64,
+    pub p10: f64,
+    pub p90: f64,
+    pub min: f64,
+    pub max: f64,
+    pub n: usize,
 }
 
 /// A duration in ns as text with a fitting unit.

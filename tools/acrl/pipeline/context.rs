@@ -209,6 +209,7 @@ pub struct RoleResults {
 
 #[derive(Serialize)]
 struct ResultsFile<'a> {
+    schema_version: u32,
     role: &'a str,
     pid: u32,
     generation: u32,
@@ -222,6 +223,7 @@ impl RoleResults {
     fn to_json(&self, role: Role, generation: u32) -> serde_json::Value {
         let latency_ns = self.histograms.iter().map(|h| (h.name().to_string(), h.summary())).collect();
         serde_json::to_value(ResultsFile {
+            schema_version: super::results::RESULTS_SCHEMA,
             role: role.name(),
             pid: std::process::id(),
             generation,

@@ -3,8 +3,9 @@
 
 use super::rt::RtObtained;
 use acrl_shared::latency::LatencySummary;
+use acrl_shared::process::RssProbe;
 use serde::de::DeserializeOwned;
-use serde::{Deserialize, Serialize};
+use serde::{Deserialize, Deserializer, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -12,7 +13,7 @@ use std::path::{Path, PathBuf};
 pub const RESULTS_SCHEMA: u32 = 1;
 
 /// A role's results file: what every role reports, and `of_role`, what this role reports.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RoleReport<T> {
     /// [`RESULTS_SCHEMA`].
     pub schema_version: u32,
@@ -28,21 +29,64 @@ pub struct RoleReport<T> {
     pub latency_ns: BTreeMap<String, LatencySummary>,
     /// What it obtained of its `[realtime]` settings.
     pub realtime: RtObtained,
+    /// Its resident memory after warm-up and at the end, if it sampled it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rss_kib: Option<RssProbe>,
     /// What this role reports of its own.
     #[serde(flatten)]
     pub of_role: T,
 }
 
+impl<T> RoleReport<T> {
+    /// The fields every role has, and this role's own apart.
+    pub fn into_parts(self) -> (RoleReport<()>, T) {
+        let RoleReport {
+            schema_version,
+            role,
+            pid,
+            generation,
+            ticks,
+            latency_ns,
+            realtime,
+            rss_kib,
+            of_role,
+        } = self;
+        let common = RoleReport {
+            schema_version,
+            role,
+            pid,
+            generation,
+            ticks,
+            latency_ns,
+            realtime,
+            rss_kib,
+            of_role: (),
+        };
+        (common, of_role)
+    }
+}
+
+/// A figure that is not a number (a mean over no ticks) is written as `null`: it reads back
+/// as NaN.
+fn nan_if_null<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
 /// The arm's results: the tracking error, the clock and the joint's backend.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct ArmResults {
+    #[serde(deserialize_with = "nan_if_null")]
     pub mae_all: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub mae_last10k: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub mae_last5k: f64,
     pub deadline_ns: u64,
     pub deadline_misses: u64,
     pub held_ticks: u64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub elapsed_s: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub steps_per_second: f64,
     pub interrupted: bool,
     /// `devices.arm`.
@@ -54,7 +98,7 @@ pub struct ArmResults {
 }
 
 /// What became of a Dynamixel servo.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct ServoReport {
     pub model: String,
     pub model_number: u16,
@@ -74,7 +118,7 @@ pub struct DeviceFault {
 }
 
 /// The EMG role's results.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct EmgResults {
     pub samples: u64,
     /// `devices.emg`.
@@ -88,7 +132,7 @@ pub struct EmgResults {
 }
 
 /// What a Myo armband streamed.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct MyoReport {
     pub address: String,
     pub firmware: String,
@@ -96,7 +140,7 @@ pub struct MyoReport {
 }
 
 /// What a replay played.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct ReplayReport {
     pub source: String,
     pub recorded_samples: u64,
@@ -106,14 +150,14 @@ pub struct ReplayReport {
 }
 
 /// The features role's results.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct FeaturesResults {
     /// Ticks coded with EMG older than the tick (realtime).
     pub stale_emg_ticks: u64,
 }
 
 /// The reward role's results.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct RewardResults {
     /// Presses its rewards carried.
     pub presses: u64,
@@ -122,7 +166,7 @@ pub struct RewardResults {
 }
 
 /// The learner's results.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct LearnerResults {
     pub learner_digest: String,
     pub updates: u64,
@@ -131,13 +175,13 @@ pub struct LearnerResults {
 }
 
 /// The simulated teacher's results.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct TeacherResults {
     pub presses: u64,
 }
 
 /// A person's keyboard process's results.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct KeyboardResults {
     pub presses_positive: u64,
     pub presses_negative: u64,
@@ -145,11 +189,12 @@ pub struct KeyboardResults {
     /// How the person left: `quit key`, `ctrl-c`, `run ended`, `terminated`, `swapped out`.
     pub exit: String,
     pub frames: u64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub frames_per_second: f64,
 }
 
 /// The recorder's results.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct RecordResults {
     pub recording: RecordingReport,
 }
@@ -166,15 +211,15 @@ pub struct RecordingReport {
     pub segments: Vec<String>,
 }
 
-/// Why a results file could not be read.
+/// Why a results file (or another versioned JSON file of a run) could not be read or written.
 #[derive(Debug, thiserror::Error)]
 pub enum ResultsError {
     #[error("{path}: cannot read: {source}")]
     Read { path: PathBuf, source: std::io::Error },
-    #[error("{path}: not a results file of this build: {source}")]
+    #[error("{path}: not a file of this build's layout: {source}")]
     Decode { path: PathBuf, source: serde_json::Error },
-    #[error("{path}: results schema {found}, this build reads {RESULTS_SCHEMA}")]
-    Schema { path: PathBuf, found: u32 },
+    #[error("{path}: schema version {found}, this build reads {expected}")]
+    Schema { path: PathBuf, found: u32, expected: u32 },
     #[error("{path}: cannot write: {source}")]
     Write { path: PathBuf, source: std::io::Error },
 }
@@ -185,20 +230,30 @@ pub fn results_path(dir: &Path, role: &str) -> PathBuf {
 }
 
 /// Reads the results of `role` in run folder `dir`; `Ok(None)` if it wrote none.
-pub fn read_report<T: DeserializeOwned>(dir: &Path, role: &str) -> Result<Option<RoleReport<T>>, ResultsError> {
-    let path = results_path(dir, role);
+pub fn read_report<T: DeserializeOwned>(
+    dir: &Path,
+    role: &str,
+) -> Result<Option<RoleReport<T>>, ResultsError> {
+    read_versioned(&results_path(dir, role), RESULTS_SCHEMA)
+}
+
+/// Reads the JSON file `path` whose `schema_version` must be `schema`; `Ok(None)` if there is
+/// no such file.
+pub fn read_versioned<T: DeserializeOwned>(path: &Path, schema: u32) -> Result<Option<T>, ResultsError> {
+    let path = path.to_path_buf();
     let text = match std::fs::read_to_string(&path) {
         Ok(t) => t,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
         Err(source) => return Err(ResultsError::Read { path, source }),
     };
+    // The version first: a file of another layout is refused as such, not for a missing field.
     #[derive(Deserialize)]
     struct Version {
         schema_version: u32,
     }
     match serde_json::from_str::<Version>(&text) {
-        Ok(v) if v.schema_version != RESULTS_SCHEMA => {
-            return Err(ResultsError::Schema { path, found: v.schema_version });
+        Ok(v) if v.schema_version != schema => {
+            return Err(ResultsError::Schema { path, found: v.schema_version, expected: schema });
         }
         Ok(_) => {}
         Err(source) => return Err(ResultsError::Decode { path, source }),
@@ -210,8 +265,84 @@ pub fn read_report<T: DeserializeOwned>(dir: &Path, role: &str) -> Result<Option
 pub fn write_report<T: Serialize>(dir: &Path, report: &RoleReport<T>) -> Result<(), ResultsError> {
     let path = results_path(dir, &report.role);
     if let Some(parent) = path.parent() {
-        std::fs::create_dir_all(parent).map_err(|source| ResultsError::Write { path: path.clone(), source })?;
+        std::fs::create_dir_all(parent)
+            .map_err(|source| ResultsError::Write { path: path.clone(), source })?;
     }
     let json = serde_json::to_string_pretty(report).expect("plain data serializes");
     std::fs::write(&path, json + "\n").map_err(|source| ResultsError::Write { path, source })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use acrl_shared::realtime::RoleRealtime;
+
+    fn temp_dir(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("acrl-results-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    fn obtained() -> RtObtained {
+        RtObtained {
+            role: "arm".into(),
+            requested: RoleRealtime::default(),
+            policy: "other".into(),
+            priority: 0,
+            cpus: vec![0, 1],
+            mlockall: "none".into(),
+            locked_kib: 0,
+            prefaulted_kib: 0,
+            wakeup_latency_us: None,
+            refused: Vec::new(),
+        }
+    }
+
+    fn arm_report() -> RoleReport<ArmResults> {
+        RoleReport {
+            schema_version: RESULTS_SCHEMA,
+            role: "arm".into(),
+            pid: 7,
+            generation: 1,
+            ticks: 0,
+            latency_ns: BTreeMap::new(),
+            realtime: obtained(),
+            rss_kib: None,
+            of_role: ArmResults { mae_all: f64::NAN, device: "sim".into(), ..Default::default() },
+        }
+    }
+
+    #[test]
+    fn a_report_reads_back_as_written_and_no_mean_reads_as_nan() {
+        let dir = temp_dir("round-trip");
+        write_report(&dir, &arm_report()).unwrap();
+        let text = std::fs::read_to_string(results_path(&dir, "arm")).unwrap();
+        assert!(text.contains("\"mae_all\": null"), "{text}");
+        assert!(!text.contains("servo") && !text.contains("device_fault"), "{text}");
+        let back = read_report::<ArmResults>(&dir, "arm").unwrap().unwrap();
+        assert!(back.of_role.mae_all.is_nan());
+        assert_eq!((back.pid, back.generation, back.realtime), (7, 1, obtained()));
+        // Every role's common fields read alike, whatever it reports of its own.
+        let (common, own) = read_report::<()>(&dir, "arm").unwrap().unwrap().into_parts();
+        assert_eq!((common.role.as_str(), own), ("arm", ()));
+        assert!(read_report::<ArmResults>(&dir, "learner").unwrap().is_none());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn another_layout_is_refused_naming_the_file() {
+        let dir = temp_dir("schema");
+        let mut report = arm_report();
+        report.schema_version = RESULTS_SCHEMA + 1;
+        write_report(&dir, &report).unwrap();
+        let e = read_report::<ArmResults>(&dir, "arm").unwrap_err();
+        assert!(matches!(e, ResultsError::Schema { found, .. } if found == RESULTS_SCHEMA + 1), "{e}");
+        let path = results_path(&dir, "arm");
+        assert!(e.to_string().starts_with(&format!("{}: schema version", path.display())), "{e}");
+        std::fs::write(&path, "{\"role\": \"arm\"}").unwrap();
+        let e = read_report::<ArmResults>(&dir, "arm").unwrap_err();
+        assert!(matches!(e, ResultsError::Decode { .. }), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

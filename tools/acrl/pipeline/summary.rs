@@ -1,29 +1,131 @@
 //! The run's `summary.json`, composed from what each role wrote into `results/`, and the
 //! latency table printed at the end of a run.
 
-use super::context::read_results;
+use super::results::{
+    ArmResults, EmgResults, LearnerResults, MyoReport, RecordResults, RecordingReport, ReplayReport,
+    ResultsError, RoleReport, ServoReport, read_report, read_versioned,
+};
+use super::rt::RtObtained;
 use super::supervisor::Process;
-use acrl_shared::Config;
+use acrl_reward::RewardSource;
 use acrl_shared::latency::{LatencySummary, latency_table};
 use acrl_shared::services::Role;
-use serde_json::{Value, json};
+use acrl_shared::{Config, HumanSource, Mode};
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-/// Builds the summary of a finished (or interrupted) run.
+/// The version of `summary.json`'s layout; a reader refuses another.
+pub const SUMMARY_SCHEMA: u32 = 1;
+
+/// A finished (or interrupted) run, as `summary.json` holds it. A figure its role did not
+/// report (the run was interrupted before the role finished) is `null`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunSummary {
+    /// [`SUMMARY_SCHEMA`].
+    pub schema_version: u32,
+    /// The run's name.
+    pub run: String,
+    pub mode: Mode,
+    /// Ticks the arm completed.
+    pub steps: u64,
+    pub seed: u64,
+    pub reward: RewardSource,
+    pub human: HumanSource,
+    pub mae_all: Option<f64>,
+    pub mae_last10k: Option<f64>,
+    pub mae_last5k: Option<f64>,
+    pub learner_digest: Option<String>,
+    pub steps_per_second: Option<f64>,
+    pub deadline_ns: Option<u64>,
+    pub deadline_misses: Option<u64>,
+    /// Every role's latency histograms by name (the arm's sense-to-act and every inbound hop).
+    pub latency_ns: BTreeMap<String, LatencySummary>,
+    pub processes: Vec<ProcessSummary>,
+    /// What each role's last process obtained of its `[realtime]` settings, by role name.
+    pub realtime: BTreeMap<String, RtObtained>,
+    pub recording: Option<RecordingReport>,
+    pub devices: DevicesSummary,
+    /// The fault of every device that was lost (each message names its device; several are
+    /// joined by `; `).
+    pub device_fault: Option<String>,
+    /// The earliest tick a device was lost at.
+    pub device_lost_at_tick: Option<u64>,
+    pub interrupted: bool,
+}
+
+/// One role's processes over the run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ProcessSummary {
+    pub role: String,
+    /// The process id of its last process.
+    pub pid: u32,
+    pub restarts: u32,
+    /// Generations started (restarts and swaps).
+    pub generations: u32,
+}
+
+/// The backends of the run, and what the roles said of the devices they used.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DevicesSummary {
+    /// `devices.arm`.
+    pub arm: String,
+    /// `devices.emg`.
+    pub emg: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub servo: Option<ServoReport>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub myo: Option<MyoReport>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub replay: Option<ReplayReport>,
+}
+
+/// The summary file of run folder `dir`.
+pub fn summary_path(dir: &Path) -> PathBuf {
+    dir.join("summary.json")
+}
+
+/// Reads the summary of run folder `dir`; `Ok(None)` if it has none.
+pub fn read(dir: &Path) -> Result<Option<RunSummary>, ResultsError> {
+    read_versioned(&summary_path(dir), SUMMARY_SCHEMA)
+}
+
+/// What the roles whose own figures the summary carries reported of their own.
+#[derive(Default)]
+struct Own {
+    arm: Option<ArmResults>,
+    emg: Option<EmgResults>,
+    learner: Option<LearnerResults>,
+    record: Option<RecordResults>,
+}
+
+/// Builds the summary of a finished (or interrupted) run. An unreadable results file is an
+/// error naming it.
 pub fn compose(
     cfg: &Config,
     name: &str,
     dir: &Path,
     processes: &[Process],
     interrupted: bool,
-) -> Result<Value, String> {
-    let results: BTreeMap<Role, Value> =
-        Role::ALL.into_iter().filter_map(|r| read_results(dir, r).map(|v| (r, v))).collect();
+) -> Result<RunSummary, String> {
+    let mut own = Own::default();
+    let mut common: Vec<(Role, RoleReport<()>)> = Vec::new();
+    for role in Role::ALL {
+        let report = match role {
+            Role::Arm => read_split(dir, role, &mut own.arm),
+            Role::Emg => read_split(dir, role, &mut own.emg),
+            Role::Learner => read_split(dir, role, &mut own.learner),
+            Role::Record => read_split(dir, role, &mut own.record),
+            _ => read_split::<()>(dir, role, &mut None),
+        }
+        .map_err(|e| e.to_string())?;
+        common.extend(report.map(|r| (role, r)));
+    }
     // Interrupted before the arm started, a run did no step; otherwise the arm always reports.
-    let steps = match results.get(&Role::Arm) {
-        Some(arm) => arm.get("ticks").cloned().unwrap_or(Value::Null),
-        None if interrupted => json!(0),
+    let steps = match common.iter().find(|(role, _)| *role == Role::Arm) {
+        Some((_, arm)) => arm.ticks,
+        None if interrupted => 0,
         None => {
             return Err(format!(
                 "{}: the arm wrote no results (see logs/arm.log)",
@@ -31,96 +133,161 @@ pub fn compose(
             ));
         }
     };
-    let get =
-        |role: Role, key: &str| results.get(&role).and_then(|v| v.get(key)).cloned().unwrap_or(Value::Null);
-    let mut latency = serde_json::Map::new();
-    for v in results.values() {
-        if let Some(Value::Object(hists)) = v.get("latency_ns") {
-            for (k, h) in hists {
-                latency.insert(k.clone(), h.clone());
-            }
-        }
-    }
-    let procs: Vec<Value> = processes
+    let latency_ns = common.iter().flat_map(|(_, r)| r.latency_ns.clone()).collect();
+    let realtime = common.iter().map(|(role, r)| (role.name().to_string(), r.realtime.clone())).collect();
+    let processes = processes
         .iter()
-        .map(|p| json!({ "role": p.role.name(), "pid": p.pid, "restarts": p.restarts, "generations": p.generations }))
+        .map(|p| ProcessSummary {
+            role: p.role.name().to_string(),
+            pid: p.pid,
+            restarts: p.restarts,
+            generations: p.generations,
+        })
         .collect();
-    let recording = get(Role::Record, "recording");
-    let (devices, device_fault, device_lost_at_tick) = devices(cfg, &results);
-    Ok(json!({
-        "run": name,
-        "mode": cfg.run.mode.name(),
-        "steps": steps,
-        "seed": cfg.run.seed,
-        "reward": cfg.run.reward.name(),
-        "human": cfg.run.human.name(),
-        "mae_all": get(Role::Arm, "mae_all"),
-        "mae_last10k": get(Role::Arm, "mae_last10k"),
-        "mae_last5k": get(Role::Arm, "mae_last5k"),
-        "learner_digest": get(Role::Learner, "learner_digest"),
-        "steps_per_second": get(Role::Arm, "steps_per_second"),
-        "deadline_ns": get(Role::Arm, "deadline_ns"),
-        "deadline_misses": get(Role::Arm, "deadline_misses"),
-        "latency_ns": Value::Object(latency),
-        "processes": procs,
-        // What each role's last process obtained of its `[realtime]` settings.
-        "realtime": results
-            .iter()
-            .filter_map(|(role, r)| Some((role.name().to_string(), r.get("realtime")?.clone())))
-            .collect::<serde_json::Map<_, _>>(),
-        "recording": recording,
-        "devices": devices,
-        "device_fault": device_fault,
-        "device_lost_at_tick": device_lost_at_tick,
-        "interrupted": interrupted,
-    }))
+    let (device_fault, device_lost_at_tick) = device_faults(&own);
+    let arm = own.arm.as_ref();
+    Ok(RunSummary {
+        schema_version: SUMMARY_SCHEMA,
+        run: name.to_string(),
+        mode: cfg.run.mode,
+        steps,
+        seed: cfg.run.seed,
+        reward: cfg.run.reward,
+        human: cfg.run.human,
+        mae_all: arm.map(|a| a.mae_all),
+        mae_last10k: arm.map(|a| a.mae_last10k),
+        mae_last5k: arm.map(|a| a.mae_last5k),
+        learner_digest: own.learner.as_ref().map(|l| l.learner_digest.clone()),
+        steps_per_second: arm.map(|a| a.steps_per_second),
+        deadline_ns: arm.map(|a| a.deadline_ns),
+        deadline_misses: arm.map(|a| a.deadline_misses),
+        latency_ns,
+        processes,
+        realtime,
+        recording: own.record.as_ref().map(|r| r.recording.clone()),
+        devices: DevicesSummary {
+            arm: cfg.devices.arm.to_string(),
+            emg: cfg.devices.emg.to_string(),
+            servo: arm.and_then(|a| a.servo.clone()),
+            myo: own.emg.as_ref().and_then(|e| e.myo.clone()),
+            replay: own.emg.as_ref().and_then(|e| e.replay.clone()),
+        },
+        device_fault,
+        device_lost_at_tick,
+        interrupted,
+    })
 }
 
-/// The backends of the run and what their roles said of them: `devices` (`arm`, `emg`, and
-/// `servo`, `myo` or `replay` as used), the fault of every device that was lost (each message
-/// names its device; several are joined by `; `) and the earliest tick one was lost at.
-fn devices(cfg: &Config, results: &BTreeMap<Role, Value>) -> (Value, Value, Value) {
-    let mut devices = json!({ "arm": cfg.devices.arm.to_string(), "emg": cfg.devices.emg.to_string() });
-    let mut faults = Vec::new();
+/// Reads the results of `role`, keeps its own figures in `own` and returns the rest.
+fn read_split<T: DeserializeOwned>(
+    dir: &Path,
+    role: Role,
+    own: &mut Option<T>,
+) -> Result<Option<RoleReport<()>>, ResultsError> {
+    let Some(report) = read_report::<T>(dir, role.name())? else { return Ok(None) };
+    let (common, of_role) = report.into_parts();
+    *own = Some(of_role);
+    Ok(Some(common))
+}
+
+/// The faults of the devices that were lost, joined by `; `, and the earliest tick one was
+/// lost at.
+fn device_faults(own: &Own) -> (Option<String>, Option<u64>) {
+    let faults = [own.arm.as_ref().map(|a| &a.fault), own.emg.as_ref().map(|e| &e.fault)];
+    let mut messages = Vec::new();
     let mut lost_at: Option<u64> = None;
-    for (role, keys) in [(Role::Arm, &["servo"][..]), (Role::Emg, &["myo", "replay"][..])] {
-        let Some(r) = results.get(&role) else { continue };
-        for key in keys {
-            if let Some(v) = r.get(*key) {
-                devices[*key] = v.clone();
-            }
-        }
-        if let Some(fault) = r.get("device_fault").and_then(Value::as_str) {
-            faults.push(fault.to_string());
-            let tick = r.get("device_lost_at_tick").and_then(Value::as_u64);
-            lost_at = match (lost_at, tick) {
-                (Some(a), Some(b)) => Some(a.min(b)),
-                (a, b) => a.or(b),
-            };
-        }
+    for fault in faults.into_iter().flatten() {
+        let Some(message) = &fault.device_fault else { continue };
+        messages.push(message.as_str());
+        lost_at = match (lost_at, fault.device_lost_at_tick) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        };
     }
-    let fault = if faults.is_empty() { Value::Null } else { faults.join("; ").into() };
-    (devices, fault, lost_at.map_or(Value::Null, Value::from))
+    ((!messages.is_empty()).then(|| messages.join("; ")), lost_at)
 }
 
 /// The latency table of a summary: sense-to-act first (with the deadline misses), then every
 /// hop.
-pub fn table(summary: &Value) -> String {
-    let Some(Value::Object(latency)) = summary.get("latency_ns") else {
-        return String::new();
-    };
-    let parse = |v: &Value| serde_json::from_value::<LatencySummary>(v.clone()).ok();
-    let misses = summary.get("deadline_misses").and_then(Value::as_u64);
+pub fn table(summary: &RunSummary) -> String {
+    const FIRST: &str = "sense_to_act";
+    let latency = &summary.latency_ns;
     let mut rows: Vec<(&str, LatencySummary, Option<u64>)> = Vec::new();
-    if let Some(s) = latency.get("sense_to_act").and_then(parse) {
-        rows.push(("sense_to_act", s, misses));
+    if let Some(s) = latency.get(FIRST) {
+        rows.push((FIRST, *s, summary.deadline_misses));
     }
-    for (name, v) in latency {
-        if name != "sense_to_act"
-            && let Some(s) = parse(v)
-        {
-            rows.push((name.as_str(), s, None));
-        }
-    }
+    rows.extend(latency.iter().filter(|(name, _)| *name != FIRST).map(|(name, s)| (name.as_str(), *s, None)));
     latency_table(&rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pipeline::results::{DeviceFault, RESULTS_SCHEMA, write_report};
+    use serde::Serialize;
+
+    fn report<T: Serialize>(dir: &Path, role: Role, ticks: u64, hop: &str, of_role: T) {
+        let realtime = RtObtained {
+            role: role.name().to_string(),
+            requested: Default::default(),
+            policy: "other".into(),
+            priority: 0,
+            cpus: vec![0],
+            mlockall: "none".into(),
+            locked_kib: 0,
+            prefaulted_kib: 0,
+            wakeup_latency_us: None,
+            refused: Vec::new(),
+        };
+        let latency = LatencySummary { count: ticks, ..Default::default() };
+        let report = RoleReport {
+            schema_version: RESULTS_SCHEMA,
+            role: role.name().to_string(),
+            pid: 1,
+            generation: 0,
+            ticks,
+            latency_ns: BTreeMap::from([(hop.to_string(), latency)]),
+            realtime,
+            rss_kib: None,
+            of_role,
+        };
+        write_report(dir, &report).unwrap();
+    }
+
+    #[test]
+    fn the_summary_carries_every_key_of_its_layout_from_the_roles_reports() {
+        let dir = std::env::temp_dir().join(format!("acrl-summary-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let lost = |tick| DeviceFault {
+            device_fault: Some(format!("lost at {tick}")),
+            device_lost_at_tick: Some(tick),
+        };
+        let arm = ArmResults { mae_all: 0.5, deadline_misses: 2, fault: lost(90), ..Default::default() };
+        report(&dir, Role::Arm, 100, "sense_to_act", arm);
+        report(&dir, Role::Emg, 300, "action-emg", EmgResults { fault: lost(40), ..Default::default() });
+        let learner = LearnerResults { learner_digest: "abc".into(), ..Default::default() };
+        report(&dir, Role::Learner, 100, "features-learner", learner);
+        report(&dir, Role::Reward, 100, "joint_state-reward", ());
+        let cfg = Config::paper();
+        let procs = [Process { role: Role::Arm, pid: 1, restarts: 0, generations: 1 }];
+        let s = compose(&cfg, "t", &dir, &procs, false).unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+
+        let v = serde_json::to_value(&s).unwrap();
+        let keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
+        let want = "schema_version run mode steps seed reward human mae_all mae_last10k mae_last5k \
+                    learner_digest steps_per_second deadline_ns deadline_misses latency_ns processes \
+                    realtime recording devices device_fault device_lost_at_tick interrupted";
+        assert_eq!(keys, want.split_whitespace().collect::<Vec<_>>());
+        assert_eq!((s.steps, s.mae_all, s.learner_digest.as_deref()), (100, Some(0.5), Some("abc")));
+        assert_eq!(v["recording"], serde_json::Value::Null, "no recorder, no recording");
+        assert_eq!(v["devices"], serde_json::json!({ "arm": "sim", "emg": "sim" }));
+        assert_eq!(s.device_fault.as_deref(), Some("lost at 90; lost at 40"));
+        assert_eq!(s.device_lost_at_tick, Some(40));
+        assert_eq!(s.latency_ns.len(), 4);
+        assert_eq!(s.realtime.keys().collect::<Vec<_>>(), ["arm", "emg", "learner", "reward"]);
+        let table = table(&s);
+        let first = table.lines().nth(1).unwrap();
+        assert!(first.starts_with("sense_to_act"), "{table}");
+    }
 }

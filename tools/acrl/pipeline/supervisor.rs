@@ -94,7 +94,7 @@ pub struct Process {
 }
 
 /// Runs the whole pipeline and returns the summary it wrote.
-pub fn run(plan: &RunPlan) -> Result<serde_json::Value, String> {
+pub fn run(plan: &RunPlan) -> Result<summary::RunSummary, String> {
     ipc::init_logging();
     let name = plan.name.as_str();
     check_run_name(name)?;

@@ -35,7 +35,7 @@ pub fn run(dir: &Path) -> Result<Vec<PathBuf>, String> {
     if !dir.is_dir() {
         return Err(format!("{}: no such run folder", dir.display()));
     }
-    let summary = read_json(&dir.join("summary.json"))?;
+    let summary = crate::pipeline::summary::read(dir).map_err(|e| e.to_string())?;
     let cfg = read_config(&dir.join("config.toml"))?;
     let hists = read_histograms(&dir.join("latency"))?;
     let recording = dir.join("recording.mcap");
@@ -50,17 +50,12 @@ pub fn run(dir: &Path) -> Result<Vec<PathBuf>, String> {
 
     let run_name = summary
         .as_ref()
-        .and_then(|s| s.get("run")?.as_str().map(str::to_string))
+        .map(|s| s.run.clone())
         .unwrap_or_else(|| dir.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned()));
-    let mode =
-        cfg.as_ref().map(|c| c.run.mode).or_else(|| match summary.as_ref()?.get("mode")?.as_str()? {
-            "realtime" => Some(Mode::Realtime),
-            "lockstep" => Some(Mode::Lockstep),
-            _ => None,
-        });
+    let mode = cfg.as_ref().map(|c| c.run.mode).or_else(|| summary.as_ref().map(|s| s.mode));
     let deadline_ns = summary
         .as_ref()
-        .and_then(|s| s.get("deadline_ns")?.as_u64())
+        .and_then(|s| s.deadline_ns)
         .or_else(|| cfg.as_ref().map(|c| (c.run.deadline_ms * 1e6) as u64));
     let deadline: Vec<Level> = deadline_ns
         .map(|ns| Level {
@@ -98,15 +93,6 @@ pub fn run(dir: &Path) -> Result<Vec<PathBuf>, String> {
         eprintln!("acrl report: {}: no recording.mcap, so no per-tick or learning plots", dir.display());
     }
     Ok(written)
-}
-
-/// `path` as JSON; `None` if there is no such file.
-fn read_json(path: &Path) -> Result<Option<serde_json::Value>, String> {
-    match std::fs::read_to_string(path) {
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-        Err(e) => Err(format!("{}: cannot read: {e}", path.display())),
-        Ok(text) => serde_json::from_str(&text).map(Some).map_err(|e| format!("{}: {e}", path.display())),
-    }
 }
 
 /// The run's resolved configuration; `None` if there is no such file.

@@ -2,6 +2,7 @@
 //! [`LatencyHistogram`], a recording written with [`Recording`], no processes.
 
 use super::*;
+use crate::pipeline::summary::{DevicesSummary, RunSummary, SUMMARY_SCHEMA};
 use crate::record::Recording;
 use acrl_shared::latency::LatencyHistogram;
 use acrl_shared::messages::{Action, JointState, Reward};
@@ -42,10 +43,38 @@ fn write_latency(dir: &Path) {
     for h in [&s2a, &hop] {
         h.write_hgrm(&dir.join("latency").join(format!("{}.hgrm", h.name()))).unwrap();
     }
-    let summary =
-        serde_json::json!({ "run": "report-test", "mode": "realtime", "deadline_ns": 30_000_000u64 });
-    std::fs::write(dir.join("summary.json"), summary.to_string()).unwrap();
     let cfg = Config::load(None, &["run.mode=\"realtime\"".into()]).unwrap();
+    let summary = RunSummary {
+        schema_version: SUMMARY_SCHEMA,
+        run: "report-test".into(),
+        mode: Mode::Realtime,
+        steps: TICKS,
+        seed: cfg.run.seed,
+        reward: cfg.run.reward,
+        human: cfg.run.human,
+        mae_all: None,
+        mae_last10k: None,
+        mae_last5k: None,
+        learner_digest: None,
+        steps_per_second: None,
+        deadline_ns: Some(30_000_000),
+        deadline_misses: Some(1),
+        latency_ns: [&s2a, &hop].map(|h| (h.name().to_string(), h.summary())).into(),
+        processes: Vec::new(),
+        realtime: BTreeMap::new(),
+        recording: None,
+        devices: DevicesSummary {
+            arm: cfg.devices.arm.to_string(),
+            emg: cfg.devices.emg.to_string(),
+            servo: None,
+            myo: None,
+            replay: None,
+        },
+        device_fault: None,
+        device_lost_at_tick: None,
+        interrupted: false,
+    };
+    std::fs::write(dir.join("summary.json"), serde_json::to_string(&summary).unwrap()).unwrap();
     std::fs::write(dir.join("config.toml"), cfg.to_toml()).unwrap();
 }
 
@@ -140,24 +169,29 @@ fn a_folder_without_a_recording_gets_the_latency_plot() {
 #[test]
 fn errors_name_the_file_at_fault() {
     let dir = TempDir::new("bad");
-    let e = run(&dir.0.join("nosuch")).unwrap_err();
+    let e = run(&dir.0.join("nosuch")).unwrap_err().to_string();
     assert!(e.ends_with("nosuch: no such run folder"), "{e}");
-    let e = run(&dir.0).unwrap_err();
+    let e = run(&dir.0).unwrap_err().to_string();
     assert!(e.contains("nothing to report"), "{e}");
 
     write_latency(&dir.0);
     let bad = dir.0.join("latency").join("broken.hgrm");
     std::fs::write(&bad, "Value Percentile TotalCount 1/(1-Percentile)\n\n1.0 oops 1 1.0\n").unwrap();
-    let e = run(&dir.0).unwrap_err();
+    let e = run(&dir.0).unwrap_err().to_string();
     assert!(e.starts_with(&format!("{}: line 3", bad.display())), "{e}");
     std::fs::remove_file(&bad).unwrap();
 
+    let summary = std::fs::read_to_string(dir.0.join("summary.json")).unwrap();
     std::fs::write(dir.0.join("summary.json"), "{ not json").unwrap();
-    let e = run(&dir.0).unwrap_err();
+    let e = run(&dir.0).unwrap_err().to_string();
     assert!(e.contains("summary.json"), "{e}");
+    let other = summary.replacen(&format!("\"schema_version\":{SUMMARY_SCHEMA}"), "\"schema_version\":99", 1);
+    std::fs::write(dir.0.join("summary.json"), other).unwrap();
+    let e = run(&dir.0).unwrap_err().to_string();
+    assert!(e.contains("summary.json") && e.contains("schema version 99"), "{e}");
     std::fs::remove_file(dir.0.join("summary.json")).unwrap();
 
     std::fs::write(dir.0.join("recording.mcap"), b"not an mcap file").unwrap();
-    let e = run(&dir.0).unwrap_err();
+    let e = run(&dir.0).unwrap_err().to_string();
     assert!(e.contains("recording.mcap"), "{e}");
 }
