@@ -7,6 +7,8 @@
 //! (`float64[8] raw`, flattened into the fields `raw[0]` .. `raw[7]`, the path Foxglove uses).
 //! Comments, blank lines and constants are skipped; nested types and sequences are refused.
 
+use super::error::{DecodeError, DefinitionError};
+
 /// A primitive ros2msg type.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Prim {
@@ -110,7 +112,7 @@ pub struct MessageDefinition {
 
 impl MessageDefinition {
     /// Parses a definition text; errors name the offending line.
-    pub fn parse(text: &str) -> Result<Self, String> {
+    pub fn parse(text: &str) -> Result<Self, DefinitionError> {
         let mut names = Vec::new();
         let mut types = Vec::new();
         for (number, raw_line) in text.lines().enumerate() {
@@ -118,7 +120,7 @@ impl MessageDefinition {
             if line.is_empty() {
                 continue;
             }
-            let bad = |why: &str| format!("message definition line {}: `{raw_line}`: {why}", number + 1);
+            let bad = |why| DefinitionError::Line { line: number + 1, text: raw_line.to_string(), why };
             let mut words = line.split_whitespace();
             let (Some(kind), Some(name)) = (words.next(), words.next()) else {
                 return Err(bad("expected `type name`"));
@@ -153,7 +155,7 @@ impl MessageDefinition {
             }
         }
         if names.is_empty() {
-            return Err("message definition has no fields".to_string());
+            return Err(DefinitionError::NoFields);
         }
         Ok(Self { names, types })
     }
@@ -172,11 +174,10 @@ impl MessageDefinition {
     ///
     /// Only little-endian CDR is accepted. Bytes left after the last field are an error unless
     /// they are fewer than 8 zeros (end padding some encoders add).
-    pub fn decode(&self, data: &[u8]) -> Result<Vec<Value>, String> {
-        let header =
-            data.get(..4).ok_or_else(|| format!("CDR message of {} bytes has no header", data.len()))?;
+    pub fn decode(&self, data: &[u8]) -> Result<Vec<Value>, DecodeError> {
+        let header: [u8; 4] = le(data.get(..4).ok_or(DecodeError::NoHeader(data.len()))?);
         if header[..2] != super::schema::CDR_LE_HEADER[..2] {
-            return Err(format!("CDR encapsulation {header:02x?} is not little-endian CDR"));
+            return Err(DecodeError::NotLittleEndian(header));
         }
         let body = &data[4..];
         let mut pos = 0usize;
@@ -184,7 +185,7 @@ impl MessageDefinition {
         for (name, &prim) in self.names.iter().zip(&self.types) {
             let size = prim.size();
             pos = pos.div_ceil(size) * size;
-            let short = || format!("CDR message ends inside field `{name}` ({} body bytes)", body.len());
+            let short = || DecodeError::Short { field: name.clone(), body: body.len() };
             let bytes = body.get(pos..pos + size).ok_or_else(short)?;
             pos += size;
             let value = match prim {
@@ -205,7 +206,8 @@ impl MessageDefinition {
                     pos += len;
                     // The length counts the terminating NUL.
                     let text = text.strip_suffix(&[0]).unwrap_or(text);
-                    let text = std::str::from_utf8(text).map_err(|e| format!("field `{name}`: {e}"))?;
+                    let text = std::str::from_utf8(text)
+                        .map_err(|source| DecodeError::Text { field: name.clone(), source })?;
                     Value::Text(text.to_string())
                 }
             };
@@ -213,7 +215,7 @@ impl MessageDefinition {
         }
         let rest = &body[pos..];
         if rest.len() >= 8 || rest.iter().any(|&b| b != 0) {
-            return Err(format!("CDR message has {} bytes after its last field", rest.len()));
+            return Err(DecodeError::Trailing(rest.len()));
         }
         Ok(values)
     }

@@ -10,6 +10,7 @@
 //!   by the definitions stored in the file ([`decode`]).
 
 pub mod decode;
+pub mod error;
 pub mod read;
 pub mod schema;
 pub mod writer;
@@ -18,6 +19,7 @@ pub mod writer;
 mod tests;
 
 pub use decode::{MessageDefinition, Value};
+pub use error::{DecodeError, DefinitionError, RecordError};
 pub use read::{ReadBack, RecordedMessage, TopicData, read_summary, read_topic, read_topics};
 pub use schema::Recordable;
 pub use writer::{

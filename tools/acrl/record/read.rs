@@ -3,9 +3,10 @@
 //! the `ros2msg` definition stored in the file.
 
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use super::decode::{MessageDefinition, Value};
+use super::error::RecordError;
 use super::writer::RECORDING_METADATA;
 
 /// What the summary section of a finished recording says.
@@ -42,19 +43,29 @@ impl ReadBack {
     }
 }
 
-fn read_file(path: &Path) -> Result<Vec<u8>, String> {
-    std::fs::read(path).map_err(|e| format!("{}: cannot read the recording: {e}", path.display()))
+fn read_file(path: &Path) -> Result<Vec<u8>, RecordError> {
+    std::fs::read(path).map_err(|source| RecordError::Io {
+        path: path.to_path_buf(),
+        what: "cannot read the recording",
+        source,
+    })
+}
+
+/// An error of the `mcap` library about `path`.
+fn mcap_error(path: &Path, what: impl Into<String>) -> impl FnOnce(mcap::McapError) -> RecordError {
+    let (path, what) = (path.to_path_buf(), what.into());
+    move |source| RecordError::Mcap { path, what, source }
 }
 
 /// Reads the summary section of a finished recording (an error if it has none, e.g. the
 /// recorder was killed): per-topic message counts, schema names and the metadata records.
-pub fn read_summary(path: &Path) -> Result<ReadBack, String> {
-    let err = |what: &str| format!("{}: {what}", path.display());
+pub fn read_summary(path: &Path) -> Result<ReadBack, RecordError> {
     let buf = read_file(path)?;
     let summary = mcap::Summary::read(&buf)
-        .map_err(|e| err(&format!("cannot read the summary section: {e}")))?
-        .ok_or_else(|| err("no summary section (the recording was not finished)"))?;
-    let stats = summary.stats.as_ref().ok_or_else(|| err("the summary section has no statistics"))?;
+        .map_err(mcap_error(path, "cannot read the summary section"))?
+        .ok_or_else(|| RecordError::Unfinished { path: path.to_path_buf() })?;
+    let stats =
+        summary.stats.as_ref().ok_or_else(|| RecordError::NoStatistics { path: path.to_path_buf() })?;
     let mut messages = BTreeMap::new();
     let mut schemas = BTreeMap::new();
     for (id, channel) in &summary.channels {
@@ -67,7 +78,7 @@ pub fn read_summary(path: &Path) -> Result<ReadBack, String> {
     let mut metadata = BTreeMap::new();
     for index in &summary.metadata_indexes {
         let record = mcap::read::metadata(&buf, index)
-            .map_err(|e| err(&format!("cannot read metadata `{}`: {e}", index.name)))?;
+            .map_err(mcap_error(path, format!("cannot read metadata `{}`", index.name)))?;
         metadata.insert(record.name, record.metadata);
     }
     Ok(ReadBack {
@@ -144,18 +155,17 @@ impl TopicData {
 }
 
 /// Reads and decodes every message of one topic (given without the slash).
-pub fn read_topic(path: &Path, topic: &str) -> Result<TopicData, String> {
+pub fn read_topic(path: &Path, topic: &str) -> Result<TopicData, RecordError> {
     let mut all = read_topics(path, &[topic])?;
     let name = topic.strip_prefix('/').unwrap_or(topic);
-    all.remove(name).ok_or_else(|| format!("{}: no topic /{name}", path.display()))
+    all.remove(name).ok_or_else(|| RecordError::NoTopic { path: path.to_path_buf(), topic: name.into() })
 }
 
 /// Reads and decodes every message of the topics given (without the slash) in one pass,
 /// keyed by topic. A finished file must be intact; an unfinished one (no summary section) is
 /// read up to its damaged end, with [`TopicData::complete`] false. A topic with no channel in
 /// the file is an error.
-pub fn read_topics(path: &Path, topics: &[&str]) -> Result<BTreeMap<String, TopicData>, String> {
-    let err = |what: String| format!("{}: {what}", path.display());
+pub fn read_topics(path: &Path, topics: &[&str]) -> Result<BTreeMap<String, TopicData>, RecordError> {
     let buf = read_file(path)?;
     let summary = mcap::Summary::read(&buf).ok().flatten();
     let complete = summary.is_some();
@@ -163,21 +173,27 @@ pub fn read_topics(path: &Path, topics: &[&str]) -> Result<BTreeMap<String, Topi
     let mut out: BTreeMap<String, TopicData> = BTreeMap::new();
     // Channel id -> topic, for the channels of wanted topics.
     let mut channels: BTreeMap<u16, String> = BTreeMap::new();
-    let mut tables = Tables { wanted: &wanted, complete, out: &mut out, channels: &mut channels };
+    let mut tables = Tables {
+        path: path.to_path_buf(),
+        wanted: &wanted,
+        complete,
+        out: &mut out,
+        channels: &mut channels,
+    };
     if let Some(summary) = &summary {
         for channel in summary.channels.values() {
-            tables.add_channel(channel).map_err(&err)?;
+            tables.add_channel(channel)?;
         }
     }
     let options = if complete { Default::default() } else { mcap::read::Options::IgnoreEndMagic.into() };
     let stream = mcap::MessageStream::new_with_options(&buf, options)
-        .map_err(|e| err(format!("cannot read the recording: {e}")))?;
+        .map_err(mcap_error(path, "cannot read the recording"))?;
     let mut seen: BTreeMap<u16, bool> = BTreeMap::new();
     let mut truncated = false;
     for message in stream {
         let message = match message {
             Ok(m) => m,
-            Err(e) if complete => return Err(err(format!("cannot read the recording: {e}"))),
+            Err(e) if complete => return Err(mcap_error(path, "cannot read the recording")(e)),
             Err(_) => {
                 truncated = true;
                 break;
@@ -187,8 +203,7 @@ pub fn read_topics(path: &Path, topics: &[&str]) -> Result<BTreeMap<String, Topi
         let known = match seen.get(&id) {
             Some(&known) => known,
             None => {
-                let known = tables.channels.contains_key(&id)
-                    || tables.add_channel(&message.channel).map_err(&err)?;
+                let known = tables.channels.contains_key(&id) || tables.add_channel(&message.channel)?;
                 seen.insert(id, known);
                 known
             }
@@ -197,8 +212,12 @@ pub fn read_topics(path: &Path, topics: &[&str]) -> Result<BTreeMap<String, Topi
             continue;
         }
         let data = tables.out.get_mut(&tables.channels[&id]).expect("every known channel has its topic");
-        let values = data.definition.decode(&message.data).map_err(|e| {
-            err(format!("/{}: message {} (seq {}): {e}", data.topic, data.messages.len(), message.sequence))
+        let values = data.definition.decode(&message.data).map_err(|source| RecordError::Decode {
+            path: path.to_path_buf(),
+            topic: data.topic.clone(),
+            index: data.messages.len(),
+            seq: message.sequence,
+            source,
         })?;
         data.messages.push(RecordedMessage {
             log_time: message.log_time,
@@ -208,7 +227,9 @@ pub fn read_topics(path: &Path, topics: &[&str]) -> Result<BTreeMap<String, Topi
         });
     }
     for name in &wanted {
-        let data = out.get_mut(*name).ok_or_else(|| err(format!("no topic /{name}")))?;
+        let data = out
+            .get_mut(*name)
+            .ok_or_else(|| RecordError::NoTopic { path: path.to_path_buf(), topic: name.to_string() })?;
         data.complete = complete && !truncated;
     }
     Ok(out)
@@ -216,6 +237,8 @@ pub fn read_topics(path: &Path, topics: &[&str]) -> Result<BTreeMap<String, Topi
 
 /// The topics being read and the channels that carry them.
 struct Tables<'a> {
+    /// The file, for errors.
+    path: PathBuf,
     wanted: &'a [&'a str],
     complete: bool,
     out: &'a mut BTreeMap<String, TopicData>,
@@ -224,25 +247,27 @@ struct Tables<'a> {
 
 impl Tables<'_> {
     /// Takes note of a channel; true if it carries a wanted topic (whose schema it checks).
-    fn add_channel(&mut self, channel: &mcap::Channel) -> Result<bool, String> {
+    fn add_channel(&mut self, channel: &mcap::Channel) -> Result<bool, RecordError> {
         let name = channel.topic.strip_prefix('/').unwrap_or(&channel.topic);
         if !self.wanted.contains(&name) {
             return Ok(false);
         }
-        let schema = channel.schema.as_ref().ok_or_else(|| format!("/{name} has no schema"))?;
+        let refused =
+            |why: String| RecordError::Channel { path: self.path.clone(), topic: name.to_string(), why };
+        let schema = channel.schema.as_ref().ok_or_else(|| refused("no schema".into()))?;
         if channel.message_encoding != "cdr" || schema.encoding != "ros2msg" {
-            return Err(format!(
-                "/{name} is `{}` with a `{}` schema, not cdr with ros2msg",
+            return Err(refused(format!(
+                "`{}` with a `{}` schema, not cdr with ros2msg",
                 channel.message_encoding, schema.encoding
-            ));
+            )));
         }
         let text = std::str::from_utf8(&schema.data)
-            .map_err(|e| format!("/{name}: schema {} is not text: {e}", schema.name))?;
+            .map_err(|e| refused(format!("schema {} is not text: {e}", schema.name)))?;
         let definition =
-            MessageDefinition::parse(text).map_err(|e| format!("/{name}: schema {}: {e}", schema.name))?;
+            MessageDefinition::parse(text).map_err(|e| refused(format!("schema {}: {e}", schema.name)))?;
         if let Some(held) = self.out.get(name) {
             if held.schema_name != schema.name || held.definition != definition {
-                return Err(format!("/{name} has channels of different schemas"));
+                return Err(refused("channels of different schemas".into()));
             }
         } else {
             let data = TopicData {

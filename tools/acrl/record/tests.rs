@@ -341,16 +341,20 @@ fn definition_parser_skips_comments_and_constants_and_refuses_what_it_cannot_dec
     data.extend_from_slice(b"z\0");
     let values = d.decode(&data).unwrap();
     assert_eq!(values, [Value::Int(-3), Value::Bool(true), Value::Bool(false), Value::Text("z".into())]);
-    assert!(d.decode(&data[..7]).unwrap_err().contains("ends inside field"));
+    let e = d.decode(&data[..7]).unwrap_err();
+    assert_eq!(e, DecodeError::Short { field: "b[1]".into(), body: 3 });
+    assert!(e.to_string().contains("ends inside field `b[1]`"), "{e}");
     let mut big_endian = data.clone();
     big_endian[1] = 0;
-    assert!(d.decode(&big_endian).is_err());
+    assert!(matches!(d.decode(&big_endian), Err(DecodeError::NotLittleEndian(_))));
     let mut long = data.clone();
     long.extend_from_slice(&[1, 2]);
-    assert!(d.decode(&long).unwrap_err().contains("after its last field"));
+    assert!(d.decode(&long).unwrap_err().to_string().contains("after its last field"));
     assert!(MessageDefinition::parse("float64[] x").is_err());
-    assert!(MessageDefinition::parse("geometry_msgs/Point p").unwrap_err().contains("line 1"));
-    assert!(MessageDefinition::parse("# nothing\n").is_err());
+    let e = MessageDefinition::parse("geometry_msgs/Point p").unwrap_err();
+    assert!(matches!(e, DefinitionError::Line { line: 1, .. }), "{e}");
+    assert!(e.to_string().contains("line 1: `geometry_msgs/Point p`"), "{e}");
+    assert_eq!(MessageDefinition::parse("# nothing\n"), Err(DefinitionError::NoFields));
 }
 
 fn config_and_run() -> (String, BTreeMap<String, String>) {
@@ -436,7 +440,9 @@ fn every_payload_round_trips_through_a_file() {
     assert_eq!(row["target"], -5.0);
     assert_eq!(js.value(4, "misses"), Some(&Value::Uint(12)));
     assert_eq!(all["emg"].column("raw[7]").unwrap()[10], EmgSample::sample(10).raw[7]);
-    assert!(read_topic(file.path(), "nope").unwrap_err().contains("no topic /nope"));
+    let e = read_topic(file.path(), "nope").unwrap_err();
+    assert!(matches!(&e, RecordError::NoTopic { topic, .. } if topic == "nope"), "{e}");
+    assert!(e.to_string().ends_with("no topic /nope"), "{e}");
 
     // The summary section agrees, and names one schema per payload type.
     let back = read_summary(file.path()).unwrap();
@@ -583,7 +589,10 @@ fn a_killed_recorder_leaves_what_it_flushed_readable() {
     std::fs::copy(file.path(), copy.path()).unwrap();
     let len = std::fs::metadata(copy.path()).unwrap().len();
     assert!(len > 500 * 100, "{len} bytes");
-    assert!(read_summary(copy.path()).unwrap_err().contains(&copy.path().display().to_string()));
+    let e = read_summary(copy.path()).unwrap_err();
+    // Its end is cut off mid-chunk: the summary section's place holds no magic number.
+    assert!(matches!(&e, RecordError::Mcap { path, .. } if path == copy.path()), "{e}");
+    assert!(e.to_string().contains(&copy.path().display().to_string()), "{e}");
     let data = read_topic(copy.path(), "features").unwrap();
     assert!(!data.complete);
     assert_eq!(data.messages.len(), 500);
@@ -645,24 +654,26 @@ fn writing_a_sample_allocates_nothing() {
 fn errors_name_the_file_and_the_problem() {
     let missing = Path::new("/nonexistent-acrl-dir/run.mcap");
     let (toml, run) = config_and_run();
-    let e = Recording::create(missing, &toml, &run).err().unwrap();
-    assert!(e.starts_with("/nonexistent-acrl-dir/run.mcap: "), "{e}");
-    assert!(read_summary(missing).unwrap_err().starts_with("/nonexistent-acrl-dir/run.mcap: "));
+    let e = Recording::create(missing, &toml, &run).err().unwrap().to_string();
+    assert!(e.starts_with("/nonexistent-acrl-dir/run.mcap: cannot create the recording: "), "{e}");
+    let e = read_summary(missing).unwrap_err().to_string();
+    assert!(e.starts_with("/nonexistent-acrl-dir/run.mcap: cannot read the recording: "), "{e}");
 
     let file = TempFile::new("errors");
     let mut rec = Recording::create(file.path(), &toml, &run).unwrap();
     let a = rec.add_topic::<JointState>("a").unwrap();
     assert_eq!(rec.add_topic::<JointState>("a").unwrap(), a);
-    let e = rec.add_topic::<Action>("a").unwrap_err();
+    let e = rec.add_topic::<Action>("a").unwrap_err().to_string();
     assert!(e.contains("/a already carries acrl_msgs/msg/JointState"), "{e}");
     assert!(rec.add_topic::<Action>(GAPS_TOPIC).is_err());
     assert!(rec.add_topic::<Action>("").is_err());
-    let e = rec.write(a, &Action::sample(0), 0).unwrap_err();
+    let e = rec.write(a, &Action::sample(0), 0).unwrap_err().to_string();
     assert!(e.contains("cannot write to /a"), "{e}");
     let mut other = Recording::create(&file.path().with_extension("other"), &toml, &run).unwrap();
     let b = other.add_topic::<Action>("b").unwrap();
     let c = other.add_topic::<Action>("c").unwrap();
-    assert!(rec.write(c, &Action::sample(0), 0).unwrap_err().contains("unknown topic"));
+    let e = rec.write(c, &Action::sample(0), 0).unwrap_err();
+    assert!(matches!(e, RecordError::UnknownTopic { id: 1, .. }), "{e}");
     let _ = b;
     drop(other);
     let _ = std::fs::remove_file(file.path().with_extension("other"));

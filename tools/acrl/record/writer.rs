@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 
 use mcap::records::{MessageHeader, Metadata};
 
+use super::error::RecordError;
 use super::schema::{GAP_ROS2MSG, GAP_SCHEMA_NAME, Recordable, encode_gap};
 
 /// The topic (without the slash) on which [`Recording::note_gap`] logs each gap.
@@ -80,9 +81,18 @@ pub struct Recording {
 impl Recording {
     /// Creates the file; writes MCAP metadata records: "config" (key "toml" -> the run's
     /// resolved config TOML) and "run" (the map given). Errors name the path.
-    pub fn create(path: &Path, config_toml: &str, run: &BTreeMap<String, String>) -> Result<Self, String> {
-        let err = |what: &str, e: &dyn std::fmt::Display| format!("{}: {what}: {e}", path.display());
-        let file = File::create(path).map_err(|e| err("cannot create the recording", &e))?;
+    pub fn create(
+        path: &Path,
+        config_toml: &str,
+        run: &BTreeMap<String, String>,
+    ) -> Result<Self, RecordError> {
+        let err =
+            |what: &str, source| RecordError::Mcap { path: path.to_path_buf(), what: what.into(), source };
+        let file = File::create(path).map_err(|source| RecordError::Io {
+            path: path.to_path_buf(),
+            what: "cannot create the recording",
+            source,
+        })?;
         let options = mcap::WriteOptions::new().compression(None).library(format!(
             "acrl {} ({})",
             env!("CARGO_PKG_VERSION"),
@@ -90,16 +100,16 @@ impl Recording {
         ));
         let mut writer = options
             .create(BufWriter::with_capacity(1 << 16, file))
-            .map_err(|e| err("cannot start the recording", &e))?;
+            .map_err(|e| err("cannot start the recording", e))?;
         let config = Metadata {
             name: CONFIG_METADATA.to_string(),
             metadata: BTreeMap::from([("toml".to_string(), config_toml.to_string())]),
         };
         let run = Metadata { name: RUN_METADATA.to_string(), metadata: run.clone() };
         for record in [&config, &run] {
-            writer.write_metadata(record).map_err(|e| err("cannot write metadata", &e))?;
+            writer.write_metadata(record).map_err(|e| err("cannot write metadata", e))?;
         }
-        writer.flush().map_err(|e| err("cannot write the recording", &e))?;
+        writer.flush().map_err(|e| err("cannot write the recording", e))?;
         Ok(Self {
             path: path.to_path_buf(),
             writer,
@@ -117,18 +127,18 @@ impl Recording {
         &self.path
     }
 
-    fn error(&self, what: &str, e: impl std::fmt::Display) -> String {
-        format!("{}: {what}: {e}", self.path.display())
+    fn error(&self, what: impl Into<String>, source: mcap::McapError) -> RecordError {
+        RecordError::Mcap { path: self.path.clone(), what: what.into(), source }
     }
 
-    fn schema_id(&mut self, name: &'static str, definition: &str) -> Result<u16, String> {
+    fn schema_id(&mut self, name: &'static str, definition: &str) -> Result<u16, RecordError> {
         if let Some(&(_, id)) = self.schemas.iter().find(|(n, _)| *n == name) {
             return Ok(id);
         }
         let id = self
             .writer
             .add_schema(name, "ros2msg", definition.as_bytes())
-            .map_err(|e| format!("{}: cannot add schema {name}: {e}", self.path.display()))?;
+            .map_err(|e| self.error(format!("cannot add schema {name}"), e))?;
         self.schemas.push((name, id));
         Ok(id)
     }
@@ -137,23 +147,24 @@ impl Recording {
     /// message encoding "cdr"). Topic names are given without a leading slash (one is ignored);
     /// they are stored as `/<topic>`. Registering a topic again with the same type returns the
     /// same id; with another type, or as [`GAPS_TOPIC`], it is an error.
-    pub fn add_topic<T: Recordable>(&mut self, topic: &str) -> Result<TopicId, String> {
+    pub fn add_topic<T: Recordable>(&mut self, topic: &str) -> Result<TopicId, RecordError> {
         let name = topic.strip_prefix('/').unwrap_or(topic);
+        let refused = |why: String| RecordError::Topic { path: self.path.clone(), topic: topic.into(), why };
         if name.is_empty() || name == GAPS_TOPIC {
-            return Err(self.error("cannot add topic", format_args!("`{topic}` is not a free topic name")));
+            return Err(refused("not a free topic name".into()));
         }
         if let Some(i) = self.topics.iter().position(|t| t.name == name) {
             if self.topics[i].schema_name == T::SCHEMA_NAME {
                 return Ok(TopicId(i));
             }
             let held = self.topics[i].schema_name;
-            return Err(self.error("cannot add topic", format_args!("/{name} already carries {held}")));
+            return Err(refused(format!("/{name} already carries {held}")));
         }
         let schema = self.schema_id(T::SCHEMA_NAME, T::ROS2MSG)?;
         let channel = self
             .writer
             .add_channel(schema, &format!("/{name}"), "cdr", &BTreeMap::new())
-            .map_err(|e| self.error(&format!("cannot add topic /{name}"), e))?;
+            .map_err(|e| self.error(format!("cannot add topic /{name}"), e))?;
         self.topics.push(Topic {
             name: name.to_string(),
             channel,
@@ -172,7 +183,7 @@ impl Recording {
         topic: TopicId,
         sample: &T,
         log_time_ns: u64,
-    ) -> Result<(), String> {
+    ) -> Result<(), RecordError> {
         self.topic_mut(topic)?.next_seq = None;
         self.write(topic, sample, log_time_ns)?;
         self.topic_mut(topic)?.next_seq = None;
@@ -182,16 +193,16 @@ impl Recording {
     /// Tells the recording which `seq` the next sample of `topic` should carry (e.g. 0 before
     /// a run's first tick, or the first tick missed while the recorder was down), so that
     /// samples missing before it are counted as dropped too.
-    pub fn expect_seq(&mut self, topic: TopicId, next_seq: u64) -> Result<(), String> {
+    pub fn expect_seq(&mut self, topic: TopicId, next_seq: u64) -> Result<(), RecordError> {
         let t = self.topic_mut(topic)?;
         t.next_seq = Some(next_seq);
         Ok(())
     }
 
-    fn topic_mut(&mut self, topic: TopicId) -> Result<&mut Topic, String> {
+    fn topic_mut(&mut self, topic: TopicId) -> Result<&mut Topic, RecordError> {
         match self.topics.get_mut(topic.0) {
             Some(t) => Ok(t),
-            None => Err(format!("{}: unknown topic id {}", self.path.display(), topic.0)),
+            None => Err(RecordError::UnknownTopic { path: self.path.clone(), id: topic.0 }),
         }
     }
 
@@ -209,16 +220,17 @@ impl Recording {
         topic: TopicId,
         sample: &T,
         log_time_ns: u64,
-    ) -> Result<(), String> {
+    ) -> Result<(), RecordError> {
         let Some(t) = self.topics.get_mut(topic.0) else {
-            return Err(format!("{}: unknown topic id {}", self.path.display(), topic.0));
+            return Err(RecordError::UnknownTopic { path: self.path.clone(), id: topic.0 });
         };
         if t.schema_name != T::SCHEMA_NAME {
-            let (name, held) = (t.name.clone(), t.schema_name);
-            return Err(self.error(
-                &format!("cannot write to /{name}"),
-                format_args!("a {} sample on a topic of {held}", T::SCHEMA_NAME),
-            ));
+            return Err(RecordError::WrongType {
+                path: self.path.clone(),
+                topic: t.name.clone(),
+                sample: T::SCHEMA_NAME,
+                held: t.schema_name,
+            });
         }
         let header = sample.header();
         self.buf.clear();
@@ -231,7 +243,7 @@ impl Recording {
         };
         if let Err(e) = self.writer.write_to_known_channel(&message, &self.buf) {
             let name = t.name.clone();
-            return Err(self.error(&format!("cannot write to /{name}"), e));
+            return Err(self.error(format!("cannot write to /{name}"), e));
         }
         t.messages += 1;
         if let Some(expected) = t.next_seq
@@ -256,12 +268,13 @@ impl Recording {
         first_missing_seq: u64,
         last_missing_seq: u64,
         log_time_ns: u64,
-    ) -> Result<(), String> {
+    ) -> Result<(), RecordError> {
         if last_missing_seq < first_missing_seq {
-            return Err(self.error(
-                "cannot note a gap",
-                format_args!("last missing seq {last_missing_seq} is before the first {first_missing_seq}"),
-            ));
+            return Err(RecordError::BadGap {
+                path: self.path.clone(),
+                first: first_missing_seq,
+                last: last_missing_seq,
+            });
         }
         self.topic_mut(topic)?;
         let channel = match self.gaps {
@@ -271,7 +284,7 @@ impl Recording {
                 let channel = self
                     .writer
                     .add_channel(schema, &format!("/{GAPS_TOPIC}"), "cdr", &BTreeMap::new())
-                    .map_err(|e| self.error(&format!("cannot add topic /{GAPS_TOPIC}"), e))?;
+                    .map_err(|e| self.error(format!("cannot add topic /{GAPS_TOPIC}"), e))?;
                 self.gaps = Some(channel);
                 channel
             }
@@ -294,14 +307,14 @@ impl Recording {
         };
         self.writer
             .write_to_known_channel(&message, &self.buf)
-            .map_err(|e| format!("{}: cannot write to /{GAPS_TOPIC}: {e}", self.path.display()))?;
+            .map_err(|e| self.error(format!("cannot write to /{GAPS_TOPIC}"), e))?;
         self.gaps_written += 1;
         Ok(())
     }
 
     /// Flushes the buffered writer to the file (called periodically so a kill -9 loses
     /// little): closes the open chunk, so everything written so far is readable.
-    pub fn flush(&mut self) -> Result<(), String> {
+    pub fn flush(&mut self) -> Result<(), RecordError> {
         self.writer.flush().map_err(|e| self.error("cannot write the recording", e))
     }
 
@@ -312,7 +325,7 @@ impl Recording {
 
     /// Writes the [`RECORDING_METADATA`] record and the summary section (so readers need no
     /// linear scan) and closes the file.
-    pub fn finish(mut self) -> Result<RecordingSummary, String> {
+    pub fn finish(mut self) -> Result<RecordingSummary, RecordError> {
         let summary = self.summary();
         let mut counts = BTreeMap::new();
         counts.insert("messages".to_string(), summary.messages.values().sum::<u64>().to_string());
@@ -328,11 +341,12 @@ impl Recording {
         self.writer.write_metadata(&record).map_err(|e| self.error("cannot write metadata", e))?;
         self.writer.finish().map_err(|e| self.error("cannot finish the recording", e))?;
         let Self { writer, path, .. } = self;
-        let file = writer
-            .into_inner()
-            .into_inner()
-            .map_err(|e| format!("{}: cannot finish the recording: {}", path.display(), e.error()))?;
-        file.sync_all().map_err(|e| format!("{}: cannot finish the recording: {e}", path.display()))?;
+        let what = "cannot finish the recording";
+        let file = match writer.into_inner().into_inner() {
+            Ok(file) => file,
+            Err(e) => return Err(RecordError::Io { path, what, source: e.into_error() }),
+        };
+        file.sync_all().map_err(|source| RecordError::Io { path, what, source })?;
         Ok(summary)
     }
 
