@@ -307,7 +307,7 @@ fn run_command(command: Command) -> Result<(), String> {
                 parts: args.only.unwrap_or_default(),
             },
         ),
-        Command::Report(args) => crate::report::run(&args.dir).map(|written| {
+        Command::Report(args) => crate::report::run(&args.dir).map_err(|e| e.to_string()).map(|written| {
             for path in written {
                 println!("{}", path.display());
             }
@@ -451,7 +451,7 @@ fn run_experiment(args: ExperimentArgs) -> Result<(), String> {
     let started = std::time::Instant::now();
     let (results, figure2) = experiment::run(&cfg, &plan);
     let elapsed = started.elapsed();
-    let written = experiment::write(&args.out, &results, &figure2, &cfg)?;
+    let written = experiment::write(&args.out, &results, &figure2, &cfg).map_err(|e| e.to_string())?;
     print!("{}", results.table());
     let total = plan.conditions.len() as u64 * plan.trials * plan.steps;
     eprintln!(

@@ -15,7 +15,7 @@ use super::stats::human_ns;
 use crate::pipeline::rt::RtObtained;
 use crate::pipeline::summary::summary_path;
 use crate::report::curve_as;
-use crate::report::hgrm::Hgrm;
+use crate::report::hgrm::{Hgrm, HgrmError};
 use crate::report::plots::{self, Curve, Level};
 use acrl_shared::latency::LatencySummary;
 use acrl_shared::realtime::{Policy, RoleRealtime, WakeupLatency};
@@ -295,7 +295,7 @@ fn draw(out: &Path, runs: &[RtRun], alone: &[AloneFloor]) -> Result<Vec<PathBuf>
             if let Some(h) = &r.distribution {
                 curves.push(curve_as(h, &format!("pipeline sense-to-act, {}", r.case.label())));
             }
-            let floor = Hgrm::of(&r.floor.latency)?;
+            let floor = Hgrm::of(&r.floor.latency).map_err(|e| e.to_string())?;
             curves.push(curve_as(&floor, &format!("timer loop wake-up beside it, {}", r.case.label())));
         }
         let deadline_us = mine[0].case.deadline_ms * 1e3;
@@ -304,17 +304,19 @@ fn draw(out: &Path, runs: &[RtRun], alone: &[AloneFloor]) -> Result<Vec<PathBuf>
         let path = out.join(format!("realtime_{}hz.png", rate.round()));
         let title =
             format!("Realtime at {} Hz: sense-to-act and the machine's wake-up latency", rate.round());
-        plots::latency_distribution(&path, &title, &curves, &levels)?;
+        plots::latency_distribution(&path, &title, &curves, &levels).map_err(|e| e.to_string())?;
         written.push(path);
     }
     if !alone.is_empty() {
         let curves = alone
             .iter()
             .map(|a| Ok(curve_as(&Hgrm::of(&a.figures.latency)?, &format!("timer loop alone, {}", a.label))))
-            .collect::<Result<Vec<Curve>, String>>()?;
+            .collect::<Result<Vec<Curve>, HgrmError>>()
+            .map_err(|e| e.to_string())?;
         let levels = [Level { label: "one period (1 ms)".into(), value_us: 1000.0 }];
         let path = out.join("floor_1000hz.png");
-        plots::latency_distribution(&path, "Timer loop alone at 1 kHz: wake-up latency", &curves, &levels)?;
+        plots::latency_distribution(&path, "Timer loop alone at 1 kHz: wake-up latency", &curves, &levels)
+            .map_err(|e| e.to_string())?;
         written.push(path);
     }
     Ok(written)

@@ -2,12 +2,14 @@
 //! reward condition for N trials, in parallel over the cores, with the results written as
 //! `results.json`, `figure2.png` and `figure3.png`.
 
+pub mod error;
 pub mod results;
 pub mod trial;
 
 use crate::plots;
 use acrl_reward::RewardSource;
 use acrl_shared::Config;
+pub use error::ExperimentError;
 use indicatif::{ProgressBar, ProgressStyle};
 use results::{ConditionResults, Results, TrialResult};
 use std::path::Path;
@@ -110,17 +112,22 @@ pub fn write(
     results: &Results,
     figure2: &[TickRecord],
     cfg: &Config,
-) -> Result<Vec<std::path::PathBuf>, String> {
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: cannot create: {e}", out.display()))?;
+) -> Result<Vec<std::path::PathBuf>, ExperimentError> {
+    let io = |path: &Path, what| {
+        let path = path.to_path_buf();
+        move |source| ExperimentError::Io { path, what, source }
+    };
+    std::fs::create_dir_all(out).map_err(io(out, "cannot create"))?;
     let json = out.join("results.json");
-    std::fs::write(&json, results.to_json()).map_err(|e| format!("{}: {e}", json.display()))?;
+    std::fs::write(&json, results.to_json()).map_err(io(&json, "cannot write"))?;
     let fig3 = out.join("figure3.png");
-    plots::figure3(&fig3, results).map_err(|e| format!("{}: {e}", fig3.display()))?;
+    plots::figure3(&fig3, results)
+        .map_err(|message| ExperimentError::Plot { path: fig3.clone(), message })?;
     let mut written = vec![json, fig3];
     if !figure2.is_empty() {
         let fig2 = out.join("figure2.png");
         plots::figure2(&fig2, figure2, cfg.reward.threshold)
-            .map_err(|e| format!("{}: {e}", fig2.display()))?;
+            .map_err(|message| ExperimentError::Plot { path: fig2.clone(), message })?;
         written.push(fig2);
     }
     Ok(written)

@@ -4,7 +4,28 @@
 //! Values are in the file's unit, microseconds for every file acrl writes.
 
 use acrl_shared::latency::LatencyHistogram;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// A line of `.hgrm` text that does not parse.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("line {line}: {what}: `{text}`")]
+pub struct LineError {
+    /// Counted from 1.
+    pub line: usize,
+    pub what: String,
+    pub text: String,
+}
+
+/// A percentile distribution that could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum HgrmError {
+    #[error("{path}: cannot read: {source}")]
+    Read { path: PathBuf, source: std::io::Error },
+    #[error("{path}: {source}")]
+    File { path: PathBuf, source: LineError },
+    #[error("histogram {name}: {source}")]
+    Histogram { name: String, source: LineError },
+}
 
 /// One step line of a percentile distribution.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -36,26 +57,27 @@ pub struct Hgrm {
 
 impl Hgrm {
     /// Reads and parses `path`; the name is the file's stem. Errors name the file and line.
-    pub fn read(path: &Path) -> Result<Hgrm, String> {
-        let text =
-            std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    pub fn read(path: &Path) -> Result<Hgrm, HgrmError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| HgrmError::Read { path: path.to_path_buf(), source })?;
         let name = path.file_stem().map_or_else(String::new, |s| s.to_string_lossy().into_owned());
-        Hgrm::parse(&name, &text).map_err(|e| format!("{}: {e}", path.display()))
+        Hgrm::parse(&name, &text).map_err(|source| HgrmError::File { path: path.to_path_buf(), source })
     }
 
     /// The distribution of a histogram, through the same text a `.hgrm` file holds.
-    pub fn of(h: &LatencyHistogram) -> Result<Hgrm, String> {
-        Hgrm::parse(h.name(), &h.to_hgrm()).map_err(|e| format!("histogram {}: {e}", h.name()))
+    pub fn of(h: &LatencyHistogram) -> Result<Hgrm, HgrmError> {
+        Hgrm::parse(h.name(), &h.to_hgrm())
+            .map_err(|source| HgrmError::Histogram { name: h.name().to_string(), source })
     }
 
     /// Parses the text of a `.hgrm` file: an optional header line naming the columns, step
     /// lines of four numbers (the fourth may be `inf`), and `#[key = value, ...]` footer lines.
     /// Errors name the line.
-    pub fn parse(name: &str, text: &str) -> Result<Hgrm, String> {
+    pub fn parse(name: &str, text: &str) -> Result<Hgrm, LineError> {
         let mut steps = Vec::new();
         let (mut mean, mut max, mut total) = (None, None, None);
         for (i, line) in text.lines().enumerate() {
-            let at = |what: String| format!("line {}: {what}: `{line}`", i + 1);
+            let at = |what: String| LineError { line: i + 1, what, text: line.to_string() };
             let line_t = line.trim();
             if line_t.is_empty() || line_t.starts_with("Value") {
                 continue;
@@ -167,15 +189,16 @@ mod tests {
     #[test]
     fn bad_lines_are_named() {
         let e = Hgrm::parse("x", "Value Percentile TotalCount 1/(1-Percentile)\n\n1.0 0.5 3\n").unwrap_err();
-        assert!(e.starts_with("line 3: expected 4 columns"), "{e}");
+        assert_eq!(e.line, 3);
+        assert!(e.to_string().starts_with("line 3: expected 4 columns"), "{e}");
         let e = Hgrm::parse("x", "1.0 0.5 3 2.0\n0.5 0.9 4 10.0\n").unwrap_err();
-        assert!(e.contains("line 2") && e.contains("must not decrease"), "{e}");
+        assert!(e.line == 2 && e.what.contains("must not decrease"), "{e}");
         let e = Hgrm::parse("x", "1.0 0.5 3 2.0\n#[Max = lots]\n").unwrap_err();
-        assert!(e.contains("line 2") && e.contains("lots"), "{e}");
+        assert!(e.line == 2 && e.to_string().contains("lots"), "{e}");
         // Without a footer the last step gives the max and the count.
         let g = Hgrm::parse("x", "1.0 0.0 1 1.0\n2.0 1.0 2 inf\n").unwrap();
         assert_eq!((g.max_us, g.total_count), (2.0, 2));
-        let e = Hgrm::read(Path::new("/nonexistent/x.hgrm")).unwrap_err();
+        let e = Hgrm::read(Path::new("/nonexistent/x.hgrm")).unwrap_err().to_string();
         assert!(e.starts_with("/nonexistent/x.hgrm: cannot read"), "{e}");
     }
 }

@@ -11,6 +11,7 @@
 //!
 //! A folder without a recording still gets the latency distribution.
 
+pub mod error;
 pub mod hgrm;
 pub mod plots;
 
@@ -18,9 +19,10 @@ pub mod plots;
 mod tests;
 
 use crate::experiment::trial::TickRecord;
-use crate::record::{TopicData, read_topics};
+use crate::record::{RecordError, TopicData, read_topics};
 use acrl_shared::messages::Header;
 use acrl_shared::{Config, Mode};
+pub use error::ReportError;
 use hgrm::Hgrm;
 use plots::{Curve, Level, Panel};
 use std::collections::BTreeMap;
@@ -31,22 +33,23 @@ const PRIMARY: &str = "sense_to_act";
 
 /// Draws every figure of run folder `dir` into `dir/report/` and returns the files written.
 /// Errors name the file at fault.
-pub fn run(dir: &Path) -> Result<Vec<PathBuf>, String> {
+pub fn run(dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
     if !dir.is_dir() {
-        return Err(format!("{}: no such run folder", dir.display()));
+        return Err(ReportError::NoFolder(dir.to_path_buf()));
     }
-    let summary = crate::pipeline::summary::read(dir).map_err(|e| e.to_string())?;
+    let summary = crate::pipeline::summary::read(dir)?;
     let cfg = read_config(&dir.join("config.toml"))?;
     let hists = read_histograms(&dir.join("latency"))?;
     let recording = dir.join("recording.mcap");
     if hists.is_empty() && !recording.exists() {
-        return Err(format!(
-            "{}: nothing to report: no latency/*.hgrm and no recording.mcap (is it a run folder?)",
-            dir.display()
-        ));
+        return Err(ReportError::Nothing(dir.to_path_buf()));
     }
     let out = dir.join("report");
-    std::fs::create_dir_all(&out).map_err(|e| format!("{}: cannot create: {e}", out.display()))?;
+    std::fs::create_dir_all(&out).map_err(|source| ReportError::Io {
+        path: out.clone(),
+        what: "cannot create",
+        source,
+    })?;
 
     let run_name = summary
         .as_ref()
@@ -87,7 +90,7 @@ pub fn run(dir: &Path) -> Result<Vec<PathBuf>, String> {
         let threshold = cfg.as_ref().map_or(Config::paper().reward.threshold, |c| c.reward.threshold);
         let path = out.join("learning.png");
         crate::plots::figure2(&path, &learning(&ticks), threshold)
-            .map_err(|e| format!("{}: {e}", path.display()))?;
+            .map_err(|message| ReportError::Plot { path: path.clone(), message })?;
         written.push(path);
     } else {
         eprintln!("acrl report: {}: no recording.mcap, so no per-tick or learning plots", dir.display());
@@ -96,21 +99,19 @@ pub fn run(dir: &Path) -> Result<Vec<PathBuf>, String> {
 }
 
 /// The run's resolved configuration; `None` if there is no such file.
-fn read_config(path: &Path) -> Result<Option<Config>, String> {
+fn read_config(path: &Path) -> Result<Option<Config>, ReportError> {
     match std::fs::read_to_string(path) {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-        Err(e) => Err(format!("{}: cannot read: {e}", path.display())),
-        Ok(text) => {
-            Config::from_resolved(&text, &path.display().to_string()).map(Some).map_err(|e| e.to_string())
-        }
+        Err(source) => Err(ReportError::Io { path: path.to_path_buf(), what: "cannot read", source }),
+        Ok(text) => Ok(Some(Config::from_resolved(&text, &path.display().to_string())?)),
     }
 }
 
 /// Every `*.hgrm` of `dir`, sense-to-act first, then by name; none if there is no such folder.
-fn read_histograms(dir: &Path) -> Result<Vec<Hgrm>, String> {
+fn read_histograms(dir: &Path) -> Result<Vec<Hgrm>, ReportError> {
     let entries = match std::fs::read_dir(dir) {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
-        Err(e) => return Err(format!("{}: cannot list: {e}", dir.display())),
+        Err(source) => return Err(ReportError::Io { path: dir.to_path_buf(), what: "cannot list", source }),
         Ok(entries) => entries,
     };
     let mut paths: Vec<PathBuf> = entries
@@ -163,20 +164,24 @@ pub struct TickRow {
     pub reward: Option<f64>,
 }
 
-fn column(data: &TopicData, field: &str, path: &Path) -> Result<Vec<f64>, String> {
-    data.column(field)
-        .ok_or_else(|| format!("{}: /{} has no numeric field `{field}`", path.display(), data.topic))
+fn column(data: &TopicData, field: &'static str, path: &Path) -> Result<Vec<f64>, ReportError> {
+    data.column(field).ok_or_else(|| missing(data, field, "numeric", path))
 }
 
-fn column_u64(data: &TopicData, field: &str, path: &Path) -> Result<Vec<u64>, String> {
-    data.column_u64(field)
-        .ok_or_else(|| format!("{}: /{} has no integer field `{field}`", path.display(), data.topic))
+fn column_u64(data: &TopicData, field: &'static str, path: &Path) -> Result<Vec<u64>, ReportError> {
+    data.column_u64(field).ok_or_else(|| missing(data, field, "integer", path))
+}
+
+fn missing(data: &TopicData, field: &'static str, kind: &'static str, path: &Path) -> ReportError {
+    ReportError::Field { path: path.to_path_buf(), topic: data.topic.clone(), field, kind }
 }
 
 /// Every tick of a recording, joined by sequence number; the end mark is left out.
-pub fn read_ticks(path: &Path) -> Result<Vec<TickRow>, String> {
+pub fn read_ticks(path: &Path) -> Result<Vec<TickRow>, ReportError> {
     let topics = read_topics(path, &["joint_state", "action", "reward"])?;
-    let topic = |name: &str| topics.get(name).ok_or_else(|| format!("{}: no topic /{name}", path.display()));
+    let topic = |name: &str| {
+        topics.get(name).ok_or_else(|| RecordError::NoTopic { path: path.to_path_buf(), topic: name.into() })
+    };
     let (js, act, rew) = (topic("joint_state")?, topic("action")?, topic("reward")?);
 
     let a_seq = column_u64(act, "seq", path)?;

@@ -3,6 +3,7 @@
 //! and the per-tick latency time series. Both axes of the distribution are logarithmic: the
 //! values of one run span from microseconds to tens of milliseconds.
 
+use super::error::ReportError;
 use crate::plots::{FONT, err, init_fonts};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -83,9 +84,9 @@ pub fn latency_distribution(
     title: &str,
     curves: &[Curve],
     levels: &[Level],
-) -> Result<(), String> {
+) -> Result<(), ReportError> {
     init_fonts();
-    let at = |e: String| format!("{}: {e}", path.display());
+    let at = |message: String| ReportError::Plot { path: path.to_path_buf(), message };
     let root = BitMapBackend::new(path, (1200, 800)).into_drawing_area();
     root.fill(&WHITE).map_err(err).map_err(at)?;
     let x_max = curves.iter().flat_map(|c| c.points.iter().map(|p| p.0)).fold(10.0f64, f64::max);
@@ -158,9 +159,9 @@ pub struct Panel {
 
 /// Draws one panel per entry of `panels` into `path` (PNG), latency on a log axis against
 /// the tick; points above the panel's first level (the deadline) are marked in red.
-pub fn timeseries(path: &Path, title: &str, panels: &[Panel]) -> Result<(), String> {
+pub fn timeseries(path: &Path, title: &str, panels: &[Panel]) -> Result<(), ReportError> {
     init_fonts();
-    let at = |e: String| format!("{}: {e}", path.display());
+    let at = |message: String| ReportError::Plot { path: path.to_path_buf(), message };
     let n = panels.len().max(1);
     let root = BitMapBackend::new(path, (1400, 420 * n as u32 + 60)).into_drawing_area();
     root.fill(&WHITE).map_err(err).map_err(at)?;

@@ -1,0 +1,36 @@
+//! What can go wrong drawing a run folder's figures. Every error names the file (or folder) at
+//! fault.
+
+use super::hgrm::HgrmError;
+use crate::pipeline::results::ResultsError;
+use crate::record::RecordError;
+use acrl_shared::config::ConfigError;
+use std::path::PathBuf;
+
+/// An error of `acrl report` (and of the figures `acrl bench` draws the same way).
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    #[error("{0}: no such run folder")]
+    NoFolder(PathBuf),
+    #[error("{0}: nothing to report: no latency/*.hgrm and no recording.mcap (is it a run folder?)")]
+    Nothing(PathBuf),
+    /// A file or folder that could not be read, listed or created.
+    #[error("{path}: {what}: {source}")]
+    Io { path: PathBuf, what: &'static str, source: std::io::Error },
+    /// The run's `config.toml` (the error names it).
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The run's `summary.json`.
+    #[error(transparent)]
+    Summary(#[from] ResultsError),
+    #[error(transparent)]
+    Histogram(#[from] HgrmError),
+    #[error(transparent)]
+    Recording(#[from] RecordError),
+    /// A recorded topic without a field the figures need.
+    #[error("{path}: /{topic} has no {kind} field `{field}`")]
+    Field { path: PathBuf, topic: String, field: &'static str, kind: &'static str },
+    /// The plotting library could not draw or write a figure.
+    #[error("{path}: {message}")]
+    Plot { path: PathBuf, message: String },
+}
