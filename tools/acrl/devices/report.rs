@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 /// What became of a Dynamixel servo.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct ServoReport {
     pub model: String,
     pub model_number: u16,
@@ -23,7 +23,7 @@ pub struct DeviceFault {
 }
 
 /// What a Myo armband streamed.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct MyoReport {
     pub address: String,
     pub firmware: String,
@@ -31,7 +31,7 @@ pub struct MyoReport {
 }
 
 /// What a replay played.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct ReplayReport {
     pub source: String,
     pub recorded_samples: u64,

@@ -181,6 +181,7 @@ impl Session {
             ticks,
             latency_ns: histograms.iter().map(|h| (h.name().to_string(), h.summary())).collect(),
             realtime: self.realtime.clone(),
+            rss_kib: None,
             of_role,
         };
         Ok(write_report(&self.dir, &report)?)
