@@ -5,15 +5,14 @@
 mod common;
 
 use acrl::experiment::trial::Trial;
-use acrl::pipeline::ipc::live_nodes;
 use acrl::record::read_topics;
 use acrl_reward::RewardSource;
 use acrl_shared::Config;
-use common::{acrl, serial, wait_for};
+use common::{acrl, leftovers, live_nodes, process_alive, role_processes, serial, status_tick, wait_for};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Output, Stdio};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 fn scratch(name: &str) -> PathBuf {
     common::scratch("crash", name)
@@ -53,49 +52,125 @@ impl Lcg {
     }
 }
 
+/// The in-process trial's results for the default condition: what an uninterrupted lockstep
+/// run of `steps` ticks with `seed` gives.
+fn uninterrupted(seed: u64, steps: u64) -> acrl::experiment::trial::TrialOutcome {
+    let cfg = Config::paper();
+    let mut trial = Trial::new(&cfg, RewardSource::FixedPlusHuman, seed, steps);
+    for _ in 0..steps {
+        trial.step();
+    }
+    trial.outcome()
+}
+
+/// Kills one of the role processes of the run (supervisor `supervisor`) at random; the role
+/// killed, if there was one to kill.
+fn kill_a_role(supervisor: u32, rng: &mut Lcg) -> Option<String> {
+    let roles = role_processes(supervisor);
+    if roles.is_empty() {
+        return None;
+    }
+    let (role, pid) = roles[rng.next(roles.len() as u64) as usize].clone();
+    kill9(pid);
+    Some(role)
+}
+
 #[test]
 fn twenty_kills_at_random_leave_a_lockstep_run_bit_identical() {
     let _g = serial();
     // Long enough for twenty kills 30-150 ms apart at full lockstep speed.
     let (name, steps, seed) = ("chaos", 100_000u64, 4u64);
     let dir = scratch(name);
+    let started = Instant::now();
     let mut run = start(name, &dir, &["--mode", "lockstep", "--steps", "100000", "--seed", "4"]);
-    assert!(wait_for(Duration::from_secs(30), || pid_of(name, "arm").is_some()), "the run started");
-    let roles = ["emg", "features", "reward", "learner", "arm", "feedback", "record"];
+    let supervisor = run.id();
     let mut rng = Lcg(2026);
     let mut kills = 0;
+    // Start-up: four kills at random moments of the first second, while the roles are still
+    // starting (opening their nodes, their ports, their state files) or just ready.
+    let mut moments: Vec<u64> = (0..4).map(|_| rng.next(1000)).collect();
+    moments.sort_unstable();
+    let mut early = Vec::new();
+    for at in moments {
+        std::thread::sleep((started + Duration::from_millis(at)).saturating_duration_since(Instant::now()));
+        // The first processes appear a few milliseconds after `acrl run` starts.
+        let mut killed = None;
+        wait_for(Duration::from_millis(500), || {
+            killed = kill_a_role(supervisor, &mut rng);
+            killed.is_some()
+        });
+        if let Some(role) = killed {
+            let ticking = pid_of(name, "arm").is_some();
+            early.push(format!(
+                "{role} at {} ms{}",
+                started.elapsed().as_millis(),
+                if ticking { "" } else { " (arm not up)" }
+            ));
+            kills += 1;
+        }
+    }
+    eprintln!("start-up kills: {}", early.join(", "));
     while kills < 20 {
         // A random moment: the run goes on for 30 to 150 ms between kills.
         std::thread::sleep(Duration::from_millis(30 + rng.next(120)));
         if run.try_wait().unwrap().is_some() {
             break;
         }
-        let role = roles[rng.next(roles.len() as u64) as usize];
-        if let Some(pid) = pid_of(name, role) {
-            kill9(pid);
+        if kill_a_role(supervisor, &mut rng).is_some() {
             kills += 1;
         }
     }
     let out = run.wait_with_output().unwrap();
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(kills >= 20, "only {kills} kills before the run ended");
+    assert!(early.len() >= 4, "four kills in the first second: {early:?}");
     let s = summary(&dir);
     let restarts: u64 =
         s["processes"].as_array().unwrap().iter().map(|p| p["restarts"].as_u64().unwrap()).sum();
     assert!(restarts >= 20, "{restarts} restarts for {kills} kills");
     assert_eq!(s["steps"], steps);
     // Bit-identical to an uninterrupted run: the in-process trial of the same seed.
-    let cfg = Config::paper();
-    let mut trial = Trial::new(&cfg, RewardSource::FixedPlusHuman, seed, steps);
-    for _ in 0..steps {
-        trial.step();
-    }
-    let o = trial.outcome();
+    let o = uninterrupted(seed, steps);
     assert_eq!(s["mae_all"].as_f64().unwrap().to_bits(), o.mae.mae_all.to_bits());
     assert_eq!(s["mae_last10k"].as_f64().unwrap().to_bits(), o.mae.mae_last10k.to_bits());
     assert_eq!(s["mae_last5k"].as_f64().unwrap().to_bits(), o.mae.mae_last5k.to_bits());
     assert_eq!(s["learner_digest"], o.learner_digest);
-    assert_eq!(common::leftovers(), Vec::<String>::new(), "nothing left in shared memory after the kills");
+    assert_eq!(leftovers(), Vec::<String>::new(), "nothing left in shared memory after the kills");
+}
+
+#[test]
+fn a_killed_supervisor_lets_every_role_finish_and_a_second_run_resumes() {
+    let _g = serial();
+    let (name, steps, seed) = ("orphans", 60_000u64, 5u64);
+    let dir = scratch(name);
+    let args = ["--mode", "lockstep", "--steps", "60000", "--seed", "5"];
+    let mut run = start(name, &dir, &args);
+    let ticking = wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|t| t > 5000));
+    assert!(ticking, "the run started ticking");
+    let roles = role_processes(run.id());
+    assert_eq!(roles.len(), 7, "every role runs: {roles:?}");
+    // kill -9 of `acrl run` alone: its roles are left without a supervisor.
+    let killed = Instant::now();
+    kill9(run.id());
+    let _ = run.wait();
+    let finished = wait_for(Duration::from_secs(5), || roles.iter().all(|(_, pid)| !process_alive(*pid)));
+    let left: Vec<&(String, u32)> = roles.iter().filter(|(_, pid)| process_alive(*pid)).collect();
+    assert!(finished, "roles still running 5 s after their supervisor died: {left:?}");
+    eprintln!("every role ended {} ms after the supervisor's death", killed.elapsed().as_millis());
+    // They finished as at a run's end: results written, the recording closed.
+    for role in ["arm", "learner", "record"] {
+        assert!(dir.join("results").join(format!("{role}.json")).exists(), "{role} wrote its results");
+    }
+    let rec = read_topics(&dir.join("recording.mcap"), &["joint_state"]).unwrap();
+    assert!(rec["joint_state"].complete, "the recorder finished its file");
+    assert_eq!(leftovers(), Vec::<String>::new(), "the last role cleaned up after the run");
+    // The same run again resumes from the state files and ends as an uninterrupted run would.
+    let o = start(name, &dir, &args).wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("resuming from the state files"), "{}", stderr(&o));
+    let s = summary(&dir);
+    assert_eq!(s["learner_digest"], uninterrupted(seed, steps).learner_digest, "{s}");
+    assert_eq!(leftovers(), Vec::<String>::new());
 }
 
 #[test]

@@ -185,8 +185,9 @@ fn press_during_a_run(name: &str, leave: Leave) -> PathBuf {
     let pane = Pane::start(name);
     let exe = env!("CARGO_BIN_EXE_acrl");
     pane.type_line(&format!(
-        "'{exe}' run --mode realtime --rate 33 --human keyboard --reward human --steps {STEPS} \
+        "{} '{exe}' run --mode realtime --rate 33 --human keyboard --reward human --steps {STEPS} \
          --name {name} --out '{}' --quiet; echo acrl-exit-$?",
+        common::domain().shell_env(),
         dir.display()
     ));
     // The dashboard is up and the loop ticks.
@@ -466,7 +467,8 @@ fn a_swap_to_the_teacher_gives_an_attached_keyboard_its_terminal_back() {
     // A person attaches from another terminal and presses a key.
     let pane = Pane::start(name);
     let exe = env!("CARGO_BIN_EXE_acrl");
-    pane.type_line(&format!("'{exe}' feedback --run {name} --keyboard; echo acrl-exit-$?"));
+    let env = common::domain().shell_env();
+    pane.type_line(&format!("{env} '{exe}' feedback --run {name} --keyboard; echo acrl-exit-$?"));
     pane.wait_until("the dashboard of a running loop", Duration::from_secs(30), |s| {
         s.contains("acrl keyboard feedback") && s.contains("· running")
     });

@@ -8,7 +8,7 @@ use acrl::experiment::trial::Trial;
 use acrl::record::read_topics;
 use acrl_reward::RewardSource;
 use acrl_shared::Config;
-use common::{acrl, leftovers, serial, wait_for};
+use common::{acrl, leftovers, live_nodes, serial, status_tick, wait_for};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Output, Stdio};
@@ -138,7 +138,7 @@ fn an_unknown_run_name_is_refused_clearly() {
     assert!(!out.status.success());
     assert!(stderr(&out).contains("no run named 'no-such-run' is running"), "{}", stderr(&out));
     let out = acrl(&["run", "--name", "bad/name", "--steps", "10"]).output().unwrap();
-    assert!(!out.status.success());
+    assert_eq!(out.status.code(), Some(1), "a run that failed");
     assert!(stderr(&out).contains("run name 'bad/name'"), "{}", stderr(&out));
 }
 
@@ -149,16 +149,16 @@ fn a_service_with_another_payload_layout_is_reported_as_a_stale_build() {
     {
         // A process of "another build": the same service name with another payload type.
         set_log_level(LogLevel::Error);
-        let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
+        let node = NodeBuilder::new().config(&common::domain().config()).create::<ipc::Service>().unwrap();
         let name: ServiceName = "acrl/stale/joint_state".try_into().unwrap();
         let _svc = node.service_builder(&name).publish_subscribe::<u64>().open_or_create().unwrap();
         let (o, _) = run("stale", &["--steps", "100"]);
-        assert!(!o.status.success());
+        assert_eq!(o.status.code(), Some(1), "a failed run: {}", stderr(&o));
         let err = stderr(&o);
         assert!(err.contains("another payload layout") && err.contains("acrl/stale/joint_state"), "{err}");
     }
     // The failed run cleaned up after itself; this test's own node is gone too.
-    acrl::pipeline::ipc::remove_idle_iceoryx2_files();
+    acrl::pipeline::ipc::remove_idle_iceoryx2_files_in(&common::domain().config());
     assert_eq!(leftovers(), Vec::<String>::new());
 }
 
@@ -175,8 +175,7 @@ fn shared_memory_of_a_killed_run_is_cleaned_at_the_next_start() {
             .spawn()
             .unwrap();
     // Running: the supervisor and its seven roles are live iceoryx2 nodes.
-    let running =
-        wait_for(Duration::from_secs(30), || acrl::pipeline::ipc::live_nodes("acrl/killed/").len() == 8);
+    let running = wait_for(Duration::from_secs(30), || live_nodes("acrl/killed/").len() == 8);
     assert!(running, "the run started");
     // kill -9 the whole run: supervisor and every role.
     let pgid = rustix::process::Pid::from_raw(child.id() as i32).unwrap();
@@ -287,12 +286,10 @@ fn ctrl_c(child: &std::process::Child) {
 }
 
 #[test]
-fn ctrl_c_stops_every_role_and_keeps_what_the_run_did() {
+fn ctrl_c_and_sigterm_stop_every_role_and_keep_what_the_run_did() {
     let _g = serial();
     let (child, dir) = start_long_run("ctrl-c");
-    let ticking = wait_for(Duration::from_secs(30), || {
-        acrl::pipeline::control::status("ctrl-c").is_ok_and(|r| r.tick > 2000)
-    });
+    let ticking = wait_for(Duration::from_secs(30), || status_tick("ctrl-c").is_some_and(|t| t > 2000));
     assert!(ticking, "the run started ticking");
     ctrl_c(&child);
     let o = child.wait_with_output().unwrap();
@@ -312,13 +309,24 @@ fn ctrl_c_stops_every_role_and_keeps_what_the_run_did() {
 
     // Ctrl-C while the roles are still starting is an interrupt too, not a failed start.
     let (child, dir) = start_long_run("ctrl-c-early");
-    let up = wait_for(Duration::from_secs(30), || {
-        acrl::pipeline::ipc::live_nodes("acrl/ctrl-c-early/").len() >= 4
-    });
+    let up = wait_for(Duration::from_secs(30), || live_nodes("acrl/ctrl-c-early/").len() >= 4);
     assert!(up, "the roles are starting");
     ctrl_c(&child);
     let o = child.wait_with_output().unwrap();
     assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
     assert_eq!(summary(&dir)["interrupted"], true);
+    assert_eq!(leftovers(), Vec::<String>::new(), "nothing left in shared memory");
+
+    // SIGTERM to `acrl run` alone (as `kill` or a service manager sends it) stops the run the
+    // same way, with the shell's code for SIGTERM.
+    let (child, dir) = start_long_run("sigterm");
+    let ticking = wait_for(Duration::from_secs(30), || status_tick("sigterm").is_some_and(|t| t > 1000));
+    assert!(ticking, "the run started ticking");
+    common::signal(child.id(), rustix::process::Signal::TERM);
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(143), "the shell's code for SIGTERM: {}", stderr(&o));
+    let s = summary(&dir);
+    assert_eq!(s["interrupted"], true);
+    assert!(read_topics(&dir.join("recording.mcap"), &["joint_state"]).unwrap()["joint_state"].complete);
     assert_eq!(leftovers(), Vec::<String>::new(), "nothing left in shared memory");
 }

@@ -1,16 +1,57 @@
 //! What the tests that start real `acrl` processes share: one lock so that no two such tests
 //! overlap (not within one test binary, not across test binaries run side by side from the
-//! same build), the check that nothing of iceoryx2 is left on the machine, and the command.
+//! same build: they would share the two cores and miss deadlines), an iceoryx2 domain of each
+//! test's own that every process it starts inherits, the check that nothing of that domain is
+//! left on the machine, and the command.
 
 #![allow(dead_code)]
 
+use acrl::pipeline::ipc;
 use std::fs::File;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Command, Stdio};
+use std::sync::atomic::{AtomicU32, Ordering};
 use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
 static SERIAL: Mutex<()> = Mutex::new(());
+
+/// The domain of the test that holds [`Serial`].
+static DOMAIN: Mutex<Option<Domain>> = Mutex::new(None);
+
+/// A test's own iceoryx2 domain: a root folder and a file prefix no other test and no other
+/// run uses, so that what the test finds in shared memory is its own.
+#[derive(Debug, Clone)]
+pub struct Domain {
+    /// iceoryx2's root folder (`ACRL_IPC_ROOT`).
+    pub root: PathBuf,
+    /// The prefix of every iceoryx2 file (`ACRL_IPC_PREFIX`), those in /dev/shm among them.
+    pub prefix: String,
+}
+
+impl Domain {
+    /// A domain no other test of any test process uses. (Short: a listener's socket lives in
+    /// the root, and a socket's path may not exceed about a hundred bytes.)
+    fn new() -> Self {
+        static NEXT: AtomicU32 = AtomicU32::new(0);
+        let n = NEXT.fetch_add(1, Ordering::Relaxed);
+        let pid = std::process::id();
+        Self {
+            root: std::env::temp_dir().join(format!("acrl-t{pid}-{n}")),
+            prefix: format!("iox2_t{pid}x{n}_"),
+        }
+    }
+
+    /// The iceoryx2 configuration of the domain, for a look from the test itself.
+    pub fn config(&self) -> iceoryx2::config::Config {
+        ipc::domain_config(self.root.to_str(), Some(&self.prefix)).expect("a valid test domain")
+    }
+
+    /// The environment that puts a process into the domain, as `NAME='value' ...` for a shell.
+    pub fn shell_env(&self) -> String {
+        format!("{}='{}' {}='{}'", ipc::ROOT_VAR, self.root.display(), ipc::PREFIX_VAR, self.prefix)
+    }
+}
 
 /// Held while a test's processes run; dropping it lets the next test start.
 pub struct Serial {
@@ -18,8 +59,14 @@ pub struct Serial {
     _guard: MutexGuard<'static, ()>,
 }
 
-/// Waits until no other test of this build runs real processes, then holds that right: a run
-/// that checks what is left in shared memory must not overlap with any other run.
+impl Drop for Serial {
+    fn drop(&mut self) {
+        *DOMAIN.lock().unwrap_or_else(|e| e.into_inner()) = None;
+    }
+}
+
+/// Waits until no other test of this build runs real processes, then holds that right and
+/// gives the test a fresh iceoryx2 domain of its own (see [`domain`]).
 pub fn serial() -> Serial {
     let guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let path = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("processes.lock");
@@ -31,7 +78,18 @@ pub fn serial() -> Serial {
         .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     rustix::fs::flock(&file, rustix::fs::FlockOperation::LockExclusive)
         .unwrap_or_else(|e| panic!("{}: cannot lock: {e}", path.display()));
+    *DOMAIN.lock().unwrap_or_else(|e| e.into_inner()) = Some(Domain::new());
     Serial { _file: file, _guard: guard }
+}
+
+/// The iceoryx2 domain of the running test (one of this test process's own when the test does
+/// not hold [`Serial`]).
+pub fn domain() -> Domain {
+    static UNSERIAL: Mutex<Option<Domain>> = Mutex::new(None);
+    if let Some(d) = DOMAIN.lock().unwrap_or_else(|e| e.into_inner()).clone() {
+        return d;
+    }
+    UNSERIAL.lock().unwrap_or_else(|e| e.into_inner()).get_or_insert_with(Domain::new).clone()
 }
 
 /// A fresh scratch folder `<group>/<name>` under the build's temporary directory.
@@ -41,23 +99,83 @@ pub fn scratch(group: &str, name: &str) -> PathBuf {
     dir
 }
 
-/// The `acrl` executable with `args`, stdin closed.
+/// The `acrl` executable with `args`, stdin closed, in the test's iceoryx2 domain.
 pub fn acrl(args: &[&str]) -> Command {
+    let d = domain();
     let mut c = Command::new(env!("CARGO_BIN_EXE_acrl"));
-    c.args(args).stdin(Stdio::null());
+    c.args(args).stdin(Stdio::null()).env(ipc::ROOT_VAR, &d.root).env(ipc::PREFIX_VAR, &d.prefix);
     c
 }
 
-/// The iceoryx2 files in shared memory and its directory (none once every run has ended).
+/// The iceoryx2 files of the test's domain: in shared memory, and its root folder (none once
+/// every run of the test has ended).
 pub fn leftovers() -> Vec<String> {
+    let d = domain();
     let mut found: Vec<String> = std::fs::read_dir("/dev/shm")
-        .map(|d| d.flatten().map(|e| e.file_name().to_string_lossy().to_string()).collect())
+        .map(|dir| dir.flatten().map(|e| e.file_name().to_string_lossy().to_string()).collect())
         .unwrap_or_default();
-    found.retain(|n| n.starts_with("iox2_"));
-    if Path::new("/tmp/iceoryx2").exists() {
-        found.push("/tmp/iceoryx2".into());
+    found.retain(|n| n.starts_with(&d.prefix));
+    if d.root.exists() {
+        found.push(d.root.display().to_string());
     }
     found
+}
+
+/// The names and process ids of the live iceoryx2 nodes of the test's domain whose name
+/// starts with `prefix`.
+pub fn live_nodes(prefix: &str) -> Vec<(String, u32)> {
+    ipc::live_nodes_in(&domain().config(), prefix)
+}
+
+/// The role processes that `acrl run` (process `supervisor`) has started and that are still
+/// there, as (role, pid): from the moment they exist, before they have a node.
+pub fn role_processes(supervisor: u32) -> Vec<(String, u32)> {
+    let Ok(entries) = std::fs::read_dir("/proc") else { return Vec::new() };
+    entries
+        .flatten()
+        .filter_map(|e| e.file_name().to_str()?.parse::<u32>().ok())
+        .filter(|pid| parent_of(*pid) == Some(supervisor))
+        .filter_map(|pid| {
+            let cmdline = std::fs::read(format!("/proc/{pid}/cmdline")).ok()?;
+            let role = cmdline.split(|b| *b == 0).nth(1)?;
+            Some((String::from_utf8_lossy(role).to_string(), pid))
+        })
+        .collect()
+}
+
+/// The parent of process `pid` (the fourth field of `/proc/<pid>/stat`, after the command in
+/// parentheses), unless it is a zombie.
+fn parent_of(pid: u32) -> Option<u32> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    let mut fields = stat[stat.rfind(')')? + 1..].split_whitespace();
+    let state = fields.next()?;
+    if state == "Z" {
+        return None;
+    }
+    fields.next()?.parse().ok()
+}
+
+/// Whether process `pid` is still there (and not a zombie).
+pub fn process_alive(pid: u32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .ok()
+        .and_then(|s| s.rfind(')').map(|i| s[i + 1..].split_whitespace().next() != Some("Z")))
+        .unwrap_or(false)
+}
+
+/// Sends `sig` to process `pid`.
+pub fn signal(pid: u32, sig: rustix::process::Signal) {
+    if let Some(pid) = rustix::process::Pid::from_raw(pid as i32) {
+        let _ = rustix::process::kill_process(pid, sig);
+    }
+}
+
+/// The tick `acrl status` gives for run `name`, if it answers.
+pub fn status_tick(name: &str) -> Option<u64> {
+    let o = acrl(&["status", "--run", name]).output().ok()?;
+    let text = String::from_utf8_lossy(&o.stdout).to_string();
+    let tick = text.split(", tick ").nth(1)?.split('/').next()?;
+    tick.parse().ok()
 }
 
 /// Polls `cond` until it holds, for at most `limit`; whether it came to hold.

@@ -1,7 +1,7 @@
 //! The command line: `acrl <command>`, parsed with clap.
 
 use crate::experiment::{self, ExperimentPlan};
-use crate::pipeline::{roles, summary, supervisor};
+use crate::pipeline::{orphan, roles, summary, supervisor};
 use acrl_reward::RewardSource;
 use acrl_shared::devices::{ArmBackend, EmgBackend};
 use acrl_shared::services::Role;
@@ -275,8 +275,12 @@ pub fn main() -> ExitCode {
     }
 }
 
-/// The exit code of a run stopped by Ctrl-C, as shells give a command killed by SIGINT.
-const INTERRUPTED: u8 = 130;
+/// The exit code of a run stopped by a signal, as shells give a command killed by it: 128 plus
+/// the signal's number (130 for SIGINT, Ctrl-C; 143 for SIGTERM).
+fn interrupted_code() -> ExitCode {
+    let signal = supervisor::stop_signal().unwrap_or(rustix::process::Signal::INT.as_raw());
+    ExitCode::from(u8::try_from(128 + signal).unwrap_or(u8::MAX))
+}
 
 fn run_command(command: Command) -> Result<(), String> {
     match command {
@@ -285,13 +289,13 @@ fn run_command(command: Command) -> Result<(), String> {
             print!("{}", crate::pipeline::control::format_status(&a.run, &r));
         }),
         Command::Swap(a) => run_swap(a),
-        Command::Emg(a) => roles::run(Role::Emg, &a.run, &a.options()),
-        Command::Features(a) => roles::run(Role::Features, &a.run, &a.options()),
-        Command::Reward(a) => roles::run(Role::Reward, &a.run, &a.options()),
-        Command::Learner(a) => roles::run(Role::Learner, &a.run, &a.options()),
-        Command::Arm(a) => roles::run(Role::Arm, &a.run, &a.options()),
-        Command::Feedback(a) => roles::run(Role::Feedback, &a.run, &a.options()),
-        Command::Record(a) => roles::run(Role::Record, &a.run, &a.options()),
+        Command::Emg(a) => run_role(Role::Emg, &a),
+        Command::Features(a) => run_role(Role::Features, &a),
+        Command::Reward(a) => run_role(Role::Reward, &a),
+        Command::Learner(a) => run_role(Role::Learner, &a),
+        Command::Arm(a) => run_role(Role::Arm, &a),
+        Command::Feedback(a) => run_role(Role::Feedback, &a),
+        Command::Record(a) => run_role(Role::Record, &a),
         Command::BenchRing(a) => crate::bench::ring::Path::with_hops(a.hops)
             .and_then(|path| crate::bench::ring::member(&a.ring, path, a.index, a.rounds)),
         Command::SimDevice(a) => a
@@ -313,6 +317,18 @@ fn run_command(command: Command) -> Result<(), String> {
             }
         }),
     }
+}
+
+/// Runs a role process. If its supervisor dies, it finishes as at the run's end, and the last
+/// role to go cleans up after the run.
+fn run_role(role: Role, a: &RoleArgs) -> Result<(), String> {
+    orphan::watch_supervisor().map_err(|e| format!("the {} process: {e}", role.name()))?;
+    // The role's node is gone once it returns: only then can an orphan clean up after the run.
+    let outcome = roles::run(role, &a.run, &a.options());
+    if orphan::orphaned() {
+        orphan::clean_up_after_the_run();
+    }
+    outcome
 }
 
 fn run_swap(a: SwapArgs) -> Result<(), String> {
@@ -413,7 +429,7 @@ fn run_pipeline(args: RunArgs) -> Result<ExitCode, String> {
         let at = tick.map_or(String::new(), |t| format!(" at tick {t}"));
         return Err(format!("device lost{at}, the arm held from then on: {fault}"));
     }
-    Ok(if interrupted { ExitCode::from(INTERRUPTED) } else { ExitCode::SUCCESS })
+    Ok(if interrupted { interrupted_code() } else { ExitCode::SUCCESS })
 }
 
 fn run_experiment(args: ExperimentArgs) -> Result<(), String> {

@@ -1,10 +1,18 @@
-//! The pipeline's use of iceoryx2, in one place: one node per process, every data topic a
-//! publish-subscribe service plus an event service of the same name that wakes its
-//! receivers, opened by every process with the same quality of service; and the cleanup of
-//! what crashed processes leave in shared memory.
+//! The pipeline's use of iceoryx2, in one place: where its files live ([`config`]), one node
+//! per process, every data topic a publish-subscribe service plus an event service of the same
+//! name that wakes its receivers, opened by every process with the same quality of service;
+//! and the cleanup of what crashed processes leave in shared memory.
+//!
+//! By default the pipeline uses iceoryx2's own configuration, so a user's runs and `iox2 node
+//! list` see each other. Two environment variables give a run a domain of its own, which every
+//! process of the run inherits from `acrl run` (the tests give each test one):
+//! - `ACRL_IPC_ROOT`: iceoryx2's root folder, where its node and service files live
+//!   (iceoryx2's default: `/tmp/iceoryx2/`);
+//! - `ACRL_IPC_PREFIX`: the prefix of every iceoryx2 file, those in `/dev/shm` among them
+//!   (iceoryx2's default: `iox2_`).
 
 use acrl_shared::services::{Topic, node_name, service_name};
-use iceoryx2::node::NodeView;
+use iceoryx2::node::{NodeCleanupFailure, NodeView};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -15,7 +23,14 @@ use iceoryx2::service::builder::publish_subscribe::{
     PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
 };
 use std::fmt::Debug;
+use std::path::{Path as FsPath, PathBuf};
+use std::sync::OnceLock;
 use std::time::Duration;
+
+/// The environment variable naming iceoryx2's root folder for a run's processes.
+pub const ROOT_VAR: &str = "ACRL_IPC_ROOT";
+/// The environment variable naming the prefix of a run's iceoryx2 files.
+pub const PREFIX_VAR: &str = "ACRL_IPC_PREFIX";
 
 /// The iceoryx2 service flavour: inter-process, shared memory.
 pub type Svc = ipc::Service;
@@ -41,6 +56,37 @@ const BACKPRESSURE_LIMIT: Duration = Duration::from_millis(500);
 /// `IOX2_LOG_LEVEL` turns it back on.
 pub fn init_logging() {
     set_log_level_from_env_or(LogLevel::Error);
+}
+
+/// iceoryx2's configuration with the root folder `root` and the file prefix `prefix` laid over
+/// it, where given.
+pub fn domain_config(root: Option<&str>, prefix: Option<&str>) -> Result<Config, String> {
+    // Reading iceoryx2's configuration warns that there is no config file, as expected.
+    init_logging();
+    let mut cfg = Config::global_config().clone();
+    if let Some(root) = root.filter(|r| !r.is_empty()) {
+        // iceoryx2 joins file names to the root as they are: it must end in a separator.
+        let dir = if root.ends_with('/') { root.to_string() } else { format!("{root}/") };
+        let path = Path::new(dir.as_bytes())
+            .map_err(|e| format!("{ROOT_VAR}={root}: not a path iceoryx2 accepts ({e:?})"))?;
+        cfg.global.set_root_path(&path);
+    }
+    if let Some(prefix) = prefix.filter(|p| !p.is_empty()) {
+        cfg.global.prefix = FileName::new(prefix.as_bytes())
+            .map_err(|e| format!("{PREFIX_VAR}={prefix}: not a file name iceoryx2 accepts ({e:?})"))?;
+    }
+    Ok(cfg)
+}
+
+/// This process's iceoryx2 configuration: iceoryx2's own, with [`ROOT_VAR`] and [`PREFIX_VAR`]
+/// laid over it. Every node and every scan of iceoryx2's files in the pipeline uses it.
+pub fn config() -> Result<&'static Config, String> {
+    static CONFIG: OnceLock<Result<Config, String>> = OnceLock::new();
+    let var = |name| std::env::var(name).ok();
+    CONFIG
+        .get_or_init(|| domain_config(var(ROOT_VAR).as_deref(), var(PREFIX_VAR).as_deref()))
+        .as_ref()
+        .map_err(Clone::clone)
 }
 
 /// A process's node in a run.
@@ -81,6 +127,7 @@ impl Ipc {
         let name = node_name(run, role);
         let node_name = NodeName::new(&name).map_err(|e| format!("invalid node name {name}: {e:?}"))?;
         let node = NodeBuilder::new()
+            .config(config()?)
             .name(&node_name)
             .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
             .create::<Svc>()
@@ -326,12 +373,18 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Reader<T> {
     }
 }
 
-/// Removes what dead iceoryx2 nodes left behind (their shared memory, their ports in the
-/// services). iceoryx2 does not notice dead processes by itself: somebody must call this.
-/// Returns how many dead nodes were cleaned.
+/// Removes what dead iceoryx2 nodes of this process's domain left behind; see
+/// [`cleanup_dead_nodes_in`].
 pub fn cleanup_dead_nodes() -> usize {
+    config().map_or(0, cleanup_dead_nodes_in)
+}
+
+/// Removes what dead iceoryx2 nodes of the domain `cfg` left behind (their shared memory, their
+/// ports in the services). iceoryx2 does not notice dead processes by itself: somebody must
+/// call this. Returns how many dead nodes were cleaned.
+pub fn cleanup_dead_nodes_in(cfg: &Config) -> usize {
     let mut dead = Vec::new();
-    let _ = Node::<Svc>::list(Config::global_config(), |state| {
+    let _ = Node::<Svc>::list(cfg, |state| {
         if let NodeState::Dead(view) = state {
             dead.push(view);
         }
@@ -341,26 +394,36 @@ pub fn cleanup_dead_nodes() -> usize {
         .into_iter()
         .filter(|view| {
             let id = view.id().value();
-            view.clone().try_remove_stale_resources().is_ok() || remove_node_files(id)
+            match view.clone().try_remove_stale_resources() {
+                Ok(()) | Err(NodeCleanupFailure::ResourcesAlreadyCleanedUp) => true,
+                // Another process cleans it right now: its files are not ours to remove.
+                Err(NodeCleanupFailure::AnotherInstanceIsCleaningUpTheNode) => false,
+                Err(_) => remove_node_files(cfg, id),
+            }
         })
         .count();
-    cleaned + remove_half_created_nodes()
+    cleaned + remove_half_created_nodes(cfg)
 }
 
-/// Removes the files of the dead node `id` that iceoryx2 itself could not remove: a node
-/// killed while it was being dropped has lost its details file, and iceoryx2's cleanup then
-/// fails on it. iceoryx2 has already found its monitor dead (no process holds it).
-fn remove_node_files(id: u128) -> bool {
-    let global = &Config::global_config().global;
-    let prefix = global.prefix.to_string();
-    let nodes = std::path::PathBuf::from(global.root_path().to_string()).join("nodes");
+/// The `nodes` folder of the domain `cfg`.
+fn nodes_dir(cfg: &Config) -> PathBuf {
+    PathBuf::from(cfg.global.node_dir().to_string())
+}
+
+/// Removes the files of the dead node `id` that iceoryx2 itself could not remove. A node
+/// killed while it was being dropped has lost its details file, which holds the domain it
+/// lives in: iceoryx2's cleanup then looks for it in its default domain and fails. iceoryx2 has
+/// found its monitor dead (no process holds it), so nobody else uses these files.
+fn remove_node_files(cfg: &Config, id: u128) -> bool {
+    let prefix = cfg.global.prefix.to_string();
+    let nodes = nodes_dir(cfg);
     let id = id.to_string();
     remove_files_of_node(&nodes, &prefix, &id);
     !nodes.join(&id).exists() && !nodes.join(format!("{prefix}{id}.node_monitor")).exists()
 }
 
 /// Removes node `id`'s folder and monitor files from the iceoryx2 `nodes` folder.
-fn remove_files_of_node(nodes: &std::path::Path, prefix: &str, id: &str) {
+fn remove_files_of_node(nodes: &FsPath, prefix: &str, id: &str) {
     let _ = std::fs::remove_dir_all(nodes.join(id));
     for suffix in ["node_monitor", "node_monitor_context", "node_monitor_owner_lock"] {
         let _ = std::fs::remove_file(nodes.join(format!("{prefix}{id}.{suffix}")));
@@ -368,13 +431,12 @@ fn remove_files_of_node(nodes: &std::path::Path, prefix: &str, id: &str) {
 }
 
 /// Removes the files of `acrl` nodes whose process died while iceoryx2 was still creating the
-/// node (killed during start-up): iceoryx2 does not list such a node at all, so its own
-/// dead-node cleanup never removes it. Only nodes named `acrl/...` whose process is gone are
-/// touched.
-fn remove_half_created_nodes() -> usize {
-    let global = &Config::global_config().global;
-    let prefix = global.prefix.to_string();
-    let nodes = std::path::PathBuf::from(global.root_path().to_string()).join("nodes");
+/// node (killed during start-up): iceoryx2 does not list such a node at all, so neither its own
+/// dead-node cleanup nor any other of its functions removes it; this scan of its `nodes` folder
+/// does. Only nodes named `acrl/...` whose process is gone are touched.
+fn remove_half_created_nodes(cfg: &Config) -> usize {
+    let prefix = cfg.global.prefix.to_string();
+    let nodes = nodes_dir(cfg);
     let Ok(entries) = std::fs::read_dir(&nodes) else { return 0 };
     let mut removed = 0;
     for entry in entries.flatten() {
@@ -384,9 +446,7 @@ fn remove_half_created_nodes() -> usize {
         }
         let id = entry.file_name().to_string_lossy().to_string();
         let Some((name, pid)) = node_details(&dir.join(format!("{prefix}node.details"))) else { continue };
-        let alive = rustix::process::Pid::from_raw(pid)
-            .is_some_and(|p| rustix::process::test_kill_process(p).is_ok());
-        if !name.starts_with("acrl/") || alive {
+        if !name.starts_with("acrl/") || process_alive(pid) {
             continue;
         }
         let monitor = nodes.join(format!("{prefix}{id}.node_monitor"));
@@ -403,8 +463,13 @@ fn remove_half_created_nodes() -> usize {
     removed
 }
 
+/// Whether process `pid` exists.
+fn process_alive(pid: i32) -> bool {
+    rustix::process::Pid::from_raw(pid).is_some_and(|p| rustix::process::test_kill_process(p).is_ok())
+}
+
 /// The node name and process id in an iceoryx2 node details file.
-fn node_details(path: &std::path::Path) -> Option<(String, i32)> {
+fn node_details(path: &FsPath) -> Option<(String, i32)> {
     let text = std::fs::read_to_string(path).ok()?;
     let table: toml::Table = text.parse().ok()?;
     let name = table.get("name")?.as_str()?.to_string();
@@ -412,10 +477,17 @@ fn node_details(path: &std::path::Path) -> Option<(String, i32)> {
     Some((name, pid))
 }
 
-/// The names and process ids of the live nodes whose name starts with `prefix`.
+/// The names and process ids of the live nodes of this process's domain whose name starts
+/// with `prefix`.
 pub fn live_nodes(prefix: &str) -> Vec<(String, u32)> {
+    config().map(|cfg| live_nodes_in(cfg, prefix)).unwrap_or_default()
+}
+
+/// The names and process ids of the live nodes of the domain `cfg` whose name starts with
+/// `prefix`.
+pub fn live_nodes_in(cfg: &Config, prefix: &str) -> Vec<(String, u32)> {
     let mut found = Vec::new();
-    let _ = Node::<Svc>::list(Config::global_config(), |state| {
+    let _ = Node::<Svc>::list(cfg, |state| {
         if let NodeState::Alive(view) = state
             && let Some(details) = view.details()
         {
@@ -429,41 +501,83 @@ pub fn live_nodes(prefix: &str) -> Vec<(String, u32)> {
     found
 }
 
-/// When no iceoryx2 node is left on the machine, removes the files iceoryx2 keeps even after
-/// a clean exit (its global management segment in /dev/shm and its empty directories) and
-/// the orphans of killed processes, so a finished run leaves nothing behind. Does nothing
-/// while any node, of any program, is alive.
-pub fn remove_idle_iceoryx2_files() {
-    let mut any = false;
-    let listed = Node::<Svc>::list(Config::global_config(), |_| {
-        any = true;
-        CallbackProgression::Stop
-    });
-    // A node being created or removed right now can make the listing fail: then it is not idle.
-    if any || listed.is_err() {
-        return;
-    }
-    let global = &Config::global_config().global;
-    let root = std::path::PathBuf::from(global.root_path().to_string());
-    let nodes_dir = root.join("nodes");
-    if std::fs::read_dir(&nodes_dir).is_ok_and(|mut d| d.next().is_some()) {
-        return;
-    }
-    // With no node left, every iceoryx2 segment is an orphan: the global one, and the
-    // connections or data segments of a process killed while it was creating them, which no
-    // node's cleanup knows of.
-    let prefix = global.prefix.to_string();
-    if let Ok(entries) = std::fs::read_dir("/dev/shm") {
-        for entry in entries.flatten() {
-            let name = entry.file_name().to_string_lossy().to_string();
-            if name.starts_with(&prefix) {
-                let _ = std::fs::remove_file(entry.path());
-            }
+/// What is left of the nodes of a domain.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Nodes {
+    /// No node at all, not even a half-created one's files.
+    None,
+    /// Some node's process is alive (of any program using the domain).
+    Alive,
+    /// Only nodes that are dead, being cleaned up or being created: not yet settled.
+    Unsettled,
+}
+
+/// What is left of the nodes of the domain `cfg`.
+pub fn nodes_in(cfg: &Config) -> Nodes {
+    let (mut alive, mut other) = (false, false);
+    let listed = Node::<Svc>::list(cfg, |state| {
+        match state {
+            NodeState::Alive(_) => alive = true,
+            _ => other = true,
         }
+        CallbackProgression::Continue
+    });
+    if alive {
+        return Nodes::Alive;
     }
-    // The same for the static descriptions of services a killed process was creating, and
-    // for the sockets of its listeners (`<root>/iox2_*.event`).
-    for dir in [root.join("services"), root.clone()] {
+    // A node being created or removed right now can make the listing fail; a node folder
+    // without a listed node is one being created, or the remains of one killed meanwhile.
+    if other || listed.is_err() || has_node_files(cfg) { Nodes::Unsettled } else { Nodes::None }
+}
+
+/// Whether the domain's `nodes` folder holds any file of the domain (its prefix), directly or
+/// in a node's folder.
+fn has_node_files(cfg: &Config) -> bool {
+    let prefix = cfg.global.prefix.to_string();
+    let ours = |dir: &FsPath| {
+        std::fs::read_dir(dir)
+            .is_ok_and(|d| d.flatten().any(|e| e.file_name().to_string_lossy().starts_with(&prefix)))
+    };
+    let nodes = nodes_dir(cfg);
+    ours(&nodes)
+        || std::fs::read_dir(&nodes)
+            .is_ok_and(|d| d.flatten().any(|e| e.file_type().is_ok_and(|t| t.is_dir()) && ours(&e.path())))
+}
+
+/// [`remove_idle_iceoryx2_files_in`] for this process's domain.
+pub fn remove_idle_iceoryx2_files() {
+    if let Ok(cfg) = config() {
+        remove_idle_iceoryx2_files_in(cfg);
+    }
+}
+
+/// When no iceoryx2 node is left in the domain `cfg`, removes the files iceoryx2 keeps even
+/// after a clean exit (its global management segment in /dev/shm and its empty folders) and the
+/// orphans of killed processes, so a finished run leaves nothing behind. Does nothing while
+/// any node of the domain, of any program, is alive. Returns whether the domain was idle.
+pub fn remove_idle_iceoryx2_files_in(cfg: &Config) -> bool {
+    if nodes_in(cfg) != Nodes::None {
+        return false;
+    }
+    // iceoryx2's own removal of the segment every node opens; it must not be in use, which
+    // the check above makes sure of.
+    // SAFETY: no process uses the domain: it has no node, alive or dead.
+    let _ = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<Svc>(cfg) };
+    remove_orphan_files(cfg);
+    remove_empty_dirs(&PathBuf::from(cfg.global.root_path().to_string()));
+    true
+}
+
+/// Removes every file of the idle domain `cfg`: the connections or data segments a process
+/// killed while creating them left in /dev/shm, the static descriptions of services it was
+/// creating, and the sockets of its listeners (`<root>/<prefix>*.event`). No node's cleanup
+/// knows of these, and iceoryx2 has no function that removes them: a scan by the domain's
+/// prefix does, which is safe only because the domain has no node left.
+fn remove_orphan_files(cfg: &Config) {
+    let prefix = cfg.global.prefix.to_string();
+    let root = PathBuf::from(cfg.global.root_path().to_string());
+    let services = PathBuf::from(cfg.global.service_dir().to_string());
+    for dir in [PathBuf::from("/dev/shm"), services, root] {
         let Ok(entries) = std::fs::read_dir(&dir) else { continue };
         for entry in entries.flatten() {
             let is_file = entry.file_type().is_ok_and(|t| !t.is_dir());
@@ -472,11 +586,10 @@ pub fn remove_idle_iceoryx2_files() {
             }
         }
     }
-    remove_empty_dirs(&root);
 }
 
 /// Removes `dir` and its subdirectories if they hold no files.
-fn remove_empty_dirs(dir: &std::path::Path) {
+fn remove_empty_dirs(dir: &FsPath) {
     if let Ok(entries) = std::fs::read_dir(dir) {
         for entry in entries.flatten() {
             if entry.file_type().is_ok_and(|t| t.is_dir()) {

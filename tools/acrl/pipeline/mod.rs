@@ -5,6 +5,7 @@
 pub mod context;
 pub mod control;
 pub mod ipc;
+pub mod orphan;
 pub mod pace;
 pub mod persist;
 pub mod results;

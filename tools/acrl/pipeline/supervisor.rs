@@ -6,6 +6,7 @@
 
 use super::context::{asked_to_stop, termination_requested, waitset};
 use super::ipc::{self, Ipc, Outbox, Svc};
+use super::orphan::SUPERVISOR_PID_VAR;
 use super::persist::state_dir;
 use super::summary;
 use acrl_reward::RewardSource;
@@ -20,9 +21,12 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::server::Server;
 use iceoryx2::prelude::*;
 use indicatif::{ProgressBar, ProgressStyle};
+use rustix::process::Signal;
 use std::collections::BTreeMap;
+use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::atomic::{AtomicI32, Ordering};
 use std::time::{Duration, Instant};
 
 /// What `acrl run` was asked to do.
@@ -96,6 +100,8 @@ pub struct Process {
 /// Runs the whole pipeline and returns the summary it wrote.
 pub fn run(plan: &RunPlan) -> Result<serde_json::Value, String> {
     ipc::init_logging();
+    ipc::config()?;
+    record_stop_signal()?;
     let name = plan.name.as_str();
     check_run_name(name)?;
     if plan.cfg.run.human == HumanSource::Keyboard {
@@ -134,6 +140,30 @@ pub fn run(plan: &RunPlan) -> Result<serde_json::Value, String> {
     let text = serde_json::to_string_pretty(&summary).expect("plain data serializes");
     std::fs::write(&path, text + "\n").map_err(|e| format!("{}: {e}", path.display()))?;
     Ok(summary)
+}
+
+/// The signal (SIGINT, SIGTERM) that asked this run to stop, once one has.
+static STOP_SIGNAL: AtomicI32 = AtomicI32::new(0);
+
+/// The signal that asked the run to stop, if one did: a shell expects `acrl run` to exit with
+/// 128 plus its number.
+pub fn stop_signal() -> Option<i32> {
+    Some(STOP_SIGNAL.load(Ordering::Relaxed)).filter(|s| *s != 0)
+}
+
+/// Notes which of SIGINT and SIGTERM arrives; iceoryx2's handler, which stops the run, tells
+/// only that one did. Installed after iceoryx2's, which it then calls.
+fn record_stop_signal() -> Result<(), String> {
+    super::orphan::take_termination_requests()?;
+    for sig in [Signal::INT, Signal::TERM] {
+        let number = sig.as_raw();
+        // SAFETY: the action only stores to an atomic, which is async-signal-safe.
+        unsafe {
+            signal_hook_registry::register(number, move || STOP_SIGNAL.store(number, Ordering::Relaxed))
+        }
+        .map_err(|e| format!("cannot watch for {sig:?}: {e}"))?;
+    }
+    Ok(())
 }
 
 fn prepare_folder(out: &Path, cfg: &Config, fresh: bool) -> Result<(), String> {
@@ -277,6 +307,8 @@ impl<'a> Supervisor<'a> {
         let err = log.try_clone().map_err(|e| format!("{}: {e}", log_path.display()))?;
         let mut cmd = Command::new(exe);
         cmd.args([role.name(), "--run", &self.plan.name, "--generation", &generation.to_string()]);
+        // The role finishes as at the run's end if this process dies (see `orphan`).
+        cmd.env(SUPERVISOR_PID_VAR, std::process::id().to_string());
         if let Some(s) = &source {
             cmd.args(["--source", s]);
         }
@@ -377,6 +409,13 @@ impl<'a> Supervisor<'a> {
 
     /// Reaps exited processes and schedules restarts. An error ends the run.
     fn reap(&mut self) -> Result<(), String> {
+        let crashed = self.collect_exits();
+        self.schedule_restarts(crashed)
+    }
+
+    /// Reaps the processes that exited; returns those that ended before their work was done
+    /// (not retiring, not finished), with how they ended.
+    fn collect_exits(&mut self) -> Vec<(Role, ExitStatus)> {
         let mut crashed = Vec::new();
         for p in self.procs.iter_mut().filter(|p| p.exit.is_none()) {
             if let Ok(Some(status)) = p.child.try_wait() {
@@ -386,6 +425,12 @@ impl<'a> Supervisor<'a> {
                 }
             }
         }
+        crashed
+    }
+
+    /// Schedules the restart of each crashed role by its policy, with backoff. An error ends
+    /// the run.
+    fn schedule_restarts(&mut self, crashed: Vec<(Role, ExitStatus)>) -> Result<(), String> {
         for (role, status) in crashed {
             // The dead process's ports must leave the services before its successor joins.
             ipc::cleanup_dead_nodes();
@@ -428,8 +473,8 @@ impl<'a> Supervisor<'a> {
         Ok(())
     }
 
-    /// Starts the restarts whose time has come.
-    fn restart_due(&mut self) -> Result<(), String> {
+    /// Starts the restarts whose time has come; returns how many.
+    fn restart_due(&mut self) -> Result<usize, String> {
         let now = Instant::now();
         let due: Vec<Role> = self
             .slots
@@ -437,11 +482,11 @@ impl<'a> Supervisor<'a> {
             .filter(|(_, s)| s.restart_at.is_some_and(|t| t <= now))
             .map(|(r, _)| *r)
             .collect();
-        for role in due {
+        for &role in &due {
             self.slots.get_mut(&role).expect("a slot").restart_at = None;
             self.spawn(role)?;
         }
-        Ok(())
+        Ok(due.len())
     }
 
     /// Answers `acrl status` and carries out `acrl swap`.
@@ -572,6 +617,10 @@ impl<'a> Supervisor<'a> {
         })
     }
 
+    /// Waits until the current processes of `roles` are ready; returns whether the run was
+    /// asked to stop meanwhile. A process killed by a signal meanwhile is restarted by its
+    /// policy, as it would be later in the run; one that exits by itself (a bad configuration,
+    /// a missing device) ends the run with what it said.
     fn wait_ready(
         &mut self,
         roles: &[Role],
@@ -579,7 +628,8 @@ impl<'a> Supervisor<'a> {
         ws: &WaitSet<Svc>,
         bar: &ProgressBar,
     ) -> Result<bool, String> {
-        let until = Instant::now() + READY_TIMEOUT;
+        // Each restart gives the roles the whole time again.
+        let mut until = Instant::now() + READY_TIMEOUT;
         loop {
             let pending: Vec<&str> = roles
                 .iter()
@@ -601,20 +651,22 @@ impl<'a> Supervisor<'a> {
                 return Ok(true);
             }
             self.take_status(status_in, bar)?;
-            for p in self.procs.iter_mut().filter(|p| p.exit.is_none()) {
-                if let Ok(Some(status)) = p.child.try_wait() {
-                    p.exit = Some(status);
-                    // Ctrl-C reaches every process of the terminal's group at once: a role
-                    // that stopped for it has not failed.
-                    if termination_requested(&self.ipc) {
-                        return Ok(true);
-                    }
-                    return Err(format!(
-                        "the {} process exited during start-up ({status}):\n{}",
-                        p.role.name(),
-                        log_tail(self.dir, p.role)
-                    ));
-                }
+            let crashed = self.collect_exits();
+            // Ctrl-C reaches every process of the terminal's group at once: a role that
+            // stopped for it has not failed.
+            if !crashed.is_empty() && termination_requested(&self.ipc) {
+                return Ok(true);
+            }
+            if let Some((role, status)) = crashed.iter().find(|(_, status)| status.signal().is_none()) {
+                return Err(format!(
+                    "the {} process exited during start-up ({status}):\n{}",
+                    role.name(),
+                    log_tail(self.dir, *role)
+                ));
+            }
+            self.schedule_restarts(crashed)?;
+            if self.restart_due()? > 0 {
+                until = Instant::now() + READY_TIMEOUT;
             }
         }
     }
