@@ -394,6 +394,10 @@ pub fn cleanup_dead_nodes_in(cfg: &Config) -> usize {
         .into_iter()
         .filter(|view| {
             let id = view.id().value();
+            // Without its details file iceoryx2 looks for the node in its default domain.
+            if view.details().is_none() {
+                return remove_node_files(cfg, id);
+            }
             match view.clone().try_remove_stale_resources() {
                 Ok(()) | Err(NodeCleanupFailure::ResourcesAlreadyCleanedUp) => true,
                 // Another process cleans it right now: its files are not ours to remove.
@@ -430,23 +434,27 @@ fn remove_files_of_node(nodes: &FsPath, prefix: &str, id: &str) {
     }
 }
 
-/// Removes the files of `acrl` nodes whose process died while iceoryx2 was still creating the
-/// node (killed during start-up): iceoryx2 does not list such a node at all, so neither its own
-/// dead-node cleanup nor any other of its functions removes it; this scan of its `nodes` folder
-/// does. Only nodes named `acrl/...` whose process is gone are touched.
+/// Removes the files of nodes whose process died while iceoryx2 was still creating the node,
+/// or while it was removing it (killed during start-up or at its end): iceoryx2 does not list
+/// such a node at all, so neither its own dead-node cleanup nor any other of its functions
+/// removes it; this scan of its `nodes` folder does. Only nodes whose process is gone are
+/// touched, and files that tell no process only once they are older than any creation takes.
 fn remove_half_created_nodes(cfg: &Config) -> usize {
     let prefix = cfg.global.prefix.to_string();
     let nodes = nodes_dir(cfg);
     let Ok(entries) = std::fs::read_dir(&nodes) else { return 0 };
-    let mut removed = 0;
+    let mut removed = remove_stray_monitor_files(cfg, &nodes, &prefix);
     for entry in entries.flatten() {
         let dir = entry.path();
         if !dir.is_dir() {
             continue;
         }
         let id = entry.file_name().to_string_lossy().to_string();
-        let Some((name, pid)) = node_details(&dir.join(format!("{prefix}node.details"))) else { continue };
-        if !name.starts_with("acrl/") || process_alive(pid) {
+        let gone = match node_details(&dir.join(format!("{prefix}node.details"))) {
+            Some((_, pid)) => !process_alive(pid),
+            None => older_than_creation(cfg, &dir),
+        };
+        if !gone {
             continue;
         }
         let monitor = nodes.join(format!("{prefix}{id}.node_monitor"));
@@ -461,6 +469,38 @@ fn remove_half_created_nodes(cfg: &Config) -> usize {
         removed += 1;
     }
     removed
+}
+
+/// Removes the companions of a node's monitor (`<prefix><id>.node_monitor_context` and
+/// `_owner_lock`) whose monitor itself is gone and whose node has no folder: iceoryx2 removes
+/// the monitor first and its context last, so these are the remains of a process killed while
+/// its node was being removed, or while it was being created (then only once they are older
+/// than any creation takes). Returns how many nodes' remains were removed.
+fn remove_stray_monitor_files(cfg: &Config, nodes: &FsPath, prefix: &str) -> usize {
+    let Ok(entries) = std::fs::read_dir(nodes) else { return 0 };
+    let mut removed = 0;
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().to_string();
+        let Some(id) = name.strip_prefix(prefix).and_then(|n| n.strip_suffix(".node_monitor_context")) else {
+            continue;
+        };
+        let monitor = nodes.join(format!("{prefix}{id}.node_monitor"));
+        let owner_lock = nodes.join(format!("{prefix}{id}.node_monitor_owner_lock"));
+        let stray = !monitor.exists()
+            && !nodes.join(id).exists()
+            && (owner_lock.exists() || older_than_creation(cfg, &entry.path()));
+        if stray {
+            remove_files_of_node(nodes, prefix, id);
+            removed += 1;
+        }
+    }
+    removed
+}
+
+/// Whether `path` was last changed longer ago than iceoryx2 gives any creation.
+fn older_than_creation(cfg: &Config, path: &FsPath) -> bool {
+    let limit = cfg.global.creation_timeout;
+    std::fs::metadata(path).and_then(|m| m.modified()).is_ok_and(|t| t.elapsed().is_ok_and(|age| age > limit))
 }
 
 /// Whether process `pid` exists.

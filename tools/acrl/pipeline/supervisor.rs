@@ -131,9 +131,9 @@ pub fn run(plan: &RunPlan) -> Result<serde_json::Value, String> {
     let dir = std::fs::canonicalize(&plan.out).map_err(|e| format!("{}: {e}", plan.out.display()))?;
 
     let outcome = Supervisor::new(plan, &dir).and_then(|mut s| s.supervise());
-    // Whatever happened, nothing of this run stays in shared memory.
-    ipc::cleanup_dead_nodes();
-    ipc::remove_idle_iceoryx2_files();
+    // Whatever happened, nothing of this run stays in shared memory: the same cleanup as the
+    // last of a dead supervisor's roles does, which waits for what is still settling.
+    super::orphan::clean_up_after_the_run();
     let (processes, interrupted) = outcome?;
     let summary = summary::compose(&plan.cfg, name, &dir, &processes, interrupted)?;
     let path = dir.join("summary.json");
