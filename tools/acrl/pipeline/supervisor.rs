@@ -353,8 +353,10 @@ impl<'a> Supervisor<'a> {
             match st.state {
                 RoleStatus::READY => {
                     // A restart, or a process swapped in for another source (its first
-                    // generation, when the run started without that role).
-                    let joins_running_loop = p.generation > 0 || p.source.is_some();
+                    // generation, when the run started without that role); or the arm, the last
+                    // to start, of a run that resumes from its state files: every role sent its
+                    // last samples again before the arm subscribed.
+                    let joins_running_loop = p.generation > 0 || p.source.is_some() || role == Role::Arm;
                     p.ready = true;
                     if let Some(slot) = self.slots.get_mut(&role) {
                         slot.failing = 0;
