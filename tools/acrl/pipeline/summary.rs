@@ -6,7 +6,6 @@ use super::results::{
     ResultsError, RoleReport, ServoReport, read_report, read_versioned,
 };
 use super::rt::RtObtained;
-use super::supervisor::Process;
 use acrl_reward::RewardSource;
 use acrl_shared::latency::{LatencySummary, latency_table};
 use acrl_shared::services::Role;
@@ -15,6 +14,18 @@ use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+
+/// The role processes as (role, pid, restarts) for the summary.
+pub struct Process {
+    /// The role.
+    pub role: Role,
+    /// The process id of its last process.
+    pub pid: u32,
+    /// How often it was restarted.
+    pub restarts: u32,
+    /// Generations started (restarts and swaps).
+    pub generations: u32,
+}
 
 /// The version of `summary.json`'s layout; a reader refuses another.
 pub const SUMMARY_SCHEMA: u32 = 1;

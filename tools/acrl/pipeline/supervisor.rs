@@ -8,7 +8,7 @@ use super::ipc::{self, Ipc, Outbox, Svc};
 use super::orphan::SUPERVISOR_PID_VAR;
 use super::runtime::state::state_dir;
 use super::runtime::wait::{asked_to_stop, termination_requested, waitset};
-use super::summary;
+use super::summary::{self, Process};
 use acrl_reward::RewardSource;
 use acrl_shared::clock::now_ns;
 use acrl_shared::config::RestartPolicy;
@@ -83,18 +83,6 @@ struct Slot {
     /// The role was stopped on purpose (feedback swapped to none or keyboard).
     stopped: bool,
     last_pid: u32,
-}
-
-/// The role processes as (role, pid, restarts) for the summary.
-pub struct Process {
-    /// The role.
-    pub role: Role,
-    /// The process id of its last process.
-    pub pid: u32,
-    /// How often it was restarted.
-    pub restarts: u32,
-    /// Generations started (restarts and swaps).
-    pub generations: u32,
 }
 
 /// Runs the whole pipeline and returns the summary it wrote.

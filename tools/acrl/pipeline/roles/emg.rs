@@ -141,17 +141,8 @@ impl TickRole for EmgRole {
 
     fn wiring(&self) -> Wiring {
         let per_tick = (self.cfg.emg.sample_rate_hz / self.cfg.run.rate_hz).ceil() as usize;
-        Wiring {
-            ticks: Topic::JointState,
-            woken_by: Topic::Ticks,
-            reads: None,
-            sources: false,
-            echo_warmup: false,
-            forward_end: false,
-            newest_only: false,
-            // The samples of every tick taken ahead of the arm, and one more.
-            resend: (EMG_LEAD as usize + 2) * per_tick + 2,
-        }
+        // The samples of every tick taken ahead of the arm, and one more.
+        Wiring::ahead((EMG_LEAD as usize + 2) * per_tick + 2)
     }
 
     fn fresh(&self) -> EmgState {

@@ -14,8 +14,6 @@ use serde::{Deserialize, Serialize};
 
 /// `s_emg` of the last ticks whose EMG is complete, by tick.
 const CLOSED: usize = 64;
-/// Features a restarted process sends again (see `TICK_PATH_RESEND`).
-use crate::pipeline::runtime::state::TICK_PATH_RESEND;
 
 /// The EMG seen so far: all this role must not lose.
 #[derive(Serialize, Deserialize)]
@@ -64,16 +62,7 @@ impl TickRole for FeaturesRole {
     const OUT: Topic = Topic::Features;
 
     fn wiring(&self) -> Wiring {
-        Wiring {
-            ticks: Topic::JointState,
-            woken_by: Topic::JointState,
-            reads: Some(Topic::Emg),
-            sources: false,
-            echo_warmup: true,
-            forward_end: true,
-            newest_only: false,
-            resend: TICK_PATH_RESEND,
-        }
+        Wiring { forward_end: true, ..Wiring::on_the_path(Topic::JointState, Topic::Emg) }
     }
 
     fn fresh(&self) -> EmgSeen {

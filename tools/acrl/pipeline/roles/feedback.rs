@@ -100,16 +100,7 @@ impl TickRole for TeacherRole {
     const OUT: Topic = Topic::Feedback;
 
     fn wiring(&self) -> Wiring {
-        Wiring {
-            ticks: Topic::JointState,
-            woken_by: Topic::Ticks,
-            reads: None,
-            sources: false,
-            echo_warmup: false,
-            forward_end: false,
-            newest_only: false,
-            resend: RESEND,
-        }
+        Wiring::ahead(RESEND)
     }
 
     fn fresh(&self) -> FeedbackState {

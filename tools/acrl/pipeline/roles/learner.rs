@@ -6,7 +6,6 @@
 //! makes the arm hold.
 
 use crate::pipeline::results::LearnerResults;
-use crate::pipeline::runtime::state::TICK_PATH_RESEND;
 use crate::pipeline::runtime::{Emit, Ready, RoleError, Tick, TickRole, Wiring};
 use acrl_features::ActiveFeatures;
 use acrl_learner::{ActorCritic, UpdateOutcome};
@@ -76,16 +75,7 @@ impl TickRole for LearnerRole {
     const OUT: Topic = Topic::Action;
 
     fn wiring(&self) -> Wiring {
-        Wiring {
-            ticks: Topic::Features,
-            woken_by: Topic::Features,
-            reads: Some(Topic::Reward),
-            sources: false,
-            echo_warmup: true,
-            forward_end: false,
-            newest_only: true,
-            resend: TICK_PATH_RESEND,
-        }
+        Wiring { newest_only: true, ..Wiring::on_the_path(Topic::Features, Topic::Reward) }
     }
 
     fn fresh(&self) -> LearnerState {

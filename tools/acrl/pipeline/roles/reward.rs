@@ -5,7 +5,6 @@
 //! or a hot swap to another source) takes over its state.
 
 use crate::pipeline::results::RewardResults;
-use crate::pipeline::runtime::state::TICK_PATH_RESEND;
 use crate::pipeline::runtime::{Emit, Ready, RoleError, Tick, TickRole, Wiring};
 use acrl_reward::{HumanTrace, RewardParams, RewardSource};
 use acrl_shared::messages::{HumanFeedback, JointState, Reward, Sources};
@@ -95,16 +94,7 @@ impl TickRole for RewardRole {
     const OUT: Topic = Topic::Reward;
 
     fn wiring(&self) -> Wiring {
-        Wiring {
-            ticks: Topic::JointState,
-            woken_by: Topic::JointState,
-            reads: Some(Topic::Feedback),
-            sources: true,
-            echo_warmup: true,
-            forward_end: false,
-            newest_only: false,
-            resend: TICK_PATH_RESEND,
-        }
+        Wiring { sources: true, ..Wiring::on_the_path(Topic::JointState, Topic::Feedback) }
     }
 
     fn fresh(&self) -> RewardState {

@@ -14,7 +14,7 @@
 
 use super::error::{RoleError, wait_error};
 use super::session::{Session, hop_histogram, record_hop};
-use super::state::{Persist, Sent};
+use super::state::{Persist, Sent, TICK_PATH_RESEND};
 use super::wait::{wait_attached, waitset};
 use crate::pipeline::ipc::{Inbox, LOOP_BUFFER, Outbox};
 use acrl_shared::Mode;
@@ -49,6 +49,38 @@ pub struct Wiring {
     pub newest_only: bool,
     /// How many of its last samples it keeps, to send again after a restart.
     pub resend: usize,
+}
+
+impl Wiring {
+    /// A role on the tick's path: woken by each sample of `ticks`, reading `reads`, answering
+    /// the warm-up round.
+    pub fn on_the_path(ticks: Topic, reads: Topic) -> Self {
+        Self {
+            ticks,
+            woken_by: ticks,
+            reads: Some(reads),
+            sources: false,
+            echo_warmup: true,
+            forward_end: false,
+            newest_only: false,
+            resend: TICK_PATH_RESEND,
+        }
+    }
+
+    /// A role that runs ahead of the loop: it reads the joint states, woken every few ticks
+    /// by [`Topic::Ticks`], and keeps its last `resend` samples.
+    pub fn ahead(resend: usize) -> Self {
+        Self {
+            ticks: Topic::JointState,
+            woken_by: Topic::Ticks,
+            reads: None,
+            sources: false,
+            echo_warmup: false,
+            forward_end: false,
+            newest_only: false,
+            resend,
+        }
+    }
 }
 
 /// One tick to step.
