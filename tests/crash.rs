@@ -139,7 +139,7 @@ fn twenty_kills_at_random_leave_a_lockstep_run_bit_identical() {
 }
 
 #[test]
-fn a_killed_supervisor_lets_every_role_finish_and_a_second_run_resumes() {
+fn a_killed_supervisor_lets_every_role_finish_and_a_second_run_resumes_from_the_newest_state() {
     let _g = serial();
     let (name, steps, seed) = ("orphans", 60_000u64, 5u64);
     let dir = scratch(name);
@@ -147,6 +147,17 @@ fn a_killed_supervisor_lets_every_role_finish_and_a_second_run_resumes() {
     let mut run = start(name, &dir, &args);
     let ticking = wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|t| t > 5000));
     assert!(ticking, "the run started ticking");
+    // A restart first: the newest state of the learner is then its second generation's.
+    let first_learner =
+        role_processes(run.id()).into_iter().find(|(r, _)| r == "learner").expect("a learner");
+    kill9(first_learner.1);
+    let restarted = wait_for(Duration::from_secs(30), || {
+        role_processes(run.id()).iter().any(|(r, pid)| r == "learner" && *pid != first_learner.1)
+    });
+    assert!(restarted, "the learner was restarted");
+    let at = status_tick(name).unwrap_or(0);
+    let went_on = wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|t| t > at + 2000));
+    assert!(went_on, "the run went on after the restart");
     let roles = role_processes(run.id());
     assert_eq!(roles.len(), 7, "every role runs: {roles:?}");
     // kill -9 of `acrl run` alone: its roles are left without a supervisor.

@@ -19,6 +19,7 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::{BackpressureAction, BackpressureInfo};
 use iceoryx2::prelude::*;
+use iceoryx2::service::builder::event::{EventOpenError, EventOpenOrCreateError};
 use iceoryx2::service::builder::publish_subscribe::{
     PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
 };
@@ -155,7 +156,8 @@ impl Ipc {
         let lossy = matches!(topic, Topic::Status | Topic::Info | Topic::Sources);
         let latest_only = matches!(topic, Topic::Info | Topic::Sources);
         let type_name = std::any::type_name::<T>();
-        self.node
+        let opened = self
+            .node
             .service_builder(&svc_name(&self.run, topic)?)
             .publish_subscribe::<T>()
             .enable_safe_overflow(lossy)
@@ -164,15 +166,21 @@ impl Ipc {
             .max_publishers(MAX_PORTS)
             .max_subscribers(16)
             .max_nodes(32)
-            .open_or_create()
-            .map_err(|e| open_error(&self.run, topic, type_name, e))
+            .open_or_create();
+        match opened {
+            Err(PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+                PublishSubscribeOpenError::HangsInCreation,
+            )) if self.cleared_half_created_services() => self.pubsub(topic),
+            r => r.map_err(|e| open_error(&self.run, topic, type_name, e)),
+        }
     }
 
     fn event(
         &self,
         topic: Topic,
     ) -> Result<iceoryx2::service::port_factory::event::PortFactory<Svc>, String> {
-        self.node
+        let opened = self
+            .node
             .service_builder(&svc_name(&self.run, topic)?)
             .event()
             // Only the default event id is used; a listener scans every id on each wake.
@@ -180,8 +188,25 @@ impl Ipc {
             .max_notifiers(MAX_PORTS)
             .max_listeners(MAX_PORTS)
             .max_nodes(32)
-            .open_or_create()
-            .map_err(|e| format!("cannot open event service {}: {e:?}", service_name(&self.run, topic)))
+            .open_or_create();
+        match opened {
+            Err(EventOpenOrCreateError::EventOpenError(EventOpenError::HangsInCreation))
+                if self.cleared_half_created_services() =>
+            {
+                self.event(topic)
+            }
+            r => {
+                r.map_err(|e| format!("cannot open event service {}: {e:?}", service_name(&self.run, topic)))
+            }
+        }
+    }
+
+    /// After iceoryx2 gave up on a service that hangs in its creation: whether the unfinished
+    /// descriptions of services left by processes killed while creating them were removed, so
+    /// that opening it again can succeed.
+    fn cleared_half_created_services(&self) -> bool {
+        cleanup_dead_nodes_in(self.node.config());
+        remove_half_created_services(self.node.config()) > 0
     }
 
     /// A publisher on `topic` with its notifier.
@@ -495,6 +520,34 @@ fn remove_stray_monitor_files(cfg: &Config, nodes: &FsPath, prefix: &str) -> usi
         }
     }
     removed
+}
+
+/// Removes the static descriptions of services (and of their payload types) that a process
+/// killed while creating them left unfinished. iceoryx2 writes such a file with the owner's
+/// read and write permission and makes it read-only once it is complete; until an unfinished
+/// one goes, nobody can open or create the service, and iceoryx2 has no call that removes it.
+/// It is called once iceoryx2 has waited its creation timeout for such a service in vain, so
+/// only files unchanged for half that long are touched (the last write of a process killed
+/// while its opener waited can be younger than the whole timeout). Returns how many were
+/// removed.
+fn remove_half_created_services(cfg: &Config) -> usize {
+    let min_age = cfg.global.creation_timeout / 2;
+    let prefix = cfg.global.prefix.to_string();
+    let Ok(entries) = std::fs::read_dir(cfg.global.service_dir().to_string()) else { return 0 };
+    let unfinished =
+        |m: &std::fs::Metadata| std::os::unix::fs::PermissionsExt::mode(&m.permissions()) & 0o777 == 0o600;
+    entries
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
+        .filter(|e| {
+            e.metadata().is_ok_and(|m| {
+                m.is_file()
+                    && unfinished(&m)
+                    && m.modified().is_ok_and(|t| t.elapsed().is_ok_and(|age| age > min_age))
+            })
+        })
+        .filter(|e| std::fs::remove_file(e.path()).is_ok())
+        .count()
 }
 
 /// Whether `path` was last changed longer ago than iceoryx2 gives any creation.

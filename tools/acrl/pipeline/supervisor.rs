@@ -6,7 +6,7 @@
 
 use super::ipc::{self, Ipc, Outbox, Svc};
 use super::orphan::SUPERVISOR_PID_VAR;
-use super::runtime::state::state_dir;
+use super::runtime::state::{generations, state_dir};
 use super::runtime::wait::{asked_to_stop, termination_requested, waitset};
 use super::summary::{self, Process};
 use acrl_reward::RewardSource;
@@ -83,6 +83,17 @@ struct Slot {
     /// The role was stopped on purpose (feedback swapped to none or keyboard).
     stopped: bool,
     last_pid: u32,
+}
+
+impl Slot {
+    /// A role's slot whose first process follows the generations of earlier runs into the same
+    /// folder: a run that resumes starts each role above the newest generation that saved a
+    /// state, which holds the role's newest state (restarts of the earlier run saved theirs
+    /// under higher generations than its first process's).
+    fn after_earlier_runs(dir: &Path, role: Role) -> Self {
+        let next_generation = generations(dir, role.name()).first().map_or(0, |g| g + 1);
+        Self { next_generation, ..Self::default() }
+    }
 }
 
 /// Runs the whole pipeline and returns the summary it wrote.
@@ -242,8 +253,7 @@ impl<'a> Supervisor<'a> {
                 _ => true,
             };
             if wanted {
-                let slot = Slot::default();
-                slots.insert(role, slot);
+                slots.insert(role, Slot::after_earlier_runs(dir, role));
             }
         }
         let mut me = Self {
@@ -525,7 +535,10 @@ impl<'a> Supervisor<'a> {
             p.retiring = true;
             kill(p, rustix::process::Signal::TERM);
         }
-        let slot = self.slots.entry(Role::Feedback).or_default();
+        let slot = self
+            .slots
+            .entry(Role::Feedback)
+            .or_insert_with(|| Slot::after_earlier_runs(self.dir, Role::Feedback));
         slot.restart_at = None;
         self.human = human;
         let message = match human {

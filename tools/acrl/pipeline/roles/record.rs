@@ -112,11 +112,10 @@ impl Taps {
 
 /// The recording file of a generation of the recorder.
 fn segment(dir: &Path, generation: u32) -> std::path::PathBuf {
-    if generation == 0 {
-        dir.join("recording.mcap")
-    } else {
-        dir.join(format!("recording-{generation}.mcap"))
-    }
+    // The run's first recorder writes `recording.mcap` (a resumed run's first one is of a
+    // later generation); a restarted one, a segment of its own.
+    let first = dir.join("recording.mcap");
+    if first.exists() { dir.join(format!("recording-{generation}.mcap")) } else { first }
 }
 
 pub fn run(ctx: &mut Session) -> Result<u64, String> {

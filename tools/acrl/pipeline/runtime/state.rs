@@ -51,7 +51,7 @@ fn remove_half_made(dir: &Path, role: &str, generation: u32) {
 }
 
 /// The generations that have a state file for `role`, newest first.
-fn generations(dir: &Path, role: &str) -> Vec<u32> {
+pub fn generations(dir: &Path, role: &str) -> Vec<u32> {
     let prefix = format!("{role}.g");
     let mut gens: Vec<u32> = std::fs::read_dir(state_dir(dir))
         .map(|d| {
