@@ -325,6 +325,7 @@ fn run_role(role: Role, a: &RoleArgs) -> Result<(), String> {
     orphan::watch_supervisor().map_err(|e| format!("the {} process: {e}", role.name()))?;
     // The role's node is gone once it returns: only then can an orphan clean up after the run.
     let outcome = roles::run(role, &a.run, &a.options()).map_err(String::from);
+    crate::pipeline::rt::leave();
     if orphan::orphaned() {
         orphan::clean_up_after_the_run();
     }

@@ -24,7 +24,7 @@ pub struct RoleReport<T> {
     pub pid: u32,
     /// Its generation.
     pub generation: u32,
-    /// Ticks (or, for emg, samples; for the recorder, messages) it completed.
+    /// Ticks it completed (the recorder: messages it wrote; a keyboard: ticks it saw).
     pub ticks: u64,
     /// Its inbound hop latencies (and the arm's sense-to-act), by histogram name.
     pub latency_ns: BTreeMap<String, LatencySummary>,

@@ -234,6 +234,16 @@ pub fn apply(role: &str, settings: &RoleRealtime) -> RtObtained {
     apply_with(&mut System, role, settings, &mut |line| eprintln!("{line}"))
 }
 
+/// Takes the calling thread back to the kernel's scheduling (SCHED_OTHER, nice 0) once the
+/// role's loop is over: what a role does at its end (its results, the clean-up of a run whose
+/// supervisor died) is file work, and a SCHED_FIFO thread pinned to a CPU must not hold off the
+/// kernel workers on that CPU that such work waits for.
+pub fn leave() {
+    let mut os = System;
+    let _ = os.set_other();
+    let _ = os.set_nice(0);
+}
+
 /// [`apply`] against any [`Os`], handing each warning line to `warn`.
 pub fn apply_with(
     os: &mut dyn Os,

@@ -168,6 +168,7 @@ impl Session {
         histograms: &[LatencyHistogram],
         of_role: T,
     ) -> Result<(), RoleError> {
+        rt::leave();
         for h in histograms {
             let path = self.dir.join("latency").join(format!("{}.hgrm", h.name()));
             h.write_hgrm(&path)

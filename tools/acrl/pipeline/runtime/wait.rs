@@ -79,15 +79,8 @@ pub fn wait_once(
     r.map(|_| false).map_err(|e| RoleError::Wait { what: "waiting for samples", detail: format!("{e:?}") })
 }
 
-/// How long a wait without a timeout blocks at most before its caller looks at its inboxes
-/// again. iceoryx2 can lose a notification (its event transport is a socket whose datagrams
-/// are not tied to the samples), and a lockstep loop that waited for it forever would stall:
-/// with the re-check a lost wake-up costs this much, once.
-pub const RECHECK: Duration = Duration::from_millis(100);
-
-/// Waits once on `ws` (at most `timeout`, if given, else at most [`RECHECK`]) and consumes
-/// the wake-ups of the attachments that fired, saying which. Callers look at their inboxes
-/// after every return, woken or not.
+/// Waits once on `ws` (at most `timeout`, if given) and consumes the wake-ups of the
+/// attachments that fired, saying which.
 pub fn wait_attached(
     ws: &WaitSet<Svc>,
     attached: &[(&WaitSetGuard<'_, '_, Svc>, &iceoryx2::port::listener::Listener<Svc>)],
@@ -103,7 +96,10 @@ pub fn wait_attached(
         }
         CallbackProgression::Continue
     };
-    let r = ws.wait_and_process_once_with_timeout(on, timeout.unwrap_or(RECHECK).min(RECHECK));
+    let r = match timeout {
+        Some(t) => ws.wait_and_process_once_with_timeout(on, t),
+        None => ws.wait_and_process_once(on),
+    };
     if asked_to_stop(&r) {
         return Ok(Woken { stop: true, fired });
     }
