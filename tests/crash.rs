@@ -37,6 +37,20 @@ fn pid_of(name: &str, role: &str) -> Option<u32> {
     live_nodes(&format!("acrl/{name}/{role}")).into_iter().map(|(_, p)| p).next()
 }
 
+/// Stops `run` and fails the test with `what` and the run's own messages.
+fn fail(run: Child, dir: &Path, what: &str) -> ! {
+    let pid = rustix::process::Pid::from_raw(run.id() as i32).unwrap();
+    let _ = rustix::process::kill_process(pid, rustix::process::Signal::INT);
+    let out = run.wait_with_output().unwrap();
+    let mut logs = String::new();
+    for entry in std::fs::read_dir(dir.join("logs")).into_iter().flatten().flatten() {
+        let text = std::fs::read_to_string(entry.path()).unwrap_or_default();
+        let tail: Vec<&str> = text.lines().rev().take(5).collect();
+        logs += &format!("{}:\n  {}\n", entry.path().display(), tail.join("\n  "));
+    }
+    panic!("{what}; the run said:\n{}\n{logs}", stderr(&out));
+}
+
 fn kill9(pid: u32) {
     let pid = rustix::process::Pid::from_raw(pid as i32).unwrap();
     let _ = rustix::process::kill_process(pid, rustix::process::Signal::KILL);
@@ -146,7 +160,13 @@ fn a_killed_supervisor_lets_every_role_finish_and_a_second_run_resumes_from_the_
     let args = ["--mode", "lockstep", "--steps", "60000", "--seed", "5"];
     let mut run = start(name, &dir, &args);
     let ticking = wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|t| t > 5000));
-    assert!(ticking, "the run started ticking");
+    if !ticking {
+        fail(
+            run,
+            &dir,
+            &format!("the run was not past tick 5000 after 30 s (status: {:?})", status_tick(name)),
+        );
+    }
     // A restart first: the newest state of the learner is then its second generation's.
     let first_learner =
         role_processes(run.id()).into_iter().find(|(r, _)| r == "learner").expect("a learner");
@@ -154,10 +174,14 @@ fn a_killed_supervisor_lets_every_role_finish_and_a_second_run_resumes_from_the_
     let restarted = wait_for(Duration::from_secs(30), || {
         role_processes(run.id()).iter().any(|(r, pid)| r == "learner" && *pid != first_learner.1)
     });
-    assert!(restarted, "the learner was restarted");
+    if !restarted {
+        fail(run, &dir, "the learner was not restarted");
+    }
     let at = status_tick(name).unwrap_or(0);
     let went_on = wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|t| t > at + 2000));
-    assert!(went_on, "the run went on after the restart");
+    if !went_on {
+        fail(run, &dir, "the run did not go on after the restart");
+    }
     let roles = role_processes(run.id());
     assert_eq!(roles.len(), 7, "every role runs: {roles:?}");
     // kill -9 of `acrl run` alone: its roles are left without a supervisor.
