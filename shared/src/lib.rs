@@ -7,6 +7,7 @@ pub mod clock;
 pub mod config;
 pub mod devices;
 pub mod latency;
+pub mod layout;
 pub mod messages;
 pub mod process;
 pub mod realtime;

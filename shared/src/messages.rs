@@ -159,6 +159,12 @@ pub struct Reward {
     pub reserved: u32,
 }
 
+impl Reward {
+    /// [`Reward::source`] of a reward from a process of the user's (an `exec:` source), not
+    /// one of the built-in [`acrl_reward::RewardSource`]s.
+    pub const EXTERNAL_SOURCE: u32 = 100;
+}
+
 /// The learner's action for a tick.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("acrl::Action.v2")]
@@ -276,16 +282,26 @@ pub struct Sources {
     pub feedback_generation: u32,
 }
 
+/// The length of a [`ControlRequest`]'s command.
+pub const COMMAND_LEN: usize = 1024;
+
 /// A request to the supervisor (`acrl status`, `acrl swap`).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
-#[type_name("acrl::ControlRequest.v2")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[type_name("acrl::ControlRequest.v3")]
 #[repr(C)]
 pub struct ControlRequest {
     /// [`ControlRequest::STATUS`], [`ControlRequest::SWAP_REWARD`] or [`ControlRequest::SWAP_FEEDBACK`].
     pub kind: u32,
-    /// For a reward swap the [`acrl_reward::RewardSource::code`], for a feedback swap the
-    /// [`crate::HumanSource::code`].
+    /// For a reward swap the [`acrl_reward::RewardSource::code`] (or
+    /// [`Reward::EXTERNAL_SOURCE`]: a process of the user's, `command`), for a feedback swap
+    /// the [`crate::HumanSource::code`].
     pub arg: u32,
+    /// Bytes of `command` in use.
+    pub command_len: u32,
+    /// Reserved, 0.
+    pub reserved: u32,
+    /// The command line of a user's process (UTF-8), for [`Reward::EXTERNAL_SOURCE`].
+    pub command: [u8; COMMAND_LEN],
 }
 
 impl ControlRequest {
@@ -295,6 +311,25 @@ impl ControlRequest {
     pub const SWAP_REWARD: u32 = 1;
     /// Replace the human feedback source.
     pub const SWAP_FEEDBACK: u32 = 2;
+
+    /// A request of `kind` with `arg` and no command.
+    pub fn new(kind: u32, arg: u32) -> Self {
+        Self { kind, arg, command_len: 0, reserved: 0, command: [0; COMMAND_LEN] }
+    }
+
+    /// The same request carrying `command`; `None` if it is longer than [`COMMAND_LEN`] bytes.
+    pub fn with_command(self, command: &str) -> Option<Self> {
+        let bytes = command.as_bytes();
+        let mut out = Self { command_len: u32::try_from(bytes.len()).ok()?, ..self };
+        out.command.get_mut(..bytes.len())?.copy_from_slice(bytes);
+        Some(out)
+    }
+
+    /// The command it carries.
+    pub fn command(&self) -> Option<&str> {
+        let bytes = self.command.get(..self.command_len as usize)?;
+        std::str::from_utf8(bytes).ok().filter(|c| !c.is_empty())
+    }
 }
 
 /// The most processes a [`ControlResponse`] lists.

@@ -1,6 +1,16 @@
 //! Service names and the roles of the pipeline: every service of a run lives under
 //! `acrl/<run>/`, so runs with different names never cross.
 
+/// The environment a role process of the user's (`exec:COMMAND`) is started in: its run, its
+/// role and its generation (with `ACRL_SUPERVISOR_PID` and, if the run has a domain of its
+/// own, `ACRL_IPC_ROOT` and `ACRL_IPC_PREFIX`, as every role).
+pub const RUN_VAR: &str = "ACRL_RUN";
+pub const ROLE_VAR: &str = "ACRL_ROLE";
+pub const GENERATION_VAR: &str = "ACRL_GENERATION";
+
+/// A role whose source is `exec:COMMAND` runs COMMAND, a process of the user's.
+pub const EXEC_PREFIX: &str = "exec:";
+
 /// A pipeline role, each a separate OS process.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Role {

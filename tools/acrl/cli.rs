@@ -46,6 +46,9 @@ enum Command {
     Feedback(RoleArgs),
     /// Role: the MCAP recorder.
     Record(RoleArgs),
+    /// Print the payload layouts and service settings of this build as JSON, for a node
+    /// written in another language (see docs/nodes.md).
+    Layouts,
     /// A member of the bare iceoryx2 ring that `acrl bench` measures as the IPC floor.
     #[command(hide = true)]
     BenchRing(RingArgs),
@@ -99,9 +102,10 @@ struct RunArgs {
     /// Seed of every random stream [default: run.seed, 1].
     #[arg(long)]
     seed: Option<u64>,
-    /// Reward source: fixed, relative, human or fixed+human [default: run.reward, fixed+human].
-    #[arg(long)]
-    reward: Option<RewardSource>,
+    /// Reward source: fixed, relative, human, fixed+human, or exec:COMMAND, a program of your
+    /// own on the node contract (docs/nodes.md) [default: run.reward, fixed+human].
+    #[arg(long, value_name = "SOURCE", value_parser = parse_reward)]
+    reward: Option<RewardArg>,
     /// Human feedback: teacher (simulated), keyboard or none [default: run.human, teacher].
     #[arg(long, value_parser = parse_human)]
     human: Option<HumanSource>,
@@ -127,6 +131,26 @@ struct RunArgs {
     /// Forget the state files of an earlier run in the same folder instead of resuming.
     #[arg(long)]
     fresh: bool,
+}
+
+/// A reward source on the command line: a built-in one or a program of the user's.
+#[derive(Debug, Clone)]
+enum RewardArg {
+    BuiltIn(RewardSource),
+    Exec(String),
+}
+
+fn parse_reward(s: &str) -> Result<RewardArg, String> {
+    match s.strip_prefix(acrl_shared::services::EXEC_PREFIX) {
+        Some(c) if c.trim().is_empty() => {
+            Err("exec: needs a command, e.g. exec:'python3 my_reward.py'".into())
+        }
+        Some(c) => Ok(RewardArg::Exec(c.to_string())),
+        None => s
+            .parse()
+            .map(RewardArg::BuiltIn)
+            .map_err(|e: acrl_reward::UnknownSource| format!("{e}, or exec:COMMAND")),
+    }
 }
 
 fn parse_mode(s: &str) -> Result<Mode, String> {
@@ -158,8 +182,8 @@ struct SwapArgs {
     /// The running pipeline.
     #[arg(long)]
     run: String,
-    /// What to swap: `reward` (fixed, relative, human, fixed+human) or `feedback`
-    /// (teacher, keyboard, none).
+    /// What to swap: `reward` (fixed, relative, human, fixed+human, exec:COMMAND) or
+    /// `feedback` (teacher, keyboard, none).
     what: String,
     /// The new source.
     source: String,
@@ -282,6 +306,13 @@ fn interrupted_code() -> ExitCode {
     ExitCode::from(u8::try_from(128 + signal).unwrap_or(u8::MAX))
 }
 
+/// What `acrl layouts` prints.
+#[derive(serde::Serialize)]
+struct Layouts {
+    payloads: Vec<acrl_shared::layout::PayloadLayout>,
+    services: crate::pipeline::ipc::ServiceSettings,
+}
+
 fn run_command(command: Command) -> Result<(), String> {
     match command {
         Command::Run(args) => run_pipeline(args).map(|_| ()),
@@ -289,6 +320,14 @@ fn run_command(command: Command) -> Result<(), String> {
             print!("{}", crate::pipeline::control::format_status(&a.run, &r));
         }),
         Command::Swap(a) => run_swap(a),
+        Command::Layouts => {
+            let all = Layouts {
+                payloads: acrl_shared::layout::payloads(),
+                services: crate::pipeline::ipc::service_settings(),
+            };
+            println!("{}", serde_json::to_string_pretty(&all).map_err(|e| e.to_string())?);
+            Ok(())
+        }
         Command::Emg(a) => run_role(Role::Emg, &a),
         Command::Features(a) => run_role(Role::Features, &a),
         Command::Reward(a) => run_role(Role::Reward, &a),
@@ -335,10 +374,10 @@ fn run_role(role: Role, a: &RoleArgs) -> Result<(), String> {
 fn run_swap(a: SwapArgs) -> Result<(), String> {
     use crate::pipeline::control;
     let resp = match a.what.as_str() {
-        "reward" => control::swap_reward(
-            &a.run,
-            a.source.parse().map_err(|e: acrl_reward::UnknownSource| e.to_string())?,
-        )?,
+        "reward" => match parse_reward(&a.source)? {
+            RewardArg::BuiltIn(source) => control::swap_reward(&a.run, source)?,
+            RewardArg::Exec(command) => control::swap_reward_to_command(&a.run, &command)?,
+        },
         "feedback" => {
             let h = HumanSource::from_name(&a.source).ok_or_else(|| {
                 format!("unknown feedback source '{}' (expected teacher, keyboard or none)", a.source)
@@ -368,8 +407,11 @@ fn run_pipeline(args: RunArgs) -> Result<ExitCode, String> {
     if let Some(s) = args.seed {
         extra.push(format!("run.seed={s}"));
     }
-    if let Some(r) = args.reward {
-        extra.push(format!("run.reward=\"{}\"", r.name()));
+    let mut reward_command = None;
+    match args.reward {
+        Some(RewardArg::BuiltIn(r)) => extra.push(format!("run.reward=\"{}\"", r.name())),
+        Some(RewardArg::Exec(c)) => reward_command = Some(c),
+        None => {}
     }
     if let Some(h) = args.human {
         extra.push(format!("run.human=\"{}\"", h.name()));
@@ -393,7 +435,7 @@ fn run_pipeline(args: RunArgs) -> Result<ExitCode, String> {
         "acrl run {name}: {} {} steps, reward {}, human {}, seed {} -> {}",
         cfg.run.mode.name(),
         cfg.run.steps,
-        cfg.run.reward,
+        reward_command.as_ref().map_or(cfg.run.reward.to_string(), |c| format!("exec:{c}")),
         cfg.run.human.name(),
         cfg.run.seed,
         out.display()
@@ -408,6 +450,7 @@ fn run_pipeline(args: RunArgs) -> Result<ExitCode, String> {
         progress: !args.quiet,
         record: !args.no_record,
         fresh: args.fresh,
+        reward_command,
     };
     let s = supervisor::run(&plan)?;
     print!("{}", summary::table(&s));

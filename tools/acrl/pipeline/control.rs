@@ -4,7 +4,7 @@
 use super::ipc::{self, Ipc, Svc};
 use acrl_reward::RewardSource;
 use acrl_shared::HumanSource;
-use acrl_shared::messages::{ControlRequest, ControlResponse, ProcessRow};
+use acrl_shared::messages::{COMMAND_LEN, ControlRequest, ControlResponse, ProcessRow, Reward};
 use acrl_shared::services::{Role, Topic, check_run_name, service_name};
 use iceoryx2::prelude::*;
 use std::time::{Duration, Instant};
@@ -48,17 +48,34 @@ pub fn request(run: &str, req: ControlRequest) -> Result<ControlResponse, String
 
 /// Asks for the status of run `run`.
 pub fn status(run: &str) -> Result<ControlResponse, String> {
-    request(run, ControlRequest { kind: ControlRequest::STATUS, arg: 0 })
+    request(run, ControlRequest::new(ControlRequest::STATUS, 0))
 }
 
 /// Asks the supervisor of `run` to swap the reward source.
 pub fn swap_reward(run: &str, source: RewardSource) -> Result<ControlResponse, String> {
-    request(run, ControlRequest { kind: ControlRequest::SWAP_REWARD, arg: u32::from(source.code()) })
+    request(run, ControlRequest::new(ControlRequest::SWAP_REWARD, u32::from(source.code())))
+}
+
+/// Asks the supervisor of `run` to swap the reward source to a process of the user's,
+/// `command` (run by `sh -c`).
+pub fn swap_reward_to_command(run: &str, command: &str) -> Result<ControlResponse, String> {
+    let req = ControlRequest::new(ControlRequest::SWAP_REWARD, Reward::EXTERNAL_SOURCE)
+        .with_command(command)
+        .ok_or_else(|| format!("the command is longer than {COMMAND_LEN} bytes"))?;
+    request(run, req)
 }
 
 /// Asks the supervisor of `run` to swap the human feedback source.
 pub fn swap_feedback(run: &str, source: HumanSource) -> Result<ControlResponse, String> {
-    request(run, ControlRequest { kind: ControlRequest::SWAP_FEEDBACK, arg: source.code() })
+    request(run, ControlRequest::new(ControlRequest::SWAP_FEEDBACK, source.code()))
+}
+
+/// The name of a reward source code: a built-in source's, or `exec` for a user's process.
+pub fn reward_source_name(code: u32) -> &'static str {
+    if code == Reward::EXTERNAL_SOURCE {
+        return "exec";
+    }
+    u8::try_from(code).ok().and_then(RewardSource::from_code).map_or("?", RewardSource::name)
 }
 
 fn state_name(state: u32) -> &'static str {
@@ -74,7 +91,7 @@ fn state_name(state: u32) -> &'static str {
 
 /// The status as a table.
 pub fn format_status(run: &str, r: &ControlResponse) -> String {
-    let reward = RewardSource::from_code(r.reward_source as u8).map_or("?", RewardSource::name);
+    let reward = reward_source_name(r.reward_source);
     let human = HumanSource::from_code(r.human_source).map_or("?", HumanSource::name);
     let mode = if r.mode == 1 { "realtime" } else { "lockstep" };
     let mut s = format!(

@@ -41,6 +41,10 @@ pub type Svc = ipc::Service;
 /// until its node is cleaned up, for good where iceoryx2 fails to clean it: room for many
 /// generations, so a role restarted again and again can always open its ports.
 const MAX_PORTS: usize = 32;
+/// The most subscribers of one topic.
+const MAX_SUBSCRIBERS: usize = 16;
+/// The most nodes on one service.
+const MAX_NODES: usize = 32;
 /// How many samples a topic keeps for a subscriber that connects late (a restarted process).
 const HISTORY: usize = 64;
 /// The most samples any subscriber can hold unread.
@@ -52,6 +56,54 @@ pub const RECORDER_BUFFER: usize = MAX_BUFFER;
 /// How long a publisher waits for a full subscriber before it gives up on it: long enough
 /// for any live subscriber to catch up, short enough that a dead one cannot stall the loop.
 const BACKPRESSURE_LIMIT: Duration = Duration::from_millis(500);
+
+/// The settings every process opens a run's services with, for a process not built here (the
+/// Python package) that must open them alike: a service opened with other settings is refused.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct ServiceSettings {
+    /// History of every data topic.
+    pub history: usize,
+    /// History of the topics of which only the newest sample matters.
+    pub history_latest_only: usize,
+    pub subscriber_max_buffer_size: usize,
+    pub max_publishers: usize,
+    pub max_subscribers: usize,
+    pub max_nodes: usize,
+    /// Notifiers and listeners of an event service, each.
+    pub max_event_ports: usize,
+    pub event_id_max_value: usize,
+    /// The topics that overwrite their oldest sample (safe overflow) instead of waiting.
+    pub lossy: Vec<&'static str>,
+    /// The topics of which a late subscriber gets the newest sample only.
+    pub latest_only: Vec<&'static str>,
+}
+
+/// Whether `topic` may overwrite old samples: the advisory ones. The data topics never do.
+fn is_lossy(topic: Topic) -> bool {
+    matches!(topic, Topic::Status | Topic::Info | Topic::Sources)
+}
+
+/// Whether only the newest sample of `topic` matters to a late subscriber.
+fn is_latest_only(topic: Topic) -> bool {
+    matches!(topic, Topic::Info | Topic::Sources)
+}
+
+/// The settings of a run's services.
+pub fn service_settings() -> ServiceSettings {
+    let all = [Topic::Status, Topic::Info, Topic::Sources];
+    ServiceSettings {
+        history: HISTORY,
+        history_latest_only: 1,
+        subscriber_max_buffer_size: MAX_BUFFER,
+        max_publishers: MAX_PORTS,
+        max_subscribers: MAX_SUBSCRIBERS,
+        max_nodes: MAX_NODES,
+        max_event_ports: MAX_PORTS,
+        event_id_max_value: 1,
+        lossy: all.into_iter().filter(|t| is_lossy(*t)).map(Topic::name).collect(),
+        latest_only: all.into_iter().filter(|t| is_latest_only(*t)).map(Topic::name).collect(),
+    }
+}
 
 /// Quiets iceoryx2's own log (it warns that no config file exists, which is expected);
 /// `IOX2_LOG_LEVEL` turns it back on.
@@ -153,8 +205,7 @@ impl Ipc {
         // Every process opens a topic with the same settings; the lossy ones (status, info,
         // sources) may overwrite old samples, the data topics never do. Of info and sources
         // only the newest sample matters, so that is all a late subscriber gets.
-        let lossy = matches!(topic, Topic::Status | Topic::Info | Topic::Sources);
-        let latest_only = matches!(topic, Topic::Info | Topic::Sources);
+        let (lossy, latest_only) = (is_lossy(topic), is_latest_only(topic));
         let type_name = std::any::type_name::<T>();
         let opened = self
             .node
@@ -164,8 +215,8 @@ impl Ipc {
             .history_size(if latest_only { 1 } else { HISTORY })
             .subscriber_max_buffer_size(MAX_BUFFER)
             .max_publishers(MAX_PORTS)
-            .max_subscribers(16)
-            .max_nodes(32)
+            .max_subscribers(MAX_SUBSCRIBERS)
+            .max_nodes(MAX_NODES)
             .open_or_create();
         match opened {
             Err(PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
@@ -187,7 +238,7 @@ impl Ipc {
             .event_id_max_value(1)
             .max_notifiers(MAX_PORTS)
             .max_listeners(MAX_PORTS)
-            .max_nodes(32)
+            .max_nodes(MAX_NODES)
             .open_or_create();
         match opened {
             Err(EventOpenOrCreateError::EventOpenError(EventOpenError::HangsInCreation))

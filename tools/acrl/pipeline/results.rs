@@ -28,8 +28,10 @@ pub struct RoleReport<T> {
     pub ticks: u64,
     /// Its inbound hop latencies (and the arm's sense-to-act), by histogram name.
     pub latency_ns: BTreeMap<String, LatencySummary>,
-    /// What it obtained of its `[realtime]` settings.
-    pub realtime: RtObtained,
+    /// What it obtained of its `[realtime]` settings; a node not built here (a user's Python
+    /// process) does not report it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub realtime: Option<RtObtained>,
     /// Its resident memory after warm-up and at the end, if it sampled it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rss_kib: Option<RssProbe>,
@@ -270,7 +272,7 @@ mod tests {
             generation: 1,
             ticks: 0,
             latency_ns: BTreeMap::new(),
-            realtime: obtained(),
+            realtime: Some(obtained()),
             rss_kib: None,
             of_role: ArmResults { mae_all: f64::NAN, device: "sim".into(), ..Default::default() },
         }
@@ -285,7 +287,7 @@ mod tests {
         assert!(!text.contains("servo") && !text.contains("device_fault"), "{text}");
         let back = read_report::<ArmResults>(&dir, "arm").unwrap().unwrap();
         assert!(back.of_role.mae_all.is_nan());
-        assert_eq!((back.pid, back.generation, back.realtime), (7, 1, obtained()));
+        assert_eq!((back.pid, back.generation, back.realtime), (7, 1, Some(obtained())));
         // Every role's common fields read alike, whatever it reports of its own.
         let (common, own) = read_report::<()>(&dir, "arm").unwrap().unwrap().into_parts();
         assert_eq!((common.role.as_str(), own), ("arm", ()));

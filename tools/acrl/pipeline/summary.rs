@@ -145,7 +145,8 @@ pub fn compose(
         }
     };
     let latency_ns = common.iter().flat_map(|(_, r)| r.latency_ns.clone()).collect();
-    let realtime = common.iter().map(|(role, r)| (role.name().to_string(), r.realtime.clone())).collect();
+    let realtime =
+        common.iter().filter_map(|(role, r)| Some((role.name().to_string(), r.realtime.clone()?))).collect();
     let processes = processes
         .iter()
         .map(|p| ProcessSummary {
@@ -258,7 +259,7 @@ mod tests {
             generation: 0,
             ticks,
             latency_ns: BTreeMap::from([(hop.to_string(), latency)]),
-            realtime,
+            realtime: Some(realtime),
             rss_kib: None,
             of_role,
         };

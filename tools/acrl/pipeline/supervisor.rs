@@ -13,9 +13,11 @@ use acrl_reward::RewardSource;
 use acrl_shared::clock::now_ns;
 use acrl_shared::config::RestartPolicy;
 use acrl_shared::messages::{
-    ControlRequest, ControlResponse, Header, MAX_PROCESSES, ProcessRow, RoleStatus, RunInfo, Sources,
+    ControlRequest, ControlResponse, Header, MAX_PROCESSES, ProcessRow, Reward, RoleStatus, RunInfo, Sources,
 };
-use acrl_shared::services::{Role, Topic, check_run_name, service_name};
+use acrl_shared::services::{
+    EXEC_PREFIX, GENERATION_VAR, ROLE_VAR, RUN_VAR, Role, Topic, check_run_name, service_name,
+};
 use acrl_shared::{Config, HumanSource, Mode};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::server::Server;
@@ -43,6 +45,8 @@ pub struct RunPlan {
     pub record: bool,
     /// Forget the state of an earlier run in the same folder instead of resuming from it.
     pub fresh: bool,
+    /// The reward source is a process of the user's: this command (run by `sh -c`).
+    pub reward_command: Option<String>,
 }
 
 /// How long roles get to open their ports and say they are ready.
@@ -198,6 +202,34 @@ fn log_tail(dir: &Path, role: Role) -> String {
     lines[lines.len().saturating_sub(5)..].join("\n")
 }
 
+/// The code of the reward source a process is started for (`None`: the run's configuration).
+fn source_code(plan: &RunPlan, source: Option<&str>) -> u32 {
+    match source {
+        Some(s) if s.starts_with(EXEC_PREFIX) => Reward::EXTERNAL_SOURCE,
+        Some(s) => s.parse::<RewardSource>().unwrap_or(plan.cfg.run.reward).code().into(),
+        None => plan.cfg.run.reward.code().into(),
+    }
+}
+
+/// The process of a role that runs the user's `command`: through `sh -c`, replaced by the
+/// command itself (so the supervisor's signals reach it), told its run, role and generation,
+/// and sent SIGTERM if the supervisor dies, as the built-in roles ask for themselves.
+fn users_process(command: &str, role: Role, run: &str, generation: u32) -> Command {
+    use std::os::unix::process::CommandExt;
+    let mut cmd = Command::new("/bin/sh");
+    cmd.args(["-c", &format!("exec {command}")])
+        .env(RUN_VAR, run)
+        .env(ROLE_VAR, role.name())
+        .env(GENERATION_VAR, generation.to_string());
+    // SAFETY: between fork and exec the closure makes one system call and allocates nothing.
+    unsafe {
+        cmd.pre_exec(|| {
+            rustix::process::set_parent_process_death_signal(Some(Signal::TERM)).map_err(std::io::Error::from)
+        });
+    }
+    cmd
+}
+
 fn kill(p: &Proc, sig: rustix::process::Signal) {
     if p.exit.is_none()
         && let Some(pid) = rustix::process::Pid::from_raw(p.child.id() as i32)
@@ -217,7 +249,8 @@ struct Supervisor<'a> {
     server: Server<Svc, ControlRequest, (), ControlResponse, ()>,
     procs: Vec<Proc>,
     slots: BTreeMap<Role, Slot>,
-    reward_source: RewardSource,
+    /// The active reward source's code ([`RewardSource::code`] or [`Reward::EXTERNAL_SOURCE`]).
+    reward_code: u32,
     human: HumanSource,
     reward_generation: u32,
     feedback_generation: u32,
@@ -256,6 +289,9 @@ impl<'a> Supervisor<'a> {
                 slots.insert(role, Slot::after_earlier_runs(dir, role));
             }
         }
+        let reward_source = plan.reward_command.as_ref().map(|c| format!("{EXEC_PREFIX}{c}"));
+        let reward_code = source_code(plan, reward_source.as_deref());
+        slots.get_mut(&Role::Reward).expect("the reward role").source = reward_source;
         let mut me = Self {
             plan,
             dir,
@@ -266,7 +302,7 @@ impl<'a> Supervisor<'a> {
             server,
             procs: Vec::new(),
             slots,
-            reward_source: plan.cfg.run.reward,
+            reward_code,
             human: plan.cfg.run.human,
             reward_generation: 0,
             feedback_generation: 0,
@@ -282,7 +318,7 @@ impl<'a> Supervisor<'a> {
         self.sources_seq += 1;
         self.sources_out.send(Sources {
             header: Header::new(self.sources_seq, now, now),
-            reward_source: u32::from(self.reward_source.code()),
+            reward_source: self.reward_code,
             reward_generation: self.reward_generation,
             human_source: self.human.code(),
             feedback_generation: self.feedback_generation,
@@ -295,7 +331,6 @@ impl<'a> Supervisor<'a> {
         let generation = slot.next_generation;
         slot.next_generation += 1;
         let source = slot.source.clone();
-        let exe = std::env::current_exe().map_err(|e| format!("cannot find the acrl executable: {e}"))?;
         let log_path = self.dir.join("logs").join(format!("{}.log", role.name()));
         let log = std::fs::OpenOptions::new()
             .create(true)
@@ -303,13 +338,21 @@ impl<'a> Supervisor<'a> {
             .open(&log_path)
             .map_err(|e| format!("{}: {e}", log_path.display()))?;
         let err = log.try_clone().map_err(|e| format!("{}: {e}", log_path.display()))?;
-        let mut cmd = Command::new(exe);
-        cmd.args([role.name(), "--run", &self.plan.name, "--generation", &generation.to_string()]);
+        let mut cmd = match source.as_deref().and_then(|s| s.strip_prefix(EXEC_PREFIX)) {
+            Some(command) => users_process(command, role, &self.plan.name, generation),
+            None => {
+                let exe =
+                    std::env::current_exe().map_err(|e| format!("cannot find the acrl executable: {e}"))?;
+                let mut cmd = Command::new(exe);
+                cmd.args([role.name(), "--run", &self.plan.name, "--generation", &generation.to_string()]);
+                if let Some(s) = &source {
+                    cmd.args(["--source", s]);
+                }
+                cmd
+            }
+        };
         // The role finishes as at the run's end if this process dies (see `orphan`).
         cmd.env(SUPERVISOR_PID_VAR, std::process::id().to_string());
-        if let Some(s) = &source {
-            cmd.args(["--source", s]);
-        }
         // The person's keyboard process gets this terminal; every other role a log file.
         let person = role == Role::Feedback && self.human == HumanSource::Keyboard && source.is_none();
         if person {
@@ -399,8 +442,7 @@ impl<'a> Supervisor<'a> {
             self.reward_generation = generation;
             if let Some(p) = self.procs.iter().find(|p| p.role == Role::Reward && p.generation == generation)
             {
-                self.reward_source =
-                    p.source.as_deref().and_then(|s| s.parse().ok()).unwrap_or(self.plan.cfg.run.reward);
+                self.reward_code = source_code(self.plan, p.source.as_deref());
             }
             self.announce_sources()?;
         }
@@ -495,7 +537,7 @@ impl<'a> Supervisor<'a> {
             let req = *request;
             let message = match req.kind {
                 ControlRequest::STATUS => Ok(String::new()),
-                ControlRequest::SWAP_REWARD => self.swap_reward(req.arg),
+                ControlRequest::SWAP_REWARD => self.swap_reward(req.arg, req.command()),
                 ControlRequest::SWAP_FEEDBACK => self.swap_feedback(req.arg),
                 k => Err(format!("unknown request {k}")),
             };
@@ -512,9 +554,19 @@ impl<'a> Supervisor<'a> {
         Ok(())
     }
 
-    fn swap_reward(&mut self, code: u32) -> Result<String, String> {
-        let source =
-            RewardSource::from_code(code as u8).ok_or_else(|| format!("unknown reward source {code}"))?;
+    fn swap_reward(&mut self, code: u32, command: Option<&str>) -> Result<String, String> {
+        let source = match (code, command) {
+            (Reward::EXTERNAL_SOURCE, Some(c)) => format!("{EXEC_PREFIX}{c}"),
+            (Reward::EXTERNAL_SOURCE, None) => {
+                return Err("no command given for an exec: reward source".into());
+            }
+            _ => u8::try_from(code)
+                .ok()
+                .and_then(RewardSource::from_code)
+                .ok_or_else(|| format!("unknown reward source {code}"))?
+                .name()
+                .to_string(),
+        };
         if self
             .procs
             .iter()
@@ -522,9 +574,9 @@ impl<'a> Supervisor<'a> {
         {
             return Err("a reward swap is already under way".into());
         }
-        self.slots.get_mut(&Role::Reward).expect("the reward role").source = Some(source.name().to_string());
+        self.slots.get_mut(&Role::Reward).expect("the reward role").source = Some(source.clone());
         self.spawn(Role::Reward)?;
-        Ok(format!("starting a {} reward process; the current one stops once it delivers", source.name()))
+        Ok(format!("starting a {source} reward process; the current one stops once it delivers"))
     }
 
     fn swap_feedback(&mut self, code: u32) -> Result<String, String> {
@@ -567,7 +619,7 @@ impl<'a> Supervisor<'a> {
         let mut resp = ControlResponse {
             tick: self.tick,
             steps: self.plan.cfg.run.steps,
-            reward_source: u32::from(self.reward_source.code()),
+            reward_source: self.reward_code,
             human_source: self.human.code(),
             mode: u32::from(self.plan.cfg.run.mode == Mode::Realtime),
             ..ControlResponse::default()

@@ -181,7 +181,7 @@ impl Session {
             generation: self.generation,
             ticks,
             latency_ns: histograms.iter().map(|h| (h.name().to_string(), h.summary())).collect(),
-            realtime: self.realtime.clone(),
+            realtime: Some(self.realtime.clone()),
             rss_kib: None,
             of_role,
         };

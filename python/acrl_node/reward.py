@@ -1,0 +1,88 @@
+"""A reward source of your own: ``serve(reward)`` runs ``reward(joint_state, presses) ->
+float`` as the run's reward node. ``presses`` are the values ``r_h`` of the key presses due
+on this tick (usually none). In lockstep with the simulated teacher a tick waits until the
+teacher has closed it, so every press lands on the tick it would land on in-process."""
+
+import math
+
+from . import contract as c
+from .messages import HumanFeedback, JointState, Reward
+from .tick import TickNode, run
+
+#: The run's resolved configuration (its ``config.toml`` as a dict), once ``serve`` has
+#: joined the run: ``config["reward"]["threshold"]`` is the task's threshold.
+config = {}
+
+
+class RewardNode(TickNode):
+    ticks = (JointState, "joint_state")
+    reads = (HumanFeedback, "feedback")
+    out = (Reward, "reward")
+    follows_sources = True
+
+    def __init__(self, fn, session):
+        self.fn = fn
+        self.generation = session.generation
+        run_cfg = session.config.get("run", {})
+        self.lockstep = run_cfg.get("mode", "lockstep") == "lockstep"
+        self.human = c.HUMAN_SOURCES.get(run_cfg.get("human", "teacher"), 0)
+        # Presses not yet due: (due tick, value); every press due at or before
+        # closed_through has arrived; the newest feedback message taken: (generation, seq).
+        self.presses = []
+        self.closed_through = None
+        self.seen = None
+        self.presses_used = 0
+        self.refused = 0
+
+    def on_sources(self, s) -> None:
+        self.human = s.human_source
+
+    def take(self, f) -> None:
+        if self.seen is not None:
+            g, seq = self.seen
+            if f.generation < g or (f.generation == g and f.header.seq <= seq):
+                return
+            if f.generation > g:
+                # A newer feedback process sends again what the older one had sent.
+                keep = f.due_tick
+                self.presses = [p for p in self.presses if p[0] < keep or p[0] == HumanFeedback.NEXT_TICK]
+                self.closed_through = None
+        self.seen = (f.generation, f.header.seq)
+        if f.kind == HumanFeedback.PRESS:
+            self.presses.append((f.due_tick, f.value))
+        elif f.kind == HumanFeedback.CLOSED:
+            self.closed_through = max(self.closed_through or 0, f.due_tick)
+
+    def ready(self, js) -> bool:
+        marks_due = self.lockstep and self.human == c.HUMAN_SOURCES["teacher"]
+        return not marks_due or (self.closed_through is not None and self.closed_through >= js.header.seq)
+
+    def step(self, js):
+        k = js.header.seq
+        due = [v for d, v in self.presses if d == HumanFeedback.NEXT_TICK or d <= k]
+        self.presses = [(d, v) for d, v in self.presses if not (d == HumanFeedback.NEXT_TICK or d <= k)]
+        self.presses_used += len(due)
+        total = float(self.fn(js, due))
+        if not math.isfinite(total):
+            self.refused += 1
+        return Reward(
+            total=total,
+            env=total,
+            human=0.0,
+            presses=len(due),
+            source=Reward.EXTERNAL_SOURCE,
+            generation=self.generation,
+        )
+
+    def results(self) -> dict:
+        return {"presses": self.presses_used, "source": "exec", "non_finite": self.refused}
+
+
+def serve(fn) -> int:
+    """Runs ``fn`` as the reward node of the run the supervisor started this process for."""
+    from .node import Session
+
+    global config
+    session = Session()
+    config = session.config
+    return run(RewardNode(fn, session), session)
