@@ -6,7 +6,22 @@ import ctypes
 import json
 import sys
 
+from . import contract
 from .messages import PAYLOADS
+
+#: The service settings of ``acrl layouts`` and this package's names for them.
+SETTINGS = {
+    "history": contract.HISTORY,
+    "history_latest_only": contract.HISTORY_LATEST_ONLY,
+    "subscriber_max_buffer_size": contract.SUBSCRIBER_MAX_BUFFER_SIZE,
+    "max_publishers": contract.MAX_PUBLISHERS,
+    "max_subscribers": contract.MAX_SUBSCRIBERS,
+    "max_nodes": contract.MAX_NODES,
+    "max_event_ports": contract.MAX_EVENT_PORTS,
+    "event_id_max_value": contract.EVENT_ID_MAX_VALUE,
+    "lossy": list(contract.LOSSY),
+    "latest_only": list(contract.LATEST_ONLY),
+}
 
 
 def differences(rust: dict) -> list:
@@ -41,6 +56,10 @@ def differences(rust: dict) -> list:
                 )
     for name in sorted(set(PAYLOADS) - seen):
         found.append(f"{name}: not a payload of the Rust build")
+    for key, theirs in rust["services"].items():
+        ours = SETTINGS.get(key)
+        if ours != theirs:
+            found.append(f"service setting {key}: {ours!r}, Rust {theirs!r}")
     return found
 
 
@@ -49,7 +68,7 @@ def main() -> int:
     for line in found:
         print(f"acrl_node: layout differs: {line}", file=sys.stderr)
     if not found:
-        print(f"acrl_node: {len(PAYLOADS)} payloads match the Rust layouts")
+        print(f"acrl_node: {len(PAYLOADS)} payloads and the service settings match the Rust build")
     return 1 if found else 0
 
 

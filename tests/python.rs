@@ -1,0 +1,209 @@
+//! Processes of the user's own in a run, through the Python package `python/acrl_node` on
+//! iceoryx2's Python binding: its payloads match this build's to the byte, a Python source of
+//! the built-in formula gives the built-in source's lockstep result to the bit, and a Python
+//! source swapped in mid-run and killed twice leaves every tick exactly one reward.
+//!
+//! The tests make their own Python environment (a virtual environment under the target
+//! folder, from `python/requirements.txt`) and run the package from the repository.
+
+mod common;
+
+use acrl::experiment::trial::Trial;
+use acrl::record::read_topics;
+use acrl_reward::RewardSource;
+use acrl_shared::Config;
+use acrl_shared::messages::{Action, Reward};
+use common::{acrl, leftovers, live_nodes, process_alive, serial, signal, status_tick, wait_for};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::OnceLock;
+use std::time::Duration;
+
+/// The repository's folder.
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The tests' Python interpreter, in a virtual environment made once from the pinned
+/// requirements (made again when they change).
+fn python() -> &'static Path {
+    static VENV: OnceLock<PathBuf> = OnceLock::new();
+    VENV.get_or_init(|| {
+        let venv = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("python-venv");
+        let requirements = repo().join("python").join("requirements.txt");
+        let wanted = std::fs::read_to_string(&requirements).expect("python/requirements.txt");
+        let stamp = venv.join("requirements.txt");
+        if std::fs::read_to_string(&stamp).ok().as_deref() != Some(wanted.as_str()) {
+            let _ = std::fs::remove_dir_all(&venv);
+            let made = Command::new("python3").args(["-m", "venv"]).arg(&venv).status();
+            assert!(made.is_ok_and(|s| s.success()), "python3 -m venv {} failed", venv.display());
+            let pip = venv.join("bin").join("pip");
+            let installed = Command::new(&pip)
+                .args(["install", "--quiet", "--disable-pip-version-check", "-r"])
+                .arg(&requirements)
+                .status();
+            assert!(installed.is_ok_and(|s| s.success()), "pip install -r {} failed", requirements.display());
+            std::fs::write(&stamp, &wanted).unwrap();
+        }
+        venv.join("bin").join("python")
+    })
+}
+
+/// `exec:` with the tests' interpreter running `script` from the repository's examples.
+fn exec_source(script: &str) -> String {
+    let path = repo().join("examples").join("python").join(script);
+    format!("exec:{} {}", python().display(), path.display())
+}
+
+/// `acrl` with the package of the repository on the Python path.
+fn acrl_py(args: &[&str]) -> Command {
+    let mut c = acrl(args);
+    c.env("PYTHONPATH", repo().join("python"));
+    c
+}
+
+fn start(name: &str, dir: &Path, args: &[&str]) -> Child {
+    let mut all = vec!["run", "--quiet", "--name", name, "--out", dir.to_str().unwrap()];
+    all.extend_from_slice(args);
+    acrl_py(&all).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).to_string()
+}
+
+fn summary(dir: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+/// The in-process trial of `source`: what a lockstep run of `steps` ticks with `seed` gives.
+fn in_process(source: RewardSource, seed: u64, steps: u64) -> acrl::experiment::trial::TrialOutcome {
+    let cfg = Config::paper();
+    let mut trial = Trial::new(&cfg, source, seed, steps);
+    for _ in 0..steps {
+        trial.step();
+    }
+    trial.outcome()
+}
+
+/// The pids of the run's reward processes that run Python.
+fn python_rewards(name: &str) -> Vec<u32> {
+    live_nodes(&format!("acrl/{name}/reward"))
+        .into_iter()
+        .map(|(_, pid)| pid)
+        .filter(|pid| {
+            std::fs::read(format!("/proc/{pid}/cmdline"))
+                .is_ok_and(|c| String::from_utf8_lossy(&c).contains("python"))
+        })
+        .collect()
+}
+
+#[test]
+fn the_python_payloads_and_service_settings_match_this_build() {
+    let layouts = acrl(&["layouts"]).output().unwrap();
+    assert!(layouts.status.success(), "{}", stderr(&layouts));
+    let mut check = Command::new(python())
+        .args(["-m", "acrl_node.layouts"])
+        .env("PYTHONPATH", repo().join("python"))
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    use std::io::Write;
+    check.stdin.take().unwrap().write_all(&layouts.stdout).unwrap();
+    let out = check.wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    // The comparison sees a difference when there is one.
+    let text = String::from_utf8(layouts.stdout).unwrap();
+    let changed = text.replacen("\"acrl::Reward.v2\"", "\"acrl::Reward.v9\"", 1);
+    let mut check = Command::new(python())
+        .args(["-m", "acrl_node.layouts"])
+        .env("PYTHONPATH", repo().join("python"))
+        .stdin(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    check.stdin.take().unwrap().write_all(changed.as_bytes()).unwrap();
+    let out = check.wait_with_output().unwrap();
+    assert!(!out.status.success());
+    assert!(stderr(&out).contains("Reward: type name"), "{}", stderr(&out));
+}
+
+#[test]
+fn a_python_relative_source_gives_the_built_in_relative_result_to_the_bit() {
+    let _g = serial();
+    let (name, steps, seed) = ("pyrelative", 4000u64, 3u64);
+    let dir = common::scratch("python", name);
+    let source = exec_source("relative_reward.py");
+    let args = ["--mode", "lockstep", "--steps", "4000", "--seed", "3", "--reward", &source];
+    let out = start(name, &dir, &args).wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    let s = summary(&dir);
+    let o = in_process(RewardSource::Relative, seed, steps);
+    assert_eq!(s["steps"], steps);
+    assert_eq!(s["learner_digest"], o.learner_digest, "{s}");
+    assert_eq!(s["mae_all"].as_f64().unwrap().to_bits(), o.mae.mae_all.to_bits());
+    // Its hops are in the summary and its rewards in the recording, like a built-in source's.
+    assert_eq!(s["latency_ns"]["joint_state-reward"]["count"], steps + 1, "{s}");
+    assert!(dir.join("latency").join("joint_state-reward.hgrm").exists());
+    let rec = read_topics(&dir.join("recording.mcap"), &["reward"]).unwrap();
+    let sources = rec["reward"].column_u64("source").unwrap();
+    assert_eq!(sources.len() as u64, steps);
+    assert!(sources.iter().all(|&c| c == u64::from(Reward::EXTERNAL_SOURCE)));
+    assert_eq!(leftovers(), Vec::<String>::new());
+}
+
+#[test]
+fn a_python_reward_swapped_in_and_killed_twice_leaves_every_tick_one_reward() {
+    let _g = serial();
+    let (name, steps) = ("pyswap", 30_000u64);
+    let dir = common::scratch("python", name);
+    let run = start(name, &dir, &["--mode", "lockstep", "--steps", "30000", "--seed", "4"]);
+    assert!(
+        wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|t| t > 2000)),
+        "the run ticks"
+    );
+    let swap =
+        acrl_py(&["swap", "--run", name, "reward", &exec_source("presses_reward.py")]).output().unwrap();
+    assert!(swap.status.success(), "{}", stderr(&swap));
+    for kill in 0..2 {
+        let mut victim = None;
+        let found = wait_for(Duration::from_secs(30), || {
+            victim = python_rewards(name).first().copied();
+            victim.is_some()
+        });
+        assert!(found, "a Python reward process runs (kill {kill})");
+        let at = status_tick(name).unwrap_or(0);
+        // It delivers before it dies: the run is past the tick of the swap or restart.
+        assert!(wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|t| t > at + 1000)));
+        let pid = victim.unwrap();
+        signal(pid, rustix::process::Signal::KILL);
+        assert!(wait_for(Duration::from_secs(5), || !process_alive(pid)), "the Python process died");
+    }
+    let out = run.wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    let s = summary(&dir);
+    assert_eq!(s["steps"], steps);
+    let reward = s["processes"].as_array().unwrap().iter().find(|p| p["role"] == "reward").unwrap().clone();
+    assert_eq!(reward["restarts"], 2, "{reward}");
+    // Every tick has one action, and every update but the first tick's had its reward.
+    let rec = read_topics(&dir.join("recording.mcap"), &["action"]).unwrap();
+    let seq = rec["action"].column_u64("seq").unwrap();
+    assert_eq!(seq, (0..steps).collect::<Vec<_>>(), "one action per tick, in order");
+    let update = rec["action"].column_u64("update").unwrap();
+    let skipped: Vec<u64> =
+        seq.iter().zip(&update).filter(|(_, u)| **u == u64::from(Action::SKIPPED)).map(|(k, _)| *k).collect();
+    assert_eq!(skipped, Vec::<u64>::new(), "ticks whose update had no reward");
+    // The rewards come from the built-in source, then from the Python one's three processes,
+    // never going back to an older one.
+    let generation = rec["action"].column_u64("reward_generation").unwrap();
+    assert!(generation.windows(2).all(|w| w[0] <= w[1]), "a tick took an older generation's reward");
+    let source = rec["action"].column_u64("reward_source").unwrap();
+    let external = u64::from(Reward::EXTERNAL_SOURCE);
+    let first_external = source.iter().position(|&c| c == external).expect("Python rewards were used");
+    assert!(source[first_external..].iter().all(|&c| c == external), "back to the built-in source");
+    assert_eq!(generation.last(), Some(&3), "the swap and two restarts");
+    assert_eq!(leftovers(), Vec::<String>::new());
+}
