@@ -207,3 +207,37 @@ fn a_python_reward_swapped_in_and_killed_twice_leaves_every_tick_one_reward() {
     assert_eq!(generation.last(), Some(&3), "the swap and two restarts");
     assert_eq!(leftovers(), Vec::<String>::new());
 }
+
+#[test]
+fn a_python_reward_of_nan_skips_those_updates_and_is_named() {
+    let _g = serial();
+    let (name, steps) = ("pynan", 3000u64);
+    let dir = common::scratch("python", name);
+    std::fs::create_dir_all(&dir).unwrap();
+    let script = dir.join("nan_reward.py");
+    std::fs::write(
+        &script,
+        "from acrl_node import reward\n\
+         def broken(js, presses):\n    \
+             return float('nan') if 1000 <= js.header.seq < 1100 else 1.0\n\
+         reward.serve(broken)\n",
+    )
+    .unwrap();
+    let source = format!("exec:{} {}", python().display(), script.display());
+    let out = start(name, &dir, &["--steps", "3000", "--reward", &source]).wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    let learner: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("results").join("learner.json")).unwrap())
+            .unwrap();
+    assert_eq!(learner["non_finite_rewards"], 100, "{learner}");
+    assert_eq!(learner["skipped_updates"], 100, "{learner}");
+    let log = std::fs::read_to_string(dir.join("logs").join("learner.log")).unwrap();
+    assert!(
+        log.contains("tick 1000: the reward process of generation 0 (exec) sent a reward of NaN"),
+        "{log}"
+    );
+    let log = std::fs::read_to_string(dir.join("logs").join("reward.log")).unwrap();
+    assert!(log.contains("returned nan on tick 1000"), "{log}");
+    assert_eq!(summary(&dir)["steps"], steps);
+    assert_eq!(leftovers(), Vec::<String>::new());
+}

@@ -4,6 +4,7 @@ on this tick (usually none). In lockstep with the simulated teacher a tick waits
 teacher has closed it, so every press lands on the tick it would land on in-process."""
 
 import math
+import sys
 
 from . import contract as c
 from .messages import HumanFeedback, JointState, Reward
@@ -64,6 +65,13 @@ class RewardNode(TickNode):
         self.presses_used += len(due)
         total = float(self.fn(js, due))
         if not math.isfinite(total):
+            if not self.refused:
+                print(
+                    f"acrl_node: the reward function returned {total} on tick {k}: "
+                    "the learner skips the updates of such ticks",
+                    file=sys.stderr,
+                    flush=True,
+                )
             self.refused += 1
         return Reward(
             total=total,

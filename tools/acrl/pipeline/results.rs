@@ -137,6 +137,9 @@ pub struct LearnerResults {
     pub updates: u64,
     pub skipped_updates: u64,
     pub held_for_stale_emg: u64,
+    /// Rewards that were NaN or infinite: their updates were skipped.
+    #[serde(default)]
+    pub non_finite_rewards: u64,
 }
 
 /// The simulated teacher's results.

@@ -29,6 +29,9 @@ pub struct LearnerState {
     held_stale: u64,
     /// The newest generation of the reward process heard from.
     reward_generation: u32,
+    /// Rewards that were not finite numbers, and the generation that sent the last one.
+    non_finite: u64,
+    non_finite_from: Option<u32>,
 }
 
 /// The learner role, with the rewards received by tick. Once a reward of a newer generation
@@ -79,7 +82,13 @@ impl TickRole for LearnerRole {
     }
 
     fn fresh(&self) -> LearnerState {
-        LearnerState { learner: self.initial.clone(), held_stale: 0, reward_generation: 0 }
+        LearnerState {
+            learner: self.initial.clone(),
+            held_stale: 0,
+            reward_generation: 0,
+            non_finite: 0,
+            non_finite_from: None,
+        }
     }
 
     fn take(&mut self, st: &mut LearnerState, next_tick: u64, r: &Reward) {
@@ -123,13 +132,29 @@ impl TickRole for LearnerRole {
             st.learner.interrupt();
         }
         let reward = self.reward_of(k, st.reward_generation);
+        // A NaN or infinite reward would poison every weight: the update is skipped, as for a
+        // missing reward, and the process that sent it is named once.
+        let usable = reward.filter(|r| r.total.is_finite());
+        if let Some(r) = reward.filter(|r| !r.total.is_finite()) {
+            st.non_finite += 1;
+            if st.non_finite_from != Some(r.generation) {
+                st.non_finite_from = Some(r.generation);
+                eprintln!(
+                    "learner: tick {k}: the reward process of generation {} ({}) sent a reward of {}; \
+                     updates on such rewards are skipped",
+                    r.generation,
+                    crate::pipeline::control::reward_source_name(r.source),
+                    r.total
+                );
+            }
+        }
         let x = ActiveFeatures::from_slice(&f.active[..(f.n_active as usize).min(f.active.len())])
             .ok_or_else(|| bad(k, "too many active indices".to_string()))?;
         if x.end() > st.learner.num_features() {
             let n = st.learner.num_features();
             return Err(bad(k, format!("names feature {} of {n}", x.end() - 1)));
         }
-        let (acts, outcome) = st.learner.step(reward.map(|r| r.total), &x);
+        let (acts, outcome) = st.learner.step(usable.map(|r| r.total), &x);
         let act = acts[0];
         let (update, delta) = match outcome {
             UpdateOutcome::FirstTick => (Action::FIRST_TICK, 0.0),
@@ -157,6 +182,7 @@ impl TickRole for LearnerRole {
             updates: st.learner.updates(),
             skipped_updates: st.learner.skipped_updates(),
             held_for_stale_emg: st.held_stale,
+            non_finite_rewards: st.non_finite,
         }
     }
 }
