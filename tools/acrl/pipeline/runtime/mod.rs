@@ -8,11 +8,13 @@
 //! every tick, hop latencies, progress and results. A role that runs on its own clock (the
 //! EMG sampling free in realtime) declares a [`FreeRole`] for the [`free`] loop, and the arm,
 //! the loop's clock, a [`ClockRole`] for the [`clock`] loop. The recorder, which reads
-//! everything and paces itself, uses the session, the waits and the state file directly.
+//! everything and paces itself, uses the session, the waits and the state file directly. A
+//! node of the user's written in Rust runs its [`TickRole`] with [`serve`].
 
 pub mod clock;
 pub mod error;
 pub mod free;
+pub mod node;
 pub mod session;
 pub mod state;
 pub mod tick;
@@ -21,5 +23,6 @@ pub mod wait;
 pub use clock::{ClockRole, ClockRun};
 pub use error::RoleError;
 pub use free::FreeRole;
+pub use node::serve;
 pub use session::Session;
 pub use tick::{Emit, Ready, Tick, TickRole, Wiring};

@@ -83,32 +83,27 @@ impl Persist {
         let capacity = 2 * size + HEADROOM;
         remove_half_made(&ctx.dir, role, ctx.generation);
         let (file, restored) = StateFile::open(&mine, ctx.role.code(), hash, capacity)?;
-        let restored = match restored {
-            Some(r) => Some(r),
-            None => {
-                // A new generation: take over from the newest earlier one that has a state.
-                let mut found = None;
-                for g in generations(&ctx.dir, role).into_iter().filter(|g| *g < ctx.generation) {
-                    let path = file_of(&ctx.dir, role, g);
-                    let r = StateFile::read(&path, ctx.role.code(), hash)?;
-                    if r.is_some() {
-                        found = r;
-                        break;
-                    }
+        if let Some(r) = restored {
+            let state: S = postcard::from_bytes(&r.payload).map_err(|e| {
+                codec(format!("refused: the state does not decode ({e}); delete it, or run with --fresh"))
+            })?;
+            return Ok((Self { file }, Some((r.tick, state))));
+        }
+        // A new generation: take over from the newest earlier one that has a state. That may
+        // be another program's (a swap to or from a source of the user's): a state that does
+        // not decode as this one's is not taken over, and this process starts fresh.
+        for g in generations(&ctx.dir, role).into_iter().filter(|g| *g < ctx.generation) {
+            let path = file_of(&ctx.dir, role, g);
+            let Some(r) = StateFile::read(&path, ctx.role.code(), hash)? else { continue };
+            return match postcard::from_bytes::<S>(&r.payload) {
+                Ok(state) => Ok((Self { file }, Some((r.tick, state)))),
+                Err(e) => {
+                    eprintln!("{role}: {}: not this program's state ({e}); starting afresh", path.display());
+                    Ok((Self { file }, None))
                 }
-                found
-            }
-        };
-        let restored = match restored {
-            Some(r) => {
-                let state: S = postcard::from_bytes(&r.payload).map_err(|e| {
-                    codec(format!("refused: the state does not decode ({e}); delete it, or run with --fresh"))
-                })?;
-                Some((r.tick, state))
-            }
-            None => None,
-        };
-        Ok((Self { file }, restored))
+            };
+        }
+        Ok((Self { file }, None))
     }
 
     /// Writes `state` as the state after tick `tick`, encoded straight into the file's slot:

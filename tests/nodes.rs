@@ -1,7 +1,8 @@
-//! Processes of the user's own in a run, through the Python package `python/acrl_node` on
-//! iceoryx2's Python binding: its payloads match this build's to the byte, a Python source of
-//! the built-in formula gives the built-in source's lockstep result to the bit, and a Python
-//! source swapped in mid-run and killed twice leaves every tick exactly one reward.
+//! Processes of the user's own in a run (`exec:`): through the Python package
+//! `python/acrl_node` on iceoryx2's Python binding, whose payloads match this build's to the
+//! byte, and in Rust on the role runtime (`examples/reward_node.rs`). A source of the built-in
+//! formula gives the built-in source's lockstep result to the bit, and a Python source swapped
+//! in mid-run and killed twice leaves every tick exactly one reward.
 //!
 //! The tests make their own Python environment (a virtual environment under the target
 //! folder, from `python/requirements.txt`) and run the package from the repository.
@@ -135,7 +136,7 @@ fn the_python_payloads_and_service_settings_match_this_build() {
 fn a_python_relative_source_gives_the_built_in_relative_result_to_the_bit() {
     let _g = serial();
     let (name, steps, seed) = ("pyrelative", 4000u64, 3u64);
-    let dir = common::scratch("python", name);
+    let dir = common::scratch("nodes", name);
     let source = exec_source("relative_reward.py");
     let args = ["--mode", "lockstep", "--steps", "4000", "--seed", "3", "--reward", &source];
     let out = start(name, &dir, &args).wait_with_output().unwrap();
@@ -156,10 +157,27 @@ fn a_python_relative_source_gives_the_built_in_relative_result_to_the_bit() {
 }
 
 #[test]
+fn the_rust_example_node_gives_the_built_in_relative_result_to_the_bit() {
+    let _g = serial();
+    let (name, steps, seed) = ("rsrelative", 4000u64, 3u64);
+    let dir = common::scratch("nodes", name);
+    // `cargo test` builds the examples beside the binaries.
+    let exe = PathBuf::from(env!("CARGO_BIN_EXE_acrl")).with_file_name("examples").join("reward_node");
+    assert!(exe.exists(), "{} is built", exe.display());
+    let source = format!("exec:{}", exe.display());
+    let args = ["--mode", "lockstep", "--steps", "4000", "--seed", "3", "--reward", &source];
+    let out = start(name, &dir, &args).wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    let s = summary(&dir);
+    assert_eq!(s["learner_digest"], in_process(RewardSource::Relative, seed, steps).learner_digest, "{s}");
+    assert_eq!(leftovers(), Vec::<String>::new());
+}
+
+#[test]
 fn a_python_reward_swapped_in_and_killed_twice_leaves_every_tick_one_reward() {
     let _g = serial();
     let (name, steps) = ("pyswap", 30_000u64);
-    let dir = common::scratch("python", name);
+    let dir = common::scratch("nodes", name);
     let run = start(name, &dir, &["--mode", "lockstep", "--steps", "30000", "--seed", "4"]);
     assert!(
         wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|t| t > 2000)),
@@ -212,7 +230,7 @@ fn a_python_reward_swapped_in_and_killed_twice_leaves_every_tick_one_reward() {
 fn a_python_reward_of_nan_skips_those_updates_and_is_named() {
     let _g = serial();
     let (name, steps) = ("pynan", 3000u64);
-    let dir = common::scratch("python", name);
+    let dir = common::scratch("nodes", name);
     std::fs::create_dir_all(&dir).unwrap();
     let script = dir.join("nan_reward.py");
     std::fs::write(
