@@ -259,3 +259,31 @@ fn a_python_reward_of_nan_skips_those_updates_and_is_named() {
     assert_eq!(summary(&dir)["steps"], steps);
     assert_eq!(leftovers(), Vec::<String>::new());
 }
+
+#[test]
+fn a_killed_python_reward_gives_way_to_the_configured_built_in_source() {
+    let _g = serial();
+    let (name, steps) = ("pyfallback", 20_000u64);
+    let dir = common::scratch("nodes", name);
+    let source = exec_source("presses_reward.py");
+    let args = ["--steps", "20000", "--reward", &source, "--set", "supervisor.fallback_reward=\"relative\""];
+    let run = start(name, &dir, &args);
+    let mut victim = None;
+    let found = wait_for(Duration::from_secs(30), || {
+        victim = python_rewards(name).first().copied();
+        victim.is_some() && status_tick(name).is_some_and(|t| t > 2000)
+    });
+    assert!(found, "a Python reward process delivers");
+    signal(victim.unwrap(), rustix::process::Signal::KILL);
+    let out = run.wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(stderr(&out).contains("the built-in relative source takes over"), "{}", stderr(&out));
+    let rec = read_topics(&dir.join("recording.mcap"), &["action"]).unwrap();
+    let update = rec["action"].column_u64("update").unwrap();
+    assert_eq!(update.len() as u64, steps);
+    assert!(update[1..].iter().all(|&u| u == u64::from(Action::UPDATED)), "every tick had its reward");
+    let source = rec["action"].column_u64("reward_source").unwrap();
+    assert_eq!(source[0], u64::from(Reward::EXTERNAL_SOURCE));
+    assert_eq!(source.last(), Some(&u64::from(RewardSource::Relative.code())));
+    assert_eq!(leftovers(), Vec::<String>::new());
+}

@@ -143,6 +143,10 @@ pub struct SupervisorParams {
     pub max_backoff_ms: f64,
     /// Restarts of one role after which the run is given up.
     pub max_restarts: u32,
+    /// When a reward process of the user's (`exec:`) dies, swap to this built-in source
+    /// instead of restarting it; unset: restart it by its policy.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fallback_reward: Option<acrl_reward::RewardSource>,
 }
 
 /// The role names a `supervisor.roles` entry may use.

@@ -478,6 +478,18 @@ impl<'a> Supervisor<'a> {
             ipc::cleanup_dead_nodes();
             let policy = self.plan.cfg.supervisor.policy(role.name());
             let slot = self.slots.get_mut(&role).expect("a started role");
+            let users = slot.source.as_deref().is_some_and(|s| s.starts_with(EXEC_PREFIX));
+            if let (Role::Reward, true, Some(fallback)) =
+                (role, users, self.plan.cfg.supervisor.fallback_reward)
+            {
+                eprintln!(
+                    "acrl run: the reward process of the user's exited ({status}); \
+                     the built-in {fallback} source takes over (supervisor.fallback_reward)"
+                );
+                slot.source = Some(fallback.name().to_string());
+                slot.restart_at = Some(Instant::now());
+                continue;
+            }
             let allowed = match policy {
                 RestartPolicy::Always => true,
                 RestartPolicy::OnFailure => !status.success(),
