@@ -287,3 +287,51 @@ fn a_killed_python_reward_gives_way_to_the_configured_built_in_source() {
     assert_eq!(source.last(), Some(&u64::from(RewardSource::Relative.code())));
     assert_eq!(leftovers(), Vec::<String>::new());
 }
+
+/// The pids of the run's feedback processes that run Python.
+fn python_teachers(name: &str) -> Vec<u32> {
+    live_nodes(&format!("acrl/{name}/feedback"))
+        .into_iter()
+        .map(|(_, pid)| pid)
+        .filter(|pid| {
+            std::fs::read(format!("/proc/{pid}/cmdline"))
+                .is_ok_and(|c| String::from_utf8_lossy(&c).contains("python"))
+        })
+        .collect()
+}
+
+#[test]
+fn a_python_teacher_killed_mid_run_gives_the_uninterrupted_result() {
+    let _g = serial();
+    let steps = 20_000u64;
+    let teacher = exec_source("teacher.py");
+    let args = ["--mode", "lockstep", "--steps", "20000", "--seed", "6", "--human", &teacher];
+    let dir = common::scratch("nodes", "pyteacher");
+    let out = start("pyteacher", &dir, &args).wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    let whole = summary(&dir);
+    let presses: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("results").join("reward.json")).unwrap())
+            .unwrap();
+    assert!(presses["presses"].as_u64().unwrap() > 100, "the teacher pressed: {presses}");
+
+    let (name, dir) = ("pyteacherkill", common::scratch("nodes", "pyteacherkill"));
+    let run = start(name, &dir, &args);
+    let mut victim = None;
+    let found = wait_for(Duration::from_secs(30), || {
+        victim = python_teachers(name).first().copied();
+        victim.is_some() && status_tick(name).is_some_and(|t| t > 5000)
+    });
+    assert!(found, "a Python teacher runs");
+    signal(victim.unwrap(), rustix::process::Signal::KILL);
+    let out = run.wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    let s = summary(&dir);
+    let feedback =
+        s["processes"].as_array().unwrap().iter().find(|p| p["role"] == "feedback").unwrap().clone();
+    assert_eq!(feedback["restarts"], 1, "{feedback}");
+    assert_eq!(s["steps"], steps);
+    assert_eq!(s["learner_digest"], whole["learner_digest"], "the kill changed what was learned");
+    assert_eq!(s["recording"]["dropped"], 0, "{s}");
+    assert_eq!(leftovers(), Vec::<String>::new());
+}

@@ -9,7 +9,7 @@
 
 ``docs/nodes.md`` in the repository is the contract this package implements."""
 
-from . import contract, messages, reward, tick
+from . import contract, feedback, messages, reward, tick
 from .node import NodeError, Session
 
-__all__ = ["contract", "messages", "reward", "tick", "NodeError", "Session"]
+__all__ = ["contract", "feedback", "messages", "reward", "tick", "NodeError", "Session"]

@@ -31,7 +31,10 @@ class RewardNode(TickNode):
         # closed_through has arrived; the newest feedback message taken: (generation, seq).
         self.presses = []
         self.closed_through = None
+        # What the feedback process before the newest had closed (see take).
+        self.closed_before = None
         self.seen = None
+        self.next_tick = 0
         self.presses_used = 0
         self.refused = 0
 
@@ -44,11 +47,19 @@ class RewardNode(TickNode):
             if f.generation < g or (f.generation == g and f.header.seq <= seq):
                 return
             if f.generation > g:
-                # A newer feedback process sends again what the older one had sent.
+                # A newer feedback process sends again what the older one had sent: its
+                # presses replace the older one's, and those of ticks already rewarded are
+                # not counted twice.
                 keep = f.due_tick
                 self.presses = [p for p in self.presses if p[0] < keep or p[0] == HumanFeedback.NEXT_TICK]
+                closed = [c for c in (self.closed_through, self.closed_before) if c is not None]
+                self.closed_before = max(closed) if closed else None
                 self.closed_through = None
         self.seen = (f.generation, f.header.seq)
+        live = f.due_tick == HumanFeedback.NEXT_TICK
+        rewarded = f.due_tick < self.next_tick and self.closed_before is not None and f.due_tick <= self.closed_before
+        if f.kind == HumanFeedback.PRESS and not live and rewarded:
+            return
         if f.kind == HumanFeedback.PRESS:
             self.presses.append((f.due_tick, f.value))
         elif f.kind == HumanFeedback.CLOSED:
@@ -60,6 +71,7 @@ class RewardNode(TickNode):
 
     def step(self, js):
         k = js.header.seq
+        self.next_tick = k + 1
         due = [v for d, v in self.presses if d == HumanFeedback.NEXT_TICK or d <= k]
         self.presses = [(d, v) for d, v in self.presses if not (d == HumanFeedback.NEXT_TICK or d <= k)]
         self.presses_used += len(due)

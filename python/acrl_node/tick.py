@@ -25,6 +25,11 @@ class TickNode:
     out = None
     #: Whether it follows the supervisor's announcements of the active sources.
     follows_sources = False
+    #: Whether it is on the tick's path (it answers the warm-up round).
+    echo_warmup = True
+    #: Whether its samples' ``seq`` is the tick's (rewards); otherwise the step numbers them
+    #: (feedback messages).
+    seq_is_tick = True
 
     def take(self, sample) -> None:
         """Takes a sample of the read-only topic."""
@@ -37,7 +42,8 @@ class TickNode:
         return True
 
     def step(self, tick):
-        """Steps one tick: returns the sample to send (its header is filled in)."""
+        """Steps one tick: returns the sample to send, or a list of them; the loop stamps
+        their headers."""
         raise NotImplementedError
 
     def results(self) -> dict:
@@ -107,8 +113,9 @@ def _loop(session, node: TickNode) -> int:
             while (s := ticks.receive()) is not None:
                 h = s.header
                 if h.is_warmup():
-                    out.send(_marker(out_type, h.seq, h.t_origin_ns, Header.WARMUP))
-                    out.wake()
+                    if node.echo_warmup:
+                        out.send(_marker(out_type, h.seq, h.t_origin_ns, Header.WARMUP))
+                        out.wake()
                     continue
                 hops[f"{tick_topic}-{session.role}"].append(c.now_ns() - h.t_pub_ns)
                 if h.is_end() or h.seq >= next_tick:
@@ -117,7 +124,8 @@ def _loop(session, node: TickNode) -> int:
             while pending:
                 s = pending[0]
                 if s.header.is_end():
-                    out.wake() if sent else None
+                    if sent:
+                        out.wake()
                     return _finish(session, node, next_tick, hops, refresh, out)
                 if s.header.seq < next_tick:
                     pending.pop(0)
@@ -125,10 +133,12 @@ def _loop(session, node: TickNode) -> int:
                 if not node.ready(s):
                     break
                 pending.pop(0)
-                sample = node.step(s)
-                sample.header = Header(seq=s.header.seq, t_origin_ns=s.header.t_origin_ns, t_pub_ns=c.now_ns())
-                out.send(sample)
-                sent = True
+                produced = node.step(s)
+                for sample in produced if isinstance(produced, list) else [produced]:
+                    seq = s.header.seq if node.seq_is_tick else sample.header.seq
+                    sample.header = Header(seq=seq, t_origin_ns=s.header.t_origin_ns, t_pub_ns=c.now_ns())
+                    out.send(sample)
+                    sent = True
                 next_tick = s.header.seq + 1
                 if delivered:
                     session.progress(s.header.seq)

@@ -159,10 +159,13 @@ pub struct Reward {
     pub reserved: u32,
 }
 
+/// The source code of a process of the user's (an `exec:` source), not a built-in one: in
+/// [`Reward::source`] and in a [`ControlRequest`] that swaps a reward or feedback source to one.
+pub const EXTERNAL_SOURCE: u32 = 100;
+
 impl Reward {
-    /// [`Reward::source`] of a reward from a process of the user's (an `exec:` source), not
-    /// one of the built-in [`acrl_reward::RewardSource`]s.
-    pub const EXTERNAL_SOURCE: u32 = 100;
+    /// [`Reward::source`] of a reward from a process of the user's.
+    pub const EXTERNAL_SOURCE: u32 = EXTERNAL_SOURCE;
 }
 
 /// The learner's action for a tick.
@@ -241,6 +244,12 @@ pub trait Stamped: Copy + Default + std::fmt::Debug + ZeroCopySend + 'static {
     fn header(&self) -> &Header;
     /// The sample's header, to set.
     fn header_mut(&mut self) -> &mut Header;
+    /// The generation of the process that sent it, where the topic's `seq` counts messages
+    /// per process rather than ticks (the feedback topic): receivers order its samples by
+    /// generation, then `seq`. 0 for the others.
+    fn generation(&self) -> u32 {
+        0
+    }
     /// An empty sample that carries only `header` (a warm-up echo, an end mark).
     fn marker(header: Header) -> Self {
         let mut s = Self::default();
@@ -262,7 +271,19 @@ macro_rules! stamped {
     )*};
 }
 
-stamped!(JointState, EmgSample, Features, Reward, Action, HumanFeedback, Sources, RoleStatus);
+stamped!(JointState, EmgSample, Features, Reward, Action, Sources, RoleStatus);
+
+impl Stamped for HumanFeedback {
+    fn header(&self) -> &Header {
+        &self.header
+    }
+    fn header_mut(&mut self) -> &mut Header {
+        &mut self.header
+    }
+    fn generation(&self) -> u32 {
+        self.generation
+    }
+}
 
 /// What the supervisor says is active: the reward source and the human feedback source, with
 /// the generations of the processes that provide them.
@@ -292,15 +313,15 @@ pub const COMMAND_LEN: usize = 1024;
 pub struct ControlRequest {
     /// [`ControlRequest::STATUS`], [`ControlRequest::SWAP_REWARD`] or [`ControlRequest::SWAP_FEEDBACK`].
     pub kind: u32,
-    /// For a reward swap the [`acrl_reward::RewardSource::code`] (or
-    /// [`Reward::EXTERNAL_SOURCE`]: a process of the user's, `command`), for a feedback swap
-    /// the [`crate::HumanSource::code`].
+    /// For a reward swap the [`acrl_reward::RewardSource::code`], for a feedback swap the
+    /// [`crate::HumanSource::code`]; [`EXTERNAL_SOURCE`] for a process of the user's,
+    /// `command`.
     pub arg: u32,
     /// Bytes of `command` in use.
     pub command_len: u32,
     /// Reserved, 0.
     pub reserved: u32,
-    /// The command line of a user's process (UTF-8), for [`Reward::EXTERNAL_SOURCE`].
+    /// The command line of a user's process (UTF-8), for [`EXTERNAL_SOURCE`].
     pub command: [u8; COMMAND_LEN],
 }
 

@@ -4,6 +4,7 @@ use crate::experiment::{self, ExperimentPlan};
 use crate::pipeline::{orphan, roles, summary, supervisor};
 use acrl_reward::RewardSource;
 use acrl_shared::devices::{ArmBackend, EmgBackend};
+use acrl_shared::messages::ControlRequest;
 use acrl_shared::services::Role;
 use acrl_shared::{Config, HumanSource, Mode};
 use clap::{Args, Parser, Subcommand};
@@ -106,9 +107,10 @@ struct RunArgs {
     /// own on the node contract (docs/nodes.md) [default: run.reward, fixed+human].
     #[arg(long, value_name = "SOURCE", value_parser = parse_reward)]
     reward: Option<RewardArg>,
-    /// Human feedback: teacher (simulated), keyboard or none [default: run.human, teacher].
-    #[arg(long, value_parser = parse_human)]
-    human: Option<HumanSource>,
+    /// Human feedback: teacher (simulated), keyboard, none, or exec:COMMAND, a teacher of your
+    /// own on the node contract (docs/nodes.md) [default: run.human, teacher].
+    #[arg(long, value_name = "SOURCE", value_parser = parse_human)]
+    human: Option<HumanArg>,
     /// What moves the joint: sim or dynamixel:PATH (a serial device) [default: devices.arm, sim].
     #[arg(long, value_name = "BACKEND", value_parser = |s: &str| s.parse::<ArmBackend>())]
     arm: Option<ArmBackend>,
@@ -161,12 +163,22 @@ fn parse_mode(s: &str) -> Result<Mode, String> {
     }
 }
 
-fn parse_human(s: &str) -> Result<HumanSource, String> {
-    match s {
-        "teacher" => Ok(HumanSource::Teacher),
-        "keyboard" => Ok(HumanSource::Keyboard),
-        "none" => Ok(HumanSource::None),
-        _ => Err(format!("unknown human feedback source '{s}' (expected teacher, keyboard or none)")),
+/// A human feedback source on the command line: a built-in one or a program of the user's.
+#[derive(Debug, Clone)]
+enum HumanArg {
+    BuiltIn(HumanSource),
+    Exec(String),
+}
+
+fn parse_human(s: &str) -> Result<HumanArg, String> {
+    match s.strip_prefix(acrl_shared::services::EXEC_PREFIX) {
+        Some(c) if c.trim().is_empty() => {
+            Err("exec: needs a command, e.g. exec:'python3 my_teacher.py'".into())
+        }
+        Some(c) => Ok(HumanArg::Exec(c.to_string())),
+        None => HumanSource::from_name(s).map(HumanArg::BuiltIn).ok_or_else(|| {
+            format!("unknown human feedback source '{s}' (expected teacher, keyboard, none or exec:COMMAND)")
+        }),
     }
 }
 
@@ -376,14 +388,16 @@ fn run_swap(a: SwapArgs) -> Result<(), String> {
     let resp = match a.what.as_str() {
         "reward" => match parse_reward(&a.source)? {
             RewardArg::BuiltIn(source) => control::swap_reward(&a.run, source)?,
-            RewardArg::Exec(command) => control::swap_reward_to_command(&a.run, &command)?,
+            RewardArg::Exec(command) => {
+                control::swap_to_command(&a.run, ControlRequest::SWAP_REWARD, &command)?
+            }
         },
-        "feedback" => {
-            let h = HumanSource::from_name(&a.source).ok_or_else(|| {
-                format!("unknown feedback source '{}' (expected teacher, keyboard or none)", a.source)
-            })?;
-            control::swap_feedback(&a.run, h)?
-        }
+        "feedback" => match parse_human(&a.source)? {
+            HumanArg::BuiltIn(h) => control::swap_feedback(&a.run, h)?,
+            HumanArg::Exec(command) => {
+                control::swap_to_command(&a.run, ControlRequest::SWAP_FEEDBACK, &command)?
+            }
+        },
         w => return Err(format!("cannot swap '{w}': expected reward or feedback")),
     };
     if resp.ok == 0 {
@@ -413,8 +427,15 @@ fn run_pipeline(args: RunArgs) -> Result<ExitCode, String> {
         Some(RewardArg::Exec(c)) => reward_command = Some(c),
         None => {}
     }
-    if let Some(h) = args.human {
-        extra.push(format!("run.human=\"{}\"", h.name()));
+    let mut feedback_command = None;
+    match args.human {
+        Some(HumanArg::BuiltIn(h)) => extra.push(format!("run.human=\"{}\"", h.name())),
+        Some(HumanArg::Exec(c)) => {
+            // A teacher of the user's takes the simulated teacher's place in the protocol.
+            extra.push(format!("run.human=\"{}\"", HumanSource::Teacher.name()));
+            feedback_command = Some(c);
+        }
+        None => {}
     }
     if let Some(b) = &args.arm {
         extra.push(format!("devices.arm={}", toml::Value::String(b.to_string())));
@@ -451,6 +472,7 @@ fn run_pipeline(args: RunArgs) -> Result<ExitCode, String> {
         record: !args.no_record,
         fresh: args.fresh,
         reward_command,
+        feedback_command,
     };
     let s = supervisor::run(&plan)?;
     print!("{}", summary::table(&s));

@@ -4,7 +4,7 @@
 use super::ipc::{self, Ipc, Svc};
 use acrl_reward::RewardSource;
 use acrl_shared::HumanSource;
-use acrl_shared::messages::{COMMAND_LEN, ControlRequest, ControlResponse, ProcessRow, Reward};
+use acrl_shared::messages::{COMMAND_LEN, ControlRequest, ControlResponse, EXTERNAL_SOURCE, ProcessRow};
 use acrl_shared::services::{Role, Topic, check_run_name, service_name};
 use iceoryx2::prelude::*;
 use std::time::{Duration, Instant};
@@ -56,10 +56,10 @@ pub fn swap_reward(run: &str, source: RewardSource) -> Result<ControlResponse, S
     request(run, ControlRequest::new(ControlRequest::SWAP_REWARD, u32::from(source.code())))
 }
 
-/// Asks the supervisor of `run` to swap the reward source to a process of the user's,
-/// `command` (run by `sh -c`).
-pub fn swap_reward_to_command(run: &str, command: &str) -> Result<ControlResponse, String> {
-    let req = ControlRequest::new(ControlRequest::SWAP_REWARD, Reward::EXTERNAL_SOURCE)
+/// Asks the supervisor of `run` to swap the reward source (`SWAP_REWARD`) or the feedback
+/// source (`SWAP_FEEDBACK`) to a process of the user's, `command` (run by `sh -c`).
+pub fn swap_to_command(run: &str, kind: u32, command: &str) -> Result<ControlResponse, String> {
+    let req = ControlRequest::new(kind, EXTERNAL_SOURCE)
         .with_command(command)
         .ok_or_else(|| format!("the command is longer than {COMMAND_LEN} bytes"))?;
     request(run, req)
@@ -72,7 +72,7 @@ pub fn swap_feedback(run: &str, source: HumanSource) -> Result<ControlResponse, 
 
 /// The name of a reward source code: a built-in source's, or `exec` for a user's process.
 pub fn reward_source_name(code: u32) -> &'static str {
-    if code == Reward::EXTERNAL_SOURCE {
+    if code == EXTERNAL_SOURCE {
         return "exec";
     }
     u8::try_from(code).ok().and_then(RewardSource::from_code).map_or("?", RewardSource::name)

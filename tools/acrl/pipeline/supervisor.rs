@@ -13,7 +13,8 @@ use acrl_reward::RewardSource;
 use acrl_shared::clock::now_ns;
 use acrl_shared::config::RestartPolicy;
 use acrl_shared::messages::{
-    ControlRequest, ControlResponse, Header, MAX_PROCESSES, ProcessRow, Reward, RoleStatus, RunInfo, Sources,
+    ControlRequest, ControlResponse, EXTERNAL_SOURCE, Header, MAX_PROCESSES, ProcessRow, RoleStatus, RunInfo,
+    Sources,
 };
 use acrl_shared::services::{
     EXEC_PREFIX, GENERATION_VAR, ROLE_VAR, RUN_VAR, Role, Topic, check_run_name, service_name,
@@ -47,6 +48,8 @@ pub struct RunPlan {
     pub fresh: bool,
     /// The reward source is a process of the user's: this command (run by `sh -c`).
     pub reward_command: Option<String>,
+    /// The human feedback comes from a teacher of the user's: this command.
+    pub feedback_command: Option<String>,
 }
 
 /// How long roles get to open their ports and say they are ready.
@@ -205,7 +208,7 @@ fn log_tail(dir: &Path, role: Role) -> String {
 /// The code of the reward source a process is started for (`None`: the run's configuration).
 fn source_code(plan: &RunPlan, source: Option<&str>) -> u32 {
     match source {
-        Some(s) if s.starts_with(EXEC_PREFIX) => Reward::EXTERNAL_SOURCE,
+        Some(s) if s.starts_with(EXEC_PREFIX) => EXTERNAL_SOURCE,
         Some(s) => s.parse::<RewardSource>().unwrap_or(plan.cfg.run.reward).code().into(),
         None => plan.cfg.run.reward.code().into(),
     }
@@ -249,7 +252,7 @@ struct Supervisor<'a> {
     server: Server<Svc, ControlRequest, (), ControlResponse, ()>,
     procs: Vec<Proc>,
     slots: BTreeMap<Role, Slot>,
-    /// The active reward source's code ([`RewardSource::code`] or [`Reward::EXTERNAL_SOURCE`]).
+    /// The active reward source's code ([`RewardSource::code`] or [`EXTERNAL_SOURCE`]).
     reward_code: u32,
     human: HumanSource,
     reward_generation: u32,
@@ -292,6 +295,9 @@ impl<'a> Supervisor<'a> {
         let reward_source = plan.reward_command.as_ref().map(|c| format!("{EXEC_PREFIX}{c}"));
         let reward_code = source_code(plan, reward_source.as_deref());
         slots.get_mut(&Role::Reward).expect("the reward role").source = reward_source;
+        if let (Some(command), Some(slot)) = (&plan.feedback_command, slots.get_mut(&Role::Feedback)) {
+            slot.source = Some(format!("{EXEC_PREFIX}{command}"));
+        }
         let mut me = Self {
             plan,
             dir,
@@ -550,7 +556,7 @@ impl<'a> Supervisor<'a> {
             let message = match req.kind {
                 ControlRequest::STATUS => Ok(String::new()),
                 ControlRequest::SWAP_REWARD => self.swap_reward(req.arg, req.command()),
-                ControlRequest::SWAP_FEEDBACK => self.swap_feedback(req.arg),
+                ControlRequest::SWAP_FEEDBACK => self.swap_feedback(req.arg, req.command()),
                 k => Err(format!("unknown request {k}")),
             };
             let mut resp = self.status();
@@ -568,8 +574,8 @@ impl<'a> Supervisor<'a> {
 
     fn swap_reward(&mut self, code: u32, command: Option<&str>) -> Result<String, String> {
         let source = match (code, command) {
-            (Reward::EXTERNAL_SOURCE, Some(c)) => format!("{EXEC_PREFIX}{c}"),
-            (Reward::EXTERNAL_SOURCE, None) => {
+            (EXTERNAL_SOURCE, Some(c)) => format!("{EXEC_PREFIX}{c}"),
+            (EXTERNAL_SOURCE, None) => {
                 return Err("no command given for an exec: reward source".into());
             }
             _ => u8::try_from(code)
@@ -591,8 +597,17 @@ impl<'a> Supervisor<'a> {
         Ok(format!("starting a {source} reward process; the current one stops once it delivers"))
     }
 
-    fn swap_feedback(&mut self, code: u32) -> Result<String, String> {
-        let human = HumanSource::from_code(code).ok_or_else(|| format!("unknown feedback source {code}"))?;
+    fn swap_feedback(&mut self, code: u32, command: Option<&str>) -> Result<String, String> {
+        // A teacher of the user's takes the simulated teacher's place in the protocol.
+        let users = match (code, command) {
+            (EXTERNAL_SOURCE, Some(c)) => Some(format!("{EXEC_PREFIX}{c}")),
+            (EXTERNAL_SOURCE, None) => return Err("no command given for an exec: feedback source".into()),
+            _ => None,
+        };
+        let human = match users {
+            Some(_) => HumanSource::Teacher,
+            None => HumanSource::from_code(code).ok_or_else(|| format!("unknown feedback source {code}"))?,
+        };
         let name = self.plan.name.clone();
         // Whatever feedback process runs now goes; a new teacher takes over its state.
         for p in self.procs.iter_mut().filter(|p| p.role == Role::Feedback && p.exit.is_none()) {
@@ -608,10 +623,14 @@ impl<'a> Supervisor<'a> {
         let message = match human {
             HumanSource::Teacher => {
                 slot.stopped = false;
-                slot.source = Some("teacher".into());
+                let message = match &users {
+                    Some(s) => format!("a {s} teacher takes over"),
+                    None => "the simulated teacher takes over".to_string(),
+                };
+                slot.source = Some(users.unwrap_or_else(|| "teacher".into()));
                 self.feedback_generation = slot.next_generation;
                 self.spawn(Role::Feedback)?;
-                "the simulated teacher takes over".to_string()
+                message
             }
             HumanSource::Keyboard => {
                 slot.stopped = true;

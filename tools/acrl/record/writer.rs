@@ -199,6 +199,13 @@ impl Recording {
         Ok(())
     }
 
+    /// Forgets which `seq` the next sample of `topic` should carry: the next one starts the
+    /// count again (a newer process that numbers its messages afresh).
+    pub fn restart_seq(&mut self, topic: TopicId) -> Result<(), RecordError> {
+        self.topic_mut(topic)?.next_seq = None;
+        Ok(())
+    }
+
     fn topic_mut(&mut self, topic: TopicId) -> Result<&mut Topic, RecordError> {
         match self.topics.get_mut(topic.0) {
             Some(t) => Ok(t),

@@ -11,7 +11,9 @@ use crate::pipeline::runtime::state::Persist;
 use crate::pipeline::runtime::wait::{wait_attached, waitset};
 use crate::record::{Recordable, Recording, TopicId};
 use acrl_shared::clock::now_ns;
-use acrl_shared::messages::{Action, EmgSample, Features, HumanFeedback, JointState, Reward, RoleStatus};
+use acrl_shared::messages::{
+    Action, EmgSample, Features, HumanFeedback, JointState, Reward, RoleStatus, Stamped,
+};
 use acrl_shared::services::Topic;
 use iceoryx2::prelude::ZeroCopySend;
 use serde::{Deserialize, Serialize};
@@ -22,31 +24,33 @@ use std::path::Path;
 /// Flush the file after this many samples, so a crash loses little.
 const FLUSH_EVERY: u64 = 50_000;
 
-/// The newest sequence number written per topic: a restarted recorder counts the gap after it.
+/// The newest `(generation, seq)` written per topic: a restarted recorder counts the gap after
+/// it.
 #[derive(Default, Serialize, Deserialize)]
 struct RecordState {
-    last_seq: BTreeMap<String, u64>,
+    last_seq: BTreeMap<String, (u32, u64)>,
     /// The recording files written so far, oldest first.
     segments: Vec<String>,
 }
 
 /// One subscribed topic and its channel in the recording.
-struct Tap<T: Recordable + Debug + ZeroCopySend + 'static> {
+struct Tap<T: Recordable + Stamped + Debug + ZeroCopySend + 'static> {
     reader: Reader<T>,
     topic: TopicId,
     name: &'static str,
-    /// The newest `seq` written (a cell: the WaitSet holds a borrow of the inbox).
-    last: std::cell::Cell<Option<u64>>,
+    /// The newest `(generation, seq)` written (a cell: the WaitSet holds a borrow of the
+    /// inbox).
+    last: std::cell::Cell<Option<(u32, u64)>>,
 }
 
-impl<T: Recordable + Debug + ZeroCopySend + 'static> Tap<T> {
+impl<T: Recordable + Stamped + Debug + ZeroCopySend + 'static> Tap<T> {
     fn open(ctx: &Session, rec: &mut Recording, topic: Topic, st: &RecordState) -> Result<Self, String> {
         let reader = ctx.ipc.reader::<T>(topic, RECORDER_BUFFER)?;
         let name = topic.name();
         let id = rec.add_topic::<T>(name)?;
         let last = st.last_seq.get(name).copied();
-        if let Some(last) = last {
-            rec.expect_seq(id, last + 1)?;
+        if let Some((_, seq)) = last {
+            rec.expect_seq(id, seq + 1)?;
         }
         Ok(Self { reader, topic: id, name, last: std::cell::Cell::new(last) })
     }
@@ -58,12 +62,17 @@ impl<T: Recordable + Debug + ZeroCopySend + 'static> Tap<T> {
         let mut n = 0;
         while let Some(sample) = self.reader.receive()? {
             on(&sample);
-            let h = sample.header();
-            if h.is_warmup() || (h.is_end() && !keep_end) || self.last.get().is_some_and(|l| h.seq <= l) {
+            let h = Recordable::header(&sample);
+            let at = (Stamped::generation(&sample), h.seq);
+            if h.is_warmup() || (h.is_end() && !keep_end) || self.last.get().is_some_and(|l| at <= l) {
                 continue;
             }
+            if self.last.get().is_some_and(|(g, _)| at.0 > g) {
+                // A newer process numbers its messages afresh: no gap to count at the change.
+                rec.restart_seq(self.topic)?;
+            }
             rec.write(self.topic, &sample, now_ns())?;
-            self.last.set(Some(h.seq));
+            self.last.set(Some(at));
             n += 1;
         }
         Ok(n)
@@ -98,7 +107,7 @@ impl Taps {
     }
 
     /// The newest `seq` written per topic.
-    fn last_seqs(&self) -> [(&'static str, Option<u64>); 6] {
+    fn last_seqs(&self) -> [(&'static str, Option<(u32, u64)>); 6] {
         [
             (self.joints.name, self.joints.last.get()),
             (self.emg.name, self.emg.last.get()),
@@ -179,7 +188,7 @@ pub fn run(ctx: &mut Session) -> Result<u64, String> {
                 }
             }
             persist.save(written, &st)?;
-            if let Some(tick) = taps.joints.last.get() {
+            if let Some((_, tick)) = taps.joints.last.get() {
                 ctx.progress(tick);
             }
         }

@@ -20,23 +20,34 @@ pub struct RewardState {
     presses: Vec<(u64, f64, u32)>,
     /// Every press due at or before this tick has arrived (the teacher's marks).
     closed_through: Option<u64>,
+    /// What the feedback process before the newest had closed: a newer process (a teacher of
+    /// the user's that steps recent ticks again) sends again presses due up to there, and those
+    /// of ticks already rewarded are not counted twice.
+    closed_before: Option<u64>,
     /// The newest feedback message taken: `(generation, seq)`.
     feedback_seen: Option<(u32, u64)>,
     presses_used: u64,
 }
 
 impl RewardState {
-    /// Takes one feedback message. Messages of an older generation than one already seen are
-    /// ignored; when a newer generation (a restarted or swapped-in feedback process) starts,
-    /// the presses it will send again are dropped from the older one.
-    fn take(&mut self, f: &HumanFeedback) {
+    /// Takes one feedback message; `next_tick` is the next tick to reward. Messages of an
+    /// older generation than one already seen are ignored; when a newer generation (a
+    /// restarted or swapped-in feedback process) starts, the presses it will send again are
+    /// dropped from the older one, and those it sends again for ticks already rewarded are
+    /// not taken.
+    fn take(&mut self, f: &HumanFeedback, next_tick: u64) {
         match self.feedback_seen {
             Some((g, s)) if f.generation < g || (f.generation == g && f.header.seq <= s) => return,
             Some((g, _)) if f.generation > g => {
                 self.presses.retain(|&(due, _, _)| due < f.due_tick || due == HumanFeedback::NEXT_TICK);
-                self.closed_through = None;
+                self.closed_before = self.closed_through.take().max(self.closed_before);
             }
             _ => {}
+        }
+        let rewarded = f.due_tick < next_tick && self.closed_before.is_some_and(|c| f.due_tick <= c);
+        if f.kind == HumanFeedback::PRESS && f.due_tick != HumanFeedback::NEXT_TICK && rewarded {
+            self.feedback_seen = Some((f.generation, f.header.seq));
+            return;
         }
         self.feedback_seen = Some((f.generation, f.header.seq));
         match f.kind {
@@ -102,13 +113,14 @@ impl TickRole for RewardRole {
             trace: HumanTrace::default(),
             presses: Vec::with_capacity(64),
             closed_through: None,
+            closed_before: None,
             feedback_seen: None,
             presses_used: 0,
         }
     }
 
-    fn take(&mut self, st: &mut RewardState, _next_tick: u64, f: &HumanFeedback) {
-        st.take(f);
+    fn take(&mut self, st: &mut RewardState, next_tick: u64, f: &HumanFeedback) {
+        st.take(f, next_tick);
     }
 
     fn on_sources(&mut self, s: &Sources) {
