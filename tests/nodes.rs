@@ -335,3 +335,122 @@ fn a_python_teacher_killed_mid_run_gives_the_uninterrupted_result() {
     assert_eq!(s["recording"]["dropped"], 0, "{s}");
     assert_eq!(leftovers(), Vec::<String>::new());
 }
+
+/// Writes a Python node of the test's own into the run folder `dir`; its `exec:` source.
+fn script(dir: &Path, name: &str, text: &str) -> String {
+    std::fs::create_dir_all(dir).unwrap();
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    format!("exec:{} {}", python().display(), path.display())
+}
+
+#[test]
+fn a_program_that_fails_at_start_stops_the_run_with_its_message() {
+    let _g = serial();
+    let dir = common::scratch("nodes", "badstart");
+    let source = "exec:sh -c 'echo the reward model file is missing >&2; exit 3'";
+    let out = start("badstart", &dir, &["--steps", "1000", "--reward", source]).wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    let text = stderr(&out);
+    assert!(text.contains("the reward process exited during start-up (exit status: 3)"), "{text}");
+    assert!(text.contains("the reward model file is missing"), "{text}");
+    assert_eq!(leftovers(), Vec::<String>::new());
+}
+
+#[test]
+fn a_program_with_another_payload_layout_is_refused_naming_the_service() {
+    let _g = serial();
+    let dir = common::scratch("nodes", "badlayout");
+    let source = script(
+        &dir,
+        "layout.py",
+        "import ctypes\nfrom acrl_node import Session\n\
+         class Reward(ctypes.Structure):\n    _fields_ = [('total', ctypes.c_double)]\n    \
+         @staticmethod\n    def type_name():\n        return 'acrl::Reward.v2'\n\
+         Session().outbox(Reward, 'reward')\n",
+    );
+    let out = start("badlayout", &dir, &["--steps", "1000", "--reward", &source]).wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    let text = stderr(&out);
+    assert!(
+        text.contains("cannot open service acrl/badlayout/reward with payload acrl::Reward.v2 (8 bytes)"),
+        "{text}"
+    );
+    assert_eq!(leftovers(), Vec::<String>::new());
+}
+
+#[test]
+fn a_swap_to_a_program_that_fails_is_given_up_and_the_old_source_goes_on() {
+    let _g = serial();
+    let (name, steps) = ("badswap", 20_000u64);
+    let dir = common::scratch("nodes", name);
+    let run = start(name, &dir, &["--steps", "20000"]);
+    assert!(
+        wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|t| t > 2000)),
+        "the run ticks"
+    );
+    let swap = acrl_py(&["swap", "--run", name, "reward", "exec:sh -c 'echo cannot load >&2; exit 2'"])
+        .output()
+        .unwrap();
+    assert!(swap.status.success(), "{}", stderr(&swap));
+    let out = run.wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = stderr(&out);
+    assert!(text.contains("the swap is given up and the fixed+human source goes on"), "{text}");
+    assert!(text.contains("cannot load"), "{text}");
+    let rec = read_topics(&dir.join("recording.mcap"), &["action"]).unwrap();
+    let update = rec["action"].column_u64("update").unwrap();
+    assert_eq!(update.len() as u64, steps);
+    assert!(update[1..].iter().all(|&u| u == u64::from(Action::UPDATED)), "every tick had its reward");
+    let source = rec["action"].column_u64("reward_source").unwrap();
+    assert!(source.iter().all(|&c| c == u64::from(RewardSource::FixedPlusHuman.code())));
+    assert_eq!(leftovers(), Vec::<String>::new());
+}
+
+#[test]
+fn a_program_that_stops_answering_is_named_and_a_kill_lets_the_run_finish() {
+    let _g = serial();
+    let (name, steps) = ("hang", 3000u64);
+    let dir = common::scratch("nodes", name);
+    let source = script(
+        &dir,
+        "hang.py",
+        "import os, time\nfrom acrl_node import reward\n\
+         def r(js, presses):\n    \
+             if js.header.seq == 500 and os.environ['ACRL_GENERATION'] == '0':\n        time.sleep(3600)\n    \
+             return 1.0\n\
+         reward.serve(r)\n",
+    );
+    let mut run = start(name, &dir, &["--steps", "3000", "--reward", &source]);
+    // The supervisor's report, read as it comes.
+    let (tx, rx) = std::sync::mpsc::channel();
+    let err = run.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        use std::io::BufRead;
+        let mut all = String::new();
+        for line in std::io::BufReader::new(err).lines().map_while(Result::ok) {
+            if line.contains("has not answered for") {
+                let _ = tx.send(line.clone());
+            }
+            all += &line;
+            all += "\n";
+        }
+        all
+    });
+    let report = rx.recv_timeout(Duration::from_secs(30)).expect("the silent process is reported");
+    assert!(report.contains("the reward process (pid") && report.contains("since tick"), "{report}");
+    assert!(report.contains("the loop waits for it"), "{report}");
+    let pids = python_rewards(name);
+    assert_eq!(pids.len(), 1, "{pids:?}");
+    signal(pids[0], rustix::process::Signal::KILL);
+    let status = run.wait().unwrap();
+    let text = reader.join().unwrap();
+    assert!(status.success(), "{text}");
+    let s = summary(&dir);
+    assert_eq!(s["steps"], steps);
+    let learner: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("results").join("learner.json")).unwrap())
+            .unwrap();
+    assert_eq!(learner["skipped_updates"], 0, "{learner}");
+    assert_eq!(leftovers(), Vec::<String>::new());
+}

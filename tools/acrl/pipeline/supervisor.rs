@@ -56,6 +56,9 @@ pub struct RunPlan {
 const READY_TIMEOUT: Duration = Duration::from_secs(20);
 /// How long roles get to finish after SIGTERM before they are killed.
 const FINISH_TIMEOUT: Duration = Duration::from_secs(10);
+/// How long a program of the user's may say nothing while it runs before it is reported as
+/// no longer answering.
+const SILENCE_LIMIT: Duration = Duration::from_secs(10);
 /// The supervisor's own pace: reaping children, progress, control requests.
 const SUPERVISOR_PERIOD: Duration = Duration::from_millis(20);
 
@@ -75,6 +78,17 @@ struct Proc {
     /// Being replaced by a newer generation: its exit is expected.
     retiring: bool,
     tick: u64,
+    /// When it last announced anything.
+    heard_at: Instant,
+    /// It was reported as silent (a program of the user's that stopped answering).
+    reported_silent: bool,
+}
+
+impl Proc {
+    /// Whether it runs a program of the user's (`exec:`).
+    fn users(&self) -> bool {
+        self.source.as_deref().is_some_and(|s| s.starts_with(EXEC_PREFIX))
+    }
 }
 
 /// What the supervisor keeps per role across its processes.
@@ -379,6 +393,8 @@ impl<'a> Supervisor<'a> {
             finished: false,
             retiring: false,
             tick: 0,
+            heard_at: Instant::now(),
+            reported_silent: false,
         });
         Ok(())
     }
@@ -397,6 +413,8 @@ impl<'a> Supervisor<'a> {
                 continue;
             };
             p.tick = p.tick.max(st.tick);
+            p.heard_at = Instant::now();
+            p.reported_silent = false;
             match st.state {
                 RoleStatus::READY => {
                     // A restart, or a process swapped in for another source (its first
@@ -455,6 +473,30 @@ impl<'a> Supervisor<'a> {
         Ok(())
     }
 
+    /// Reports, once, each running program of the user's that has said nothing for
+    /// [`SILENCE_LIMIT`]: the loop waits for it (lockstep) or goes on without it (realtime).
+    fn report_silent(&mut self) {
+        let realtime = self.plan.cfg.run.mode == Mode::Realtime;
+        for p in self.procs.iter_mut() {
+            let silent = p.users() && p.ready && !p.finished && !p.retiring && p.exit.is_none();
+            if silent && !p.reported_silent && p.heard_at.elapsed() >= SILENCE_LIMIT {
+                p.reported_silent = true;
+                let meanwhile =
+                    if realtime { "the loop goes on without it" } else { "the loop waits for it" };
+                eprintln!(
+                    "acrl run: the {} process (pid {}, generation {}, {}) has not answered for {} s, \
+                     since tick {}: {meanwhile}; kill it to have it restarted, or `acrl swap` to another source",
+                    p.role.name(),
+                    p.child.id(),
+                    p.generation,
+                    p.source.as_deref().unwrap_or(""),
+                    SILENCE_LIMIT.as_secs(),
+                    p.tick
+                );
+            }
+        }
+    }
+
     /// Reaps exited processes and schedules restarts. An error ends the run.
     fn reap(&mut self) -> Result<(), String> {
         let crashed = self.collect_exits();
@@ -465,15 +507,44 @@ impl<'a> Supervisor<'a> {
     /// (not retiring, not finished), with how they ended.
     fn collect_exits(&mut self) -> Vec<(Role, ExitStatus)> {
         let mut crashed = Vec::new();
-        for p in self.procs.iter_mut().filter(|p| p.exit.is_none()) {
+        for i in 0..self.procs.len() {
+            let p = &mut self.procs[i];
+            if p.exit.is_some() {
+                continue;
+            }
             if let Ok(Some(status)) = p.child.try_wait() {
                 p.exit = Some(status);
-                if !p.retiring && !p.finished {
-                    crashed.push((p.role, status));
+                if !p.retiring && !p.finished && !self.abandon_swap(i, status) {
+                    crashed.push((self.procs[i].role, status));
                 }
             }
         }
         crashed
+    }
+
+    /// A reward process swapped in for a program of the user's that died before its swap
+    /// was complete, while the process it was to replace still delivers: the swap is given up
+    /// and the older source goes on. Whether it was.
+    fn abandon_swap(&mut self, i: usize, status: ExitStatus) -> bool {
+        let p = &self.procs[i];
+        if p.role != Role::Reward || !p.users() {
+            return false;
+        }
+        let (generation, source) = (p.generation, p.source.clone().unwrap_or_default());
+        let older = self
+            .procs
+            .iter()
+            .find(|o| o.role == Role::Reward && o.generation < generation && o.exit.is_none() && !o.retiring);
+        let Some(older) = older else { return false };
+        let kept = older.source.clone();
+        let name = kept.clone().unwrap_or_else(|| self.plan.cfg.run.reward.name().to_string());
+        eprintln!(
+            "acrl run: the reward process swapped in ({source}) exited ({status}) before it delivered; \
+             the swap is given up and the {name} source goes on:\n{}",
+            log_tail(self.dir, Role::Reward)
+        );
+        self.slots.get_mut(&Role::Reward).expect("the reward role").source = kept;
+        true
     }
 
     /// Schedules the restart of each crashed role by its policy, with backoff. An error ends
@@ -813,6 +884,7 @@ impl<'a> Supervisor<'a> {
                 self.reap()?;
                 self.restart_due()?;
                 self.serve_control()?;
+                self.report_silent();
                 if self.all_finished() {
                     return Ok(false);
                 }
