@@ -351,3 +351,24 @@ fn a_corrupted_state_file_is_refused_and_fresh_starts_anew() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(summary(&dir)["learner_digest"], first["learner_digest"], "a fresh run learns the same");
 }
+
+#[test]
+fn a_role_stopped_by_sigterm_mid_run_is_restarted_and_the_run_stays_bit_identical() {
+    let _g = serial();
+    let (name, steps, seed) = ("sigterm", 20_000u64, 7u64);
+    let dir = scratch(name);
+    let run = start(name, &dir, &["--mode", "lockstep", "--steps", "20000", "--seed", "7"]);
+    if !wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|t| t > 3000)) {
+        fail(run, &dir, "the run was not past tick 3000 after 30 s");
+    }
+    // A stray SIGTERM: the learner finishes as at a run's end and exits 0, before the end.
+    let learner = pid_of(name, "learner").expect("a learner");
+    common::signal(learner, rustix::process::Signal::TERM);
+    let out = run.wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    let s = summary(&dir);
+    let p = s["processes"].as_array().unwrap().iter().find(|p| p["role"] == "learner").unwrap().clone();
+    assert_eq!(p["restarts"], 1, "{p}");
+    assert_eq!(s["learner_digest"], uninterrupted(seed, steps).learner_digest);
+    assert_eq!(leftovers(), Vec::<String>::new());
+}

@@ -193,9 +193,18 @@ fn a_python_reward_swapped_in_and_killed_twice_leaves_every_tick_one_reward() {
             victim.is_some()
         });
         assert!(found, "a Python reward process runs (kill {kill})");
-        let at = status_tick(name).unwrap_or(0);
-        // It delivers before it dies: the run is past the tick of the swap or restart.
-        assert!(wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|t| t > at + 1000)));
+        // The first dies as soon as it is there, most likely before the swap completes; the
+        // second once it delivers: the built-in process it replaces is gone, and the run,
+        // which waits for its rewards, goes on.
+        if kill == 1 {
+            let alone = wait_for(Duration::from_secs(30), || {
+                let python = python_rewards(name);
+                live_nodes(&format!("acrl/{name}/reward")).iter().all(|(_, pid)| python.contains(pid))
+            });
+            assert!(alone, "the swap completed");
+            let at = status_tick(name).unwrap_or(0);
+            assert!(wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|t| t > at + 1000)));
+        }
         let pid = victim.unwrap();
         signal(pid, rustix::process::Signal::KILL);
         assert!(wait_for(Duration::from_secs(5), || !process_alive(pid)), "the Python process died");
@@ -452,5 +461,29 @@ fn a_program_that_stops_answering_is_named_and_a_kill_lets_the_run_finish() {
         serde_json::from_str(&std::fs::read_to_string(dir.join("results").join("learner.json")).unwrap())
             .unwrap();
     assert_eq!(learner["skipped_updates"], 0, "{learner}");
+    assert_eq!(leftovers(), Vec::<String>::new());
+}
+
+#[test]
+fn a_sigterm_to_a_node_mid_run_restarts_it_and_the_result_stays() {
+    let _g = serial();
+    let (steps, seed) = (20_000u64, 3u64);
+    let (name, dir) = ("pyterm", common::scratch("nodes", "pyterm"));
+    let source = exec_source("relative_reward.py");
+    let run = start(name, &dir, &["--steps", "20000", "--seed", "3", "--reward", &source]);
+    let mut victim = None;
+    let found = wait_for(Duration::from_secs(30), || {
+        victim = python_rewards(name).first().copied();
+        victim.is_some() && status_tick(name).is_some_and(|t| t > 3000)
+    });
+    assert!(found, "a Python reward process delivers");
+    // Stopped from outside, it finishes cleanly and exits 0; the run is not over: a restart.
+    signal(victim.unwrap(), rustix::process::Signal::TERM);
+    let out = run.wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    let s = summary(&dir);
+    let reward = s["processes"].as_array().unwrap().iter().find(|p| p["role"] == "reward").unwrap().clone();
+    assert_eq!(reward["restarts"], 1, "{reward}");
+    assert_eq!(s["learner_digest"], in_process(RewardSource::Relative, seed, steps).learner_digest, "{s}");
     assert_eq!(leftovers(), Vec::<String>::new());
 }

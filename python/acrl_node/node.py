@@ -219,6 +219,7 @@ class Session:
         self._announced_ns = now
         try:
             self.status.send(status)
+            self.status.wake()
         except Exception:
             # Status is advisory: a full or missing supervisor must not stop the node.
             pass

@@ -78,6 +78,9 @@ struct Proc {
     /// Being replaced by a newer generation: its exit is expected.
     retiring: bool,
     tick: u64,
+    /// The tick it said it finished at: before the run's last, it was stopped (a stray
+    /// SIGTERM) rather than done.
+    finished_at: u64,
     /// When it last announced anything.
     heard_at: Instant,
     /// It was reported as silent (a program of the user's that stopped answering).
@@ -393,6 +396,7 @@ impl<'a> Supervisor<'a> {
             finished: false,
             retiring: false,
             tick: 0,
+            finished_at: 0,
             heard_at: Instant::now(),
             reported_silent: false,
         });
@@ -442,7 +446,10 @@ impl<'a> Supervisor<'a> {
                         self.complete_reward_swap(st.generation)?;
                     }
                 }
-                RoleStatus::FINISHED => p.finished = true,
+                RoleStatus::FINISHED => {
+                    p.finished = true;
+                    p.finished_at = st.tick;
+                }
                 _ => {}
             }
         }
@@ -497,6 +504,11 @@ impl<'a> Supervisor<'a> {
         }
     }
 
+    /// Whether the arm, the clock, has ended the run.
+    fn run_ended(&self) -> bool {
+        self.procs.iter().any(|p| p.role == Role::Arm && p.finished)
+    }
+
     /// Reaps exited processes and schedules restarts. An error ends the run.
     fn reap(&mut self) -> Result<(), String> {
         let crashed = self.collect_exits();
@@ -505,8 +517,11 @@ impl<'a> Supervisor<'a> {
 
     /// Reaps the processes that exited; returns those that ended before their work was done
     /// (not retiring, not finished), with how they ended.
-    fn collect_exits(&mut self) -> Vec<(Role, ExitStatus)> {
+    fn collect_exits(&mut self) -> Vec<(Role, ExitStatus, bool)> {
         let mut crashed = Vec::new();
+        let (ended, steps) = (self.run_ended(), self.plan.cfg.run.steps);
+        // A person leaves the keyboard whenever they like.
+        let keyboard = self.human == HumanSource::Keyboard;
         for i in 0..self.procs.len() {
             let p = &mut self.procs[i];
             if p.exit.is_some() {
@@ -514,20 +529,25 @@ impl<'a> Supervisor<'a> {
             }
             if let Ok(Some(status)) = p.child.try_wait() {
                 p.exit = Some(status);
-                if !p.retiring && !p.finished && !self.abandon_swap(i, status) {
-                    crashed.push((self.procs[i].role, status));
+                // A process that finished before the run's last tick while the run goes on
+                // was stopped from outside (a stray SIGTERM): it did not do its work.
+                let person = keyboard && p.role == Role::Feedback;
+                let cut_short = p.finished && p.finished_at < steps && !ended && !person;
+                if !p.retiring && (!p.finished || cut_short) && !self.abandon_swap(i, status) {
+                    crashed.push((self.procs[i].role, status, cut_short));
                 }
             }
         }
         crashed
     }
 
-    /// A reward process swapped in for a program of the user's that died before its swap
-    /// was complete, while the process it was to replace still delivers: the swap is given up
-    /// and the older source goes on. Whether it was.
+    /// A reward process swapped in for a program of the user's that exited with an error
+    /// before its swap was complete, while the process it was to replace still delivers: the
+    /// swap is given up and the older source goes on. Whether it was. (Killed by a signal, it
+    /// is restarted by its policy, as any role.)
     fn abandon_swap(&mut self, i: usize, status: ExitStatus) -> bool {
         let p = &self.procs[i];
-        if p.role != Role::Reward || !p.users() {
+        if p.role != Role::Reward || !p.users() || status.signal().is_some() {
             return false;
         }
         let (generation, source) = (p.generation, p.source.clone().unwrap_or_default());
@@ -549,8 +569,8 @@ impl<'a> Supervisor<'a> {
 
     /// Schedules the restart of each crashed role by its policy, with backoff. An error ends
     /// the run.
-    fn schedule_restarts(&mut self, crashed: Vec<(Role, ExitStatus)>) -> Result<(), String> {
-        for (role, status) in crashed {
+    fn schedule_restarts(&mut self, crashed: Vec<(Role, ExitStatus, bool)>) -> Result<(), String> {
+        for (role, status, cut_short) in crashed {
             // The dead process's ports must leave the services before its successor joins.
             ipc::cleanup_dead_nodes();
             let policy = self.plan.cfg.supervisor.policy(role.name());
@@ -569,7 +589,7 @@ impl<'a> Supervisor<'a> {
             }
             let allowed = match policy {
                 RestartPolicy::Always => true,
-                RestartPolicy::OnFailure => !status.success(),
+                RestartPolicy::OnFailure => !status.success() || cut_short,
                 RestartPolicy::Never => false,
             };
             if !allowed {
@@ -814,7 +834,7 @@ impl<'a> Supervisor<'a> {
             if !crashed.is_empty() && termination_requested(&self.ipc) {
                 return Ok(true);
             }
-            if let Some((role, status)) = crashed.iter().find(|(_, status)| status.signal().is_none()) {
+            if let Some((role, status, _)) = crashed.iter().find(|(_, status, _)| status.signal().is_none()) {
                 return Err(format!(
                     "the {} process exited during start-up ({status}):\n{}",
                     role.name(),
