@@ -14,42 +14,13 @@ use acrl::record::read_topics;
 use acrl_reward::RewardSource;
 use acrl_shared::Config;
 use acrl_shared::messages::{Action, Reward};
-use common::{acrl, leftovers, live_nodes, process_alive, serial, signal, status_tick, wait_for};
+use common::{
+    acrl, leftovers, live_nodes, process_alive, python, repo, serial, signal, status_tick, wait_for,
+};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
-use std::sync::OnceLock;
 use std::time::Duration;
-
-/// The repository's folder.
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-/// The tests' Python interpreter, in a virtual environment made once from the pinned
-/// requirements (made again when they change).
-fn python() -> &'static Path {
-    static VENV: OnceLock<PathBuf> = OnceLock::new();
-    VENV.get_or_init(|| {
-        let venv = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("python-venv");
-        let requirements = repo().join("python").join("requirements.txt");
-        let wanted = std::fs::read_to_string(&requirements).expect("python/requirements.txt");
-        let stamp = venv.join("requirements.txt");
-        if std::fs::read_to_string(&stamp).ok().as_deref() != Some(wanted.as_str()) {
-            let _ = std::fs::remove_dir_all(&venv);
-            let made = Command::new("python3").args(["-m", "venv"]).arg(&venv).status();
-            assert!(made.is_ok_and(|s| s.success()), "python3 -m venv {} failed", venv.display());
-            let pip = venv.join("bin").join("pip");
-            let installed = Command::new(&pip)
-                .args(["install", "--quiet", "--disable-pip-version-check", "-r"])
-                .arg(&requirements)
-                .status();
-            assert!(installed.is_ok_and(|s| s.success()), "pip install -r {} failed", requirements.display());
-            std::fs::write(&stamp, &wanted).unwrap();
-        }
-        venv.join("bin").join("python")
-    })
-}
 
 /// `exec:` with the tests' interpreter running `script` from the repository's examples.
 fn exec_source(script: &str) -> String {

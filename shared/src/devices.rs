@@ -20,6 +20,26 @@ pub enum ArmBackend {
         /// The serial device, e.g. `/dev/ttyUSB0`.
         path: PathBuf,
     },
+    /// One joint of an Aldebaran Nao (the paper's robot) through NAOqi at `url`.
+    Nao {
+        /// NAOqi's address, `tcp://HOST:PORT`.
+        url: String,
+    },
+}
+
+impl ArmBackend {
+    /// The host and port of a NAOqi URL `tcp://HOST:PORT`.
+    pub fn naoqi_address(url: &str) -> Result<(String, u16), String> {
+        let rest =
+            url.strip_prefix("tcp://").ok_or_else(|| format!("`{url}`: a NAOqi URL is tcp://HOST:PORT"))?;
+        let (host, port) =
+            rest.rsplit_once(':').ok_or_else(|| format!("`{url}`: no port (NAOqi listens on 9559)"))?;
+        let port = port.parse::<u16>().map_err(|_| format!("`{url}`: `{port}` is not a port"))?;
+        if host.is_empty() {
+            return Err(format!("`{url}`: no host"));
+        }
+        Ok((host.to_string(), port))
+    }
 }
 
 /// Where the raw EMG comes from.
@@ -52,6 +72,7 @@ fn with_path<'a>(text: &'a str, kind: &str, what: &str) -> Result<Option<&'a str
 fn example(kind: &str) -> &'static str {
     match kind {
         "dynamixel" => "/dev/ttyUSB0",
+        "nao" => "tcp://nao.local:9559",
         "myo" => "/dev/ttyACM0",
         _ => "runs/a/recording.mcap",
     }
@@ -60,7 +81,7 @@ fn example(kind: &str) -> &'static str {
 impl FromStr for ArmBackend {
     type Err = String;
 
-    /// `sim` or `dynamixel:PATH`.
+    /// `sim`, `dynamixel:PATH` or `nao:tcp://HOST:PORT`.
     fn from_str(text: &str) -> Result<Self, String> {
         if text == "sim" {
             return Ok(Self::Sim);
@@ -68,7 +89,11 @@ impl FromStr for ArmBackend {
         if let Some(path) = with_path(text, "dynamixel", "a serial device")? {
             return Ok(Self::Dynamixel { path: path.into() });
         }
-        Err(format!("`{text}` is not an arm backend: expected sim or dynamixel:PATH"))
+        if let Some(url) = with_path(text, "nao", "NAOqi's URL")? {
+            Self::naoqi_address(url)?;
+            return Ok(Self::Nao { url: url.to_string() });
+        }
+        Err(format!("`{text}` is not an arm backend: expected sim, dynamixel:PATH or nao:tcp://HOST:PORT"))
     }
 }
 
@@ -95,6 +120,7 @@ impl fmt::Display for ArmBackend {
         match self {
             Self::Sim => write!(f, "sim"),
             Self::Dynamixel { path } => write!(f, "dynamixel:{}", path.display()),
+            Self::Nao { url } => write!(f, "nao:{url}"),
         }
     }
 }
@@ -145,6 +171,8 @@ pub struct DeviceParams {
     pub emg: EmgBackend,
     /// The Dynamixel servo, used when `arm` is `dynamixel:PATH`.
     pub dynamixel: DynamixelParams,
+    /// The Nao, used when `arm` is `nao:tcp://HOST:PORT`.
+    pub nao: NaoParams,
     /// The Myo armband, used when `emg` is `myo:PATH`.
     pub myo: MyoParams,
     /// The replay, used when `emg` is `replay:FILE`.
@@ -177,6 +205,25 @@ pub struct DynamixelParams {
     pub home: bool,
     /// How long the move to `arm.theta_0` may take, seconds.
     pub home_timeout_s: f64,
+}
+
+/// One joint of a Nao through NAOqi's `ALMotion`, driven by a bridge process on the official
+/// Python binding (`qi`), since no NAOqi client for Rust is published.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NaoParams {
+    /// The joint (`LElbowRoll`, the paper's).
+    pub joint: String,
+    /// `fractionMaxSpeed` of every `setAngles`, in (0, 1].
+    pub speed: f64,
+    /// The joint's stiffness while the run goes, in (0, 1]; 0 at the end.
+    pub stiffness: f64,
+    /// The Python interpreter that has the `qi` and `acrl_node` packages.
+    pub python: String,
+    /// How long one call to NAOqi may take, milliseconds.
+    pub timeout_ms: f64,
+    /// How long connecting may take, seconds.
+    pub connect_timeout_s: f64,
 }
 
 /// A Myo armband through a BLED112 dongle (BGAPI over its USB serial port).
@@ -296,6 +343,15 @@ impl DeviceParams {
     /// to one never meets a bad value); the joint limits of `arm` must map to ticks the servo
     /// can reach. Keys are below `devices`.
     pub fn validate(&self, arm: &ArmParams) -> Result<(), DeviceParamsError> {
+        let n = &self.nao;
+        check(n.speed > 0.0 && n.speed <= 1.0, "nao.speed", || format!("{} must be in (0, 1]", n.speed))?;
+        check(n.stiffness > 0.0 && n.stiffness <= 1.0, "nao.stiffness", || {
+            format!("{} must be in (0, 1]", n.stiffness)
+        })?;
+        check(!n.joint.is_empty(), "nao.joint", || "must name a joint".into())?;
+        check(!n.python.is_empty(), "nao.python", || "must name a Python interpreter".into())?;
+        positive(n.timeout_ms, "nao.timeout_ms")?;
+        positive(n.connect_timeout_s, "nao.connect_timeout_s")?;
         let d = &self.dynamixel;
         check(d.baud > 0, "dynamixel.baud", || format!("{} must be > 0", d.baud))?;
         check(DYNAMIXEL_IDS.contains(&d.id), "dynamixel.id", || {

@@ -8,8 +8,9 @@
 
 use acrl::pipeline::ipc;
 use std::fs::File;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
+use std::sync::OnceLock;
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
@@ -188,4 +189,34 @@ pub fn wait_for(limit: Duration, mut cond: impl FnMut() -> bool) -> bool {
         std::thread::sleep(Duration::from_millis(10));
     }
     cond()
+}
+
+/// The repository's folder.
+pub fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The tests' Python interpreter, in a virtual environment made once from the pinned
+/// requirements (made again when they change).
+pub fn python() -> &'static Path {
+    static VENV: OnceLock<PathBuf> = OnceLock::new();
+    VENV.get_or_init(|| {
+        let venv = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("python-venv");
+        let requirements = repo().join("python").join("requirements.txt");
+        let wanted = std::fs::read_to_string(&requirements).expect("python/requirements.txt");
+        let stamp = venv.join("requirements.txt");
+        if std::fs::read_to_string(&stamp).ok().as_deref() != Some(wanted.as_str()) {
+            let _ = std::fs::remove_dir_all(&venv);
+            let made = Command::new("python3").args(["-m", "venv"]).arg(&venv).status();
+            assert!(made.is_ok_and(|s| s.success()), "python3 -m venv {} failed", venv.display());
+            let pip = venv.join("bin").join("pip");
+            let installed = Command::new(&pip)
+                .args(["install", "--quiet", "--disable-pip-version-check", "-r"])
+                .arg(&requirements)
+                .status();
+            assert!(installed.is_ok_and(|s| s.success()), "pip install -r {} failed", requirements.display());
+            std::fs::write(&stamp, &wanted).unwrap();
+        }
+        venv.join("bin").join("python")
+    })
 }

@@ -61,11 +61,18 @@ enum Command {
 
 #[derive(Debug, Args)]
 struct SimDeviceArgs {
-    /// `dynamixel` (an XM430-W350, id 1) or `myo` (a BLED112 dongle with a Myo in range).
+    /// `dynamixel` (an XM430-W350, id 1), `myo` (a BLED112 dongle with a Myo in range) or
+    /// `nao` (a Nao's ALMotion on libqi, with devices.nao.python).
     kind: String,
     /// Where to link the device (the path to give `--arm dynamixel:PATH` or `--emg myo:PATH`).
     #[arg(long, value_name = "PATH")]
-    link: PathBuf,
+    link: Option<PathBuf>,
+    /// For `nao`: where it listens (the URL to give `--arm nao:URL`).
+    #[arg(long, default_value = "tcp://127.0.0.1:9559")]
+    url: String,
+    /// For `nao`: append every ALMotion call to this file (JSON lines).
+    #[arg(long, value_name = "FILE")]
+    log: Option<PathBuf>,
     /// Vanish, as if unplugged, this many seconds after starting.
     #[arg(long, value_name = "SECONDS")]
     unplug_after: Option<f64>,
@@ -349,10 +356,11 @@ fn run_command(command: Command) -> Result<(), String> {
         Command::Record(a) => run_role(Role::Record, &a),
         Command::BenchRing(a) => crate::bench::ring::Path::with_hops(a.hops)
             .and_then(|path| crate::bench::ring::member(&a.ring, path, a.index, a.rounds)),
-        Command::SimDevice(a) => a
-            .config
-            .load(&[])
-            .and_then(|cfg| crate::devices::run_sim_device_with(&a.kind, &a.link, a.unplug_after, &cfg)),
+        Command::SimDevice(a) => a.config.load(&[]).and_then(|cfg| match (a.kind.as_str(), &a.link) {
+            ("nao", _) => crate::devices::run_sim_nao(&a.url, a.log.as_deref(), &cfg),
+            (kind, Some(link)) => crate::devices::run_sim_device_with(kind, link, a.unplug_after, &cfg),
+            (kind, None) => Err(format!("sim-device {kind} needs --link PATH")),
+        }),
         Command::Experiment(args) => run_experiment(args),
         Command::Bench(args) => crate::bench::run_with(
             &args.out,

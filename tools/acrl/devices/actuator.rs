@@ -1,8 +1,9 @@
-//! What moves the arm's joint: the simulated one (its model kept in the arm's saved state) or
-//! a Dynamixel servo, behind one interface the arm role drives the same way.
+//! What moves the arm's joint: the simulated one (its model kept in the arm's saved state), a
+//! Dynamixel servo or a Nao's joint, behind one interface the arm role drives the same way.
 
 use super::dynamixel::DynamixelArm;
-use super::report::{DeviceFault, ServoReport};
+use super::nao::NaoArm;
+use super::report::{DeviceFault, NaoReport, ServoReport};
 use super::{DeviceError, HOME_TOLERANCE, seconds};
 use acrl_arm::ArmModel;
 use acrl_shared::Config;
@@ -12,105 +13,132 @@ use acrl_shared::devices::ArmBackend;
 pub enum Actuator {
     /// The simulated joint.
     Sim,
-    /// A servo.
-    Servo(Box<Servo>),
+    /// A device: a servo or a robot's joint.
+    Device(Box<Device>),
 }
 
-/// A servo and what went wrong with it.
-pub struct Servo {
-    arm: DynamixelArm,
+/// A hardware joint.
+enum Joint {
+    Dynamixel(DynamixelArm),
+    Nao(NaoArm),
+}
+
+/// A hardware joint and what went wrong with it.
+pub struct Device {
+    joint: Joint,
     /// Transfers that failed (each one a held tick or a stale angle).
     errors: u64,
-    /// Why and at which tick the servo was given up.
+    /// Why and at which tick the device was given up.
     lost: Option<(String, u64)>,
 }
 
+/// What the arm reports of its device.
+#[derive(Default)]
+pub struct ActuatorReport {
+    pub servo: Option<ServoReport>,
+    pub nao: Option<NaoReport>,
+}
+
 impl Actuator {
-    /// The joint of `cfg`: for a servo, opened, torqued and (on a first start, with
-    /// `devices.dynamixel.home`) moved to `arm.theta_0`; a restarted arm takes the servo
-    /// where it stands.
+    /// The joint of `cfg`: a servo opened, torqued and (on a first start, with
+    /// `devices.dynamixel.home`) moved to `arm.theta_0`; a restarted arm takes the servo where
+    /// it stands. A Nao's joint is made stiff where it stands.
     pub fn open(cfg: &Config, resumed: bool) -> Result<Self, String> {
-        let ArmBackend::Dynamixel { path } = &cfg.devices.arm else { return Ok(Self::Sim) };
-        let p = &cfg.devices.dynamixel;
-        let mut arm = DynamixelArm::open(path, p, &cfg.arm).map_err(|e| e.to_string())?;
-        let info = arm.info();
-        let (lo, hi) = info.tick_range;
-        eprintln!(
-            "acrl arm: {} (model {}, firmware {}) id {} on {}, goals within ticks {lo}..={hi}",
-            info.model_name,
-            info.model,
-            info.firmware,
-            p.id,
-            path.display()
-        );
-        if p.home && !resumed {
-            let at = arm
-                .home(cfg.arm.theta_0, HOME_TOLERANCE, seconds(p.home_timeout_s))
-                .map_err(|e| e.to_string())?;
-            eprintln!("acrl arm: homed to {at:.4} rad");
-        }
-        Ok(Self::Servo(Box::new(Servo { arm, errors: 0, lost: None })))
+        let joint = match &cfg.devices.arm {
+            ArmBackend::Sim => return Ok(Self::Sim),
+            ArmBackend::Dynamixel { path } => {
+                let p = &cfg.devices.dynamixel;
+                let mut arm = DynamixelArm::open(path, p, &cfg.arm).map_err(|e| e.to_string())?;
+                let info = arm.info();
+                let (lo, hi) = info.tick_range;
+                eprintln!(
+                    "acrl arm: {} (model {}, firmware {}) id {} on {}, goals within ticks {lo}..={hi}",
+                    info.model_name,
+                    info.model,
+                    info.firmware,
+                    p.id,
+                    path.display()
+                );
+                if p.home && !resumed {
+                    let at = arm
+                        .home(cfg.arm.theta_0, HOME_TOLERANCE, seconds(p.home_timeout_s))
+                        .map_err(|e| e.to_string())?;
+                    eprintln!("acrl arm: homed to {at:.4} rad");
+                }
+                Joint::Dynamixel(arm)
+            }
+            ArmBackend::Nao { url } => {
+                let nao = NaoArm::open(url, &cfg.devices.nao, &cfg.arm).map_err(|e| e.to_string())?;
+                eprintln!(
+                    "acrl arm: Nao {} through NAOqi at {url}, stiff at theta {:.4} rad",
+                    nao.info().joint,
+                    nao.theta()
+                );
+                Joint::Nao(nao)
+            }
+        };
+        Ok(Self::Device(Box::new(Device { joint, errors: 0, lost: None })))
     }
 
-    /// The angle of tick `k`: the simulated joint's, or the servo's present position (its last
-    /// one if this read fails).
+    /// The angle of tick `k`: the simulated joint's, or the device's sensed one (its last one
+    /// if this read fails).
     pub fn sense(&mut self, sim: &ArmModel, k: u64) -> f64 {
         match self {
             Self::Sim => sim.theta(),
-            Self::Servo(s) => match s.arm.sense() {
+            Self::Device(d) => match d.joint.sense() {
                 Ok(theta) => theta,
                 Err(e) => {
-                    s.trouble(&e, k);
-                    s.arm.theta()
+                    d.trouble(&e, k);
+                    d.joint.theta()
                 }
             },
         }
     }
 
-    /// Applies the increment `a`; false if the servo did not take it (the joint holds).
+    /// Applies the increment `a`; false if the device did not take it (the joint holds).
     pub fn apply(&mut self, sim: &mut ArmModel, a: f64, k: u64) -> bool {
         match self {
             Self::Sim => {
                 sim.apply(a);
                 true
             }
-            Self::Servo(s) => s.arm.apply(a).map_err(|e| s.trouble(&e, k)).is_ok(),
+            Self::Device(d) => d.joint.apply(a).map_err(|e| d.trouble(&e, k)).is_ok(),
         }
     }
 
-    /// Holds the joint where it was sensed.
+    /// Holds the joint where it was sensed (a Nao gets no command on a held tick).
     pub fn hold(&mut self, k: u64) {
-        if let Self::Servo(s) = self
-            && let Err(e) = s.arm.hold()
+        if let Self::Device(d) = self
+            && let Joint::Dynamixel(arm) = &mut d.joint
+            && let Err(e) = arm.hold()
         {
-            s.trouble(&e, k);
+            d.trouble(&e, k);
         }
     }
 
-    /// The angle the joint has got to after the last tick: a servo is read once more (its
+    /// The angle the joint has got to after the last tick: a device is read once more (its
     /// last angle if it is lost or the read fails).
     pub fn final_theta(&mut self, sim: &ArmModel) -> f64 {
         match self {
             Self::Sim => sim.theta(),
-            Self::Servo(s) if s.lost.is_some() => s.arm.theta(),
-            Self::Servo(s) => s.arm.sense().unwrap_or_else(|_| s.arm.theta()),
+            Self::Device(d) if d.lost.is_some() => d.joint.theta(),
+            Self::Device(d) => d.joint.sense().unwrap_or_else(|_| d.joint.theta()),
         }
     }
 
-    /// True once the servo is given up.
+    /// True once the device is given up.
     pub fn lost(&self) -> bool {
-        matches!(self, Self::Servo(s) if s.lost.is_some())
+        matches!(self, Self::Device(d) if d.lost.is_some())
     }
 
-    /// Lets the servo go (torque off) and says what became of it.
-    pub fn close(self) -> (Option<ServoReport>, DeviceFault) {
-        let Self::Servo(s) = self else { return (None, DeviceFault::default()) };
-        let Servo { arm, errors, lost } = *s;
-        let info = arm.info().clone();
-        let torque_off = match arm.close() {
+    /// Lets the device go (torque or stiffness off) and says what became of it.
+    pub fn close(self) -> (ActuatorReport, DeviceFault) {
+        let Self::Device(d) = self else { return (ActuatorReport::default(), DeviceFault::default()) };
+        let Device { joint, errors, lost } = *d;
+        let released = |outcome: Result<(), DeviceError>, what: &str| match outcome {
             Ok(()) => true,
             Err(_) if lost.is_some() => {
-                eprintln!("acrl arm: the servo is lost: its torque could not be turned off");
+                eprintln!("acrl arm: the device is lost: its {what} could not be turned off");
                 false
             }
             Err(e) => {
@@ -118,13 +146,26 @@ impl Actuator {
                 false
             }
         };
-        let servo = ServoReport {
-            model: info.model_name.to_string(),
-            model_number: info.model,
-            firmware: info.firmware,
-            tick_range: [info.tick_range.0, info.tick_range.1],
-            errors,
-            torque_off,
+        let report = match joint {
+            Joint::Dynamixel(arm) => {
+                let info = arm.info().clone();
+                let torque_off = released(arm.close(), "torque");
+                let servo = ServoReport {
+                    model: info.model_name.to_string(),
+                    model_number: info.model,
+                    firmware: info.firmware,
+                    tick_range: [info.tick_range.0, info.tick_range.1],
+                    errors,
+                    torque_off,
+                };
+                ActuatorReport { servo: Some(servo), nao: None }
+            }
+            Joint::Nao(nao) => {
+                let info = nao.info().clone();
+                let stiffness_off = released(nao.close(), "stiffness");
+                let nao = NaoReport { url: info.url, joint: info.joint, errors, stiffness_off };
+                ActuatorReport { servo: None, nao: Some(nao) }
+            }
         };
         let fault = match lost {
             Some((message, tick)) => {
@@ -132,12 +173,35 @@ impl Actuator {
             }
             None => DeviceFault::default(),
         };
-        (Some(servo), fault)
+        (report, fault)
     }
 }
 
-impl Servo {
-    /// Counts a failed transfer at tick `k`; the first one that gives the servo up is said once.
+impl Joint {
+    fn sense(&mut self) -> Result<f64, DeviceError> {
+        match self {
+            Self::Dynamixel(arm) => arm.sense(),
+            Self::Nao(nao) => nao.sense(),
+        }
+    }
+
+    fn apply(&mut self, a: f64) -> Result<f64, DeviceError> {
+        match self {
+            Self::Dynamixel(arm) => arm.apply(a),
+            Self::Nao(nao) => nao.apply(a),
+        }
+    }
+
+    fn theta(&self) -> f64 {
+        match self {
+            Self::Dynamixel(arm) => arm.theta(),
+            Self::Nao(nao) => nao.theta(),
+        }
+    }
+}
+
+impl Device {
+    /// Counts a failed transfer at tick `k`; the first one that gives the device up is said once.
     fn trouble(&mut self, e: &DeviceError, k: u64) {
         self.errors += 1;
         if !e.is_lost() {

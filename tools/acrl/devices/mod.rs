@@ -16,6 +16,7 @@ pub mod dynamixel;
 pub mod dynamixel_protocol;
 pub mod emg_source;
 pub mod myo;
+pub mod nao;
 pub mod pty;
 pub mod replay;
 pub mod report;
@@ -177,8 +178,10 @@ pub fn preflight(cfg: &Config) -> Result<(), String> {
             Err(format!("{key}: {}: no such {what} (is it plugged in?)", path.display()))
         }
     };
-    if let ArmBackend::Dynamixel { path } = &cfg.devices.arm {
-        exists("devices.arm", path, "serial device")?;
+    match &cfg.devices.arm {
+        ArmBackend::Dynamixel { path } => exists("devices.arm", path, "serial device")?,
+        ArmBackend::Nao { url } => reachable(url, seconds(cfg.devices.nao.connect_timeout_s))?,
+        ArmBackend::Sim => {}
     }
     let lockstep = cfg.run.mode == acrl_shared::Mode::Lockstep;
     match &cfg.devices.emg {
@@ -204,8 +207,44 @@ pub fn preflight(cfg: &Config) -> Result<(), String> {
     }
 }
 
+/// Whether NAOqi's port at `url` takes a connection within `timeout`: an error naming the URL.
+fn reachable(url: &str, timeout: Duration) -> Result<(), String> {
+    use std::net::{TcpStream, ToSocketAddrs};
+    let (host, port) = ArmBackend::naoqi_address(url).map_err(|e| format!("devices.arm: {e}"))?;
+    let addrs = (host.as_str(), port)
+        .to_socket_addrs()
+        .map_err(|e| format!("devices.arm = nao:{url}: cannot resolve {host}: {e}"))?;
+    let mut last = None;
+    for addr in addrs {
+        match TcpStream::connect_timeout(&addr, timeout.max(Duration::from_millis(1))) {
+            Ok(_) => return Ok(()),
+            Err(e) => last = Some(e),
+        }
+    }
+    let why = last.map_or("no address".to_string(), |e| e.to_string());
+    Err(format!(
+        "devices.arm = nao:{url}: NAOqi is not reachable ({why}); is the Nao on, or `acrl sim-device nao` running?"
+    ))
+}
+
+/// Serves a simulated Nao: a libqi session listening at `url` with an `ALMotion` whose joint
+/// moves toward the commanded angle at a bounded speed while it is stiff
+/// (`python -m acrl_node.nao sim`, with `devices.nao.python`), replacing this process.
+pub fn run_sim_nao(url: &str, log: Option<&Path>, cfg: &Config) -> Result<(), String> {
+    use std::os::unix::process::CommandExt;
+    ArmBackend::naoqi_address(url)?;
+    let python = &cfg.devices.nao.python;
+    let mut cmd = std::process::Command::new(python);
+    cmd.args(["-m", "acrl_node.nao", "sim", "--url", url]);
+    if let Some(log) = log {
+        cmd.arg("--log").arg(log);
+    }
+    let e = cmd.exec();
+    Err(format!("devices.nao.python = {python}: cannot start the simulated Nao: {e}"))
+}
+
 /// The simulated devices `acrl sim-device` serves.
-pub const SIM_DEVICES: [&str; 2] = ["dynamixel", "myo"];
+pub const SIM_DEVICES: [&str; 3] = ["dynamixel", "myo", "nao"];
 
 /// Serves a simulated device (`dynamixel`: an XM430-W350 with id 1; `myo`: a BLED112 with a
 /// Myo in range streaming the paper's simulated person) on a pty linked at `link`, until the

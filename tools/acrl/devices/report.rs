@@ -13,6 +13,18 @@ pub struct ServoReport {
     pub torque_off: bool,
 }
 
+/// What became of a Nao's joint.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct NaoReport {
+    /// NAOqi's URL.
+    pub url: String,
+    pub joint: String,
+    /// Calls that failed (each one a held tick or a stale angle).
+    pub errors: u64,
+    /// Whether the stiffness was turned off at the end.
+    pub stiffness_off: bool,
+}
+
 /// A device given up during the run: its message (naming it) and the tick it was lost at.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct DeviceFault {

@@ -2,7 +2,7 @@
 //! role, the fields every role has and those of its own, read back typed by the summary.
 
 use super::rt::RtObtained;
-pub use crate::devices::report::{DeviceFault, MyoReport, ReplayReport, ServoReport};
+pub use crate::devices::report::{DeviceFault, MyoReport, NaoReport, ReplayReport, ServoReport};
 use acrl_shared::latency::LatencySummary;
 use acrl_shared::process::RssProbe;
 use serde::de::DeserializeOwned;
@@ -96,6 +96,8 @@ pub struct ArmResults {
     pub device: String,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub servo: Option<ServoReport>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub nao: Option<NaoReport>,
     #[serde(default, flatten)]
     pub fault: DeviceFault,
 }

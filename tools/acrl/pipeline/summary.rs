@@ -2,8 +2,8 @@
 //! latency table printed at the end of a run.
 
 use super::results::{
-    ArmResults, EmgResults, LearnerResults, MyoReport, RecordResults, RecordingReport, ReplayReport,
-    ResultsError, RoleReport, ServoReport, read_report, read_versioned,
+    ArmResults, EmgResults, LearnerResults, MyoReport, NaoReport, RecordResults, RecordingReport,
+    ReplayReport, ResultsError, RoleReport, ServoReport, read_report, read_versioned,
 };
 use super::rt::RtObtained;
 use acrl_reward::RewardSource;
@@ -86,6 +86,8 @@ pub struct DevicesSummary {
     pub emg: String,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub servo: Option<ServoReport>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub nao: Option<NaoReport>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub myo: Option<MyoReport>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -181,6 +183,7 @@ pub fn compose(
             arm: cfg.devices.arm.to_string(),
             emg: cfg.devices.emg.to_string(),
             servo: arm.and_then(|a| a.servo.clone()),
+            nao: arm.and_then(|a| a.nao.clone()),
             myo: own.emg.as_ref().and_then(|e| e.myo.clone()),
             replay: own.emg.as_ref().and_then(|e| e.replay.clone()),
         },

@@ -67,6 +67,7 @@ fn write_latency(dir: &Path) {
             arm: cfg.devices.arm.to_string(),
             emg: cfg.devices.emg.to_string(),
             servo: None,
+            nao: None,
             myo: None,
             replay: None,
         },

@@ -121,7 +121,7 @@ impl ClockRole for ArmRole {
 
     fn finish(&mut self, st: &ArmState, run: ClockRun) -> ArmResults {
         let mae = st.tracking.mae();
-        let (servo, fault) = std::mem::replace(&mut self.act, Actuator::Sim).close();
+        let (report, fault) = std::mem::replace(&mut self.act, Actuator::Sim).close();
         ArmResults {
             mae_all: mae.mae_all,
             mae_last10k: mae.mae_last10k,
@@ -133,7 +133,8 @@ impl ClockRole for ArmRole {
             steps_per_second: run.stepped as f64 / run.elapsed_s.max(1e-9),
             interrupted: run.interrupted,
             device: self.cfg.devices.arm.to_string(),
-            servo,
+            servo: report.servo,
+            nao: report.nao,
             fault,
         }
     }

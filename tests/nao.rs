@@ -1,0 +1,163 @@
+//! The paper's robot: realtime runs whose arm moves a Nao's left elbow roll through NAOqi,
+//! against `acrl sim-device nao`, a simulated Nao on libqi (the official binding on both
+//! ends, in the Python environment the tests make). Every commanded angle arrives and none on
+//! a held tick, the joint follows with the right sign within its limits, the stiffness goes on
+//! at the start and off at the end, and a Nao that vanishes mid-run is held and reported.
+
+mod common;
+
+use acrl::record::read_topics;
+use common::{acrl, leftovers, python, repo, serial, signal};
+use serde_json::Value;
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Output, Stdio};
+
+/// A simulated Nao serving at a free port, logging every ALMotion call.
+struct SimNao {
+    child: Child,
+    url: String,
+    log: PathBuf,
+}
+
+impl SimNao {
+    fn start(dir: &Path) -> Self {
+        std::fs::create_dir_all(dir).unwrap();
+        // A port nobody listens on now.
+        let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+        let url = format!("tcp://127.0.0.1:{port}");
+        let log = dir.join("almotion.jsonl");
+        let python_set = format!("devices.nao.python={:?}", python().display().to_string());
+        let mut child = acrl(&["sim-device", "nao", "--url", &url, "--log", log.to_str().unwrap()])
+            .args(["--set", &python_set])
+            .env("PYTHONPATH", repo().join("python"))
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        // It says `ready URL` once it listens.
+        let mut line = String::new();
+        BufReader::new(child.stdout.take().unwrap()).read_line(&mut line).unwrap();
+        assert!(line.starts_with("ready "), "the simulated Nao did not start: {line:?}");
+        Self { child, url, log }
+    }
+
+    /// The ALMotion calls it served: (method, args).
+    fn calls(&self) -> Vec<(String, Vec<Value>)> {
+        std::fs::read_to_string(&self.log)
+            .unwrap_or_default()
+            .lines()
+            .map(|l| {
+                let v: Value = serde_json::from_str(l).unwrap();
+                (v["method"].as_str().unwrap().to_string(), v["args"].as_array().unwrap().clone())
+            })
+            .collect()
+    }
+}
+
+impl Drop for SimNao {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn run_against(nao: &SimNao, name: &str, dir: &Path, steps: &str) -> Child {
+    let arm = format!("nao:{}", nao.url);
+    let python_set = format!("devices.nao.python={:?}", python().display().to_string());
+    acrl(&["run", "--quiet", "--name", name, "--out", dir.to_str().unwrap(), "--mode", "realtime"])
+        .args(["--steps", steps, "--arm", &arm, "--set", &python_set])
+        .env("PYTHONPATH", repo().join("python"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).to_string()
+}
+
+fn summary(dir: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn a_realtime_run_moves_the_nao_elbow_with_every_command_and_the_right_sign() {
+    let _g = serial();
+    let (name, steps) = ("nao", 300u64);
+    let dir = common::scratch("nao", name);
+    let nao = SimNao::start(&dir.join("sim"));
+    let out = run_against(&nao, name, &dir, "300").wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    let s = summary(&dir);
+    assert_eq!(s["steps"], steps);
+    assert_eq!(s["devices"]["nao"]["joint"], "LElbowRoll", "{s}");
+    assert_eq!(s["devices"]["nao"]["stiffness_off"], true, "{s}");
+    let calls = nao.calls();
+    // Stiff first, limp last.
+    let stiffness: Vec<f64> =
+        calls.iter().filter(|(m, _)| m == "setStiffnesses").map(|(_, a)| a[1].as_f64().unwrap()).collect();
+    assert_eq!(stiffness, [1.0, 0.0], "{calls:?}");
+    assert_eq!(calls.first().unwrap().0, "setStiffnesses");
+    assert_eq!(calls.last().unwrap().0, "setStiffnesses");
+    // One setAngles per applied tick, none on a held one.
+    let arm: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("results").join("arm.json")).unwrap())
+            .unwrap();
+    let held = arm["held_ticks"].as_u64().unwrap();
+    let angles: Vec<f64> =
+        calls.iter().filter(|(m, _)| m == "setAngles").map(|(_, a)| a[1].as_f64().unwrap()).collect();
+    assert_eq!(angles.len() as u64, steps - held, "{held} ticks held");
+    let rec = read_topics(&dir.join("recording.mcap"), &["joint_state"]).unwrap();
+    // NAOqi's angles are the paper's theta negated, within the left elbow roll's range.
+    assert!(angles.iter().all(|a| (-1.5446..=-0.0349).contains(a)), "{angles:?}");
+    let theta = rec["joint_state"].column("theta").unwrap();
+    assert!(theta.iter().all(|t| (0.0349..=1.5446).contains(t)), "sensed theta out of range");
+    // The joint follows: each sensed angle is near the one commanded a tick before.
+    let (first_theta, first_angle) = (theta[1], angles[0]);
+    assert!((first_theta + first_angle).abs() < 0.06, "theta {first_theta} after a command of {first_angle}");
+    assert_eq!(leftovers(), Vec::<String>::new());
+}
+
+#[test]
+fn an_unreachable_nao_is_an_error_naming_the_url_before_any_process_starts() {
+    let _g = serial();
+    let dir = common::scratch("nao", "nonao");
+    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let url = format!("nao:tcp://127.0.0.1:{port}");
+    let out =
+        acrl(&["run", "--quiet", "--name", "nonao", "--out", dir.to_str().unwrap(), "--mode", "realtime"])
+            .args(["--arm", &url])
+            .output()
+            .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let text = stderr(&out);
+    assert!(text.contains(&format!("devices.arm = {url}: NAOqi is not reachable")), "{text}");
+    assert!(!dir.join("logs").exists(), "no process started");
+}
+
+#[test]
+fn a_nao_lost_mid_run_is_held_and_reported() {
+    let _g = serial();
+    let name = "naolost";
+    let dir = common::scratch("nao", name);
+    let mut nao = SimNao::start(&dir.join("sim"));
+    let mut run = run_against(&nao, name, &dir, "600");
+    // Three seconds in (about 100 ticks at 33 Hz), the Nao goes.
+    let mut err = BufReader::new(run.stderr.take().unwrap());
+    let mut line = String::new();
+    while !line.contains("acrl run nao") && err.read_line(&mut line).unwrap() > 0 {}
+    std::thread::sleep(std::time::Duration::from_secs(3));
+    signal(nao.child.id(), rustix::process::Signal::KILL);
+    let _ = nao.child.wait();
+    let status = run.wait().unwrap();
+    assert_eq!(status.code(), Some(1), "a run whose device is lost fails");
+    let s = summary(&dir);
+    let at = s["device_lost_at_tick"].as_u64().expect("the tick the Nao was lost at");
+    assert!((50..600).contains(&at), "lost at tick {at}");
+    assert!(s["device_fault"].as_str().unwrap().contains(&nao.url), "{s}");
+    let rec = read_topics(&dir.join("recording.mcap"), &["joint_state"]).unwrap();
+    assert!(rec["joint_state"].complete, "the recording is finished");
+    assert_eq!(leftovers(), Vec::<String>::new());
+}
