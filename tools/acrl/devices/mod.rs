@@ -3,6 +3,8 @@
 //!
 //! - [`dynamixel`]: one joint of a Dynamixel X-series servo (Protocol 2.0, through the
 //!   `dynamixel2` crate), with [`sim_servo`] the simulated servo on a pty;
+//! - [`nao`]: one joint of an Aldebaran Nao through NAOqi, by a bridge on its Python binding,
+//!   with `acrl sim-device nao` a simulated Nao on the same binding;
 //! - [`myo`]: a Myo armband's raw EMG through the BLED112 dongle (BGAPI), with [`sim_dongle`]
 //!   the simulated dongle and armband on a pty;
 //! - [`replay`]: raw EMG from an earlier run's `recording.mcap` or from a CSV.
