@@ -330,3 +330,25 @@ fn ctrl_c_and_sigterm_stop_every_role_and_keep_what_the_run_did() {
     assert!(read_topics(&dir.join("recording.mcap"), &["joint_state"]).unwrap()["joint_state"].complete);
     assert_eq!(leftovers(), Vec::<String>::new(), "nothing left in shared memory");
 }
+
+#[test]
+fn a_status_query_while_a_run_starts_does_not_take_its_name() {
+    use iceoryx2::prelude::*;
+    let _g = serial();
+    let name = "asked";
+    let dir = scratch(name);
+    // `acrl status` and `acrl swap` have a node of their own under the run's name while they ask.
+    let cfg = common::domain().config();
+    let asking = NodeBuilder::new()
+        .config(&cfg)
+        .name(&NodeName::new(&format!("acrl/{name}/cli-1")).unwrap())
+        .create::<acrl::pipeline::ipc::Svc>()
+        .unwrap();
+    let out = acrl(&["run", "--quiet", "--name", name, "--steps", "300", "--out", dir.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(summary(&dir)["steps"], 300);
+    drop(asking);
+    let _ = std::fs::remove_dir_all(&common::domain().root);
+}

@@ -9,6 +9,9 @@ use acrl_shared::services::{Role, Topic, check_run_name, service_name};
 use iceoryx2::prelude::*;
 use std::time::{Duration, Instant};
 
+/// The start of the node name of a command line that talks to a run's supervisor.
+pub const CLI_NODE_PREFIX: &str = "cli-";
+
 /// How long the command line waits for the supervisor's answer.
 const ANSWER_TIMEOUT: Duration = Duration::from_secs(5);
 
@@ -16,7 +19,7 @@ const ANSWER_TIMEOUT: Duration = Duration::from_secs(5);
 pub fn request(run: &str, req: ControlRequest) -> Result<ControlResponse, String> {
     ipc::init_logging();
     check_run_name(run)?;
-    let me = Ipc::new(run, &format!("cli-{}", std::process::id()))?;
+    let me = Ipc::new(run, &format!("{CLI_NODE_PREFIX}{}", std::process::id()))?;
     if !me.run_exists(run)? {
         return Err(format!("no run named '{run}' is running"));
     }

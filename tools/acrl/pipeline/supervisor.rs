@@ -4,6 +4,7 @@
 //! request (`acrl swap`), answers `acrl status`, shows progress, stops everything at the end
 //! or on Ctrl-C, writes `summary.json` and leaves nothing behind in shared memory.
 
+use super::control::CLI_NODE_PREFIX;
 use super::ipc::{self, Ipc, Outbox, Svc};
 use super::orphan::SUPERVISOR_PID_VAR;
 use super::runtime::state::{generations, state_dir};
@@ -142,7 +143,10 @@ pub fn run(plan: &RunPlan) -> Result<summary::RunSummary, String> {
     if cleaned > 0 {
         eprintln!("acrl run: removed the shared memory of {cleaned} dead iceoryx2 node(s) of an earlier run");
     }
-    let live = ipc::live_nodes(&format!("acrl/{name}/"));
+    // A command line asking about the run (`acrl status`, `acrl swap`) has a node of its own
+    // under the run's name for a moment: it is no run.
+    let mut live = ipc::live_nodes(&format!("acrl/{name}/"));
+    live.retain(|(node, _)| !node.starts_with(&format!("acrl/{name}/{CLI_NODE_PREFIX}")));
     if !live.is_empty() {
         let pids: Vec<String> = live.iter().map(|(n, p)| format!("{n} (pid {p})")).collect();
         return Err(format!(
