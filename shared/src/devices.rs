@@ -411,8 +411,12 @@ mod tests {
 
     #[test]
     fn backends_parse_and_print_back() {
-        for text in ["sim", "dynamixel:/dev/ttyUSB0"] {
+        for text in ["sim", "dynamixel:/dev/ttyUSB0", "nao:tcp://nao.local:9559"] {
             assert_eq!(text.parse::<ArmBackend>().unwrap().to_string(), text);
+        }
+        for bad in ["nao:nao.local:9559", "nao:tcp://nao.local", "nao:tcp://:9559", "nao:tcp://h:port"] {
+            let e = bad.parse::<ArmBackend>().unwrap_err();
+            assert!(e.contains(bad.strip_prefix("nao:").unwrap()), "{bad}: {e}");
         }
         for text in ["sim", "myo:/dev/ttyACM0", "replay:runs/a/recording.mcap", "replay:emg.csv"] {
             assert_eq!(text.parse::<EmgBackend>().unwrap().to_string(), text);
@@ -424,7 +428,7 @@ mod tests {
         let e = "dynamixel:".parse::<ArmBackend>().unwrap_err();
         assert!(e.contains("needs a serial device"), "{e}");
         let e = "nao".parse::<ArmBackend>().unwrap_err();
-        assert!(e.contains("sim or dynamixel:PATH"), "{e}");
+        assert!(e.contains("sim, dynamixel:PATH or nao:tcp://HOST:PORT"), "{e}");
         let e = "myo".parse::<EmgBackend>().unwrap_err();
         assert!(e.contains("myo:PATH"), "{e}");
     }
