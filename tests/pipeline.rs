@@ -137,6 +137,9 @@ fn an_unknown_run_name_is_refused_clearly() {
     let out = acrl(&["learner", "--run", "no-such-run"]).output().unwrap();
     assert!(!out.status.success());
     assert!(stderr(&out).contains("no run named 'no-such-run' is running"), "{}", stderr(&out));
+    let out = acrl(&["status", "--run", "no-such-run"]).output().unwrap();
+    assert!(stderr(&out).contains("no run named 'no-such-run' is running"), "{}", stderr(&out));
+    assert_eq!(leftovers(), Vec::<String>::new(), "asking leaves nothing in shared memory");
     let out = acrl(&["run", "--name", "bad/name", "--steps", "10"]).output().unwrap();
     assert_eq!(out.status.code(), Some(1), "a run that failed");
     assert!(stderr(&out).contains("run name 'bad/name'"), "{}", stderr(&out));
@@ -350,5 +353,7 @@ fn a_status_query_while_a_run_starts_does_not_take_its_name() {
     assert!(out.status.success(), "{}", stderr(&out));
     assert_eq!(summary(&dir)["steps"], 300);
     drop(asking);
-    let _ = std::fs::remove_dir_all(&common::domain().root);
+    // The run cleaned up while the query's node was there; now the domain is idle.
+    assert!(acrl::pipeline::ipc::remove_idle_iceoryx2_files_in(&cfg));
+    assert_eq!(leftovers(), Vec::<String>::new());
 }

@@ -387,6 +387,9 @@ fn run_role(role: Role, a: &RoleArgs) -> Result<(), String> {
     crate::pipeline::rt::leave();
     if orphan::orphaned() {
         orphan::clean_up_after_the_run();
+    } else {
+        // A role that could not join (no such run) leaves a domain without a node.
+        crate::pipeline::ipc::remove_idle_iceoryx2_files();
     }
     outcome
 }

@@ -17,6 +17,13 @@ const ANSWER_TIMEOUT: Duration = Duration::from_secs(5);
 
 /// Sends `req` to the supervisor of run `run` and returns its answer.
 pub fn request(run: &str, req: ControlRequest) -> Result<ControlResponse, String> {
+    let answer = ask(run, req);
+    // A question about a run that is not running leaves a domain without a node: its files go.
+    ipc::remove_idle_iceoryx2_files();
+    answer
+}
+
+fn ask(run: &str, req: ControlRequest) -> Result<ControlResponse, String> {
     ipc::init_logging();
     check_run_name(run)?;
     let me = Ipc::new(run, &format!("{CLI_NODE_PREFIX}{}", std::process::id()))?;
