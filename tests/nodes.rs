@@ -59,9 +59,9 @@ fn in_process(source: RewardSource, seed: u64, steps: u64) -> acrl::experiment::
     trial.outcome()
 }
 
-/// The pids of the run's reward processes that run Python.
-fn python_rewards(name: &str) -> Vec<u32> {
-    live_nodes(&format!("acrl/{name}/reward"))
+/// The pids of the run's `role` processes that run Python.
+fn python_processes(name: &str, role: &str) -> Vec<u32> {
+    live_nodes(&format!("acrl/{name}/{role}"))
         .into_iter()
         .map(|(_, pid)| pid)
         .filter(|pid| {
@@ -69,6 +69,11 @@ fn python_rewards(name: &str) -> Vec<u32> {
                 .is_ok_and(|c| String::from_utf8_lossy(&c).contains("python"))
         })
         .collect()
+}
+
+/// The pids of the run's reward processes that run Python.
+fn python_rewards(name: &str) -> Vec<u32> {
+    python_processes(name, "reward")
 }
 
 #[test]
@@ -268,18 +273,6 @@ fn a_killed_python_reward_gives_way_to_the_configured_built_in_source() {
     assert_eq!(leftovers(), Vec::<String>::new());
 }
 
-/// The pids of the run's feedback processes that run Python.
-fn python_teachers(name: &str) -> Vec<u32> {
-    live_nodes(&format!("acrl/{name}/feedback"))
-        .into_iter()
-        .map(|(_, pid)| pid)
-        .filter(|pid| {
-            std::fs::read(format!("/proc/{pid}/cmdline"))
-                .is_ok_and(|c| String::from_utf8_lossy(&c).contains("python"))
-        })
-        .collect()
-}
-
 #[test]
 fn a_python_teacher_killed_mid_run_gives_the_uninterrupted_result() {
     let _g = serial();
@@ -299,7 +292,7 @@ fn a_python_teacher_killed_mid_run_gives_the_uninterrupted_result() {
     let run = start(name, &dir, &args);
     let mut victim = None;
     let found = wait_for(Duration::from_secs(30), || {
-        victim = python_teachers(name).first().copied();
+        victim = python_processes(name, "feedback").first().copied();
         victim.is_some() && status_tick(name).is_some_and(|t| t > 5000)
     });
     assert!(found, "a Python teacher runs");
