@@ -29,6 +29,9 @@ enum Command {
     Swap(SwapArgs),
     /// Reproduce the paper's experiment (Figures 2 and 3) in one process.
     Experiment(ExperimentArgs),
+    /// Test the paper's claims with statistics over independent seed blocks, beside the task's
+    /// floors, optionally over a sweep of configuration values; write study.json, CSVs and figures.
+    Study(StudyArgs),
     /// Measure speed, latency and memory; print tables and write bench.json, .hgrm files and plots.
     Bench(BenchArgs),
     /// Draw a run folder's figures (latency distributions, per-tick latency, learning) as PNG.
@@ -302,6 +305,43 @@ struct ExperimentArgs {
     quiet: bool,
 }
 
+#[derive(Debug, Args)]
+struct StudyArgs {
+    #[command(flatten)]
+    config: ConfigArgs,
+    /// Reward conditions to run, comma-separated (the floors, still-arm and oracle, always run).
+    #[arg(long, value_delimiter = ',', default_value = "fixed,relative,human,fixed+human")]
+    conditions: Vec<RewardSource>,
+    /// Trials per condition in each block; trial i of block b uses seed S + 1000 b + i.
+    #[arg(long, default_value_t = 30)]
+    trials: u64,
+    /// Independent seed blocks; a claim holds only where it holds in every one.
+    #[arg(long, default_value_t = 3)]
+    blocks: u64,
+    /// Steps per trial [default: run.steps of the config, 40000].
+    #[arg(long)]
+    steps: Option<u64>,
+    /// Seed of the first trial [default: run.seed of the config].
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Repeat the study at each value of a configuration key: KEY=V1,V2,... (repeatable; several
+    /// keys give their grid, or each alone with --each).
+    #[arg(long, value_name = "KEY=V1,V2,...")]
+    sweep: Vec<crate::study::sweep::Axis>,
+    /// Vary each --sweep key alone from the configuration instead of over their grid.
+    #[arg(long, requires = "sweep")]
+    each: bool,
+    /// Output folder.
+    #[arg(long, default_value = "runs/study")]
+    out: PathBuf,
+    /// Worker threads [default: one per core].
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
 /// Runs the command line and reports errors on stderr.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -362,6 +402,7 @@ fn run_command(command: Command) -> Result<(), String> {
             (kind, None) => Err(format!("sim-device {kind} needs --link PATH")),
         }),
         Command::Experiment(args) => run_experiment(args),
+        Command::Study(args) => run_study(args),
         Command::Bench(args) => crate::bench::run_with(
             &args.out,
             &crate::bench::BenchOptions {
@@ -506,6 +547,51 @@ fn run_pipeline(args: RunArgs) -> Result<ExitCode, String> {
         return Err(format!("device lost{at}, the arm held from then on: {fault}"));
     }
     Ok(if interrupted { interrupted_code() } else { ExitCode::SUCCESS })
+}
+
+fn run_study(args: StudyArgs) -> Result<(), String> {
+    use crate::study::{self, StudyPlan, analysis::StudyReport, output, sweep};
+    let mut base = Vec::new();
+    if let Some(steps) = args.steps {
+        base.push(format!("run.steps={steps}"));
+    }
+    if let Some(seed) = args.seed {
+        base.push(format!("run.seed={seed}"));
+    }
+    let layout = if args.each { sweep::Layout::Each } else { sweep::Layout::Grid };
+    // Every point's configuration is loaded, and so checked, before anything runs.
+    let points = sweep::points(&args.sweep, layout)?
+        .into_iter()
+        .map(|p| {
+            let overrides = [base.clone(), p.overrides()].concat();
+            let cfg = args.config.load(&overrides).map_err(|e| format!("sweep point {}: {e}", p.label()))?;
+            Ok((p, cfg))
+        })
+        .collect::<Result<Vec<_>, String>>()?;
+    let cfg = &points[0].1;
+    let plan = StudyPlan {
+        conditions: args.conditions,
+        trials: args.trials,
+        blocks: args.blocks,
+        steps: cfg.run.steps,
+        seed: cfg.run.seed,
+        jobs: args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
+        progress: !args.quiet,
+    };
+    plan.validate()?;
+    eprintln!("{}", output::describe(&plan, points.len()));
+    let started = std::time::Instant::now();
+    let trials = study::run(&points, &plan);
+    let report = StudyReport::new(&plan, &trials);
+    let elapsed = started.elapsed();
+    let written = output::write(&args.out, &report, &trials).map_err(|e| e.to_string())?;
+    print!("{}", output::markdown(&report));
+    let runs = trials.iter().map(|p| p.trials.len()).sum::<usize>();
+    eprintln!("{runs} trials in {:.2} s", elapsed.as_secs_f64());
+    for path in written {
+        eprintln!("wrote {}", path.display());
+    }
+    Ok(())
 }
 
 fn run_experiment(args: ExperimentArgs) -> Result<(), String> {

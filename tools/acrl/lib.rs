@@ -14,3 +14,4 @@ pub mod pipeline;
 pub mod plots;
 pub mod record;
 pub mod report;
+pub mod study;

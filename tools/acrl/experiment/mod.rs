@@ -3,6 +3,7 @@
 //! `results.json`, `figure2.png` and `figure3.png`.
 
 pub mod error;
+pub mod parallel;
 pub mod results;
 pub mod trial;
 
@@ -14,7 +15,6 @@ use indicatif::{ProgressBar, ProgressStyle};
 use results::{ConditionResults, Results, TrialResult};
 use std::path::Path;
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use trial::{TickRecord, run_trial};
 
 /// What to run.
@@ -44,66 +44,51 @@ pub fn run(cfg: &Config, plan: &ExperimentPlan) -> (Results, Vec<TickRecord>) {
         .collect();
     let figure_condition =
         plan.conditions.iter().position(|&s| s == RewardSource::FixedPlusHuman).unwrap_or(0);
-    let bar = if plan.progress {
-        let bar = ProgressBar::new(jobs.len() as u64 * plan.steps);
-        bar.set_style(
-            ProgressStyle::with_template(
-                "{bar:40} {percent:>3}% {human_pos}/{human_len} steps  {per_sec}  eta {eta}",
-            )
-            .expect("a valid template"),
-        );
-        bar
-    } else {
-        ProgressBar::hidden()
-    };
-    let outcomes: Mutex<Vec<Option<TrialResult>>> = Mutex::new(vec![None; jobs.len()]);
+    let bar = progress_bar(jobs.len() as u64 * plan.steps, plan.progress);
     let figure: Mutex<Vec<TickRecord>> = Mutex::new(Vec::new());
-    let next = AtomicUsize::new(0);
-    std::thread::scope(|scope| {
-        for _ in 0..plan.jobs.max(1) {
-            scope.spawn(|| {
-                loop {
-                    let j = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(&(c, source, i)) = jobs.get(j) else { break };
-                    let seed = plan.seed + i;
-                    let keep = c == figure_condition && i == 0;
-                    let mut ticks = Vec::with_capacity(if keep { plan.steps as usize } else { 0 });
-                    let outcome = run_trial(cfg, source, seed, plan.steps, |k, t| {
-                        if keep {
-                            ticks.push(*t);
-                        }
-                        if (k + 1) % 1000 == 0 {
-                            bar.inc(1000);
-                        }
-                    });
-                    bar.inc(plan.steps % 1000);
-                    if keep {
-                        *figure.lock().expect("no panics while held") = ticks;
-                    }
-                    outcomes.lock().expect("no panics while held")[j] = Some(TrialResult {
-                        seed,
-                        mae_all: outcome.mae.mae_all,
-                        mae_last10k: outcome.mae.mae_last10k,
-                        mae_last5k: outcome.mae.mae_last5k,
-                        learner_digest: outcome.learner_digest,
-                    });
-                }
-            });
+    let outcomes = parallel::map(&jobs, plan.jobs, |&(c, source, i)| {
+        let seed = plan.seed + i;
+        let keep = c == figure_condition && i == 0;
+        let mut ticks = Vec::with_capacity(if keep { plan.steps as usize } else { 0 });
+        let outcome = run_trial(cfg, source, seed, plan.steps, |k, t| {
+            if keep {
+                ticks.push(*t);
+            }
+            if (k + 1) % 1000 == 0 {
+                bar.inc(1000);
+            }
+        });
+        bar.inc(plan.steps % 1000);
+        if keep {
+            *figure.lock().expect("no panics while held") = ticks;
+        }
+        TrialResult {
+            seed,
+            mae_all: outcome.mae.mae_all,
+            mae_last10k: outcome.mae.mae_last10k,
+            mae_last5k: outcome.mae.mae_last5k,
+            learner_digest: outcome.learner_digest,
         }
     });
     bar.finish_and_clear();
-    let outcomes = outcomes.into_inner().expect("no panics while held");
     let mut results = Results::new(plan.steps);
     for (c, &source) in plan.conditions.iter().enumerate() {
-        let trials: Vec<TrialResult> = jobs
-            .iter()
-            .zip(&outcomes)
-            .filter(|((jc, _, _), _)| *jc == c)
-            .map(|(_, o)| o.clone().expect("every job ran"))
-            .collect();
+        let trials: Vec<TrialResult> =
+            jobs.iter().zip(&outcomes).filter(|((jc, _, _), _)| *jc == c).map(|(_, o)| o.clone()).collect();
         results.insert(source, ConditionResults::from_trials(trials));
     }
     (results, figure.into_inner().expect("no panics while held"))
+}
+
+/// A bar over `steps` simulated steps, hidden unless `show`.
+pub fn progress_bar(steps: u64, show: bool) -> ProgressBar {
+    if !show {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(steps);
+    let template = "{bar:40} {percent:>3}% {human_pos}/{human_len} steps  {per_sec}  eta {eta}";
+    bar.set_style(ProgressStyle::with_template(template).expect("a valid template"));
+    bar
 }
 
 /// Writes `results.json`, `figure3.png` and `figure2.png` into `out`.
@@ -121,7 +106,22 @@ pub fn write(
     let json = out.join("results.json");
     std::fs::write(&json, results.to_json()).map_err(io(&json, "cannot write"))?;
     let fig3 = out.join("figure3.png");
-    plots::figure3(&fig3, results)
+    let title = format!("Mean absolute angle error ({} steps per trial)", results.steps);
+    let bars: Vec<plots::Bars> = results
+        .conditions()
+        .iter()
+        .map(|(source, r)| {
+            let mean = [r.mean.mae_all, r.mean.mae_last10k, r.mean.mae_last5k];
+            let sd = [r.sd.mae_all, r.sd.mae_last10k, r.sd.mae_last5k];
+            plots::Bars {
+                label: format!("{} (n = {})", source.name(), r.trials.len()),
+                mean,
+                low: std::array::from_fn(|w| mean[w] - sd[w]),
+                high: std::array::from_fn(|w| mean[w] + sd[w]),
+            }
+        })
+        .collect();
+    plots::figure3(&fig3, &title, &bars, "one standard deviation")
         .map_err(|message| ExperimentError::Plot { path: fig3.clone(), message })?;
     let mut written = vec![json, fig3];
     if !figure2.is_empty() {

@@ -38,6 +38,25 @@ pub struct TrialOutcome {
     pub learner_digest: String,
 }
 
+/// The key presses delivered in a trial.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Presses {
+    /// Presses of the positive key.
+    pub positive: u64,
+    /// Presses of the negative key.
+    pub negative: u64,
+}
+
+impl Presses {
+    fn count(&mut self, value: f64) {
+        if value > 0.0 {
+            self.positive += 1;
+        } else {
+            self.negative += 1;
+        }
+    }
+}
+
 /// The world and the learner of one trial, stepped tick by tick.
 pub struct Trial<'a> {
     cfg: &'a Config,
@@ -51,6 +70,7 @@ pub struct Trial<'a> {
     human: HumanTrace,
     learner: ActorCritic,
     tracking: TrackingError,
+    presses: Presses,
     k: u64,
 }
 
@@ -78,6 +98,7 @@ impl<'a> Trial<'a> {
             learner,
             tracking: TrackingError::new(steps),
             tiles,
+            presses: Presses::default(),
             k: 0,
         }
     }
@@ -95,7 +116,8 @@ impl<'a> Trial<'a> {
         let (u_theta, u_emg) = self.norm.normalize(theta, s_emg);
         let x = self.tiles.encode(u_theta, u_emg);
         // Reward, with the presses due at this tick.
-        let r_h = self.teacher.take_due(k).map(|p| p.value).sum();
+        let presses = &mut self.presses;
+        let r_h = self.teacher.take_due(k).inspect(|p| presses.count(p.value)).map(|p| p.value).sum();
         let h = self.human.tick(cfg.reward.human_decay, r_h);
         let reward = self.source.reward(&cfg.reward, theta, target, h);
         // Learn and act (Algorithm 1); the teacher sees this tick; the arm moves.
@@ -109,6 +131,11 @@ impl<'a> Trial<'a> {
     /// The outcome so far.
     pub fn outcome(&self) -> TrialOutcome {
         TrialOutcome { mae: self.tracking.mae(), learner_digest: self.learner.digest() }
+    }
+
+    /// The presses the teacher delivered so far (whether or not the condition uses them).
+    pub fn presses(&self) -> Presses {
+        self.presses
     }
 
     /// The learner.

@@ -1,8 +1,8 @@
 //! Figure 3: per reward condition, bars of the mean MAE over all steps, the last 10k and the
-//! last 5k, with one standard deviation as error bars.
+//! last 5k, with error bars (one standard deviation in the experiment, as the paper draws them;
+//! the 95% confidence interval in the study).
 
 use super::{FONT, err, init_fonts};
-use crate::experiment::results::Results;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
@@ -13,24 +13,29 @@ const WINDOWS: [(&str, RGBColor); 3] = [
     ("last 5k", RGBColor(220, 120, 40)),
 ];
 
-/// Draws Figure 3 into `path`.
-pub fn figure3(path: &Path, results: &Results) -> Result<(), String> {
+/// One condition's group of bars: the three MAEs with the ends of their error bars.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Bars {
+    /// The label under the group, e.g. `fixed (n = 30)`.
+    pub label: String,
+    /// MAE over all steps, the last 10k, the last 5k.
+    pub mean: [f64; 3],
+    /// The error bars' lower ends.
+    pub low: [f64; 3],
+    /// The error bars' upper ends.
+    pub high: [f64; 3],
+}
+
+/// Draws Figure 3 into `path`: one group of bars per entry of `groups`, under `title`, with
+/// error bars described by `whiskers` in the legend.
+pub fn figure3(path: &Path, title: &str, groups: &[Bars], whiskers: &str) -> Result<(), String> {
     init_fonts();
-    let conds = results.conditions();
     let root = BitMapBackend::new(path, (1000, 600)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
-    let top = conds
-        .iter()
-        .map(|(_, r)| {
-            let m = [r.mean.mae_all + r.sd.mae_all, r.mean.mae_last10k + r.sd.mae_last10k];
-            m.into_iter().fold(r.mean.mae_last5k + r.sd.mae_last5k, f64::max)
-        })
-        .fold(0.0, f64::max)
-        .max(1e-3)
-        * 1.15;
-    let n = conds.len().max(1);
+    let top = groups.iter().flat_map(|g| g.high).fold(0.0, f64::max).max(1e-3) * 1.15;
+    let n = groups.len().max(1);
     let mut chart = ChartBuilder::on(&root)
-        .caption(format!("Mean absolute angle error ({} steps per trial)", results.steps), (FONT, 24))
+        .caption(title, (FONT, 24))
         .margin(20)
         .x_label_area_size(50)
         .y_label_area_size(70)
@@ -45,10 +50,9 @@ pub fn figure3(path: &Path, results: &Results) -> Result<(), String> {
         .draw()
         .map_err(err)?;
     let width = 0.25;
-    for (i, (source, r)) in conds.iter().enumerate() {
-        let means = [r.mean.mae_all, r.mean.mae_last10k, r.mean.mae_last5k];
-        let sds = [r.sd.mae_all, r.sd.mae_last10k, r.sd.mae_last5k];
-        for (w, ((_, color), (m, sd))) in WINDOWS.iter().zip(means.iter().zip(sds)).enumerate() {
+    for (i, g) in groups.iter().enumerate() {
+        for (w, (_, color)) in WINDOWS.iter().enumerate() {
+            let (m, lo, hi) = (&g.mean[w], g.low[w], g.high[w]);
             let x0 = i as f64 + 0.125 + w as f64 * width;
             chart
                 .draw_series(std::iter::once(Rectangle::new(
@@ -60,16 +64,16 @@ pub fn figure3(path: &Path, results: &Results) -> Result<(), String> {
             chart
                 .draw_series(std::iter::once(ErrorBar::new_vertical(
                     xc,
-                    (m - sd).max(0.0),
+                    lo.max(0.0),
                     *m,
-                    m + sd,
+                    hi,
                     BLACK.stroke_width(2),
                     8,
                 )))
                 .map_err(err)?;
         }
         // The condition's name under its group of bars, in the label area below the axis.
-        let label = format!("{} (n = {})", source.name(), r.trials.len());
+        let label = g.label.clone();
         let (px, py) = chart.backend_coord(&(i as f64 + 0.5, 0.0));
         let style = TextStyle::from((FONT, 18).into_font()).pos(Pos::new(HPos::Center, VPos::Top));
         root.draw(&Text::new(label, (px, py + 10), style)).map_err(err)?;
@@ -81,6 +85,11 @@ pub fn figure3(path: &Path, results: &Results) -> Result<(), String> {
             .label(format!("MAE {name}"))
             .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 14, y + 6)], WINDOWS[w].1.filled()));
     }
+    chart
+        .draw_series(std::iter::once(PathElement::new(vec![(0.0, 0.0), (0.0, 0.0)], BLACK)))
+        .map_err(err)?
+        .label(format!("error bars: {whiskers}"))
+        .legend(|(x, y)| PathElement::new(vec![(x + 7, y - 7), (x + 7, y + 7)], BLACK.stroke_width(2)));
     chart
         .configure_series_labels()
         .position(SeriesLabelPosition::UpperRight)

@@ -1,11 +1,15 @@
 //! PNG figures drawn with plotters: the paper's Figure 2 (one trial's learning) and Figure 3
-//! (MAE bars per condition). The font is DejaVu Sans, built in, so no system font is needed.
+//! (MAE bars per condition), and the study's learning curves and sweep effects. The font is DejaVu Sans, built in, so no system font is needed.
 
+mod curves;
 mod figure2;
 mod figure3;
+mod sweep;
 
+pub use curves::{Band, learning_curves};
 pub use figure2::figure2;
-pub use figure3::figure3;
+pub use figure3::{Bars, figure3};
+pub use sweep::{Effect, SweepPanel, sweep_effects};
 
 use plotters::style::FontStyle;
 use std::sync::Once;

@@ -1,0 +1,69 @@
+//! The floors of the task, run on the same world as the learner: an arm that never moves (what
+//! learning nothing scores) and an oracle that follows the target within the arm's 0.05 rad
+//! clip, as late as the person's EMG follows it (what a perfect policy of this state could score).
+
+use acrl_arm::{ArmModel, Trajectory};
+use acrl_shared::Config;
+use acrl_shared::seeds::{Stream, stream_seed};
+use acrl_shared::world::tick_time;
+
+/// Which floor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Floor {
+    /// The joint stays at `arm.theta_0`.
+    StillArm,
+    /// Each tick the joint is sent to where the target was `emg.sim.delay_s` before the next tick.
+    Oracle,
+}
+
+impl Floor {
+    /// Both, in table order.
+    pub const ALL: [Self; 2] = [Self::StillArm, Self::Oracle];
+
+    /// The name in tables, CSV and JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::StillArm => "still-arm",
+            Self::Oracle => "oracle",
+        }
+    }
+}
+
+/// Runs `steps` ticks of `floor` on the arm of `seed` (its noise, if the arm is physical);
+/// calls `each_tick(k, theta - target)`.
+pub fn run_floor(cfg: &Config, floor: Floor, seed: u64, steps: u64, mut each_tick: impl FnMut(u64, f64)) {
+    let rate = cfg.run.rate_hz;
+    let traj = Trajectory::new(&cfg.target);
+    let mut arm = ArmModel::new(&cfg.arm, stream_seed(seed, Stream::Arm));
+    for k in 0..steps {
+        let theta = arm.theta();
+        each_tick(k, theta - traj.target(tick_time(k, rate)));
+        let a = match floor {
+            Floor::StillArm => 0.0,
+            Floor::Oracle => traj.target(tick_time(k + 1, rate) - cfg.emg.sim.delay_s) - theta,
+        };
+        arm.apply(a);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mae(floor: Floor) -> f64 {
+        let cfg = Config::paper();
+        let mut sum = 0.0;
+        run_floor(&cfg, floor, 1, 40_000, |_, e| sum += e.abs());
+        sum / 40_000.0
+    }
+
+    #[test]
+    fn the_oracle_is_far_below_the_still_arm() {
+        let (still, oracle) = (mae(Floor::StillArm), mae(Floor::Oracle));
+        // Theta_0 = 0.5 rad is the retracted level: the still arm is off by the reach (0.6 rad)
+        // for a little under half of each period.
+        assert!((0.2..0.35).contains(&still), "still arm {still}");
+        // The oracle lags by 0.1 s on moves of 0.6 rad in 1 s, and is exact on the holds.
+        assert!(oracle < 0.05 && oracle > 0.0, "oracle {oracle}");
+    }
+}
