@@ -1,10 +1,7 @@
-//! The paper's experiment reproduced in one process (`acrl experiment`): its findings hold with
-//! the paper's parameters, its output is reproducible to the bit, and bad configuration is
-//! refused before anything runs.
+//! The paper's experiment reproduced in one process (`acrl experiment`): its output is
+//! reproducible to the bit and bad configuration is refused before anything runs. What its
+//! outcome shows is tested with statistics in tests/study.rs.
 
-use acrl::experiment::{self, ExperimentPlan};
-use acrl_reward::RewardSource;
-use acrl_shared::Config;
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -16,41 +13,6 @@ fn scratch(name: &str) -> PathBuf {
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
     let _ = std::fs::remove_dir_all(&dir);
     dir
-}
-
-#[test]
-fn the_papers_findings_hold_over_ten_trials_of_each_condition() {
-    let cfg = Config::paper();
-    let plan = ExperimentPlan {
-        conditions: RewardSource::ALL.to_vec(),
-        trials: 10,
-        steps: 40_000,
-        seed: cfg.run.seed,
-        jobs: 2,
-        progress: false,
-    };
-    let (results, figure) = experiment::run(&cfg, &plan);
-    assert_eq!(figure.len(), 40_000, "figure 2 shows one full fixed+human trial");
-    let last5k = |s| results.get(s).unwrap().mean.mae_last5k;
-    let all = |s| results.get(s).unwrap().mean.mae_all;
-    let table = results.table();
-    let (fixed, relative, human, both) = (
-        last5k(RewardSource::Fixed),
-        last5k(RewardSource::Relative),
-        last5k(RewardSource::Human),
-        last5k(RewardSource::FixedPlusHuman),
-    );
-    assert!(relative < fixed, "relative beats fixed\n{table}");
-    assert!(both < fixed, "fixed + human beats fixed\n{table}");
-    assert!(human > fixed && human > relative && human > both, "human alone is the worst\n{table}");
-    for s in [RewardSource::Relative, RewardSource::FixedPlusHuman] {
-        assert!(last5k(s) < 0.75 * all(s), "{s} learns: last 5k below 0.75 x all\n{table}");
-    }
-    for (_, r) in results.conditions() {
-        assert_eq!(r.trials.len(), 10);
-        let seeds: Vec<u64> = r.trials.iter().map(|t| t.seed).collect();
-        assert_eq!(seeds, (1..=10).collect::<Vec<_>>(), "trial i uses seed S + i");
-    }
 }
 
 #[test]

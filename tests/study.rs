@@ -1,0 +1,150 @@
+//! `acrl study`: the claims the study shows in the three seed blocks of the README (seeds 1,
+//! 1001 and 2001, 30 trials each) are checked on a fourth block, and nothing else is asserted of
+//! the outcome; its outputs are reproducible to the bit, tidy and complete; bad sweeps are refused.
+
+use acrl::study::analysis::StudyReport;
+use acrl::study::claims::Verdict;
+use acrl::study::sweep::{Layout, points};
+use acrl::study::{self, StudyPlan};
+use acrl_reward::RewardSource;
+use acrl_shared::Config;
+use std::path::PathBuf;
+use std::process::Command;
+
+fn acrl() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_acrl"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("study").join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+/// The verdicts of the README's study (three blocks, p < 0.01 in each) that a fourth block,
+/// seeds 3001 to 3030, must give again. `human-feedback-helps` held in none of the three
+/// blocks and is not asserted either way.
+const SHOWN: [(&str, Verdict); 9] = [
+    ("relative-beats-fixed", Verdict::Holds),
+    ("human-alone-poorest-vs-fixed", Verdict::Holds),
+    ("human-alone-poorest-vs-relative", Verdict::Holds),
+    ("human-alone-poorest-vs-fixed+human", Verdict::Holds),
+    ("near-optimal-by-15k", Verdict::Contradicted),
+    ("fixed-learns", Verdict::Holds),
+    ("relative-learns", Verdict::Holds),
+    ("human-learns", Verdict::Contradicted),
+    ("fixed+human-learns", Verdict::Holds),
+];
+
+#[test]
+fn a_fourth_seed_block_gives_the_verdicts_the_first_three_showed() {
+    let cfg = Config::paper();
+    let plan = StudyPlan {
+        conditions: RewardSource::ALL.to_vec(),
+        trials: 30,
+        blocks: 1,
+        steps: cfg.run.steps,
+        seed: 3001,
+        jobs: 2,
+        progress: false,
+    };
+    let configured = points(&[], Layout::Grid).unwrap().remove(0);
+    let trials = study::run(&[(configured, cfg)], &plan);
+    let report = StudyReport::new(&plan, &trials);
+    assert_eq!(report.blocks, [[3001, 3030]]);
+    let point = &report.points[0];
+    let tables = acrl::study::output::markdown(&report);
+    for (id, verdict) in SHOWN {
+        let claim = point.claim(id).unwrap_or_else(|| panic!("no claim {id}"));
+        assert_eq!(claim.verdict, verdict, "{id}\n{tables}");
+    }
+    let floors = (point.condition("still-arm").unwrap(), point.condition("oracle").unwrap());
+    assert!(floors.1.mae_last5k.mean < floors.0.mae_last5k.mean, "{tables}");
+    for c in &point.conditions {
+        assert_eq!(c.mae_last5k.n, 30, "{}", c.condition);
+        assert_eq!(c.presses.is_some(), ["human", "fixed+human"].contains(&c.condition.as_str()));
+    }
+}
+
+fn study(out: &PathBuf, extra: &[&str]) -> std::process::Output {
+    let args = ["study", "--quiet", "--trials", "3", "--blocks", "2", "--steps", "3000", "--seed", "7"];
+    acrl().args(args).args(extra).arg("--out").arg(out).output().unwrap()
+}
+
+#[test]
+fn a_sweep_writes_tidy_tables_and_figures_reproducible_to_the_bit() {
+    let sweep = ["--conditions", "fixed,fixed+human", "--sweep", "reward.human_decay=0.01,0.5"];
+    let (a, b, c) = (scratch("sweep-a"), scratch("sweep-b"), scratch("sweep-c"));
+    for (dir, jobs) in [(&a, "1"), (&b, "2")] {
+        let out = study(dir, &[&sweep[..], &["--jobs", jobs]].concat());
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let printed = String::from_utf8_lossy(&out.stdout);
+        assert!(printed.contains("| reward.human_decay=0.5 |"), "the sweep table: {printed}");
+    }
+    let file = |d: &PathBuf, f: &str| std::fs::read(d.join(f)).unwrap();
+    for f in ["study.json", "trials.csv", "curves.csv", "study.md"] {
+        assert_eq!(file(&a, f), file(&b, f), "{f}: one worker or two, the same bytes");
+    }
+    assert!(study(&c, &sweep).status.success());
+    assert_eq!(file(&a, "study.json"), file(&c, "study.json"), "the same seed, the same study");
+
+    let trials_csv = file(&a, "trials.csv");
+    let mut csv = csv::Reader::from_reader(&trials_csv[..]);
+    let header: Vec<String> = csv.headers().unwrap().iter().map(String::from).collect();
+    assert_eq!(header[..4], ["point", "reward.human_decay", "condition", "block"]);
+    let rows: Vec<csv::StringRecord> = csv.records().map(Result::unwrap).collect();
+    // 2 points x (2 conditions + 2 floors) x 2 blocks x 3 trials.
+    assert_eq!(rows.len(), 48);
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let seeds: Vec<&str> = rows.iter().take(6).map(|r| &r[col("seed")]).collect();
+    assert_eq!(seeds, ["7", "8", "9", "1007", "1008", "1009"], "block b, trial i: seed S + 1000 b + i");
+    for r in &rows {
+        let mae: f64 = r[col("mae_last5k")].parse().unwrap();
+        assert!(mae > 0.0 && mae < 1.6, "{r:?}");
+        let human = &r[col("condition")] == "fixed+human";
+        assert_eq!(!r[col("presses_positive")].is_empty(), human, "presses only where used: {r:?}");
+        let floor = ["still-arm", "oracle"].contains(&&r[col("condition")]);
+        assert_eq!(r[col("learner_digest")].len(), if floor { 0 } else { 64 });
+    }
+    let curves = csv::Reader::from_reader(&file(&a, "curves.csv")[..]).records().count();
+    assert_eq!(curves, 48 * 3, "three windows of 1,000 steps per trial");
+
+    let json: serde_json::Value = serde_json::from_slice(&file(&a, "study.json")).unwrap();
+    assert_eq!(json["sweep_keys"], serde_json::json!(["reward.human_decay"]));
+    assert_eq!(json["points"].as_array().unwrap().len(), 2);
+    let claim = &json["points"][1]["claims"][0];
+    assert_eq!(claim["id"], "human-feedback-helps");
+    assert_eq!(claim["blocks"].as_array().unwrap().len(), 2);
+    for key in ["diff", "p", "d", "t", "df"] {
+        assert!(claim["pooled"][key].is_number(), "{key}: {claim}");
+    }
+    for png in ["figure3.png", "learning_curves.png", "sweep.png"] {
+        assert_eq!(&file(&a, png)[..8], b"\x89PNG\r\n\x1a\n", "{png} is a PNG");
+    }
+}
+
+#[test]
+fn bad_sweeps_and_plans_are_refused_before_anything_runs() {
+    let out_dir = scratch("bad");
+    let cases: [(&[&str], &str); 4] = [
+        (&["--sweep", "reward.nope=1,2"], "nope"),
+        (&["--sweep", "reward.human_decay=0.5,1.5"], "human_decay"),
+        (&["--sweep", "rate"], "KEY=V1,V2"),
+        (&["--sweep", "reward.threshold=0.1", "--sweep", "reward.threshold=0.2"], "twice"),
+    ];
+    for (args, expected) in cases {
+        let out = study(&out_dir, args);
+        assert!(!out.status.success(), "{args:?} was accepted");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(expected), "{args:?}: {err}");
+        assert!(!out_dir.exists(), "nothing written for {args:?}");
+    }
+    let err = String::from_utf8_lossy(&study(&out_dir, &["--sweep", "reward.human_decay=0.5,1.5"]).stderr)
+        .to_string();
+    assert!(err.contains("sweep point reward.human_decay=1.5"), "names the point: {err}");
+    for (args, expected) in [(["--trials", "1001"], "share seeds"), (["--blocks", "0"], "at least 1")] {
+        let out = acrl().args(["study", "--quiet"]).args(args).arg("--out").arg(&out_dir).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && err.contains(expected) && !out_dir.exists(), "{args:?}: {err}");
+    }
+}
