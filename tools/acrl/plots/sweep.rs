@@ -1,6 +1,6 @@
 //! The study's sweep figure: for each swept key a panel of effects (a difference of mean MAEs,
-//! with its 95% confidence interval as an error bar) over the key's values, one row per effect,
-//! with zero marked: a bar clear of zero is a difference the study shows.
+//! with its 95% confidence interval as an error bar) over the key's values, one row per key and
+//! one column per effect, with zero marked: a bar clear of zero is a difference the study shows.
 
 use super::curves::PALETTE;
 use super::{FONT, err, init_fonts};
@@ -26,12 +26,12 @@ pub struct SweepPanel {
     pub points: Vec<Effect>,
 }
 
-/// Draws `panels` into `path` as a grid of `rows` rows.
-pub fn sweep_effects(path: &Path, title: &str, panels: &[SweepPanel], rows: usize) -> Result<(), String> {
+/// Draws `panels` into `path`, `cols` to a row.
+pub fn sweep_effects(path: &Path, title: &str, panels: &[SweepPanel], cols: usize) -> Result<(), String> {
     init_fonts();
-    let rows = rows.max(1);
-    let cols = panels.len().div_ceil(rows).max(1);
-    let root = BitMapBackend::new(path, (380 * cols as u32 + 40, 330 * rows as u32 + 60)).into_drawing_area();
+    let cols = cols.max(1);
+    let rows = panels.len().div_ceil(cols).max(1);
+    let root = BitMapBackend::new(path, (520 * cols as u32 + 40, 300 * rows as u32 + 60)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let root = root.titled(title, (FONT, 24)).map_err(err)?;
     for (panel, area) in panels.iter().zip(root.split_evenly((rows, cols))) {
@@ -53,7 +53,7 @@ pub fn sweep_effects(path: &Path, title: &str, panels: &[SweepPanel], rows: usiz
         let pad = ((hi - lo) * 0.1).max(1e-4);
         let n = values.len().max(1) as f64;
         let mut chart = ChartBuilder::on(&area)
-            .caption(format!("{}\n{}", panel.key, panel.effect), (FONT, 14))
+            .caption(&panel.key, (FONT, 15))
             .margin(12)
             .x_label_area_size(30)
             .y_label_area_size(60)
@@ -72,7 +72,7 @@ pub fn sweep_effects(path: &Path, title: &str, panels: &[SweepPanel], rows: usiz
                     String::new()
                 }
             })
-            .y_desc("difference of MAE (rad)")
+            .y_desc(&panel.effect)
             .label_style((FONT, 12))
             .draw()
             .map_err(err)?;

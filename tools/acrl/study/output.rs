@@ -11,8 +11,8 @@ use std::path::{Path, PathBuf};
 
 /// The claims drawn in the sweep figure, with the effect's caption.
 const SWEPT_EFFECTS: [(&str, &str); 2] = [
-    ("human-feedback-helps", "fixed+human − fixed, last-5k MAE"),
-    ("human-learns", "human − still arm, last-5k MAE"),
+    ("human-feedback-helps", "fixed+human − fixed, last-5k MAE (rad)"),
+    ("human-learns", "human − still arm, last-5k MAE (rad)"),
 ];
 
 /// Writes every output of a study into `out` and returns the files written.
@@ -63,9 +63,9 @@ pub fn write(
     }
     if !report.sweep_keys.is_empty() {
         let path = out.join("sweep.png");
-        let (panels, rows) = sweep_panels(report);
+        let (panels, cols) = sweep_panels(report);
         let title = "Effects over the sweep, pooled over the blocks, with 95% confidence intervals";
-        written.push(plot(path.clone(), plots::sweep_effects(&path, title, &panels, rows))?);
+        written.push(plot(path.clone(), plots::sweep_effects(&path, title, &panels, cols))?);
     }
     Ok(written)
 }
@@ -179,16 +179,15 @@ fn bands(p: &PointReport) -> Vec<plots::Band> {
         .collect()
 }
 
-/// One panel per swept key and effect, in rows by effect.
+/// One panel per swept key and effect, a row per key, and the number of effects (columns).
 fn sweep_panels(report: &StudyReport) -> (Vec<plots::SweepPanel>, usize) {
+    let effects: Vec<(&str, &str)> = SWEPT_EFFECTS
+        .into_iter()
+        .filter(|(id, _)| report.points.iter().any(|p| p.claim(id).is_some()))
+        .collect();
     let mut panels = Vec::new();
-    let mut rows = 0;
-    for (id, caption) in SWEPT_EFFECTS {
-        if report.points.iter().all(|p| p.claim(id).is_none()) {
-            continue;
-        }
-        rows += 1;
-        for key in &report.sweep_keys {
+    for key in &report.sweep_keys {
+        for &(id, caption) in &effects {
             let points = report
                 .points
                 .iter()
@@ -203,7 +202,7 @@ fn sweep_panels(report: &StudyReport) -> (Vec<plots::SweepPanel>, usize) {
             panels.push(plots::SweepPanel { key: key.clone(), effect: caption.to_string(), points });
         }
     }
-    (panels, rows)
+    (panels, effects.len())
 }
 
 /// Every table of the report, as Markdown.
