@@ -39,8 +39,17 @@ fn in_process(
     seed: u64,
     steps: u64,
 ) -> (Vec<acrl::experiment::trial::TickRecord>, Value) {
-    let cfg = Config::paper();
-    let mut trial = Trial::new(&cfg, source, seed, steps);
+    in_process_with(&Config::paper(), source, seed, steps)
+}
+
+/// The in-process experiment's trial under `cfg`.
+fn in_process_with(
+    cfg: &Config,
+    source: RewardSource,
+    seed: u64,
+    steps: u64,
+) -> (Vec<acrl::experiment::trial::TickRecord>, Value) {
+    let mut trial = Trial::new(cfg, source, seed, steps);
     let ticks: Vec<_> = (0..steps).map(|_| trial.step()).collect();
     let o = trial.outcome();
     let v = serde_json::json!({
@@ -51,7 +60,18 @@ fn in_process(
 }
 
 fn assert_same_as_experiment(dir: &Path, s: &Value, source: RewardSource, seed: u64, steps: u64) {
-    let (ticks, expected) = in_process(source, seed, steps);
+    assert_same_as_experiment_with(&Config::paper(), dir, s, source, seed, steps);
+}
+
+fn assert_same_as_experiment_with(
+    cfg: &Config,
+    dir: &Path,
+    s: &Value,
+    source: RewardSource,
+    seed: u64,
+    steps: u64,
+) {
+    let (ticks, expected) = in_process_with(cfg, source, seed, steps);
     for key in ["mae_all", "mae_last10k", "mae_last5k", "learner_digest"] {
         assert_eq!(s[key], expected[key], "{key} differs from the in-process trial");
     }
@@ -113,6 +133,32 @@ fn a_lockstep_run_is_the_in_process_experiment_to_the_bit() {
     );
     assert!(o.status.success(), "{}", stderr(&o));
     assert_same_as_experiment(&dir, &summary(&dir), RewardSource::Relative, 8, 6000);
+    assert_eq!(leftovers(), Vec::<String>::new());
+}
+
+#[test]
+fn window_credit_in_lockstep_is_the_in_process_experiment_to_the_bit() {
+    let _g = serial();
+    let (steps, seed) = (4000u64, 9u64);
+    let set = "learner.human_credit=window";
+    let (o, dir) =
+        run("window-credit", &["--mode", "lockstep", "--steps", "4000", "--seed", "9", "--set", set]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = summary(&dir);
+    let cfg = Config::load(None, &[set.into()]).unwrap();
+    assert_same_as_experiment_with(&cfg, &dir, &s, RewardSource::FixedPlusHuman, seed, steps);
+    // The presses were credited over the window, not in the reward: what was learned differs
+    // from the paper's trace.
+    let trace = in_process(RewardSource::FixedPlusHuman, seed, steps).1;
+    assert_ne!(s["learner_digest"], trace["learner_digest"]);
+    // The reward's human part is each tick's raw presses: 0 wherever none came.
+    let rec = read_topics(&dir.join("recording.mcap"), &["reward"]).unwrap();
+    let human = rec["reward"].column("human").unwrap();
+    let presses = rec["reward"].column_u64("presses").unwrap();
+    assert!(presses.iter().sum::<u64>() > 20, "the teacher pressed");
+    for (k, (h, n)) in human.iter().zip(&presses).enumerate() {
+        assert!(*n > 0 || *h == 0.0, "tick {k}: human {h} without a press");
+    }
     assert_eq!(leftovers(), Vec::<String>::new());
 }
 

@@ -527,6 +527,23 @@ mod tests {
     }
 
     #[test]
+    fn the_human_credit_is_set_by_name_and_a_bad_name_refused_naming_key_and_value() {
+        use acrl_learner::HumanCredit;
+        assert_eq!(Config::paper().learner.human_credit, HumanCredit::Trace, "the paper's");
+        let c = Config::load(None, &["learner.human_credit=window".into()]).unwrap();
+        assert_eq!(c.learner.human_credit, HumanCredit::Window);
+        assert_eq!(Config::from_resolved(&c.to_toml(), "x").unwrap(), c);
+        let c = Config::load(None, &["learner.human_credit=\"trace\"".into()]).unwrap();
+        assert_eq!(c.learner.human_credit, HumanCredit::Trace);
+        let e = Config::load(None, &["learner.human_credit=windows".into()]).unwrap_err();
+        assert_eq!((e.origin.as_str(), e.key.as_str()), ("--set", "learner.human_credit"), "{e}");
+        assert!(e.message.contains("windows") && e.message.contains("window"), "{e}");
+        let e = Config::load(None, &["learner.credit_delay_max_s=0.1".into()]).unwrap_err();
+        assert_eq!(e.key, "learner.credit_delay_max_s", "{e}");
+        assert!(e.message.contains("0.1"), "{e}");
+    }
+
+    #[test]
     fn a_malformed_file_names_the_file() {
         let f = file("[learner\n");
         let e = Config::load(Some(&f.0), &[]).unwrap_err();

@@ -147,7 +147,8 @@ pub struct Reward {
     pub total: f64,
     /// The environment's part.
     pub env: f64,
-    /// The human part (the decayed trace of presses).
+    /// The human part: the decayed trace of presses, or the tick's raw presses with
+    /// `learner.human_credit = "window"`.
     pub human: f64,
     /// Key presses that arrived for this tick.
     pub presses: u32,

@@ -5,6 +5,7 @@ use crate::Config;
 use crate::seeds::{Stream, stream_seed};
 use acrl_emg::{EmgAcquisition, Intent};
 use acrl_features::{Normalizer, TileCoder};
+use acrl_learner::{ActorCritic, HumanCredit};
 
 /// The time, in seconds, at which tick `k` senses.
 pub fn tick_time(k: u64, rate_hz: f64) -> f64 {
@@ -47,4 +48,48 @@ impl StateNormalizer {
 /// The tile coder of a validated configuration.
 pub fn tile_coder(cfg: &Config) -> TileCoder {
     TileCoder::new(&cfg.tiles).expect("validated")
+}
+
+/// The learner of a validated configuration for one joint, drawing from `seed`'s learner
+/// stream; with window credit its window is the reaction delays in ticks at `run.rate_hz`.
+pub fn learner(cfg: &Config, seed: u64) -> ActorCritic {
+    let tiles = tile_coder(cfg);
+    ActorCritic::new(
+        &cfg.learner,
+        tiles.num_features(),
+        tiles.num_active(),
+        1,
+        stream_seed(seed, Stream::Learner),
+    )
+    .expect("validated")
+    .with_tick_rate(cfg.run.rate_hz)
+}
+
+/// The decay of the human reward trace: the paper's for trace credit; 0 for window credit,
+/// where the learner spreads each press itself and the reward's human part is the tick's raw
+/// presses.
+pub fn human_decay(cfg: &Config) -> f64 {
+    match cfg.learner.human_credit {
+        HumanCredit::Trace => cfg.reward.human_decay,
+        HumanCredit::Window => 0.0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn window_credit_takes_the_raw_presses_over_the_reaction_delays() {
+        let trace = Config::paper();
+        assert_eq!(human_decay(&trace), 0.01);
+        assert!(learner(&trace, 1).credit_window().is_none());
+        let window = Config::load(None, &["learner.human_credit=window".into()]).unwrap();
+        assert_eq!(human_decay(&window), 0.0);
+        let w = learner(&window, 1);
+        let w = w.credit_window().expect("a window");
+        // 0.2 s and 0.8 s at 33 Hz.
+        assert_eq!((w.min_ticks(), w.max_ticks()), (7, 26));
+        assert_eq!(learner(&trace, 1).digest(), learner(&window, 1).digest(), "both start at 0");
+    }
 }

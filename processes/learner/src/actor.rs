@@ -53,6 +53,15 @@ impl Actor {
         self.w.step([alpha_mu * delta, alpha_sigma * delta]);
     }
 
+    /// Lines 11 and 13 without the traces, for credit given to an action after the fact (see
+    /// [`crate::credit`]): `w_mu <- w_mu + step_mu (a - mu) x(s)`,
+    /// `w_sigma <- w_sigma + step_sigma [(a - mu)^2 - sigma^2] x(s)`, with `step` the step size
+    /// times what stands for `delta`. `e_mu` and `e_sigma` are left as they were.
+    #[inline]
+    pub fn credit(&mut self, x: &ActiveFeatures, a: f64, mu: f64, sigma: f64, step_mu: f64, step_sigma: f64) {
+        self.w.add_weights(x, [step_mu * (a - mu), step_sigma * ((a - mu) * (a - mu) - sigma * sigma)]);
+    }
+
     /// Sets `e_mu` and `e_sigma` to 0.
     pub fn clear_traces(&mut self) {
         self.w.clear_traces();

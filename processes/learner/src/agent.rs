@@ -3,8 +3,12 @@
 //! A tick brings the reward `r` and the new state `s'` that followed the previous action; the
 //! agent computes `delta` (line 7), updates critic and actors (lines 8-13), moves on to `s'`
 //! (line 14) and selects the next action there (lines 3-5). The first tick only selects.
+//!
+//! With window credit ([`HumanCredit::Window`]) a tick also brings the human's presses `r_h`,
+//! which the agent credits over the actions of the last ticks before it updates.
 
 use crate::actor::Actor;
+use crate::credit::{CreditWindow, HumanCredit};
 use crate::critic::TdCritic;
 use crate::params::{LearnerParams, LearnerParamsError};
 use crate::policy::{self, SigmaBounds};
@@ -55,12 +59,15 @@ pub struct ActorCritic {
     actions: Vec<JointAction>,
     updates: u64,
     skipped: u64,
+    /// The last ticks' states and actions, for window credit; `None` with the trace.
+    credit: Option<CreditWindow>,
 }
 
 impl ActorCritic {
     /// A learner over `num_features` features of which `m` are active at a time, for `joints`
     /// joints, drawing its actions from the stream seeded by `seed`. All weights and traces
-    /// start at 0 (Section 4).
+    /// start at 0 (Section 4). Window credit turns its reaction delays into ticks, so it needs
+    /// [`ActorCritic::with_tick_rate`] as well.
     pub fn new(
         params: &LearnerParams,
         num_features: usize,
@@ -82,12 +89,69 @@ impl ActorCritic {
             actions: vec![JointAction { a: 0.0, mu: 0.0, sigma: 0.0 }; joints],
             updates: 0,
             skipped: 0,
+            credit: None,
         })
+    }
+
+    /// The learner for ticks at `rate_hz` per second: with window credit, its window is the
+    /// configured reaction delays in ticks, `round(delay * rate_hz)`. With the trace it is the
+    /// learner as it was.
+    pub fn with_tick_rate(mut self, rate_hz: f64) -> Self {
+        let p = &self.params;
+        self.credit = match p.human_credit {
+            HumanCredit::Trace => None,
+            HumanCredit::Window => Some(CreditWindow::from_delays(
+                p.credit_delay_min_s,
+                p.credit_delay_max_s,
+                rate_hz,
+                self.actors.len(),
+            )),
+        };
+        self
     }
 
     /// One tick: learn from `reward` for the transition into `x_next` (lines 6-14), then select
     /// the actions in `x_next` (lines 3-5). A missing or non-finite reward skips the update.
+    /// The same as [`ActorCritic::step_human`] without presses.
     pub fn step(&mut self, reward: Option<f64>, x_next: &ActiveFeatures) -> (&[JointAction], UpdateOutcome) {
+        self.step_human(reward, 0.0, x_next)
+    }
+
+    /// One tick with the human's presses of total value `r_h` due at it. With window credit
+    /// they are first credited to the actions of the last ticks ([`CreditWindow::credit`]),
+    /// then the tick is a [`ActorCritic::step`] on `reward`, the environment's reward, and the
+    /// new state and actions join the window. With the trace `r_h` is not used: the presses
+    /// are in `reward`. A non-finite `r_h` is ignored.
+    ///
+    /// # Panics
+    ///
+    /// With window credit, if the learner was built without [`ActorCritic::with_tick_rate`].
+    pub fn step_human(
+        &mut self,
+        reward: Option<f64>,
+        r_h: f64,
+        x_next: &ActiveFeatures,
+    ) -> (&[JointAction], UpdateOutcome) {
+        match &self.credit {
+            Some(window) if r_h != 0.0 && r_h.is_finite() => {
+                let (am, asg) = (self.params.alpha_mu / self.m, self.params.alpha_sigma / self.m);
+                window.credit(r_h, am, asg, &mut self.actors);
+            }
+            None if self.params.human_credit == HumanCredit::Window => {
+                panic!("window credit needs the tick rate: build the learner with `with_tick_rate`")
+            }
+            _ => {}
+        }
+        let outcome = self.learn_and_select(reward, x_next);
+        if let Some(window) = &mut self.credit {
+            window.push(x_next, &self.actions);
+        }
+        (&self.actions, outcome)
+    }
+
+    /// Lines 3-14 of one tick; the actions selected are left in `self.actions`.
+    #[inline]
+    fn learn_and_select(&mut self, reward: Option<f64>, x_next: &ActiveFeatures) -> UpdateOutcome {
         // `x(s)` is borrowed where it is, not copied out: the copy's reads of what the copy had
         // just written waited for its stores.
         let Self { params: p, m, critic, actors, actions, previous, .. } = self;
@@ -116,13 +180,17 @@ impl ActorCritic {
             let a = policy::sample(mu, sigma, &mut self.rng);
             *out = JointAction { a, mu, sigma };
         }
-        (&self.actions, outcome)
+        outcome
     }
 
-    /// Forgets the previous state and clears the eligibility traces, so that no update spans
-    /// a gap in the ticks (the loop was interrupted); the weights are kept.
+    /// Forgets the previous state, clears the eligibility traces and the credit window, so
+    /// that no update and no press's credit spans a gap in the ticks (the loop was
+    /// interrupted); the weights are kept.
     pub fn interrupt(&mut self) {
         self.previous = None;
+        if let Some(window) = &mut self.credit {
+            window.clear();
+        }
         self.critic.clear_traces();
         for actor in &mut self.actors {
             actor.clear_traces();
@@ -157,6 +225,11 @@ impl ActorCritic {
     /// The actors, one per joint.
     pub fn actors(&self) -> &[Actor] {
         &self.actors
+    }
+
+    /// The credit window, with window credit.
+    pub fn credit_window(&self) -> Option<&CreditWindow> {
+        self.credit.as_ref()
     }
 
     /// A SHA-256 of the learned weights (`v`, then `w_mu` and `w_sigma` of each joint, as
@@ -282,6 +355,151 @@ mod tests {
             let act = ac.step(Some(r), &x).0[0];
             assert!(act.sigma.is_finite() && act.sigma >= 0.01);
         }
+    }
+
+    /// A learner with window credit for delays of 2 to 4 ticks (0.2 to 0.4 s at 10 Hz), over
+    /// 40 features of which 2 are active: tick `t` has features `2t` and `2t + 1`, shared with
+    /// no other tick.
+    fn window_agent(seed: u64) -> ActorCritic {
+        let p = LearnerParams {
+            human_credit: HumanCredit::Window,
+            credit_delay_min_s: 0.2,
+            credit_delay_max_s: 0.4,
+            ..LearnerParams::paper()
+        };
+        ActorCritic::new(&p, 40, 2, 1, seed).unwrap().with_tick_rate(10.0)
+    }
+
+    fn x_of(t: u32) -> ActiveFeatures {
+        ActiveFeatures::from_slice(&[2 * t, 2 * t + 1]).unwrap()
+    }
+
+    #[test]
+    fn a_press_credits_the_actions_of_the_window_by_hand() {
+        let mut ac = window_agent(21);
+        let w = ac.credit_window().unwrap();
+        assert_eq!((w.min_ticks(), w.max_ticks()), (2, 4));
+        // Ticks 0..10 without a reward: no update, every weight still 0, every action kept.
+        let acts: Vec<JointAction> = (0..10).map(|t| ac.step_human(None, 0.0, &x_of(t)).0[0]).collect();
+        assert_eq!(ac.digest(), window_agent(21).digest(), "nothing learned yet");
+        // A press due at tick 10 credits ticks 10 - d - 1 for d in 2..=4: ticks 7, 6 and 5.
+        let r_h = 1.0;
+        ac.step_human(None, r_h, &x_of(10));
+        let (w_mu, w_sigma) = (ac.actors()[0].w_mu(), ac.actors()[0].w_sigma());
+        let (alpha_mu, alpha_sigma, c) = (0.005 / 2.0, 0.005 / 2.0, 1.0 / 3.0);
+        for (t, j) in acts.iter().enumerate() {
+            let credited = (5..=7).contains(&t);
+            let g = (j.a - j.mu) * (j.a - j.mu) - j.sigma * j.sigma;
+            let want_mu = if credited { alpha_mu * (c * r_h) * (j.a - j.mu) } else { 0.0 };
+            let want_sigma = if credited { alpha_sigma * (c * r_h) * g } else { 0.0 };
+            for &i in x_of(t as u32).as_slice() {
+                assert_eq!(w_mu[i as usize], want_mu, "w_mu of tick {t}");
+                assert_eq!(w_sigma[i as usize], want_sigma, "w_sigma of tick {t}");
+            }
+        }
+        assert!(w_mu[20..].iter().all(|&v| v == 0.0), "ticks 10 on are not credited");
+        // The critic learns from the environment only, and the traces are untouched.
+        assert!(ac.critic().v().iter().all(|&v| v == 0.0));
+        assert_eq!(ac.actors()[0].live_traces(), 0);
+    }
+
+    #[test]
+    fn with_the_trace_presses_are_not_credited_and_nothing_changes() {
+        let run = |presses: bool| {
+            let (mut ac, tc) = paper_agent(22);
+            let ac_rate = ac.clone().with_tick_rate(33.0);
+            assert_eq!(ac_rate, ac, "the trace needs no window");
+            for k in 0..3000 {
+                let x = tc.encode((k % 13) as f64 / 13.0, (k % 17) as f64 / 17.0);
+                let r_h = if presses && k % 40 == 0 { 1.0 } else { 0.0 };
+                ac.step_human(Some(-0.5), r_h, &x);
+            }
+            ac.digest()
+        };
+        assert_eq!(run(true), run(false));
+    }
+
+    #[test]
+    fn window_credit_without_presses_learns_as_the_trace() {
+        let tc = TileCoder::new(&TileParams::paper()).unwrap();
+        let window = LearnerParams { human_credit: HumanCredit::Window, ..LearnerParams::paper() };
+        let run = |p: &LearnerParams, r_h: f64| {
+            let mut ac = ActorCritic::new(p, tc.num_features(), 16, 1, 23).unwrap().with_tick_rate(33.0);
+            for k in 0..3000 {
+                let x = tc.encode((k % 13) as f64 / 13.0, (k % 17) as f64 / 17.0);
+                let r = if k % 3 == 0 { 1.0 } else { -0.5 };
+                ac.step_human(Some(r), if k % 50 == 49 { r_h } else { 0.0 }, &x);
+            }
+            ac.digest()
+        };
+        let trace = run(&LearnerParams::paper(), 0.0);
+        assert_eq!(run(&window, 0.0), trace, "the TD update is the trace's");
+        assert_eq!(run(&window, f64::NAN), trace, "a non-finite r_h is ignored");
+        assert_ne!(run(&window, 1.0), trace, "presses are credited");
+    }
+
+    #[test]
+    fn an_interruption_forgets_the_window() {
+        let mut ac = window_agent(24);
+        for t in 0..10 {
+            ac.step_human(None, 0.0, &x_of(t));
+        }
+        ac.interrupt();
+        assert!(ac.credit_window().unwrap().is_empty());
+        ac.step_human(None, 1.0, &x_of(10));
+        assert_eq!(ac.digest(), window_agent(24).digest(), "no tick before the gap is credited");
+        // Ticks after the gap are held and credited again.
+        for t in 11..14 {
+            ac.step_human(None, 0.0, &x_of(t));
+        }
+        ac.step_human(None, 1.0, &x_of(14));
+        let w_mu = ac.actors()[0].w_mu();
+        assert!(w_mu[2 * 11] != 0.0 && w_mu[2 * 10] != 0.0, "ticks 11 and 10 (2 and 3 back)");
+        assert!(w_mu[..20].iter().all(|&v| v == 0.0), "nothing before the gap");
+    }
+
+    #[test]
+    fn a_restored_learner_with_a_window_carries_on_to_the_bit() {
+        let tc = TileCoder::new(&TileParams::paper()).unwrap();
+        let p = LearnerParams { human_credit: HumanCredit::Window, ..LearnerParams::paper() };
+        let mut a = ActorCritic::new(&p, tc.num_features(), 16, 1, 25).unwrap().with_tick_rate(33.0);
+        let tick = |ac: &mut ActorCritic, k: u64| {
+            let x = tc.encode((k % 13) as f64 / 13.0, (k % 17) as f64 / 17.0);
+            let r_h = if k % 37 == 0 {
+                1.0
+            } else if k % 53 == 0 {
+                -0.5
+            } else {
+                0.0
+            };
+            ac.step_human(Some(if k % 3 == 0 { 1.0 } else { -0.5 }), r_h, &x);
+        };
+        for k in 0..500 {
+            tick(&mut a, k);
+        }
+        assert_eq!(a.credit_window().unwrap().len(), 27, "0.8 s at 33 Hz, and the tick before");
+        let mut b: ActorCritic = serde_json::from_str(&serde_json::to_string(&a).unwrap()).unwrap();
+        assert_eq!(a, b);
+        for k in 500..1000 {
+            tick(&mut a, k);
+            tick(&mut b, k);
+        }
+        assert_eq!(a.digest(), b.digest());
+        assert_eq!(a, b);
+    }
+
+    #[test]
+    #[should_panic(expected = "with_tick_rate")]
+    fn window_credit_without_a_tick_rate_is_a_mistake_caught_at_once() {
+        let p = LearnerParams { human_credit: HumanCredit::Window, ..LearnerParams::paper() };
+        let mut ac = ActorCritic::new(&p, 40, 2, 1, 26).unwrap();
+        ac.step(None, &x_of(0));
+    }
+
+    #[test]
+    fn bad_credit_delays_are_refused_naming_the_field() {
+        let p = LearnerParams { credit_delay_max_s: 0.1, ..LearnerParams::paper() };
+        assert_eq!(ActorCritic::new(&p, 40, 2, 1, 27).unwrap_err().field, "credit_delay_max_s");
     }
 
     #[test]

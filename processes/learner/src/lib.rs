@@ -1,7 +1,8 @@
 //! The continuous actor-critic of Algorithm 1 (Section 3.1), in small parts named as the paper
 //! names them: eligibility [`traces`], the Gaussian [`policy`] (`mu`, `sigma`), the TD
 //! [`critic`] (`v`, `e_v`), one [`actor`] per joint (`w_mu`, `w_sigma`, `e_mu`, `e_sigma`),
-//! and the [`agent`] that runs lines 3-14 once per control tick. The weights and their
+//! and the [`agent`] that runs lines 3-14 once per control tick; [`credit`], not in the paper,
+//! optionally credits the human's presses over a history window rather than in the reward. The weights and their
 //! [`traces`] are stored so that a tick costs time in proportion to the 16 active features,
 //! not to all 491.
 //!
@@ -10,10 +11,12 @@
 
 pub mod actor;
 pub mod agent;
+pub mod credit;
 pub mod critic;
 pub mod params;
 pub mod policy;
 pub mod traces;
 
 pub use agent::{ActorCritic, JointAction, UpdateOutcome};
+pub use credit::{CreditWindow, HumanCredit};
 pub use params::{LearnerParams, LearnerParamsError};

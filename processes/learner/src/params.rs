@@ -1,5 +1,6 @@
 //! The learning parameters of Section 4.
 
+use crate::credit::HumanCredit;
 use serde::{Deserialize, Serialize};
 
 /// Step sizes, discount and trace decays of Algorithm 1.
@@ -28,6 +29,14 @@ pub struct LearnerParams {
     /// Trace entries whose magnitude decays below this are set to 0 (not in the paper; see
     /// [`crate::traces`]); 0 keeps every entry.
     pub trace_threshold: f64,
+    /// How the human's presses are credited (paper: the decayed trace in the reward; see
+    /// [`crate::credit`]).
+    pub human_credit: HumanCredit,
+    /// The shortest human reaction delay that window credit assumes, seconds (not in the
+    /// paper; human-feedback studies report about 0.2 to 0.8 s).
+    pub credit_delay_min_s: f64,
+    /// The longest such delay, seconds.
+    pub credit_delay_max_s: f64,
 }
 
 /// A parameter outside its valid range: the field's name, its value and what it must be.
@@ -62,10 +71,14 @@ impl LearnerParams {
             sigma_min: 0.01,
             log_sigma_max: 10.0,
             trace_threshold: 1e-8,
+            human_credit: HumanCredit::Trace,
+            credit_delay_min_s: 0.2,
+            credit_delay_max_s: 0.8,
         }
     }
 
-    /// Refuses step sizes that are not positive, and decays or discounts outside [0, 1].
+    /// Refuses step sizes that are not positive, decays or discounts outside [0, 1], and
+    /// reaction delays that are not a finite range from 0 up.
     pub fn validate(&self) -> Result<(), LearnerParamsError> {
         let positive = [
             ("alpha_v", self.alpha_v),
@@ -105,6 +118,21 @@ impl LearnerParams {
                 expected: ">= 0",
             });
         }
+        let (min, max) = (self.credit_delay_min_s, self.credit_delay_max_s);
+        if !(min.is_finite() && min >= 0.0) {
+            return Err(LearnerParamsError {
+                field: "credit_delay_min_s",
+                value: min,
+                expected: "finite and >= 0",
+            });
+        }
+        if !(max.is_finite() && max > min) {
+            return Err(LearnerParamsError {
+                field: "credit_delay_max_s",
+                value: max,
+                expected: "finite and > credit_delay_min_s",
+            });
+        }
         Ok(())
     }
 }
@@ -128,5 +156,27 @@ mod tests {
         assert_eq!(bad.validate().unwrap_err().field, "gamma");
         let bad = LearnerParams { log_sigma_max: 1000.0, ..LearnerParams::paper() };
         assert_eq!(bad.validate().unwrap_err().field, "log_sigma_max");
+    }
+
+    #[test]
+    fn refuses_reaction_delays_that_are_no_range_naming_the_field_and_value() {
+        let delays = |min, max| LearnerParams {
+            human_credit: HumanCredit::Window,
+            credit_delay_min_s: min,
+            credit_delay_max_s: max,
+            ..LearnerParams::paper()
+        };
+        assert_eq!(delays(0.0, 0.1).validate(), Ok(()));
+        for (min, max, field, value) in [
+            (-0.1, 0.8, "credit_delay_min_s", "-0.1"),
+            (f64::NAN, 0.8, "credit_delay_min_s", "NaN"),
+            (0.5, 0.5, "credit_delay_max_s", "0.5"),
+            (0.5, 0.2, "credit_delay_max_s", "0.2"),
+            (0.2, f64::INFINITY, "credit_delay_max_s", "inf"),
+        ] {
+            let e = delays(min, max).validate().unwrap_err();
+            assert_eq!(e.field, field, "{e}");
+            assert!(e.to_string().starts_with(&format!("{field} = {value} must be")), "{e}");
+        }
     }
 }

@@ -172,6 +172,20 @@ impl<const W: usize> TracedWeights<W> {
         }
     }
 
+    /// `w <- w + dw` at every feature of `x` (each distinct), per vector; the traces are left
+    /// as they were. Adding to `u` moves `w = u + D E` by `dw` at once.
+    #[inline]
+    pub fn add_weights(&mut self, x: &ActiveFeatures, dw: [f64; W]) {
+        self.check(x);
+        for &i in x.as_slice() {
+            // SAFETY: `i < x.end() <= features.len()`, checked above.
+            let f = unsafe { self.features.get_unchecked_mut(i as usize) };
+            for (u, dw) in f.u.iter_mut().zip(dw) {
+                *u += dw;
+            }
+        }
+    }
+
     /// Sets every trace to 0; the weights are kept.
     pub fn clear_traces(&mut self) {
         self.fold(0.0);
@@ -452,6 +466,25 @@ mod tests {
             tick(&mut b, &mut st_b);
         }
         assert_eq!(a, b);
+    }
+
+    #[test]
+    fn adding_to_the_weights_leaves_the_traces() {
+        let mut t = TracedWeights::<2>::new(10, 0.0);
+        let x = ActiveFeatures::from_slice(&[1, 4]).unwrap();
+        t.decay(0.5);
+        t.add(&x, [1.0, 2.0]);
+        t.step([0.25, 0.5]);
+        let (w, e) = ([t.weights(0), t.weights(1)], [t.traces(0), t.traces(1)]);
+        t.add_weights(&ActiveFeatures::from_slice(&[4, 7]).unwrap(), [0.125, -1.0]);
+        assert_eq!([t.traces(0), t.traces(1)], e);
+        assert_eq!((t.weights(0)[4], t.weights(1)[4]), (w[0][4] + 0.125, w[1][4] - 1.0));
+        assert_eq!((t.weights(0)[7], t.weights(1)[7]), (0.125, -1.0));
+        assert_eq!(t.weights(0)[1], w[0][1]);
+        assert_eq!(t.live(), 2, "no feature became live");
+        // The traces go on moving the weights as before.
+        t.step([1.0, 0.0]);
+        assert_eq!(t.weights(0)[7], 0.125);
     }
 
     #[test]

@@ -37,4 +37,12 @@ mod tests {
         assert_eq!(h.tick(0.01, -0.5), 0.01 * 0.01 - 0.5);
         assert_eq!(h.tick(0.01, f64::NAN), 0.01 * (0.01 * 0.01 - 0.5));
     }
+
+    #[test]
+    fn a_decay_of_zero_gives_each_tick_its_raw_presses() {
+        let mut h = HumanTrace::default();
+        for r_h in [1.0, 0.0, -0.5, -0.5, 0.0, 1.5, 0.0] {
+            assert_eq!(h.tick(0.0, r_h).to_bits(), r_h.to_bits(), "{r_h}");
+        }
+    }
 }

@@ -9,7 +9,6 @@ use crate::experiment::trial::Trial;
 use acrl_reward::RewardSource;
 use acrl_shared::Config;
 use acrl_shared::process::rss_kib;
-use acrl_shared::seeds::{Stream, stream_seed};
 use acrl_shared::world::emg_acquisition;
 use acrl_shared::world::tile_coder;
 use serde::{Deserialize, Serialize};
@@ -90,14 +89,7 @@ pub fn run(plan: &BenchPlan) -> InProcess {
         let (a, b) = norm.normalize(t.theta, t.target);
         states.push((tiles.encode(a, b), t.reward));
     }
-    let mut learner = acrl_learner::ActorCritic::new(
-        &cfg.learner,
-        tiles.num_features(),
-        tiles.num_active(),
-        1,
-        stream_seed(99, Stream::Learner),
-    )
-    .expect("paper parameters are valid");
+    let mut learner = acrl_shared::world::learner(&cfg, 99);
     let mut learner_ns = Vec::new();
     for chunk in states.chunks(BATCH as usize) {
         let t0 = Instant::now();

@@ -10,7 +10,7 @@ use acrl_learner::ActorCritic;
 use acrl_reward::{HumanTrace, RewardSource};
 use acrl_shared::Config;
 use acrl_shared::seeds::{Stream, stream_seed};
-use acrl_shared::world::{StateNormalizer, emg_acquisition, tick_time, tile_coder};
+use acrl_shared::world::{self, StateNormalizer, emg_acquisition, tick_time, tile_coder};
 
 /// What one tick produced, for the figures.
 #[derive(Debug, Clone, Copy)]
@@ -58,14 +58,7 @@ impl<'a> Trial<'a> {
     /// A trial of `steps` ticks of `source`, every random stream derived from `seed`.
     pub fn new(cfg: &'a Config, source: RewardSource, seed: u64, steps: u64) -> Self {
         let tiles = tile_coder(cfg);
-        let learner = ActorCritic::new(
-            &cfg.learner,
-            tiles.num_features(),
-            tiles.num_active(),
-            1,
-            stream_seed(seed, Stream::Learner),
-        )
-        .expect("validated config");
+        let learner = world::learner(cfg, seed);
         Self {
             cfg,
             source,
@@ -96,10 +89,11 @@ impl<'a> Trial<'a> {
         let x = self.tiles.encode(u_theta, u_emg);
         // Reward, with the presses due at this tick.
         let r_h = self.teacher.take_due(k).map(|p| p.value).sum();
-        let h = self.human.tick(cfg.reward.human_decay, r_h);
+        let h = self.human.tick(world::human_decay(cfg), r_h);
         let reward = self.source.reward(&cfg.reward, theta, target, h);
         // Learn and act (Algorithm 1); the teacher sees this tick; the arm moves.
-        let act = self.learner.step(Some(reward.total), &x).0[0];
+        let (r, r_h) = cfg.learner.human_credit.split(reward.total, reward.env, reward.human);
+        let act = self.learner.step_human(Some(r), r_h, &x).0[0];
         self.teacher.observe(k, theta - target);
         self.arm.apply(act.a);
         self.k += 1;

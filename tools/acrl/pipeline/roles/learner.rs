@@ -8,12 +8,10 @@
 use crate::pipeline::results::LearnerResults;
 use crate::pipeline::runtime::{Emit, Ready, RoleError, Tick, TickRole, Wiring};
 use acrl_features::ActiveFeatures;
-use acrl_learner::{ActorCritic, UpdateOutcome};
+use acrl_learner::{ActorCritic, HumanCredit, UpdateOutcome};
 use acrl_shared::messages::{Action, Features, Reward};
-use acrl_shared::seeds::{Stream, stream_seed};
 use acrl_shared::services::Topic;
-use acrl_shared::world::tile_coder;
-use acrl_shared::{Config, Mode};
+use acrl_shared::{Config, Mode, world};
 use serde::{Deserialize, Serialize};
 
 /// Rewards kept by tick, waiting for their features.
@@ -41,6 +39,8 @@ pub struct LearnerState {
 pub struct LearnerRole {
     /// Algorithm 1 before its first tick.
     initial: ActorCritic,
+    /// Which parts of a reward the TD update takes and which it credits over the window.
+    credit: HumanCredit,
     realtime: bool,
     grace_ns: u64,
     stale_ticks: u32,
@@ -49,12 +49,9 @@ pub struct LearnerRole {
 
 impl LearnerRole {
     pub fn new(cfg: &Config) -> Result<Self, RoleError> {
-        let tiles = tile_coder(cfg);
-        let seed = stream_seed(cfg.run.seed, Stream::Learner);
-        let initial = ActorCritic::new(&cfg.learner, tiles.num_features(), tiles.num_active(), 1, seed)
-            .map_err(|e| RoleError::Usage(e.to_string()))?;
         Ok(Self {
-            initial,
+            initial: world::learner(cfg, cfg.run.seed),
+            credit: cfg.learner.human_credit,
             realtime: cfg.run.mode == Mode::Realtime,
             grace_ns: (cfg.run.deadline_ms * 1e6 * REWARD_GRACE_SHARE) as u64,
             stale_ticks: (cfg.run.emg_stale_ms * 1e-3 * cfg.run.rate_hz).ceil() as u32,
@@ -132,16 +129,27 @@ impl TickRole for LearnerRole {
             st.learner.interrupt();
         }
         let reward = self.reward_of(k, st.reward_generation);
+        // What the TD update takes (the total, or with window credit the environment's part)
+        // and the presses to credit over the window (none with the trace).
+        let (td, r_h) = reward.map_or((None, 0.0), |r| {
+            let (td, r_h) = self.credit.split(r.total, r.env, r.human);
+            (Some(td), r_h)
+        });
         // A NaN or infinite reward would poison every weight: the update is skipped, as for a
-        // missing reward, and the process that sent it is named once.
-        let usable = reward.filter(|r| r.total.is_finite());
-        if let Some(r) = reward.filter(|r| !r.total.is_finite()) {
+        // missing reward (the learner ignores such an `r_h`), and the process that sent it is
+        // named once.
+        let usable = td.filter(|r| r.is_finite());
+        if let Some(r) = reward.filter(|_| usable.is_none() || !r_h.is_finite()) {
             st.non_finite += 1;
             if st.non_finite_from != Some(r.generation) {
                 st.non_finite_from = Some(r.generation);
+                let skipped = if usable.is_none() {
+                    "updates on such rewards are skipped"
+                } else {
+                    "the human parts of such rewards are not credited"
+                };
                 eprintln!(
-                    "learner: tick {k}: the reward process of generation {} ({}) sent a reward of {}; \
-                     updates on such rewards are skipped",
+                    "learner: tick {k}: the reward process of generation {} ({}) sent a reward of {}; {skipped}",
                     r.generation,
                     crate::pipeline::control::reward_source_name(r.source),
                     r.total
@@ -154,7 +162,7 @@ impl TickRole for LearnerRole {
             let n = st.learner.num_features();
             return Err(bad(k, format!("names feature {} of {n}", x.end() - 1)));
         }
-        let (acts, outcome) = st.learner.step(usable.map(|r| r.total), &x);
+        let (acts, outcome) = st.learner.step_human(usable, r_h, &x);
         let act = acts[0];
         let (update, delta) = match outcome {
             UpdateOutcome::FirstTick => (Action::FIRST_TICK, 0.0),

@@ -1,8 +1,9 @@
 //! The `reward` role: each tick's reward from the joint state and, for the human conditions,
-//! the presses due on that tick, smeared by the decayed human trace. In lockstep with the
-//! simulated teacher it waits until the teacher has closed the tick, so every press lands on
-//! the same tick as in the in-process experiment. A process of a newer generation (a restart,
-//! or a hot swap to another source) takes over its state.
+//! the presses due on that tick, smeared by the decayed human trace (or as they are, for the
+//! learner's window credit). In lockstep with the simulated teacher it waits until the teacher
+//! has closed the tick, so every press lands on the same tick as in the in-process experiment.
+//! A process of a newer generation (a restart, or a hot swap to another source) takes over its
+//! state.
 
 use crate::pipeline::results::RewardResults;
 use crate::pipeline::runtime::{Emit, Ready, RoleError, Tick, TickRole, Wiring};
@@ -82,6 +83,8 @@ pub struct RewardRole {
     /// Who gives the human feedback now (the supervisor announces swaps).
     human: HumanSource,
     generation: u32,
+    /// The decay of the human trace: the paper's, or 0 (the raw presses) for window credit.
+    human_decay: f64,
 }
 
 impl RewardRole {
@@ -92,6 +95,7 @@ impl RewardRole {
             lockstep: cfg.run.mode == Mode::Lockstep,
             human: cfg.run.human,
             generation,
+            human_decay: acrl_shared::world::human_decay(cfg),
         }
     }
 }
@@ -142,7 +146,7 @@ impl TickRole for RewardRole {
         let js = &tick.sample;
         let (r_h, n) = st.take_due(tick.k);
         st.presses_used += u64::from(n);
-        let h = st.trace.tick(self.params.human_decay, r_h);
+        let h = st.trace.tick(self.human_decay, r_h);
         let parts = self.source.reward(&self.params, js.theta, js.target, h);
         out.send(Reward {
             header: tick.header(),

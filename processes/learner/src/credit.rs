@@ -1,0 +1,335 @@
+//! Credit for the human's key presses over a history window (Knox and Stone's linear credit
+//! assignment): not in the paper, which names it as the remedy it did not try.
+//!
+//! The paper's decayed trace (Section 4) makes a press a one-tick reward 0.2 to 0.8 s after the
+//! moment the teacher judged, while the actor's traces (`lambda_w = 0.3`) reach about two ticks
+//! back: the press is credited to the actions that happened to come just before it arrived. In
+//! [`HumanCredit::Window`] the learner keeps the last ticks' features and actions and credits
+//! each press to the actions of the ticks a person reacting within that delay had seen.
+
+use crate::actor::Actor;
+use crate::agent::JointAction;
+use acrl_features::ActiveFeatures;
+use serde::{Deserialize, Serialize};
+
+/// How the learner credits the human's presses.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum HumanCredit {
+    /// Section 4: the presses reach the learner in its reward, as the decayed trace
+    /// `r(t+1) = 0.01 r(t) + r_h`, and line 7's `delta` carries them.
+    #[default]
+    #[serde(rename = "trace")]
+    Trace,
+    /// Each tick's presses `r_h` are spread over the actions of the reaction-delay window
+    /// ([`CreditWindow`]); the TD update takes the environment's reward only.
+    #[serde(rename = "window")]
+    Window,
+}
+
+/// A credit name that is neither `trace` nor `window`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct UnknownCredit(pub String);
+
+impl std::fmt::Display for UnknownCredit {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "unknown human credit '{}' (expected one of: trace, window)", self.0)
+    }
+}
+
+impl std::error::Error for UnknownCredit {}
+
+impl HumanCredit {
+    /// Both, the paper's first.
+    pub const ALL: [Self; 2] = [Self::Trace, Self::Window];
+
+    /// The name used in configuration.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Trace => "trace",
+            Self::Window => "window",
+        }
+    }
+
+    /// A tick's reward `total = env + human` divided between what the learner takes:
+    /// `(reward for the TD update, r_h to credit over the window)`. With the trace the human
+    /// part is already in the reward and nothing is credited; with the window `human` is the
+    /// tick's raw presses and the TD update takes the environment's part.
+    pub fn split(self, total: f64, env: f64, human: f64) -> (f64, f64) {
+        match self {
+            Self::Trace => (total, 0.0),
+            Self::Window => (env, human),
+        }
+    }
+}
+
+impl std::str::FromStr for HumanCredit {
+    type Err = UnknownCredit;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::ALL.into_iter().find(|c| c.name() == s).ok_or_else(|| UnknownCredit(s.to_string()))
+    }
+}
+
+impl std::fmt::Display for HumanCredit {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// The features and actions of the last `max_ticks + 1` ticks, and the credit of a press to
+/// those a reaction delay of `min_ticks` to `max_ticks` points at.
+///
+/// A press due at tick `k` was judged at a tick `s` in `[k - max_ticks, k - min_ticks]`, each
+/// equally likely (a uniform reaction delay); the arm seen at `s` showed the action taken at
+/// `s - 1`, so the press credits the actions of the ticks `k - d - 1` for `d` in
+/// `[min_ticks, max_ticks]`, each with the weight `c = 1 / (max_ticks - min_ticks + 1)`. Ticks
+/// not yet held (after the start or an interruption) are skipped, their weight not given to
+/// the others.
+///
+/// The ring is allocated whole at the start, so a tick allocates nothing and the state file,
+/// sized from the learner's first state, has room for the full window.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "StoredWindow")]
+pub struct CreditWindow {
+    min_ticks: usize,
+    max_ticks: usize,
+    joints: usize,
+    /// `x(s)` of each held tick, tick `t` at `t % (max_ticks + 1)`.
+    x: Vec<ActiveFeatures>,
+    /// The actions selected at each held tick, `joints` per tick, in the order of `x`.
+    actions: Vec<JointAction>,
+    /// Ticks pushed since the start or the last [`CreditWindow::clear`].
+    pushed: u64,
+}
+
+/// The stored form of a [`CreditWindow`], checked as it is read.
+#[derive(Deserialize)]
+#[serde(rename = "CreditWindow", deny_unknown_fields)]
+struct StoredWindow {
+    min_ticks: usize,
+    max_ticks: usize,
+    joints: usize,
+    x: Vec<ActiveFeatures>,
+    actions: Vec<JointAction>,
+    pushed: u64,
+}
+
+impl TryFrom<StoredWindow> for CreditWindow {
+    type Error = String;
+
+    fn try_from(s: StoredWindow) -> Result<Self, String> {
+        let len = s.max_ticks.checked_add(1).ok_or("the window's length overflows")?;
+        if s.min_ticks > s.max_ticks || s.joints == 0 || s.x.len() != len || s.actions.len() != len * s.joints
+        {
+            return Err(format!(
+                "a credit window of {}..={} ticks for {} joints cannot hold {} states and {} actions",
+                s.min_ticks,
+                s.max_ticks,
+                s.joints,
+                s.x.len(),
+                s.actions.len()
+            ));
+        }
+        let StoredWindow { min_ticks, max_ticks, joints, x, actions, pushed } = s;
+        Ok(Self { min_ticks, max_ticks, joints, x, actions, pushed })
+    }
+}
+
+impl CreditWindow {
+    /// An empty window for reaction delays of `min_ticks` to `max_ticks` (at least
+    /// `min_ticks`), for `joints` joints (at least 1).
+    pub fn new(min_ticks: usize, max_ticks: usize, joints: usize) -> Self {
+        let (max_ticks, joints) = (max_ticks.max(min_ticks), joints.max(1));
+        let none = JointAction { a: 0.0, mu: 0.0, sigma: 0.0 };
+        Self {
+            min_ticks,
+            max_ticks,
+            joints,
+            x: vec![ActiveFeatures::EMPTY; max_ticks + 1],
+            actions: vec![none; (max_ticks + 1) * joints],
+            pushed: 0,
+        }
+    }
+
+    /// The window for reaction delays of `min_s` to `max_s` seconds at `rate_hz` ticks per
+    /// second: `round(delay * rate_hz)` ticks.
+    pub fn from_delays(min_s: f64, max_s: f64, rate_hz: f64, joints: usize) -> Self {
+        // `as` saturates: a NaN or negative product is 0 ticks.
+        let ticks = |s: f64| (s * rate_hz).round() as usize;
+        Self::new(ticks(min_s), ticks(max_s), joints)
+    }
+
+    /// The shortest reaction delay credited, in ticks.
+    pub fn min_ticks(&self) -> usize {
+        self.min_ticks
+    }
+
+    /// The longest reaction delay credited, in ticks.
+    pub fn max_ticks(&self) -> usize {
+        self.max_ticks
+    }
+
+    /// How many ticks are held: those pushed since the start or the last clear, up to
+    /// `max_ticks + 1`.
+    pub fn len(&self) -> usize {
+        self.pushed.min(self.x.len() as u64) as usize
+    }
+
+    /// True if no tick is held.
+    pub fn is_empty(&self) -> bool {
+        self.pushed == 0
+    }
+
+    /// The weight `c` of each credited tick.
+    pub fn weight(&self) -> f64 {
+        1.0 / (self.max_ticks - self.min_ticks + 1) as f64
+    }
+
+    /// Records the tick just stepped: its state `x(s)` and the actions selected there.
+    pub fn push(&mut self, x: &ActiveFeatures, actions: &[JointAction]) {
+        let slot = (self.pushed % self.x.len() as u64) as usize;
+        self.x[slot] = *x;
+        let held = &mut self.actions[slot * self.joints..(slot + 1) * self.joints];
+        for (held, a) in held.iter_mut().zip(actions) {
+            *held = *a;
+        }
+        self.pushed += 1;
+    }
+
+    /// Forgets every tick, so that no press is credited across a gap in the ticks.
+    pub fn clear(&mut self) {
+        self.pushed = 0;
+    }
+
+    /// The tick `back` ticks before the newest held (0: the newest), if it is held.
+    fn back(&self, back: usize) -> Option<(&ActiveFeatures, &[JointAction])> {
+        if back >= self.len() {
+            return None;
+        }
+        let slot = ((self.pushed - 1 - back as u64) % self.x.len() as u64) as usize;
+        Some((&self.x[slot], &self.actions[slot * self.joints..(slot + 1) * self.joints]))
+    }
+
+    /// Credits presses of total value `r_h`, due at the tick about to be stepped, to the held
+    /// ticks the window points at: for each such tick `j` and each joint, lines 11 and 13 of
+    /// Algorithm 1 without traces, with `c r_h` standing for `delta`:
+    /// `w_mu <- w_mu + alpha_mu c r_h (a_j - mu_j) x(s_j)` and
+    /// `w_sigma <- w_sigma + alpha_sigma c r_h [(a_j - mu_j)^2 - sigma_j^2] x(s_j)`.
+    /// `alpha_mu` and `alpha_sigma` are the step sizes after the division by `m`.
+    pub fn credit(&self, r_h: f64, alpha_mu: f64, alpha_sigma: f64, actors: &mut [Actor]) {
+        let c_r_h = self.weight() * r_h;
+        let (step_mu, step_sigma) = (alpha_mu * c_r_h, alpha_sigma * c_r_h);
+        // The newest held tick is k - 1: tick k - d - 1 is `d` back.
+        for d in self.min_ticks..=self.max_ticks {
+            let Some((x, actions)) = self.back(d) else { break };
+            for (actor, act) in actors.iter_mut().zip(actions) {
+                actor.credit(x, act.a, act.mu, act.sigma, step_mu, step_sigma);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::policy::SigmaBounds;
+
+    fn x_of(t: u32) -> ActiveFeatures {
+        ActiveFeatures::from_slice(&[2 * t, 2 * t + 1]).unwrap()
+    }
+
+    fn act(t: u32) -> JointAction {
+        let t = f64::from(t);
+        JointAction { a: 0.1 * t, mu: 0.05 * t - 0.2, sigma: 0.5 + 0.01 * t }
+    }
+
+    #[test]
+    fn names_parse_and_split_as_documented() {
+        for c in HumanCredit::ALL {
+            assert_eq!(c.to_string().parse::<HumanCredit>(), Ok(c));
+        }
+        assert_eq!(HumanCredit::default(), HumanCredit::Trace, "the paper's");
+        assert_eq!("windows".parse::<HumanCredit>(), Err(UnknownCredit("windows".into())));
+        assert_eq!(HumanCredit::Trace.split(0.5, -0.5, 1.0), (0.5, 0.0));
+        assert_eq!(HumanCredit::Window.split(0.5, -0.5, 1.0), (-0.5, 1.0));
+    }
+
+    #[test]
+    fn delays_become_ticks_at_the_rate() {
+        let w = CreditWindow::from_delays(0.2, 0.8, 33.0, 1);
+        assert_eq!((w.min_ticks(), w.max_ticks(), w.weight()), (7, 26, 1.0 / 20.0));
+        assert_eq!((w.len(), w.x.len()), (0, 27));
+    }
+
+    #[test]
+    fn a_press_credits_only_the_ticks_of_the_window() {
+        // Delays of 2 to 4 ticks: a press at tick 10 credits the actions of ticks 7, 6 and 5.
+        let mut w = CreditWindow::new(2, 4, 1);
+        for t in 0..10 {
+            w.push(&x_of(t), &[act(t)]);
+        }
+        let mut actors = vec![Actor::new(40, 0.0)];
+        let (alpha_mu, alpha_sigma, r_h) = (0.005 / 2.0, 0.004 / 2.0, -0.5);
+        w.credit(r_h, alpha_mu, alpha_sigma, &mut actors);
+        let (w_mu, w_sigma) = (actors[0].w_mu(), actors[0].w_sigma());
+        let c = 1.0 / 3.0;
+        for t in 0..10u32 {
+            let j = act(t);
+            let credited = (5..=7).contains(&t);
+            let want_mu = if credited { alpha_mu * (c * r_h) * (j.a - j.mu) } else { 0.0 };
+            let g = (j.a - j.mu) * (j.a - j.mu) - j.sigma * j.sigma;
+            let want_sigma = if credited { alpha_sigma * (c * r_h) * g } else { 0.0 };
+            for &i in x_of(t).as_slice() {
+                assert_eq!(w_mu[i as usize], want_mu, "w_mu of tick {t}");
+                assert_eq!(w_sigma[i as usize], want_sigma, "w_sigma of tick {t}");
+            }
+        }
+        // No trace was touched.
+        assert_eq!(actors[0].live_traces(), 0);
+        let bounds = SigmaBounds::new(0.01, 10.0);
+        assert_eq!(
+            actors[0].policy(&x_of(6), &bounds).0,
+            2.0 * alpha_mu * (c * r_h) * (act(6).a - act(6).mu)
+        );
+    }
+
+    #[test]
+    fn ticks_not_yet_held_are_skipped_without_reweighting() {
+        // Two ticks held: of the window 1..=3 back, only tick 0 (1 back) is held.
+        let mut w = CreditWindow::new(1, 3, 1);
+        w.push(&x_of(0), &[act(0)]);
+        w.push(&x_of(1), &[act(1)]);
+        let mut actors = vec![Actor::new(10, 0.0)];
+        w.credit(1.0, 1.0, 1.0, &mut actors);
+        let w_mu = actors[0].w_mu();
+        assert_eq!(w_mu[0], (1.0 / 3.0) * (act(0).a - act(0).mu), "a third, not the whole press");
+        assert!(w_mu[2..].iter().all(|&v| v == 0.0), "tick 1 is 0 back: not credited");
+    }
+
+    #[test]
+    fn the_ring_wraps_and_a_clear_forgets() {
+        let mut w = CreditWindow::new(0, 2, 1);
+        for t in 0..8 {
+            w.push(&x_of(t), &[act(t)]);
+        }
+        assert_eq!(w.len(), 3);
+        assert_eq!(w.back(0).unwrap().0, &x_of(7));
+        assert_eq!(w.back(2).unwrap().0, &x_of(5));
+        assert!(w.back(3).is_none());
+        w.clear();
+        assert!(w.is_empty() && w.back(0).is_none());
+        let mut actors = vec![Actor::new(20, 0.0)];
+        w.credit(1.0, 1.0, 1.0, &mut actors);
+        assert!(actors[0].w_mu().iter().all(|&v| v == 0.0));
+    }
+
+    #[test]
+    fn an_inconsistent_stored_window_is_refused() {
+        let mut w = CreditWindow::new(1, 3, 1);
+        w.push(&x_of(0), &[act(0)]);
+        let text = serde_json::to_string(&w).unwrap();
+        assert_eq!(serde_json::from_str::<CreditWindow>(&text).unwrap(), w);
+        let bad = text.replace("\"max_ticks\":3", "\"max_ticks\":5");
+        let e = serde_json::from_str::<CreditWindow>(&bad).unwrap_err();
+        assert!(e.to_string().contains("cannot hold"), "{e}");
+    }
+}
