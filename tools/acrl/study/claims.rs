@@ -32,7 +32,7 @@ impl Test {
     pub fn describe(&self) -> String {
         match self {
             Self::LowerMae { a, b } => format!("last-5k MAE: {a} − {b} < 0"),
-            Self::ConvergesBefore { a, step } => format!("convergence step of {a} < {step:.0}"),
+            Self::ConvergesBefore { a, step } => format!("convergence step: {a} − {step:.0} < 0"),
         }
     }
 }
