@@ -30,10 +30,12 @@ pub struct Bars {
 /// error bars described by `whiskers` in the legend.
 pub fn figure3(path: &Path, title: &str, groups: &[Bars], whiskers: &str) -> Result<(), String> {
     init_fonts();
-    let root = BitMapBackend::new(path, (1000, 600)).into_drawing_area();
+    let n = groups.len().max(1);
+    // Room for each group's label under it.
+    let pixels = (200 * n as u32).max(1000);
+    let root = BitMapBackend::new(path, (pixels, 600)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let top = groups.iter().flat_map(|g| g.high).fold(0.0, f64::max).max(1e-3) * 1.15;
-    let n = groups.len().max(1);
     let mut chart = ChartBuilder::on(&root)
         .caption(title, (FONT, 24))
         .margin(20)
