@@ -549,15 +549,15 @@ fn run_pipeline(args: RunArgs) -> Result<ExitCode, String> {
     Ok(if interrupted { interrupted_code() } else { ExitCode::SUCCESS })
 }
 
+/// The overrides of `--steps` and `--seed`, where given.
+fn steps_and_seed(steps: Option<u64>, seed: Option<u64>) -> Vec<String> {
+    let steps = steps.map(|n| format!("run.steps={n}"));
+    steps.into_iter().chain(seed.map(|s| format!("run.seed={s}"))).collect()
+}
+
 fn run_study(args: StudyArgs) -> Result<(), String> {
     use crate::study::{self, StudyPlan, analysis::StudyReport, output, sweep};
-    let mut base = Vec::new();
-    if let Some(steps) = args.steps {
-        base.push(format!("run.steps={steps}"));
-    }
-    if let Some(seed) = args.seed {
-        base.push(format!("run.seed={seed}"));
-    }
+    let base = steps_and_seed(args.steps, args.seed);
     let layout = if args.each { sweep::Layout::Each } else { sweep::Layout::Grid };
     // Every point's configuration is loaded, and so checked, before anything runs.
     let points = sweep::points(&args.sweep, layout)?
@@ -595,14 +595,7 @@ fn run_study(args: StudyArgs) -> Result<(), String> {
 }
 
 fn run_experiment(args: ExperimentArgs) -> Result<(), String> {
-    let mut extra = Vec::new();
-    if let Some(steps) = args.steps {
-        extra.push(format!("run.steps={steps}"));
-    }
-    if let Some(seed) = args.seed {
-        extra.push(format!("run.seed={seed}"));
-    }
-    let cfg = args.config.load(&extra)?;
+    let cfg = args.config.load(&steps_and_seed(args.steps, args.seed))?;
     if args.trials == 0 {
         return Err("--trials must be at least 1".into());
     }

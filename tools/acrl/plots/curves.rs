@@ -1,7 +1,7 @@
 //! The study's learning curves: per condition the MAE of each window of steps, its mean over
 //! the trials as a line and its 95% confidence interval as a shaded band; floors dashed.
 
-use super::{FONT, err, init_fonts};
+use super::{FONT, err, init_fonts, legend};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -71,14 +71,7 @@ pub fn learning_curves(path: &Path, title: &str, bands: &[Band]) -> Result<(), S
             .label(&b.label)
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .label_font((FONT, 16))
-        .background_style(WHITE.mix(0.9))
-        .border_style(BLACK)
-        .draw()
-        .map_err(err)?;
+    legend(&mut chart, 16)?;
     root.present().map_err(err)?;
     Ok(())
 }

@@ -1,7 +1,7 @@
 //! Figure 2: one trial of learning: the accumulated reward, the target and actual angle with
 //! the threshold band, and the agent's `mu` and `sigma`, over every step.
 
-use super::{FONT, err, init_fonts};
+use super::{FONT, err, init_fonts, legend};
 use crate::experiment::trial::TickRecord;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -119,13 +119,5 @@ fn angle_panel(
                 .legend(|(x, y)| Circle::new((x + 10, y), 2, TARGET.filled()));
         }
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .label_font((FONT, 14))
-        .background_style(WHITE.mix(0.9))
-        .border_style(BLACK)
-        .draw()
-        .map_err(err)?;
-    Ok(())
+    legend(&mut chart, 14)
 }

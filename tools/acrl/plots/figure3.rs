@@ -2,7 +2,7 @@
 //! last 5k, with error bars (one standard deviation in the experiment, as the paper draws them;
 //! the 95% confidence interval in the study).
 
-use super::{FONT, err, init_fonts};
+use super::{FONT, err, init_fonts, legend};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
@@ -92,14 +92,7 @@ pub fn figure3(path: &Path, title: &str, groups: &[Bars], whiskers: &str) -> Res
         .map_err(err)?
         .label(format!("error bars: {whiskers}"))
         .legend(|(x, y)| PathElement::new(vec![(x + 7, y - 7), (x + 7, y + 7)], BLACK.stroke_width(2)));
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .label_font((FONT, 16))
-        .background_style(WHITE.mix(0.9))
-        .border_style(BLACK)
-        .draw()
-        .map_err(err)?;
+    legend(&mut chart, 16)?;
     root.present().map_err(err)?;
     Ok(())
 }

@@ -11,6 +11,8 @@ pub use figure2::figure2;
 pub use figure3::{Bars, figure3};
 pub use sweep::{Effect, SweepPanel, sweep_effects};
 
+use plotters::coord::CoordTranslate;
+use plotters::prelude::*;
 use plotters::style::FontStyle;
 use std::sync::Once;
 
@@ -26,6 +28,21 @@ pub fn init_fonts() {
         plotters::style::register_font(FONT, FontStyle::Bold, dejavu::sans::bold())
             .unwrap_or_else(|_| unreachable!("DejaVu Sans Bold is a valid font"));
     });
+}
+
+/// Draws the chart's legend in its upper right corner, in `font_size`.
+pub fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    font_size: u32,
+) -> Result<(), String> {
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .label_font((FONT, font_size))
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK)
+        .draw()
+        .map_err(err)
 }
 
 /// A plotters error as text.

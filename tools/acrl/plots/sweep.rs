@@ -3,7 +3,7 @@
 //! one column per effect, with zero marked: a bar clear of zero is a difference the study shows.
 
 use super::curves::PALETTE;
-use super::{FONT, err, init_fonts};
+use super::{FONT, err, init_fonts, legend};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -102,14 +102,7 @@ pub fn sweep_effects(path: &Path, title: &str, panels: &[SweepPanel], cols: usiz
             }
         }
         if series.iter().any(|s| !s.is_empty()) {
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .label_font((FONT, 11))
-                .background_style(WHITE.mix(0.9))
-                .border_style(BLACK)
-                .draw()
-                .map_err(err)?;
+            legend(&mut chart, 11)?;
         }
     }
     root.present().map_err(err)?;

@@ -4,7 +4,7 @@
 //! values of one run span from microseconds to tens of milliseconds.
 
 use super::error::ReportError;
-use crate::plots::{FONT, err, init_fonts};
+use crate::plots::{FONT, err, init_fonts, legend};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -209,14 +209,7 @@ fn draw_panel(area: &DrawingArea<BitMapBackend<'_>, Shift>, panel: &Panel) -> Re
             .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RED.stroke_width(2)));
     }
     if !panel.levels.is_empty() {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .label_font((FONT, 14))
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .draw()
-            .map_err(err)?;
+        legend(&mut chart, 14)?;
     }
     Ok(())
 }
