@@ -152,9 +152,11 @@ fn the_rust_example_node_gives_the_built_in_relative_result_to_the_bit() {
 #[test]
 fn a_python_reward_swapped_in_and_killed_twice_leaves_every_tick_one_reward() {
     let _g = serial();
-    let (name, steps) = ("pyswap", 30_000u64);
+    let name = "pyswap";
     let dir = common::scratch("nodes", name);
-    let run = start(name, &dir, &["--mode", "lockstep", "--steps", "30000", "--seed", "4"]);
+    // Longer than the test needs, however slowly the Python processes start: the built-in source
+    // goes on at full speed until the swap completes. The run is stopped with Ctrl-C below.
+    let run = start(name, &dir, &["--mode", "lockstep", "--steps", "100000000", "--seed", "4"]);
     assert!(
         wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|t| t > 2000)),
         "the run ticks"
@@ -185,16 +187,25 @@ fn a_python_reward_swapped_in_and_killed_twice_leaves_every_tick_one_reward() {
         signal(pid, rustix::process::Signal::KILL);
         assert!(wait_for(Duration::from_secs(5), || !process_alive(pid)), "the Python process died");
     }
+    // The restarted Python process delivers and the run goes on; then Ctrl-C ends it.
+    let at = status_tick(name).unwrap_or(0);
+    assert!(wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|t| t > at + 1000)));
+    signal(run.id(), rustix::process::Signal::INT);
     let out = run.wait_with_output().unwrap();
-    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(out.status.code(), Some(130), "{}", stderr(&out));
     let s = summary(&dir);
-    assert_eq!(s["steps"], steps);
+    let steps = s["steps"].as_u64().unwrap();
+    assert!(steps > at + 1000, "{s}");
     let reward = s["processes"].as_array().unwrap().iter().find(|p| p["role"] == "reward").unwrap().clone();
     assert_eq!(reward["restarts"], 2, "{reward}");
     // Every tick has one action, and every update but the first tick's had its reward.
     let rec = read_topics(&dir.join("recording.mcap"), &["action"]).unwrap();
     let seq = rec["action"].column_u64("seq").unwrap();
-    assert_eq!(seq, (0..steps).collect::<Vec<_>>(), "one action per tick, in order");
+    // Ctrl-C stops the recorder with the others, so its last few ticks may be missing; every
+    // tick through the kills and the 1,000 after them is there.
+    let n = seq.len() as u64;
+    assert!(n > at + 1000 && n <= steps + 1, "{n} actions recorded of {steps} ticks");
+    assert!(seq.iter().enumerate().all(|(k, &q)| q == k as u64), "one action per tick, in order");
     let update = rec["action"].column_u64("update").unwrap();
     let skipped: Vec<u64> =
         seq.iter().zip(&update).filter(|(_, u)| **u == u64::from(Action::SKIPPED)).map(|(k, _)| *k).collect();
