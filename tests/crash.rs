@@ -378,23 +378,28 @@ fn a_role_stopped_by_sigterm_mid_run_is_restarted_and_the_run_stays_bit_identica
 }
 
 #[test]
-fn a_learner_killed_mid_run_with_window_credit_resumes_its_window_bit_identically() {
+fn a_learner_killed_mid_run_with_window_credit_or_shaping_resumes_bit_identically() {
     let _g = serial();
-    let (name, steps, seed) = ("window-kill", 20_000u64, 6u64);
-    let set = "learner.human_credit=window";
-    let dir = scratch(name);
-    let run = start(name, &dir, &["--mode", "lockstep", "--steps", "20000", "--seed", "6", "--set", set]);
-    if !wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|t| t > 3000)) {
-        fail(run, &dir, "the run was not past tick 3000 after 30 s");
+    let (steps, seed) = (20_000u64, 6u64);
+    for credit in ["window", "shaping"] {
+        let name = format!("{credit}-kill");
+        let set = format!("learner.human_credit={credit}");
+        let dir = scratch(&name);
+        let run =
+            start(&name, &dir, &["--mode", "lockstep", "--steps", "20000", "--seed", "6", "--set", &set]);
+        if !wait_for(Duration::from_secs(30), || status_tick(&name).is_some_and(|t| t > 3000)) {
+            fail(run, &dir, "the run was not past tick 3000 after 30 s");
+        }
+        // The learner dies holding a full window of states and actions that later presses
+        // credit, or a potential that later ticks shape with.
+        kill9(pid_of(&name, "learner").expect("a learner"));
+        let out = run.wait_with_output().unwrap();
+        assert!(out.status.success(), "{}", stderr(&out));
+        let s = summary(&dir);
+        let p = s["processes"].as_array().unwrap().iter().find(|p| p["role"] == "learner").unwrap().clone();
+        assert_eq!(p["restarts"], 1, "{credit}: {p}");
+        let cfg = Config::load(None, &[set.clone()]).unwrap();
+        assert_eq!(s["learner_digest"], uninterrupted_with(&cfg, seed, steps).learner_digest, "{credit}");
     }
-    // The learner dies holding a full window of states and actions that later presses credit.
-    kill9(pid_of(name, "learner").expect("a learner"));
-    let out = run.wait_with_output().unwrap();
-    assert!(out.status.success(), "{}", stderr(&out));
-    let s = summary(&dir);
-    let p = s["processes"].as_array().unwrap().iter().find(|p| p["role"] == "learner").unwrap().clone();
-    assert_eq!(p["restarts"], 1, "{p}");
-    let cfg = Config::load(None, &[set.into()]).unwrap();
-    assert_eq!(s["learner_digest"], uninterrupted_with(&cfg, seed, steps).learner_digest);
     assert_eq!(leftovers(), Vec::<String>::new());
 }

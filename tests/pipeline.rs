@@ -137,27 +137,28 @@ fn a_lockstep_run_is_the_in_process_experiment_to_the_bit() {
 }
 
 #[test]
-fn window_credit_in_lockstep_is_the_in_process_experiment_to_the_bit() {
+fn window_credit_and_shaping_in_lockstep_are_the_in_process_experiment_to_the_bit() {
     let _g = serial();
     let (steps, seed) = (4000u64, 9u64);
-    let set = "learner.human_credit=window";
-    let (o, dir) =
-        run("window-credit", &["--mode", "lockstep", "--steps", "4000", "--seed", "9", "--set", set]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let s = summary(&dir);
-    let cfg = Config::load(None, &[set.into()]).unwrap();
-    assert_same_as_experiment_with(&cfg, &dir, &s, RewardSource::FixedPlusHuman, seed, steps);
-    // The presses were credited over the window, not in the reward: what was learned differs
-    // from the paper's trace.
     let trace = in_process(RewardSource::FixedPlusHuman, seed, steps).1;
-    assert_ne!(s["learner_digest"], trace["learner_digest"]);
-    // The reward's human part is each tick's raw presses: 0 wherever none came.
-    let rec = read_topics(&dir.join("recording.mcap"), &["reward"]).unwrap();
-    let human = rec["reward"].column("human").unwrap();
-    let presses = rec["reward"].column_u64("presses").unwrap();
-    assert!(presses.iter().sum::<u64>() > 20, "the teacher pressed");
-    for (k, (h, n)) in human.iter().zip(&presses).enumerate() {
-        assert!(*n > 0 || *h == 0.0, "tick {k}: human {h} without a press");
+    for credit in ["window", "shaping"] {
+        let set = format!("learner.human_credit={credit}");
+        let args = ["--mode", "lockstep", "--steps", "4000", "--seed", "9", "--set", &set];
+        let (o, dir) = run(&format!("{credit}-credit"), &args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let s = summary(&dir);
+        let cfg = Config::load(None, &[set.clone()]).unwrap();
+        assert_same_as_experiment_with(&cfg, &dir, &s, RewardSource::FixedPlusHuman, seed, steps);
+        // The presses were not in the reward as the paper's trace: what was learned differs.
+        assert_ne!(s["learner_digest"], trace["learner_digest"], "{credit}");
+        // The reward's human part is each tick's raw presses: 0 wherever none came.
+        let rec = read_topics(&dir.join("recording.mcap"), &["reward"]).unwrap();
+        let human = rec["reward"].column("human").unwrap();
+        let presses = rec["reward"].column_u64("presses").unwrap();
+        assert!(presses.iter().sum::<u64>() > 20, "the teacher pressed");
+        for (k, (h, n)) in human.iter().zip(&presses).enumerate() {
+            assert!(*n > 0 || *h == 0.0, "{credit}: tick {k}: human {h} without a press");
+        }
     }
     assert_eq!(leftovers(), Vec::<String>::new());
 }

@@ -71,7 +71,7 @@ pub fn learner(cfg: &Config, seed: u64) -> ActorCritic {
 pub fn human_decay(cfg: &Config) -> f64 {
     match cfg.learner.human_credit {
         HumanCredit::Trace => cfg.reward.human_decay,
-        HumanCredit::Window => 0.0,
+        HumanCredit::Window | HumanCredit::Shaping => 0.0,
     }
 }
 

@@ -5,7 +5,8 @@
 //! (line 14) and selects the next action there (lines 3-5). The first tick only selects.
 //!
 //! With window credit ([`HumanCredit::Window`]) a tick also brings the human's presses `r_h`,
-//! which the agent credits over the actions of the last ticks before it updates.
+//! which the agent credits over the actions of the last ticks before it updates; with shaping
+//! ([`HumanCredit::Shaping`]) they teach a potential whose difference is added to the reward.
 
 use crate::actor::Actor;
 use crate::credit::{CreditWindow, HumanCredit};
@@ -61,6 +62,8 @@ pub struct ActorCritic {
     skipped: u64,
     /// The last ticks' states and actions, for window credit; `None` with the trace.
     credit: Option<CreditWindow>,
+    /// `phi`, the learned value of the presses, for shaping; `None` otherwise.
+    potential: Option<TdCritic>,
 }
 
 impl ActorCritic {
@@ -90,6 +93,7 @@ impl ActorCritic {
             updates: 0,
             skipped: 0,
             credit: None,
+            potential: (params.human_credit == HumanCredit::Shaping).then(|| TdCritic::new(num_features, t)),
         })
     }
 
@@ -99,7 +103,7 @@ impl ActorCritic {
     pub fn with_tick_rate(mut self, rate_hz: f64) -> Self {
         let p = &self.params;
         self.credit = match p.human_credit {
-            HumanCredit::Trace => None,
+            HumanCredit::Trace | HumanCredit::Shaping => None,
             HumanCredit::Window => Some(CreditWindow::from_delays(
                 p.credit_delay_min_s,
                 p.credit_delay_max_s,
@@ -120,8 +124,9 @@ impl ActorCritic {
     /// One tick with the human's presses of total value `r_h` due at it. With window credit
     /// they are first credited to the actions of the last ticks ([`CreditWindow::credit`]),
     /// then the tick is a [`ActorCritic::step`] on `reward`, the environment's reward, and the
-    /// new state and actions join the window. With the trace `r_h` is not used: the presses
-    /// are in `reward`. A non-finite `r_h` is ignored.
+    /// new state and actions join the window. With shaping, `reward` plus `gamma phi(s') -
+    /// phi(s)` is line 7's reward and `phi` learns `r_h`. With the trace `r_h` is not used: the
+    /// presses are in `reward`. A non-finite `r_h` is ignored.
     ///
     /// # Panics
     ///
@@ -142,6 +147,18 @@ impl ActorCritic {
             }
             _ => {}
         }
+        let reward = match (&mut self.potential, self.previous.as_ref(), reward) {
+            (Some(phi), Some(x), Some(r)) if r.is_finite() => {
+                // `gamma phi(s') - phi(s)` with `phi` as it was, then `phi` learns this tick's
+                // presses by TD(lambda_v), as the critic learns the reward (lines 7-9).
+                let p = &self.params;
+                let shaping = p.gamma * phi.value(x_next) - phi.value(x);
+                let r_h = if r_h.is_finite() { r_h } else { 0.0 };
+                phi.update(r_h, p.gamma, x, x_next, p.alpha_v / self.m, p.lambda_v);
+                Some(r + shaping)
+            }
+            _ => reward,
+        };
         let outcome = self.learn_and_select(reward, x_next);
         if let Some(window) = &mut self.credit {
             window.push(x_next, &self.actions);
@@ -192,6 +209,9 @@ impl ActorCritic {
             window.clear();
         }
         self.critic.clear_traces();
+        if let Some(phi) = &mut self.potential {
+            phi.clear_traces();
+        }
         for actor in &mut self.actors {
             actor.clear_traces();
         }
@@ -232,8 +252,9 @@ impl ActorCritic {
         self.credit.as_ref()
     }
 
-    /// A SHA-256 of the learned weights (`v`, then `w_mu` and `w_sigma` of each joint, as
-    /// little-endian f64), in hex: equal digests mean bit-identical learning.
+    /// A SHA-256 of the learned weights (`v`, then `w_mu` and `w_sigma` of each joint, then
+    /// with shaping the potential's, as little-endian f64), in hex: equal digests mean
+    /// bit-identical learning.
     pub fn digest(&self) -> String {
         let mut h = Sha256::new();
         let mut feed = |w: &[f64]| {
@@ -245,6 +266,9 @@ impl ActorCritic {
         for actor in &self.actors {
             feed(&actor.w_mu());
             feed(&actor.w_sigma());
+        }
+        if let Some(phi) = &self.potential {
+            feed(&phi.v());
         }
         h.finalize().iter().map(|b| format!("{b:02x}")).collect()
     }
@@ -401,6 +425,37 @@ mod tests {
         // The critic learns from the environment only, and the traces are untouched.
         assert!(ac.critic().v().iter().all(|&v| v == 0.0));
         assert_eq!(ac.actors()[0].live_traces(), 0);
+    }
+
+    #[test]
+    fn shaping_adds_the_potentials_difference_to_the_reward_and_the_potential_learns_the_presses() {
+        // The shaping learner against a trace learner fed `r + gamma phi(s') - phi(s)` by hand,
+        // with `phi` a critic of its own learning the presses.
+        let tc = TileCoder::new(&TileParams::paper()).unwrap();
+        let shaping = LearnerParams { human_credit: HumanCredit::Shaping, ..LearnerParams::paper() };
+        let p = LearnerParams::paper();
+        let mut ac = ActorCritic::new(&shaping, tc.num_features(), 16, 1, 8).unwrap();
+        let mut by_hand = ActorCritic::new(&p, tc.num_features(), 16, 1, 8).unwrap();
+        let mut phi = TdCritic::new(tc.num_features(), p.trace_threshold);
+        let mut previous = None;
+        for k in 0..3000u32 {
+            let x = tc.encode((k % 13) as f64 / 13.0, (k % 29) as f64 / 29.0);
+            let r = if k % 3 == 0 { 1.0 } else { -0.5 };
+            let r_h = [0.0, 0.0, 1.0, 0.0, -0.5][k as usize % 5];
+            ac.step_human(Some(r), r_h, &x);
+            let shaped = previous.map_or(r, |x0| {
+                let f = p.gamma * phi.value(&x) - phi.value(&x0);
+                phi.update(r_h, p.gamma, &x0, &x, p.alpha_v / 16.0, p.lambda_v);
+                r + f
+            });
+            by_hand.step(Some(shaped), &x);
+            previous = Some(x);
+        }
+        assert_eq!(ac.critic().v(), by_hand.critic().v());
+        assert_eq!(ac.actors()[0].w_mu(), by_hand.actors()[0].w_mu());
+        assert_eq!(ac.potential.as_ref().unwrap().v(), phi.v());
+        assert!(phi.v().iter().any(|&v| v != 0.0), "the potential learned");
+        assert_ne!(ac.digest(), by_hand.digest(), "the digest covers the potential");
     }
 
     #[test]

@@ -24,6 +24,12 @@ pub enum HumanCredit {
     /// ([`CreditWindow`]); the TD update takes the environment's reward only.
     #[serde(rename = "window")]
     Window,
+    /// Potential-based shaping (Ng et al.; the potential learned, as Harutyunyan et al. do):
+    /// a second TD critic learns `phi`, the value of the presses `r_h`, and line 7 takes the
+    /// environment's reward plus `gamma phi(s') - phi(s)`, which leaves the task's optimal
+    /// policy as it is however inconsistent the presses.
+    #[serde(rename = "shaping")]
+    Shaping,
 }
 
 /// A credit name that is neither `trace` nor `window`.
@@ -32,32 +38,34 @@ pub struct UnknownCredit(pub String);
 
 impl std::fmt::Display for UnknownCredit {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "unknown human credit '{}' (expected one of: trace, window)", self.0)
+        write!(f, "unknown human credit '{}' (expected one of: trace, window, shaping)", self.0)
     }
 }
 
 impl std::error::Error for UnknownCredit {}
 
 impl HumanCredit {
-    /// Both, the paper's first.
-    pub const ALL: [Self; 2] = [Self::Trace, Self::Window];
+    /// Every kind, the paper's first.
+    pub const ALL: [Self; 3] = [Self::Trace, Self::Window, Self::Shaping];
 
     /// The name used in configuration.
     pub fn name(self) -> &'static str {
         match self {
             Self::Trace => "trace",
             Self::Window => "window",
+            Self::Shaping => "shaping",
         }
     }
 
     /// A tick's reward `total = env + human` divided between what the learner takes:
     /// `(reward for the TD update, r_h to credit over the window)`. With the trace the human
     /// part is already in the reward and nothing is credited; with the window `human` is the
-    /// tick's raw presses and the TD update takes the environment's part.
+    /// tick's raw presses and the TD update takes the environment's part (shaping adds its
+    /// own term to it).
     pub fn split(self, total: f64, env: f64, human: f64) -> (f64, f64) {
         match self {
             Self::Trace => (total, 0.0),
-            Self::Window => (env, human),
+            Self::Window | Self::Shaping => (env, human),
         }
     }
 }
