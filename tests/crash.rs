@@ -398,7 +398,7 @@ fn a_learner_killed_mid_run_with_window_credit_or_shaping_resumes_bit_identicall
         let s = summary(&dir);
         let p = s["processes"].as_array().unwrap().iter().find(|p| p["role"] == "learner").unwrap().clone();
         assert_eq!(p["restarts"], 1, "{credit}: {p}");
-        let cfg = Config::load(None, &[set.clone()]).unwrap();
+        let cfg = Config::load(None, std::slice::from_ref(&set)).unwrap();
         assert_eq!(s["learner_digest"], uninterrupted_with(&cfg, seed, steps).learner_digest, "{credit}");
     }
     assert_eq!(leftovers(), Vec::<String>::new());

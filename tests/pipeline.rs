@@ -147,7 +147,7 @@ fn window_credit_and_shaping_in_lockstep_are_the_in_process_experiment_to_the_bi
         let (o, dir) = run(&format!("{credit}-credit"), &args);
         assert!(o.status.success(), "{}", stderr(&o));
         let s = summary(&dir);
-        let cfg = Config::load(None, &[set.clone()]).unwrap();
+        let cfg = Config::load(None, std::slice::from_ref(&set)).unwrap();
         assert_same_as_experiment_with(&cfg, &dir, &s, RewardSource::FixedPlusHuman, seed, steps);
         // The presses were not in the reward as the paper's trace: what was learned differs.
         assert_ne!(s["learner_digest"], trace["learner_digest"], "{credit}");
