@@ -9,6 +9,17 @@ pub fn now_ns() -> u64 {
     t.tv_sec as u64 * 1_000_000_000 + t.tv_nsec as u64
 }
 
+/// The wall-clock time of the CLOCK_MONOTONIC instant `t_ns` (by the offset between the two
+/// clocks now), for files read on other machines, which know nothing of this one's boot.
+pub fn wall_time_of(t_ns: u64) -> std::time::SystemTime {
+    let (wall, mono) = (std::time::SystemTime::now(), now_ns());
+    if t_ns <= mono {
+        wall - std::time::Duration::from_nanos(mono - t_ns)
+    } else {
+        wall + std::time::Duration::from_nanos(t_ns - mono)
+    }
+}
+
 /// Sleeps until CLOCK_MONOTONIC reaches `t_ns` (an absolute deadline, so periodic loops do not
 /// drift); returns at once if it has passed.
 pub fn sleep_until_ns(t_ns: u64) {
@@ -33,5 +44,20 @@ mod tests {
         assert!(b >= a + 2_000_000);
         sleep_until_ns(a);
         assert!(now_ns() >= b);
+    }
+
+    #[test]
+    fn wall_time_follows_the_monotonic_clock() {
+        let now = std::time::SystemTime::now();
+        let mono = now_ns();
+        let ago = wall_time_of(mono - 5_000_000_000);
+        let ahead = wall_time_of(mono + 5_000_000_000);
+        let off = |t: std::time::SystemTime, s: f64| {
+            let d = t.duration_since(std::time::UNIX_EPOCH).unwrap().as_secs_f64()
+                - now.duration_since(std::time::UNIX_EPOCH).unwrap().as_secs_f64();
+            (d - s).abs()
+        };
+        // Within the time the calls took (and any step of the wall clock meanwhile).
+        assert!(off(ago, -5.0) < 0.5 && off(ahead, 5.0) < 0.5);
     }
 }

@@ -1,13 +1,17 @@
 //! Latency accounting: the pipeline processes record inbound hop latencies and the arm's
 //! sense-to-act latency, in nanoseconds, into [`LatencyHistogram`]s on the hot path; at the end of
 //! a run each histogram is written as an HdrHistogram `.hgrm` percentile distribution
-//! ([`LatencyHistogram::write_hgrm`]), summarised as a [`LatencySummary`] in `summary.json`, and
+//! ([`LatencyHistogram::write_hgrm`]) and as an HdrHistogram interval log `.hlog`
+//! ([`LatencyHistogram::write_hlog`]), summarised as a [`LatencySummary`] in `summary.json`, and
 //! printed with [`latency_table`].
 
 use std::fmt;
 use std::path::Path;
+use std::time::SystemTime;
 
 use hdrhistogram::Histogram;
+use hdrhistogram::serialization::V2DeflateSerializer;
+use hdrhistogram::serialization::interval_log::{IntervalLogWriterBuilder, Tag};
 
 const NS_PER_US: u64 = 1_000;
 const NS_PER_MS: u64 = 1_000_000;
@@ -24,6 +28,21 @@ const SIGNIFICANT_DIGITS: u8 = 3;
 const TICKS_PER_HALF_DISTANCE: u32 = 5;
 /// `.hgrm` values are in microseconds.
 const NS_PER_HGRM_UNIT: f64 = NS_PER_US as f64;
+/// An `.hlog` interval line gives its max in milliseconds (the Java `HistogramLogWriter`'s
+/// default ratio for nanosecond values); the encoded histogram keeps nanoseconds.
+const NS_PER_HLOG_MAX_UNIT: f64 = NS_PER_MS as f64;
+
+/// When the values of a histogram were recorded, for its interval log: the log's `StartTime`
+/// and `BaseTime` are `start`, and its one interval runs from `from` to `to`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Interval {
+    /// What the log's timestamps count from (a run's start).
+    pub start: SystemTime,
+    /// When recording began (at or after `start`).
+    pub from: SystemTime,
+    /// When it ended.
+    pub to: SystemTime,
+}
 
 /// p50, p90, p99, p99.9, max (ns) and count, as summary.json and the terminal table show them.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -136,6 +155,41 @@ impl LatencyHistogram {
             std::fs::create_dir_all(dir)?;
         }
         std::fs::write(path, self.to_hgrm())
+    }
+
+    /// An HdrHistogram interval log (`.hlog`, as Java's `HistogramLogWriter` writes and
+    /// `HistogramLogReader`, `HistogramLogProcessor` and the Python `hdrh.log` read): comment
+    /// lines with the format version, `StartTime` and `BaseTime` (both `interval.start`), then
+    /// one interval line tagged with the histogram's name: its start and length in seconds
+    /// since `BaseTime`, its max in milliseconds and the histogram, V2-encoded, deflated and in
+    /// base64. Values stay in nanoseconds.
+    pub fn to_hlog(&self, interval: &Interval) -> std::io::Result<Vec<u8>> {
+        let since = |t: SystemTime| t.duration_since(interval.start).unwrap_or_default();
+        let from = since(interval.from);
+        let length = since(interval.to).saturating_sub(from);
+        let tag = Tag::new(&self.name).ok_or_else(|| {
+            std::io::Error::other(format!("{:?} has a comma, space or line break: not a tag", self.name))
+        })?;
+        let mut out = Vec::new();
+        let mut serializer = V2DeflateSerializer::new();
+        let mut log = IntervalLogWriterBuilder::new()
+            .add_comment(&format!("acrl latency {}, ns", self.name))
+            .add_comment("[Histogram log format version 1.3]")
+            .with_start_time(interval.start)
+            .with_base_time(interval.start)
+            .with_max_value_divisor(NS_PER_HLOG_MAX_UNIT)
+            .begin_log_with(&mut out, &mut serializer)?;
+        log.write_histogram(&self.inner, from, length, Some(tag)).map_err(std::io::Error::other)?;
+        Ok(out)
+    }
+
+    /// Writes [`LatencyHistogram::to_hlog`] to `path`, creating its parent directories.
+    pub fn write_hlog(&self, path: &Path, interval: &Interval) -> std::io::Result<()> {
+        let text = self.to_hlog(interval)?;
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir)?;
+        }
+        std::fs::write(path, text)
     }
 
     fn write_percentile_distribution(&self, out: &mut impl fmt::Write) -> fmt::Result {
@@ -407,6 +461,94 @@ mod tests {
         let path = dir.join("latency").join("empty.hgrm");
         h.write_hgrm(&path).expect("write");
         assert_eq!(std::fs::read_to_string(&path).expect("read"), h.to_hgrm());
+        std::fs::remove_dir_all(&dir).expect("clean up");
+    }
+
+    /// An interval of an `.hlog`: tag, start, length, max, histogram.
+    type Logged = (String, Duration, Duration, f64, Histogram<u64>);
+
+    /// The entries of an `.hlog`, as the crate's own reader parses them: StartTime, BaseTime and
+    /// each interval.
+    fn read_hlog(bytes: &[u8]) -> (Vec<Duration>, Vec<Duration>, Vec<Logged>) {
+        use base64::Engine as _;
+        use hdrhistogram::serialization::Deserializer;
+        use hdrhistogram::serialization::interval_log::{IntervalLogIterator, LogEntry};
+        let (mut starts, mut bases, mut intervals) = (Vec::new(), Vec::new(), Vec::new());
+        for entry in IntervalLogIterator::new(bytes) {
+            match entry.expect("a valid interval log") {
+                LogEntry::StartTime(t) => starts.push(t),
+                LogEntry::BaseTime(t) => bases.push(t),
+                LogEntry::Interval(i) => {
+                    let raw = base64::engine::general_purpose::STANDARD
+                        .decode(i.encoded_histogram())
+                        .expect("base64");
+                    let h: Histogram<u64> =
+                        Deserializer::new().deserialize(&mut &raw[..]).expect("a histogram");
+                    let tag = i.tag().expect("a tag").as_str().to_owned();
+                    intervals.push((tag, i.start_timestamp(), i.duration(), i.max(), h));
+                }
+            }
+        }
+        (starts, bases, intervals)
+    }
+
+    use std::time::{Duration, UNIX_EPOCH};
+
+    #[test]
+    fn hlog_holds_the_histogram_its_interval_and_its_name() {
+        let mut h = uniform(10_000);
+        h.record(3 * NS_PER_MS);
+        let h = LatencyHistogram { name: "joint_state-features".into(), inner: h.inner };
+        let start = UNIX_EPOCH + Duration::from_millis(1_700_000_000_250);
+        let interval = Interval {
+            start,
+            from: start + Duration::from_millis(1_500),
+            to: start + Duration::from_millis(61_750),
+        };
+        let bytes = h.to_hlog(&interval).expect("encode");
+        let text = std::str::from_utf8(&bytes).expect("text");
+        assert!(text.contains("#[StartTime: 1700000000.250 (seconds since epoch)]\n"), "{text}");
+        assert!(text.contains("#[BaseTime: 1700000000.250 (seconds since epoch)]\n"), "{text}");
+        assert!(
+            text.lines().last().unwrap().starts_with("Tag=joint_state-features,1.500,60.250,3.000,"),
+            "{text}"
+        );
+
+        let (starts, bases, intervals) = read_hlog(&bytes);
+        assert_eq!(starts, [Duration::from_millis(1_700_000_000_250)]);
+        assert_eq!(bases, starts);
+        assert_eq!(intervals.len(), 1);
+        let (tag, from, length, max, back) = &intervals[0];
+        assert_eq!(tag, "joint_state-features");
+        assert_eq!((*from, *length), (Duration::from_millis(1_500), Duration::from_millis(60_250)));
+        // The line's max is for people: milliseconds to three decimals.
+        assert_eq!(format!("{max:.3}"), format!("{:.3}", h.max() as f64 / 1e6));
+        // The same histogram: every bucket's count, the bounds and the precision.
+        assert_eq!(back, &h.inner);
+        assert_eq!((back.low(), back.high(), back.sigfig()), (LOWEST_NS, HIGHEST_NS, SIGNIFICANT_DIGITS));
+        assert_eq!(back.value_at_quantile(0.99), h.summary().p99);
+    }
+
+    #[test]
+    fn hlog_of_an_empty_histogram_and_of_a_bad_name() {
+        let start = UNIX_EPOCH + Duration::from_secs(1_700_000_000);
+        let interval = Interval { start, from: start, to: start };
+        let empty = LatencyHistogram::new("empty");
+        let (_, _, intervals) = read_hlog(&empty.to_hlog(&interval).expect("encode"));
+        assert_eq!(intervals.len(), 1);
+        assert_eq!(intervals[0].4.len(), 0);
+        // Recording that began before the log's start counts from the start.
+        let early = Interval { from: start - Duration::from_secs(1), ..interval };
+        let (_, _, intervals) = read_hlog(&empty.to_hlog(&early).expect("encode"));
+        assert_eq!(intervals[0].1, Duration::ZERO);
+
+        let e = LatencyHistogram::new("two words").to_hlog(&interval).unwrap_err().to_string();
+        assert!(e.contains("\"two words\"") && e.contains("not a tag"), "{e}");
+
+        let dir = std::env::temp_dir().join(format!("acrl-hlog-test-{}", std::process::id()));
+        let path = dir.join("latency").join("empty.hlog");
+        empty.write_hlog(&path, &interval).expect("write");
+        assert_eq!(std::fs::read(&path).expect("read"), empty.to_hlog(&interval).unwrap());
         std::fs::remove_dir_all(&dir).expect("clean up");
     }
 

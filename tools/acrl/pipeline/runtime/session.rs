@@ -9,8 +9,8 @@ use super::super::rt::{self, RtObtained};
 use super::error::RoleError;
 use super::wait::{STOP_REQUESTED, wait_attached, waitset};
 use acrl_shared::Config;
-use acrl_shared::clock::now_ns;
-use acrl_shared::latency::LatencyHistogram;
+use acrl_shared::clock::{now_ns, wall_time_of};
+use acrl_shared::latency::{Interval, LatencyHistogram};
 use acrl_shared::messages::{Header, RoleStatus, RunInfo};
 use acrl_shared::services::{Role, Topic, check_run_name};
 use iceoryx2::prelude::*;
@@ -45,6 +45,8 @@ pub struct Session {
     status_seq: u64,
     /// When the role last told the supervisor how far it is.
     announced_ns: u64,
+    /// When this process joined the run: its histograms' interval starts there.
+    joined_ns: u64,
 }
 
 /// How often a role tells the supervisor how far it is, at most.
@@ -54,6 +56,7 @@ impl Session {
     /// Joins run `run` as `role`.
     pub fn attach(role: Role, run: &str, generation: u32) -> Result<Self, RoleError> {
         init_logging();
+        let joined_ns = now_ns();
         check_run_name(run).map_err(RoleError::Usage)?;
         let ipc = Ipc::new(run, role.name())?;
         if !ipc.run_exists(run)? {
@@ -82,6 +85,7 @@ impl Session {
             status_seq: 0,
             kept,
             announced_ns: 0,
+            joined_ns,
         })
     }
 
@@ -160,8 +164,9 @@ impl Session {
         }
     }
 
-    /// Writes this role's latency histograms (`latency/<name>.hgrm`) and its results
-    /// (`results/<role>.json`) into the run folder.
+    /// Writes this role's latency histograms (`latency/<name>.hgrm` and, as one interval from
+    /// the process's start until now with the run's start as the log's, `latency/<name>.hlog`)
+    /// and its results (`results/<role>.json`) into the run folder.
     pub fn write_results<T: Serialize>(
         &self,
         ticks: u64,
@@ -169,10 +174,19 @@ impl Session {
         of_role: T,
     ) -> Result<(), RoleError> {
         rt::leave();
+        let interval = Interval {
+            start: wall_time_of(self.epoch_ns),
+            from: wall_time_of(self.joined_ns),
+            to: wall_time_of(now_ns()),
+        };
         for h in histograms {
-            let path = self.dir.join("latency").join(format!("{}.hgrm", h.name()));
-            h.write_hgrm(&path)
-                .map_err(|e| RoleError::Histogram { path: path.clone(), detail: e.to_string() })?;
+            let latency = self.dir.join("latency");
+            let (hgrm, hlog) =
+                (latency.join(format!("{}.hgrm", h.name())), latency.join(format!("{}.hlog", h.name())));
+            h.write_hgrm(&hgrm)
+                .map_err(|e| RoleError::Histogram { path: hgrm.clone(), detail: e.to_string() })?;
+            h.write_hlog(&hlog, &interval)
+                .map_err(|e| RoleError::Histogram { path: hlog.clone(), detail: e.to_string() })?;
         }
         let report = RoleReport {
             schema_version: RESULTS_SCHEMA,
