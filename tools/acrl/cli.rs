@@ -197,6 +197,9 @@ struct StatusArgs {
     /// The running pipeline.
     #[arg(long)]
     run: String,
+    /// Print the status as a JSON object (with a `schema_version`), for scripts.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Debug, Args)]
@@ -376,7 +379,12 @@ fn run_command(command: Command) -> Result<(), String> {
     match command {
         Command::Run(args) => run_pipeline(args).map(|_| ()),
         Command::Status(a) => crate::pipeline::control::status(&a.run).map(|r| {
-            print!("{}", crate::pipeline::control::format_status(&a.run, &r));
+            use crate::pipeline::control::{StatusReport, format_status};
+            if a.json {
+                print!("{}", StatusReport::new(&a.run, &r).to_json());
+            } else {
+                print!("{}", format_status(&a.run, &r));
+            }
         }),
         Command::Swap(a) => run_swap(a),
         Command::Layouts => {

@@ -7,6 +7,7 @@ use acrl_shared::HumanSource;
 use acrl_shared::messages::{COMMAND_LEN, ControlRequest, ControlResponse, EXTERNAL_SOURCE, ProcessRow};
 use acrl_shared::services::{Role, Topic, check_run_name, service_name};
 use iceoryx2::prelude::*;
+use serde::{Deserialize, Serialize};
 use std::time::{Duration, Instant};
 
 /// The start of the node name of a command line that talks to a run's supervisor.
@@ -99,24 +100,106 @@ fn state_name(state: u32) -> &'static str {
     }
 }
 
+/// The version of the layout of `acrl status --json`: raised when a field goes or changes its
+/// meaning (a new field does not raise it).
+pub const STATUS_SCHEMA: u32 = 1;
+
+/// What `acrl status` tells of a running pipeline: `--json` prints it as it is, the table
+/// ([`format_status`]) shows the same facts.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct StatusReport {
+    /// [`STATUS_SCHEMA`].
+    pub schema_version: u32,
+    /// The run's name.
+    pub run: String,
+    /// `lockstep` or `realtime`.
+    pub mode: String,
+    /// The tick the arm has reached.
+    pub tick: u64,
+    /// The run's length in ticks.
+    pub steps: u64,
+    /// The active reward source (`fixed`, `relative`, `human`, `fixed+human`, `exec`).
+    pub reward: String,
+    /// The active human feedback source (`teacher`, `keyboard`, `none`).
+    pub human_feedback: String,
+    /// Every process of the run, one per role, two for a role in the middle of a swap.
+    pub processes: Vec<ProcessStatus>,
+}
+
+/// One process of a running pipeline.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ProcessStatus {
+    /// Its role (`arm`, `emg`, `features`, `reward`, `learner`, `feedback`, `record`).
+    pub role: String,
+    /// Its process id; none while it is down.
+    pub pid: Option<u32>,
+    /// Its generation, counted over restarts and swaps.
+    pub generation: u32,
+    /// How often its role was restarted.
+    pub restarts: u32,
+    /// `starting`, `running`, `retiring`, `finished` or `down`.
+    pub state: String,
+    /// The last tick it reported.
+    pub tick: u64,
+}
+
+impl StatusReport {
+    /// The supervisor's answer about run `run`, in words.
+    pub fn new(run: &str, r: &ControlResponse) -> Self {
+        let processes = r
+            .rows()
+            .iter()
+            .map(|row| ProcessStatus {
+                role: Role::from_code(row.role).map_or("?", Role::name).to_string(),
+                pid: (row.pid != 0).then_some(row.pid),
+                generation: row.generation,
+                restarts: row.restarts,
+                state: state_name(row.state).to_string(),
+                tick: row.tick,
+            })
+            .collect();
+        Self {
+            schema_version: STATUS_SCHEMA,
+            run: run.to_string(),
+            mode: if r.mode == 1 { "realtime" } else { "lockstep" }.to_string(),
+            tick: r.tick,
+            steps: r.steps,
+            reward: reward_source_name(r.reward_source).to_string(),
+            human_feedback: HumanSource::from_code(r.human_source).map_or("?", HumanSource::name).to_string(),
+            processes,
+        }
+    }
+
+    /// The report as pretty-printed JSON, with a final line break.
+    pub fn to_json(&self) -> String {
+        let mut text = serde_json::to_string_pretty(self).expect("a status report serializes");
+        text.push('\n');
+        text
+    }
+}
+
 /// The status as a table.
 pub fn format_status(run: &str, r: &ControlResponse) -> String {
-    let reward = reward_source_name(r.reward_source);
-    let human = HumanSource::from_code(r.human_source).map_or("?", HumanSource::name);
-    let mode = if r.mode == 1 { "realtime" } else { "lockstep" };
+    let report = StatusReport::new(run, r);
     let mut s = format!(
-        "run {run}: {mode}, tick {}/{}, reward {reward}, human feedback {human}\n{:<10} {:>8} {:>5} {:>9} {:<9} {:>8}\n",
-        r.tick, r.steps, "role", "pid", "gen", "restarts", "state", "tick"
+        "run {run}: {}, tick {}/{}, reward {}, human feedback {}\n{:<10} {:>8} {:>5} {:>9} {:<9} {:>8}\n",
+        report.mode,
+        report.tick,
+        report.steps,
+        report.reward,
+        report.human_feedback,
+        "role",
+        "pid",
+        "gen",
+        "restarts",
+        "state",
+        "tick"
     );
-    for row in r.rows() {
-        let role = Role::from_code(row.role).map_or("?", Role::name);
-        let pid = if row.pid == 0 { "-".to_string() } else { row.pid.to_string() };
+    for p in &report.processes {
+        let pid = p.pid.map_or_else(|| "-".to_string(), |pid| pid.to_string());
         s += &format!(
-            "{role:<10} {pid:>8} {:>5} {:>9} {:<9} {:>8}\n",
-            row.generation,
-            row.restarts,
-            state_name(row.state),
-            row.tick
+            "{:<10} {pid:>8} {:>5} {:>9} {:<9} {:>8}\n",
+            p.role, p.generation, p.restarts, p.state, p.tick
         );
     }
     s
@@ -124,3 +207,65 @@ pub fn format_status(run: &str, r: &ControlResponse) -> String {
 
 /// The iceoryx2 flavour, for callers that name it.
 pub type Service = Svc;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An answer about a realtime run in the middle of a reward swap, one role down.
+    fn answer() -> ControlResponse {
+        let mut r = ControlResponse {
+            tick: 1234,
+            steps: 40_000,
+            n: 3,
+            reward_source: u32::from(RewardSource::Relative.code()),
+            human_source: HumanSource::Teacher.code(),
+            mode: 1,
+            ..ControlResponse::default()
+        };
+        let row = |role: Role, pid, generation, state| ProcessRow {
+            tick: 1230,
+            role: role.code(),
+            pid,
+            generation,
+            restarts: generation,
+            state,
+            reserved: 0,
+        };
+        r.rows[0] = row(Role::Arm, 4001, 0, ProcessRow::RUNNING);
+        r.rows[1] = row(Role::Reward, 4002, 0, ProcessRow::RETIRING);
+        r.rows[2] = row(Role::Reward, 0, 1, ProcessRow::DOWN);
+        r
+    }
+
+    #[test]
+    fn the_json_report_has_every_fact_of_the_table() {
+        let r = answer();
+        let json = StatusReport::new("demo", &r).to_json();
+        let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+        assert_eq!(v["schema_version"], STATUS_SCHEMA);
+        assert_eq!(v["run"], "demo");
+        assert_eq!(v["mode"], "realtime");
+        assert_eq!((v["tick"].as_u64(), v["steps"].as_u64()), (Some(1234), Some(40_000)));
+        assert_eq!((v["reward"].as_str(), v["human_feedback"].as_str()), (Some("relative"), Some("teacher")));
+        let p = v["processes"].as_array().unwrap();
+        assert_eq!(p.len(), 3);
+        assert_eq!(
+            p[0],
+            serde_json::json!({"role": "arm", "pid": 4001, "generation": 0, "restarts": 0, "state": "running", "tick": 1230})
+        );
+        assert_eq!((p[1]["role"].as_str(), p[1]["state"].as_str()), (Some("reward"), Some("retiring")));
+        assert_eq!((p[2]["pid"].is_null(), p[2]["state"].as_str()), (true, Some("down")));
+        assert_eq!(serde_json::from_str::<StatusReport>(&json).unwrap(), StatusReport::new("demo", &r));
+
+        let table = format_status("demo", &r);
+        assert!(
+            table.starts_with(
+                "run demo: realtime, tick 1234/40000, reward relative, human feedback teacher\n"
+            )
+        );
+        let lines: Vec<Vec<&str>> = table.lines().skip(2).map(|l| l.split_whitespace().collect()).collect();
+        assert_eq!(lines[0], ["arm", "4001", "0", "0", "running", "1230"]);
+        assert_eq!(lines[2], ["reward", "-", "1", "1", "down", "1230"]);
+    }
+}

@@ -1,0 +1,106 @@
+//! `acrl status` of a running pipeline, as a table and as JSON for scripts.
+
+mod common;
+
+use common::{acrl, leftovers, role_processes, serial, signal, wait_for};
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::process::{Output, Stdio};
+use std::time::Duration;
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).to_string()
+}
+
+/// `acrl status --json` of run `name`, parsed, if it answers.
+fn status_json(name: &str) -> Option<Value> {
+    let o = acrl(&["status", "--run", name, "--json"]).output().ok()?;
+    if !o.status.success() {
+        return None;
+    }
+    Some(serde_json::from_slice(&o.stdout).expect("acrl status --json prints JSON"))
+}
+
+const ROLES: [&str; 7] = ["arm", "emg", "features", "reward", "learner", "feedback", "record"];
+
+#[test]
+fn status_json_names_every_role_and_its_pid_and_refuses_a_stopped_run() {
+    let _g = serial();
+    let name = "status-json";
+    let dir = common::scratch("status", name);
+    // Realtime at 33 Hz: long enough to look at, light on the machine.
+    let run = acrl(&[
+        "run",
+        "--quiet",
+        "--mode",
+        "realtime",
+        "--steps",
+        "100000",
+        "--name",
+        name,
+        "--out",
+        dir.to_str().unwrap(),
+    ])
+    .stdout(Stdio::null())
+    .stderr(Stdio::piped())
+    .spawn()
+    .unwrap();
+
+    // Once every role runs and has ticked, the JSON names each with its process.
+    let mut last = None;
+    let running = wait_for(Duration::from_secs(30), || {
+        last = status_json(name);
+        last.as_ref().is_some_and(|s| {
+            let p = s["processes"].as_array().unwrap();
+            p.len() == ROLES.len()
+                && p.iter().all(|p| p["state"] == "running")
+                && s["tick"].as_u64() > Some(0)
+        })
+    });
+    let s = last.expect("acrl status --json answered");
+    assert!(running, "every role running: {s:#}");
+    assert_eq!(s["schema_version"], 1, "{s:#}");
+    assert_eq!(s["run"], name);
+    assert_eq!(s["mode"], "realtime");
+    assert_eq!(s["steps"], 100_000);
+    assert_eq!((s["reward"].as_str(), s["human_feedback"].as_str()), (Some("fixed+human"), Some("teacher")));
+    let pids: BTreeMap<String, u64> = s["processes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| {
+            assert_eq!((p["generation"].as_u64(), p["restarts"].as_u64()), (Some(0), Some(0)), "{p}");
+            (p["role"].as_str().unwrap().to_string(), p["pid"].as_u64().expect("a pid"))
+        })
+        .collect();
+    let mut roles: Vec<&str> = pids.keys().map(String::as_str).collect();
+    roles.sort();
+    let mut want = ROLES.to_vec();
+    want.sort();
+    assert_eq!(roles, want);
+    // The pids are those of the supervisor's children, role by role.
+    let children: BTreeMap<String, u64> =
+        role_processes(run.id()).into_iter().map(|(role, pid)| (role, u64::from(pid))).collect();
+    assert_eq!(pids, children);
+
+    // The table gives the same processes.
+    let table = acrl(&["status", "--run", name]).output().unwrap();
+    assert!(table.status.success(), "{}", stderr(&table));
+    let table = String::from_utf8_lossy(&table.stdout).to_string();
+    for (role, pid) in &pids {
+        let row = table.lines().find(|l| l.split_whitespace().next() == Some(role)).expect(role);
+        assert_eq!(row.split_whitespace().nth(1), Some(pid.to_string().as_str()), "{table}");
+    }
+
+    // Stopped as `kill` stops it.
+    signal(run.id(), rustix::process::Signal::TERM);
+    let out = run.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(143), "{}", stderr(&out));
+
+    // A run that is not running: the error of the table, and no JSON.
+    let o = acrl(&["status", "--run", name, "--json"]).output().unwrap();
+    assert!(!o.status.success());
+    assert!(o.stdout.is_empty(), "{}", String::from_utf8_lossy(&o.stdout));
+    assert!(stderr(&o).contains(&format!("no run named '{name}' is running")), "{}", stderr(&o));
+    assert_eq!(leftovers(), Vec::<String>::new());
+}
