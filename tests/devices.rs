@@ -291,6 +291,23 @@ fn an_earlier_recording_and_a_csv_are_replayed_in_lockstep_and_realtime() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(summary(&dir)["learner_digest"], want["learner_digest"]);
 
+    // ... and as a spreadsheet exports it: a byte-order mark, semicolons, every field quoted.
+    let sheet_path = csv_path.with_file_name("sheet.csv");
+    let quoted = |fields: &[String]| fields.iter().map(|f| format!("\"{f}\"")).collect::<Vec<_>>().join(";");
+    let names: Vec<String> =
+        ["time_s", "ch0", "ch1", "ch2", "ch3", "ch4", "ch5", "ch6", "ch7"].map(String::from).into();
+    let mut sheet = format!("\u{feff}{}\r\n", quoted(&names));
+    for (seq, raw) in &original {
+        let mut fields = vec![(*seq as f64 / 200.0).to_string()];
+        fields.extend(raw.iter().map(f64::to_string));
+        sheet += &format!("{}\r\n", quoted(&fields));
+    }
+    std::fs::write(&sheet_path, sheet).unwrap();
+    let sheet = format!("replay:{}", sheet_path.display());
+    let (o, dir) = run("replay-sheet", &[&common[..], &["--mode", "lockstep", "--emg", &sheet]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(summary(&dir)["learner_digest"], want["learner_digest"]);
+
     // In realtime at the recorded pace: the samples go out 5 ms apart, as recorded.
     let (o, dir) = run("replay-rt", &["--mode", "realtime", "--steps", "60", "--emg", &mcap]);
     assert!(o.status.success(), "{}", stderr(&o));

@@ -1,6 +1,7 @@
 //! The `emg` role's replay backend: raw 8-channel EMG from a file instead of a person, either an
 //! earlier run's `recording.mcap` (its `/emg` topic) or a CSV with a header line, a time column
-//! in seconds and eight channel columns. Samples come as `(time_s, channels)`, times from the
+//! in seconds and eight channel columns (read with the `csv` crate: delimited as its header
+//! line is, by commas, semicolons or tabs, fields quoted or not). Samples come as `(time_s, channels)`, times from the
 //! recording's first sample; the role paces them at the recorded times or by the ticks
 //! (`devices.replay.pace`), optionally over and over (`devices.replay.repeat`).
 
@@ -15,6 +16,66 @@ pub type TimedSample = (f64, [f64; CHANNELS]);
 
 /// The columns of a CSV: time, then the channels.
 const CSV_COLUMNS: usize = 1 + CHANNELS;
+
+/// The delimiters a CSV may use; its header line tells which.
+const CSV_DELIMITERS: [u8; 3] = [b',', b';', b'\t'];
+
+/// A CSV reader of the replay's format with `delimiter`: no header row of the crate's (the
+/// header is checked here), `#` comments, fields trimmed, any number of fields a row (a row
+/// of the wrong length is reported here, with the expected one).
+fn csv_reader(delimiter: u8) -> csv::ReaderBuilder {
+    let mut b = csv::ReaderBuilder::new();
+    b.has_headers(false).delimiter(delimiter).comment(Some(b'#')).trim(csv::Trim::All).flexible(true);
+    b
+}
+
+/// The delimiter of the header line (the first record neither blank nor a comment): the one of
+/// [`CSV_DELIMITERS`] that splits it into the CSV's columns, else the one that splits it into
+/// the most fields (the comma on a tie).
+fn header_delimiter(text: &str) -> u8 {
+    let fields = |d: u8| {
+        let mut reader = csv_reader(d).from_reader(text.as_bytes());
+        let mut record = csv::StringRecord::new();
+        while let Ok(true) = reader.read_record(&mut record) {
+            if !is_skipped(&record) {
+                return record.len();
+            }
+        }
+        0
+    };
+    let counts = CSV_DELIMITERS.map(|d| (d, fields(d)));
+    if let Some(&(d, _)) = counts.iter().find(|(_, n)| *n == CSV_COLUMNS) {
+        return d;
+    }
+    counts.iter().fold(counts[0], |best, &c| if c.1 > best.1 { c } else { best }).0
+}
+
+/// Whether a CSV record is a line of blanks or an indented comment (the csv crate skips empty
+/// lines and those starting with `#` itself).
+fn is_skipped(record: &csv::StringRecord) -> bool {
+    record.iter().all(str::is_empty) || record[0].starts_with('#')
+}
+
+/// The line a record of `text` starts on, from the position the csv crate gives it: the
+/// position after the record before, ahead of the empty and comment lines the crate skipped.
+fn record_line(text: &str, pos: &csv::Position) -> u64 {
+    let mut line = pos.line();
+    let mut rest = usize::try_from(pos.byte()).ok().and_then(|b| text.get(b..)).unwrap_or("");
+    while let Some((this, next)) = rest.split_once('\n') {
+        let this = this.strip_suffix('\r').unwrap_or(this);
+        if !this.is_empty() && !this.starts_with('#') {
+            break;
+        }
+        line += 1;
+        rest = next;
+    }
+    line
+}
+
+/// A delimiter, as an error message names it.
+fn delimiter_name(d: u8) -> String {
+    if d == b'\t' { "tabs".into() } else { format!("`{}`", char::from(d)) }
+}
 
 /// The Myo's (and the simulation's) EMG rate, for a recording too short to tell its own.
 const FALLBACK_RATE_HZ: f64 = 200.0;
@@ -42,35 +103,52 @@ impl EmgRecording {
         }
     }
 
-    /// Parses a CSV: a header line, then one sample per line, `time_s, ch0, ..., ch7`; blank
-    /// lines and lines starting with `#` are skipped. Errors name `origin` and the line.
+    /// Parses a CSV: a header line, then one sample per line, `time_s, ch0, ..., ch7`. Fields
+    /// may be quoted and are trimmed; the delimiter is the header line's (`,`, `;` or a tab);
+    /// a UTF-8 byte-order mark at the start, blank lines and lines starting with `#` are
+    /// skipped. Errors name `origin`, the line and the field.
     pub fn from_csv(text: &str, origin: &str) -> Result<Self, String> {
+        // Spreadsheet programs start their UTF-8 exports with a byte-order mark.
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+        let delimiter = header_delimiter(text);
+        let mut reader = csv_reader(delimiter).from_reader(text.as_bytes());
         let mut header: Option<Vec<String>> = None;
         let mut samples: Vec<TimedSample> = Vec::new();
-        for (i, line) in text.lines().enumerate() {
-            let at = |what: String| format!("{origin}:{}: {what}", i + 1);
-            let line = line.trim();
-            if line.is_empty() || line.starts_with('#') {
+        let mut record = csv::StringRecord::new();
+        loop {
+            match reader.read_record(&mut record) {
+                Ok(true) => {}
+                Ok(false) => break,
+                Err(e) => {
+                    let line =
+                        e.position().map_or_else(String::new, |p| format!(":{}", record_line(text, p)));
+                    return Err(format!("{origin}{line}: {e}"));
+                }
+            }
+            let line = record.position().map_or(0, |p| record_line(text, p));
+            let at = |what: String| format!("{origin}:{line}: {what}");
+            if is_skipped(&record) {
                 continue;
             }
-            let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-            if fields.len() != CSV_COLUMNS {
+            if record.len() != CSV_COLUMNS {
                 return Err(at(format!(
-                    "{} columns, expected {CSV_COLUMNS} (a time column in seconds, then {CHANNELS} channels)",
-                    fields.len()
+                    "{} columns, expected {CSV_COLUMNS} (a time column in seconds, then {CHANNELS} channels, \
+                     separated by {} as in the header line)",
+                    record.len(),
+                    delimiter_name(delimiter)
                 )));
             }
             let Some(names) = &header else {
-                if fields[0].parse::<f64>().is_ok() {
+                if record[0].parse::<f64>().is_ok() {
                     return Err(at(
                         "expected a header line (e.g. time_s,ch0,...,ch7) before the samples".into()
                     ));
                 }
-                header = Some(fields.iter().map(|s| s.to_string()).collect());
+                header = Some(record.iter().map(str::to_string).collect());
                 continue;
             };
             let mut values = [0.0; CSV_COLUMNS];
-            for (c, (v, text)) in values.iter_mut().zip(&fields).enumerate() {
+            for (c, (v, text)) in values.iter_mut().zip(record.iter()).enumerate() {
                 *v = text.parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| {
                     at(format!("column {} (`{}`): `{text}` is not a finite number", c + 1, names[c]))
                 })?;
@@ -270,6 +348,82 @@ time_s, ch0, ch1, ch2, ch3, ch4, ch5, ch6, ch7
         }
         let e = EmgRecording::load(Path::new("/nonexistent/emg.csv")).unwrap_err();
         assert!(e.contains("/nonexistent/emg.csv: cannot read"), "{e}");
+    }
+
+    /// The samples of [`CSV`], for comparison.
+    fn csv_samples() -> Vec<TimedSample> {
+        EmgRecording::from_csv(CSV, "emg.csv").unwrap().samples
+    }
+
+    #[test]
+    fn a_csv_may_quote_its_fields() {
+        let text = "\
+\"time (s), from the start\",\"ch0\",ch1,ch2,ch3,ch4,ch5,ch6,\"ch7\"
+\"10.000\",1,2,3,4,5,6,7,\" 8 \"
+10.005,-1,-2,-3,-4,-5,-6,-7,-8
+10.010,\"0.5\",0,0,0,0,0,0,0.25
+";
+        assert_eq!(EmgRecording::from_csv(text, "q.csv").unwrap().samples, csv_samples());
+        // A quoted name is one column, its comma no delimiter; errors give it unquoted.
+        let e = EmgRecording::from_csv(&text.replace("\"0.5\"", "\"0,5\""), "q.csv").unwrap_err();
+        assert_eq!(e, "q.csv:4: column 2 (`ch0`): `0,5` is not a finite number");
+        let e = EmgRecording::from_csv(&text.replace("\" 8 \"", "\"\""), "q.csv").unwrap_err();
+        assert_eq!(e, "q.csv:2: column 9 (`ch7`): `` is not a finite number");
+    }
+
+    #[test]
+    fn a_csv_may_use_semicolons_or_tabs_as_its_header_line_does() {
+        for (d, name) in [(";", "semicolons"), ("\t", "tabs")] {
+            let text = CSV.replace(", ", d);
+            let r = EmgRecording::from_csv(&text, name).unwrap();
+            assert_eq!(r.samples, csv_samples(), "{name}");
+            let e = EmgRecording::from_csv(&text.replace(&format!("{d}3{d}"), &format!("{d}x{d}")), name)
+                .unwrap_err();
+            assert_eq!(e, format!("{name}:3: column 4 (`ch2`): `x` is not a finite number"));
+            // A line with commas in a file of another delimiter is one field short of nine.
+            let e = EmgRecording::from_csv(&format!("{text}10.015,0,0,0,0,0,0,0,0\n"), name).unwrap_err();
+            assert!(e.starts_with(&format!("{name}:7: 1 columns, expected 9")), "{e}");
+            let shown = if d == ";" { "`;`" } else { "tabs" };
+            assert!(e.contains(&format!("separated by {shown} as in the header line")), "{e}");
+        }
+        // Semicolons with decimal commas are not numbers: said so, with the field.
+        let e = EmgRecording::from_csv("t;a;b;c;d;e;f;g;h\n0,5;1;2;3;4;5;6;7;8\n", "eu.csv").unwrap_err();
+        assert_eq!(e, "eu.csv:2: column 1 (`t`): `0,5` is not a finite number");
+    }
+
+    #[test]
+    fn csv_errors_count_every_line_before_them() {
+        // Comments, empty and blank lines, indented comments, CRLF line ends and a quoted name
+        // over two lines all count.
+        let text = "# one\r\n\r\n\"time\ns\",a,b,c,d,e,f,g,h\r\n# four\r\n\r\n  \r\n  # seven\r\n\n0,1,2,3,4,5,6,7,8\r\n\
+                    # ten\n\n1,1,2,3,4,5,6,7,x\n";
+        let e = EmgRecording::from_csv(text, "lines.csv").unwrap_err();
+        assert_eq!(e, "lines.csv:13: column 9 (`h`): `x` is not a finite number");
+        let r = EmgRecording::from_csv(&text.replace(",x", ",8"), "lines.csv").unwrap();
+        assert_eq!(r.samples.len(), 2);
+        let e =
+            EmgRecording::from_csv(&text.replace("\n0,1,2,3,4,5,6,7,8", "\n0,1,2"), "lines.csv").unwrap_err();
+        assert!(e.starts_with("lines.csv:10: 3 columns, expected 9"), "{e}");
+        // The same with semicolons: the header that tells the delimiter is the quoted record.
+        let e = EmgRecording::from_csv(&text.replace(',', ";"), "lines.csv").unwrap_err();
+        assert_eq!(e, "lines.csv:13: column 9 (`h`): `x` is not a finite number");
+    }
+
+    #[test]
+    fn a_byte_order_mark_at_the_start_is_skipped() {
+        let r = EmgRecording::from_csv(&format!("\u{feff}{CSV}"), "bom.csv").unwrap();
+        assert_eq!(r.samples, csv_samples());
+        let headed = CSV.replace("# exported from a logger\n", "");
+        let text = format!("\u{feff}{}", headed.replace("10.005, -1", "10.005, -x"));
+        // The first column's name is `time_s`, not the mark and `time_s`.
+        let e = EmgRecording::from_csv(&text, "bom.csv").unwrap_err();
+        assert_eq!(e, "bom.csv:4: column 2 (`ch0`): `-x` is not a finite number");
+        let e = EmgRecording::from_csv(&format!("\u{feff}{}", headed.replace("10.000", "x")), "bom.csv")
+            .unwrap_err();
+        assert_eq!(e, "bom.csv:2: column 1 (`time_s`): `x` is not a finite number");
+        // A mark anywhere else is part of a field.
+        let e = EmgRecording::from_csv(&CSV.replace("10.010", "\u{feff}10.010"), "bom.csv").unwrap_err();
+        assert!(e.starts_with("bom.csv:6: column 1 (`time_s`)"), "{e}");
     }
 
     fn write_recording(path: &Path, mode: &str, samples: &[(u64, u64, [f64; 8])]) {
