@@ -520,14 +520,14 @@ mod tests {
         let mut a = ActorCritic::new(&p, tc.num_features(), 16, 1, 25).unwrap().with_tick_rate(33.0);
         let tick = |ac: &mut ActorCritic, k: u64| {
             let x = tc.encode((k % 13) as f64 / 13.0, (k % 17) as f64 / 17.0);
-            let r_h = if k % 37 == 0 {
+            let r_h = if k.is_multiple_of(37) {
                 1.0
-            } else if k % 53 == 0 {
+            } else if k.is_multiple_of(53) {
                 -0.5
             } else {
                 0.0
             };
-            ac.step_human(Some(if k % 3 == 0 { 1.0 } else { -0.5 }), r_h, &x);
+            ac.step_human(Some(if k.is_multiple_of(3) { 1.0 } else { -0.5 }), r_h, &x);
         };
         for k in 0..500 {
             tick(&mut a, k);
