@@ -1,4 +1,5 @@
-//! `acrl status` of a running pipeline, as a table and as JSON for scripts.
+//! `acrl status`, `acrl list` and `acrl stop` of a running pipeline, from another terminal: as
+//! tables, and as JSON for scripts.
 
 mod common;
 
@@ -102,5 +103,60 @@ fn status_json_names_every_role_and_its_pid_and_refuses_a_stopped_run() {
     assert!(!o.status.success());
     assert!(o.stdout.is_empty(), "{}", String::from_utf8_lossy(&o.stdout));
     assert!(stderr(&o).contains(&format!("no run named '{name}' is running")), "{}", stderr(&o));
+    assert_eq!(leftovers(), Vec::<String>::new());
+}
+
+/// `acrl list --json`, parsed.
+fn list_json() -> Value {
+    let o = acrl(&["list", "--json"]).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    serde_json::from_slice(&o.stdout).expect("acrl list --json prints JSON")
+}
+
+#[test]
+fn a_run_is_listed_and_stopped_from_another_terminal_as_ctrl_c_stops_it() {
+    let _g = serial();
+    let name = "list-stop";
+    let dir = common::scratch("status", name);
+    let out = dir.to_str().unwrap();
+    let args = ["run", "--quiet", "--mode", "realtime", "--steps", "100000", "--name", name, "--out", out];
+    let run = acrl(&args).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap();
+
+    // Listed under its name with the pid of `acrl run`, once its supervisor answers.
+    let mut last = Value::Null;
+    let listed = wait_for(Duration::from_secs(30), || {
+        last = list_json();
+        last["runs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|r| r["run"] == name && r["status"]["tick"].as_u64() > Some(0))
+    });
+    assert!(listed, "{last:#}");
+    assert_eq!(last["schema_version"], 1);
+    let entry = last["runs"].as_array().unwrap().iter().find(|r| r["run"] == name).unwrap();
+    assert_eq!(entry["pid"].as_u64(), Some(u64::from(run.id())), "{entry:#}");
+    assert_eq!(entry["status"]["processes"].as_array().unwrap().len(), ROLES.len());
+    let table = acrl(&["list"]).output().unwrap();
+    let table = String::from_utf8_lossy(&table.stdout).to_string();
+    let row = table.lines().find(|l| l.starts_with(name)).unwrap_or_else(|| panic!("{table}"));
+    assert!(row.contains(&run.id().to_string()) && row.contains("7 of 7 running"), "{table}");
+
+    // `acrl stop` returns once the run has ended, as Ctrl-C ends it.
+    let stop = acrl(&["stop", "--run", name]).output().unwrap();
+    assert!(stop.status.success(), "{}", stderr(&stop));
+    let out = run.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(130), "{}", stderr(&out));
+    let summary: Value = serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["interrupted"], true, "{summary:#}");
+    let steps = summary["steps"].as_u64().unwrap();
+    assert!(steps > 0 && steps < 100_000, "{steps}");
+    assert!(dir.join("recording.mcap").exists() && dir.join("latency/sense_to_act.hgrm").exists());
+
+    // Gone from the list; stopping it again names it.
+    assert!(list_json()["runs"].as_array().unwrap().iter().all(|r| r["run"] != name));
+    let again = acrl(&["stop", "--run", name]).output().unwrap();
+    assert!(!again.status.success());
+    assert!(stderr(&again).contains(&format!("no run named '{name}' is running")), "{}", stderr(&again));
     assert_eq!(leftovers(), Vec::<String>::new());
 }

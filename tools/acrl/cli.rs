@@ -25,6 +25,10 @@ enum Command {
     Run(RunArgs),
     /// Show the processes of a running pipeline, their restarts and the active sources.
     Status(StatusArgs),
+    /// List the runs of this machine: name, pid, mode, tick, sources, processes.
+    List(ListArgs),
+    /// Stop a running pipeline as Ctrl-C does: its summary, histograms and recording are written.
+    Stop(StopArgs),
     /// Replace the reward or feedback source of a running pipeline while it learns.
     Swap(SwapArgs),
     /// Reproduce the paper's experiment (Figures 2 and 3) in one process.
@@ -200,6 +204,23 @@ struct StatusArgs {
     /// Print the status as a JSON object (with a `schema_version`), for scripts.
     #[arg(long)]
     json: bool,
+}
+
+#[derive(Debug, Args)]
+struct ListArgs {
+    /// Print the runs as a JSON object (with a `schema_version`), for scripts.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, Args)]
+struct StopArgs {
+    /// The running pipeline.
+    #[arg(long)]
+    run: String,
+    /// How long to wait for it to finish, in seconds.
+    #[arg(long, default_value_t = 30.0)]
+    timeout: f64,
 }
 
 #[derive(Debug, Args)]
@@ -386,6 +407,22 @@ fn run_command(command: Command) -> Result<(), String> {
                 print!("{}", format_status(&a.run, &r));
             }
         }),
+        Command::List(a) => {
+            let list = crate::pipeline::ops::list();
+            if a.json {
+                println!("{}", serde_json::to_string_pretty(&list).map_err(|e| e.to_string())?);
+            } else {
+                print!("{}", crate::pipeline::ops::format_list(&list));
+            }
+            Ok(())
+        }
+        Command::Stop(a) => {
+            let timeout = std::time::Duration::try_from_secs_f64(a.timeout)
+                .map_err(|_| format!("--timeout {}: not a number of seconds", a.timeout))?;
+            let pid = crate::pipeline::ops::stop(&a.run, timeout)?;
+            eprintln!("stopped run '{}' (pid {pid})", a.run);
+            Ok(())
+        }
         Command::Swap(a) => run_swap(a),
         Command::Layouts => {
             let all = Layouts {

@@ -1,0 +1,115 @@
+//! `acrl list` and `acrl stop`: the runs of this machine (of this iceoryx2 domain), found by
+//! their supervisors' nodes, and stopping one as Ctrl-C stops it, from another terminal.
+
+use super::control::{self, StatusReport};
+use super::ipc;
+use acrl_shared::services::{check_run_name, node_name};
+use rustix::event::{PollFd, PollFlags, Timespec, poll};
+use rustix::process::{Pid, PidfdFlags, Signal, pidfd_open};
+use serde::Serialize;
+use std::time::Duration;
+
+/// The version of `acrl list --json`'s layout.
+pub const LIST_SCHEMA: u32 = 1;
+
+/// The role name of the supervisor's node, `acrl/<run>/supervisor`.
+const SUPERVISOR: &str = "supervisor";
+
+/// One run: its supervisor's pid and, if it answered, its status.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunEntry {
+    pub run: String,
+    /// The pid of `acrl run`.
+    pub pid: u32,
+    /// None if the supervisor did not answer (it is starting or stopping).
+    pub status: Option<StatusReport>,
+}
+
+/// `acrl list --json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunList {
+    pub schema_version: u32,
+    pub runs: Vec<RunEntry>,
+}
+
+/// The runs whose supervisor is alive, by name, with its pid.
+pub fn supervisors() -> Vec<(String, u32)> {
+    ipc::init_logging();
+    let prefix = node_name("", "");
+    let prefix = prefix.trim_end_matches('/');
+    let mut runs: Vec<(String, u32)> = ipc::live_nodes(prefix)
+        .into_iter()
+        .filter_map(|(name, pid)| {
+            let run = name.strip_prefix(prefix)?.strip_suffix(&format!("/{SUPERVISOR}"))?;
+            Some((run.trim_start_matches('/').to_string(), pid))
+        })
+        .collect();
+    runs.sort();
+    runs.dedup();
+    ipc::remove_idle_iceoryx2_files();
+    runs
+}
+
+/// Every running run with its status.
+pub fn list() -> RunList {
+    let runs = supervisors()
+        .into_iter()
+        .map(|(run, pid)| {
+            let status = control::status(&run).ok().map(|r| StatusReport::new(&run, &r));
+            RunEntry { run, pid, status }
+        })
+        .collect();
+    RunList { schema_version: LIST_SCHEMA, runs }
+}
+
+/// The runs as a table: name, pid, mode, tick of steps, sources, processes running.
+pub fn format_list(list: &RunList) -> String {
+    if list.runs.is_empty() {
+        return "no run is running\n".into();
+    }
+    let mut s = format!(
+        "{:<20} {:>8}  {:<9} {:>21}  {:<12} {:<9} {}\n",
+        "run", "pid", "mode", "tick", "reward", "human", "processes"
+    );
+    for r in &list.runs {
+        let Some(st) = &r.status else {
+            s += &format!("{:<20} {:>8}  (not answering: starting or stopping)\n", r.run, r.pid);
+            continue;
+        };
+        let up = st.processes.iter().filter(|p| p.state == "running").count();
+        s += &format!(
+            "{:<20} {:>8}  {:<9} {:>21}  {:<12} {:<9} {up} of {} running\n",
+            r.run,
+            r.pid,
+            st.mode,
+            format!("{} of {}", st.tick, st.steps),
+            st.reward,
+            st.human_feedback,
+            st.processes.len()
+        );
+    }
+    s
+}
+
+/// Stops run `run` as Ctrl-C does (its summary, histograms and recording are written) and
+/// waits up to `timeout` for `acrl run` to exit; returns its pid.
+pub fn stop(run: &str, timeout: Duration) -> Result<u32, String> {
+    check_run_name(run)?;
+    let pid = supervisors()
+        .into_iter()
+        .find(|(name, _)| name == run)
+        .map(|(_, pid)| pid)
+        .ok_or_else(|| format!("no run named '{run}' is running"))?;
+    let raw = Pid::from_raw(pid as i32).ok_or_else(|| format!("run '{run}': bad pid {pid}"))?;
+    // A pidfd, opened before the signal, becomes readable when that very process exits, even
+    // if its pid is reused.
+    let fd = pidfd_open(raw, PidfdFlags::empty()).map_err(|e| format!("run '{run}' (pid {pid}): {e}"))?;
+    rustix::process::kill_process(raw, Signal::INT).map_err(|e| format!("run '{run}' (pid {pid}): {e}"))?;
+    let wait = Timespec { tv_sec: timeout.as_secs() as i64, tv_nsec: i64::from(timeout.subsec_nanos()) };
+    let mut fds = [PollFd::new(&fd, PollFlags::IN)];
+    match poll(&mut fds, Some(&wait)) {
+        Ok(n) if n > 0 => Ok(pid),
+        Ok(_) => Err(format!("run '{run}' (pid {pid}) did not stop within {timeout:?}")),
+        Err(e) => Err(format!("run '{run}' (pid {pid}): waiting for it to stop: {e}")),
+    }
+}
