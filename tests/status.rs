@@ -1,5 +1,5 @@
-//! `acrl status`, `acrl list` and `acrl stop` of a running pipeline, from another terminal: as
-//! tables, and as JSON for scripts.
+//! `acrl status`, `acrl list`, `acrl logs` and `acrl stop` of a running pipeline, from another
+//! terminal: as tables, and as JSON for scripts.
 
 mod common;
 
@@ -114,7 +114,7 @@ fn list_json() -> Value {
 }
 
 #[test]
-fn a_run_is_listed_and_stopped_from_another_terminal_as_ctrl_c_stops_it() {
+fn a_run_is_listed_its_logs_read_and_stopped_from_another_terminal() {
     let _g = serial();
     let name = "list-stop";
     let dir = common::scratch("status", name);
@@ -142,6 +142,23 @@ fn a_run_is_listed_and_stopped_from_another_terminal_as_ctrl_c_stops_it() {
     let row = table.lines().find(|l| l.starts_with(name)).unwrap_or_else(|| panic!("{table}"));
     assert!(row.contains(&run.id().to_string()) && row.contains("7 of 7 running"), "{table}");
 
+    // `acrl logs` prints what the roles write to their logs (here appended as a role appends),
+    // one role's alone, or every role's after its name and, with --follow, until the run ends.
+    let append = |role: &str, line: &str| {
+        use std::io::Write;
+        let path = dir.join("logs").join(format!("{role}.log"));
+        let mut f = std::fs::OpenOptions::new().append(true).open(&path).unwrap();
+        writeln!(f, "{line}").unwrap();
+    };
+    append("learner", "a learner line");
+    let one = acrl(&["logs", "--run", name, "learner"]).output().unwrap();
+    assert!(one.status.success(), "{}", stderr(&one));
+    assert_eq!(String::from_utf8_lossy(&one.stdout), "a learner line\n");
+    let follow = acrl(&["logs", "--run", name, "--follow"]).stdout(Stdio::piped()).spawn().unwrap();
+    append("arm", "an arm line");
+    let bad = acrl(&["logs", "--run", name, "nope"]).output().unwrap();
+    assert!(!bad.status.success() && stderr(&bad).contains("no role 'nope'"), "{}", stderr(&bad));
+
     // `acrl stop` returns once the run has ended, as Ctrl-C ends it.
     let stop = acrl(&["stop", "--run", name]).output().unwrap();
     assert!(stop.status.success(), "{}", stderr(&stop));
@@ -152,6 +169,19 @@ fn a_run_is_listed_and_stopped_from_another_terminal_as_ctrl_c_stops_it() {
     let steps = summary["steps"].as_u64().unwrap();
     assert!(steps > 0 && steps < 100_000, "{steps}");
     assert!(dir.join("recording.mcap").exists() && dir.join("latency/sense_to_act.hgrm").exists());
+    // The follower has ended with the run, every line printed.
+    let mut follow = follow;
+    let ended = wait_for(Duration::from_secs(10), || follow.try_wait().unwrap().is_some());
+    if !ended {
+        let _ = follow.kill();
+    }
+    let followed = follow.wait_with_output().unwrap();
+    assert!(ended && followed.status.success(), "acrl logs --follow ended with the run");
+    let followed = String::from_utf8_lossy(&followed.stdout).to_string();
+    assert!(
+        followed.contains("learner: a learner line\n") && followed.contains("arm: an arm line\n"),
+        "{followed}"
+    );
 
     // Gone from the list; stopping it again names it.
     assert!(list_json()["runs"].as_array().unwrap().iter().all(|r| r["run"] != name));

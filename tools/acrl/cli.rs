@@ -29,6 +29,9 @@ enum Command {
     List(ListArgs),
     /// Stop a running pipeline as Ctrl-C does: its summary, histograms and recording are written.
     Stop(StopArgs),
+    /// Print the logs of a running pipeline's roles (one role's with ROLE); --follow goes on
+    /// until the run ends.
+    Logs(LogsArgs),
     /// Replace the reward or feedback source of a running pipeline while it learns.
     Swap(SwapArgs),
     /// Reproduce the paper's experiment (Figures 2 and 3) in one process.
@@ -221,6 +224,18 @@ struct StopArgs {
     /// How long to wait for it to finish, in seconds.
     #[arg(long, default_value_t = 30.0)]
     timeout: f64,
+}
+
+#[derive(Debug, Args)]
+struct LogsArgs {
+    /// The running pipeline.
+    #[arg(long)]
+    run: String,
+    /// Only this role's log (arm, emg, features, reward, learner, feedback, record).
+    role: Option<String>,
+    /// Go on printing what the roles write until the run ends.
+    #[arg(long, short)]
+    follow: bool,
 }
 
 #[derive(Debug, Args)]
@@ -422,6 +437,9 @@ fn run_command(command: Command) -> Result<(), String> {
             let pid = crate::pipeline::ops::stop(&a.run, timeout)?;
             eprintln!("stopped run '{}' (pid {pid})", a.run);
             Ok(())
+        }
+        Command::Logs(a) => {
+            crate::pipeline::ops::logs(&a.run, a.role.as_deref(), a.follow, &mut std::io::stdout())
         }
         Command::Swap(a) => run_swap(a),
         Command::Layouts => {

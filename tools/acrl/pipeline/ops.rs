@@ -1,5 +1,6 @@
-//! `acrl list` and `acrl stop`: the runs of this machine (of this iceoryx2 domain), found by
-//! their supervisors' nodes, and stopping one as Ctrl-C stops it, from another terminal.
+//! `acrl list`, `acrl stop` and `acrl logs`: the runs of this machine (of this iceoryx2
+//! domain), found by their supervisors' nodes; stopping one as Ctrl-C stops it, and reading its
+//! roles' logs, from another terminal.
 
 use super::control::{self, StatusReport};
 use super::ipc;
@@ -7,6 +8,8 @@ use acrl_shared::services::{check_run_name, node_name};
 use rustix::event::{PollFd, PollFlags, Timespec, poll};
 use rustix::process::{Pid, PidfdFlags, Signal, pidfd_open};
 use serde::Serialize;
+use std::io::{Read, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 /// The version of `acrl list --json`'s layout.
@@ -112,4 +115,70 @@ pub fn stop(run: &str, timeout: Duration) -> Result<u32, String> {
         Ok(_) => Err(format!("run '{run}' (pid {pid}) did not stop within {timeout:?}")),
         Err(e) => Err(format!("run '{run}' (pid {pid}): waiting for it to stop: {e}")),
     }
+}
+
+/// The log file of each process of run `run` (where its standard error goes), by role, in the
+/// order of the status; the processes of a role in the middle of a swap share one.
+pub fn log_files(run: &str) -> Result<Vec<(String, PathBuf)>, String> {
+    let report = StatusReport::new(run, &control::status(run)?);
+    let mut files: Vec<(String, PathBuf)> = Vec::new();
+    for p in report.processes {
+        let Some(pid) = p.pid else { continue };
+        let Ok(path) = std::fs::read_link(format!("/proc/{pid}/fd/2")) else { continue };
+        if path.extension().is_some_and(|e| e == "log") && files.iter().all(|(_, f)| *f != path) {
+            files.push((p.role, path));
+        }
+    }
+    Ok(files)
+}
+
+/// Prints the logs of run `run` (of `role` only, if given) to `out`, each line after its role's
+/// name when there are several; with `follow`, goes on printing what is added until the run ends.
+pub fn logs(run: &str, role: Option<&str>, follow: bool, out: &mut dyn Write) -> Result<(), String> {
+    check_run_name(run)?;
+    let mut files = log_files(run)?;
+    if let Some(role) = role {
+        let roles: Vec<String> = files.iter().map(|(r, _)| r.clone()).collect();
+        files.retain(|(r, _)| r == role);
+        if files.is_empty() {
+            return Err(format!("run '{run}' has no role '{role}' with a log (roles: {})", roles.join(", ")));
+        }
+    }
+    let end = follow
+        .then(|| supervisors().into_iter().find(|(name, _)| name == run))
+        .flatten()
+        .and_then(|(_, pid)| pidfd_open(Pid::from_raw(pid as i32)?, PidfdFlags::empty()).ok());
+    let prefix = files.len() > 1;
+    let mut read = vec![0u64; files.len()];
+    let mut drain = |read: &mut [u64]| -> Result<(), String> {
+        for ((role, path), done) in files.iter().zip(read.iter_mut()) {
+            let text = new_lines(path, done).map_err(|e| format!("{}: {e}", path.display()))?;
+            for line in text.lines() {
+                let line = if prefix { format!("{role}: {line}\n") } else { format!("{line}\n") };
+                out.write_all(line.as_bytes()).map_err(|e| e.to_string())?;
+            }
+        }
+        out.flush().map_err(|e| e.to_string())
+    };
+    loop {
+        drain(&mut read)?;
+        let Some(fd) = &end else { return Ok(()) };
+        // Until the run ends, look for new lines five times a second; then the last ones.
+        let mut fds = [PollFd::new(fd, PollFlags::IN)];
+        if poll(&mut fds, Some(&Timespec { tv_sec: 0, tv_nsec: 200_000_000 })).unwrap_or(1) > 0 {
+            return drain(&mut read);
+        }
+    }
+}
+
+/// The whole lines of `path` after byte `done`, which moves past them (a line still being
+/// written waits for its end).
+fn new_lines(path: &Path, done: &mut u64) -> std::io::Result<String> {
+    let mut f = std::fs::File::open(path)?;
+    f.seek(SeekFrom::Start(*done))?;
+    let mut bytes = Vec::new();
+    f.read_to_end(&mut bytes)?;
+    let whole = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+    *done += whole as u64;
+    Ok(String::from_utf8_lossy(&bytes[..whole]).into_owned())
 }
