@@ -38,14 +38,12 @@ pub struct RunList {
 /// The runs whose supervisor is alive, by name, with its pid.
 pub fn supervisors() -> Vec<(String, u32)> {
     ipc::init_logging();
-    let prefix = node_name("", "");
-    let prefix = prefix.trim_end_matches('/');
-    let mut runs: Vec<(String, u32)> = ipc::live_nodes(prefix)
+    // Node names are `acrl/<run>/<role>`: the run is what lies between the two ends.
+    let (head, tail) = (node_name("", ""), format!("/{SUPERVISOR}"));
+    let head = &head[..head.len() - 1];
+    let mut runs: Vec<(String, u32)> = ipc::live_nodes(head)
         .into_iter()
-        .filter_map(|(name, pid)| {
-            let run = name.strip_prefix(prefix)?.strip_suffix(&format!("/{SUPERVISOR}"))?;
-            Some((run.trim_start_matches('/').to_string(), pid))
-        })
+        .filter_map(|(name, pid)| Some((name.strip_prefix(head)?.strip_suffix(&tail)?.to_string(), pid)))
         .collect();
     runs.sort();
     runs.dedup();

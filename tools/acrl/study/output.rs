@@ -323,9 +323,10 @@ fn sweep_table(report: &StudyReport) -> String {
 /// A plan's one-line description, for the log.
 pub fn describe(plan: &StudyPlan, points: usize) -> String {
     format!(
-        "acrl study: {} point(s) x {} condition(s) + 2 floors x {} block(s) x {} trial(s) x {} steps, {} worker(s)",
+        "acrl study: {} point(s) x {} condition(s) + {} floors x {} block(s) x {} trial(s) x {} steps, {} worker(s)",
         points,
         plan.conditions.len(),
+        super::floors::Floor::ALL.len(),
         plan.blocks,
         plan.trials,
         plan.steps,
