@@ -185,6 +185,9 @@ pub struct Config {
     pub realtime: crate::realtime::RealtimeParams,
     /// The hardware backends.
     pub devices: crate::devices::DeviceParams,
+    /// The recording and the live view.
+    #[serde(default)]
+    pub record: crate::recording::RecordParams,
 }
 
 /// A configuration that cannot be used: where it came from, the key and what is wrong.

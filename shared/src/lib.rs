@@ -11,6 +11,7 @@ pub mod layout;
 pub mod messages;
 pub mod process;
 pub mod realtime;
+pub mod recording;
 pub mod seeds;
 pub mod services;
 pub mod state_file;

@@ -145,8 +145,14 @@ struct RunArgs {
     #[arg(long)]
     quiet: bool,
     /// Do not record the run (no recording.mcap).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "live")]
     no_record: bool,
+    /// Serve the run live to Foxglove ("Open connection", ws://ADDR): every channel of the
+    /// recording, as it is written; port 0 takes any free port (the run folder's live.url
+    /// tells which) [default ADDR: 127.0.0.1:8765; record.live].
+    #[arg(long, value_name = "ADDR", num_args = 0..=1,
+          default_missing_value = acrl_shared::recording::DEFAULT_LIVE_ADDR)]
+    live: Option<std::net::SocketAddr>,
     /// Forget the state files of an earlier run in the same folder instead of resuming.
     #[arg(long)]
     fresh: bool,
@@ -558,9 +564,18 @@ fn run_pipeline(args: RunArgs) -> Result<ExitCode, String> {
     if let Some(b) = &args.emg {
         extra.push(format!("devices.emg={}", toml::Value::String(b.to_string())));
     }
+    if let Some(addr) = args.live {
+        extra.push(format!("record.live=\"{addr}\""));
+    }
     let cfg = args.config.load(&extra)?;
     // A missing device is an error now, not in a role's log once the run has started.
     crate::devices::preflight(&cfg)?;
+    if let Some(addr) = cfg.record.live {
+        if args.no_record {
+            return Err("record.live: the live view is served by the recorder; drop --no-record".into());
+        }
+        crate::pipeline::live::check_free(addr)?;
+    }
     let name = args.name.unwrap_or_else(|| {
         let secs =
             std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
@@ -578,6 +593,9 @@ fn run_pipeline(args: RunArgs) -> Result<ExitCode, String> {
     );
     if cfg.devices.arm != ArmBackend::Sim || cfg.devices.emg != EmgBackend::Sim {
         eprintln!("acrl run {name}: arm {}, emg {}", cfg.devices.arm, cfg.devices.emg);
+    }
+    if let Some(addr) = cfg.record.live {
+        eprintln!("acrl run {name}: live at ws://{addr} (in Foxglove: Open connection)");
     }
     let plan = supervisor::RunPlan {
         cfg,

@@ -4,6 +4,7 @@
 
 pub mod control;
 pub mod ipc;
+pub mod live;
 pub mod ops;
 pub mod orphan;
 pub mod pace;

@@ -6,13 +6,18 @@
 //!   messages) with the header flattened into `seq`, `t_origin_ns`, `t_pub_ns`;
 //! - [`writer`]: [`Recording`], the file being written, with the run's configuration as
 //!   metadata, per-topic sequence-gap counting, and a summary section on finish;
+//! - [`standard`]: the standard ROS 2 messages beside them (`/joint_states`, `/diagnostics`,
+//!   `/rosout`), and [`health`], which makes the roles' status into diagnostics;
 //! - [`read`]: [`read_summary`] and [`read_topic`], which decode messages into named values
 //!   by the definitions stored in the file ([`decode`]).
 
 pub mod decode;
 pub mod error;
+pub mod health;
+pub mod interfaces;
 pub mod read;
 pub mod schema;
+pub mod standard;
 pub mod writer;
 
 #[cfg(test)]
@@ -23,5 +28,6 @@ pub use error::{DecodeError, DefinitionError, RecordError};
 pub use read::{ReadBack, RecordedMessage, TopicData, read_summary, read_topic, read_topics};
 pub use schema::Recordable;
 pub use writer::{
-    CONFIG_METADATA, GAPS_TOPIC, RECORDING_METADATA, RUN_METADATA, Recording, RecordingSummary, TopicId,
+    CONFIG_METADATA, GAPS_TOPIC, Mirror, PROFILE, RECORDING_METADATA, RUN_METADATA, Recording,
+    RecordingSummary, TopicId,
 };

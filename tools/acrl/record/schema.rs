@@ -57,6 +57,22 @@ impl<'a> CdrWriter<'a> {
         self.out.extend_from_slice(&v.to_le_bytes());
     }
 
+    /// An `int32`.
+    pub(crate) fn int32(&mut self, v: i32) {
+        self.align(4);
+        self.out.extend_from_slice(&v.to_le_bytes());
+    }
+
+    /// An `uint8` (or `byte`).
+    pub(crate) fn uint8(&mut self, v: u8) {
+        self.out.push(v);
+    }
+
+    /// The length of a sequence (`T[]`), before its elements.
+    pub(crate) fn sequence_len(&mut self, n: usize) {
+        self.uint32(n as u32);
+    }
+
     /// An `uint64`.
     pub(crate) fn uint64(&mut self, v: u64) {
         self.align(8);
@@ -188,11 +204,11 @@ recordable!(HumanFeedback, "acrl_msgs/msg/HumanFeedback", {
 });
 
 /// The schema name of the messages on [`GAPS_TOPIC`](super::writer::GAPS_TOPIC).
-pub(crate) const GAP_SCHEMA_NAME: &str = "acrl_msgs/msg/RecordingGap";
+pub const GAP_SCHEMA_NAME: &str = "acrl_msgs/msg/RecordingGap";
 
 /// The definition of a gap message: the topic that lost samples (without the slash), the first
 /// and last missing sequence numbers, how many that is, and the recording's total so far.
-pub(crate) const GAP_ROS2MSG: &str =
+pub const GAP_ROS2MSG: &str =
     "string topic\nuint64 first_missing\nuint64 last_missing\nuint64 missing\nuint64 dropped_total\n";
 
 /// Appends the CDR encoding of a gap message (see [`GAP_ROS2MSG`]) to `out`.

@@ -1,4 +1,4 @@
-//! Writing a recording: one MCAP file per run, chunked and uncompressed, with the run's
+//! Writing a recording: one MCAP file per run (profile `ros2`), chunked, with the run's
 //! resolved configuration as metadata, one `cdr` channel per topic, the sequence gaps the
 //! recorder saw, and a summary section written on [`Recording::finish`].
 
@@ -9,8 +9,13 @@ use std::path::{Path, PathBuf};
 
 use mcap::records::{MessageHeader, Metadata};
 
+use acrl_shared::recording::Compression;
+
 use super::error::RecordError;
 use super::schema::{GAP_ROS2MSG, GAP_SCHEMA_NAME, Recordable, encode_gap};
+
+/// The MCAP profile of every recording.
+pub const PROFILE: &str = "ros2";
 
 /// The topic (without the slash) on which [`Recording::note_gap`] logs each gap.
 pub const GAPS_TOPIC: &str = "recording_gaps";
@@ -24,6 +29,35 @@ pub const RUN_METADATA: &str = "run";
 /// The name of the metadata record [`Recording::finish`] writes: `messages` and `dropped` in
 /// total, and `<topic>.messages` and `<topic>.dropped` for every topic.
 pub const RECORDING_METADATA: &str = "recording";
+
+/// Somewhere else every message of a recording also goes as it is written (the live view): it
+/// is told of each channel once, then handed each message's CDR bytes. It must not block.
+pub trait Mirror {
+    /// A channel of the recording: topic with the slash, schema name, `ros2msg` definition.
+    fn add_channel(&mut self, topic: &str, schema_name: &str, definition: &str) -> Result<(), String>;
+    /// A message on the `index`-th channel added, with its log time.
+    fn log(&mut self, index: usize, cdr: &[u8], log_time_ns: u64);
+}
+
+/// A recording's mirror and the mirror's index of each MCAP channel id.
+type Mirrored = Option<(Box<dyn Mirror>, BTreeMap<u16, usize>)>;
+
+/// Writes one encoded message to the file, then hands it to the mirror. (A function of the
+/// fields it needs, so that callers may hold a borrow of a topic meanwhile.)
+fn write_message(
+    writer: &mut mcap::Writer<BufWriter<File>>,
+    mirror: &mut Mirrored,
+    message: &MessageHeader,
+    cdr: &[u8],
+) -> Result<(), mcap::McapError> {
+    writer.write_to_known_channel(message, cdr)?;
+    if let Some((mirror, index)) = mirror
+        && let Some(&i) = index.get(&message.channel_id)
+    {
+        mirror.log(i, cdr, message.log_time);
+    }
+    Ok(())
+}
 
 /// A topic registered with [`Recording::add_topic`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -76,6 +110,8 @@ pub struct Recording {
     dropped: u64,
     /// The encoding buffer every write reuses.
     buf: Vec<u8>,
+    /// Where messages also go, and the index there of each channel by MCAP channel id.
+    mirror: Mirrored,
 }
 
 impl Recording {
@@ -86,6 +122,16 @@ impl Recording {
         config_toml: &str,
         run: &BTreeMap<String, String>,
     ) -> Result<Self, RecordError> {
+        Self::create_with(path, config_toml, run, Compression::None)
+    }
+
+    /// As [`Self::create`], with the chunks compressed as `compression` says.
+    pub fn create_with(
+        path: &Path,
+        config_toml: &str,
+        run: &BTreeMap<String, String>,
+        compression: Compression,
+    ) -> Result<Self, RecordError> {
         let err =
             |what: &str, source| RecordError::Mcap { path: path.to_path_buf(), what: what.into(), source };
         let file = File::create(path).map_err(|source| RecordError::Io {
@@ -93,7 +139,12 @@ impl Recording {
             what: "cannot create the recording",
             source,
         })?;
-        let options = mcap::WriteOptions::new().compression(None).library(format!(
+        let compression = match compression {
+            Compression::None => None,
+            Compression::Zstd => Some(mcap::Compression::Zstd),
+        };
+        // Profile `ros2`: every channel is `cdr` with a `ros2msg` schema, so ROS 2 tools read it.
+        let options = mcap::WriteOptions::new().profile(PROFILE).compression(compression).library(format!(
             "acrl {} ({})",
             env!("CARGO_PKG_VERSION"),
             mcap::LIBRARY_IDENTIFIER
@@ -119,7 +170,36 @@ impl Recording {
             gaps_written: 0,
             dropped: 0,
             buf: Vec::with_capacity(1024),
+            mirror: None,
         })
+    }
+
+    /// Sends every message written from now on to `mirror` as well (add it before the topics).
+    pub fn mirror_to(&mut self, mirror: Box<dyn Mirror>) {
+        self.mirror = Some((mirror, BTreeMap::new()));
+    }
+
+    /// Adds a channel to the file and to the mirror.
+    fn add_channel(
+        &mut self,
+        schema: u16,
+        topic: &str,
+        schema_name: &str,
+        definition: &str,
+    ) -> Result<u16, RecordError> {
+        let channel = self
+            .writer
+            .add_channel(schema, topic, "cdr", &BTreeMap::new())
+            .map_err(|e| self.error(format!("cannot add topic {topic}"), e))?;
+        if let Some((mirror, index)) = &mut self.mirror {
+            mirror.add_channel(topic, schema_name, definition).map_err(|why| RecordError::Topic {
+                path: self.path.clone(),
+                topic: topic.into(),
+                why,
+            })?;
+            index.insert(channel, index.len());
+        }
+        Ok(channel)
     }
 
     /// The file being written.
@@ -148,32 +228,70 @@ impl Recording {
     /// they are stored as `/<topic>`. Registering a topic again with the same type returns the
     /// same id; with another type, or as [`GAPS_TOPIC`], it is an error.
     pub fn add_topic<T: Recordable>(&mut self, topic: &str) -> Result<TopicId, RecordError> {
+        self.add_schema_topic(topic, T::SCHEMA_NAME, T::ROS2MSG)
+    }
+
+    /// Registers a topic of a message that is not a pipeline payload (a standard ROS 2 message
+    /// such as `sensor_msgs/msg/JointState`), by its schema name and full `ros2msg` definition;
+    /// its messages are written with [`Self::write_encoded`]. Rules as [`Self::add_topic`].
+    pub fn add_schema_topic(
+        &mut self,
+        topic: &str,
+        schema_name: &'static str,
+        definition: &'static str,
+    ) -> Result<TopicId, RecordError> {
         let name = topic.strip_prefix('/').unwrap_or(topic);
         let refused = |why: String| RecordError::Topic { path: self.path.clone(), topic: topic.into(), why };
         if name.is_empty() || name == GAPS_TOPIC {
             return Err(refused("not a free topic name".into()));
         }
         if let Some(i) = self.topics.iter().position(|t| t.name == name) {
-            if self.topics[i].schema_name == T::SCHEMA_NAME {
+            if self.topics[i].schema_name == schema_name {
                 return Ok(TopicId(i));
             }
             let held = self.topics[i].schema_name;
             return Err(refused(format!("/{name} already carries {held}")));
         }
-        let schema = self.schema_id(T::SCHEMA_NAME, T::ROS2MSG)?;
-        let channel = self
-            .writer
-            .add_channel(schema, &format!("/{name}"), "cdr", &BTreeMap::new())
-            .map_err(|e| self.error(format!("cannot add topic /{name}"), e))?;
+        let schema = self.schema_id(schema_name, definition)?;
+        let channel = self.add_channel(schema, &format!("/{name}"), schema_name, definition)?;
         self.topics.push(Topic {
             name: name.to_string(),
             channel,
-            schema_name: T::SCHEMA_NAME,
+            schema_name,
             messages: 0,
             dropped: 0,
             next_seq: None,
         });
         Ok(TopicId(self.topics.len() - 1))
+    }
+
+    /// Writes one message of a topic registered with [`Self::add_schema_topic`]: `encode`
+    /// appends its CDR bytes; no sequence gap is counted.
+    pub fn write_encoded(
+        &mut self,
+        topic: TopicId,
+        sequence: u32,
+        log_time_ns: u64,
+        publish_time_ns: u64,
+        encode: impl FnOnce(&mut Vec<u8>),
+    ) -> Result<(), RecordError> {
+        let Some(t) = self.topics.get_mut(topic.0) else {
+            return Err(RecordError::UnknownTopic { path: self.path.clone(), id: topic.0 });
+        };
+        self.buf.clear();
+        encode(&mut self.buf);
+        let message = MessageHeader {
+            channel_id: t.channel,
+            sequence,
+            log_time: log_time_ns,
+            publish_time: publish_time_ns,
+        };
+        if let Err(e) = write_message(&mut self.writer, &mut self.mirror, &message, &self.buf) {
+            let name = t.name.clone();
+            return Err(self.error(format!("cannot write to /{name}"), e));
+        }
+        t.messages += 1;
+        Ok(())
     }
 
     /// Writes a sample of a topic whose sequence numbers are not one publisher's count (the
@@ -248,7 +366,7 @@ impl Recording {
             log_time: log_time_ns,
             publish_time: header.t_pub_ns,
         };
-        if let Err(e) = self.writer.write_to_known_channel(&message, &self.buf) {
+        if let Err(e) = write_message(&mut self.writer, &mut self.mirror, &message, &self.buf) {
             let name = t.name.clone();
             return Err(self.error(format!("cannot write to /{name}"), e));
         }
@@ -288,10 +406,8 @@ impl Recording {
             Some(channel) => channel,
             None => {
                 let schema = self.schema_id(GAP_SCHEMA_NAME, GAP_ROS2MSG)?;
-                let channel = self
-                    .writer
-                    .add_channel(schema, &format!("/{GAPS_TOPIC}"), "cdr", &BTreeMap::new())
-                    .map_err(|e| self.error(format!("cannot add topic /{GAPS_TOPIC}"), e))?;
+                let channel =
+                    self.add_channel(schema, &format!("/{GAPS_TOPIC}"), GAP_SCHEMA_NAME, GAP_ROS2MSG)?;
                 self.gaps = Some(channel);
                 channel
             }
@@ -312,8 +428,7 @@ impl Recording {
             log_time: log_time_ns,
             publish_time: log_time_ns,
         };
-        self.writer
-            .write_to_known_channel(&message, &self.buf)
+        write_message(&mut self.writer, &mut self.mirror, &message, &self.buf)
             .map_err(|e| self.error(format!("cannot write to /{GAPS_TOPIC}"), e))?;
         self.gaps_written += 1;
         Ok(())

@@ -3,14 +3,25 @@
 //! Foxglove opens. It never drops a sample on its own (publishers wait for it when it falls
 //! behind); a gap in a topic's sequence numbers is counted. A restarted recorder writes a new
 //! segment, `recording-<generation>.mcap`, and counts what it missed while it was down.
+//!
+//! Beside the project's own topics it writes the standard ones ([`crate::record::standard`]):
+//! the joint as `/joint_states`, each role's health as `/diagnostics`. With `record.live` it
+//! also serves every channel to Foxglove as it writes it ([`crate::pipeline::live`]).
 
 use crate::pipeline::ipc::{RECORDER_BUFFER, Reader};
+use crate::pipeline::live::Live;
 use crate::pipeline::results::{RecordResults, RecordingReport};
 use crate::pipeline::runtime::Session;
 use crate::pipeline::runtime::state::Persist;
 use crate::pipeline::runtime::wait::{wait_attached, waitset};
+use crate::record::health::Health;
+use crate::record::standard::{
+    DIAGNOSTIC_ARRAY_ROS2MSG, DIAGNOSTIC_ARRAY_SCHEMA, DIAGNOSTICS_TOPIC, JOINT_STATE_ROS2MSG,
+    JOINT_STATE_SCHEMA, JOINT_STATES_TOPIC, encode_diagnostics, encode_joint_state,
+};
 use crate::record::{Recordable, Recording, TopicId};
 use acrl_shared::clock::now_ns;
+use acrl_shared::devices::ArmBackend;
 use acrl_shared::messages::{
     Action, EmgSample, Features, HumanFeedback, JointState, Reward, RoleStatus, Stamped,
 };
@@ -20,6 +31,15 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt::Debug;
 use std::path::Path;
+
+/// The file in the run folder that holds the live view's address, `ws://HOST:PORT`.
+pub const LIVE_URL_FILE: &str = "live.url";
+
+/// The joint's name in `/joint_states` (a Nao's is its own, `devices.nao.joint`).
+const JOINT_NAME: &str = "elbow";
+
+/// How often `/diagnostics` repeats the roles' health when nothing changes.
+const DIAGNOSTICS_EVERY_NS: u64 = 1_000_000_000;
 
 /// Flush the file after this many samples, so a crash loses little.
 const FLUSH_EVERY: u64 = 50_000;
@@ -57,8 +77,15 @@ impl<T: Recordable + Stamped + Debug + ZeroCopySend + 'static> Tap<T> {
 
     /// Writes every pending sample that carries data (not the warm-up round's, not the end
     /// marks other than the joint state's, which holds the final angle, and not what an
-    /// earlier segment already holds); returns how many were written, and calls `on` for each.
-    fn drain(&self, rec: &mut Recording, keep_end: bool, mut on: impl FnMut(&T)) -> Result<u64, String> {
+    /// earlier segment already holds); returns how many were written. Calls `on` for each
+    /// sample received and `written` for each one written.
+    fn drain(
+        &self,
+        rec: &mut Recording,
+        keep_end: bool,
+        mut on: impl FnMut(&T),
+        mut written: impl FnMut(&mut Recording, &T) -> Result<(), String>,
+    ) -> Result<u64, String> {
         let mut n = 0;
         while let Some(sample) = self.reader.receive()? {
             on(&sample);
@@ -72,6 +99,7 @@ impl<T: Recordable + Stamped + Debug + ZeroCopySend + 'static> Tap<T> {
                 rec.restart_seq(self.topic)?;
             }
             rec.write(self.topic, &sample, now_ns())?;
+            written(rec, &sample)?;
             self.last.set(Some(at));
             n += 1;
         }
@@ -89,19 +117,41 @@ struct Taps {
     feedback: Tap<HumanFeedback>,
     status: Reader<RoleStatus>,
     status_topic: TopicId,
+    /// The standard topics: the joint and the roles' health.
+    joint_states: TopicId,
+    joint_name: String,
+    diagnostics: TopicId,
 }
 
 impl Taps {
     /// Writes everything pending; sets `ended` when the joint state closes the run.
-    fn drain_all(&self, rec: &mut Recording, ended: &mut bool) -> Result<u64, String> {
-        let mut n = self.joints.drain(rec, true, |js| *ended |= js.header.is_end())?;
-        n += self.emg.drain(rec, false, |_| {})?;
-        n += self.features.drain(rec, false, |_| {})?;
-        n += self.rewards.drain(rec, false, |_| {})?;
-        n += self.actions.drain(rec, false, |_| {})?;
-        n += self.feedback.drain(rec, false, |_| {})?;
+    fn drain_all(&self, rec: &mut Recording, health: &mut Health, ended: &mut bool) -> Result<u64, String> {
+        let joint_name = self.joint_name.as_str();
+        let joint_states = |rec: &mut Recording, js: &JointState| {
+            let h = &js.header;
+            rec.write_encoded(self.joint_states, h.seq as u32, now_ns(), h.t_pub_ns, |out| {
+                encode_joint_state(out, h.t_origin_ns, &[joint_name], &[js.theta])
+            })?;
+            Ok(())
+        };
+        let mut n = self.joints.drain(rec, true, |js| *ended |= js.header.is_end(), joint_states)?;
+        n += self.emg.drain(rec, false, |_| {}, |_, _| Ok(()))?;
+        n += self.features.drain(rec, false, |_| {}, |_, _| Ok(()))?;
+        n += self.rewards.drain(rec, false, |_| {}, |_, _| Ok(()))?;
+        n += self.actions.drain(rec, false, |_| {}, |_, _| Ok(()))?;
+        n += self.feedback.drain(rec, false, |_| {}, |_, _| Ok(()))?;
         while let Some(s) = self.status.receive()? {
-            rec.write_unsequenced(self.status_topic, &s, now_ns())?;
+            let now = now_ns();
+            rec.write_unsequenced(self.status_topic, &s, now)?;
+            // On every change of a role's state, and at most once a second otherwise.
+            if health.update(&s) || now.saturating_sub(health.published_ns) >= DIAGNOSTICS_EVERY_NS {
+                health.published_ns = now;
+                let seq = health.published;
+                health.published += 1;
+                rec.write_encoded(self.diagnostics, seq, now, now, |out| {
+                    encode_diagnostics(out, now, &health.statuses())
+                })?;
+            }
         }
         Ok(n)
     }
@@ -139,7 +189,18 @@ pub fn run(ctx: &mut Session) -> Result<u64, String> {
     run.insert("seed".to_string(), ctx.cfg.run.seed.to_string());
     run.insert("steps".to_string(), ctx.cfg.run.steps.to_string());
     run.insert("generation".to_string(), ctx.generation.to_string());
-    let mut rec = Recording::create(&path, &ctx.cfg.to_toml(), &run)?;
+    let mut rec = Recording::create_with(&path, &ctx.cfg.to_toml(), &run, ctx.cfg.record.compression)?;
+    if let Some(addr) = ctx.cfg.record.live {
+        let live = Live::start(addr, ctx.ipc.run())?;
+        // The address actually served (port 0 asks for any free one), for the viewer to read.
+        std::fs::write(ctx.dir.join(LIVE_URL_FILE), format!("{}\n", live.url()))
+            .map_err(|e| format!("{}: {e}", ctx.dir.join(LIVE_URL_FILE).display()))?;
+        rec.mirror_to(Box::new(live));
+    }
+    let joint_name = match &ctx.cfg.devices.arm {
+        ArmBackend::Nao { .. } => ctx.cfg.devices.nao.joint.clone(),
+        _ => JOINT_NAME.to_string(),
+    };
     let taps = Taps {
         joints: Tap::open(ctx, &mut rec, Topic::JointState, &st)?,
         emg: Tap::open(ctx, &mut rec, Topic::Emg, &st)?,
@@ -150,7 +211,15 @@ pub fn run(ctx: &mut Session) -> Result<u64, String> {
         // Status messages come from many processes, each counting on its own: no gap counting.
         status: ctx.ipc.reader::<RoleStatus>(Topic::Status, 256)?,
         status_topic: rec.add_topic::<RoleStatus>(Topic::Status.name())?,
+        joint_states: rec.add_schema_topic(JOINT_STATES_TOPIC, JOINT_STATE_SCHEMA, JOINT_STATE_ROS2MSG)?,
+        joint_name,
+        diagnostics: rec.add_schema_topic(
+            DIAGNOSTICS_TOPIC,
+            DIAGNOSTIC_ARRAY_SCHEMA,
+            DIAGNOSTIC_ARRAY_ROS2MSG,
+        )?,
     };
+    let mut health = Health::default();
     // Woken by the arm every many ticks (see `pace`), it takes everything pending on every topic;
     // it listens to no other topic, so their publishers have no wake-up to send it.
     // (It must also receive while the publishers are still sending: iceoryx2 0.10 does not
@@ -169,7 +238,7 @@ pub fn run(ctx: &mut Session) -> Result<u64, String> {
     let mut since_flush = 0u64;
     loop {
         let woken = wait_attached(&ws, &attached, None)?;
-        let n = taps.drain_all(&mut rec, &mut ended)?;
+        let n = taps.drain_all(&mut rec, &mut health, &mut ended)?;
         written += n;
         since_flush += n;
         if since_flush >= FLUSH_EVERY {
@@ -194,7 +263,7 @@ pub fn run(ctx: &mut Session) -> Result<u64, String> {
         }
         if ended || woken.stop {
             // Whatever was published before the end is in the queues: take it all.
-            written += taps.drain_all(&mut rec, &mut ended)?;
+            written += taps.drain_all(&mut rec, &mut health, &mut ended)?;
             break;
         }
     }

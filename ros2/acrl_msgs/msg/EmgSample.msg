@@ -1,0 +1,9 @@
+uint64 seq
+uint64 t_origin_ns
+uint64 t_pub_ns
+uint32 flags
+uint64 tick
+float64[8] raw
+float64 s_emg
+uint32 closes_tick
+uint32 reserved

@@ -1,0 +1,11 @@
+uint64 seq
+uint64 t_origin_ns
+uint64 t_pub_ns
+uint32 flags
+float64 theta
+float64 s_emg
+float64 u_theta
+float64 u_emg
+uint32[32] active
+uint32 n_active
+uint32 emg_age

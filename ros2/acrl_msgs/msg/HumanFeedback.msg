@@ -1,0 +1,10 @@
+uint64 seq
+uint64 t_origin_ns
+uint64 t_pub_ns
+uint32 flags
+uint64 due_tick
+float64 value
+uint32 kind
+uint32 source
+uint32 generation
+uint32 reserved

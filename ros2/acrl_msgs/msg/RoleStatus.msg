@@ -1,0 +1,9 @@
+uint64 seq
+uint64 t_origin_ns
+uint64 t_pub_ns
+uint32 flags
+uint64 tick
+uint32 role
+uint32 pid
+uint32 state
+uint32 generation
