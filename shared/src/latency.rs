@@ -1,12 +1,13 @@
 //! Latency accounting: the pipeline processes record inbound hop latencies and the arm's
 //! sense-to-act latency, in nanoseconds, into [`LatencyHistogram`]s on the hot path; at the end of
 //! a run each histogram is written as an HdrHistogram `.hgrm` percentile distribution
-//! ([`LatencyHistogram::write_hgrm`]) and as an HdrHistogram interval log `.hlog`
-//! ([`LatencyHistogram::write_hlog`]), summarised as a [`LatencySummary`] in `summary.json`, and
-//! printed with [`latency_table`].
+//! ([`LatencyHistogram::write_hgrm`]) and beside it as an HdrHistogram interval log `.hlog`
+//! ([`LatencyHistogram::write_hlog`]), both by [`LatencyHistogram::write_files`] (for the roles
+//! and `acrl bench` alike), summarised as a [`LatencySummary`] in `summary.json`, and printed
+//! with [`latency_table`].
 
 use std::fmt;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::SystemTime;
 
 use hdrhistogram::Histogram;
@@ -42,6 +43,27 @@ pub struct Interval {
     pub from: SystemTime,
     /// When it ended.
     pub to: SystemTime,
+}
+
+/// A histogram file that could not be written: which, and why.
+#[derive(Debug)]
+pub struct WriteError {
+    /// The `.hgrm` or `.hlog` file.
+    pub path: PathBuf,
+    /// What went wrong.
+    pub source: std::io::Error,
+}
+
+impl fmt::Display for WriteError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.path.display(), self.source)
+    }
+}
+
+impl std::error::Error for WriteError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        Some(&self.source)
+    }
 }
 
 /// p50, p90, p99, p99.9, max (ns) and count, as summary.json and the terminal table show them.
@@ -190,6 +212,17 @@ impl LatencyHistogram {
             std::fs::create_dir_all(dir)?;
         }
         std::fs::write(path, text)
+    }
+
+    /// Writes both forms of the histogram into `dir` (created if need be), as every writer of
+    /// histograms does, so that no `.hgrm` goes without its `.hlog`:
+    /// `dir/<name>.hgrm` ([`LatencyHistogram::write_hgrm`]) and `dir/<name>.hlog`
+    /// ([`LatencyHistogram::write_hlog`] with `interval`). Returns the two paths, in that order.
+    pub fn write_files(&self, dir: &Path, interval: &Interval) -> Result<[PathBuf; 2], WriteError> {
+        let (hgrm, hlog) = (dir.join(format!("{}.hgrm", self.name)), dir.join(format!("{}.hlog", self.name)));
+        self.write_hgrm(&hgrm).map_err(|source| WriteError { path: hgrm.clone(), source })?;
+        self.write_hlog(&hlog, interval).map_err(|source| WriteError { path: hlog.clone(), source })?;
+        Ok([hgrm, hlog])
     }
 
     fn write_percentile_distribution(&self, out: &mut impl fmt::Write) -> fmt::Result {
@@ -549,6 +582,32 @@ mod tests {
         let path = dir.join("latency").join("empty.hlog");
         empty.write_hlog(&path, &interval).expect("write");
         assert_eq!(std::fs::read(&path).expect("read"), empty.to_hlog(&interval).unwrap());
+        std::fs::remove_dir_all(&dir).expect("clean up");
+    }
+
+    #[test]
+    fn write_files_puts_the_hlog_beside_the_hgrm_and_names_what_fails() {
+        let h = uniform(1_000);
+        let start = UNIX_EPOCH + Duration::from_secs(1_700_000_000);
+        let interval = Interval { start, from: start, to: start + Duration::from_secs(1) };
+        let dir = std::env::temp_dir().join(format!("acrl-files-test-{}", std::process::id()));
+        let latency = dir.join("latency");
+        let [hgrm, hlog] = h.write_files(&latency, &interval).expect("write");
+        assert_eq!(
+            (hgrm.clone(), hlog.clone()),
+            (latency.join("uniform.hgrm"), latency.join("uniform.hlog"))
+        );
+        assert_eq!(std::fs::read_to_string(&hgrm).expect("read"), h.to_hgrm());
+        assert_eq!(std::fs::read(&hlog).expect("read"), h.to_hlog(&interval).unwrap());
+
+        // A file where the folder should be: the error names the file it could not write.
+        let blocked = dir.join("blocked");
+        std::fs::write(&blocked, "").expect("write");
+        let e = h.write_files(&blocked, &interval).unwrap_err();
+        assert_eq!(e.path, blocked.join("uniform.hgrm"));
+        assert!(e.to_string().starts_with(&format!("{}: ", e.path.display())), "{e}");
+        let e = LatencyHistogram::new("a b").write_files(&latency, &interval).unwrap_err();
+        assert_eq!(e.path, latency.join("a b.hlog"));
         std::fs::remove_dir_all(&dir).expect("clean up");
     }
 

@@ -39,7 +39,7 @@ enum Command {
     /// Test the paper's claims with statistics over independent seed blocks, beside the task's
     /// floors, optionally over a sweep of configuration values; write study.json, CSVs and figures.
     Study(StudyArgs),
-    /// Measure speed, latency and memory; print tables and write bench.json, .hgrm files and plots.
+    /// Measure speed, latency and memory; print tables and write bench.json, histograms and plots.
     Bench(BenchArgs),
     /// Draw a run folder's figures (latency distributions, per-tick latency, learning) as PNG.
     Report(ReportArgs),
@@ -276,7 +276,7 @@ impl RoleArgs {
 
 #[derive(Debug, Args)]
 struct BenchArgs {
-    /// Output folder for bench.json, latency/*.hgrm and the plots.
+    /// Output folder for bench.json, latency/*.hgrm and .hlog and the plots.
     #[arg(long, default_value = "runs/bench")]
     out: PathBuf,
     /// Fewer repetitions and short realtime runs (about 3 minutes in all).

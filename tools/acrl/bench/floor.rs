@@ -13,7 +13,7 @@ use acrl_shared::realtime::RoleRealtime;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
-use std::time::Duration;
+use std::time::{Duration, SystemTime};
 
 /// What one timer loop measured.
 #[derive(Debug, Clone)]
@@ -30,6 +30,10 @@ pub struct FloorFigures {
     pub latency: LatencyHistogram,
     /// The real-time settings the loop's thread obtained.
     pub rt: RtObtained,
+    /// When the loop began (wall clock), for the histogram's interval log.
+    pub from: SystemTime,
+    /// When it ended.
+    pub to: SystemTime,
 }
 
 impl FloorFigures {
@@ -96,6 +100,7 @@ fn timer_loop(
     // Writes every counter once, so recording never page-faults.
     latency.reset();
     let (mut wakes, mut misses) = (0, 0);
+    let from = SystemTime::now();
     let start = now_ns() + period_ns;
     for k in 0..ticks {
         if stop.load(Ordering::Relaxed) {
@@ -112,7 +117,7 @@ fn timer_loop(
             misses += 1;
         }
     }
-    FloorFigures { rate_hz, period_ns, wakes, misses, latency, rt }
+    FloorFigures { rate_hz, period_ns, wakes, misses, latency, rt, from, to: SystemTime::now() }
 }
 
 #[cfg(test)]
@@ -127,6 +132,7 @@ mod tests {
         assert_eq!(f.latency.count(), 50);
         assert!(f.misses <= f.wakes);
         assert_eq!(f.rt.policy, "other");
+        assert!(f.to.duration_since(f.from).unwrap() >= Duration::from_millis(49));
         // Stopping early ends the loop after its current sleep.
         let floor = start("floor-stop", 100.0, Duration::from_secs(60), &RoleRealtime::default()).unwrap();
         std::thread::sleep(Duration::from_millis(30));

@@ -1,8 +1,8 @@
 //! `acrl bench`: benchmarks that print their figures and write them to `bench.json`: medians
 //! with their spread, latencies as p50, p99, p99.9, max and misses, each beside the floor
 //! measured in the same run (the bare iceoryx2 ring for throughput, a timer loop for wake-up
-//! latency). Into the output folder go `bench.json`, the `.hgrm` files of every realtime run and
-//! timer loop (`latency/`), and their percentile-distribution plots.
+//! latency). Into the output folder go `bench.json`, the histograms of every realtime run and
+//! timer loop (`latency/`, each as `.hgrm` and `.hlog`), and their percentile-distribution plots.
 //!
 //! - [`inprocess`]: one full learning step, tile coding, the learner update (no IPC);
 //! - [`pipeline`]: lockstep throughput, with and without the recorder, against the ring;
@@ -104,8 +104,8 @@ pub fn run(out: &Path, plan: &BenchPlan) -> Result<(), String> {
     run_with(out, &BenchOptions { quick: plan.quick, full: false, parts: Parts::default() })
 }
 
-/// Runs every benchmark, prints the tables, writes `bench.json`, the `.hgrm` files and the
-/// plots into `out`.
+/// Runs every benchmark, prints the tables, writes `bench.json`, the histograms (`.hgrm` and
+/// `.hlog`) and the plots into `out`.
 pub fn run_with(out: &Path, opts: &BenchOptions) -> Result<(), String> {
     std::fs::create_dir_all(out).map_err(|e| format!("{}: cannot create: {e}", out.display()))?;
     let plan = BenchPlan { quick: opts.quick };

@@ -17,12 +17,12 @@ use crate::pipeline::summary::summary_path;
 use crate::report::curve_as;
 use crate::report::hgrm::{Hgrm, HgrmError};
 use crate::report::plots::{self, Curve, Level};
-use acrl_shared::latency::LatencySummary;
+use acrl_shared::latency::{Interval, LatencySummary};
 use acrl_shared::realtime::{Policy, RoleRealtime, WakeupLatency};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::time::Duration;
+use std::time::{Duration, SystemTime};
 
 /// One realtime configuration to run.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -151,6 +151,8 @@ const FLOOR_PRIORITY: i32 = 99;
 /// Runs every case and the lone timer loops; `arm` is the arm's real-time settings: the timer
 /// loop beside a configured run runs on the arm's CPUs, at [`FLOOR_PRIORITY`].
 pub fn run(out: &Path, opts: &BenchOptions, arm: &RoleRealtime) -> Result<Realtime, String> {
+    // Every timer loop's interval log counts from here, so that the logs line up.
+    let started = SystemTime::now();
     let latency = out.join("latency");
     std::fs::create_dir_all(&latency).map_err(|e| format!("{}: cannot create: {e}", latency.display()))?;
     let mut written = Vec::new();
@@ -186,7 +188,7 @@ pub fn run(out: &Path, opts: &BenchOptions, arm: &RoleRealtime) -> Result<Realti
                 if figures.rt.complete() { "" } else { " (refused)" },
                 if loaded { "load" } else { "idle" }
             );
-            written.push(write_hgrm(&latency, &figures.latency)?);
+            written.extend(write_floor(&latency, &figures, started)?);
             alone.push(AloneFloor { label, key, figures });
         }
         drop(load);
@@ -244,14 +246,9 @@ pub fn run(out: &Path, opts: &BenchOptions, arm: &RoleRealtime) -> Result<Realti
             .latency_ns
             .get("sense_to_act")
             .ok_or_else(|| format!("{}: no latency_ns.sense_to_act", summary_path(&dir).display()))?;
-        let hgrm_path = dir.join("latency").join("sense_to_act.hgrm");
-        let distribution = Hgrm::read(&hgrm_path).ok();
-        if hgrm_path.exists() {
-            let to = latency.join(format!("realtime-{}.sense_to_act.hgrm", case.key()));
-            std::fs::copy(&hgrm_path, &to).map_err(|e| format!("{}: {e}", to.display()))?;
-            written.push(to);
-        }
-        written.push(write_hgrm(&latency, &floor.latency)?);
+        let distribution = Hgrm::read(&dir.join("latency").join("sense_to_act.hgrm")).ok();
+        written.extend(keep_sense_to_act(&dir, &latency, &case.key())?);
+        written.extend(write_floor(&latency, &floor, started)?);
         let run = RtRun {
             case,
             load: load_what,
@@ -276,10 +273,27 @@ pub fn run(out: &Path, opts: &BenchOptions, arm: &RoleRealtime) -> Result<Realti
     Ok(Realtime { runs, alone, load: load_kind, written })
 }
 
-fn write_hgrm(dir: &Path, h: &acrl_shared::latency::LatencyHistogram) -> Result<PathBuf, String> {
-    let path = dir.join(format!("{}.hgrm", h.name()));
-    h.write_hgrm(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    Ok(path)
+/// Writes a timer loop's histogram into `dir` as `<name>.hgrm` and `<name>.hlog`, the log
+/// counting from `started` (the realtime part's start); returns the two paths.
+fn write_floor(dir: &Path, f: &FloorFigures, started: SystemTime) -> Result<[PathBuf; 2], String> {
+    let interval = Interval { start: started, from: f.from, to: f.to };
+    f.latency.write_files(dir, &interval).map_err(|e| e.to_string())
+}
+
+/// Copies a pipeline run's sense-to-act histogram, both files the arm wrote, from the run
+/// folder `run` into `dir` as `realtime-<key>.sense_to_act.hgrm` and `.hlog`; returns what it
+/// copied (nothing of a run whose arm wrote none).
+fn keep_sense_to_act(run: &Path, dir: &Path, key: &str) -> Result<Vec<PathBuf>, String> {
+    let mut copied = Vec::new();
+    for ext in ["hgrm", "hlog"] {
+        let from = run.join("latency").join(format!("sense_to_act.{ext}"));
+        if from.exists() {
+            let to = dir.join(format!("realtime-{key}.sense_to_act.{ext}"));
+            std::fs::copy(&from, &to).map_err(|e| format!("{} to {}: {e}", from.display(), to.display()))?;
+            copied.push(to);
+        }
+    }
+    Ok(copied)
 }
 
 /// The percentile-distribution plots: one per rate (the runs and their timer loops, with the
@@ -492,5 +506,89 @@ impl FloorReport {
             wake_latency_ns: f.latency.summary(),
             realtime: f.rt.clone(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use base64::Engine as _;
+    use hdrhistogram::Histogram;
+    use hdrhistogram::serialization::Deserializer;
+    use hdrhistogram::serialization::interval_log::{IntervalLogIterator, LogEntry};
+
+    /// The one interval of an `.hlog`, read back with HdrHistogram's interval log reader: its
+    /// tag, start since the log's base time, and histogram.
+    fn read_hlog(path: &Path) -> (String, Duration, Histogram<u64>) {
+        let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let mut intervals = IntervalLogIterator::new(&bytes).filter_map(|e| match e.expect("a valid log") {
+            LogEntry::Interval(i) => Some(i),
+            _ => None,
+        });
+        let i = intervals.next().expect("an interval");
+        assert!(intervals.next().is_none(), "{}: more than one interval", path.display());
+        let raw = base64::engine::general_purpose::STANDARD.decode(i.encoded_histogram()).expect("base64");
+        let h = Deserializer::new().deserialize(&mut &raw[..]).expect("a histogram");
+        (i.tag().expect("a tag").as_str().to_owned(), i.start_timestamp(), h)
+    }
+
+    fn scratch(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("acrl-bench-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        dir
+    }
+
+    #[test]
+    fn a_timer_loop_s_hgrm_has_an_hlog_of_the_same_count_and_p99() {
+        let started = SystemTime::now();
+        let f = floor::run("floor-1000hz-idle", 1000.0, Duration::from_millis(300), &RoleRealtime::default())
+            .unwrap();
+        let dir = scratch("floor");
+        let [hgrm_path, hlog_path] = write_floor(&dir, &f, started).unwrap();
+        assert_eq!(hgrm_path, dir.join("floor-1000hz-idle.hgrm"));
+        assert_eq!(hlog_path, dir.join("floor-1000hz-idle.hlog"));
+
+        let hgrm = Hgrm::read(&hgrm_path).unwrap();
+        let (tag, from, logged) = read_hlog(&hlog_path);
+        assert_eq!(tag, "floor-1000hz-idle");
+        assert_eq!((hgrm.total_count, logged.len()), (f.wakes, f.wakes));
+        assert_eq!(f.wakes, 300);
+        assert!(from <= f.from.duration_since(started).unwrap() + Duration::from_millis(1), "{from:?}");
+        // The .hgrm gives the distribution at its percentile steps: the log's p99 lies between
+        // the step below 99 % and the one at or above it (0.16 % apart there), and is the loop's.
+        let p99_us = logged.value_at_quantile(0.99) as f64 / 1e3;
+        let below = hgrm.steps.iter().rev().find(|s| s.percentile < 0.99).unwrap().value_us;
+        assert!(below <= p99_us && p99_us <= hgrm.value_at(0.99), "{below} {p99_us} {}", hgrm.value_at(0.99));
+        assert_eq!(logged.value_at_quantile(0.99), f.latency.summary().p99);
+        assert_eq!(logged.max() as f64 / 1e3, hgrm.max_us);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_run_s_sense_to_act_is_kept_in_both_forms() {
+        let (run, dir) = (scratch("run"), scratch("kept"));
+        std::fs::create_dir_all(run.join("latency")).unwrap();
+        std::fs::create_dir_all(&dir).unwrap();
+        // A run whose arm wrote nothing: nothing to keep, and no error.
+        assert!(keep_sense_to_act(&run, &dir, "33hz-idle").unwrap().is_empty());
+
+        let mut h = acrl_shared::latency::LatencyHistogram::new("sense_to_act");
+        (1..=1000).for_each(|us| h.record(us * 1000));
+        let now = SystemTime::now();
+        h.write_files(&run.join("latency"), &Interval { start: now, from: now, to: now }).unwrap();
+        let kept = keep_sense_to_act(&run, &dir, "33hz-idle").unwrap();
+        assert_eq!(
+            kept,
+            [
+                dir.join("realtime-33hz-idle.sense_to_act.hgrm"),
+                dir.join("realtime-33hz-idle.sense_to_act.hlog")
+            ]
+        );
+        assert_eq!(Hgrm::read(&kept[0]).unwrap().total_count, 1000);
+        let (tag, _, logged) = read_hlog(&kept[1]);
+        assert_eq!((tag.as_str(), logged.len()), ("sense_to_act", 1000));
+        assert_eq!(logged.value_at_quantile(0.99), h.summary().p99);
+        std::fs::remove_dir_all(&run).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

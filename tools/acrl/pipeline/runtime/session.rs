@@ -179,14 +179,10 @@ impl Session {
             from: wall_time_of(self.joined_ns),
             to: wall_time_of(now_ns()),
         };
+        let latency = self.dir.join("latency");
         for h in histograms {
-            let latency = self.dir.join("latency");
-            let (hgrm, hlog) =
-                (latency.join(format!("{}.hgrm", h.name())), latency.join(format!("{}.hlog", h.name())));
-            h.write_hgrm(&hgrm)
-                .map_err(|e| RoleError::Histogram { path: hgrm.clone(), detail: e.to_string() })?;
-            h.write_hlog(&hlog, &interval)
-                .map_err(|e| RoleError::Histogram { path: hlog.clone(), detail: e.to_string() })?;
+            h.write_files(&latency, &interval)
+                .map_err(|e| RoleError::Histogram { path: e.path, detail: e.source.to_string() })?;
         }
         let report = RoleReport {
             schema_version: RESULTS_SCHEMA,
