@@ -166,11 +166,13 @@ def analyse_run(run: Path, out: Path) -> None:
         theirs = summary.get(key)
         diff = f", difference {abs(value - theirs):.1e}" if theirs is not None else ""
         print(f"  {key:<14} {value:.17g} (summary.json: {theirs}{diff})")
-    print(f"  reward         {t['reward'].sum():.3f} accumulated, "
-          f"{(t['theta'] - t['target']).abs().le(load_threshold(run)).mean():.1%} of ticks on target")
+    threshold = load_threshold(run)
+    on_target = (t["theta"] - t["target"]).abs().le(threshold).mean()
+    print(f"  reward         {t['reward'].sum():.3f} accumulated, {on_target:.1%} of ticks on target")
 
     path = out / "figure2.png"
-    figure2(t, load_threshold(run), f"{summary.get('run')}: {summary.get('reward')} reward, from recording.mcap", path)
+    title = f"{summary.get('run')}: {summary.get('reward')} reward, from recording.mcap"
+    figure2(t, threshold, title, path)
     print(f"wrote {path}")
 
 
