@@ -1,0 +1,188 @@
+//! The live view and the recording's conventions: a run served with `--live` is decoded by a
+//! client of the Foxglove WebSocket protocol while it goes on, and its recording, profile
+//! `ros2`, is read by ROS 2's own decoder (mcap-ros2-support), standard topics included; a
+//! zstd recording holds the same messages in less space; a port that is taken is refused
+//! before the run starts.
+
+mod common;
+
+use common::{acrl, leftovers, python, repo, scratch, serial, wait_for};
+use serde_json::Value;
+use std::path::Path;
+use std::process::{Output, Stdio};
+use std::time::Duration;
+
+fn ok(o: &Output, what: &str) -> String {
+    let stdout = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(o.status.success(), "{what}: {}\n{stdout}\n{}", o.status, String::from_utf8_lossy(&o.stderr));
+    stdout
+}
+
+fn json(text: &str) -> Value {
+    serde_json::from_str(text).unwrap_or_else(|e| panic!("not JSON ({e}): {text}"))
+}
+
+fn summary(dir: &Path) -> Value {
+    json(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
+}
+
+/// The recording as ROS 2 tools read it (tests/python/read_recording.py).
+fn read_as_ros2(recording: &Path) -> Value {
+    let script = repo().join("tests").join("python").join("read_recording.py");
+    let o = std::process::Command::new(python()).arg(script).arg(recording).output().unwrap();
+    json(&ok(&o, "read_recording.py"))
+}
+
+const ROLES: [&str; 7] = ["arm", "emg", "features", "reward", "learner", "feedback", "record"];
+
+#[test]
+fn a_live_run_is_decoded_by_a_protocol_client_and_its_recording_by_ros2_tools() {
+    let python = python();
+    let _g = serial();
+    let name = "live-realtime";
+    let dir = scratch("live", name);
+    let steps = 300u64;
+    let run = acrl(&[
+        "run",
+        "--quiet",
+        "--mode",
+        "realtime",
+        "--steps",
+        &steps.to_string(),
+        "--live",
+        "127.0.0.1:0",
+        "--name",
+        name,
+        "--out",
+        dir.to_str().unwrap(),
+    ])
+    .stdout(Stdio::piped())
+    .stderr(Stdio::piped())
+    .spawn()
+    .unwrap();
+    let url_file = dir.join("live.url");
+    assert!(wait_for(Duration::from_secs(30), || url_file.exists()), "no {}", url_file.display());
+    let url = std::fs::read_to_string(&url_file).unwrap().trim().to_string();
+    assert!(url.starts_with("ws://127.0.0.1:"), "{url}");
+
+    // A viewer connects while the run goes on and decodes what it subscribed to.
+    let client = repo().join("tests").join("python").join("foxglove_client.py");
+    let topics = ["/joint_state", "/action", "/joint_states"];
+    let mut args = vec![client.display().to_string(), "--url".into(), url.clone()];
+    for t in topics {
+        args.extend(["--topic".into(), t.to_string()]);
+    }
+    args.extend(["--count".into(), "30".into(), "--timeout".into(), "60".into()]);
+    let o = std::process::Command::new(python).args(&args).output().unwrap();
+    let live = json(&ok(&o, "foxglove_client.py"));
+    let out = run.wait_with_output().unwrap();
+    ok(&out, "acrl run --live");
+
+    assert_eq!(live["subprotocol"], "foxglove.sdk.v1", "{live}");
+    assert_eq!(live["server"], format!("acrl {name}"));
+    let advertised = live["channels"].as_object().unwrap();
+    assert_eq!(advertised["/joint_state"], "acrl_msgs/msg/JointState");
+    assert_eq!(advertised["/joint_states"], "sensor_msgs/msg/JointState");
+    assert_eq!(advertised["/diagnostics"], "diagnostic_msgs/msg/DiagnosticArray");
+    for t in topics {
+        assert!(live["received"][t].as_u64().unwrap() >= 30, "{t}: {live}");
+    }
+    // Consecutive ticks, as the arm publishes them, and a policy that can be read.
+    let seqs = |t: &str| -> Vec<u64> {
+        live["samples"][t].as_array().unwrap().iter().map(|s| s["seq"].as_u64().unwrap()).collect()
+    };
+    for t in ["/joint_state", "/action"] {
+        let s = seqs(t);
+        assert!(s.len() >= 3 && s.windows(2).all(|w| w[1] == w[0] + 1), "{t}: {s:?}");
+    }
+    for js in live["samples"]["/joint_state"].as_array().unwrap() {
+        let theta = js["theta"].as_f64().unwrap();
+        assert!((0.0..=std::f64::consts::PI).contains(&theta), "{js}");
+    }
+    for a in live["samples"]["/action"].as_array().unwrap() {
+        assert!(a["sigma"].as_f64().unwrap() > 0.0 && a["mu"].as_f64().unwrap().is_finite(), "{a}");
+    }
+    let standard = &live["samples"]["/joint_states"][0];
+    assert_eq!(standard["name"], serde_json::json!(["elbow"]), "{standard}");
+
+    // The recording, as ROS 2's decoder reads it: every message of every topic decodes.
+    let s = summary(&dir);
+    let rec = read_as_ros2(&dir.join("recording.mcap"));
+    assert_eq!(rec["profile"], "ros2");
+    let counted = s["recording"]["messages"].as_object().unwrap();
+    let decoded = rec["topics"].as_object().unwrap();
+    for (topic, n) in counted {
+        if n.as_u64() > Some(0) {
+            assert_eq!(decoded[&format!("/{topic}")]["messages"], *n, "/{topic}: {rec}");
+        }
+    }
+    for topic in decoded.keys() {
+        assert!(advertised.contains_key(topic), "{topic} is recorded but was not offered live");
+    }
+    // The standard joint is the project's joint, sample for sample.
+    let theta =
+        acrl::record::read_topic(&dir.join("recording.mcap"), "joint_state").unwrap().column("theta").unwrap();
+    let positions: Vec<f64> =
+        rec["joint_states"].as_array().unwrap().iter().map(|j| j[1][0].as_f64().unwrap()).collect();
+    assert_eq!(positions, theta);
+    assert_eq!(theta.len() as u64, steps + 1, "every tick and the final angle");
+    // Every role's health, each OK while it ran.
+    let diagnostics = rec["diagnostics"].as_array().unwrap();
+    for role in ROLES {
+        let ok_running = serde_json::json!([format!("acrl: {role}"), 0, "running"]);
+        assert!(diagnostics.contains(&ok_running), "{role}: {diagnostics:?}");
+    }
+    assert!(leftovers().is_empty(), "{:?}", leftovers());
+}
+
+#[test]
+fn a_zstd_recording_holds_the_same_messages_in_less_space() {
+    let _python = python();
+    let _g = serial();
+    let run = |label: &str, extra: &[&str]| {
+        let dir = scratch("live", label);
+        let mut args = vec!["run", "--quiet", "--mode", "lockstep", "--steps", "3000", "--name", label];
+        let out = dir.display().to_string();
+        args.extend(["--out", &out]);
+        args.extend(extra);
+        ok(&acrl(&args).output().unwrap(), label);
+        dir
+    };
+    let plain = run("live-plain", &[]);
+    let zstd = run("live-zstd", &["--set", "record.compression=\"zstd\""]);
+    let (a, b) = (summary(&plain), summary(&zstd));
+    assert_eq!(a["learner_digest"], b["learner_digest"], "the same run");
+    let (ra, rb) = (read_as_ros2(&plain.join("recording.mcap")), read_as_ros2(&zstd.join("recording.mcap")));
+    assert_eq!(ra["compression"], serde_json::json!([""]));
+    assert_eq!(rb["compression"], serde_json::json!(["zstd"]));
+    assert_eq!(ra["topics"], rb["topics"]);
+    assert_eq!(ra["joint_states"], rb["joint_states"]);
+    // acrl's own reader (acrl report, replay) reads it too.
+    let actions = |dir: &Path| acrl::record::read_topic(&dir.join("recording.mcap"), "action").unwrap();
+    let (pa, za) = (actions(&plain), actions(&zstd));
+    assert_eq!(pa.column("a"), za.column("a"));
+    assert_eq!(pa.messages.len(), 3000);
+    let size = |dir: &Path| std::fs::metadata(dir.join("recording.mcap")).unwrap().len() as f64;
+    let ratio = size(&zstd) / size(&plain);
+    assert!(ratio < 0.5, "zstd / none = {ratio:.3}");
+    assert!(leftovers().is_empty(), "{:?}", leftovers());
+}
+
+#[test]
+fn a_taken_port_is_refused_before_the_run_starts() {
+    let _g = serial();
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = taken.local_addr().unwrap().to_string();
+    let dir = scratch("live", "taken");
+    let o = acrl(&["run", "--quiet", "--steps", "100", "--live", &addr, "--out", dir.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{err}");
+    assert!(err.contains(&format!("record.live: cannot listen on {addr}")), "{err}");
+    assert!(!dir.exists(), "nothing is written for a run that cannot start");
+    let o = acrl(&["run", "--live", "--no-record", "--steps", "100"]).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("--no-record"), "{err}");
+    assert!(leftovers().is_empty(), "{:?}", leftovers());
+}
