@@ -152,6 +152,17 @@ pub fn service_name(run: &str, topic: Topic) -> String {
     format!("acrl/{run}/{}", topic.name())
 }
 
+/// The topics a dashboard from another terminal (`acrl watch`) reads. Their publishers also
+/// send each sample to a lossy copy of the topic, [`watch_service_name`], so that a watcher
+/// never makes the loop wait (the topics themselves never drop a sample: a subscriber that
+/// falls behind holds its publisher up).
+pub const WATCHED: [Topic; 3] = [Topic::JointState, Topic::Action, Topic::Reward];
+
+/// The service name of the lossy copy of `topic` in run `run`: `acrl/<run>/watch/<topic>`.
+pub fn watch_service_name(run: &str, topic: Topic) -> String {
+    format!("acrl/{run}/watch/{}", topic.name())
+}
+
 /// The iceoryx2 node name of a role in a run: `acrl/<run>/<role>`.
 pub fn node_name(run: &str, role: &str) -> String {
     format!("acrl/{run}/{role}")
@@ -169,6 +180,9 @@ mod tests {
         }
         assert_eq!(service_name("a", Topic::Action), "acrl/a/action");
         assert_ne!(service_name("a", Topic::Action), service_name("b", Topic::Action));
+        assert_eq!(watch_service_name("a", Topic::Action), "acrl/a/watch/action");
+        // A run name has no '/': no run's topic is another run's copy.
+        assert!(check_run_name("a/watch").is_err());
     }
 
     #[test]

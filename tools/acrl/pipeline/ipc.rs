@@ -11,7 +11,7 @@
 //! - `ACRL_IPC_PREFIX`: the prefix of every iceoryx2 file, those in `/dev/shm` among them
 //!   (iceoryx2's default: `iox2_`).
 
-use acrl_shared::services::{Topic, node_name, service_name};
+use acrl_shared::services::{Topic, WATCHED, node_name, service_name, watch_service_name};
 use iceoryx2::node::{NodeCleanupFailure, NodeView};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -23,6 +23,7 @@ use iceoryx2::service::builder::event::{EventOpenError, EventOpenOrCreateError};
 use iceoryx2::service::builder::publish_subscribe::{
     PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
 };
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 use std::fmt::Debug;
 use std::path::{Path as FsPath, PathBuf};
 use std::sync::OnceLock;
@@ -53,6 +54,12 @@ const MAX_BUFFER: usize = 4096;
 pub const LOOP_BUFFER: usize = 256;
 /// The recorder's buffer: it may fall behind the loop for a moment and must lose nothing.
 pub const RECORDER_BUFFER: usize = MAX_BUFFER;
+/// The most watchers (`acrl watch`) of a run at once: the subscribers of each watched copy.
+const MAX_WATCHERS: usize = 8;
+/// A watcher's buffer on a watched copy, and the most it can hold. A watcher takes its
+/// samples once a frame (20 Hz): in realtime that is a few; in lockstep the oldest of a
+/// frame's ticks are overwritten, which a dashboard of the last seconds does not miss.
+pub const WATCH_BUFFER: usize = 256;
 /// How long a publisher waits for a full subscriber before it gives up on it: long enough
 /// for any live subscriber to catch up, short enough that a dead one cannot stall the loop.
 const BACKPRESSURE_LIMIT: Duration = Duration::from_millis(500);
@@ -153,9 +160,19 @@ fn svc_name(run: &str, topic: Topic) -> Result<ServiceName, String> {
     ServiceName::new(&name).map_err(|e| format!("invalid service name {name}: {e:?}"))
 }
 
+/// How a publish-subscribe service is set up.
+#[derive(Debug, Clone, Copy)]
+struct Qos {
+    /// Safe overflow: a full subscriber loses its oldest sample instead of holding the
+    /// publisher up.
+    lossy: bool,
+    history: usize,
+    max_buffer: usize,
+    max_subscribers: usize,
+}
+
 /// Turns an open-or-create failure into a message a user can act on.
-fn open_error(run: &str, topic: Topic, type_name: &str, e: PublishSubscribeOpenOrCreateError) -> String {
-    let service = service_name(run, topic);
+fn open_error(run: &str, service: &str, type_name: &str, e: PublishSubscribeOpenOrCreateError) -> String {
     match e {
         PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
             PublishSubscribeOpenError::IncompatibleTypes,
@@ -201,28 +218,53 @@ impl Ipc {
     fn pubsub<T: Debug + ZeroCopySend + Copy + 'static>(
         &self,
         topic: Topic,
-    ) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, T, ()>, String> {
+    ) -> Result<PubSubFactory<Svc, T, ()>, String> {
         // Every process opens a topic with the same settings; the lossy ones (status, info,
         // sources) may overwrite old samples, the data topics never do. Of info and sources
         // only the newest sample matters, so that is all a late subscriber gets.
-        let (lossy, latest_only) = (is_lossy(topic), is_latest_only(topic));
+        let qos = Qos {
+            lossy: is_lossy(topic),
+            history: if is_latest_only(topic) { 1 } else { HISTORY },
+            max_buffer: MAX_BUFFER,
+            max_subscribers: MAX_SUBSCRIBERS,
+        };
+        self.pubsub_named(&service_name(&self.run, topic), qos)
+    }
+
+    /// The lossy copy of a watched topic (see [`WATCHED`]): it overwrites what a watcher has
+    /// not taken, keeps no history (a watcher wants what comes from now on) and has room for
+    /// [`MAX_WATCHERS`] subscribers.
+    fn watch_pubsub<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        topic: Topic,
+    ) -> Result<PubSubFactory<Svc, T, ()>, String> {
+        let qos = Qos { lossy: true, history: 0, max_buffer: WATCH_BUFFER, max_subscribers: MAX_WATCHERS };
+        self.pubsub_named(&watch_service_name(&self.run, topic), qos)
+    }
+
+    fn pubsub_named<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        name: &str,
+        qos: Qos,
+    ) -> Result<PubSubFactory<Svc, T, ()>, String> {
         let type_name = std::any::type_name::<T>();
+        let service = ServiceName::new(name).map_err(|e| format!("invalid service name {name}: {e:?}"))?;
         let opened = self
             .node
-            .service_builder(&svc_name(&self.run, topic)?)
+            .service_builder(&service)
             .publish_subscribe::<T>()
-            .enable_safe_overflow(lossy)
-            .history_size(if latest_only { 1 } else { HISTORY })
-            .subscriber_max_buffer_size(MAX_BUFFER)
+            .enable_safe_overflow(qos.lossy)
+            .history_size(qos.history)
+            .subscriber_max_buffer_size(qos.max_buffer)
             .max_publishers(MAX_PORTS)
-            .max_subscribers(MAX_SUBSCRIBERS)
+            .max_subscribers(qos.max_subscribers)
             .max_nodes(MAX_NODES)
             .open_or_create();
         match opened {
             Err(PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
                 PublishSubscribeOpenError::HangsInCreation,
-            )) if self.cleared_half_created_services() => self.pubsub(topic),
-            r => r.map_err(|e| open_error(&self.run, topic, type_name, e)),
+            )) if self.cleared_half_created_services() => self.pubsub_named(name, qos),
+            r => r.map_err(|e| open_error(&self.run, name, type_name, e)),
         }
     }
 
@@ -282,7 +324,44 @@ impl Ipc {
             .notifier_builder()
             .create()
             .map_err(|e| format!("cannot notify on {}: {e:?}", service_name(&self.run, topic)))?;
-        Ok(Outbox { publisher, notifier, topic })
+        let copy = if WATCHED.contains(&topic) { self.watch_copy(topic) } else { None };
+        Ok(Outbox { publisher, notifier, topic, copy })
+    }
+
+    /// The publisher of a watched topic's lossy copy. The copy is for a person looking on:
+    /// a role whose copy cannot be opened says so in its log and goes on without it.
+    fn watch_copy<T: Debug + ZeroCopySend + Copy + 'static>(&self, topic: Topic) -> Option<WatchCopy<T>> {
+        let opened = self.watch_pubsub::<T>(topic).and_then(|service| {
+            let publisher = service
+                .publisher_builder()
+                .create()
+                .map_err(|e| format!("cannot publish on {}: {e:?}", watch_service_name(&self.run, topic)))?;
+            Ok(WatchCopy { publisher, service })
+        });
+        opened.map_err(|e| eprintln!("acrl: no copy of {} for acrl watch: {e}", topic.name())).ok()
+    }
+
+    /// A subscriber on the lossy copy of the watched `topic` (see [`WATCHED`]), holding up to
+    /// [`WATCH_BUFFER`] samples: its publishers overwrite what it has not taken, so it can
+    /// never hold them up. Without a listener: a watcher looks once a frame.
+    pub fn watch_reader<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        topic: Topic,
+    ) -> Result<Reader<T>, String> {
+        let name = watch_service_name(&self.run, topic);
+        let subscriber = self
+            .watch_pubsub::<T>(topic)?
+            .subscriber_builder()
+            .buffer_size(WATCH_BUFFER)
+            .create()
+            .map_err(|e| match e {
+                iceoryx2::port::subscriber::SubscriberCreateError::ExceedsMaxSupportedSubscribers => format!(
+                    "run '{}' has as many watchers as it takes ({MAX_WATCHERS}): leave one first",
+                    self.run
+                ),
+                e => format!("cannot subscribe to {name}: {e:?}"),
+            })?;
+        Ok(Reader { subscriber, topic })
     }
 
     /// A subscriber on `topic` holding up to `buffer` samples, with its listener.
@@ -369,6 +448,25 @@ pub struct Outbox<T: Debug + ZeroCopySend + Copy + 'static> {
     publisher: Publisher<Svc, T, ()>,
     notifier: Notifier<Svc>,
     topic: Topic,
+    /// The lossy copy for watchers, on a watched topic.
+    copy: Option<WatchCopy<T>>,
+}
+
+/// The publisher of a watched topic's lossy copy.
+struct WatchCopy<T: Debug + ZeroCopySend + Copy + 'static> {
+    publisher: Publisher<Svc, T, ()>,
+    service: PubSubFactory<Svc, T, ()>,
+}
+
+impl<T: Debug + ZeroCopySend + Copy + 'static> WatchCopy<T> {
+    /// Sends `sample` to the watchers, if any: without one, the loop pays one look at the
+    /// service's subscriber count. The copy overwrites and never waits; a failure is the
+    /// watchers' loss alone.
+    fn offer(&self, sample: T) {
+        if self.service.dynamic_config().number_of_subscribers() > 0 {
+            let _ = self.publisher.send_copy(sample);
+        }
+    }
 }
 
 impl<T: Debug + ZeroCopySend + Copy + 'static> Outbox<T> {
@@ -393,8 +491,11 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Outbox<T> {
     pub fn send_quietly(&self, sample: T) -> Result<(), String> {
         self.publisher
             .send_copy(sample)
-            .map(|_| ())
-            .map_err(|e| format!("cannot send on {}: {e:?}", self.topic.name()))
+            .map_err(|e| format!("cannot send on {}: {e:?}", self.topic.name()))?;
+        if let Some(copy) = &self.copy {
+            copy.offer(sample);
+        }
+        Ok(())
     }
 
     /// Wakes the listeners. A failed wake-up is not fatal: the samples are delivered, and
