@@ -89,6 +89,20 @@ impl KeyBindings {
     }
 }
 
+/// Whether `event` leaves a read-only dashboard (`acrl watch`): `q`, Esc or Ctrl-C. Fixed
+/// keys: a watcher gives no feedback, so the feedback's bindings are not its own.
+pub fn leaves_watch(event: &KeyEvent) -> bool {
+    if event.kind != KeyEventKind::Press {
+        return false;
+    }
+    let ctrl = event.modifiers.contains(KeyModifiers::CONTROL);
+    match event.code {
+        KeyCode::Char('c' | 'C') => ctrl,
+        KeyCode::Char('q') | KeyCode::Esc => !ctrl && !event.modifiers.contains(KeyModifiers::ALT),
+        _ => false,
+    }
+}
+
 /// The configuration name of a terminal key, `None` for keys no binding can name.
 fn key_name(code: KeyCode) -> Option<KeyName> {
     Some(match code {
@@ -171,6 +185,23 @@ mod tests {
             b.describe(),
             "F1 or Space: good (+2)   n: bad (-0.5)   Esc: leave (the run goes on)   Ctrl-C: interrupt"
         );
+    }
+
+    #[test]
+    fn a_watcher_leaves_on_q_esc_and_ctrl_c_only() {
+        let none = KeyModifiers::NONE;
+        assert!(leaves_watch(&key(KeyCode::Char('q'), none)));
+        assert!(leaves_watch(&key(KeyCode::Esc, none)));
+        assert!(leaves_watch(&key(KeyCode::Char('c'), KeyModifiers::CONTROL)));
+        for stays in [
+            key(KeyCode::Char('c'), none),
+            key(KeyCode::Char('+'), none),
+            key(KeyCode::Up, none),
+            key(KeyCode::Char('q'), KeyModifiers::CONTROL),
+            KeyEvent::new_with_kind(KeyCode::Char('q'), none, KeyEventKind::Release),
+        ] {
+            assert!(!leaves_watch(&stays), "{stays:?}");
+        }
     }
 
     #[test]

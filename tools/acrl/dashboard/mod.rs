@@ -1,8 +1,9 @@
-//! The live terminal dashboard of the keyboard feedback: the person who rewards the arm sees
-//! the target and actual angle, the policy, the reward and the loop's health while pressing
-//! keys. Pure parts ([`keys`], [`state`], [`render`]) are tested headless; [`terminal`] is
-//! the thin shell that takes over and gives back the real terminal. The role that binds
-//! them to the pipeline is `pipeline::roles::keyboard`.
+//! The live terminal dashboard: the person who rewards the arm from the keyboard sees the
+//! target and actual angle, the policy, the reward and the loop's health while pressing keys,
+//! and anyone can watch a run the same way from another terminal. Pure parts ([`keys`],
+//! [`state`], [`render`]) are tested headless; [`terminal`] is the thin shell that takes over
+//! and gives back the real terminal. What binds them to the pipeline is
+//! `pipeline::roles::keyboard` (feedback) and `pipeline::watch` (read-only).
 
 pub mod keys;
 pub mod render;
@@ -10,6 +11,6 @@ pub mod state;
 pub mod terminal;
 
 pub use keys::{KeyAction, KeyBindings};
-pub use render::render;
+pub use render::{Chrome, render};
 pub use state::DashboardState;
 pub use terminal::{TerminalGuard, is_tty};

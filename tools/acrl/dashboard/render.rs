@@ -1,7 +1,8 @@
 //! Draws the dashboard: a heading with the run, a chart of the target and actual angle with
 //! the threshold band, charts of the policy and the reward, the numbers panel, and the line
-//! of key bindings. Reads the state only; any ratatui backend will do (the tests use the
-//! headless `TestBackend`).
+//! of key bindings. The same view serves the person giving keyboard feedback and a watcher
+//! (`acrl watch`); a [`Chrome`] says which. Reads the state only; any ratatui backend will do
+//! (the tests use the headless `TestBackend`).
 
 use super::keys::KeyBindings;
 use super::state::{DashboardState, Numbers, WINDOW_S};
@@ -35,8 +36,33 @@ const MU: Color = Color::Green;
 const SIGMA: Color = Color::Magenta;
 const REWARD: Color = Color::LightBlue;
 
+/// Who the dashboard is drawn for: what its heading calls it, the line of keys, and whether
+/// presses are given from it (then it counts them).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Chrome {
+    title: &'static str,
+    keys: String,
+    presses_here: bool,
+}
+
+impl Chrome {
+    /// The keyboard feedback's dashboard, with its bindings.
+    pub fn keyboard(bindings: &KeyBindings) -> Self {
+        Self { title: "acrl keyboard feedback", keys: bindings.describe(), presses_here: true }
+    }
+
+    /// A read-only watcher's dashboard (`acrl watch`): it gives no presses.
+    pub fn watch() -> Self {
+        Self {
+            title: "acrl watch",
+            keys: "q, Esc or Ctrl-C: leave (the run goes on; this view only reads)".to_string(),
+            presses_here: false,
+        }
+    }
+}
+
 /// Draws the whole dashboard into `frame`.
-pub fn render(frame: &mut Frame, state: &DashboardState, bindings: &KeyBindings) {
+pub fn render(frame: &mut Frame, state: &DashboardState, chrome: &Chrome) {
     let [heading, body, keys] =
         Layout::vertical([Constraint::Length(1), Constraint::Min(0), Constraint::Length(1)])
             .areas(frame.area());
@@ -50,14 +76,14 @@ pub fn render(frame: &mut Frame, state: &DashboardState, bindings: &KeyBindings)
     .areas(charts);
 
     let n = state.numbers();
-    frame.render_widget(Paragraph::new(heading_line(state, &n)), heading);
+    frame.render_widget(Paragraph::new(heading_line(state, &n, chrome.title)), heading);
     render_angle(frame, angle, state);
     render_policy(frame, policy, state);
     render_reward(frame, reward, state);
     let row = |(label, value): (&str, String)| {
         Line::from(vec![Span::raw(format!("{label:<LABEL_WIDTH$}")), Span::raw(value)])
     };
-    let mut lines: Vec<Line> = number_rows(state, &n).into_iter().map(row).collect();
+    let mut lines: Vec<Line> = number_rows(state, &n, chrome.presses_here).into_iter().map(row).collect();
     let processes = process_rows(state);
     if !processes.is_empty() {
         lines.push(Line::default());
@@ -65,11 +91,11 @@ pub fn render(frame: &mut Frame, state: &DashboardState, bindings: &KeyBindings)
         lines.extend(processes.into_iter().map(row));
     }
     frame.render_widget(Paragraph::new(lines).block(Block::bordered().title(NUMBERS_TITLE)), numbers);
-    frame.render_widget(Paragraph::new(bindings.describe()).style(Style::new().fg(Color::Gray)), keys);
+    frame.render_widget(Paragraph::new(chrome.keys.as_str()).style(Style::new().fg(Color::Gray)), keys);
 }
 
 /// The heading: what is running and where it is.
-fn heading_line(state: &DashboardState, n: &Numbers) -> Line<'static> {
+fn heading_line(state: &DashboardState, n: &Numbers, title: &'static str) -> Line<'static> {
     let phase = if n.ended {
         "the run has ended".to_string()
     } else if n.tick.is_none() {
@@ -82,7 +108,7 @@ fn heading_line(state: &DashboardState, n: &Numbers) -> Line<'static> {
         }
     };
     Line::from(vec![
-        Span::styled("acrl keyboard feedback", Style::new().add_modifier(Modifier::BOLD)),
+        Span::styled(title, Style::new().add_modifier(Modifier::BOLD)),
         Span::raw(format!(
             " · run {} · {} {} Hz · {}",
             state.run(),
@@ -93,8 +119,10 @@ fn heading_line(state: &DashboardState, n: &Numbers) -> Line<'static> {
     ])
 }
 
-/// The rows of the numbers panel, as (label, value); a dash until a figure is known.
-pub fn number_rows(state: &DashboardState, n: &Numbers) -> Vec<(&'static str, String)> {
+/// The rows of the numbers panel, as (label, value); a dash until a figure is known. The
+/// presses given here are counted only where they can be (`presses_here`); the presses the
+/// rewards carried, from every source, always.
+pub fn number_rows(state: &DashboardState, n: &Numbers, presses_here: bool) -> Vec<(&'static str, String)> {
     let dash = || "-".to_string();
     let mut rows = vec![
         ("step", n.tick.map_or_else(dash, |k| format!("{k} / {}", n.steps))),
@@ -121,6 +149,10 @@ pub fn number_rows(state: &DashboardState, n: &Numbers) -> Vec<(&'static str, St
     rows.push(("misses", n.misses.to_string()));
     // Only the arm sees the action arrive; this is sensing to the learner's send.
     rows.push(("sense-act p99", n.act_p99_ns.map_or_else(dash, |ns| format!(">= {}", duration(ns)))));
+    if !presses_here {
+        rows.push(("presses", format!("{} rewarded", n.rewarded_presses)));
+        return rows;
+    }
     rows.push(("presses", format!("+{}  -{}", n.presses_positive, n.presses_negative)));
     let last = match state.last_press() {
         Some((value, Some(k))) => format!("{value:+} at tick {k}"),
@@ -281,9 +313,9 @@ mod tests {
     }
 
     /// The rendered screen as lines of text.
-    fn draw(state: &DashboardState, bindings: &KeyBindings, width: u16, height: u16) -> Vec<String> {
+    fn draw(state: &DashboardState, chrome: &Chrome, width: u16, height: u16) -> Vec<String> {
         let mut terminal = Terminal::new(TestBackend::new(width, height)).unwrap();
-        terminal.draw(|f| render(f, state, bindings)).unwrap();
+        terminal.draw(|f| render(f, state, chrome)).unwrap();
         let buffer = terminal.backend().buffer();
         (0..height).map(|y| (0..width).map(|x| buffer[(x, y)].symbol()).collect::<String>()).collect()
     }
@@ -308,7 +340,7 @@ mod tests {
         let cfg = Config::paper();
         let state = known_state(&cfg);
         let bindings = KeyBindings::new(&cfg.feedback).unwrap();
-        let screen = draw(&state, &bindings, 120, 40);
+        let screen = draw(&state, &Chrome::keyboard(&bindings), 120, 40);
         let text = screen.join("\n");
         for title in [ANGLE_TITLE, POLICY_TITLE, REWARD_TITLE, NUMBERS_TITLE] {
             assert!(text.contains(title.trim()), "no panel '{title}' in\n{text}");
@@ -340,7 +372,7 @@ mod tests {
         let cfg = Config::paper();
         let state = DashboardState::new(&cfg, "demo");
         let bindings = KeyBindings::new(&cfg.feedback).unwrap();
-        let screen = draw(&state, &bindings, 100, 30);
+        let screen = draw(&state, &Chrome::keyboard(&bindings), 100, 30);
         assert!(row_with(&screen, "acrl keyboard feedback").contains("waiting for the first tick"));
         assert_eq!(value(&screen, "step"), "-");
         assert_eq!(value(&screen, "sense-act p99"), "-");
@@ -352,9 +384,27 @@ mod tests {
         let cfg = Config::paper();
         let state = known_state(&cfg);
         let bindings = KeyBindings::new(&cfg.feedback).unwrap();
-        for (w, h) in [(1, 1), (10, 3), (40, 8), (200, 60)] {
-            draw(&state, &bindings, w, h);
+        for chrome in [Chrome::keyboard(&bindings), Chrome::watch()] {
+            for (w, h) in [(1, 1), (10, 3), (40, 8), (200, 60)] {
+                draw(&state, &chrome, w, h);
+            }
         }
+    }
+
+    #[test]
+    fn a_watcher_sees_the_same_figures_and_only_the_rewarded_presses() {
+        let cfg = Config::paper();
+        let state = known_state(&cfg);
+        let screen = draw(&state, &Chrome::watch(), 120, 40);
+        assert!(row_with(&screen, "acrl watch").contains("run demo · lockstep 33 Hz · running"));
+        assert_eq!(value(&screen, "step"), "399 / 40000");
+        assert_eq!(value(&screen, "mu"), "+0.0123 rad");
+        assert_eq!(value(&screen, "reward"), "+0.750");
+        assert_eq!(value(&screen, "arm"), "running at tick 0");
+        assert_eq!(value(&screen, "presses"), "1 rewarded");
+        let text = screen.join("\n");
+        assert!(!text.contains("last press") && !text.contains("good (+1)"), "{text}");
+        assert!(screen.last().unwrap().starts_with("q, Esc or Ctrl-C: leave (the run goes on"));
     }
 
     #[test]

@@ -78,13 +78,14 @@ impl RateMeter {
         Self { bins: [(Self::EMPTY, 0); RATE_BINS + 1] }
     }
 
-    fn add(&mut self, t_ns: u64) {
+    /// Counts `ticks` ticks sensed by `t_ns`.
+    fn add(&mut self, t_ns: u64, ticks: u32) {
         let bin = t_ns / RATE_BIN_NS;
         let slot = &mut self.bins[(bin % self.bins.len() as u64) as usize];
         if slot.0 != bin {
             *slot = (bin, 0);
         }
-        slot.1 += 1;
+        slot.1 = slot.1.saturating_add(ticks);
     }
 
     /// Ticks per second over the [`RATE_BINS`] complete bins before the one `now_ns` is in
@@ -256,7 +257,10 @@ impl DashboardState {
         self.theta.push((t, js.theta));
         self.band_high.push((t, js.target + self.threshold));
         self.band_low.push((t, js.target - self.threshold));
-        self.rate.add(js.header.t_origin_ns);
+        // The ticks since the last one seen: a watcher's lossy copy may skip some (lockstep
+        // outruns its frames), and they were sensed all the same.
+        let ticks = self.last_joint.map_or(1, |last| js.header.seq - last.header.seq);
+        self.rate.add(js.header.t_origin_ns, u32::try_from(ticks).unwrap_or(u32::MAX));
         self.ticks_seen += 1;
         self.last_joint = Some(*js);
     }
@@ -510,6 +514,12 @@ mod tests {
         assert!((s.numbers().rate - 33.0).abs() <= 1.0, "{}", s.numbers().rate);
         s.refresh(6_000_000_000);
         assert_eq!(s.numbers().rate, 0.0);
+        // Seeing every third tick of 99 a second (a watcher's lossy copy) is still 99.
+        for k in (99..99 + 3 * 99).step_by(3) {
+            s.on_joint_state(&joint(k, 7_000_000_000 + (k - 99) * period / 3, 0.5, 0.5));
+        }
+        s.refresh(10_000_000_000);
+        assert!((s.numbers().rate - 99.0).abs() <= 3.0, "{}", s.numbers().rate);
     }
 
     #[test]

@@ -10,7 +10,9 @@
 //! samples of a publisher that has gone).
 
 use super::sequence::{Sequence, teacher_sequence};
-use crate::dashboard::{DashboardState, KeyAction, KeyBindings, TerminalGuard, is_tty, render, terminal};
+use crate::dashboard::{
+    Chrome, DashboardState, KeyAction, KeyBindings, TerminalGuard, is_tty, render, terminal,
+};
 use crate::pipeline::ipc::{self, Inbox, Ipc, Outbox, Reader};
 use crate::pipeline::results::KeyboardResults;
 use crate::pipeline::runtime::Session;
@@ -147,7 +149,7 @@ struct Drawn {
 
 impl Painter {
     /// Takes over the terminal and starts drawing `state` on every frame asked for.
-    fn start(state: Arc<Mutex<DashboardState>>, bindings: KeyBindings) -> Result<Self, String> {
+    fn start(state: Arc<Mutex<DashboardState>>, chrome: Chrome) -> Result<Self, String> {
         let mut guard = TerminalGuard::enter()?;
         // One frame pending at most: while the last is still being drawn, a newer request
         // is dropped rather than queued.
@@ -163,7 +165,7 @@ impl Painter {
                     }
                     guard
                         .terminal()
-                        .draw(|frame| render(frame, &lock(&state), &bindings))
+                        .draw(|frame| render(frame, &lock(&state), &chrome))
                         .map_err(|e| format!("cannot draw the dashboard: {e}"))?;
                     drawn += 1;
                 }
@@ -238,7 +240,7 @@ pub fn run(ctx: &mut Session) -> Result<u64, String> {
     swaps.swapped_to()?;
     ctx.announce(RoleStatus::READY, 0);
 
-    let painter = Painter::start(Arc::clone(&state), bindings.clone())?;
+    let painter = Painter::start(Arc::clone(&state), Chrome::keyboard(&bindings))?;
     let outcome = (|| -> Result<Exit, String> {
         loop {
             {
