@@ -13,10 +13,11 @@ mod common;
 use acrl::record::{TopicData, read_topics};
 use acrl_shared::Config;
 use acrl_shared::messages::HumanFeedback;
+use common::tmux::{Pane, dashboard_step, has_line, tmux_or_skip};
 use common::{acrl, leftovers, serial};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Output, Stdio};
 use std::time::{Duration, Instant};
 
 /// The run: 10 s at the paper's 33 Hz.
@@ -28,9 +29,6 @@ const N: usize = 3;
 const KEYS: [&str; 2 * N] = ["+", "Down", "Up", "-", "+", "-"];
 /// A person's pause between two presses.
 const BETWEEN_PRESSES: Duration = Duration::from_millis(150);
-/// The pane's size.
-const COLUMNS: &str = "120";
-const ROWS: &str = "40";
 
 fn scratch(name: &str) -> PathBuf {
     common::scratch("keyboard", name)
@@ -38,20 +36,6 @@ fn scratch(name: &str) -> PathBuf {
 
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).to_string()
-}
-
-/// Whether tmux can be run here.
-/// Whether tmux is installed; if not, says that `test` is skipped.
-fn tmux_or_skip(test: &str) -> bool {
-    let here = tmux_installed();
-    if !here {
-        eprintln!("SKIPPED {test}: tmux is not installed");
-    }
-    here
-}
-
-fn tmux_installed() -> bool {
-    Command::new("tmux").arg("-V").output().is_ok_and(|o| o.status.success())
 }
 
 /// Polls `cond` every 50 ms until it holds or `limit` has passed; whether it held.
@@ -66,107 +50,6 @@ fn wait_for(limit: Duration, mut cond: impl FnMut() -> bool) -> bool {
         }
         std::thread::sleep(Duration::from_millis(50));
     }
-}
-
-/// A tmux server of its own (a private socket, no configuration file) with one pane running
-/// a plain POSIX shell, which leaves the terminal's modes exactly as the last program did.
-/// The server is killed when this is dropped, also when a test fails.
-struct Pane {
-    socket: PathBuf,
-}
-
-impl Pane {
-    fn start(name: &str) -> Self {
-        // A short path: a socket's may not exceed about a hundred bytes.
-        let socket = std::env::temp_dir().join(format!("acrl-{name}-{}.tmux", std::process::id()));
-        let pane = Self { socket };
-        let o = pane.tmux(&[
-            "-f",
-            "/dev/null",
-            "new-session",
-            "-d",
-            "-s",
-            "person",
-            "-x",
-            COLUMNS,
-            "-y",
-            ROWS,
-            "env PS1='$ ' sh",
-        ]);
-        assert!(o.status.success(), "tmux new-session: {}", stderr(&o));
-        // (The pane's lines come without their trailing blanks: the prompt is "$".)
-        assert!(wait_for(Duration::from_secs(10), || has_line(&pane.screen(), "$")), "no prompt");
-        pane
-    }
-
-    fn tmux(&self, args: &[&str]) -> Output {
-        Command::new("tmux")
-            .arg("-S")
-            .arg(&self.socket)
-            .args(args)
-            .env_remove("TMUX")
-            .stdin(Stdio::null())
-            .output()
-            .unwrap()
-    }
-
-    /// Presses one key: a tmux key name (`Up`, `Enter`), or one character typed literally.
-    fn key(&self, key: &str) {
-        let o = if key.chars().count() == 1 {
-            self.tmux(&["send-keys", "-t", "person", "-l", key])
-        } else {
-            self.tmux(&["send-keys", "-t", "person", key])
-        };
-        assert!(o.status.success(), "send-keys {key}: {}", stderr(&o));
-    }
-
-    /// Types `line` and Enter.
-    fn type_line(&self, line: &str) {
-        let o = self.tmux(&["send-keys", "-t", "person", "-l", line]);
-        assert!(o.status.success(), "send-keys: {}", stderr(&o));
-        self.key("Enter");
-    }
-
-    /// What the pane shows now.
-    fn screen(&self) -> String {
-        String::from_utf8_lossy(&self.tmux(&["capture-pane", "-p", "-t", "person"]).stdout).to_string()
-    }
-
-    /// A tmux format of the pane, e.g. `#{alternate_on}`.
-    fn format(&self, f: &str) -> String {
-        let o = self.tmux(&["display-message", "-p", "-t", "person", f]);
-        String::from_utf8_lossy(&o.stdout).trim().to_string()
-    }
-
-    /// Waits until the screen satisfies `cond`, for at most `limit`; the screen then.
-    fn wait_until(&self, what: &str, limit: Duration, cond: impl Fn(&str) -> bool) -> String {
-        let mut last = String::new();
-        let held = wait_for(limit, || {
-            last = self.screen();
-            cond(&last)
-        });
-        assert!(held, "waited {limit:?} for {what}; the pane shows:\n{last}");
-        last
-    }
-}
-
-impl Drop for Pane {
-    fn drop(&mut self) {
-        let _ = self.tmux(&["kill-server"]);
-        let _ = std::fs::remove_file(&self.socket);
-    }
-}
-
-/// The tick the dashboard shows on its `step` row.
-fn dashboard_step(screen: &str) -> Option<u64> {
-    let row = screen.lines().find(|l| l.contains("│step "))?;
-    let after = &row[row.find("│step ")? + "│step ".len()..];
-    after.split_whitespace().next()?.parse().ok()
-}
-
-/// A line of the screen that is exactly `text` (not the command line that typed it).
-fn has_line(screen: &str, text: &str) -> bool {
-    screen.lines().any(|l| l.trim_end() == text)
 }
 
 /// How the person leaves the run.
@@ -235,14 +118,7 @@ fn press_during_a_run(name: &str, leave: Leave) -> PathBuf {
     // The dashboard is gone and the terminal takes commands as before: lines are edited and
     // echoed (canonical mode, echo on), and a command's output shows.
     assert!(!screen.contains("acrl keyboard feedback"), "the dashboard is left on screen:\n{screen}");
-    assert_eq!(pane.format("#{alternate_on} #{cursor_flag}"), "0 1", "main screen, cursor shown");
-    pane.type_line(
-        "echo tty:$(stty -a | tr ' ;' '\\n\\n' | grep -x -E -e '-?(icanon|echo)' | tr '\\n' ' ')ok-$((40+2))",
-    );
-    let screen = pane.wait_until("the shell to answer", Duration::from_secs(10), |s| {
-        s.lines().any(|l| l.starts_with("tty:"))
-    });
-    assert!(has_line(&screen, "tty:icanon echo ok-42"), "the terminal is not restored:\n{screen}");
+    pane.assert_terminal_restored();
     dir
 }
 

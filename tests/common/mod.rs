@@ -6,6 +6,8 @@
 
 #![allow(dead_code)]
 
+pub mod tmux;
+
 use acrl::pipeline::ipc;
 use std::fs::File;
 use std::path::{Path, PathBuf};

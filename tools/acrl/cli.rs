@@ -32,6 +32,9 @@ enum Command {
     /// Print the logs of a running pipeline's roles (one role's with ROLE); --follow goes on
     /// until the run ends.
     Logs(LogsArgs),
+    /// Watch a running pipeline's dashboard from another terminal, read-only.
+    #[command(long_about = WATCH_ABOUT)]
+    Watch(WatchArgs),
     /// Replace the reward or feedback source of a running pipeline while it learns.
     Swap(SwapArgs),
     /// Reproduce the paper's experiment (Figures 2 and 3) in one process.
@@ -238,6 +241,27 @@ struct LogsArgs {
     follow: bool,
 }
 
+/// `acrl watch --help`.
+const WATCH_ABOUT: &str = "Watch a running pipeline's dashboard from another terminal, read-only.
+
+The view of the keyboard feedback (target and angle, mu and sigma, the reward and its source, \
+the tick and its rate, misses, the presses the rewards carried, each process's state), for a run \
+of any mode and any feedback source. It sends nothing and the run never waits for it: it reads \
+lossy copies of the loop's samples, so a watcher that falls behind or stops loses samples \
+instead of holding the loop up.
+
+Keys: q, Esc or Ctrl-C leave; the run goes on. When the run ends the watcher says so and exits \
+with 0. It needs a terminal (stdin and stdout); without one it refuses, and `acrl status --run \
+NAME` prints the run's state once. The run is found as `acrl list` finds it, in the iceoryx2 \
+domain of ACRL_IPC_ROOT and ACRL_IPC_PREFIX if set.";
+
+#[derive(Debug, Args)]
+struct WatchArgs {
+    /// The running pipeline (see `acrl list`).
+    #[arg(long)]
+    run: String,
+}
+
 #[derive(Debug, Args)]
 struct SwapArgs {
     /// The running pipeline.
@@ -441,6 +465,7 @@ fn run_command(command: Command) -> Result<(), String> {
         Command::Logs(a) => {
             crate::pipeline::ops::logs(&a.run, a.role.as_deref(), a.follow, &mut std::io::stdout())
         }
+        Command::Watch(a) => crate::pipeline::watch::watch(&a.run).map(|farewell| println!("{farewell}")),
         Command::Swap(a) => run_swap(a),
         Command::Layouts => {
             let all = Layouts {

@@ -13,3 +13,4 @@ pub mod rt;
 pub mod runtime;
 pub mod summary;
 pub mod supervisor;
+pub mod watch;

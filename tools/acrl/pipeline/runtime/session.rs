@@ -62,12 +62,7 @@ impl Session {
         if !ipc.run_exists(run)? {
             return Err(RoleError::NoSuchRun { run: run.to_string() });
         }
-        let info = read_run_info(&ipc)?;
-        let dir = info.dir().ok_or_else(|| RoleError::NoRunFolder { run: run.to_string() })?;
-        let config_path = dir.join("config.toml");
-        let text = std::fs::read_to_string(&config_path)
-            .map_err(|source| RoleError::ReadConfig { path: config_path.clone(), source })?;
-        let cfg = Config::from_resolved(&text, &config_path.display().to_string())?;
+        let (info, dir, cfg) = run_config(&ipc)?;
         let status = ipc.outbox::<RoleStatus>(Topic::Status)?;
         // Before any thread starts and before the loop: scheduling, affinity, locked memory.
         let realtime = rt::apply(role.name(), &cfg.realtime.for_role(role));
@@ -201,6 +196,18 @@ impl Session {
         };
         Ok(write_report(&self.dir, &report)?)
     }
+}
+
+/// The supervisor's [`RunInfo`] of the run `ipc` is in, its run folder and its resolved
+/// configuration (`config.toml` there).
+pub fn run_config(ipc: &Ipc) -> Result<(RunInfo, PathBuf, Config), RoleError> {
+    let info = read_run_info(ipc)?;
+    let dir = info.dir().ok_or_else(|| RoleError::NoRunFolder { run: ipc.run().to_string() })?;
+    let config_path = dir.join("config.toml");
+    let text = std::fs::read_to_string(&config_path)
+        .map_err(|source| RoleError::ReadConfig { path: config_path.clone(), source })?;
+    let cfg = Config::from_resolved(&text, &config_path.display().to_string())?;
+    Ok((info, dir, cfg))
 }
 
 /// Waits for the supervisor's [`RunInfo`] (kept as history on the info service).
