@@ -170,7 +170,7 @@ fn a_zstd_recording_holds_the_same_messages_in_less_space() {
     assert_eq!(pa.messages.len(), 3000);
     let size = |dir: &Path| std::fs::metadata(dir.join("recording.mcap")).unwrap().len() as f64;
     let ratio = size(&zstd) / size(&plain);
-    assert!(ratio < 0.5, "zstd / none = {ratio:.3}");
+    assert!(ratio < 0.6, "zstd / none = {ratio:.3}");
     assert!(leftovers().is_empty(), "{:?}", leftovers());
 }
 

@@ -27,7 +27,7 @@ impl Default for RecordParams {
 pub enum Compression {
     /// Chunks as written: the cheapest for the recorder.
     None,
-    /// Zstandard: a third to a tenth of the size, for a little of the recorder's time.
+    /// Zstandard: about half the size (the samples are mostly floating-point noise).
     Zstd,
 }
 
