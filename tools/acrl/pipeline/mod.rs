@@ -5,6 +5,7 @@
 pub mod control;
 pub mod ipc;
 pub mod live;
+pub mod logtail;
 pub mod ops;
 pub mod orphan;
 pub mod pace;
