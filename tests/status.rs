@@ -3,6 +3,7 @@
 
 mod common;
 
+use acrl::logging::{Level, parse_line};
 use common::{acrl, leftovers, role_processes, serial, signal, wait_for};
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -144,6 +145,7 @@ fn a_run_is_listed_its_logs_read_and_stopped_from_another_terminal() {
 
     // `acrl logs` prints what the roles write to their logs (here appended as a role appends),
     // one role's alone, or every role's after its name and, with --follow, until the run ends.
+    // A role's own lines (`tracing`'s, which name it) come as they are.
     let append = |role: &str, line: &str| {
         use std::io::Write;
         let path = dir.join("logs").join(format!("{role}.log"));
@@ -153,7 +155,16 @@ fn a_run_is_listed_its_logs_read_and_stopped_from_another_terminal() {
     append("learner", "a learner line");
     let one = acrl(&["logs", "--run", name, "learner"]).output().unwrap();
     assert!(one.status.success(), "{}", stderr(&one));
-    assert_eq!(String::from_utf8_lossy(&one.stdout), "a learner line\n");
+    let learner = String::from_utf8_lossy(&one.stdout).to_string();
+    let (appended, own) =
+        learner.lines().collect::<Vec<_>>().split_last().map(|(a, o)| (*a, o.to_vec())).unwrap();
+    assert_eq!(appended, "a learner line", "{learner}");
+    let own: Vec<_> = own.into_iter().map(parse_line).collect();
+    assert!(own.iter().all(|l| l.as_ref().is_some_and(|l| l.name == "learner")), "{learner}");
+    assert!(
+        own.iter().flatten().any(|l| l.level == Level::Info && l.message.starts_with("started: pid ")),
+        "the learner says it started: {learner}"
+    );
     let follow = acrl(&["logs", "--run", name, "--follow"]).stdout(Stdio::piped()).spawn().unwrap();
     append("arm", "an arm line");
     let bad = acrl(&["logs", "--run", name, "nope"]).output().unwrap();
@@ -180,6 +191,12 @@ fn a_run_is_listed_its_logs_read_and_stopped_from_another_terminal() {
     let followed = String::from_utf8_lossy(&followed.stdout).to_string();
     assert!(
         followed.contains("learner: a learner line\n") && followed.contains("arm: an arm line\n"),
+        "{followed}"
+    );
+    // Its own lines name each role once: no role's name before them.
+    let own: Vec<_> = followed.lines().filter_map(parse_line).collect();
+    assert!(
+        ROLES.iter().all(|r| own.iter().any(|l| l.name == *r && l.message.starts_with("started: "))),
         "{followed}"
     );
 

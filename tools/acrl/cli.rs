@@ -386,6 +386,14 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let outcome = match cli.command {
         Command::Run(args) => run_pipeline(args),
+        // A role's error is the last line of its log.
+        Command::Emg(a) => Ok(run_role(Role::Emg, &a)),
+        Command::Features(a) => Ok(run_role(Role::Features, &a)),
+        Command::Reward(a) => Ok(run_role(Role::Reward, &a)),
+        Command::Learner(a) => Ok(run_role(Role::Learner, &a)),
+        Command::Arm(a) => Ok(run_role(Role::Arm, &a)),
+        Command::Feedback(a) => Ok(run_role(Role::Feedback, &a)),
+        Command::Record(a) => Ok(run_role(Role::Record, &a)),
         command => run_command(command).map(|()| ExitCode::SUCCESS),
     };
     match outcome {
@@ -450,13 +458,13 @@ fn run_command(command: Command) -> Result<(), String> {
             println!("{}", serde_json::to_string_pretty(&all).map_err(|e| e.to_string())?);
             Ok(())
         }
-        Command::Emg(a) => run_role(Role::Emg, &a),
-        Command::Features(a) => run_role(Role::Features, &a),
-        Command::Reward(a) => run_role(Role::Reward, &a),
-        Command::Learner(a) => run_role(Role::Learner, &a),
-        Command::Arm(a) => run_role(Role::Arm, &a),
-        Command::Feedback(a) => run_role(Role::Feedback, &a),
-        Command::Record(a) => run_role(Role::Record, &a),
+        Command::Emg(_)
+        | Command::Features(_)
+        | Command::Reward(_)
+        | Command::Learner(_)
+        | Command::Arm(_)
+        | Command::Feedback(_)
+        | Command::Record(_) => unreachable!("`main` runs the roles (`run_role`)"),
         Command::BenchRing(a) => crate::bench::ring::Path::with_hops(a.hops)
             .and_then(|path| crate::bench::ring::member(&a.ring, path, a.index, a.rounds)),
         Command::SimDevice(a) => a.config.load(&[]).and_then(|cfg| match (a.kind.as_str(), &a.link) {
@@ -483,8 +491,17 @@ fn run_command(command: Command) -> Result<(), String> {
 }
 
 /// Runs a role process. If its supervisor dies, it finishes as at the run's end, and the last
-/// role to go cleans up after the run.
-fn run_role(role: Role, a: &RoleArgs) -> Result<(), String> {
+/// role to go cleans up after the run. Its error, if it fails, is the last line of its log.
+fn run_role(role: Role, a: &RoleArgs) -> ExitCode {
+    crate::logging::init(role.name());
+    let outcome = join_and_run(role, a);
+    if let Err(e) = &outcome {
+        tracing::error!("{e}");
+    }
+    if outcome.is_ok() { ExitCode::SUCCESS } else { ExitCode::FAILURE }
+}
+
+fn join_and_run(role: Role, a: &RoleArgs) -> Result<(), String> {
     orphan::watch_supervisor().map_err(|e| format!("the {} process: {e}", role.name()))?;
     // The role's node is gone once it returns: only then can an orphan clean up after the run.
     let outcome = roles::run(role, &a.run, &a.options()).map_err(String::from);

@@ -10,6 +10,7 @@ pub mod cli;
 pub mod dashboard;
 pub mod devices;
 pub mod experiment;
+pub mod logging;
 pub mod pipeline;
 pub mod plots;
 pub mod record;

@@ -51,8 +51,8 @@ impl Actuator {
                 let mut arm = DynamixelArm::open(path, p, &cfg.arm).map_err(|e| e.to_string())?;
                 let info = arm.info();
                 let (lo, hi) = info.tick_range;
-                eprintln!(
-                    "acrl arm: {} (model {}, firmware {}) id {} on {}, goals within ticks {lo}..={hi}",
+                tracing::info!(
+                    "{} (model {}, firmware {}) id {} on {}, goals within ticks {lo}..={hi}",
                     info.model_name,
                     info.model,
                     info.firmware,
@@ -63,14 +63,14 @@ impl Actuator {
                     let at = arm
                         .home(cfg.arm.theta_0, HOME_TOLERANCE, seconds(p.home_timeout_s))
                         .map_err(|e| e.to_string())?;
-                    eprintln!("acrl arm: homed to {at:.4} rad");
+                    tracing::info!("homed to {at:.4} rad");
                 }
                 Joint::Dynamixel(arm)
             }
             ArmBackend::Nao { url } => {
                 let nao = NaoArm::open(url, &cfg.devices.nao, &cfg.arm).map_err(|e| e.to_string())?;
-                eprintln!(
-                    "acrl arm: Nao {} through NAOqi at {url}, stiff at theta {:.4} rad",
+                tracing::info!(
+                    "Nao {} through NAOqi at {url}, stiff at theta {:.4} rad",
                     nao.info().joint,
                     nao.theta()
                 );
@@ -138,11 +138,11 @@ impl Actuator {
         let released = |outcome: Result<(), DeviceError>, what: &str| match outcome {
             Ok(()) => true,
             Err(_) if lost.is_some() => {
-                eprintln!("acrl arm: the device is lost: its {what} could not be turned off");
+                tracing::warn!("the device is lost: its {what} could not be turned off");
                 false
             }
             Err(e) => {
-                eprintln!("acrl arm: {e}");
+                tracing::error!("{e}");
                 false
             }
         };
@@ -205,9 +205,9 @@ impl Device {
     fn trouble(&mut self, e: &DeviceError, k: u64) {
         self.errors += 1;
         if !e.is_lost() {
-            eprintln!("acrl arm: tick {k}: {e} (holding)");
+            tracing::warn!("tick {k}: {e} (holding)");
         } else if self.lost.is_none() {
-            eprintln!("acrl arm: {e}: holding, the run ends at tick {k}");
+            tracing::error!("{e}: holding, the run ends at tick {k}");
             self.lost = Some((e.message.clone(), k));
         }
     }

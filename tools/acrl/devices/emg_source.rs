@@ -49,16 +49,12 @@ impl EmgSource {
         let Some(mut source) = open_emg(cfg).map_err(|e| e.to_string())? else { return Ok(None) };
         match &mut source {
             EmgDevice::Myo(m) => {
-                eprintln!(
-                    "acrl emg: Myo {} (firmware {}) streaming raw EMG",
-                    m.address(),
-                    m.firmware_version()
-                );
+                tracing::info!("Myo {} (firmware {}) streaming raw EMG", m.address(), m.firmware_version());
             }
             EmgDevice::Replay(r) => {
                 let rec = r.recording();
-                eprintln!(
-                    "acrl emg: replaying {} samples ({:.1} s) of {}, {} pace",
+                tracing::info!(
+                    "replaying {} samples ({:.1} s) of {}, {} pace",
                     rec.samples.len(),
                     rec.duration_s(),
                     rec.source,
@@ -91,14 +87,14 @@ impl EmgSource {
             EmgDevice::Myo(m) => match m.next_sample() {
                 Ok(raw) => return Some((None, raw)),
                 Err(e) => {
-                    eprintln!("acrl emg: {e}: no EMG from tick {tick} on (the arm holds once it is stale)");
+                    tracing::error!("{e}: no EMG from tick {tick} on (the arm holds once it is stale)");
                     self.stopped = Some((Stopped::Fault(e.message), tick));
                 }
             },
             EmgDevice::Replay(r) => match r.next() {
                 Some((t, raw)) => return Some((Some(t), raw)),
                 None => {
-                    eprintln!("acrl emg: the replay of {} ended at tick {tick}", r.recording().source);
+                    tracing::info!("the replay of {} ended at tick {tick}", r.recording().source);
                     self.stopped = Some((Stopped::Ended, tick));
                 }
             },
@@ -144,7 +140,7 @@ impl EmgSource {
             && self.stopped.is_none()
             && let Err(e) = m.discard_pending()
         {
-            eprintln!("acrl emg: {e}: no EMG from tick {tick} on");
+            tracing::error!("{e}: no EMG from tick {tick} on");
             self.stopped = Some((Stopped::Fault(e.message), tick));
         }
     }

@@ -130,8 +130,9 @@ pub fn log_files(run: &str) -> Result<Vec<(String, PathBuf)>, String> {
     Ok(files)
 }
 
-/// Prints the logs of run `run` (of `role` only, if given) to `out`, each line after its role's
-/// name when there are several; with `follow`, goes on printing what is added until the run ends.
+/// Prints the logs of run `run` (of `role` only, if given) to `out`, each line that does not
+/// name its role after its role's name when there are several; with `follow`, goes on
+/// printing what is added until the run ends.
 pub fn logs(run: &str, role: Option<&str>, follow: bool, out: &mut dyn Write) -> Result<(), String> {
     check_run_name(run)?;
     let mut files = log_files(run)?;
@@ -152,7 +153,9 @@ pub fn logs(run: &str, role: Option<&str>, follow: bool, out: &mut dyn Write) ->
         for ((role, path), done) in files.iter().zip(read.iter_mut()) {
             let text = new_lines(path, done).map_err(|e| format!("{}: {e}", path.display()))?;
             for line in text.lines() {
-                let line = if prefix { format!("{role}: {line}\n") } else { format!("{line}\n") };
+                // A log line names its role already; a program of the user's prints as it likes.
+                let named = crate::logging::parse_line(line).is_some_and(|l| l.name == *role);
+                let line = if prefix && !named { format!("{role}: {line}\n") } else { format!("{line}\n") };
                 out.write_all(line.as_bytes()).map_err(|e| e.to_string())?;
             }
         }

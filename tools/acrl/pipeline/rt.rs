@@ -225,13 +225,17 @@ fn tp_error(e: thread_priority::Error) -> io::Error {
 }
 
 /// Applies `settings` to the calling thread and process of role `role` as far as the system
-/// allows, prints one warning on stderr per refusal, and returns what was obtained.
+/// allows, logs one warning per refusal, and returns what was obtained.
 ///
 /// Call it once from the role's main thread before its loop and before it starts threads
 /// (threads inherit the policy and the affinity); `mlockall(MCL_FUTURE)` also locks what is
 /// mapped after the call.
 pub fn apply(role: &str, settings: &RoleRealtime) -> RtObtained {
-    apply_with(&mut System, role, settings, &mut |line| eprintln!("{line}"))
+    // The log line names the role already.
+    let named = format!("acrl {role}: ");
+    apply_with(&mut System, role, settings, &mut |line| {
+        tracing::warn!("{}", line.strip_prefix(&named).unwrap_or(line))
+    })
 }
 
 /// Takes the calling thread back to the kernel's scheduling (SCHED_OTHER, nice 0) once the

@@ -32,6 +32,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::atomic::{AtomicI32, Ordering};
 use std::time::{Duration, Instant};
+use tracing::{debug, info, warn};
 
 /// What `acrl run` was asked to do.
 pub struct RunPlan {
@@ -123,6 +124,7 @@ impl Slot {
 
 /// Runs the whole pipeline and returns the summary it wrote.
 pub fn run(plan: &RunPlan) -> Result<summary::RunSummary, String> {
+    crate::logging::init("supervisor");
     ipc::init_logging();
     ipc::config()?;
     record_stop_signal()?;
@@ -141,7 +143,7 @@ pub fn run(plan: &RunPlan) -> Result<summary::RunSummary, String> {
     // Leftovers of a killed earlier run are removed before anything else.
     let cleaned = ipc::cleanup_dead_nodes();
     if cleaned > 0 {
-        eprintln!("acrl run: removed the shared memory of {cleaned} dead iceoryx2 node(s) of an earlier run");
+        info!("removed the shared memory of {cleaned} dead iceoryx2 node(s) of an earlier run");
     }
     // A command line asking about the run (`acrl status`, `acrl swap`) has a node of its own
     // under the run's name for a moment: it is no run.
@@ -212,7 +214,7 @@ fn prepare_folder(out: &Path, cfg: &Config, fresh: bool) -> Result<(), String> {
     if fresh {
         let _ = std::fs::remove_dir_all(&state);
     } else if state.is_dir() && std::fs::read_dir(&state).is_ok_and(|mut d| d.next().is_some()) {
-        eprintln!("acrl run: resuming from the state files in {} (--fresh starts anew)", state.display());
+        info!("resuming from the state files in {} (--fresh starts anew)", state.display());
     }
     std::fs::create_dir_all(out.join("logs")).map_err(|e| format!("{}: {e}", out.display()))?;
     let config = out.join("config.toml");
@@ -390,6 +392,12 @@ impl<'a> Supervisor<'a> {
         let child =
             cmd.stderr(err).spawn().map_err(|e| format!("cannot start the {} process: {e}", role.name()))?;
         slot.last_pid = child.id();
+        debug!(
+            "started the {} process: pid {}, generation {generation}{}",
+            role.name(),
+            child.id(),
+            source.as_deref().map_or(String::new(), |s| format!(", source {s}"))
+        );
         self.procs.push(Proc {
             role,
             generation,
@@ -494,8 +502,8 @@ impl<'a> Supervisor<'a> {
                 p.reported_silent = true;
                 let meanwhile =
                     if realtime { "the loop goes on without it" } else { "the loop waits for it" };
-                eprintln!(
-                    "acrl run: the {} process (pid {}, generation {}, {}) has not answered for {} s, \
+                warn!(
+                    "the {} process (pid {}, generation {}, {}) has not answered for {} s, \
                      since tick {}: {meanwhile}; kill it to have it restarted, or `acrl swap` to another source",
                     p.role.name(),
                     p.child.id(),
@@ -562,8 +570,8 @@ impl<'a> Supervisor<'a> {
         let Some(older) = older else { return false };
         let kept = older.source.clone();
         let name = kept.clone().unwrap_or_else(|| self.plan.cfg.run.reward.name().to_string());
-        eprintln!(
-            "acrl run: the reward process swapped in ({source}) exited ({status}) before it delivered; \
+        warn!(
+            "the reward process swapped in ({source}) exited ({status}) before it delivered; \
              the swap is given up and the {name} source goes on:\n{}",
             log_tail(self.dir, Role::Reward)
         );
@@ -583,8 +591,8 @@ impl<'a> Supervisor<'a> {
             if let (Role::Reward, true, Some(fallback)) =
                 (role, users, self.plan.cfg.supervisor.fallback_reward)
             {
-                eprintln!(
-                    "acrl run: the reward process of the user's exited ({status}); \
+                warn!(
+                    "the reward process of the user's exited ({status}); \
                      the built-in {fallback} source takes over (supervisor.fallback_reward)"
                 );
                 slot.source = Some(fallback.name().to_string());
@@ -598,9 +606,7 @@ impl<'a> Supervisor<'a> {
             };
             if !allowed {
                 if role == Role::Record {
-                    eprintln!(
-                        "acrl run: the recorder exited ({status}); the run goes on without a recording"
-                    );
+                    warn!("the recorder exited ({status}); the run goes on without a recording");
                     slot.stopped = true;
                     continue;
                 }
@@ -623,6 +629,12 @@ impl<'a> Supervisor<'a> {
             slot.failing += 1;
             slot.restarts += 1;
             slot.restart_at = Some(Instant::now() + Duration::from_secs_f64(delay / 1e3));
+            info!(
+                "the {} process exited ({status}); restart {} of at most {} in {delay:.0} ms",
+                role.name(),
+                slot.restarts,
+                self.plan.cfg.supervisor.max_restarts
+            );
         }
         self.procs.retain(|p| p.exit.is_none() || !p.retiring);
         Ok(())

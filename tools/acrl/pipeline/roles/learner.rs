@@ -148,8 +148,8 @@ impl TickRole for LearnerRole {
                 } else {
                     "the human parts of such rewards are not credited"
                 };
-                eprintln!(
-                    "learner: tick {k}: the reward process of generation {} ({}) sent a reward of {}; {skipped}",
+                tracing::warn!(
+                    "tick {k}: the reward process of generation {} ({}) sent a reward of {}; {skipped}",
                     r.generation,
                     crate::pipeline::control::reward_source_name(r.source),
                     r.total

@@ -30,6 +30,12 @@ pub struct RoleOptions {
 /// Runs `role` in this process as part of run `run`.
 pub fn run(role: Role, run: &str, opts: &RoleOptions) -> Result<(), RoleError> {
     let mut session = Session::attach(role, run, opts.generation)?;
+    let source = opts.source.as_deref().map_or(String::new(), |s| format!(", source {s}"));
+    tracing::info!(
+        "started: pid {}, generation {}, run '{run}'{source}",
+        std::process::id(),
+        opts.generation
+    );
     let mut keyboard = false;
     let cfg = session.cfg.clone();
     let outcome = match role {
@@ -70,6 +76,12 @@ pub fn run(role: Role, run: &str, opts: &RoleOptions) -> Result<(), RoleError> {
     };
     match &outcome {
         Ok(tick) => {
+            // The recorder counts the messages it wrote, the others their ticks.
+            if role == Role::Record {
+                tracing::info!("stopped after writing {tick} messages");
+            } else {
+                tracing::info!("stopped after tick {tick}");
+            }
             session.announce(RoleStatus::FINISHED, *tick);
             // The samples this process published stay readable only while it lives: it waits
             // until the supervisor lets it go, once the recorder has taken everything. (The

@@ -87,6 +87,7 @@ impl Persist {
             let state: S = postcard::from_bytes(&r.payload).map_err(|e| {
                 codec(format!("refused: the state does not decode ({e}); delete it, or run with --fresh"))
             })?;
+            tracing::info!("resumed from tick {} of {}", r.tick, mine.display());
             return Ok((Self { file }, Some((r.tick, state))));
         }
         // A new generation: take over from the newest earlier one that has a state. That may
@@ -96,9 +97,12 @@ impl Persist {
             let path = file_of(&ctx.dir, role, g);
             let Some(r) = StateFile::read(&path, ctx.role.code(), hash)? else { continue };
             return match postcard::from_bytes::<S>(&r.payload) {
-                Ok(state) => Ok((Self { file }, Some((r.tick, state)))),
+                Ok(state) => {
+                    tracing::info!("resumed from tick {} of {}", r.tick, path.display());
+                    Ok((Self { file }, Some((r.tick, state))))
+                }
                 Err(e) => {
-                    eprintln!("{role}: {}: not this program's state ({e}); starting afresh", path.display());
+                    tracing::warn!("{}: not this program's state ({e}); starting afresh", path.display());
                     Ok((Self { file }, None))
                 }
             };
