@@ -1,6 +1,7 @@
 //! The live view and the recording's conventions: a run served with `--live` is decoded by a
 //! client of the Foxglove WebSocket protocol while it goes on, and its recording, profile
-//! `ros2`, is read by ROS 2's own decoder (mcap-ros2-support), standard topics included; a
+//! `ros2`, is read by ROS 2's own decoder (mcap-ros2-support), standard topics (the joint, the
+//! roles' health and their log lines) included; a
 //! zstd recording holds the same messages in less space; a port that is taken is refused
 //! before the run starts.
 
@@ -120,8 +121,10 @@ fn a_live_run_is_decoded_by_a_protocol_client_and_its_recording_by_ros2_tools() 
         assert!(advertised.contains_key(topic), "{topic} is recorded but was not offered live");
     }
     // The standard joint is the project's joint, sample for sample.
-    let theta =
-        acrl::record::read_topic(&dir.join("recording.mcap"), "joint_state").unwrap().column("theta").unwrap();
+    let theta = acrl::record::read_topic(&dir.join("recording.mcap"), "joint_state")
+        .unwrap()
+        .column("theta")
+        .unwrap();
     let positions: Vec<f64> =
         rec["joint_states"].as_array().unwrap().iter().map(|j| j[1][0].as_f64().unwrap()).collect();
     assert_eq!(positions, theta);
@@ -132,6 +135,15 @@ fn a_live_run_is_decoded_by_a_protocol_client_and_its_recording_by_ros2_tools() 
         let ok_running = serde_json::json!([format!("acrl: {role}"), 0, "running"]);
         assert!(diagnostics.contains(&ok_running), "{role}: {diagnostics:?}");
     }
+    // Every role's log lines, as Foxglove's log panel reads them: the start of each at INFO.
+    let rosout = rec["rosout"].as_array().unwrap();
+    for role in ROLES {
+        let started = rosout.iter().any(|l| {
+            l["name"] == role && l["level"] == 20 && l["msg"].as_str().unwrap().starts_with("started: pid ")
+        });
+        assert!(started, "{role}: {rosout:?}");
+    }
+    assert_eq!(advertised["/rosout"], "rcl_interfaces/msg/Log");
     assert!(leftovers().is_empty(), "{:?}", leftovers());
 }
 

@@ -48,7 +48,9 @@ impl LogTail {
             }
             let Some(f) = file else { continue };
             self.buf.clear();
-            if f.seek(SeekFrom::Start(*at)).is_err() || f.take(MOST_PER_POLL).read_to_end(&mut self.buf).is_err() {
+            if f.seek(SeekFrom::Start(*at)).is_err()
+                || f.take(MOST_PER_POLL).read_to_end(&mut self.buf).is_err()
+            {
                 continue;
             }
             let Some(end) = self.buf.iter().rposition(|&b| b == b'\n') else { continue };
@@ -87,13 +89,13 @@ mod tests {
         assert!(lines(&mut tail).is_empty());
         write!(arm, "one\ntwo\nthr").unwrap();
         assert_eq!(lines(&mut tail), ["arm: one", "arm: two"]);
-        write!(arm, "ee\n").unwrap();
+        writeln!(arm, "ee").unwrap();
         std::fs::write(dir.join("learner.log"), "a\n").unwrap();
         assert_eq!(lines(&mut tail), ["arm: three", "learner: a"]);
         assert!(lines(&mut tail).is_empty());
         // A restarted follower goes on where the first stopped.
         let saved = tail.offsets();
-        write!(arm, "four\n").unwrap();
+        writeln!(arm, "four").unwrap();
         let mut again = LogTail::new(&dir, &saved);
         assert_eq!(lines(&mut again), ["arm: four"]);
         std::fs::remove_dir_all(&dir).unwrap();

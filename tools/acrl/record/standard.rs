@@ -139,22 +139,13 @@ pub fn encode_diagnostics(out: &mut Vec<u8>, stamp_ns: u64, status: &[Diagnostic
     }
 }
 
-/// An `rcl_interfaces/msg/Log` level.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(u8)]
-pub enum LogLevel {
-    Debug = 10,
-    Info = 20,
-    Warn = 30,
-    Error = 40,
-    Fatal = 50,
-}
-
 /// One `rcl_interfaces/msg/Log`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LogMessage<'a> {
+    /// Wall-clock time, ns since the Unix epoch.
     pub stamp_ns: u64,
-    pub level: LogLevel,
+    /// DEBUG 10, INFO 20, WARN 30, ERROR 40, FATAL 50 (the definition's constants).
+    pub level: u8,
     /// The logger: the role.
     pub name: &'a str,
     pub msg: &'a str,
@@ -167,7 +158,7 @@ pub struct LogMessage<'a> {
 pub fn encode_log(out: &mut Vec<u8>, log: &LogMessage<'_>) {
     let mut w = CdrWriter::begin(out);
     time(&mut w, log.stamp_ns);
-    w.uint8(log.level as u8);
+    w.uint8(log.level);
     w.string(log.name);
     w.string(log.msg);
     w.string(log.file);

@@ -5,11 +5,14 @@
 //! segment, `recording-<generation>.mcap`, and counts what it missed while it was down.
 //!
 //! Beside the project's own topics it writes the standard ones ([`crate::record::standard`]):
-//! the joint as `/joint_states`, each role's health as `/diagnostics`. With `record.live` it
+//! the joint as `/joint_states`, each role's health as `/diagnostics`, and every line of the
+//! roles' logs as `/rosout` ([`crate::pipeline::logtail`]). With `record.live` it
 //! also serves every channel to Foxglove as it writes it ([`crate::pipeline::live`]).
 
+use crate::logging::{Level, parse_line};
 use crate::pipeline::ipc::{RECORDER_BUFFER, Reader};
 use crate::pipeline::live::Live;
+use crate::pipeline::logtail::LogTail;
 use crate::pipeline::results::{RecordResults, RecordingReport};
 use crate::pipeline::runtime::Session;
 use crate::pipeline::runtime::state::Persist;
@@ -17,7 +20,8 @@ use crate::pipeline::runtime::wait::{wait_attached, waitset};
 use crate::record::health::Health;
 use crate::record::standard::{
     DIAGNOSTIC_ARRAY_ROS2MSG, DIAGNOSTIC_ARRAY_SCHEMA, DIAGNOSTICS_TOPIC, JOINT_STATE_ROS2MSG,
-    JOINT_STATE_SCHEMA, JOINT_STATES_TOPIC, encode_diagnostics, encode_joint_state,
+    JOINT_STATE_SCHEMA, JOINT_STATES_TOPIC, LOG_ROS2MSG, LOG_SCHEMA, LogMessage, ROSOUT_TOPIC,
+    encode_diagnostics, encode_joint_state, encode_log,
 };
 use crate::record::{Recordable, Recording, TopicId};
 use acrl_shared::clock::now_ns;
@@ -38,6 +42,9 @@ pub const LIVE_URL_FILE: &str = "live.url";
 /// The joint's name in `/joint_states` (a Nao's is its own, `devices.nao.joint`).
 const JOINT_NAME: &str = "elbow";
 
+/// How often the roles' logs are looked at for new lines.
+const LOG_POLL_EVERY_NS: u64 = 250_000_000;
+
 /// How often `/diagnostics` repeats the roles' health when nothing changes.
 const DIAGNOSTICS_EVERY_NS: u64 = 1_000_000_000;
 
@@ -51,6 +58,62 @@ struct RecordState {
     last_seq: BTreeMap<String, (u32, u64)>,
     /// The recording files written so far, oldest first.
     segments: Vec<String>,
+    /// How far each role's log has been copied to `/rosout`.
+    log_offsets: BTreeMap<String, u64>,
+}
+
+/// The roles' log lines on their way to `/rosout`.
+struct Rosout {
+    tail: LogTail,
+    topic: TopicId,
+    /// The wall clock minus the monotonic one: a line's stamp is the wall clock's, the
+    /// recording's log times are the monotonic clock's.
+    wall_minus_mono: i128,
+    written: u32,
+    polled_ns: u64,
+}
+
+impl Rosout {
+    fn open(ctx: &Session, rec: &mut Recording, st: &RecordState) -> Result<Self, String> {
+        let wall = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
+        Ok(Self {
+            tail: LogTail::new(&ctx.dir.join("logs"), &st.log_offsets),
+            topic: rec.add_schema_topic(ROSOUT_TOPIC, LOG_SCHEMA, LOG_ROS2MSG)?,
+            wall_minus_mono: wall.as_nanos() as i128 - i128::from(now_ns()),
+            written: 0,
+            polled_ns: 0,
+        })
+    }
+
+    /// Copies the lines written since the last time, at most every [`LOG_POLL_EVERY_NS`]
+    /// unless `now`; returns whether it looked. A line that is not a log line (a program of the user's printing, a
+    /// traceback) is copied as an info line of its file's role, stamped when it was read.
+    fn copy(&mut self, rec: &mut Recording, now: bool) -> Result<bool, String> {
+        let t = now_ns();
+        if !now && t.saturating_sub(self.polled_ns) < LOG_POLL_EVERY_NS {
+            return Ok(false);
+        }
+        self.polled_ns = t;
+        let (topic, offset) = (self.topic, self.wall_minus_mono);
+        let mut failed = None;
+        let written = &mut self.written;
+        self.tail.poll(|file, text| {
+            let parsed = parse_line(text);
+            let (stamp_ns, level, name, msg) = match &parsed {
+                Some(l) => (l.stamp_ns, l.level, l.name.as_str(), l.message.as_str()),
+                None => ((i128::from(t) + offset) as u64, Level::Info, file, text),
+            };
+            let log_time = (i128::from(stamp_ns) - offset).max(0) as u64;
+            let log =
+                LogMessage { stamp_ns, level: level.rosout(), name, msg, file: "", function: "", line: 0 };
+            let done = rec.write_encoded(topic, *written, log_time, log_time, |out| encode_log(out, &log));
+            *written += 1;
+            if let Err(e) = done {
+                failed.get_or_insert(e.to_string());
+            }
+        });
+        failed.map_or(Ok(true), Err)
+    }
 }
 
 /// One subscribed topic and its channel in the recording.
@@ -220,6 +283,7 @@ pub fn run(ctx: &mut Session) -> Result<u64, String> {
         )?,
     };
     let mut health = Health::default();
+    let mut rosout = Rosout::open(ctx, &mut rec, &st)?;
     // Woken by the arm every many ticks (see `pace`), it takes everything pending on every topic;
     // it listens to no other topic, so their publishers have no wake-up to send it.
     // (It must also receive while the publishers are still sending: iceoryx2 0.10 does not
@@ -239,6 +303,9 @@ pub fn run(ctx: &mut Session) -> Result<u64, String> {
     loop {
         let woken = wait_attached(&ws, &attached, None)?;
         let n = taps.drain_all(&mut rec, &mut health, &mut ended)?;
+        if rosout.copy(&mut rec, false)? {
+            st.log_offsets = rosout.tail.offsets();
+        }
         written += n;
         since_flush += n;
         if since_flush >= FLUSH_EVERY {
@@ -264,6 +331,7 @@ pub fn run(ctx: &mut Session) -> Result<u64, String> {
         if ended || woken.stop {
             // Whatever was published before the end is in the queues: take it all.
             written += taps.drain_all(&mut rec, &mut health, &mut ended)?;
+            rosout.copy(&mut rec, true)?;
             break;
         }
     }
