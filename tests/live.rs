@@ -1,7 +1,8 @@
 //! The live view and the recording's conventions: a run served with `--live` is decoded by a
 //! client of the Foxglove WebSocket protocol while it goes on, and its recording, profile
 //! `ros2`, is read by ROS 2's own decoder (mcap-ros2-support), standard topics (the joint, the
-//! roles' health and their log lines) included; a
+//! roles' health and their log lines) included, and by a ROS 2 type system given the shipped
+//! `ros2/acrl_msgs` package; a
 //! zstd recording holds the same messages in less space; a port that is taken is refused
 //! before the run starts.
 
@@ -129,6 +130,23 @@ fn a_live_run_is_decoded_by_a_protocol_client_and_its_recording_by_ros2_tools() 
         rec["joint_states"].as_array().unwrap().iter().map(|j| j[1][0].as_f64().unwrap()).collect();
     assert_eq!(positions, theta);
     assert_eq!(theta.len() as u64, steps + 1, "every tick and the final angle");
+    // A ROS 2 type system given the shipped ros2/acrl_msgs package (and ROS 2's own standard
+    // types) decodes every message of every topic, to the same values.
+    let script = repo().join("tests").join("python").join("decode_with_acrl_msgs.py");
+    let package = repo().join("ros2").join("acrl_msgs");
+    let o = std::process::Command::new(python).arg(script).arg(package).arg(dir.join("recording.mcap")).output();
+    let by_msgs = json(&ok(&o.unwrap(), "decode_with_acrl_msgs.py"));
+    let per_schema = |topics: &Value| {
+        let mut n = std::collections::BTreeMap::<String, u64>::new();
+        for t in topics.as_object().unwrap().values() {
+            *n.entry(t["schema"].as_str().unwrap().into()).or_default() += t["messages"].as_u64().unwrap();
+        }
+        n
+    };
+    let rosbags: std::collections::BTreeMap<String, u64> = serde_json::from_value(by_msgs["decoded"].clone()).unwrap();
+    assert_eq!(rosbags, per_schema(&rec["topics"]));
+    let by_msgs_theta: Vec<f64> = serde_json::from_value(by_msgs["theta"].clone()).unwrap();
+    assert_eq!(by_msgs_theta, theta);
     // Every role's health, each OK while it ran.
     let diagnostics = rec["diagnostics"].as_array().unwrap();
     for role in ROLES {
