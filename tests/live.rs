@@ -134,7 +134,8 @@ fn a_live_run_is_decoded_by_a_protocol_client_and_its_recording_by_ros2_tools() 
     // types) decodes every message of every topic, to the same values.
     let script = repo().join("tests").join("python").join("decode_with_acrl_msgs.py");
     let package = repo().join("ros2").join("acrl_msgs");
-    let o = std::process::Command::new(python).arg(script).arg(package).arg(dir.join("recording.mcap")).output();
+    let o =
+        std::process::Command::new(python).arg(script).arg(package).arg(dir.join("recording.mcap")).output();
     let by_msgs = json(&ok(&o.unwrap(), "decode_with_acrl_msgs.py"));
     let per_schema = |topics: &Value| {
         let mut n = std::collections::BTreeMap::<String, u64>::new();
@@ -143,7 +144,8 @@ fn a_live_run_is_decoded_by_a_protocol_client_and_its_recording_by_ros2_tools() 
         }
         n
     };
-    let rosbags: std::collections::BTreeMap<String, u64> = serde_json::from_value(by_msgs["decoded"].clone()).unwrap();
+    let rosbags: std::collections::BTreeMap<String, u64> =
+        serde_json::from_value(by_msgs["decoded"].clone()).unwrap();
     assert_eq!(rosbags, per_schema(&rec["topics"]));
     let by_msgs_theta: Vec<f64> = serde_json::from_value(by_msgs["theta"].clone()).unwrap();
     assert_eq!(by_msgs_theta, theta);
