@@ -5,18 +5,12 @@
 
 mod common;
 
-use common::{acrl, leftovers, python, repo, scratch, serial};
+use common::{acrl, leftovers, python, repo, scratch, serial, succeeded};
 use serde_json::Value;
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Command;
 
 const STEPS: u64 = 3000;
-
-fn ok(o: &Output, what: &str) -> String {
-    let stdout = String::from_utf8_lossy(&o.stdout).to_string();
-    assert!(o.status.success(), "{what}: {}\n{stdout}\n{}", o.status, String::from_utf8_lossy(&o.stderr));
-    stdout
-}
 
 /// The whitespace-separated fields of the line of `out` whose first field is `key`.
 fn fields<'a>(out: &'a str, key: &str) -> Vec<&'a str> {
@@ -66,10 +60,10 @@ fn analysis_example_reads_a_run_and_a_study_to_their_own_figures() {
     ])
     .output()
     .unwrap();
-    ok(&run, "acrl run");
+    succeeded(&run, "acrl run");
     let steps = STEPS.to_string();
     let args = ["study", "--quiet", "--trials", "2", "--blocks", "1", "--steps", &steps, "--out"];
-    ok(&acrl(&args).arg(&study).output().unwrap(), "acrl study");
+    succeeded(&acrl(&args).arg(&study).output().unwrap(), "acrl study");
     assert!(leftovers().is_empty(), "{:?}", leftovers());
 
     let script = repo().join("examples").join("analysis.py");
@@ -79,7 +73,7 @@ fn analysis_example_reads_a_run_and_a_study_to_their_own_figures() {
         .args(["--out".as_ref(), figures.as_os_str()])
         .output()
         .unwrap();
-    let out = ok(&o, "analysis.py");
+    let out = succeeded(&o, "analysis.py");
 
     // Real figures: the four panels of Figure 2 and the learning curves.
     let (w, h) = png_size(&figures.join("figure2.png"));

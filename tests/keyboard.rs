@@ -14,11 +14,11 @@ use acrl::record::{TopicData, read_topics};
 use acrl_shared::Config;
 use acrl_shared::messages::HumanFeedback;
 use common::tmux::{Pane, dashboard_step, has_line, tmux_or_skip};
-use common::{acrl, leftovers, serial};
+use common::{acrl, leftovers, serial, stderr, wait_for};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Output, Stdio};
-use std::time::{Duration, Instant};
+use std::process::Stdio;
+use std::time::Duration;
 
 /// The run: 10 s at the paper's 33 Hz.
 const STEPS: u64 = 330;
@@ -32,24 +32,6 @@ const BETWEEN_PRESSES: Duration = Duration::from_millis(150);
 
 fn scratch(name: &str) -> PathBuf {
     common::scratch("keyboard", name)
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).to_string()
-}
-
-/// Polls `cond` every 50 ms until it holds or `limit` has passed; whether it held.
-fn wait_for(limit: Duration, mut cond: impl FnMut() -> bool) -> bool {
-    let until = Instant::now() + limit;
-    loop {
-        if cond() {
-            return true;
-        }
-        if Instant::now() >= until {
-            return false;
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
 }
 
 /// How the person leaves the run.

@@ -8,17 +8,11 @@
 
 mod common;
 
-use common::{acrl, leftovers, python, repo, scratch, serial, wait_for};
+use common::{acrl, leftovers, python, repo, scratch, serial, succeeded, wait_for};
 use serde_json::Value;
 use std::path::Path;
-use std::process::{Output, Stdio};
+use std::process::Stdio;
 use std::time::Duration;
-
-fn ok(o: &Output, what: &str) -> String {
-    let stdout = String::from_utf8_lossy(&o.stdout).to_string();
-    assert!(o.status.success(), "{what}: {}\n{stdout}\n{}", o.status, String::from_utf8_lossy(&o.stderr));
-    stdout
-}
 
 fn json(text: &str) -> Value {
     serde_json::from_str(text).unwrap_or_else(|e| panic!("not JSON ({e}): {text}"))
@@ -32,7 +26,7 @@ fn summary(dir: &Path) -> Value {
 fn read_as_ros2(recording: &Path) -> Value {
     let script = repo().join("tests").join("python").join("read_recording.py");
     let o = std::process::Command::new(python()).arg(script).arg(recording).output().unwrap();
-    json(&ok(&o, "read_recording.py"))
+    json(&succeeded(&o, "read_recording.py"))
 }
 
 const ROLES: [&str; 7] = ["arm", "emg", "features", "reward", "learner", "feedback", "record"];
@@ -76,9 +70,9 @@ fn a_live_run_is_decoded_by_a_protocol_client_and_its_recording_by_ros2_tools() 
     }
     args.extend(["--count".into(), "30".into(), "--timeout".into(), "60".into()]);
     let o = std::process::Command::new(python).args(&args).output().unwrap();
-    let live = json(&ok(&o, "foxglove_client.py"));
+    let live = json(&succeeded(&o, "foxglove_client.py"));
     let out = run.wait_with_output().unwrap();
-    ok(&out, "acrl run --live");
+    succeeded(&out, "acrl run --live");
 
     assert_eq!(live["subprotocol"], "foxglove.sdk.v1", "{live}");
     assert_eq!(live["server"], format!("acrl {name}"));
@@ -136,7 +130,7 @@ fn a_live_run_is_decoded_by_a_protocol_client_and_its_recording_by_ros2_tools() 
     let package = repo().join("ros2").join("acrl_msgs");
     let o =
         std::process::Command::new(python).arg(script).arg(package).arg(dir.join("recording.mcap")).output();
-    let by_msgs = json(&ok(&o.unwrap(), "decode_with_acrl_msgs.py"));
+    let by_msgs = json(&succeeded(&o.unwrap(), "decode_with_acrl_msgs.py"));
     let per_schema = |topics: &Value| {
         let mut n = std::collections::BTreeMap::<String, u64>::new();
         for t in topics.as_object().unwrap().values() {
@@ -177,7 +171,7 @@ fn a_zstd_recording_holds_the_same_messages_in_less_space() {
         let out = dir.display().to_string();
         args.extend(["--out", &out]);
         args.extend(extra);
-        ok(&acrl(&args).output().unwrap(), label);
+        succeeded(&acrl(&args).output().unwrap(), label);
         dir
     };
     let plain = run("live-plain", &[]);

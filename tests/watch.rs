@@ -8,15 +8,11 @@
 mod common;
 
 use common::tmux::{Pane, dashboard_step, has_line, tmux_or_skip};
-use common::{acrl, leftovers, live_nodes, serial, status_tick, wait_for};
+use common::{acrl, leftovers, live_nodes, serial, status_tick, stderr, wait_for};
 use serde_json::Value;
 use std::path::PathBuf;
-use std::process::{Child, Output, Stdio};
+use std::process::{Child, Stdio};
 use std::time::Duration;
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).to_string()
-}
 
 /// Starts a realtime run named `name` with the simulated teacher, long enough never to end by
 /// itself here, and waits until it ticks; the run and its folder.

@@ -182,15 +182,34 @@ pub fn status_tick(name: &str) -> Option<u64> {
 }
 
 /// Polls `cond` until it holds, for at most `limit`; whether it came to hold.
-pub fn wait_for(limit: Duration, mut cond: impl FnMut() -> bool) -> bool {
+pub fn wait_for(limit: Duration, cond: impl FnMut() -> bool) -> bool {
+    wait_every(Duration::from_millis(10), limit, cond)
+}
+
+/// As [`wait_for`], looking every `every` (a look that costs, such as starting a tmux client,
+/// is made less often).
+pub fn wait_every(every: Duration, limit: Duration, mut cond: impl FnMut() -> bool) -> bool {
     let until = Instant::now() + limit;
     while Instant::now() < until {
         if cond() {
             return true;
         }
-        std::thread::sleep(Duration::from_millis(10));
+        std::thread::sleep(every);
     }
     cond()
+}
+
+/// A command's standard error, as text.
+pub fn stderr(o: &std::process::Output) -> String {
+    String::from_utf8_lossy(&o.stderr).to_string()
+}
+
+/// The standard output of a command that must have succeeded; else fails naming `what`, with
+/// both outputs.
+pub fn succeeded(o: &std::process::Output, what: &str) -> String {
+    let stdout = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(o.status.success(), "{what}: {}\n{stdout}\n{}", o.status, stderr(o));
+    stdout
 }
 
 /// The repository's folder.

@@ -4,30 +4,13 @@
 
 use std::path::PathBuf;
 use std::process::{Command, Output, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// The pane's size.
 const COLUMNS: &str = "120";
 const ROWS: &str = "40";
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).to_string()
-}
-
-/// Polls `cond` every 50 ms (each look at a pane starts a tmux client) until it holds or
-/// `limit` has passed; whether it held.
-fn wait_for(limit: Duration, mut cond: impl FnMut() -> bool) -> bool {
-    let until = Instant::now() + limit;
-    loop {
-        if cond() {
-            return true;
-        }
-        if Instant::now() >= until {
-            return false;
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
-}
+/// How often a pane is looked at: each look starts a tmux client.
+const LOOK_EVERY: Duration = Duration::from_millis(50);
 
 /// Whether tmux is installed; if not, says that `test` is skipped.
 pub fn tmux_or_skip(test: &str) -> bool {
@@ -68,9 +51,12 @@ impl Pane {
             ROWS,
             "env PS1='$ ' sh",
         ]);
-        assert!(o.status.success(), "tmux new-session: {}", stderr(&o));
+        assert!(o.status.success(), "tmux new-session: {}", super::stderr(&o));
         // (The pane's lines come without their trailing blanks: the prompt is "$".)
-        assert!(wait_for(Duration::from_secs(10), || has_line(&pane.screen(), "$")), "no prompt");
+        assert!(
+            super::wait_every(LOOK_EVERY, Duration::from_secs(10), || has_line(&pane.screen(), "$")),
+            "no prompt"
+        );
         pane
     }
 
@@ -92,13 +78,13 @@ impl Pane {
         } else {
             self.tmux(&["send-keys", "-t", "person", key])
         };
-        assert!(o.status.success(), "send-keys {key}: {}", stderr(&o));
+        assert!(o.status.success(), "send-keys {key}: {}", super::stderr(&o));
     }
 
     /// Types `line` and Enter.
     pub fn type_line(&self, line: &str) {
         let o = self.tmux(&["send-keys", "-t", "person", "-l", line]);
-        assert!(o.status.success(), "send-keys: {}", stderr(&o));
+        assert!(o.status.success(), "send-keys: {}", super::stderr(&o));
         self.key("Enter");
     }
 
@@ -116,7 +102,7 @@ impl Pane {
     /// Waits until the screen satisfies `cond`, for at most `limit`; the screen then.
     pub fn wait_until(&self, what: &str, limit: Duration, cond: impl Fn(&str) -> bool) -> String {
         let mut last = String::new();
-        let held = wait_for(limit, || {
+        let held = super::wait_every(LOOK_EVERY, limit, || {
             last = self.screen();
             cond(&last)
         });
