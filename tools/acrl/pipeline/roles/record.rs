@@ -86,8 +86,9 @@ impl Rosout {
     }
 
     /// Copies the lines written since the last time, at most every [`LOG_POLL_EVERY_NS`]
-    /// unless `now`; returns whether it looked. A line that is not a log line (a program of the user's printing, a
-    /// traceback) is copied as an info line of its file's role, stamped when it was read.
+    /// unless `now`; returns whether it looked. A line that is not a log line (a program of
+    /// the user's printing, a traceback) is copied as an info line of its file's role,
+    /// stamped when it was read.
     fn copy(&mut self, rec: &mut Recording, now: bool) -> Result<bool, String> {
         let t = now_ns();
         if !now && t.saturating_sub(self.polled_ns) < LOG_POLL_EVERY_NS {
