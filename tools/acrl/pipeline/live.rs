@@ -65,11 +65,6 @@ impl Live {
     pub fn url(&self) -> String {
         format!("ws://{}", self.addr)
     }
-
-    /// How many viewers are connected.
-    pub fn viewers(&self) -> usize {
-        self.server.as_ref().map_or(0, |s| s.client_count())
-    }
 }
 
 impl Mirror for Live {
