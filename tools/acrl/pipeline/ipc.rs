@@ -155,9 +155,8 @@ pub struct Ipc {
     run: String,
 }
 
-fn svc_name(run: &str, topic: Topic) -> Result<ServiceName, String> {
-    let name = service_name(run, topic);
-    ServiceName::new(&name).map_err(|e| format!("invalid service name {name}: {e:?}"))
+fn svc_name(name: &str) -> Result<ServiceName, String> {
+    ServiceName::new(name).map_err(|e| format!("invalid service name {name}: {e:?}"))
 }
 
 /// How a publish-subscribe service is set up.
@@ -248,7 +247,7 @@ impl Ipc {
         qos: Qos,
     ) -> Result<PubSubFactory<Svc, T, ()>, String> {
         let type_name = std::any::type_name::<T>();
-        let service = ServiceName::new(name).map_err(|e| format!("invalid service name {name}: {e:?}"))?;
+        let service = svc_name(name)?;
         let opened = self
             .node
             .service_builder(&service)
@@ -274,7 +273,7 @@ impl Ipc {
     ) -> Result<iceoryx2::service::port_factory::event::PortFactory<Svc>, String> {
         let opened = self
             .node
-            .service_builder(&svc_name(&self.run, topic)?)
+            .service_builder(&svc_name(&service_name(&self.run, topic))?)
             .event()
             // Only the default event id is used; a listener scans every id on each wake.
             .event_id_max_value(1)
@@ -338,7 +337,7 @@ impl Ipc {
                 .map_err(|e| format!("cannot publish on {}: {e:?}", watch_service_name(&self.run, topic)))?;
             Ok(WatchCopy { publisher, service })
         });
-        opened.map_err(|e| eprintln!("acrl: no copy of {} for acrl watch: {e}", topic.name())).ok()
+        opened.map_err(|e| tracing::warn!("no copy of {} for acrl watch: {e}", topic.name())).ok()
     }
 
     /// A subscriber on the lossy copy of the watched `topic` (see [`WATCHED`]), holding up to
@@ -420,7 +419,7 @@ impl Ipc {
 
     /// Whether a run named `run` has its info service, i.e. whether it is running.
     pub fn run_exists(&self, run: &str) -> Result<bool, String> {
-        let name = svc_name(run, Topic::Info)?;
+        let name = svc_name(&service_name(run, Topic::Info))?;
         <Svc as iceoryx2::service::Service>::does_exist(
             &name,
             self.node.config(),

@@ -51,6 +51,22 @@ pub fn supervisors() -> Vec<(String, u32)> {
     runs
 }
 
+/// The process id of the supervisor (`acrl run`) of run `run`; if no such run is running, an
+/// error naming it and the runs that are.
+pub fn supervisor_of(run: &str) -> Result<u32, String> {
+    let runs = supervisors();
+    if let Some((_, pid)) = runs.iter().find(|(name, _)| name == run) {
+        return Ok(*pid);
+    }
+    let present = if runs.is_empty() {
+        "no run is running".to_string()
+    } else {
+        let names: Vec<&str> = runs.iter().map(|(name, _)| name.as_str()).collect();
+        format!("running: {}", names.join(", "))
+    };
+    Err(format!("no run named '{run}' is running ({present})"))
+}
+
 /// Every running run with its status.
 pub fn list() -> RunList {
     let runs = supervisors()
@@ -96,11 +112,7 @@ pub fn format_list(list: &RunList) -> String {
 /// waits up to `timeout` for `acrl run` to exit; returns its pid.
 pub fn stop(run: &str, timeout: Duration) -> Result<u32, String> {
     check_run_name(run)?;
-    let pid = supervisors()
-        .into_iter()
-        .find(|(name, _)| name == run)
-        .map(|(_, pid)| pid)
-        .ok_or_else(|| format!("no run named '{run}' is running"))?;
+    let pid = supervisor_of(run)?;
     let raw = Pid::from_raw(pid as i32).ok_or_else(|| format!("run '{run}': bad pid {pid}"))?;
     // A pidfd, opened before the signal, becomes readable when that very process exits, even
     // if its pid is reused.
@@ -144,9 +156,9 @@ pub fn logs(run: &str, role: Option<&str>, follow: bool, out: &mut dyn Write) ->
         }
     }
     let end = follow
-        .then(|| supervisors().into_iter().find(|(name, _)| name == run))
+        .then(|| supervisor_of(run).ok())
         .flatten()
-        .and_then(|(_, pid)| pidfd_open(Pid::from_raw(pid as i32)?, PidfdFlags::empty()).ok());
+        .and_then(|pid| pidfd_open(Pid::from_raw(pid as i32)?, PidfdFlags::empty()).ok());
     let prefix = files.len() > 1;
     let mut read = vec![0u64; files.len()];
     let mut drain = |read: &mut [u64]| -> Result<(), String> {

@@ -74,22 +74,6 @@ impl Feed {
     }
 }
 
-/// The process id of the supervisor (`acrl run`) of run `run`; if no such run is running, an
-/// error naming it and the runs that are.
-fn supervisor_of(run: &str) -> Result<u32, String> {
-    let runs = ops::supervisors();
-    if let Some((_, pid)) = runs.iter().find(|(name, _)| name == run) {
-        return Ok(*pid);
-    }
-    let present = if runs.is_empty() {
-        "no run is running".to_string()
-    } else {
-        let names: Vec<&str> = runs.iter().map(|(name, _)| name.as_str()).collect();
-        format!("running: {}", names.join(", "))
-    };
-    Err(format!("no run named '{run}' is running ({present})"))
-}
-
 /// Whether the process behind `pidfd` has exited.
 fn exited(pidfd: &OwnedFd) -> bool {
     let mut fds = [PollFd::new(pidfd, PollFlags::IN)];
@@ -101,7 +85,7 @@ fn exited(pidfd: &OwnedFd) -> bool {
 pub fn watch(run: &str) -> Result<String, String> {
     ipc::init_logging();
     check_run_name(run)?;
-    let pid = supervisor_of(run)?;
+    let pid = ops::supervisor_of(run)?;
     if !is_tty() {
         return Err(format!(
             "acrl watch draws a dashboard and needs a terminal (stdin and stdout are not both \
