@@ -20,6 +20,17 @@ pub fn wall_time_of(t_ns: u64) -> std::time::SystemTime {
     }
 }
 
+/// The CLOCK_MONOTONIC instant of the wall-clock time `wall` (the inverse of
+/// [`wall_time_of`]), for a time read from a file, such as a log line's stamp; 0 for a time
+/// before this machine's boot.
+pub fn monotonic_of(wall: std::time::SystemTime) -> u64 {
+    let (now, mono) = (std::time::SystemTime::now(), now_ns());
+    match now.duration_since(wall) {
+        Ok(ago) => mono.saturating_sub(ago.as_nanos() as u64),
+        Err(ahead) => mono + ahead.duration().as_nanos() as u64,
+    }
+}
+
 /// Sleeps until CLOCK_MONOTONIC reaches `t_ns` (an absolute deadline, so periodic loops do not
 /// drift); returns at once if it has passed.
 pub fn sleep_until_ns(t_ns: u64) {
@@ -59,5 +70,8 @@ mod tests {
         };
         // Within the time the calls took (and any step of the wall clock meanwhile).
         assert!(off(ago, -5.0) < 0.5 && off(ahead, 5.0) < 0.5);
+        // And back.
+        let back = |t: std::time::SystemTime, want: u64| (monotonic_of(t) as f64 - want as f64).abs() / 1e9;
+        assert!(back(ago, mono - 5_000_000_000) < 0.5 && back(ahead, mono + 5_000_000_000) < 0.5);
     }
 }

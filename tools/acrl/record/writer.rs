@@ -357,20 +357,11 @@ impl Recording {
                 held: t.schema_name,
             });
         }
-        let header = sample.header();
-        self.buf.clear();
-        sample.encode_cdr(&mut self.buf);
-        let message = MessageHeader {
-            channel_id: t.channel,
-            sequence: header.seq as u32,
-            log_time: log_time_ns,
-            publish_time: header.t_pub_ns,
-        };
-        if let Err(e) = write_message(&mut self.writer, &mut self.mirror, &message, &self.buf) {
-            let name = t.name.clone();
-            return Err(self.error(format!("cannot write to /{name}"), e));
-        }
-        t.messages += 1;
+        let header = *sample.header();
+        self.write_encoded(topic, header.seq as u32, log_time_ns, header.t_pub_ns, |out| {
+            sample.encode_cdr(out)
+        })?;
+        let t = &mut self.topics[topic.0];
         if let Some(expected) = t.next_seq
             && header.seq > expected
         {

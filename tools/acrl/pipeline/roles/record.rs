@@ -24,7 +24,7 @@ use crate::record::standard::{
     encode_diagnostics, encode_joint_state, encode_log,
 };
 use crate::record::{Recordable, Recording, TopicId};
-use acrl_shared::clock::now_ns;
+use acrl_shared::clock::{monotonic_of, now_ns, wall_time_of};
 use acrl_shared::devices::ArmBackend;
 use acrl_shared::messages::{
     Action, EmgSample, Features, HumanFeedback, JointState, Reward, RoleStatus, Stamped,
@@ -66,20 +66,15 @@ struct RecordState {
 struct Rosout {
     tail: LogTail,
     topic: TopicId,
-    /// The wall clock minus the monotonic one: a line's stamp is the wall clock's, the
-    /// recording's log times are the monotonic clock's.
-    wall_minus_mono: i128,
     written: u32,
     polled_ns: u64,
 }
 
 impl Rosout {
     fn open(ctx: &Session, rec: &mut Recording, st: &RecordState) -> Result<Self, String> {
-        let wall = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
         Ok(Self {
             tail: LogTail::new(&ctx.dir.join("logs"), &st.log_offsets),
             topic: rec.add_schema_topic(ROSOUT_TOPIC, LOG_SCHEMA, LOG_ROS2MSG)?,
-            wall_minus_mono: wall.as_nanos() as i128 - i128::from(now_ns()),
             written: 0,
             polled_ns: 0,
         })
@@ -95,16 +90,22 @@ impl Rosout {
             return Ok(false);
         }
         self.polled_ns = t;
-        let (topic, offset) = (self.topic, self.wall_minus_mono);
+        let topic = self.topic;
         let mut failed = None;
         let written = &mut self.written;
         self.tail.poll(|file, text| {
             let parsed = parse_line(text);
-            let (stamp_ns, level, name, msg) = match &parsed {
-                Some(l) => (l.stamp_ns, l.level, l.name.as_str(), l.message.as_str()),
-                None => ((i128::from(t) + offset) as u64, Level::Info, file, text),
+            // A line's stamp is the wall clock's; the recording's log times, the monotonic one's.
+            let (stamp_ns, level, name, msg, log_time) = match &parsed {
+                Some(l) => {
+                    let wall = std::time::UNIX_EPOCH + std::time::Duration::from_nanos(l.stamp_ns);
+                    (l.stamp_ns, l.level, l.name.as_str(), l.message.as_str(), monotonic_of(wall))
+                }
+                None => {
+                    let wall = wall_time_of(t).duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
+                    (wall.as_nanos() as u64, Level::Info, file, text, t)
+                }
             };
-            let log_time = (i128::from(stamp_ns) - offset).max(0) as u64;
             let log =
                 LogMessage { stamp_ns, level: level.rosout(), name, msg, file: "", function: "", line: 0 };
             let done = rec.write_encoded(topic, *written, log_time, log_time, |out| encode_log(out, &log));
@@ -169,6 +170,11 @@ impl<T: Recordable + Stamped + Debug + ZeroCopySend + 'static> Tap<T> {
         }
         Ok(n)
     }
+
+    /// [`Self::drain`] of a topic whose end mark carries nothing and that nothing else mirrors.
+    fn drain_data(&self, rec: &mut Recording) -> Result<u64, String> {
+        self.drain(rec, false, |_| {}, |_, _| Ok(()))
+    }
 }
 
 /// Every recorded topic.
@@ -199,11 +205,11 @@ impl Taps {
             Ok(())
         };
         let mut n = self.joints.drain(rec, true, |js| *ended |= js.header.is_end(), joint_states)?;
-        n += self.emg.drain(rec, false, |_| {}, |_, _| Ok(()))?;
-        n += self.features.drain(rec, false, |_| {}, |_, _| Ok(()))?;
-        n += self.rewards.drain(rec, false, |_| {}, |_, _| Ok(()))?;
-        n += self.actions.drain(rec, false, |_| {}, |_, _| Ok(()))?;
-        n += self.feedback.drain(rec, false, |_| {}, |_, _| Ok(()))?;
+        n += self.emg.drain_data(rec)?;
+        n += self.features.drain_data(rec)?;
+        n += self.rewards.drain_data(rec)?;
+        n += self.actions.drain_data(rec)?;
+        n += self.feedback.drain_data(rec)?;
         while let Some(s) = self.status.receive()? {
             let now = now_ns();
             rec.write_unsequenced(self.status_topic, &s, now)?;
