@@ -1,5 +1,5 @@
 //! A reward source of your own in Rust, on the role runtime: the paper's relative reward
-//! (Section 4), one reward per tick from the tick's joint state. The runtime does the rest of
+//! (Section 4), one reward per joint and tick from the tick's joint state. The runtime does the rest of
 //! the node contract (docs/nodes.md). Build it and swap it into a run:
 //!
 //! ```sh
@@ -11,7 +11,7 @@
 
 use acrl::pipeline::runtime::{Emit, RoleError, Tick, TickRole, Wiring, serve};
 use acrl_reward::RewardParams;
-use acrl_shared::messages::{HumanFeedback, JointState, Reward};
+use acrl_shared::messages::{HumanFeedback, JointState, MAX_JOINTS, Reward};
 use acrl_shared::services::{Role, Topic};
 
 struct Relative {
@@ -40,16 +40,19 @@ impl TickRole for Relative {
         out: &mut Emit<'_, Reward>,
     ) -> Result<(), RoleError> {
         let (js, p) = (&tick.sample, &self.params);
-        let error = (js.theta - js.target).abs();
-        let total = if error <= p.threshold { p.on_target } else { -error };
-        out.send(Reward {
+        let mut r = Reward {
             header: tick.header(),
-            total,
-            env: total,
             source: Reward::EXTERNAL_SOURCE,
             generation: self.generation,
+            joints: js.joints,
             ..Reward::default()
-        })
+        };
+        for j in 0..(js.joints as usize).min(MAX_JOINTS) {
+            let error = (js.theta[j] - js.target[j]).abs();
+            let total = if error <= p.threshold { p.on_target } else { -error };
+            (r.total[j], r.env[j]) = (total, total);
+        }
+        out.send(r)
     }
 
     fn finish(&mut self, _: &()) {}

@@ -230,7 +230,7 @@ fn a_killed_learner_in_realtime_leaves_the_arm_holding_and_resumes() {
     let misses = s["deadline_misses"].as_u64().unwrap();
     assert!(misses > 0, "the outage is counted as misses");
     let rec = read_topics(&dir.join("recording.mcap"), &["joint_state", "action"]).unwrap();
-    let theta = rec["joint_state"].column("theta").unwrap();
+    let theta = rec["joint_state"].column("theta[0]").unwrap();
     let js_seq = rec["joint_state"].column_u64("seq").unwrap();
     let act_seq = rec["action"].column_u64("seq").unwrap();
     let updates = rec["action"].column_u64("update").unwrap();

@@ -132,7 +132,8 @@ fn field<'a>(line: &'a str, key: &str) -> &'a str {
 
 /// The servo tick of an angle under the paper's configuration (zero_tick 2048, 4096 per turn).
 fn tick_of(theta: f64) -> f64 {
-    Config::paper().devices.dynamixel.tick_of(theta)
+    let d = Config::paper().devices.dynamixel;
+    d.tick_of(d.servo(), theta)
 }
 
 #[test]
@@ -156,8 +157,8 @@ fn the_arm_role_drives_a_simulated_servo_through_a_realtime_run() {
     // The angles are the servo's present positions: whole ticks, starting homed at theta_0.
     let cfg = Config::paper();
     let rec = read_topics(&dir.join("recording.mcap"), &["joint_state", "action"]).unwrap();
-    let theta = rec["joint_state"].column("theta").unwrap();
-    let a = rec["action"].column("a").unwrap();
+    let theta = rec["joint_state"].column("theta[0]").unwrap();
+    let a = rec["action"].column("a[0]").unwrap();
     let hold = rec["action"].column("hold").unwrap();
     assert_eq!((theta.len(), a.len()), (steps + 1, steps), "every tick and the closing sample");
     for (k, t) in theta.iter().enumerate() {
@@ -221,7 +222,7 @@ fn the_emg_role_streams_a_simulated_myo_through_its_dongle() {
         moving |= raw.iter().any(|v| *v != raw[0]);
     }
     assert!(moving, "the armband's channels vary");
-    let s_emg = rec["emg"].column("s_emg").unwrap();
+    let s_emg = rec["emg"].column("s_emg[0]").unwrap();
     assert!(s_emg.iter().all(|v| v.is_finite()) && s_emg.iter().any(|v| *v != s_emg[0]));
     // The learner was not made to hold for stale EMG beyond the first ticks.
     assert!(results(&dir, "learner")["held_for_stale_emg"].as_u64().unwrap() <= 3);
@@ -389,7 +390,7 @@ fn a_servo_unplugged_mid_run_is_held_reported_and_the_run_ends_cleanly() {
     // Every role finished: the closing sample went round, the recording is complete.
     let rec = read_topics(&dir.join("recording.mcap"), &["joint_state", "action"]).unwrap();
     // Each tick run, and the closing sample.
-    assert_eq!(rec["joint_state"].column("theta").unwrap().len() as u64, steps + 1);
+    assert_eq!(rec["joint_state"].column("theta[0]").unwrap().len() as u64, steps + 1);
     assert_eq!(s["recording"]["dropped"], 0);
     // The servo was left holding its last goal, torque on, until its line went.
     assert_eq!(field(end.last().unwrap(), "torque"), "on");

@@ -170,7 +170,7 @@ fn check_recording(dir: &Path) {
     // Every tick's reward, in order.
     let r_seq = column_u64(dir, "reward", "seq");
     let r_pub = column_u64(dir, "reward", "t_pub_ns");
-    let r = rows(dir, "reward", &["total", "env", "human", "presses"]);
+    let r = rows(dir, "reward", &["total[0]", "env[0]", "human[0]", "presses"]);
     let mut rewards: Vec<(u64, u64, [f64; 4])> =
         (0..r.len()).map(|i| (r_seq[i], r_pub[i], [r[i][0], r[i][1], r[i][2], r[i][3]])).collect();
     rewards.sort_by_key(|r| r.0);

@@ -92,11 +92,11 @@ fn a_live_run_is_decoded_by_a_protocol_client_and_its_recording_by_ros2_tools() 
         assert!(s.len() >= 3 && s.windows(2).all(|w| w[1] == w[0] + 1), "{t}: {s:?}");
     }
     for js in live["samples"]["/joint_state"].as_array().unwrap() {
-        let theta = js["theta"].as_f64().unwrap();
+        let theta = js["theta"][0].as_f64().unwrap();
         assert!((0.0..=std::f64::consts::PI).contains(&theta), "{js}");
     }
     for a in live["samples"]["/action"].as_array().unwrap() {
-        assert!(a["sigma"].as_f64().unwrap() > 0.0 && a["mu"].as_f64().unwrap().is_finite(), "{a}");
+        assert!(a["sigma"][0].as_f64().unwrap() > 0.0 && a["mu"][0].as_f64().unwrap().is_finite(), "{a}");
     }
     let standard = &live["samples"]["/joint_states"][0];
     assert_eq!(standard["name"], serde_json::json!(["elbow"]), "{standard}");
@@ -118,7 +118,7 @@ fn a_live_run_is_decoded_by_a_protocol_client_and_its_recording_by_ros2_tools() 
     // The standard joint is the project's joint, sample for sample.
     let theta = acrl::record::read_topic(&dir.join("recording.mcap"), "joint_state")
         .unwrap()
-        .column("theta")
+        .column("theta[0]")
         .unwrap();
     let positions: Vec<f64> =
         rec["joint_states"].as_array().unwrap().iter().map(|j| j[1][0].as_f64().unwrap()).collect();
@@ -192,7 +192,7 @@ fn a_zstd_recording_holds_the_same_messages_in_less_space() {
     // acrl's own reader (acrl report, replay) reads it too.
     let actions = |dir: &Path| acrl::record::read_topic(&dir.join("recording.mcap"), "action").unwrap();
     let (pa, za) = (actions(&plain), actions(&zstd));
-    assert_eq!(pa.column("a"), za.column("a"));
+    assert_eq!(pa.column("a[0]"), za.column("a[0]"));
     assert_eq!(pa.messages.len(), 3000);
     let size = |dir: &Path| std::fs::metadata(dir.join("recording.mcap")).unwrap().len() as f64;
     let ratio = size(&zstd) / size(&plain);

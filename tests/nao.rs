@@ -112,7 +112,7 @@ fn a_realtime_run_moves_the_nao_elbow_with_every_command_and_the_right_sign() {
     let rec = read_topics(&dir.join("recording.mcap"), &["joint_state"]).unwrap();
     // NAOqi's angles are the paper's theta negated, within the left elbow roll's range.
     assert!(angles.iter().all(|a| (-1.5446..=-0.0349).contains(a)), "{angles:?}");
-    let theta = rec["joint_state"].column("theta").unwrap();
+    let theta = rec["joint_state"].column("theta[0]").unwrap();
     assert!(theta.iter().all(|t| (0.0349..=1.5446).contains(t)), "sensed theta out of range");
     // The joint follows: each sensed angle is near the one commanded a tick before.
     let (first_theta, first_angle) = (theta[1], angles[0]);

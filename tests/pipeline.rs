@@ -76,10 +76,10 @@ fn assert_same_as_experiment_with(
         assert_eq!(s[key], expected[key], "{key} differs from the in-process trial");
     }
     let rec = read_topics(&dir.join("recording.mcap"), &["joint_state", "action", "reward"]).unwrap();
-    let theta = rec["joint_state"].column("theta").unwrap();
-    let a = rec["action"].column("a").unwrap();
-    let mu = rec["action"].column("mu").unwrap();
-    let reward = rec["reward"].column("total").unwrap();
+    let theta = rec["joint_state"].column("theta[0]").unwrap();
+    let a = rec["action"].column("a[0]").unwrap();
+    let mu = rec["action"].column("mu[0]").unwrap();
+    let reward = rec["reward"].column("total[0]").unwrap();
     assert_eq!(theta.len() as u64, steps + 1, "every tick and the closing sample");
     assert_eq!(a.len() as u64, steps);
     for (k, t) in ticks.iter().enumerate() {
@@ -153,7 +153,7 @@ fn window_credit_and_shaping_in_lockstep_are_the_in_process_experiment_to_the_bi
         assert_ne!(s["learner_digest"], trace["learner_digest"], "{credit}");
         // The reward's human part is each tick's raw presses: 0 wherever none came.
         let rec = read_topics(&dir.join("recording.mcap"), &["reward"]).unwrap();
-        let human = rec["reward"].column("human").unwrap();
+        let human = rec["reward"].column("human[0]").unwrap();
         let presses = rec["reward"].column_u64("presses").unwrap();
         assert!(presses.iter().sum::<u64>() > 20, "the teacher pressed");
         for (k, (h, n)) in human.iter().zip(&presses).enumerate() {

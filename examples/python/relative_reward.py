@@ -3,15 +3,19 @@ otherwise minus the distance to the target. Run it in place of the built-in sour
 
     acrl run --reward exec:'python3 examples/python/relative_reward.py'
 
-In lockstep it gives the learner digest of `--reward relative`, to the bit."""
+In lockstep it gives the learner digest of `--reward relative`, to the bit, for one joint or
+several (one reward per joint)."""
 
 from acrl_node import reward
 
 
 def relative(joint_state, presses):
     p = reward.config["reward"]
-    error = abs(joint_state.theta - joint_state.target)
-    return p["on_target"] if error <= p["threshold"] else -error
+    rewards = []
+    for j in range(joint_state.joints):
+        error = abs(joint_state.theta[j] - joint_state.target[j])
+        rewards.append(p["on_target"] if error <= p["threshold"] else -error)
+    return rewards
 
 
 if __name__ == "__main__":

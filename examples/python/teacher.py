@@ -16,7 +16,8 @@ def judge(joint_state):
     if joint_state.header.seq % EVERY:
         return []
     keys, task = feedback.config["feedback"], feedback.config["reward"]
-    error = abs(joint_state.theta - joint_state.target)
+    # The worst joint decides: the arm is good when every joint is on target.
+    error = max(abs(joint_state.theta[j] - joint_state.target[j]) for j in range(joint_state.joints))
     if error <= task["threshold"]:
         return [keys["positive"]]
     return [keys["negative"]] if error > 3 * task["threshold"] else []

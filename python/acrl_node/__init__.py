@@ -3,7 +3,8 @@
     import acrl_node
 
     def reward(joint_state, presses):
-        return 1.0 if abs(joint_state.theta - joint_state.target) <= 0.1 else -0.5
+        error = abs(joint_state.theta[0] - joint_state.target[0])
+        return 1.0 if error <= 0.1 else -0.5
 
     acrl_node.reward.serve(reward)
 

@@ -7,8 +7,12 @@ import ctypes
 
 c_u32, c_u64, c_f64, c_u8 = ctypes.c_uint32, ctypes.c_uint64, ctypes.c_double, ctypes.c_uint8
 
-#: The most features a Features sample carries (the tile coder's limit).
+#: The most features a block of a Features sample carries (the tile coder's limit).
 MAX_ACTIVE = 32
+#: The most joints a sample carries; its ``joints`` says how many of the slots are in use.
+MAX_JOINTS = 8
+#: ``HumanFeedback.joint`` of a press for every joint.
+ALL_JOINTS = 2**32 - 1
 #: EMG channels.
 CHANNELS = 8
 #: The length of the run folder path in RunInfo.
@@ -46,79 +50,90 @@ def _payload(name: str):
     return named
 
 
-@_payload("acrl::JointState.v2")
+JOINTS = c_f64 * MAX_JOINTS
+
+
+@_payload("acrl::JointState.v3")
 class JointState(ctypes.Structure):
-    """The arm's state at the start of tick ``header.seq``: the sensed angle and the target."""
+    """The arm's state at the start of tick ``header.seq``: each joint's sensed angle, target
+    and velocity, ``theta[j]`` for ``j < joints``."""
 
     _fields_ = [
         ("header", Header),
-        ("theta", c_f64),
-        ("target", c_f64),
+        ("theta", JOINTS),
+        ("target", JOINTS),
+        ("velocity", JOINTS),
         ("misses", c_u32),
-        ("reserved", c_u32),
+        ("joints", c_u32),
     ]
 
 
-@_payload("acrl::EmgSample.v2")
+@_payload("acrl::EmgSample.v3")
 class EmgSample(ctypes.Structure):
     _fields_ = [
         ("header", Header),
         ("tick", c_u64),
         ("raw", c_f64 * CHANNELS),
-        ("s_emg", c_f64),
+        ("s_emg", JOINTS),
         ("closes_tick", c_u32),
+        ("joints", c_u32),
+    ]
+
+
+@_payload("acrl::Features.v3")
+class Features(ctypes.Structure):
+    _fields_ = [
+        ("header", Header),
+        ("theta", JOINTS),
+        ("s_emg", JOINTS),
+        ("u_theta", JOINTS),
+        ("u_emg", JOINTS),
+        ("active", (c_u32 * MAX_ACTIVE) * MAX_JOINTS),
+        ("n_active", c_u32 * MAX_JOINTS),
+        ("joints", c_u32),
+        ("blocks", c_u32),
+        ("emg_age", c_u32),
         ("reserved", c_u32),
     ]
 
 
-@_payload("acrl::Features.v2")
-class Features(ctypes.Structure):
-    _fields_ = [
-        ("header", Header),
-        ("theta", c_f64),
-        ("s_emg", c_f64),
-        ("u_theta", c_f64),
-        ("u_emg", c_f64),
-        ("active", c_u32 * MAX_ACTIVE),
-        ("n_active", c_u32),
-        ("emg_age", c_u32),
-    ]
-
-
-@_payload("acrl::Reward.v2")
+@_payload("acrl::Reward.v3")
 class Reward(ctypes.Structure):
-    """The reward of tick ``header.seq``: ``total`` is what the learner receives."""
+    """The reward of tick ``header.seq``, per joint: ``total[j]`` is what joint ``j``'s learner
+    receives (with ``reward.scope = "arm"`` every joint takes their mean)."""
 
     #: ``source`` of a reward from a process not built into acrl (an ``exec:`` source).
     EXTERNAL_SOURCE = 100
     _fields_ = [
         ("header", Header),
-        ("total", c_f64),
-        ("env", c_f64),
-        ("human", c_f64),
+        ("total", JOINTS),
+        ("env", JOINTS),
+        ("human", JOINTS),
         ("presses", c_u32),
         ("source", c_u32),
         ("generation", c_u32),
-        ("reserved", c_u32),
+        ("joints", c_u32),
     ]
 
 
-@_payload("acrl::Action.v2")
+@_payload("acrl::Action.v3")
 class Action(ctypes.Structure):
     _fields_ = [
         ("header", Header),
-        ("a", c_f64),
-        ("mu", c_f64),
-        ("sigma", c_f64),
-        ("delta", c_f64),
+        ("a", JOINTS),
+        ("mu", JOINTS),
+        ("sigma", JOINTS),
+        ("delta", JOINTS),
         ("update", c_u32),
         ("hold", c_u32),
         ("reward_source", c_u32),
         ("reward_generation", c_u32),
+        ("joints", c_u32),
+        ("critics", c_u32),
     ]
 
 
-@_payload("acrl::HumanFeedback.v2")
+@_payload("acrl::HumanFeedback.v3")
 class HumanFeedback(ctypes.Structure):
     """A key press (``kind`` PRESS, value ``r_h``, due on ``due_tick``) or the mark that every
     press due at or before ``due_tick`` has been sent (``kind`` CLOSED)."""
@@ -136,7 +151,7 @@ class HumanFeedback(ctypes.Structure):
         ("kind", c_u32),
         ("source", c_u32),
         ("generation", c_u32),
-        ("reserved", c_u32),
+        ("joint", c_u32),
     ]
 
 

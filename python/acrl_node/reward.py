@@ -1,14 +1,26 @@
-"""A reward source of your own: ``serve(reward)`` runs ``reward(joint_state, presses) ->
-float`` as the run's reward node. ``presses`` are the values ``r_h`` of the key presses due
-on this tick (usually none). In lockstep with the simulated teacher a tick waits until the
+"""A reward source of your own: ``serve(reward)`` runs ``reward(joint_state, presses)`` as the
+run's reward node. ``joint_state.theta[j]`` and ``joint_state.target[j]`` are joint ``j``'s
+angle and target, for ``j < joint_state.joints``. ``presses`` are the key presses due on this
+tick (usually none): each is its value ``r_h`` (a float) with ``.joint``, the joint it is
+about, or ``None`` for every joint. The function returns one float for every joint, or a
+list of one float per joint. In lockstep with the simulated teacher a tick waits until the
 teacher has closed it, so every press lands on the tick it would land on in-process."""
 
 import math
 import sys
 
 from . import contract as c
-from .messages import HumanFeedback, JointState, Reward
+from .messages import ALL_JOINTS, MAX_JOINTS, HumanFeedback, JointState, Reward
 from .tick import TickNode, run
+
+
+class Press(float):
+    """A key press: its value ``r_h``, and ``joint``, the joint it is about (``None``: all)."""
+
+    def __new__(cls, value, joint):
+        p = super().__new__(cls, value)
+        p.joint = None if joint == ALL_JOINTS else joint
+        return p
 
 #: The run's resolved configuration (its ``config.toml`` as a dict), once ``serve`` has
 #: joined the run: ``config["reward"]["threshold"]`` is the task's threshold.
@@ -61,7 +73,7 @@ class RewardNode(TickNode):
         if f.kind == HumanFeedback.PRESS and not live and rewarded:
             return
         if f.kind == HumanFeedback.PRESS:
-            self.presses.append((f.due_tick, f.value))
+            self.presses.append((f.due_tick, Press(f.value, f.joint)))
         elif f.kind == HumanFeedback.CLOSED:
             self.closed_through = max(self.closed_through or 0, f.due_tick)
 
@@ -75,24 +87,30 @@ class RewardNode(TickNode):
         due = [v for d, v in self.presses if d == HumanFeedback.NEXT_TICK or d <= k]
         self.presses = [(d, v) for d, v in self.presses if not (d == HumanFeedback.NEXT_TICK or d <= k)]
         self.presses_used += len(due)
-        total = float(self.fn(js, due))
-        if not math.isfinite(total):
+        joints = max(1, min(js.joints, MAX_JOINTS))
+        given = self.fn(js, due)
+        totals = [float(v) for v in given] if hasattr(given, "__len__") else [float(given)] * joints
+        if len(totals) != joints:
+            raise ValueError(f"the reward function gave {len(totals)} rewards for {joints} joints on tick {k}")
+        if not all(math.isfinite(t) for t in totals):
             if not self.refused:
                 print(
-                    f"acrl_node: the reward function returned {total} on tick {k}: "
+                    f"acrl_node: the reward function returned {totals} on tick {k}: "
                     "the learner skips the updates of such ticks",
                     file=sys.stderr,
                     flush=True,
                 )
             self.refused += 1
-        return Reward(
-            total=total,
-            env=total,
-            human=0.0,
+        r = Reward(
             presses=len(due),
             source=Reward.EXTERNAL_SOURCE,
             generation=self.generation,
+            joints=joints,
         )
+        for j, t in enumerate(totals):
+            r.total[j] = t
+            r.env[j] = t
+        return r
 
     def results(self) -> dict:
         return {"presses": self.presses_used, "source": "exec", "non_finite": self.refused}

@@ -17,12 +17,19 @@ use acrl_reward::{RewardParams, RewardSource};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+use crate::devices::ArmBackend;
+use crate::joints::{JointEntry, JointSpec, MAX_JOINTS, PAPER_JOINT};
+
 /// The paper's parameters, as shipped in `config/paper.toml`.
 pub const PAPER_TOML: &str = include_str!("../../config/paper.toml");
 
 /// The `[realtime]` settings laid over [`PAPER_TOML`] by default, as shipped in
 /// `config/realtime.toml`.
 pub const REALTIME_TOML: &str = include_str!("../../config/realtime.toml");
+
+/// The three-link arm's joints, as shipped in `config/three_link.toml`: a run on
+/// `devices.arm = "sim:three_link"` that names no joints of its own has these.
+pub const THREE_LINK_TOML: &str = include_str!("../../config/three_link.toml");
 
 /// The value of `realtime` (`realtime = "kernel"` in a file, `--set realtime=kernel`) that
 /// drops [`REALTIME_TOML`]: every role gets the kernel's scheduling, and later keys under
@@ -188,6 +195,9 @@ pub struct Config {
     /// The recording and the live view.
     #[serde(default)]
     pub record: crate::recording::RecordParams,
+    /// The joints, in order; none: the paper's one joint of `[arm]`, `[target]` and `[emg]`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub joints: Vec<JointEntry>,
 }
 
 /// A configuration that cannot be used: where it came from, the key and what is wrong.
@@ -266,9 +276,12 @@ impl Config {
             insert_dotted(&mut set, &key, value);
         }
         merge(&mut table, set.clone());
+        with_three_link_joints(&mut table)?;
         // The origin of a bad key: whoever set it, or else whoever set something beside it
         // (reversed limits are reported on one key of the pair).
         let whose = |key: &str| -> String {
+            // `joints[1].theta_0` was set by whoever set `joints`.
+            let key = key.split('[').next().unwrap_or(key);
             let mut prefix = key;
             loop {
                 if has_dotted(&set, prefix) {
@@ -336,9 +349,76 @@ impl Config {
         self.emg.validate().map_err(|e| (at("emg", e.key), e.problem))?;
         self.reward.validate().map_err(|e| (at("reward", e.key), e.problem))?;
         self.feedback.validate().map_err(|e| (at("feedback", e.key), e.problem))?;
-        self.devices.validate(&self.arm).map_err(|e| (at("devices", e.key), e.problem))?;
+        self.devices.validate().map_err(|e| (at("devices", e.key), e.problem))?;
         self.realtime.validate().map_err(|e| (at("realtime", &e.key), e.problem))?;
-        Ok(())
+        self.validate_joints()
+    }
+
+    /// Checks the joints: how many, their names, each one's limits, target and channels, and
+    /// what the arm's device needs of them.
+    fn validate_joints(&self) -> Result<(), (String, String)> {
+        if self.joints.len() > MAX_JOINTS {
+            return Err(("joints".into(), format!("{} joints exceed the limit of {MAX_JOINTS}", self.joints.len())));
+        }
+        let joints = self.joints();
+        let key = |i: usize, k: &str| {
+            if self.joints.is_empty() { k.to_string() } else { format!("joints[{i}].{k}") }
+        };
+        for (i, j) in joints.iter().enumerate() {
+            if j.name.trim().is_empty() {
+                return Err((key(i, "name"), "a joint needs a name".into()));
+            }
+            if let Some(first) = joints[..i].iter().position(|o| o.name == j.name) {
+                return Err((key(i, "name"), format!("'{}' is also the name of joint {first}", j.name)));
+            }
+            if self.joints.is_empty() {
+                continue;
+            }
+            j.arm.validate().map_err(|e| (key(i, e.key), e.problem))?;
+            j.target.validate(&j.arm).map_err(|e| (key(i, &format!("target.{}", e.key)), e.problem))?;
+            j.channels.validate().map_err(|e| (key(i, e.key), e.problem))?;
+        }
+        if self.devices.arm == ArmBackend::ThreeLink && joints.len() != 3 {
+            return Err((
+                "joints".into(),
+                format!(
+                    "devices.arm = \"sim:three_link\" moves 3 joints (shoulder, elbow, wrist); {} are configured",
+                    joints.len()
+                ),
+            ));
+        }
+        self.devices.validate_joints(&joints).map_err(|e| {
+            let k = match e.joint {
+                Some(i) if !self.joints.is_empty() => format!("joints[{i}].{}", e.key),
+                _ => format!("devices.{}", e.key),
+            };
+            (k, e.problem)
+        })
+    }
+
+    /// The joints of the run, every key resolved (see [`crate::joints`]).
+    pub fn joints(&self) -> Vec<JointSpec> {
+        let servo = self.devices.dynamixel.servo();
+        let channels = self.emg.group();
+        if self.joints.is_empty() {
+            let name = match &self.devices.arm {
+                ArmBackend::Nao { .. } => self.devices.nao.joint.clone(),
+                _ => PAPER_JOINT.to_string(),
+            };
+            return vec![JointSpec {
+                name,
+                arm: self.arm.clone(),
+                target: self.target.clone(),
+                channels,
+                servo,
+            }];
+        }
+        self.joints.iter().enumerate().map(|(i, e)| e.resolve(i, &self.arm, &self.target, &channels, &servo)).collect()
+    }
+
+    /// How many joints the run has.
+    pub fn joint_count(&self) -> usize {
+        self.joints.len().max(1)
     }
 
     /// The configuration as TOML, as written into a run folder.
@@ -356,6 +436,20 @@ impl Config {
         cfg.validate().map_err(|(key, message)| ConfigError { origin: origin.into(), key, message })?;
         Ok(cfg)
     }
+}
+
+/// Gives a run on the three-link arm that names no joints the arm's own
+/// ([`THREE_LINK_TOML`]).
+fn with_three_link_joints(table: &mut toml::Table) -> Result<(), ConfigError> {
+    let arm = table.get("devices").and_then(|d| d.get("arm")).and_then(|a| a.as_str());
+    if arm != Some(ArmBackend::ThreeLink.to_string().as_str()) || table.contains_key("joints") {
+        return Ok(());
+    }
+    let mut built_in = parse(THREE_LINK_TOML, "config/three_link.toml (built in)")?;
+    if let Some(joints) = built_in.remove("joints") {
+        table.insert("joints".into(), joints);
+    }
+    Ok(())
 }
 
 fn parse(text: &str, origin: &str) -> Result<toml::Table, ConfigError> {

@@ -3,7 +3,7 @@
 //! and the replay of recorded EMG. Moving from simulation to hardware is a change of
 //! `devices.arm` / `devices.emg` (or `acrl run --arm ... --emg ...`), never of code.
 
-use acrl_arm::ArmParams;
+use crate::joints::JointSpec;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::PathBuf;
@@ -13,8 +13,11 @@ use std::str::FromStr;
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(try_from = "String", into = "String")]
 pub enum ArmBackend {
-    /// The simulated joint of `processes/arm` (ideal or physical, as `arm.physical` says).
+    /// The simulated joints of `processes/arm`, each on its own (ideal or physical, as
+    /// `arm.physical` says).
     Sim,
+    /// The simulated three-link arm with dynamics (`sim:three_link`).
+    ThreeLink,
     /// One joint of a Dynamixel X-series servo on the serial device `path`.
     Dynamixel {
         /// The serial device, e.g. `/dev/ttyUSB0`.
@@ -81,10 +84,13 @@ fn example(kind: &str) -> &'static str {
 impl FromStr for ArmBackend {
     type Err = String;
 
-    /// `sim`, `dynamixel:PATH` or `nao:tcp://HOST:PORT`.
+    /// `sim`, `sim:three_link`, `dynamixel:PATH` or `nao:tcp://HOST:PORT`.
     fn from_str(text: &str) -> Result<Self, String> {
         if text == "sim" {
             return Ok(Self::Sim);
+        }
+        if text == "sim:three_link" {
+            return Ok(Self::ThreeLink);
         }
         if let Some(path) = with_path(text, "dynamixel", "a serial device")? {
             return Ok(Self::Dynamixel { path: path.into() });
@@ -93,7 +99,9 @@ impl FromStr for ArmBackend {
             Self::naoqi_address(url)?;
             return Ok(Self::Nao { url: url.to_string() });
         }
-        Err(format!("`{text}` is not an arm backend: expected sim, dynamixel:PATH or nao:tcp://HOST:PORT"))
+        Err(format!(
+            "`{text}` is not an arm backend: expected sim, sim:three_link, dynamixel:PATH or nao:tcp://HOST:PORT"
+        ))
     }
 }
 
@@ -119,6 +127,7 @@ impl fmt::Display for ArmBackend {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Self::Sim => write!(f, "sim"),
+            Self::ThreeLink => write!(f, "sim:three_link"),
             Self::Dynamixel { path } => write!(f, "dynamixel:{}", path.display()),
             Self::Nao { url } => write!(f, "nao:{url}"),
         }
@@ -281,6 +290,18 @@ pub struct ReplayParams {
     pub gain: f64,
 }
 
+/// What a device needs of a joint that the joint does not have: the joint (by its place),
+/// the key (below the joint's entry, or below `devices` for the one joint) and what is wrong.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointDeviceError {
+    /// The joint's index, `None` for a setting of the whole device.
+    pub joint: Option<usize>,
+    /// The key, e.g. `servo.id` (or `dynamixel.zero_tick` for the one joint).
+    pub key: String,
+    /// What is wrong.
+    pub problem: String,
+}
+
 /// A parameter at fault: its key below `devices` and what is wrong.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DeviceParamsError {
@@ -331,18 +352,22 @@ pub fn parse_bluetooth_address(text: &str) -> Result<[u8; 6], String> {
 }
 
 impl DynamixelParams {
-    /// The tick of joint angle `theta` (unrounded, unclamped).
-    pub fn tick_of(&self, theta: f64) -> f64 {
+    /// The one joint's servo: `id`, `direction` and `zero_tick`.
+    pub fn servo(&self) -> crate::joints::Servo {
+        crate::joints::Servo { id: self.id, direction: self.direction, zero_tick: self.zero_tick }
+    }
+
+    /// The tick of joint angle `theta` on `servo` (unrounded, unclamped).
+    pub fn tick_of(&self, servo: crate::joints::Servo, theta: f64) -> f64 {
         let ticks_per_rad = f64::from(self.ticks_per_rev) / std::f64::consts::TAU;
-        f64::from(self.zero_tick) + f64::from(self.direction) * theta * ticks_per_rad
+        f64::from(servo.zero_tick) + f64::from(servo.direction) * theta * ticks_per_rad
     }
 }
 
 impl DeviceParams {
     /// Checks every backend's settings (even of the backends not selected, so that switching
-    /// to one never meets a bad value); the joint limits of `arm` must map to ticks the servo
-    /// can reach. Keys are below `devices`.
-    pub fn validate(&self, arm: &ArmParams) -> Result<(), DeviceParamsError> {
+    /// to one never meets a bad value). Keys are below `devices`.
+    pub fn validate(&self) -> Result<(), DeviceParamsError> {
         let n = &self.nao;
         check(n.speed > 0.0 && n.speed <= 1.0, "nao.speed", || format!("{} must be in (0, 1]", n.speed))?;
         check(n.stiffness > 0.0 && n.stiffness <= 1.0, "nao.stiffness", || {
@@ -354,17 +379,8 @@ impl DeviceParams {
         positive(n.connect_timeout_s, "nao.connect_timeout_s")?;
         let d = &self.dynamixel;
         check(d.baud > 0, "dynamixel.baud", || format!("{} must be > 0", d.baud))?;
-        check(DYNAMIXEL_IDS.contains(&d.id), "dynamixel.id", || {
-            format!("{} is not a servo id (0..=252; 253 is reserved, 254 is the broadcast id)", d.id)
-        })?;
         check(d.ticks_per_rev >= 2, "dynamixel.ticks_per_rev", || {
             format!("{} must be at least 2", d.ticks_per_rev)
-        })?;
-        check(d.zero_tick < d.ticks_per_rev, "dynamixel.zero_tick", || {
-            format!("{} must be below ticks_per_rev = {}", d.zero_tick, d.ticks_per_rev)
-        })?;
-        check(d.direction == 1 || d.direction == -1, "dynamixel.direction", || {
-            format!("{} must be 1 or -1", d.direction)
         })?;
         check(d.profile_velocity <= DYNAMIXEL_PROFILE_MAX, "dynamixel.profile_velocity", || {
             format!("{} must be at most {DYNAMIXEL_PROFILE_MAX}", d.profile_velocity)
@@ -375,17 +391,6 @@ impl DeviceParams {
         positive(d.timeout_ms, "dynamixel.timeout_ms")?;
         check(d.max_failures >= 1, "dynamixel.max_failures", || format!("{} must be >= 1", d.max_failures))?;
         positive(d.home_timeout_s, "dynamixel.home_timeout_s")?;
-        let top = f64::from(d.ticks_per_rev - 1);
-        for (limit, theta) in [("theta_min", arm.theta_min), ("theta_max", arm.theta_max)] {
-            let tick = d.tick_of(theta);
-            check((0.0..=top).contains(&tick), "dynamixel.zero_tick", || {
-                format!(
-                    "{} puts arm.{limit} = {theta} rad at tick {tick:.0}, outside the servo's 0..={top}",
-                    d.zero_tick
-                )
-            })?;
-        }
-
         let m = &self.myo;
         check(m.baud > 0, "myo.baud", || format!("{} must be > 0", m.baud))?;
         if let Some(a) = &m.address {
@@ -402,6 +407,107 @@ impl DeviceParams {
             format!("{} must be finite and not 0", r.gain)
         })
     }
+}
+
+impl DeviceParams {
+    /// Checks what the devices need of the joints: each joint's servo has an id of its own,
+    /// a direction of 1 or -1, and maps the joint's limits to ticks it can reach (for any
+    /// backend, so that a switch to a servo never meets a bad value); on a Nao, every joint is
+    /// one of its left arm's.
+    pub fn validate_joints(&self, joints: &[JointSpec]) -> Result<(), JointDeviceError> {
+        let one = joints.len() == 1;
+        let d = &self.dynamixel;
+        let top = f64::from(d.ticks_per_rev - 1);
+        let fault = |i: usize, chain_key: &str, one_key: &str, problem: String| JointDeviceError {
+            joint: (!one).then_some(i),
+            key: if one { one_key.to_string() } else { chain_key.to_string() },
+            problem,
+        };
+        for (i, j) in joints.iter().enumerate() {
+            let s = j.servo;
+            if !DYNAMIXEL_IDS.contains(&s.id) {
+                let p = format!("{} is not a servo id (0..=252; 253 is reserved, 254 is the broadcast id)", s.id);
+                return Err(fault(i, "servo.id", "dynamixel.id", p));
+            }
+            if let Some(o) = joints[..i].iter().position(|o| o.servo.id == s.id) {
+                return Err(fault(i, "servo.id", "dynamixel.id", format!("{} is also the id of joint {o}", s.id)));
+            }
+            if s.direction != 1 && s.direction != -1 {
+                let p = format!("{} must be 1 or -1", s.direction);
+                return Err(fault(i, "servo.direction", "dynamixel.direction", p));
+            }
+            if s.zero_tick >= d.ticks_per_rev {
+                let p = format!("{} must be below ticks_per_rev = {}", s.zero_tick, d.ticks_per_rev);
+                return Err(fault(i, "servo.zero_tick", "dynamixel.zero_tick", p));
+            }
+            for (limit, theta) in [("theta_min", j.arm.theta_min), ("theta_max", j.arm.theta_max)] {
+                let tick = d.tick_of(s, theta);
+                if !(0.0..=top).contains(&tick) {
+                    let p = format!(
+                        "{} puts {limit} = {theta} rad of joint '{}' at tick {tick:.0}, outside the servo's 0..={top}",
+                        s.zero_tick, j.name
+                    );
+                    return Err(fault(i, "servo.zero_tick", "dynamixel.zero_tick", p));
+                }
+            }
+        }
+        if matches!(self.arm, ArmBackend::Nao { .. }) {
+            for (i, j) in joints.iter().enumerate() {
+                let Some(nao) = nao_joint(&j.name) else {
+                    let names: Vec<&str> = NAO_LEFT_ARM.iter().map(|n| n.name).collect();
+                    let p = format!("'{}' is not a joint of the Nao's left arm ({})", j.name, names.join(", "));
+                    return Err(fault(i, "name", "nao.joint", p));
+                };
+                let (lo, hi) = nao.limits();
+                if j.arm.theta_min < lo || j.arm.theta_max > hi {
+                    let p = format!(
+                        "[{}, {}] rad is outside {}'s range [{lo}, {hi}] (in the paper's sign)",
+                        j.arm.theta_min, j.arm.theta_max, j.name
+                    );
+                    return Err(fault(i, "theta_max", "nao.joint", p));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A joint of the Nao's left arm: NAOqi's name, the sign from the paper's `theta` to NAOqi's
+/// angle, and NAOqi's range, rad (Aldebaran's Nao H25 documentation).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NaoJoint {
+    /// NAOqi's name.
+    pub name: &'static str,
+    /// NAOqi's angle is `sign * theta`.
+    pub sign: f64,
+    /// NAOqi's lower limit.
+    pub min: f64,
+    /// NAOqi's upper limit.
+    pub max: f64,
+}
+
+impl NaoJoint {
+    /// The range in the paper's sign, `theta = sign * angle`.
+    pub fn limits(&self) -> (f64, f64) {
+        let (a, b) = (self.sign * self.min, self.sign * self.max);
+        (a.min(b), a.max(b))
+    }
+}
+
+/// The joints of the Nao's left arm, shoulder to hand. The elbow roll is negative on the Nao;
+/// the paper uses its magnitude, so its sign is -1 (Section 4's limits are its magnitudes).
+pub const NAO_LEFT_ARM: [NaoJoint; 6] = [
+    NaoJoint { name: "LShoulderPitch", sign: 1.0, min: -2.0857, max: 2.0857 },
+    NaoJoint { name: "LShoulderRoll", sign: 1.0, min: -0.3142, max: 1.3265 },
+    NaoJoint { name: "LElbowYaw", sign: 1.0, min: -2.0857, max: 2.0857 },
+    NaoJoint { name: "LElbowRoll", sign: -1.0, min: -1.5446, max: -0.0349 },
+    NaoJoint { name: "LWristYaw", sign: 1.0, min: -1.8238, max: 1.8238 },
+    NaoJoint { name: "LHand", sign: 1.0, min: 0.0, max: 1.0 },
+];
+
+/// The left-arm joint of that name.
+pub fn nao_joint(name: &str) -> Option<NaoJoint> {
+    NAO_LEFT_ARM.iter().copied().find(|j| j.name == name)
 }
 
 #[cfg(test)]
@@ -428,7 +534,8 @@ mod tests {
         let e = "dynamixel:".parse::<ArmBackend>().unwrap_err();
         assert!(e.contains("needs a serial device"), "{e}");
         let e = "nao".parse::<ArmBackend>().unwrap_err();
-        assert!(e.contains("sim, dynamixel:PATH or nao:tcp://HOST:PORT"), "{e}");
+        assert!(e.contains("sim, sim:three_link, dynamixel:PATH or nao:tcp://HOST:PORT"), "{e}");
+        assert_eq!("sim:three_link".parse::<ArmBackend>().unwrap(), ArmBackend::ThreeLink);
         let e = "myo".parse::<EmgBackend>().unwrap_err();
         assert!(e.contains("myo:PATH"), "{e}");
     }
@@ -440,7 +547,8 @@ mod tests {
         assert_eq!(c.devices.emg, EmgBackend::Sim);
         assert_eq!((c.devices.dynamixel.baud, c.devices.dynamixel.id), (57600, 1));
         assert_eq!(c.devices.myo.address, None);
-        c.devices.validate(&c.arm).unwrap();
+        c.devices.validate().unwrap();
+        c.devices.validate_joints(&c.joints()).unwrap();
     }
 
     #[test]
@@ -466,13 +574,14 @@ mod tests {
         let bad = |f: &dyn Fn(&mut DeviceParams)| {
             let mut d = c.devices.clone();
             f(&mut d);
-            d.validate(&c.arm).unwrap_err()
+            d.validate().unwrap_err()
         };
-        assert_eq!(bad(&|d| d.dynamixel.id = 254).key, "dynamixel.id");
-        assert_eq!(bad(&|d| d.dynamixel.direction = 0).key, "dynamixel.direction");
-        assert_eq!(bad(&|d| d.dynamixel.zero_tick = 5000).key, "dynamixel.zero_tick");
-        let e = bad(&|d| d.dynamixel.zero_tick = 4000);
-        assert!(e.problem.contains("theta_max"), "{e}");
+        let bad_joint = |set: &str| Config::load(None, &[set.into()]).unwrap_err();
+        assert_eq!(bad_joint("devices.dynamixel.id=254").key, "devices.dynamixel.id");
+        assert_eq!(bad_joint("devices.dynamixel.direction=0").key, "devices.dynamixel.direction");
+        assert_eq!(bad_joint("devices.dynamixel.zero_tick=5000").key, "devices.dynamixel.zero_tick");
+        let e = bad_joint("devices.dynamixel.zero_tick=4000");
+        assert!(e.message.contains("theta_max"), "{e}");
         assert_eq!(bad(&|d| d.dynamixel.timeout_ms = 0.0).key, "dynamixel.timeout_ms");
         assert_eq!(bad(&|d| d.dynamixel.profile_velocity = 40000).key, "dynamixel.profile_velocity");
         assert_eq!(bad(&|d| d.myo.address = Some("d4:f5:13".into())).key, "myo.address");

@@ -57,12 +57,16 @@ macro_rules! layout {
 pub fn payloads() -> Vec<PayloadLayout> {
     vec![
         layout!(Header { seq, t_origin_ns, t_pub_ns, flags, reserved }),
-        layout!(JointState { header, theta, target, misses, reserved }),
-        layout!(EmgSample { header, tick, raw, s_emg, closes_tick, reserved }),
-        layout!(Features { header, theta, s_emg, u_theta, u_emg, active, n_active, emg_age }),
-        layout!(Reward { header, total, env, human, presses, source, generation, reserved }),
-        layout!(Action { header, a, mu, sigma, delta, update, hold, reward_source, reward_generation }),
-        layout!(HumanFeedback { header, due_tick, value, kind, source, generation, reserved }),
+        layout!(JointState { header, theta, target, velocity, misses, joints }),
+        layout!(EmgSample { header, tick, raw, s_emg, closes_tick, joints }),
+        layout!(Features {
+            header, theta, s_emg, u_theta, u_emg, active, n_active, joints, blocks, emg_age, reserved
+        }),
+        layout!(Reward { header, total, env, human, presses, source, generation, joints }),
+        layout!(Action {
+            header, a, mu, sigma, delta, update, hold, reward_source, reward_generation, joints, critics
+        }),
+        layout!(HumanFeedback { header, due_tick, value, kind, source, generation, joint }),
         layout!(Sources { header, reward_source, reward_generation, human_source, feedback_generation }),
         layout!(RoleStatus { header, tick, role, pid, state, generation }),
         layout!(RunInfo { header, supervisor_pid, dir_len, dir }),

@@ -6,6 +6,7 @@
 pub mod clock;
 pub mod config;
 pub mod devices;
+pub mod joints;
 pub mod latency;
 pub mod layout;
 pub mod messages;
@@ -18,3 +19,4 @@ pub mod state_file;
 pub mod world;
 
 pub use config::{Config, ConfigError, HumanSource, Mode};
+pub use joints::{JointSpec, MAX_JOINTS};

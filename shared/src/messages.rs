@@ -10,8 +10,20 @@
 use iceoryx2::prelude::ZeroCopySend;
 use serde::{Deserialize, Serialize};
 
-/// The most features a [`Features`] sample can carry (the tile coder's limit).
+/// The most features a block of a [`Features`] sample can carry (the tile coder's limit).
 pub const MAX_ACTIVE: usize = acrl_features::MAX_ACTIVE;
+
+/// The most joints a sample carries; a sample says how many of its slots are in use.
+pub use acrl_arm::MAX_JOINTS;
+
+/// [`HumanFeedback::joint`] of a press for every joint.
+pub const ALL_JOINTS: u32 = u32::MAX;
+
+/// The per-joint slots of a sample holding `values` in its first slots, 0 after (at most
+/// [`MAX_JOINTS`] are taken).
+pub fn slots(values: &[f64]) -> [f64; MAX_JOINTS] {
+    std::array::from_fn(|j| values.get(j).copied().unwrap_or(0.0))
+}
 
 /// The length of the run folder path in [`RunInfo`].
 pub const RUN_DIR_LEN: usize = 512;
@@ -62,26 +74,29 @@ impl Header {
     }
 }
 
-/// The arm's state at the start of a tick: the sensed angle and the demonstrated target.
+/// The arm's state at the start of a tick: each joint's sensed angle, demonstrated target and
+/// velocity.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("acrl::JointState.v2")]
+#[type_name("acrl::JointState.v3")]
 #[repr(C)]
 pub struct JointState {
     /// `seq` is the tick, `t_origin_ns` the sensing time.
     pub header: Header,
-    /// The sensed joint angle, rad.
-    pub theta: f64,
-    /// The target angle, rad.
-    pub target: f64,
+    /// Each joint's sensed angle, rad.
+    pub theta: [f64; MAX_JOINTS],
+    /// Each joint's target angle, rad.
+    pub target: [f64; MAX_JOINTS],
+    /// Each joint's velocity since the tick before, rad/s.
+    pub velocity: [f64; MAX_JOINTS],
     /// Deadline misses so far.
     pub misses: u32,
-    /// Reserved, 0.
-    pub reserved: u32,
+    /// How many joints the slots hold.
+    pub joints: u32,
 }
 
-/// One raw EMG sample with the conditioned control signal after it.
+/// One raw EMG sample with each joint's conditioned control signal after it.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("acrl::EmgSample.v2")]
+#[type_name("acrl::EmgSample.v3")]
 #[repr(C)]
 pub struct EmgSample {
     /// `seq` is the sample index, `t_origin_ns` the acquisition time.
@@ -90,74 +105,94 @@ pub struct EmgSample {
     pub tick: u64,
     /// The raw sample, one value per channel.
     pub raw: [f64; acrl_emg::CHANNELS],
-    /// `s_emg` after this sample (Section 3.1).
-    pub s_emg: f64,
+    /// Each joint's `s_emg` after this sample (Section 3.1).
+    pub s_emg: [f64; MAX_JOINTS],
     /// 1 on the last sample of `tick`: the tick's `s_emg` is final.
     pub closes_tick: u32,
-    /// Reserved, 0.
-    pub reserved: u32,
+    /// How many joints the slots hold.
+    pub joints: u32,
 }
 
-/// The learner's input for a tick: the state and its tile coding `x(s)`.
+/// The learner's input for a tick: the state and its tile coding `x(s)`, one block of active
+/// features per joint or one of the whole state (`tiles.state`).
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("acrl::Features.v2")]
+#[type_name("acrl::Features.v3")]
 #[repr(C)]
 pub struct Features {
     /// `seq` is the tick.
     pub header: Header,
-    /// The sensed angle, rad.
-    pub theta: f64,
-    /// The EMG control signal.
-    pub s_emg: f64,
+    /// Each joint's sensed angle, rad.
+    pub theta: [f64; MAX_JOINTS],
+    /// Each joint's EMG control signal.
+    pub s_emg: [f64; MAX_JOINTS],
     /// `theta` normalized to [0, 1].
-    pub u_theta: f64,
+    pub u_theta: [f64; MAX_JOINTS],
     /// `s_emg` normalized to [0, 1].
-    pub u_emg: f64,
-    /// The active feature indices; the first `n_active` are valid.
-    pub active: [u32; MAX_ACTIVE],
-    /// How many indices are valid.
-    pub n_active: u32,
+    pub u_emg: [f64; MAX_JOINTS],
+    /// The active feature indices of each block; block `b`'s first `n_active[b]` are valid.
+    pub active: [[u32; MAX_ACTIVE]; MAX_JOINTS],
+    /// How many indices of each block are valid.
+    pub n_active: [u32; MAX_JOINTS],
+    /// How many joints the slots hold.
+    pub joints: u32,
+    /// How many blocks of features there are: one per joint, or one.
+    pub blocks: u32,
     /// How many ticks old the EMG value is (0 when fresh).
     pub emg_age: u32,
+    /// Reserved, 0.
+    pub reserved: u32,
 }
 
 impl Default for Features {
     fn default() -> Self {
         Self {
             header: Header::default(),
-            theta: 0.0,
-            s_emg: 0.0,
-            u_theta: 0.0,
-            u_emg: 0.0,
-            active: [0; MAX_ACTIVE],
-            n_active: 0,
+            theta: [0.0; MAX_JOINTS],
+            s_emg: [0.0; MAX_JOINTS],
+            u_theta: [0.0; MAX_JOINTS],
+            u_emg: [0.0; MAX_JOINTS],
+            active: [[0; MAX_ACTIVE]; MAX_JOINTS],
+            n_active: [0; MAX_JOINTS],
+            joints: 0,
+            blocks: 0,
             emg_age: 0,
+            reserved: 0,
         }
     }
 }
 
-/// The reward of a tick.
+impl Features {
+    /// The valid indices of block `b` (none past the blocks in use).
+    pub fn block(&self, b: usize) -> &[u32] {
+        match (self.active.get(b), self.n_active.get(b)) {
+            (Some(a), Some(&n)) if b < self.blocks as usize => &a[..(n as usize).min(MAX_ACTIVE)],
+            _ => &[],
+        }
+    }
+}
+
+/// The reward of a tick, per joint (with `reward.scope = "arm"` the learner takes their mean).
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("acrl::Reward.v2")]
+#[type_name("acrl::Reward.v3")]
 #[repr(C)]
 pub struct Reward {
     /// `seq` is the tick.
     pub header: Header,
-    /// What the learner receives.
-    pub total: f64,
+    /// What each joint's learner receives.
+    pub total: [f64; MAX_JOINTS],
     /// The environment's part.
-    pub env: f64,
+    pub env: [f64; MAX_JOINTS],
     /// The human part: the decayed trace of presses, or the tick's raw presses with
     /// `learner.human_credit = "window"`.
-    pub human: f64,
+    pub human: [f64; MAX_JOINTS],
     /// Key presses that arrived for this tick.
     pub presses: u32,
     /// The reward source ([`acrl_reward::RewardSource::code`]).
     pub source: u32,
     /// The generation of the reward process that produced it (hot swap).
     pub generation: u32,
-    /// Reserved, 0.
-    pub reserved: u32,
+    /// How many joints the slots hold.
+    pub joints: u32,
 }
 
 /// The source code of a process of the user's (an `exec:` source), not a built-in one: in
@@ -169,21 +204,22 @@ impl Reward {
     pub const EXTERNAL_SOURCE: u32 = EXTERNAL_SOURCE;
 }
 
-/// The learner's action for a tick.
+/// The learner's action for a tick: each joint's increment and the policy it was drawn from.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("acrl::Action.v2")]
+#[type_name("acrl::Action.v3")]
 #[repr(C)]
 pub struct Action {
     /// `seq` is the tick the action is for.
     pub header: Header,
-    /// The sampled angular increment `a`, before the arm clips it.
-    pub a: f64,
-    /// The policy mean `mu`.
-    pub mu: f64,
-    /// The policy standard deviation `sigma`.
-    pub sigma: f64,
-    /// The TD error of the update this tick (0 if none).
-    pub delta: f64,
+    /// Each joint's sampled angular increment `a`, before the arm clips it.
+    pub a: [f64; MAX_JOINTS],
+    /// Each joint's policy mean `mu`.
+    pub mu: [f64; MAX_JOINTS],
+    /// Each joint's policy standard deviation `sigma`.
+    pub sigma: [f64; MAX_JOINTS],
+    /// The TD error of each critic's update this tick (0 if none): one shared critic's in the
+    /// first slot, or one per joint.
+    pub delta: [f64; MAX_JOINTS],
     /// What the update did: [`Action::FIRST_TICK`], [`Action::UPDATED`], [`Action::SKIPPED`].
     pub update: u32,
     /// 1 if the arm must hold instead of applying `a` (stale input).
@@ -192,6 +228,10 @@ pub struct Action {
     pub reward_source: u32,
     /// The generation of the reward process that produced it.
     pub reward_generation: u32,
+    /// How many joints the slots hold.
+    pub joints: u32,
+    /// How many critics' TD errors `delta` holds.
+    pub critics: u32,
 }
 
 impl Action {
@@ -205,7 +245,7 @@ impl Action {
 
 /// One key press, or the mark that closes a tick's presses.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("acrl::HumanFeedback.v2")]
+#[type_name("acrl::HumanFeedback.v3")]
 #[repr(C)]
 pub struct HumanFeedback {
     /// `seq` counts this source's messages; `t_origin_ns` is the press time.
@@ -220,8 +260,8 @@ pub struct HumanFeedback {
     pub source: u32,
     /// The generation of the feedback process (hot swap).
     pub generation: u32,
-    /// Reserved, 0.
-    pub reserved: u32,
+    /// The joint the press is about, or [`ALL_JOINTS`].
+    pub joint: u32,
 }
 
 impl HumanFeedback {
@@ -536,11 +576,12 @@ mod tests {
     fn payloads_have_no_hidden_padding() {
         // Fields are laid out largest first, so the sizes are the sums of the fields.
         assert_eq!(size_of::<Header>(), 32);
-        assert_eq!(size_of::<JointState>(), 32 + 16 + 8);
-        assert_eq!(size_of::<EmgSample>(), 32 + 8 + 64 + 8 + 8);
-        assert_eq!(size_of::<Features>(), 32 + 32 + 4 * MAX_ACTIVE + 8);
-        assert_eq!(size_of::<Reward>(), 32 + 24 + 16);
-        assert_eq!(size_of::<Action>(), 32 + 32 + 16);
+        let j = MAX_JOINTS;
+        assert_eq!(size_of::<JointState>(), 32 + 3 * 8 * j + 8);
+        assert_eq!(size_of::<EmgSample>(), 32 + 8 + 64 + 8 * j + 8);
+        assert_eq!(size_of::<Features>(), 32 + 4 * 8 * j + 4 * MAX_ACTIVE * j + 4 * j + 16);
+        assert_eq!(size_of::<Reward>(), 32 + 3 * 8 * j + 16);
+        assert_eq!(size_of::<Action>(), 32 + 4 * 8 * j + 24);
         assert_eq!(size_of::<Sources>(), 32 + 16);
         assert_eq!(size_of::<HumanFeedback>(), 32 + 16 + 16);
         assert_eq!(size_of::<RoleStatus>(), 32 + 8 + 16);

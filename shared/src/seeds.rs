@@ -33,6 +33,14 @@ pub fn stream_seed(seed: u64, stream: Stream) -> u64 {
     z ^ (z >> 31)
 }
 
+/// The seed of `stream` for joint `joint` of a run seeded by `seed`: the run's own stream for
+/// the first joint (so one joint draws what the paper's one joint drew), one of its own for
+/// each other.
+pub fn joint_seed(seed: u64, stream: Stream, joint: usize) -> u64 {
+    let first = stream_seed(seed, stream);
+    if joint == 0 { first } else { stream_seed(first ^ joint as u64, stream) }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -47,5 +55,8 @@ mod tests {
             }
         }
         assert_eq!(stream_seed(7, Stream::Emg), stream_seed(7, Stream::Emg));
+        let joints: std::collections::HashSet<u64> = (0..8).map(|j| joint_seed(7, Stream::Arm, j)).collect();
+        assert_eq!(joints.len(), 8);
+        assert_eq!(joint_seed(7, Stream::Arm, 0), stream_seed(7, Stream::Arm));
     }
 }

@@ -1,10 +1,14 @@
 //! Facts of the simulated world that several components need: the time of a tick and the
-//! built pure cores of one configuration.
+//! built pure cores of one configuration, for every joint of the run. The in-process trial and
+//! the role processes build their cores here, so the two cannot differ but in transport.
 
 use crate::Config;
-use crate::seeds::{Stream, stream_seed};
+use crate::devices::ArmBackend;
+use crate::joints::JointTable;
+use crate::seeds::{Stream, joint_seed, stream_seed};
+use acrl_arm::{JointVec, SimArm, SimKind, Targets};
 use acrl_emg::{EmgAcquisition, Intent};
-use acrl_features::{Normalizer, TileCoder};
+use acrl_features::{Normalizer, StateCoder, TileCoder};
 use acrl_learner::{ActorCritic, HumanCredit};
 
 /// The time, in seconds, at which tick `k` senses.
@@ -12,53 +16,78 @@ pub fn tick_time(k: u64, rate_hz: f64) -> f64 {
     k as f64 / rate_hz
 }
 
-/// The simulated person's EMG of a configuration, its noise drawn from `seed`'s EMG stream.
+/// The simulated person's EMG of a configuration: one intent and one channel group per joint,
+/// the noise drawn from `seed`'s EMG stream.
 pub fn emg_acquisition(cfg: &Config, seed: u64) -> EmgAcquisition {
-    EmgAcquisition::new(
-        &cfg.emg,
-        Intent::of_target(&cfg.target, &cfg.emg),
-        cfg.run.rate_hz,
-        stream_seed(seed, Stream::Emg),
-    )
+    let joints = cfg.joints();
+    let intents = joints.trajectories().iter().map(|t| Intent::of_target(t, &cfg.emg)).collect();
+    EmgAcquisition::new(&cfg.emg, &joints.channel_groups(), intents, cfg.run.rate_hz, stream_seed(seed, Stream::Emg))
 }
 
-/// The state normalization of Section 4 for a configuration: the joint range for `theta`,
-/// `[0, s_max]` for `s_emg`.
+/// The simulated arm of a configuration (its joints on their own, or the three-link arm), a
+/// physical joint's noise drawn from `seed`'s arm stream of that joint.
+pub fn sim_arm(cfg: &Config, seed: u64) -> SimArm {
+    let arms = cfg.joints().arms();
+    let seeds: Vec<u64> = (0..arms.len()).map(|j| joint_seed(seed, Stream::Arm, j)).collect();
+    let kind = if cfg.devices.arm == ArmBackend::ThreeLink { SimKind::ThreeLink } else { SimKind::Joints };
+    SimArm::new(kind, &arms, &seeds, 1.0 / cfg.run.rate_hz).expect("validated: the joints fit the arm")
+}
+
+/// Every joint's target trajectory.
+pub fn targets(cfg: &Config) -> Targets {
+    Targets::new(&cfg.joints().trajectories())
+}
+
+/// The state normalization of Section 4 for a configuration: each joint's range for its
+/// `theta`, `[0, s_max]` for every `s_emg`.
 #[derive(Debug, Clone, Copy)]
 pub struct StateNormalizer {
-    theta: Normalizer,
-    s_emg: Normalizer,
+    theta_min: JointVec,
+    theta_max: JointVec,
+    s_max: f64,
 }
 
 impl StateNormalizer {
     /// From a validated configuration.
     pub fn new(cfg: &Config) -> Self {
-        Self {
-            theta: Normalizer::new(cfg.arm.theta_min, cfg.arm.theta_max).expect("validated"),
-            s_emg: Normalizer::new(0.0, cfg.emg.s_max).expect("validated"),
+        let (mut theta_min, mut theta_max) = (JointVec::zeros(), JointVec::from_element(1.0));
+        for (j, spec) in cfg.joints().iter().enumerate() {
+            Normalizer::new(spec.arm.theta_min, spec.arm.theta_max).expect("validated");
+            (theta_min[j], theta_max[j]) = (spec.arm.theta_min, spec.arm.theta_max);
         }
+        Normalizer::new(0.0, cfg.emg.s_max).expect("validated");
+        Self { theta_min, theta_max, s_max: cfg.emg.s_max }
     }
 
-    /// `(theta, s_emg)` normalized to [0, 1].
-    pub fn normalize(&self, theta: f64, s_emg: f64) -> (f64, f64) {
-        (self.theta.normalize(theta), self.s_emg.normalize(s_emg))
+    /// Every joint's `(theta, s_emg)` normalized to [0, 1].
+    pub fn normalize(&self, theta: &JointVec, s_emg: &JointVec) -> (JointVec, JointVec) {
+        let u_theta = theta.zip_zip_map(&self.theta_min, &self.theta_max, Normalizer::unit);
+        let u_emg = s_emg.map(|s| Normalizer::unit(s, 0.0, self.s_max));
+        (u_theta, u_emg)
     }
 }
 
-/// The tile coder of a validated configuration.
+/// The paper's tile coder of a validated configuration (one joint's `<theta, s_emg>`).
 pub fn tile_coder(cfg: &Config) -> TileCoder {
     TileCoder::new(&cfg.tiles).expect("validated")
 }
 
-/// The learner of a validated configuration for one joint, drawing from `seed`'s learner
-/// stream; with window credit its window is the reaction delays in ticks at `run.rate_hz`.
+/// The features of a validated configuration's state: one block per joint or one of the whole
+/// state, as `tiles.state` says.
+pub fn state_coder(cfg: &Config) -> StateCoder {
+    StateCoder::new(&cfg.tiles, cfg.joint_count()).expect("validated")
+}
+
+/// The learner of a validated configuration, one actor per joint, drawing from `seed`'s
+/// learner stream; with window credit its window is the reaction delays in ticks at
+/// `run.rate_hz`.
 pub fn learner(cfg: &Config, seed: u64) -> ActorCritic {
-    let tiles = tile_coder(cfg);
+    let coder = state_coder(cfg);
     ActorCritic::new(
         &cfg.learner,
-        tiles.num_features(),
-        tiles.num_active(),
-        1,
+        coder.num_features(),
+        coder.num_active(),
+        cfg.joint_count(),
         stream_seed(seed, Stream::Learner),
     )
     .expect("validated")
@@ -91,5 +120,19 @@ mod tests {
         // 0.2 s and 0.8 s at 33 Hz.
         assert_eq!((w.min_ticks(), w.max_ticks()), (7, 26));
         assert_eq!(learner(&trace, 1).digest(), learner(&window, 1).digest(), "both start at 0");
+    }
+
+    #[test]
+    fn each_joint_is_normalized_by_its_own_range() {
+        let cfg = Config::paper();
+        let norm = StateNormalizer::new(&cfg);
+        let one = Normalizer::new(cfg.arm.theta_min, cfg.arm.theta_max).unwrap();
+        let (mut theta, mut s) = (JointVec::zeros(), JointVec::zeros());
+        for (t, e) in [(0.5, 0.3), (-1.0, 2.0), (f64::NAN, 0.5), (1.2, f64::NAN)] {
+            (theta[0], s[0]) = (t, e);
+            let (u, v) = norm.normalize(&theta, &s);
+            assert_eq!(u[0].to_bits(), one.normalize(t).to_bits(), "{t}");
+            assert_eq!(v[0].to_bits(), Normalizer::new(0.0, 1.0).unwrap().normalize(e).to_bits());
+        }
     }
 }

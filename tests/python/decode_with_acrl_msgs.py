@@ -27,7 +27,7 @@ def main(package, recording):
             m = store.deserialize_cdr(message.data, schema.name)
             decoded[schema.name] = decoded.get(schema.name, 0) + 1
             if schema.name == "acrl_msgs/msg/JointState":
-                theta.append(m.theta)
+                theta.append(float(m.theta[0]))
     print(json.dumps({"decoded": decoded, "theta": theta}))
 
 

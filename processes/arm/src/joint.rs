@@ -52,6 +52,7 @@ mod tests {
             theta_0: 0.5,
             physical: false,
             physics: PhysicalParams { stiffness: 0.5, inertia: 0.3, jitter: 0.002, backlash: 0.01 },
+            three_link: crate::ThreeLinkParams::default(),
         }
     }
 

@@ -19,6 +19,49 @@ pub struct ArmParams {
     pub physical: bool,
     /// Motor lag, inertia, jitter and backlash, used when `physical` is set.
     pub physics: PhysicalParams,
+    /// The three-link arm with dynamics (`devices.arm = "sim:three_link"`).
+    #[serde(default)]
+    pub three_link: ThreeLinkParams,
+}
+
+/// A planar arm of three uniform links (shoulder, elbow, wrist) driven by joint torques, after
+/// the three-link arm simulation of Pilarski et al.'s two-joint experiment (ICRA 2011): each
+/// tick's increment is the goal of a position servo per joint, whose torque, limited, moves
+/// the links through their dynamics.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ThreeLinkParams {
+    /// Link masses, kg, shoulder to wrist (ICRA 2011: 1.8, 1.1, 0.4).
+    pub masses: [f64; 3],
+    /// Link lengths, m (ICRA 2011: 1 each).
+    pub lengths: [f64; 3],
+    /// The largest torque each joint's motor gives, N m.
+    pub max_torque: [f64; 3],
+    /// Each servo's proportional gain, N m per rad.
+    pub kp: [f64; 3],
+    /// Each servo's derivative gain, N m s per rad.
+    pub kd: [f64; 3],
+    /// Viscous friction of each joint, N m s per rad.
+    pub damping: [f64; 3],
+    /// Gravity along the plane's downward axis, m/s^2 (0: the arm moves in a horizontal plane).
+    pub gravity: f64,
+    /// Integration steps per control tick.
+    pub substeps: u32,
+}
+
+impl Default for ThreeLinkParams {
+    fn default() -> Self {
+        Self {
+            masses: [1.8, 1.1, 0.4],
+            lengths: [1.0, 1.0, 1.0],
+            max_torque: [150.0, 80.0, 20.0],
+            kp: [4000.0, 1500.0, 200.0],
+            kd: [120.0, 45.0, 6.0],
+            damping: [0.5, 0.3, 0.1],
+            gravity: 0.0,
+            substeps: 20,
+        }
+    }
 }
 
 /// The physical joint's imperfections (Section 6: "heat, inertia, and/or mechanical jitter").
@@ -47,6 +90,14 @@ pub struct TrajectoryParams {
     pub period_s: f64,
     /// Duration of each move between the levels (a half-cosine), seconds.
     pub transition_s: f64,
+    /// How much later than the run's clock this trajectory runs, seconds: joints of one arm
+    /// move one after another rather than all at once (0 for the paper's one joint).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub phase_s: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 /// A parameter at fault: its key below `arm` or `target` and what is wrong.
@@ -95,7 +146,34 @@ impl ArmParams {
         })?;
         check(p.backlash.is_finite() && p.backlash >= 0.0, "physics.backlash", || {
             format!("{} must be >= 0", p.backlash)
-        })
+        })?;
+        self.three_link.validate()
+    }
+}
+
+impl ThreeLinkParams {
+    /// Refuses non-positive masses, lengths, torques and gains, negative damping and no steps.
+    pub fn validate(&self) -> Result<(), ArmParamsError> {
+        let positive: [(&'static str, &[f64; 3]); 4] = [
+            ("three_link.masses", &self.masses),
+            ("three_link.lengths", &self.lengths),
+            ("three_link.max_torque", &self.max_torque),
+            ("three_link.kp", &self.kp),
+        ];
+        for (key, values) in positive {
+            for &v in values {
+                check(v.is_finite() && v > 0.0, key, || format!("{v} must be > 0"))?;
+            }
+        }
+        for (key, values) in [("three_link.kd", &self.kd), ("three_link.damping", &self.damping)] {
+            for &v in values {
+                check(v.is_finite() && v >= 0.0, key, || format!("{v} must be >= 0"))?;
+            }
+        }
+        check(self.gravity.is_finite() && self.gravity >= 0.0, "three_link.gravity", || {
+            format!("{} must be >= 0", self.gravity)
+        })?;
+        check(self.substeps >= 1, "three_link.substeps", || "at least 1 step a tick is needed".into())
     }
 }
 
@@ -115,6 +193,7 @@ impl TrajectoryParams {
         })?;
         check(self.transition_s >= 0.0 && self.transition_s <= self.period_s / 2.0, "transition_s", || {
             format!("{} must be in [0, period_s / 2]", self.transition_s)
-        })
+        })?;
+        check(self.phase_s.is_finite(), "phase_s", || format!("{} must be finite", self.phase_s))
     }
 }

@@ -91,6 +91,7 @@ mod tests {
             theta_0: 0.5,
             physical: true,
             physics: PhysicalParams { stiffness: 0.5, inertia: 0.3, jitter, backlash },
+            three_link: crate::ThreeLinkParams::default(),
         }
     }
 

@@ -1,7 +1,8 @@
 //! The target the learner's joint must follow: the two-phase periodic trajectory demonstrated
-//! with the robot's other arm (Section 4), and the person's intent that drives the EMG.
+//! with the robot's other arm (Section 4), and the person's intent that drives the EMG; with
+//! several joints, one trajectory per joint ([`Targets`]).
 
-use crate::TrajectoryParams;
+use crate::{JointVec, TrajectoryParams};
 use serde::{Deserialize, Serialize};
 
 /// Each period is a reach (a half-cosine move from low to high, then holding high) followed by a
@@ -29,6 +30,15 @@ impl Trajectory {
     /// computed again until the hold ends.
     #[inline]
     pub fn reach_held_until(&self, t: f64) -> (f64, Option<f64>) {
+        // The trajectory's own time; `until` is given back on the caller's clock.
+        let phase = self.p.phase_s;
+        let (reach, until) = self.reach_held_until_own(t - phase);
+        (reach, until.map(|u| u + phase))
+    }
+
+    /// [`Trajectory::reach_held_until`] on the trajectory's own clock (its phase taken off).
+    #[inline]
+    fn reach_held_until_own(&self, t: f64) -> (f64, Option<f64>) {
         if t <= 0.0 {
             return (0.0, Some(0.0));
         }
@@ -64,12 +74,59 @@ impl Trajectory {
     }
 }
 
+/// The targets of every joint of an arm, each its own trajectory.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Targets {
+    joints: Vec<Trajectory>,
+}
+
+impl Targets {
+    /// One trajectory per joint, in joint order (at most [`crate::MAX_JOINTS`]).
+    pub fn new(joints: &[TrajectoryParams]) -> Self {
+        assert!(joints.len() <= crate::MAX_JOINTS, "{} joints exceed the limit", joints.len());
+        Self { joints: joints.iter().map(Trajectory::new).collect() }
+    }
+
+    /// Every joint's target angle at time `t` seconds.
+    pub fn at(&self, t: f64) -> JointVec {
+        let mut out = JointVec::zeros();
+        for (o, traj) in out.iter_mut().zip(&self.joints) {
+            *o = traj.target(t);
+        }
+        out
+    }
+
+    /// The trajectory of each joint.
+    pub fn joints(&self) -> &[Trajectory] {
+        &self.joints
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn traj() -> Trajectory {
-        Trajectory::new(&TrajectoryParams { low: 0.4, high: 1.2, period_s: 8.0, transition_s: 1.0 })
+        Trajectory::new(&TrajectoryParams { low: 0.4, high: 1.2, period_s: 8.0, transition_s: 1.0, phase_s: 0.0 })
+    }
+
+    #[test]
+    fn a_phase_delays_the_trajectory_and_its_holds() {
+        let p = TrajectoryParams { low: 0.4, high: 1.2, period_s: 8.0, transition_s: 1.0, phase_s: 0.0 };
+        let late = Trajectory::new(&TrajectoryParams { phase_s: 2.5, ..p.clone() });
+        let now = Trajectory::new(&p);
+        for i in 0..2000 {
+            let t = i as f64 * 0.0137;
+            // Late by the phase, to rounding (`(t + 2.5) - 2.5` need not be `t`).
+            assert!((late.target(t + 2.5) - now.target(t)).abs() < 1e-12, "{t}");
+            let (until, until0) = (late.reach_held_until(t + 2.5).1, now.reach_held_until(t).1);
+            assert_eq!(until.is_some(), until0.is_some(), "{t}");
+            assert!(until.zip(until0).is_none_or(|(u, u0)| (u - 2.5 - u0).abs() < 1e-9), "{t}");
+        }
+        let targets = Targets::new(&[p.clone(), TrajectoryParams { phase_s: 2.5, ..p }]);
+        let at = targets.at(3.0);
+        assert_eq!((at[0], at[1]), (now.target(3.0), now.target(0.5)));
+        assert!(at.iter().skip(2).all(|&v| v == 0.0), "lanes past the joints are 0");
     }
 
     #[test]
@@ -130,8 +187,9 @@ mod tests {
             theta_0: 0.5,
             physical: false,
             physics: crate::PhysicalParams { stiffness: 1.0, inertia: 0.0, jitter: 0.0, backlash: 0.0 },
+            three_link: crate::ThreeLinkParams::default(),
         };
-        let mut p = TrajectoryParams { low: 0.4, high: 1.2, period_s: 8.0, transition_s: 1.0 };
+        let mut p = TrajectoryParams { low: 0.4, high: 1.2, period_s: 8.0, transition_s: 1.0, phase_s: 0.0 };
         assert!(p.validate(&arm).is_ok());
         p.high = 2.0;
         assert_eq!(p.validate(&arm).unwrap_err().key, "high");

@@ -2,7 +2,7 @@
 //! flexor channels minus the mean of the extensor channels (`s_raw`), then average in time:
 //! `s_emg(t+1) = (1 - tau) s_emg(t) + tau |s_raw(t)|`, with `s_emg(0) = 0`.
 
-use crate::{CHANNELS, EmgParams, RawEmg};
+use crate::{CHANNELS, ChannelGroup, EmgParams, RawEmg};
 use serde::{Deserialize, Serialize};
 
 /// Turns raw EMG samples into the control signal `s_emg`, one sample at a time.
@@ -21,18 +21,23 @@ pub struct Conditioner {
 const ABS: u64 = !(1 << 63);
 
 impl Conditioner {
-    /// A conditioner at `s_emg(0) = 0`.
+    /// A conditioner of `params`' channels at `s_emg(0) = 0`.
     pub fn new(params: &EmgParams) -> Self {
+        Self::of_group(&params.group(), params.tau)
+    }
+
+    /// A conditioner of the channels of `group` at `s_emg(0) = 0`, averaging with `tau`.
+    pub fn of_group(group: &ChannelGroup, tau: f64) -> Self {
         let mut keep = [[0; 2]; CHANNELS];
         let mut counts = [0.0; 2];
-        for (lane, set) in [&params.flexors, &params.extensors].into_iter().enumerate() {
+        for (lane, set) in [&group.flexors, &group.extensors].into_iter().enumerate() {
             // A channel listed twice counts once.
             for c in (0..CHANNELS).filter(|c| set.contains(c)) {
                 keep[c][lane] = ABS;
                 counts[lane] += 1.0;
             }
         }
-        Self { keep, counts, tau: params.tau, s_emg: 0.0 }
+        Self { keep, counts, tau, s_emg: 0.0 }
     }
 
     /// `s_raw` of one sample: mean rectified flexor activity minus mean rectified extensor activity.

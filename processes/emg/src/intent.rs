@@ -61,7 +61,7 @@ mod tests {
     #[test]
     fn the_intent_of_sample_n_is_the_demonstration_delay_late() {
         // The paper configuration's demonstration.
-        let paper = TrajectoryParams { low: 0.5, high: 1.1, period_s: 12.0, transition_s: 1.0 };
+        let paper = TrajectoryParams { low: 0.5, high: 1.1, period_s: 12.0, transition_s: 1.0, phase_s: 0.0 };
         let mut quick = paper.clone();
         (quick.period_s, quick.transition_s) = (0.37, 0.05);
         let mut jump = paper.clone();

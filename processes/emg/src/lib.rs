@@ -1,5 +1,6 @@
 //! The EMG side of the state: raw 8-channel EMG (simulated here; a Myo armband on hardware)
-//! and the paper's conditioning into the single control signal `s_emg` (Section 3.1).
+//! and the paper's conditioning into the control signal `s_emg` (Section 3.1), one per joint
+//! when several joints are driven, each from its own group of channels.
 //!
 //! Pure: no IPC, no clock, no I/O. Time is the sample index at the EMG rate; which samples
 //! belong to which control tick is [`samples_through_tick`], a pure function of the two rates,
@@ -15,7 +16,7 @@ mod sim;
 pub use acquisition::EmgAcquisition;
 pub use conditioner::Conditioner;
 pub use intent::Intent;
-pub use params::{EmgParams, EmgParamsError, EmgSimParams};
+pub use params::{ChannelGroup, EmgParams, EmgParamsError, EmgSimParams};
 pub use sim::EmgSimulator;
 
 /// The Myo armband's channel count, used everywhere a raw EMG sample is carried.

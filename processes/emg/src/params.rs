@@ -40,6 +40,37 @@ pub struct EmgSimParams {
     pub q: f64,
 }
 
+/// The channels of one control signal (Section 3.1): its flexor and its extensor channels.
+/// With several joints each joint has its own group; one joint has `[emg]`'s.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ChannelGroup {
+    /// Channels over the flexors that drive the joint.
+    pub flexors: Vec<usize>,
+    /// Channels over the extensors.
+    pub extensors: Vec<usize>,
+}
+
+impl ChannelGroup {
+    /// Refuses an empty set, a channel that does not exist and a channel in both sets; the
+    /// key at fault is `flexors` or `extensors`.
+    pub fn validate(&self) -> Result<(), EmgParamsError> {
+        let err = |key, problem: String| Err(EmgParamsError { key, problem });
+        for (key, set) in [("flexors", &self.flexors), ("extensors", &self.extensors)] {
+            if set.is_empty() {
+                return err(key, "at least one channel is needed".into());
+            }
+            if let Some(c) = set.iter().find(|&&c| c >= CHANNELS) {
+                return err(key, format!("channel {c} does not exist (0..{CHANNELS})"));
+            }
+        }
+        if let Some(c) = self.flexors.iter().find(|c| self.extensors.contains(c)) {
+            return err("extensors", format!("channel {c} is also a flexor"));
+        }
+        Ok(())
+    }
+}
+
 /// A parameter at fault: its key below `emg` and what is wrong.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EmgParamsError {
@@ -92,17 +123,11 @@ impl EmgParams {
                 format!("{} must be below half the sample rate", self.sim.center_hz),
             );
         }
-        for (key, set) in [("flexors", &self.flexors), ("extensors", &self.extensors)] {
-            if set.is_empty() {
-                return err(key, "at least one channel is needed".into());
-            }
-            if let Some(c) = set.iter().find(|&&c| c >= CHANNELS) {
-                return err(key, format!("channel {c} does not exist (0..{CHANNELS})"));
-            }
-        }
-        if let Some(c) = self.flexors.iter().find(|c| self.extensors.contains(c)) {
-            return err("extensors", format!("channel {c} is also a flexor"));
-        }
-        Ok(())
+        self.group().validate()
+    }
+
+    /// The one joint's channels: `flexors` and `extensors`.
+    pub fn group(&self) -> ChannelGroup {
+        ChannelGroup { flexors: self.flexors.clone(), extensors: self.extensors.clone() }
     }
 }

@@ -2,9 +2,13 @@
 //! the intent. Reaching is a wrist flexion (the flexor channels grow active); retracting is a
 //! milder extension (the extensor channels grow active, less strongly), so the conditioned
 //! `|flexor - extensor|` signal is two-phase, as the paper's "clean two-phase" `s_emg` is.
+//!
+//! With several joints, each joint's intent drives its own group of channels; a channel in
+//! more than one group carries the sum of their activity (ours: muscles over one electrode).
 
 use crate::biquad::{BandPass, BankState, PerChannel};
-use crate::{CHANNELS, EmgParams, RawEmg};
+use crate::{CHANNELS, ChannelGroup, EmgParams, RawEmg};
+use acrl_arm::{JointVec, MAX_JOINTS};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
@@ -15,14 +19,15 @@ pub struct EmgSimulator {
     /// The band-pass, its input scaled from centered draws to unit-variance white noise.
     band: BandPass,
     filters: BankState,
-    /// Per channel, the amplitude `rest + reach_gain * reach + retract_gain * (1 - reach)` as
-    /// `retracted + per_reach * reach`: one multiply and one add per channel and sample.
+    /// Per channel, the amplitude `rest + sum_j (reach_gain_j * reach_j + retract_gain_j *
+    /// (1 - reach_j))` as `retracted + sum_j per_reach_j * reach_j`: one multiply and one add
+    /// per joint, channel and sample.
     retracted: PerChannel,
-    per_reach: PerChannel,
-    /// The amplitudes at the reach `amplitude_reach`, the last one seen: the reach holds its
-    /// level for most samples, and then they are not computed again.
+    per_reach: Vec<PerChannel>,
+    /// The amplitudes at the reaches `amplitude_reach`, the last ones seen: the reaches hold
+    /// their levels for most samples, and then they are not computed again.
     amplitude: PerChannel,
-    amplitude_reach: f64,
+    amplitude_reach: JointVec,
     rng: Xoshiro256PlusPlus,
 }
 
@@ -44,32 +49,55 @@ fn centered_pair(bits: u64) -> [f64; 2] {
 }
 
 impl EmgSimulator {
-    /// A simulator with its noise drawn from the stream seeded by `seed`.
+    /// A simulator of one joint driving `params`' channels, with its noise drawn from the
+    /// stream seeded by `seed`.
     pub fn new(params: &EmgParams, seed: u64) -> Self {
+        Self::with_groups(params, &[params.group()], seed)
+    }
+
+    /// A simulator of one joint per channel group (at most [`MAX_JOINTS`]), with its noise
+    /// drawn from the stream seeded by `seed`.
+    pub fn with_groups(params: &EmgParams, groups: &[ChannelGroup], seed: u64) -> Self {
+        assert!(groups.len() <= MAX_JOINTS, "{} channel groups exceed the joint limit", groups.len());
         let sim = &params.sim;
-        let mut reach_gain = [0.0; CHANNELS];
-        let mut retract_gain = [0.0; CHANNELS];
-        for &c in &params.flexors {
-            reach_gain[c] = sim.flexor_gain;
-        }
-        for &c in &params.extensors {
-            retract_gain[c] = sim.extensor_gain;
-        }
+        let gains = |set: &[usize], gain: f64| {
+            let mut g = [0.0; CHANNELS];
+            for &c in set {
+                g[c] = gain;
+            }
+            g
+        };
+        let reach_gain: Vec<_> = groups.iter().map(|g| gains(&g.flexors, sim.flexor_gain)).collect();
+        let retract_gain: Vec<_> = groups.iter().map(|g| gains(&g.extensors, sim.extensor_gain)).collect();
         let band = BandPass::new(sim.center_hz, sim.q, params.sample_rate_hz);
         Self {
             band: band.with_input_gain(CENTERED_TO_WHITE),
             filters: BankState::default(),
-            retracted: PerChannel(std::array::from_fn(|c| sim.rest + retract_gain[c])),
-            per_reach: PerChannel(std::array::from_fn(|c| reach_gain[c] - retract_gain[c])),
+            retracted: PerChannel(std::array::from_fn(|c| {
+                retract_gain.iter().fold(sim.rest, |sum, g| sum + g[c])
+            })),
+            per_reach: reach_gain
+                .iter()
+                .zip(&retract_gain)
+                .map(|(reach, retract)| PerChannel(std::array::from_fn(|c| reach[c] - retract[c])))
+                .collect(),
             amplitude: PerChannel::default(),
-            amplitude_reach: f64::NAN,
+            amplitude_reach: JointVec::from_element(f64::NAN),
             rng: Xoshiro256PlusPlus::seed_from_u64(seed),
         }
     }
 
-    /// The next sample, given how far the person is into the reach (1) or the retract (0).
+    /// The next sample of one joint, given how far the person is into the reach (1) or the
+    /// retract (0).
     pub fn next(&mut self, reach: f64) -> RawEmg {
-        let reach = reach.clamp(0.0, 1.0);
+        let mut reaches = JointVec::zeros();
+        reaches[0] = reach;
+        self.next_joints(&reaches)
+    }
+
+    /// The next sample, given each joint's reach (the lanes past the simulator's joints are
+    /// not read).
+    pub fn next_joints(&mut self, reaches: &JointVec) -> RawEmg {
         // Uniform white noise (as centered draws, scaled by the filter): one 64-bit draw for
         // two channels.
         let mut centered = [0.0; CHANNELS];
@@ -77,12 +105,20 @@ impl EmgSimulator {
             pair.copy_from_slice(&centered_pair(self.rng.next_u64()));
         }
         let band = self.band.apply_bank(&mut self.filters, &centered);
+        let joints = self.per_reach.len();
         // Not equal to the NaN it starts with, so the first sample computes them.
-        if reach != self.amplitude_reach {
+        let changed = (0..joints).any(|j| reaches[j].clamp(0.0, 1.0) != self.amplitude_reach[j]);
+        if changed {
             for c in 0..CHANNELS {
-                self.amplitude.0[c] = self.retracted.0[c] + self.per_reach.0[c] * reach;
+                self.amplitude.0[c] = self.retracted.0[c];
             }
-            self.amplitude_reach = reach;
+            for (j, per_reach) in self.per_reach.iter().enumerate() {
+                let reach = reaches[j].clamp(0.0, 1.0);
+                for c in 0..CHANNELS {
+                    self.amplitude.0[c] += per_reach.0[c] * reach;
+                }
+                self.amplitude_reach[j] = reach;
+            }
         }
         std::array::from_fn(|c| band[c] * self.amplitude.0[c])
     }
@@ -99,6 +135,45 @@ mod tests {
         for bits in halves.iter().flat_map(|&lo| halves.map(|hi| u64::from(hi) << 32 | u64::from(lo))) {
             let want = [bits as u32, (bits >> 32) as u32].map(|u| f64::from(u) - 2_147_483_648.0);
             assert_eq!(centered_pair(bits), want, "{bits:#x}");
+        }
+    }
+
+    #[test]
+    fn each_joint_drives_its_own_channels() {
+        let p = params();
+        let groups = [
+            ChannelGroup { flexors: vec![0, 1], extensors: vec![4, 5] },
+            ChannelGroup { flexors: vec![2, 3], extensors: vec![6, 7] },
+        ];
+        let mut sim = EmgSimulator::with_groups(&p, &groups, 9);
+        let mut reaches = JointVec::zeros();
+        (reaches[0], reaches[1]) = (1.0, 0.0);
+        let mut power = [0.0; CHANNELS];
+        for _ in 0..20_000 {
+            let raw = sim.next_joints(&reaches);
+            for c in 0..CHANNELS {
+                power[c] += raw[c] * raw[c] / 20_000.0;
+            }
+        }
+        let rms = power.map(f64::sqrt);
+        // Joint 0 reached: its flexors carry the flexor gain, its extensors rest. Joint 1
+        // retracted: its extensors carry the extensor gain, its flexors rest.
+        let near = |got: f64, want: f64| (got - want).abs() < 0.05 * want + 0.01;
+        for (c, want) in [(0, 1.05), (1, 1.05), (4, 0.05), (5, 0.05), (2, 0.05), (3, 0.05), (6, 0.35), (7, 0.35)] {
+            assert!(near(rms[c], want), "channel {c}: rms {} not {want}", rms[c]);
+        }
+    }
+
+    #[test]
+    fn one_group_is_the_one_joint_simulator_to_the_bit() {
+        let p = params();
+        let mut one = EmgSimulator::new(&p, 4);
+        let mut grouped = EmgSimulator::with_groups(&p, &[p.group()], 4);
+        for n in 0..5000 {
+            let reach = 0.5 - 0.5 * (n as f64 / 70.0).cos();
+            let mut r = JointVec::zeros();
+            r[0] = reach;
+            assert_eq!(one.next(reach), grouped.next_joints(&r), "sample {n}");
         }
     }
 

@@ -39,7 +39,14 @@ impl Normalizer {
 
     /// `value` mapped to [0, 1]; a NaN maps to 0 so that it can never index out of range.
     pub fn normalize(&self, value: f64) -> f64 {
-        let u = (value - self.min) / (self.max - self.min);
+        Self::unit(value, self.min, self.max)
+    }
+
+    /// `value` of the range `[min, max]` mapped to [0, 1] (see [`Normalizer::normalize`]), for
+    /// ranges applied lane by lane.
+    #[inline]
+    pub fn unit(value: f64, min: f64, max: f64) -> f64 {
+        let u = (value - min) / (max - min);
         if u.is_nan() { 0.0 } else { u.clamp(0.0, 1.0) }
     }
 }

@@ -18,6 +18,35 @@ pub struct TileParams {
     pub resolutions: Vec<usize>,
     /// Whether the single always-active baseline unit is appended.
     pub baseline: bool,
+    /// With several joints, what is tile-coded: each joint's `<theta_j, s_emg_j>` on its own,
+    /// or the whole arm's state at once (see [`crate::StateCoder`]). One joint: the same.
+    #[serde(default)]
+    pub state: StateLayout,
+    /// The most features a whole-state coding may have: past it, each tiling's tiles are
+    /// hashed into its share of this many (see [`crate::WholeTiles`]).
+    #[serde(default = "default_max_features")]
+    pub max_features: usize,
+}
+
+/// What the features of a state with several joints code.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum StateLayout {
+    /// One block of features per joint, of `<theta_j, s_emg_j>` (Pilarski et al.'s two-joint
+    /// experiment runs one tile-coding agent per joint).
+    #[default]
+    #[serde(rename = "per_joint")]
+    PerJoint,
+    /// One block over every joint's angle and EMG signal (the authors' two-joint code codes
+    /// both angles and the EMG in one state).
+    #[serde(rename = "whole")]
+    Whole,
+}
+
+/// The bound of [`TileParams::max_features`] unless configured: 16,384 features.
+pub const DEFAULT_MAX_FEATURES: usize = 16_384;
+
+fn default_max_features() -> usize {
+    DEFAULT_MAX_FEATURES
 }
 
 /// Why a set of tile parameters is unusable.
@@ -33,6 +62,8 @@ pub enum TileParamsError {
     TooManyActive { active: usize },
     /// More features than a `u32` index can name.
     TooManyFeatures { features: u128 },
+    /// A bound on the whole state's features below one per tiling, or past 32-bit indices.
+    MaxFeatures { max: usize, rows: usize },
 }
 
 impl std::fmt::Display for TileParamsError {
@@ -43,6 +74,9 @@ impl std::fmt::Display for TileParamsError {
             Self::ZeroResolution { level } => write!(f, "resolution level {level} is 0"),
             Self::TooManyActive { active } => {
                 write!(f, "{active} active features exceed the limit of {MAX_ACTIVE}")
+            }
+            Self::MaxFeatures { max, rows } => {
+                write!(f, "max_features = {max} must be at least one per tiling ({rows}) and below 2^32")
             }
             Self::TooManyFeatures { features } => {
                 write!(f, "{features} features exceed the limit of {} (32-bit indices)", u32::MAX)
@@ -56,7 +90,13 @@ impl std::error::Error for TileParamsError {}
 impl TileParams {
     /// The paper's tiling: 5 offset tilings at resolutions 3, 5 and 8, plus the baseline unit.
     pub fn paper() -> Self {
-        Self { tilings: 5, resolutions: vec![3, 5, 8], baseline: true }
+        Self {
+            tilings: 5,
+            resolutions: vec![3, 5, 8],
+            baseline: true,
+            state: StateLayout::PerJoint,
+            max_features: DEFAULT_MAX_FEATURES,
+        }
     }
 
     /// Checks the parameters; [`TileCoder::new`] calls it.
@@ -78,6 +118,9 @@ impl TileParams {
         let features = per_tiling * self.tilings as u128 + u128::from(self.baseline);
         if features > u128::from(u32::MAX) {
             return Err(TileParamsError::TooManyFeatures { features });
+        }
+        if self.max_features < active || self.max_features > u32::MAX as usize {
+            return Err(TileParamsError::MaxFeatures { max: self.max_features, rows: active });
         }
         Ok(())
     }
@@ -374,7 +417,7 @@ mod tests {
         let p = TileParams { tilings: 20, ..TileParams::paper() };
         assert!(matches!(TileCoder::new(&p), Err(TileParamsError::TooManyActive { .. })));
         // Indices are 32-bit (and the cell conversion relies on it): 65,536^2 tiles do not fit.
-        let p = TileParams { tilings: 1, resolutions: vec![65_536], baseline: false };
+        let p = TileParams { tilings: 1, resolutions: vec![65_536], baseline: false, ..TileParams::paper() };
         assert_eq!(TileCoder::new(&p).unwrap_err(), TileParamsError::TooManyFeatures { features: 1 << 32 });
     }
 
@@ -396,7 +439,7 @@ mod tests {
             }
             active
         };
-        let other = TileParams { tilings: 3, resolutions: vec![1, 4, 7], baseline: false };
+        let other = TileParams { tilings: 3, resolutions: vec![1, 4, 7], baseline: false, ..TileParams::paper() };
         // Every tile edge of every tiling of both (multiples of 1/120 and of 1/84) and between.
         let steps = 120 * 7 * 2;
         let edges = [-0.5, -0.0, f64::NAN, f64::INFINITY, 1.0 + f64::EPSILON, 1.0 - f64::EPSILON / 2.0];

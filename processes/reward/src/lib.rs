@@ -8,5 +8,5 @@ mod params;
 mod source;
 
 pub use human::HumanTrace;
-pub use params::{RewardParams, RewardParamsError};
+pub use params::{RewardParams, RewardParamsError, RewardScope};
 pub use source::{RewardParts, RewardSource, UnknownSource};

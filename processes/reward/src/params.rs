@@ -14,6 +14,22 @@ pub struct RewardParams {
     pub fixed_off_target: f64,
     /// Decay of the human trace `r(t+1) = decay * r(t) + r_h` (paper: 0.01).
     pub human_decay: f64,
+    /// With several joints, whether each joint learns from its own reward or every joint from
+    /// the whole arm's (the mean of the joints' rewards). One joint: the same.
+    #[serde(default)]
+    pub scope: RewardScope,
+}
+
+/// Whose reward a joint's learner takes.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum RewardScope {
+    /// The whole arm's: the mean of the joints' rewards.
+    #[default]
+    #[serde(rename = "arm")]
+    Arm,
+    /// Each joint its own (a critic per joint learns it).
+    #[serde(rename = "joint")]
+    Joint,
 }
 
 /// A parameter at fault: its key below `reward` and what is wrong.
@@ -36,7 +52,7 @@ impl std::error::Error for RewardParamsError {}
 impl RewardParams {
     /// The values of Section 4.
     pub fn paper() -> Self {
-        Self { threshold: 0.1, on_target: 1.0, fixed_off_target: -0.5, human_decay: 0.01 }
+        Self { threshold: 0.1, on_target: 1.0, fixed_off_target: -0.5, human_decay: 0.01, scope: RewardScope::Arm }
     }
 
     /// Refuses a non-positive threshold, non-finite rewards and a decay outside [0, 1).

@@ -56,6 +56,19 @@ pub struct RewardParts {
     pub human: f64,
 }
 
+impl RewardParts {
+    /// The whole arm's reward: the mean of the joints' (one joint's own, to the bit).
+    pub fn mean_of(joints: &[RewardParts]) -> RewardParts {
+        let n = joints.len().max(1) as f64;
+        let mean = |f: fn(&RewardParts) -> f64| {
+            let mut values = joints.iter().map(f);
+            let first = values.next().unwrap_or(0.0);
+            values.fold(first, |s, v| s + v) / n
+        };
+        RewardParts { total: mean(|r| r.total), env: mean(|r| r.env), human: mean(|r| r.human) }
+    }
+}
+
 impl RewardSource {
     /// The four conditions, in the paper's order.
     pub const ALL: [Self; 4] = [Self::Fixed, Self::Relative, Self::Human, Self::FixedPlusHuman];
@@ -123,6 +136,16 @@ mod tests {
         assert_eq!(r(RewardSource::FixedPlusHuman, 1.3, 1.0), 0.5);
         assert_eq!(r(RewardSource::FixedPlusHuman, 1.0, -0.5), 0.5);
         assert_eq!(r(RewardSource::Fixed, 1.3, 5.0), -0.5, "fixed ignores presses");
+    }
+
+    #[test]
+    fn the_arm_reward_is_the_mean_and_one_joint_its_own() {
+        let p = RewardParams::paper();
+        let one = RewardSource::FixedPlusHuman.reward(&p, 1.3, 1.0, 0.7);
+        assert_eq!(RewardParts::mean_of(&[one]), one);
+        let other = RewardSource::FixedPlusHuman.reward(&p, 1.0, 1.0, 0.0);
+        let arm = RewardParts::mean_of(&[one, other]);
+        assert_eq!((arm.total, arm.env, arm.human), ((0.2 + 1.0) / 2.0, 0.25, 0.35));
     }
 
     #[test]

@@ -2,11 +2,13 @@ uint64 seq
 uint64 t_origin_ns
 uint64 t_pub_ns
 uint32 flags
-float64 a
-float64 mu
-float64 sigma
-float64 delta
+float64[] a
+float64[] mu
+float64[] sigma
+float64[] delta
 uint32 update
 uint32 hold
 uint32 reward_source
 uint32 reward_generation
+uint32 joints
+uint32 critics

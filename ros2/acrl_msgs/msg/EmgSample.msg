@@ -4,6 +4,6 @@ uint64 t_pub_ns
 uint32 flags
 uint64 tick
 float64[8] raw
-float64 s_emg
+float64[] s_emg
 uint32 closes_tick
-uint32 reserved
+uint32 joints

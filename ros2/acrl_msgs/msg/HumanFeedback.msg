@@ -7,4 +7,4 @@ float64 value
 uint32 kind
 uint32 source
 uint32 generation
-uint32 reserved
+uint32 joint

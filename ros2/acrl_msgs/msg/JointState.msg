@@ -2,7 +2,8 @@ uint64 seq
 uint64 t_origin_ns
 uint64 t_pub_ns
 uint32 flags
-float64 theta
-float64 target
+float64[] theta
+float64[] target
+float64[] velocity
 uint32 misses
-uint32 reserved
+uint32 joints

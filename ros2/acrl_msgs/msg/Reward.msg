@@ -2,10 +2,10 @@ uint64 seq
 uint64 t_origin_ns
 uint64 t_pub_ns
 uint32 flags
-float64 total
-float64 env
-float64 human
+float64[] total
+float64[] env
+float64[] human
 uint32 presses
 uint32 source
 uint32 generation
-uint32 reserved
+uint32 joints

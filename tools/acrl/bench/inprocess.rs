@@ -86,8 +86,8 @@ pub fn run(plan: &BenchPlan) -> InProcess {
     let norm = acrl_shared::world::StateNormalizer::new(&cfg);
     for _ in 0..steps {
         let t = trial.step();
-        let (a, b) = norm.normalize(t.theta, t.target);
-        states.push((tiles.encode(a, b), t.reward));
+        let (a, b) = norm.normalize(&t.theta, &t.target);
+        states.push((tiles.encode(a[0], b[0]), t.reward));
     }
     let mut learner = acrl_shared::world::learner(&cfg, 99);
     let mut learner_ns = Vec::new();

@@ -275,7 +275,7 @@ mod tests {
     use super::*;
     use acrl_reward::RewardSource;
     use acrl_shared::Config;
-    use acrl_shared::messages::{Action, Header, JointState, Reward};
+    use acrl_shared::messages::{Action, Header, JointState, Reward, slots};
     use acrl_shared::services::Role;
     use ratatui::Terminal;
     use ratatui::backend::TestBackend;
@@ -288,19 +288,26 @@ mod tests {
         for k in 0..400u64 {
             let t = 1_000_000_000 + k * PERIOD_NS;
             let target = if (k / 100) % 2 == 0 { 0.5 } else { 1.1 };
-            let js = JointState { header: Header::new(k, t, t), theta: 0.8, target, misses: 2, reserved: 0 };
+            let js = JointState {
+                header: Header::new(k, t, t),
+                theta: slots(&[0.8]),
+                target: slots(&[target]),
+                misses: 2,
+                joints: 1,
+                ..Default::default()
+            };
             s.on_joint_state(&js);
             let header = Header::new(k, t, t + 123_000);
-            s.on_action(&Action { header, a: 0.0, mu: 0.0123, sigma: 0.0456, ..Default::default() });
+            s.on_action(&Action { header, mu: slots(&[0.0123]), sigma: slots(&[0.0456]), joints: 1, ..Default::default() });
             s.on_reward(&Reward {
                 header: Header::new(k, t, t),
-                total: 0.75,
-                env: -0.25,
-                human: 1.0,
+                total: slots(&[0.75]),
+                env: slots(&[-0.25]),
+                human: slots(&[1.0]),
                 presses: u32::from(k == 390),
                 source: u32::from(RewardSource::FixedPlusHuman.code()),
                 generation: 1,
-                reserved: 0,
+                joints: 1,
             });
         }
         for v in [1.0, 1.0, 1.0, -0.5] {

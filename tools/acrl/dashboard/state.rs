@@ -253,10 +253,10 @@ impl DashboardState {
             return;
         }
         let t = self.time(js.header.seq);
-        self.target.push((t, js.target));
-        self.theta.push((t, js.theta));
-        self.band_high.push((t, js.target + self.threshold));
-        self.band_low.push((t, js.target - self.threshold));
+        self.target.push((t, js.target[0]));
+        self.theta.push((t, js.theta[0]));
+        self.band_high.push((t, js.target[0] + self.threshold));
+        self.band_low.push((t, js.target[0] - self.threshold));
         // The ticks since the last one seen: a watcher's lossy copy may skip some (lockstep
         // outruns its frames), and they were sensed all the same.
         let ticks = self.last_joint.map_or(1, |last| js.header.seq - last.header.seq);
@@ -271,8 +271,8 @@ impl DashboardState {
             return;
         }
         let t = self.time(a.header.seq);
-        self.mu.push((t, a.mu));
-        self.sigma.push((t, a.sigma));
+        self.mu.push((t, a.mu[0]));
+        self.sigma.push((t, a.sigma[0]));
         // The action's origin is its tick's sensing time: sensing to the learner's send.
         self.latency.push(a.header.t_pub_ns.saturating_sub(a.header.t_origin_ns));
         self.last_action = Some(*a);
@@ -284,7 +284,7 @@ impl DashboardState {
         if r.header.is_warmup() || self.last_reward.is_some_and(|last| r.header.seq <= last.header.seq) {
             return;
         }
-        self.reward.push((self.time(r.header.seq), r.total));
+        self.reward.push((self.time(r.header.seq), r.total[0]));
         self.rewarded_presses += u64::from(r.presses);
         self.last_reward = Some(*r);
     }
@@ -329,14 +329,14 @@ impl DashboardState {
             steps: self.steps,
             rate: self.ticks_per_s,
             reward: self.last_reward.map(|r| RewardFigures {
-                total: r.total,
-                env: r.env,
-                human: r.human,
+                total: r.total[0],
+                env: r.env[0],
+                human: r.human[0],
                 source: u8::try_from(r.source).ok().and_then(RewardSource::from_code).ok_or(r.source),
                 generation: r.generation,
             }),
-            mu: self.last_action.map(|a| a.mu),
-            sigma: self.last_action.map(|a| a.sigma),
+            mu: self.last_action.map(|a| a.mu[0]),
+            sigma: self.last_action.map(|a| a.sigma[0]),
             misses: self.misses,
             act_p99_ns: self.act_p99_ns,
             presses_positive: self.presses_positive,
@@ -436,12 +436,13 @@ impl DashboardState {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use acrl_shared::messages::Header;
+    use acrl_shared::messages::{Header, slots};
 
     const MS: u64 = 1_000_000;
 
     fn joint(k: u64, t_ns: u64, theta: f64, target: f64) -> JointState {
-        JointState { header: Header::new(k, t_ns, t_ns), theta, target, misses: 0, reserved: 0 }
+        let (theta, target) = (slots(&[theta]), slots(&[target]));
+        JointState { header: Header::new(k, t_ns, t_ns), theta, target, joints: 1, ..Default::default() }
     }
 
     #[test]
@@ -530,7 +531,7 @@ mod tests {
         for k in 0..2000u64 {
             let t0 = k * 30 * MS;
             let header = Header::new(k, t0, t0 + (k + 1) * 1000);
-            s.on_action(&Action { header, mu: 0.01, sigma: 0.2, ..Default::default() });
+            s.on_action(&Action { header, mu: slots(&[0.01]), sigma: slots(&[0.2]), joints: 1, ..Default::default() });
         }
         s.refresh(0);
         assert_eq!(s.numbers().act_p99_ns, Some(1_990_000));
@@ -543,13 +544,13 @@ mod tests {
         let mut s = DashboardState::new(&Config::paper(), "t");
         let reward = |k, presses, source| Reward {
             header: Header::new(k, 0, 0),
-            total: 0.5,
-            env: -0.5,
-            human: 1.0,
+            total: slots(&[0.5]),
+            env: slots(&[-0.5]),
+            human: slots(&[1.0]),
             presses,
             source,
             generation: 2,
-            reserved: 0,
+            joints: 1,
         };
         s.on_reward(&reward(0, 1, u32::from(RewardSource::FixedPlusHuman.code())));
         s.on_reward(&reward(0, 1, u32::from(RewardSource::FixedPlusHuman.code())));

@@ -1,11 +1,12 @@
-//! What moves the arm's joint: the simulated one (its model kept in the arm's saved state), a
-//! Dynamixel servo or a Nao's joint, behind one interface the arm role drives the same way.
+//! What moves the arm's joints: the simulated arm (its model kept in the arm's saved state), a
+//! Dynamixel servo or a Nao's joint, behind one interface the arm role drives the same way,
+//! every joint at once.
 
 use super::dynamixel::DynamixelArm;
 use super::nao::NaoArm;
 use super::report::{DeviceFault, NaoReport, ServoReport};
 use super::{DeviceError, HOME_TOLERANCE, seconds};
-use acrl_arm::ArmModel;
+use acrl_arm::{JointVec, SimArm};
 use acrl_shared::Config;
 use acrl_shared::devices::ArmBackend;
 
@@ -45,10 +46,10 @@ impl Actuator {
     /// it stands. A Nao's joint is made stiff where it stands.
     pub fn open(cfg: &Config, resumed: bool) -> Result<Self, String> {
         let joint = match &cfg.devices.arm {
-            ArmBackend::Sim => return Ok(Self::Sim),
+            ArmBackend::Sim | ArmBackend::ThreeLink => return Ok(Self::Sim),
             ArmBackend::Dynamixel { path } => {
                 let p = &cfg.devices.dynamixel;
-                let mut arm = DynamixelArm::open(path, p, &cfg.arm).map_err(|e| e.to_string())?;
+                let mut arm = DynamixelArm::open(path, p, p.servo(), &cfg.arm).map_err(|e| e.to_string())?;
                 let info = arm.info();
                 let (lo, hi) = info.tick_range;
                 tracing::info!(
@@ -80,9 +81,9 @@ impl Actuator {
         Ok(Self::Device(Box::new(Device { joint, errors: 0, lost: None })))
     }
 
-    /// The angle of tick `k`: the simulated joint's, or the device's sensed one (its last one
+    /// The angles of tick `k`: the simulated arm's, or the device's sensed ones (its last ones
     /// if this read fails).
-    pub fn sense(&mut self, sim: &ArmModel, k: u64) -> f64 {
+    pub fn sense(&mut self, sim: &SimArm, k: u64) -> JointVec {
         match self {
             Self::Sim => sim.theta(),
             Self::Device(d) => match d.joint.sense() {
@@ -95,8 +96,9 @@ impl Actuator {
         }
     }
 
-    /// Applies the increment `a`; false if the device did not take it (the joint holds).
-    pub fn apply(&mut self, sim: &mut ArmModel, a: f64, k: u64) -> bool {
+    /// Applies each joint's increment `a`; false if the device did not take them (the joints
+    /// hold).
+    pub fn apply(&mut self, sim: &mut SimArm, a: &JointVec, k: u64) -> bool {
         match self {
             Self::Sim => {
                 sim.apply(a);
@@ -116,9 +118,9 @@ impl Actuator {
         }
     }
 
-    /// The angle the joint has got to after the last tick: a device is read once more (its
-    /// last angle if it is lost or the read fails).
-    pub fn final_theta(&mut self, sim: &ArmModel) -> f64 {
+    /// The angles the joints have got to after the last tick: a device is read once more (its
+    /// last angles if it is lost or the read fails).
+    pub fn final_theta(&mut self, sim: &SimArm) -> JointVec {
         match self {
             Self::Sim => sim.theta(),
             Self::Device(d) if d.lost.is_some() => d.joint.theta(),
@@ -177,25 +179,32 @@ impl Actuator {
     }
 }
 
+/// One joint's value as the first lane of a joint vector.
+fn first(v: f64) -> JointVec {
+    let mut out = JointVec::zeros();
+    out[0] = v;
+    out
+}
+
 impl Joint {
-    fn sense(&mut self) -> Result<f64, DeviceError> {
+    fn sense(&mut self) -> Result<JointVec, DeviceError> {
         match self {
-            Self::Dynamixel(arm) => arm.sense(),
-            Self::Nao(nao) => nao.sense(),
+            Self::Dynamixel(arm) => arm.sense().map(first),
+            Self::Nao(nao) => nao.sense().map(first),
         }
     }
 
-    fn apply(&mut self, a: f64) -> Result<f64, DeviceError> {
+    fn apply(&mut self, a: &JointVec) -> Result<JointVec, DeviceError> {
         match self {
-            Self::Dynamixel(arm) => arm.apply(a),
-            Self::Nao(nao) => nao.apply(a),
+            Self::Dynamixel(arm) => arm.apply(a[0]).map(first),
+            Self::Nao(nao) => nao.apply(a[0]).map(first),
         }
     }
 
-    fn theta(&self) -> f64 {
+    fn theta(&self) -> JointVec {
         match self {
-            Self::Dynamixel(arm) => arm.theta(),
-            Self::Nao(nao) => nao.theta(),
+            Self::Dynamixel(arm) => first(arm.theta()),
+            Self::Nao(nao) => first(nao.theta()),
         }
     }
 }

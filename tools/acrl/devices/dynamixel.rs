@@ -14,6 +14,7 @@ use super::dynamixel_protocol::{self as dxl, Field, table};
 use super::{DeviceError, FaultKind, io_says_gone, seconds, why_not_open};
 use acrl_arm::{ArmParams, Joint};
 use acrl_shared::devices::DynamixelParams;
+use acrl_shared::joints::Servo;
 use dynamixel2::{Bus, ReadError, TransferError, WriteError};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -31,17 +32,18 @@ pub struct AngleMap {
 }
 
 impl AngleMap {
-    /// The mapping of `p`, goals limited to the joint range of `arm` (and `0..ticks_per_rev`).
-    pub fn new(p: &DynamixelParams, arm: &ArmParams) -> Self {
-        let (a, b) = (p.tick_of(arm.theta_min), p.tick_of(arm.theta_max));
+    /// The mapping of `servo` on a bus of `p`, goals limited to the joint range of `arm` (and
+    /// `0..ticks_per_rev`).
+    pub fn new(p: &DynamixelParams, servo: Servo, arm: &ArmParams) -> Self {
+        let (a, b) = (p.tick_of(servo, arm.theta_min), p.tick_of(servo, arm.theta_max));
         let top = f64::from(p.ticks_per_rev - 1);
         // Rounded inwards, so that a goal never lies outside the joint range.
         let tick_min = a.min(b).ceil().clamp(0.0, top) as u32;
         let tick_max = a.max(b).floor().clamp(0.0, top) as u32;
         Self {
             ticks_per_rad: f64::from(p.ticks_per_rev) / std::f64::consts::TAU,
-            zero_tick: f64::from(p.zero_tick),
-            direction: f64::from(p.direction),
+            zero_tick: f64::from(servo.zero_tick),
+            direction: f64::from(servo.direction),
             tick_min,
             tick_max: tick_max.max(tick_min),
         }
@@ -115,11 +117,11 @@ fn describe(path: &Path, id: u8) -> String {
 }
 
 impl DynamixelArm {
-    /// Opens the bus, pings servo `p.id` and checks it is an X-series model, sets position
-    /// control (torque off), the motion profile and the goal to where it stands, then enables
-    /// the torque. The first angle is read.
-    pub fn open(path: &Path, p: &DynamixelParams, arm: &ArmParams) -> Result<Self, DeviceError> {
-        let who = describe(path, p.id);
+    /// Opens the bus, pings `servo` and checks it is an X-series model, sets position control
+    /// (torque off), the motion profile and the goal to where it stands, then enables the
+    /// torque. The first angle is read.
+    pub fn open(path: &Path, p: &DynamixelParams, servo: Servo, arm: &ArmParams) -> Result<Self, DeviceError> {
+        let who = describe(path, servo.id);
         let bus = Bus::open(path, p.baud).map_err(|e| {
             let why = why_not_open(&e, "adapter");
             DeviceError::lost(
@@ -130,11 +132,11 @@ impl DynamixelArm {
         let mut me = Self {
             bus,
             path: path.to_path_buf(),
-            id: p.id,
+            id: servo.id,
             timeout: seconds(p.timeout_ms / 1e3),
             max_failures: p.max_failures,
             failures: [0; 2],
-            map: AngleMap::new(p, arm),
+            map: AngleMap::new(p, servo, arm),
             joint: Joint::new(arm),
             info: ServoInfo { model: 0, model_name: "", firmware: 0, tick_range: (0, 0) },
             theta: arm.theta_0,
@@ -466,7 +468,7 @@ mod tests {
     #[test]
     fn the_angle_map_puts_zero_at_the_centre_and_clamps_to_the_joint() {
         let (mut p, arm) = params();
-        let m = AngleMap::new(&p, &arm);
+        let m = AngleMap::new(&p, p.servo(), &arm);
         assert_eq!(m.angle(2048), 0.0);
         assert!((m.angle(3072) - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
         assert_eq!(m.tick(0.5), 2374, "0.5 rad = 325.9 ticks past the centre");
@@ -476,7 +478,7 @@ mod tests {
         assert_eq!(m.tick(f64::NAN), 2071, "a NaN goes nowhere outside the joint");
         assert!(m.angle(2071) >= arm.theta_min && m.angle(3054) <= arm.theta_max);
         p.direction = -1;
-        let m = AngleMap::new(&p, &arm);
+        let m = AngleMap::new(&p, p.servo(), &arm);
         assert_eq!(m.tick(0.5), 2048 - 326);
         assert!((m.angle(m.tick(1.0) as i32) - 1.0).abs() < 1e-3);
         assert_eq!(m.clone().within(0, 1500).tick_range(), (1042, 1500), "narrowed to the servo's limits");
@@ -486,7 +488,7 @@ mod tests {
     fn drives_the_simulated_servo_and_lets_it_go_on_close() {
         let sim = serve("drive", SimServoOptions::default());
         let (p, arm) = params();
-        let mut servo = DynamixelArm::open(&sim.link, &p, &arm).unwrap();
+        let mut servo = DynamixelArm::open(&sim.link, &p, p.servo(), &arm).unwrap();
         assert_eq!(servo.info().model_name, "XM430-W350");
         assert!(servo.theta().abs() < 1e-9, "it stood at the centre");
         let home = servo.home(arm.theta_0, 0.002, Duration::from_secs(2)).unwrap();
@@ -525,7 +527,7 @@ mod tests {
     fn dropping_the_backend_turns_the_torque_off() {
         let sim = serve("drop", SimServoOptions::default());
         let (p, arm) = params();
-        let servo = DynamixelArm::open(&sim.link, &p, &arm).unwrap();
+        let servo = DynamixelArm::open(&sim.link, &p, p.servo(), &arm).unwrap();
         drop(servo);
         assert!(!sim.stop().servo.torque());
     }
@@ -535,7 +537,7 @@ mod tests {
         let sim = serve("mute", SimServoOptions { fault: Fault::Mute, ..Default::default() });
         let (p, arm) = params();
         let start = Instant::now();
-        let e = DynamixelArm::open(&sim.link, &p, &arm).unwrap_err();
+        let e = DynamixelArm::open(&sim.link, &p, p.servo(), &arm).unwrap_err();
         assert!(start.elapsed() < Duration::from_secs(1), "{:?}", start.elapsed());
         assert_eq!(e.kind, FaultKind::NoAnswer);
         assert!(e.message.contains("no answer to PING within 30 ms"), "{e}");
@@ -543,18 +545,18 @@ mod tests {
         // A wrong id is the same silence.
         drop(sim);
         let sim = serve("wrong-id", SimServoOptions { id: 7, ..Default::default() });
-        let e = DynamixelArm::open(&sim.link, &p, &arm).unwrap_err();
+        let e = DynamixelArm::open(&sim.link, &p, p.servo(), &arm).unwrap_err();
         assert_eq!(e.kind, FaultKind::NoAnswer, "{e}");
     }
 
     #[test]
     fn a_missing_device_and_a_wrong_model_are_refused() {
         let (p, arm) = params();
-        let e = DynamixelArm::open(Path::new("/dev/nonexistent-ttyUSB9"), &p, &arm).unwrap_err();
+        let e = DynamixelArm::open(Path::new("/dev/nonexistent-ttyUSB9"), &p, p.servo(), &arm).unwrap_err();
         assert_eq!(e.kind, FaultKind::Unavailable);
         assert!(e.message.contains("no such device"), "{e}");
         let sim = serve("xl320", SimServoOptions { model: 350, ..Default::default() });
-        let e = DynamixelArm::open(&sim.link, &p, &arm).unwrap_err();
+        let e = DynamixelArm::open(&sim.link, &p, p.servo(), &arm).unwrap_err();
         assert!(e.message.contains("model number 350 is not an X-series servo"), "{e}");
         assert!(!sim.stop().servo.torque(), "nothing was enabled");
     }
@@ -565,7 +567,7 @@ mod tests {
             Fault::Refuse { address: table::GOAL_POSITION.address, error: error::RESULT_FAIL, after: 1 };
         let sim = serve("refuse", SimServoOptions { fault: refuse, ..Default::default() });
         let (p, arm) = params();
-        let mut servo = DynamixelArm::open(&sim.link, &p, &arm).unwrap();
+        let mut servo = DynamixelArm::open(&sim.link, &p, p.servo(), &arm).unwrap();
         servo.sense().unwrap();
         let e = servo.apply(0.01).unwrap_err();
         assert_eq!(e.kind, FaultKind::ErrorStatus);
@@ -586,7 +588,7 @@ mod tests {
     fn a_shut_down_motor_is_reported_with_its_hardware_error() {
         let sim = serve("alert", SimServoOptions { fault: Fault::Alert(0x24), ..Default::default() });
         let (p, arm) = params();
-        let e = DynamixelArm::open(&sim.link, &p, &arm).unwrap_err();
+        let e = DynamixelArm::open(&sim.link, &p, p.servo(), &arm).unwrap_err();
         assert_eq!(e.kind, FaultKind::ErrorStatus);
         assert!(e.message.contains("shut its motor down (overheating, overload)"), "{e}");
     }
@@ -595,7 +597,7 @@ mod tests {
     fn unplugging_mid_run_gives_up_the_servo_with_a_clear_message() {
         let mut sim = serve("unplug", SimServoOptions::default());
         let (p, arm) = params();
-        let mut servo = DynamixelArm::open(&sim.link, &p, &arm).unwrap();
+        let mut servo = DynamixelArm::open(&sim.link, &p, p.servo(), &arm).unwrap();
         for _ in 0..5 {
             servo.sense().unwrap();
             servo.apply(0.01).unwrap();

@@ -133,7 +133,7 @@ pub const HOME_TOLERANCE: f64 = 0.01;
 pub fn open_arm(cfg: &Config) -> Result<Option<dynamixel::DynamixelArm>, DeviceError> {
     let ArmBackend::Dynamixel { path } = &cfg.devices.arm else { return Ok(None) };
     let p = &cfg.devices.dynamixel;
-    let mut arm = dynamixel::DynamixelArm::open(path, p, &cfg.arm)?;
+    let mut arm = dynamixel::DynamixelArm::open(path, p, p.servo(), &cfg.arm)?;
     if p.home {
         arm.home(cfg.arm.theta_0, HOME_TOLERANCE, seconds(p.home_timeout_s))?;
     }
@@ -183,7 +183,7 @@ pub fn preflight(cfg: &Config) -> Result<(), String> {
     match &cfg.devices.arm {
         ArmBackend::Dynamixel { path } => exists("devices.arm", path, "serial device")?,
         ArmBackend::Nao { url } => reachable(url, seconds(cfg.devices.nao.connect_timeout_s))?,
-        ArmBackend::Sim => {}
+        ArmBackend::Sim | ArmBackend::ThreeLink => {}
     }
     let lockstep = cfg.run.mode == acrl_shared::Mode::Lockstep;
     match &cfg.devices.emg {

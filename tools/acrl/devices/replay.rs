@@ -437,9 +437,9 @@ time_s, ch0, ch1, ch2, ch3, ch4, ch5, ch6, ch7
                 header: Header::new(seq, t, t + 10),
                 tick: 0,
                 raw,
-                s_emg: 0.0,
+                s_emg: [0.0; acrl_shared::messages::MAX_JOINTS],
                 closes_tick: 0,
-                reserved: 0,
+                joints: 1,
             };
             rec.write(topic, &s, t + 20).unwrap();
         }

@@ -126,7 +126,8 @@ pub fn write(
     let mut written = vec![json, fig3];
     if !figure2.is_empty() {
         let fig2 = out.join("figure2.png");
-        plots::figure2(&fig2, figure2, cfg.reward.threshold)
+        let names: Vec<String> = cfg.joints().iter().map(|j| j.name.clone()).collect();
+        plots::figure2(&fig2, figure2, cfg.reward.threshold, &names)
             .map_err(|message| ExperimentError::Plot { path: fig2.clone(), message })?;
         written.push(fig2);
     }

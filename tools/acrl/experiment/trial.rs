@@ -2,38 +2,51 @@
 //! teacher) and the learner, stepped tick by tick in exactly the order the multi-process
 //! pipeline steps them, so both give the same numbers to the bit.
 
-use acrl_arm::{ArmModel, Mae, TrackingError, Trajectory};
+use acrl_arm::{ArmTracking, JointVec, Mae, SimArm, Targets};
 use acrl_emg::EmgAcquisition;
-use acrl_features::TileCoder;
+use acrl_features::{ActiveFeatures, StateCoder};
 use acrl_feedback::Teacher;
 use acrl_learner::ActorCritic;
-use acrl_reward::{HumanTrace, RewardSource};
+use acrl_reward::{HumanTrace, RewardParts, RewardSource};
 use acrl_shared::Config;
+use acrl_shared::messages::MAX_JOINTS;
 use acrl_shared::seeds::{Stream, stream_seed};
-use acrl_shared::world::{self, StateNormalizer, emg_acquisition, tick_time, tile_coder};
+use acrl_shared::world::{self, StateNormalizer, emg_acquisition, tick_time};
 
-/// What one tick produced, for the figures.
+/// What one tick produced, for the figures: every joint's values, and the arm's reward.
 #[derive(Debug, Clone, Copy)]
 pub struct TickRecord {
-    /// The joint angle.
-    pub theta: f64,
-    /// The target angle.
-    pub target: f64,
-    /// The reward of the tick.
+    /// Each joint's angle.
+    pub theta: JointVec,
+    /// Each joint's target angle.
+    pub target: JointVec,
+    /// The whole arm's reward of the tick (the mean of the joints').
     pub reward: f64,
-    /// The action selected at the tick (before the arm clips it).
-    pub a: f64,
-    /// The policy mean.
-    pub mu: f64,
-    /// The policy standard deviation.
-    pub sigma: f64,
+    /// Each joint's action selected at the tick (before the arm clips it).
+    pub a: JointVec,
+    /// Each joint's policy mean.
+    pub mu: JointVec,
+    /// Each joint's policy standard deviation.
+    pub sigma: JointVec,
+    /// How many joints the vectors hold.
+    pub joints: usize,
+}
+
+impl TickRecord {
+    /// The mean absolute error of the joints at this tick.
+    pub fn arm_error(&self) -> f64 {
+        let e = (self.theta - self.target).abs();
+        e.rows(0, self.joints).iter().fold(0.0, |s, v| s + v) / self.joints.max(1) as f64
+    }
 }
 
 /// The outcome of a trial.
 #[derive(Debug, Clone)]
 pub struct TrialOutcome {
-    /// The three MAEs.
+    /// The whole arm's three MAEs (the mean of the joints').
     pub mae: Mae,
+    /// Each joint's MAEs.
+    pub joints: Vec<Mae>,
     /// The learner's digest.
     pub learner_digest: String,
 }
@@ -61,37 +74,39 @@ impl Presses {
 pub struct Trial<'a> {
     cfg: &'a Config,
     source: RewardSource,
-    tiles: TileCoder,
+    coder: StateCoder,
     norm: StateNormalizer,
-    traj: Trajectory,
-    arm: ArmModel,
+    targets: Targets,
+    arm: SimArm,
     emg: EmgAcquisition,
     teacher: Teacher,
-    human: HumanTrace,
+    /// One human trace per joint.
+    human: Vec<HumanTrace>,
     learner: ActorCritic,
-    tracking: TrackingError,
+    tracking: ArmTracking,
     presses: Presses,
+    joints: usize,
     k: u64,
 }
 
 impl<'a> Trial<'a> {
     /// A trial of `steps` ticks of `source`, every random stream derived from `seed`.
     pub fn new(cfg: &'a Config, source: RewardSource, seed: u64, steps: u64) -> Self {
-        let tiles = tile_coder(cfg);
-        let learner = world::learner(cfg, seed);
+        let joints = cfg.joint_count();
         Self {
             cfg,
             source,
+            coder: world::state_coder(cfg),
             norm: StateNormalizer::new(cfg),
-            traj: Trajectory::new(&cfg.target),
-            arm: ArmModel::new(&cfg.arm, stream_seed(seed, Stream::Arm)),
+            targets: world::targets(cfg),
+            arm: world::sim_arm(cfg, seed),
             emg: emg_acquisition(cfg, seed),
             teacher: Teacher::new(&cfg.feedback, cfg.run.rate_hz, stream_seed(seed, Stream::Teacher)),
-            human: HumanTrace::default(),
-            learner,
-            tracking: TrackingError::new(steps),
-            tiles,
+            human: vec![HumanTrace::default(); joints],
+            learner: world::learner(cfg, seed),
+            tracking: ArmTracking::new(joints, steps),
             presses: Presses::default(),
+            joints,
             k: 0,
         }
     }
@@ -100,31 +115,45 @@ impl<'a> Trial<'a> {
     pub fn step(&mut self) -> TickRecord {
         let (cfg, k) = (self.cfg, self.k);
         let rate = cfg.run.rate_hz;
+        let n = self.joints;
         let s_emg = self.emg.through_tick(k);
         // Sense.
         let theta = self.arm.theta();
-        let target = self.traj.target(tick_time(k, rate));
-        self.tracking.record(k, theta - target);
+        let target = self.targets.at(tick_time(k, rate));
+        self.tracking.record(k, &(theta - target));
         // Features.
-        let (u_theta, u_emg) = self.norm.normalize(theta, s_emg);
-        let x = self.tiles.encode(u_theta, u_emg);
-        // Reward, with the presses due at this tick.
+        let (u_theta, u_emg) = self.norm.normalize(&theta, &s_emg);
+        let mut x = [ActiveFeatures::EMPTY; MAX_JOINTS];
+        self.coder.encode(&u_theta.as_slice()[..n], &u_emg.as_slice()[..n], &mut x);
+        // Reward, with the presses due at this tick (for every joint).
         let presses = &mut self.presses;
-        let r_h = self.teacher.take_due(k).inspect(|p| presses.count(p.value)).map(|p| p.value).sum();
-        let h = self.human.tick(world::human_decay(cfg), r_h);
-        let reward = self.source.reward(&cfg.reward, theta, target, h);
+        let r_h: f64 = self.teacher.take_due(k).inspect(|p| presses.count(p.value)).map(|p| p.value).sum();
+        let mut parts = [RewardParts { total: 0.0, env: 0.0, human: 0.0 }; MAX_JOINTS];
+        for j in 0..n {
+            let h = self.human[j].tick(world::human_decay(cfg), r_h);
+            parts[j] = self.source.reward(&cfg.reward, theta[j], target[j], h);
+        }
+        let reward = RewardParts::mean_of(&parts[..n]);
         // Learn and act (Algorithm 1); the teacher sees this tick; the arm moves.
         let (r, r_h) = cfg.learner.human_credit.split(reward.total, reward.env, reward.human);
-        let act = self.learner.step_human(Some(r), r_h, &x).0[0];
-        self.teacher.observe(k, theta - target);
-        self.arm.apply(act.a);
+        let acts = self.learner.step_human(Some(r), r_h, &x[0]).0;
+        let (mut a, mut mu, mut sigma) = (JointVec::zeros(), JointVec::zeros(), JointVec::zeros());
+        for (j, act) in acts.iter().enumerate() {
+            (a[j], mu[j], sigma[j]) = (act.a, act.mu, act.sigma);
+        }
+        self.teacher.observe(k, theta[0] - target[0]);
+        self.arm.apply(&a);
         self.k += 1;
-        TickRecord { theta, target, reward: reward.total, a: act.a, mu: act.mu, sigma: act.sigma }
+        TickRecord { theta, target, reward: reward.total, a, mu, sigma, joints: n }
     }
 
     /// The outcome so far.
     pub fn outcome(&self) -> TrialOutcome {
-        TrialOutcome { mae: self.tracking.mae(), learner_digest: self.learner.digest() }
+        TrialOutcome {
+            mae: self.tracking.mae(),
+            joints: self.tracking.per_joint(),
+            learner_digest: self.learner.digest(),
+        }
     }
 
     /// The presses the teacher delivered so far (whether or not the condition uses them).

@@ -84,6 +84,9 @@ pub struct ArmResults {
     pub mae_last10k: f64,
     #[serde(deserialize_with = "nan_if_null")]
     pub mae_last5k: f64,
+    /// Each joint's MAEs (the ones above are the whole arm's, their mean).
+    #[serde(default)]
+    pub joints: Vec<JointMae>,
     pub deadline_ns: u64,
     pub deadline_misses: u64,
     pub held_ticks: u64,
@@ -100,6 +103,25 @@ pub struct ArmResults {
     pub nao: Option<NaoReport>,
     #[serde(default, flatten)]
     pub fault: DeviceFault,
+}
+
+/// One joint's MAEs.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct JointMae {
+    pub name: String,
+    #[serde(deserialize_with = "nan_if_null")]
+    pub mae_all: f64,
+    #[serde(deserialize_with = "nan_if_null")]
+    pub mae_last10k: f64,
+    #[serde(deserialize_with = "nan_if_null")]
+    pub mae_last5k: f64,
+}
+
+impl JointMae {
+    /// The MAEs of the joint `name`.
+    pub fn new(name: &str, m: acrl_arm::Mae) -> Self {
+        Self { name: name.to_string(), mae_all: m.mae_all, mae_last10k: m.mae_last10k, mae_last5k: m.mae_last5k }
+    }
 }
 
 /// The EMG role's results.

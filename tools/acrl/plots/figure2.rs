@@ -1,5 +1,6 @@
 //! Figure 2: one trial of learning: the accumulated reward, the target and actual angle with
-//! the threshold band, and the agent's `mu` and `sigma`, over every step.
+//! the threshold band, and the agent's `mu` and `sigma`, over every step; with several joints,
+//! the last three panels once per joint.
 
 use super::{FONT, err, init_fonts, legend};
 use crate::experiment::trial::TickRecord;
@@ -10,12 +11,14 @@ use std::path::Path;
 const TARGET: RGBColor = RGBColor(170, 170, 170);
 const ACTUAL: RGBColor = RGBColor(40, 40, 40);
 
-/// Draws Figure 2 into `path` from one trial's ticks.
-pub fn figure2(path: &Path, ticks: &[TickRecord], threshold: f64) -> Result<(), String> {
+/// Draws Figure 2 into `path` from one trial's ticks, the joints named `joints`.
+pub fn figure2(path: &Path, ticks: &[TickRecord], threshold: f64, joints: &[String]) -> Result<(), String> {
     init_fonts();
-    let root = BitMapBackend::new(path, (1200, 1400)).into_drawing_area();
+    let n = joints.len().max(1);
+    let rows = 1 + 3 * n;
+    let root = BitMapBackend::new(path, (1200, 350 * rows as u32)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
-    let panels = root.split_evenly((4, 1));
+    let panels = root.split_evenly((rows, 1));
     let mut acc = 0.0;
     let accumulated: Vec<f64> = ticks
         .iter()
@@ -25,11 +28,17 @@ pub fn figure2(path: &Path, ticks: &[TickRecord], threshold: f64) -> Result<(), 
         })
         .collect();
     line_panel(&panels[0], "Total accumulated reward", "reward", &[(&accumulated, BLUE, "")])?;
-    angle_panel(&panels[1], ticks, threshold)?;
-    let mu: Vec<f64> = ticks.iter().map(|t| t.mu).collect();
-    let sigma: Vec<f64> = ticks.iter().map(|t| t.sigma).collect();
-    line_panel(&panels[2], "Agent mean (mu)", "mu (rad)", &[(&mu, RED, "")])?;
-    line_panel(&panels[3], "Agent standard deviation (sigma)", "sigma (rad)", &[(&sigma, GREEN, "")])?;
+    for j in 0..n {
+        // One joint's panels are titled as the paper's; several say whose they are.
+        let title = |what: &str| if n == 1 { what.to_string() } else { format!("{}: {what}", joints[j]) };
+        let at = 1 + 3 * j;
+        angle_panel(&panels[at], &title("Actual and follow angle"), ticks, j, threshold)?;
+        let mu: Vec<f64> = ticks.iter().map(|t| t.mu[j]).collect();
+        let sigma: Vec<f64> = ticks.iter().map(|t| t.sigma[j]).collect();
+        line_panel(&panels[at + 1], &title("Agent mean (mu)"), "mu (rad)", &[(&mu, RED, "")])?;
+        let sd = title("Agent standard deviation (sigma)");
+        line_panel(&panels[at + 2], &sd, "sigma (rad)", &[(&sigma, GREEN, "")])?;
+    }
     root.present().map_err(err)?;
     Ok(())
 }
@@ -72,17 +81,19 @@ fn line_panel(
 
 fn angle_panel(
     area: &DrawingArea<BitMapBackend<'_>, Shift>,
+    title: &str,
     ticks: &[TickRecord],
+    joint: usize,
     threshold: f64,
 ) -> Result<(), String> {
-    let target: Vec<f64> = ticks.iter().map(|t| t.target).collect();
-    let theta: Vec<f64> = ticks.iter().map(|t| t.theta).collect();
+    let target: Vec<f64> = ticks.iter().map(|t| t.target[joint]).collect();
+    let theta: Vec<f64> = ticks.iter().map(|t| t.theta[joint]).collect();
     let upper: Vec<f64> = target.iter().map(|t| t + threshold).collect();
     let lower: Vec<f64> = target.iter().map(|t| t - threshold).collect();
     let (lo, hi) = range(&[&theta, &upper, &lower]);
     let n = ticks.len().max(1);
     let mut chart = ChartBuilder::on(area)
-        .caption("Actual and follow angle", (FONT, 20))
+        .caption(title, (FONT, 20))
         .margin(12)
         .x_label_area_size(35)
         .y_label_area_size(70)

@@ -3,9 +3,11 @@
 //! independently of the encoders so that a round trip proves definition and encoding agree.
 //!
 //! Supported is the subset a flat message uses: the primitive types (`bool`, `byte`, `char`,
-//! `int8` .. `uint64`, `float32`, `float64`), `string`, and fixed arrays of primitives
-//! (`float64[8] raw`, flattened into the fields `raw[0]` .. `raw[7]`, the path Foxglove uses).
-//! Comments, blank lines and constants are skipped; nested types and sequences are refused.
+//! `int8` .. `uint64`, `float32`, `float64`), `string`, fixed arrays of primitives
+//! (`float64[8] raw`, flattened into the fields `raw[0]` .. `raw[7]`, the path Foxglove uses)
+//! and unbounded sequences of them (`float64[] theta`, one value per joint: `theta[0]` ..,
+//! as many as the message holds). Comments, blank lines and constants are skipped; nested
+//! types and bounded sequences are refused.
 
 use super::error::{DecodeError, DefinitionError};
 
@@ -101,20 +103,48 @@ impl Value {
     }
 }
 
+/// How many values a field holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Shape {
+    /// One.
+    Scalar,
+    /// A fixed array of this length.
+    Array(usize),
+    /// A sequence: its length is encoded before it.
+    Sequence,
+}
+
+/// One field of a definition.
+#[derive(Debug, Clone, PartialEq)]
+struct Field {
+    name: String,
+    prim: Prim,
+    shape: Shape,
+}
+
 /// A parsed flat ros2msg definition that decodes CDR messages into [`Value`]s.
+///
+/// A message decodes into its values in encoding order, arrays and sequences flattened; where
+/// the definition has sequences, their lengths (one per sequence, in order) say where each
+/// value is ([`MessageDefinition::position`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct MessageDefinition {
-    /// The flattened field names in encoding order (arrays as `name[i]`).
-    names: Vec<String>,
-    /// The type of each flattened field.
-    types: Vec<Prim>,
+    fields: Vec<Field>,
+}
+
+/// One decoded message: its flattened values and the length of each of its sequences.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Decoded {
+    /// The values in encoding order.
+    pub values: Vec<Value>,
+    /// The length of each sequence field, in order (empty without sequences).
+    pub lens: Vec<u32>,
 }
 
 impl MessageDefinition {
     /// Parses a definition text; errors name the offending line.
     pub fn parse(text: &str) -> Result<Self, DefinitionError> {
-        let mut names = Vec::new();
-        let mut types = Vec::new();
+        let mut fields = Vec::new();
         for (number, raw_line) in text.lines().enumerate() {
             let line = raw_line.split('#').next().unwrap_or("").trim();
             if line.is_empty() {
@@ -129,96 +159,164 @@ impl MessageDefinition {
             if name.contains('=') || words.next().is_some_and(|w| w.starts_with('=')) {
                 continue;
             }
-            let (base, len) = match kind.split_once('[') {
-                None => (kind, None),
+            let (base, shape) = match kind.split_once('[') {
+                None => (kind, Shape::Scalar),
                 Some((base, rest)) => {
                     let digits = rest.strip_suffix(']').ok_or_else(|| bad("unclosed array bracket"))?;
-                    if digits.is_empty() || digits.starts_with("<=") {
-                        return Err(bad("only fixed-size arrays are supported"));
+                    if digits.starts_with("<=") {
+                        return Err(bad("bounded sequences are not supported"));
                     }
-                    let len: usize = digits.parse().map_err(|_| bad("bad array length"))?;
-                    (base, Some(len))
+                    if digits.is_empty() {
+                        (base, Shape::Sequence)
+                    } else {
+                        (base, Shape::Array(digits.parse().map_err(|_| bad("bad array length"))?))
+                    }
                 }
             };
             let prim = Prim::parse(base).ok_or_else(|| bad("only primitive field types are supported"))?;
-            match len {
-                None => {
-                    names.push(name.to_string());
-                    types.push(prim);
-                }
-                Some(len) => {
-                    for i in 0..len {
-                        names.push(format!("{name}[{i}]"));
-                        types.push(prim);
-                    }
+            if prim == Prim::Str && shape != Shape::Scalar {
+                return Err(bad("arrays of strings are not supported"));
+            }
+            fields.push(Field { name: name.to_string(), prim, shape });
+        }
+        if fields.is_empty() {
+            return Err(DefinitionError::NoFields);
+        }
+        Ok(Self { fields })
+    }
+
+    /// Whether a message's values sit at fixed places (no sequences).
+    pub fn is_fixed(&self) -> bool {
+        self.fields.iter().all(|f| f.shape != Shape::Sequence)
+    }
+
+    /// The flattened field names in encoding order (arrays and sequences as `name[i]`) of a
+    /// message whose sequences have the lengths `lens`.
+    pub fn field_names(&self, lens: &[u32]) -> Vec<String> {
+        let mut lens = lens.iter();
+        let mut names = Vec::new();
+        for f in &self.fields {
+            match f.shape {
+                Shape::Scalar => names.push(f.name.clone()),
+                Shape::Array(n) => names.extend((0..n).map(|i| format!("{}[{i}]", f.name))),
+                Shape::Sequence => {
+                    let n = lens.next().copied().unwrap_or(0);
+                    names.extend((0..n).map(|i| format!("{}[{i}]", f.name)));
                 }
             }
         }
-        if names.is_empty() {
-            return Err(DefinitionError::NoFields);
+        names
+    }
+
+    /// The place among a message's values of the flattened field `field` (`theta`, `raw[3]`),
+    /// for a message whose sequences have the lengths `lens`.
+    pub fn position(&self, field: &str, lens: &[u32]) -> Option<usize> {
+        let (name, index) = match field.strip_suffix(']').and_then(|f| f.split_once('[')) {
+            Some((name, i)) => (name, Some(i.parse::<usize>().ok()?)),
+            None => (field, None),
+        };
+        let mut lens = lens.iter();
+        let mut at = 0;
+        for f in &self.fields {
+            let n = match f.shape {
+                Shape::Scalar => 1,
+                Shape::Array(n) => n,
+                Shape::Sequence => *lens.next()? as usize,
+            };
+            if f.name == name {
+                return match (f.shape, index) {
+                    (Shape::Scalar, None) => Some(at),
+                    (Shape::Array(_) | Shape::Sequence, Some(i)) if i < n => Some(at + i),
+                    _ => None,
+                };
+            }
+            at += n;
         }
-        Ok(Self { names, types })
+        None
     }
 
-    /// The flattened field names in encoding order (arrays as `name[i]`).
-    pub fn field_names(&self) -> &[String] {
-        &self.names
-    }
-
-    /// The position of a flattened field in [`Self::field_names`] (and in decoded values).
-    pub fn index_of(&self, field: &str) -> Option<usize> {
-        self.names.iter().position(|n| n == field)
-    }
-
-    /// Decodes one CDR message (encapsulation header included) into one value per field.
+    /// Decodes one CDR message (encapsulation header included).
     ///
     /// Only little-endian CDR is accepted. Bytes left after the last field are an error unless
     /// they are fewer than 8 zeros (end padding some encoders add).
-    pub fn decode(&self, data: &[u8]) -> Result<Vec<Value>, DecodeError> {
+    pub fn decode(&self, data: &[u8]) -> Result<Decoded, DecodeError> {
         let header: [u8; 4] = le(data.get(..4).ok_or(DecodeError::NoHeader(data.len()))?);
         if header[..2] != super::schema::CDR_LE_HEADER[..2] {
             return Err(DecodeError::NotLittleEndian(header));
         }
         let body = &data[4..];
         let mut pos = 0usize;
-        let mut values = Vec::with_capacity(self.types.len());
-        for (name, &prim) in self.names.iter().zip(&self.types) {
-            let size = prim.size();
-            pos = pos.div_ceil(size) * size;
-            let short = || DecodeError::Short { field: name.clone(), body: body.len() };
-            let bytes = body.get(pos..pos + size).ok_or_else(short)?;
-            pos += size;
-            let value = match prim {
-                Prim::Bool => Value::Bool(bytes[0] != 0),
-                Prim::U8 => Value::Uint(u64::from(bytes[0])),
-                Prim::I8 => Value::Int(i64::from(bytes[0] as i8)),
-                Prim::U16 => Value::Uint(u64::from(u16::from_le_bytes(le(bytes)))),
-                Prim::I16 => Value::Int(i64::from(i16::from_le_bytes(le(bytes)))),
-                Prim::U32 => Value::Uint(u64::from(u32::from_le_bytes(le(bytes)))),
-                Prim::I32 => Value::Int(i64::from(i32::from_le_bytes(le(bytes)))),
-                Prim::U64 => Value::Uint(u64::from_le_bytes(le(bytes))),
-                Prim::I64 => Value::Int(i64::from_le_bytes(le(bytes))),
-                Prim::F32 => Value::Float(f64::from(f32::from_le_bytes(le(bytes)))),
-                Prim::F64 => Value::Float(f64::from_le_bytes(le(bytes))),
-                Prim::Str => {
-                    let len = u32::from_le_bytes(le(bytes)) as usize;
-                    let text = body.get(pos..pos + len).ok_or_else(short)?;
-                    pos += len;
-                    // The length counts the terminating NUL.
-                    let text = text.strip_suffix(&[0]).unwrap_or(text);
-                    let text = std::str::from_utf8(text)
-                        .map_err(|source| DecodeError::Text { field: name.clone(), source })?;
-                    Value::Text(text.to_string())
+        let mut values = Vec::new();
+        let mut lens = Vec::new();
+        for f in &self.fields {
+            let count = match f.shape {
+                Shape::Scalar => 1,
+                Shape::Array(n) => n,
+                Shape::Sequence => {
+                    let n = primitive(body, &mut pos, Prim::U32, &f.name)?;
+                    let n = n.as_u64().unwrap_or(0) as usize;
+                    // A length past what the message holds is a damaged message, not a reason
+                    // to reserve memory for it.
+                    if n > body.len() {
+                        return Err(DecodeError::Short { field: f.name.clone(), body: body.len() });
+                    }
+                    lens.push(n as u32);
+                    n
                 }
             };
-            values.push(value);
+            for i in 0..count {
+                let name = || if f.shape == Shape::Scalar { f.name.clone() } else { format!("{}[{i}]", f.name) };
+                values.push(primitive_named(body, &mut pos, f.prim, name)?);
+            }
         }
         let rest = &body[pos..];
         if rest.len() >= 8 || rest.iter().any(|&b| b != 0) {
             return Err(DecodeError::Trailing(rest.len()));
         }
-        Ok(values)
+        Ok(Decoded { values, lens })
     }
+}
+
+/// Decodes one primitive at `pos` (aligned to its size first), moving `pos` past it.
+fn primitive(body: &[u8], pos: &mut usize, prim: Prim, name: &str) -> Result<Value, DecodeError> {
+    primitive_named(body, pos, prim, || name.to_string())
+}
+
+/// [`primitive`], the field's name made only for an error.
+fn primitive_named(
+    body: &[u8],
+    pos: &mut usize,
+    prim: Prim,
+    name: impl Fn() -> String,
+) -> Result<Value, DecodeError> {
+    let size = prim.size();
+    *pos = pos.div_ceil(size) * size;
+    let short = || DecodeError::Short { field: name(), body: body.len() };
+    let bytes = body.get(*pos..*pos + size).ok_or_else(short)?;
+    *pos += size;
+    Ok(match prim {
+        Prim::Bool => Value::Bool(bytes[0] != 0),
+        Prim::U8 => Value::Uint(u64::from(bytes[0])),
+        Prim::I8 => Value::Int(i64::from(bytes[0] as i8)),
+        Prim::U16 => Value::Uint(u64::from(u16::from_le_bytes(le(bytes)))),
+        Prim::I16 => Value::Int(i64::from(i16::from_le_bytes(le(bytes)))),
+        Prim::U32 => Value::Uint(u64::from(u32::from_le_bytes(le(bytes)))),
+        Prim::I32 => Value::Int(i64::from(i32::from_le_bytes(le(bytes)))),
+        Prim::U64 => Value::Uint(u64::from_le_bytes(le(bytes))),
+        Prim::I64 => Value::Int(i64::from_le_bytes(le(bytes))),
+        Prim::F32 => Value::Float(f64::from(f32::from_le_bytes(le(bytes)))),
+        Prim::F64 => Value::Float(f64::from_le_bytes(le(bytes))),
+        Prim::Str => {
+            let len = u32::from_le_bytes(le(bytes)) as usize;
+            let text = body.get(*pos..*pos + len).ok_or_else(short)?;
+            *pos += len;
+            // The length counts the terminating NUL.
+            let text = text.strip_suffix(&[0]).unwrap_or(text);
+            let text =
+                std::str::from_utf8(text).map_err(|source| DecodeError::Text { field: name(), source })?;
+            Value::Text(text.to_string())
+        }
+    })
 }
 
 /// The first `N` bytes of a slice that has exactly `N` (the decoder slices by the type's size).

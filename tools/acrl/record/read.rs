@@ -101,8 +101,10 @@ pub struct RecordedMessage {
     pub publish_time: u64,
     /// The MCAP sequence (the sample's `seq`, truncated to 32 bits).
     pub sequence: u32,
-    /// One value per field of [`TopicData::fields`].
+    /// The flattened values, in encoding order.
     pub values: Vec<Value>,
+    /// The length of each of its sequences (one per joint: see [`MessageDefinition::position`]).
+    pub lens: Vec<u32>,
 }
 
 /// Every message of one topic, decoded by the topic's `ros2msg` definition.
@@ -121,36 +123,40 @@ pub struct TopicData {
     pub complete: bool,
 }
 
+impl RecordedMessage {
+    /// The value of the flattened field `field` (`seq`, `theta[0]`), by `definition`.
+    pub fn get(&self, definition: &MessageDefinition, field: &str) -> Option<&Value> {
+        self.values.get(definition.position(field, &self.lens)?)
+    }
+}
+
 impl TopicData {
-    /// The flattened field names (`seq`, `theta`, `raw[0]`, ...).
-    pub fn fields(&self) -> &[String] {
-        self.definition.field_names()
+    /// The flattened field names of message `i` (`seq`, `theta[0]`, `raw[0]`, ...).
+    pub fn fields(&self, i: usize) -> Vec<String> {
+        self.messages.get(i).map_or_else(Vec::new, |m| self.definition.field_names(&m.lens))
     }
 
     /// The value of `field` in message `i`.
     pub fn value(&self, i: usize, field: &str) -> Option<&Value> {
-        let k = self.definition.index_of(field)?;
-        self.messages.get(i)?.values.get(k)
+        self.messages.get(i)?.get(&self.definition, field)
     }
 
-    /// One number per message for a numeric field (see [`Value::as_f64`]); `None` if the
-    /// topic has no such field or it is text.
+    /// One number per message for a numeric field (see [`Value::as_f64`]); `None` if a
+    /// message has no such field or it is text.
     pub fn column(&self, field: &str) -> Option<Vec<f64>> {
-        let k = self.definition.index_of(field)?;
-        self.messages.iter().map(|m| m.values.get(k)?.as_f64()).collect()
+        self.messages.iter().map(|m| m.get(&self.definition, field)?.as_f64()).collect()
     }
 
     /// One exact integer per message for an unsigned field such as `seq` or `t_origin_ns`.
     pub fn column_u64(&self, field: &str) -> Option<Vec<u64>> {
-        let k = self.definition.index_of(field)?;
-        self.messages.iter().map(|m| m.values.get(k)?.as_u64()).collect()
+        self.messages.iter().map(|m| m.get(&self.definition, field)?.as_u64()).collect()
     }
 
     /// Message `i` as a map of field name -> number (text fields left out).
-    pub fn row(&self, i: usize) -> Option<BTreeMap<&str, f64>> {
+    pub fn row(&self, i: usize) -> Option<BTreeMap<String, f64>> {
         let m = self.messages.get(i)?;
-        let names = self.definition.field_names().iter().map(String::as_str);
-        Some(names.zip(&m.values).filter_map(|(n, v)| Some((n, v.as_f64()?))).collect())
+        let names = self.definition.field_names(&m.lens);
+        Some(names.into_iter().zip(&m.values).filter_map(|(n, v)| Some((n, v.as_f64()?))).collect())
     }
 }
 
@@ -212,7 +218,7 @@ pub fn read_topics(path: &Path, topics: &[&str]) -> Result<BTreeMap<String, Topi
             continue;
         }
         let data = tables.out.get_mut(&tables.channels[&id]).expect("every known channel has its topic");
-        let values = data.definition.decode(&message.data).map_err(|source| RecordError::Decode {
+        let decoded = data.definition.decode(&message.data).map_err(|source| RecordError::Decode {
             path: path.to_path_buf(),
             topic: data.topic.clone(),
             index: data.messages.len(),
@@ -223,7 +229,8 @@ pub fn read_topics(path: &Path, topics: &[&str]) -> Result<BTreeMap<String, Topi
             log_time: message.log_time,
             publish_time: message.publish_time,
             sequence: message.sequence,
-            values,
+            values: decoded.values,
+            lens: decoded.lens,
         });
     }
     for name in &wanted {

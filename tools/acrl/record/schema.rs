@@ -100,15 +100,19 @@ macro_rules! header_lines {
     };
 }
 
-/// Implements [`Recordable`] for a payload from its field list, written as ros2msg lines
-/// (`float64 theta;`, `float64[8] raw;`) in the struct's order, after the header.
+/// Implements [`Recordable`] for a payload from its field list, written as ros2msg lines in
+/// the struct's order, after the header: a scalar (`float64 theta;`), a fixed array
+/// (`float64[8] raw;`), the first `joints` slots of an array as a sequence
+/// (`float64[joints] theta;`, recorded as `float64[] theta`), or the valid entries of the first
+/// `blocks` rows of a two-dimensional array, `n_active[b]` of row `b`, as one sequence
+/// (`uint32[blocks; n_active] active;`).
 macro_rules! recordable {
-    ($ty:ident, $schema:literal, { $($kind:ident $([$len:literal])? $field:ident;)* }) => {
+    ($ty:ident, $schema:literal, { $($kind:ident $([$($shape:tt)+])? $field:ident;)* }) => {
         impl Recordable for $ty {
             const SCHEMA_NAME: &'static str = $schema;
             const ROS2MSG: &'static str = concat!(
                 header_lines!(),
-                $(stringify!($kind), $("[", stringify!($len), "]",)? " ", stringify!($field), "\n",)*
+                $(stringify!($kind), recordable!(@brackets $($($shape)+)?), " ", stringify!($field), "\n",)*
             );
 
             fn encode_cdr(&self, out: &mut Vec<u8>) {
@@ -119,7 +123,7 @@ macro_rules! recordable {
                 w.uint64(header.t_origin_ns);
                 w.uint64(header.t_pub_ns);
                 w.uint32(header.flags);
-                $(recordable!(@field w, $kind, $field $(, $len)?);)*
+                $(recordable!(@field w, $kind, $field $(, $($shape)+)?);)*
             }
 
             fn header(&self) -> &Header {
@@ -127,6 +131,10 @@ macro_rules! recordable {
             }
         }
     };
+    (@brackets) => { "" };
+    (@brackets $len:literal) => { concat!("[", stringify!($len), "]") };
+    (@brackets $count:ident) => { "[]" };
+    (@brackets $count:ident ; $lens:ident) => { "[]" };
     // A scalar: the writer method of the ros2msg type takes exactly the Rust type.
     (@field $w:ident, $kind:ident, $field:ident) => {
         $w.$kind(*$field);
@@ -138,52 +146,77 @@ macro_rules! recordable {
             $w.$kind(*v);
         }
     };
+    // The slots in use of an array, as a sequence.
+    (@field $w:ident, $kind:ident, $field:ident, $count:ident) => {
+        let used = &$field[..(*$count as usize).min($field.len())];
+        $w.sequence_len(used.len());
+        for v in used {
+            $w.$kind(*v);
+        }
+    };
+    // The valid entries of the rows in use, one sequence.
+    (@field $w:ident, $kind:ident, $field:ident, $count:ident ; $lens:ident) => {
+        let rows = (*$count as usize).min($field.len());
+        let row = |b: usize| &$field[b][..($lens[b] as usize).min($field[b].len())];
+        $w.sequence_len((0..rows).map(|b| row(b).len()).sum());
+        for b in 0..rows {
+            for v in row(b) {
+                $w.$kind(*v);
+            }
+        }
+    };
 }
 
 recordable!(JointState, "acrl_msgs/msg/JointState", {
-    float64 theta;
-    float64 target;
+    float64[joints] theta;
+    float64[joints] target;
+    float64[joints] velocity;
     uint32 misses;
-    uint32 reserved;
+    uint32 joints;
 });
 
 recordable!(EmgSample, "acrl_msgs/msg/EmgSample", {
     uint64 tick;
     float64[8] raw;
-    float64 s_emg;
+    float64[joints] s_emg;
     uint32 closes_tick;
-    uint32 reserved;
+    uint32 joints;
 });
 
 recordable!(Features, "acrl_msgs/msg/Features", {
-    float64 theta;
-    float64 s_emg;
-    float64 u_theta;
-    float64 u_emg;
-    uint32[32] active;
-    uint32 n_active;
+    float64[joints] theta;
+    float64[joints] s_emg;
+    float64[joints] u_theta;
+    float64[joints] u_emg;
+    uint32[blocks; n_active] active;
+    uint32[blocks] n_active;
+    uint32 joints;
+    uint32 blocks;
     uint32 emg_age;
-});
-
-recordable!(Reward, "acrl_msgs/msg/Reward", {
-    float64 total;
-    float64 env;
-    float64 human;
-    uint32 presses;
-    uint32 source;
-    uint32 generation;
     uint32 reserved;
 });
 
+recordable!(Reward, "acrl_msgs/msg/Reward", {
+    float64[joints] total;
+    float64[joints] env;
+    float64[joints] human;
+    uint32 presses;
+    uint32 source;
+    uint32 generation;
+    uint32 joints;
+});
+
 recordable!(Action, "acrl_msgs/msg/Action", {
-    float64 a;
-    float64 mu;
-    float64 sigma;
-    float64 delta;
+    float64[joints] a;
+    float64[joints] mu;
+    float64[joints] sigma;
+    float64[critics] delta;
     uint32 update;
     uint32 hold;
     uint32 reward_source;
     uint32 reward_generation;
+    uint32 joints;
+    uint32 critics;
 });
 
 recordable!(RoleStatus, "acrl_msgs/msg/RoleStatus", {
@@ -200,7 +233,7 @@ recordable!(HumanFeedback, "acrl_msgs/msg/HumanFeedback", {
     uint32 kind;
     uint32 source;
     uint32 generation;
-    uint32 reserved;
+    uint32 joint;
 });
 
 /// The schema name of the messages on [`GAPS_TOPIC`](super::writer::GAPS_TOPIC).

@@ -85,18 +85,25 @@ fn header(w: &mut CdrWriter<'_>, stamp_ns: u64, frame_id: &str) {
 
 /// Appends a `sensor_msgs/msg/JointState` of joints `names` at `positions` (rad), without
 /// velocities or efforts (the pipeline measures neither).
-pub fn encode_joint_state(out: &mut Vec<u8>, stamp_ns: u64, names: &[&str], positions: &[f64]) {
+pub fn encode_joint_state(
+    out: &mut Vec<u8>,
+    stamp_ns: u64,
+    names: &[String],
+    positions: &[f64],
+    velocities: &[f64],
+) {
     let mut w = CdrWriter::begin(out);
     header(&mut w, stamp_ns, "");
     w.sequence_len(names.len());
     for name in names {
         w.string(name);
     }
-    w.sequence_len(positions.len());
-    for &p in positions {
-        w.float64(p);
+    for values in [positions, velocities] {
+        w.sequence_len(values.len());
+        for &v in values {
+            w.float64(v);
+        }
     }
-    w.sequence_len(0);
     w.sequence_len(0);
 }
 

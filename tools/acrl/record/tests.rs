@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use acrl_shared::messages::{
-    Action, EmgSample, Features, Header, HumanFeedback, JointState, MAX_ACTIVE, Reward,
+    Action, EmgSample, Features, Header, HumanFeedback, JointState, MAX_ACTIVE, MAX_JOINTS, Reward,
 };
 
 use super::*;
@@ -96,19 +96,39 @@ fn u(name: &str, v: impl Into<u64>) -> (String, Value) {
     (name.into(), Value::Uint(v.into()))
 }
 
+/// The first `n` slots of `values` as the sequence `name[0]` .. `name[n-1]`.
+fn seq_f(name: &str, values: &[f64], n: u32) -> Vec<(String, Value)> {
+    values[..n as usize].iter().enumerate().map(|(i, v)| f(&format!("{name}[{i}]"), *v)).collect()
+}
+
+/// The joints of a sample: 1 to 3, so that the sequences' lengths vary.
+fn joints_of(seq: u64) -> u32 {
+    1 + (seq % 3) as u32
+}
+
+/// Values per joint for a sample: `base`, `base + step`, ... in the slots in use, 0 after.
+fn per_joint(n: u32, base: f64, step: f64) -> [f64; MAX_JOINTS] {
+    std::array::from_fn(|j| if j < n as usize { base + step * j as f64 } else { 0.0 })
+}
+
 impl Expected for JointState {
     fn sample(seq: u64) -> Self {
-        let k = seq as f64;
-        Self { header: header(seq), theta: 0.5 + k, target: -1.25 * k, misses: seq as u32 * 3, reserved: 0 }
+        let (k, n) = (seq as f64, joints_of(seq));
+        Self {
+            header: header(seq),
+            theta: per_joint(n, 0.5 + k, 0.25),
+            target: per_joint(n, -1.25 * k, -0.5),
+            velocity: per_joint(n, 3.0, -1.0),
+            misses: seq as u32 * 3,
+            joints: n,
+        }
     }
     fn expected(&self) -> Vec<(String, Value)> {
         let mut v = header_fields(&self.header);
-        v.extend([
-            f("theta", self.theta),
-            f("target", self.target),
-            u("misses", self.misses),
-            u("reserved", self.reserved),
-        ]);
+        v.extend(seq_f("theta", &self.theta, self.joints));
+        v.extend(seq_f("target", &self.target, self.joints));
+        v.extend(seq_f("velocity", &self.velocity, self.joints));
+        v.extend([u("misses", self.misses), u("joints", self.joints)]);
         v
     }
 }
@@ -119,71 +139,86 @@ impl Expected for EmgSample {
         for (i, r) in raw.iter_mut().enumerate() {
             *r = seq as f64 * 0.1 - i as f64 * 1e-3;
         }
-        Self { header: header(seq), tick: seq / 7, raw, s_emg: 0.3 + seq as f64, closes_tick: 1, reserved: 0 }
+        let n = joints_of(seq);
+        let s_emg = per_joint(n, 0.3 + seq as f64, 0.125);
+        Self { header: header(seq), tick: seq / 7, raw, s_emg, closes_tick: 1, joints: n }
     }
     fn expected(&self) -> Vec<(String, Value)> {
         let mut v = header_fields(&self.header);
         v.push(u("tick", self.tick));
         v.extend(self.raw.iter().enumerate().map(|(i, r)| f(&format!("raw[{i}]"), *r)));
-        v.extend([f("s_emg", self.s_emg), u("closes_tick", self.closes_tick), u("reserved", self.reserved)]);
+        v.extend(seq_f("s_emg", &self.s_emg, self.joints));
+        v.extend([u("closes_tick", self.closes_tick), u("joints", self.joints)]);
         v
     }
 }
 
 impl Expected for Features {
     fn sample(seq: u64) -> Self {
-        let mut active = [0u32; MAX_ACTIVE];
-        for (i, a) in active.iter_mut().enumerate() {
-            *a = (seq as u32) * 100 + i as u32;
-        }
-        Self {
+        let n = joints_of(seq);
+        let mut f = Self {
             header: header(seq),
-            theta: 1.0 / (seq as f64 + 3.0),
-            s_emg: -0.5,
-            u_theta: 0.25,
-            u_emg: f64::MIN_POSITIVE,
-            active,
-            n_active: 16,
+            theta: per_joint(n, 1.0 / (seq as f64 + 3.0), 0.5),
+            s_emg: per_joint(n, -0.5, 0.25),
+            u_theta: per_joint(n, 0.25, 0.125),
+            u_emg: per_joint(n, f64::MIN_POSITIVE, 0.0),
+            joints: n,
+            blocks: n,
             emg_age: seq as u32,
+            ..Self::default()
+        };
+        for b in 0..n as usize {
+            // Blocks of different lengths: 16, 15, 14 valid indices.
+            f.n_active[b] = 16 - b as u32;
+            for (i, a) in f.active[b].iter_mut().enumerate() {
+                *a = (seq as u32) * 100 + (b * MAX_ACTIVE + i) as u32;
+            }
         }
+        f
     }
     fn expected(&self) -> Vec<(String, Value)> {
         let mut v = header_fields(&self.header);
+        v.extend(seq_f("theta", &self.theta, self.joints));
+        v.extend(seq_f("s_emg", &self.s_emg, self.joints));
+        v.extend(seq_f("u_theta", &self.u_theta, self.joints));
+        v.extend(seq_f("u_emg", &self.u_emg, self.joints));
+        let active: Vec<u32> = (0..self.blocks as usize).flat_map(|b| self.block(b).to_vec()).collect();
+        v.extend(active.iter().enumerate().map(|(i, a)| u(&format!("active[{i}]"), *a)));
+        v.extend((0..self.blocks as usize).map(|b| u(&format!("n_active[{b}]"), self.n_active[b])));
         v.extend([
-            f("theta", self.theta),
-            f("s_emg", self.s_emg),
-            f("u_theta", self.u_theta),
-            f("u_emg", self.u_emg),
+            u("joints", self.joints),
+            u("blocks", self.blocks),
+            u("emg_age", self.emg_age),
+            u("reserved", self.reserved),
         ]);
-        v.extend(self.active.iter().enumerate().map(|(i, a)| u(&format!("active[{i}]"), *a)));
-        v.extend([u("n_active", self.n_active), u("emg_age", self.emg_age)]);
         v
     }
 }
 
 impl Expected for Reward {
     fn sample(seq: u64) -> Self {
+        let n = joints_of(seq);
         Self {
             header: header(seq),
-            total: seq as f64 - 0.5,
-            env: -1.0,
-            human: 0.5,
+            total: per_joint(n, seq as f64 - 0.5, 1.0),
+            env: per_joint(n, -1.0, 0.5),
+            human: per_joint(n, 0.5, 0.0),
             presses: 2,
             source: 3,
             generation: 4,
-            reserved: 0,
+            joints: n,
         }
     }
     fn expected(&self) -> Vec<(String, Value)> {
         let mut v = header_fields(&self.header);
+        v.extend(seq_f("total", &self.total, self.joints));
+        v.extend(seq_f("env", &self.env, self.joints));
+        v.extend(seq_f("human", &self.human, self.joints));
         v.extend([
-            f("total", self.total),
-            f("env", self.env),
-            f("human", self.human),
             u("presses", self.presses),
             u("source", self.source),
             u("generation", self.generation),
-            u("reserved", self.reserved),
+            u("joints", self.joints),
         ]);
         v
     }
@@ -191,29 +226,34 @@ impl Expected for Reward {
 
 impl Expected for Action {
     fn sample(seq: u64) -> Self {
+        let n = joints_of(seq);
         Self {
             header: header(seq),
-            a: 0.01 * seq as f64,
-            mu: -0.02,
-            sigma: 1.5,
-            delta: -(seq as f64),
+            a: per_joint(n, 0.01 * seq as f64, 0.001),
+            mu: per_joint(n, -0.02, 0.01),
+            sigma: per_joint(n, 1.5, -0.5),
+            delta: per_joint(1, -(seq as f64), 0.0),
             update: Action::UPDATED,
             hold: 0,
             reward_source: 3,
             reward_generation: seq as u32,
+            joints: n,
+            critics: 1,
         }
     }
     fn expected(&self) -> Vec<(String, Value)> {
         let mut v = header_fields(&self.header);
+        v.extend(seq_f("a", &self.a, self.joints));
+        v.extend(seq_f("mu", &self.mu, self.joints));
+        v.extend(seq_f("sigma", &self.sigma, self.joints));
+        v.extend(seq_f("delta", &self.delta, self.critics));
         v.extend([
-            f("a", self.a),
-            f("mu", self.mu),
-            f("sigma", self.sigma),
-            f("delta", self.delta),
             u("update", self.update),
             u("hold", self.hold),
             u("reward_source", self.reward_source),
             u("reward_generation", self.reward_generation),
+            u("joints", self.joints),
+            u("critics", self.critics),
         ]);
         v
     }
@@ -228,7 +268,7 @@ impl Expected for HumanFeedback {
             kind: HumanFeedback::PRESS,
             source: HumanFeedback::KEYBOARD,
             generation: 2,
-            reserved: 0,
+            joint: if seq.is_multiple_of(2) { acrl_shared::messages::ALL_JOINTS } else { 1 },
         }
     }
     fn expected(&self) -> Vec<(String, Value)> {
@@ -239,7 +279,7 @@ impl Expected for HumanFeedback {
             u("kind", self.kind),
             u("source", self.source),
             u("generation", self.generation),
-            u("reserved", self.reserved),
+            u("joint", self.joint),
         ]);
         v
     }
@@ -255,14 +295,18 @@ fn check_encoding<T: Expected>() {
         assert_eq!(&out[..3], &[0xAA; 3]);
         let cdr = &out[3..];
         assert_eq!(&cdr[..4], &[0, 1, 0, 0], "{}: encapsulation header", T::SCHEMA_NAME);
-        // The payloads have no padding, and neither has their CDR: it is the struct's bytes.
-        assert_eq!(cdr.len(), 4 + size_of::<T>(), "{}: encoded length", T::SCHEMA_NAME);
+        // Only the joints in use are encoded: never more than the struct's bytes (and the
+        // sequences' lengths).
+        assert!(cdr.len() <= 4 + size_of::<T>() + 4 * 12, "{}: encoded length {}", T::SCHEMA_NAME, cdr.len());
         let expected = sample.expected();
-        let names: Vec<&str> = expected.iter().map(|(n, _)| n.as_str()).collect();
-        assert_eq!(definition.field_names(), names.as_slice(), "{}: field names", T::SCHEMA_NAME);
-        let values = definition.decode(cdr).unwrap();
+        let names: Vec<String> = expected.iter().map(|(n, _)| n.clone()).collect();
+        let decoded = definition.decode(cdr).unwrap();
+        assert_eq!(definition.field_names(&decoded.lens), names, "{}: field names", T::SCHEMA_NAME);
         let wanted: Vec<Value> = expected.into_iter().map(|(_, v)| v).collect();
-        assert_eq!(values, wanted, "{}: values of seq {seq}", T::SCHEMA_NAME);
+        assert_eq!(decoded.values, wanted, "{}: values of seq {seq}", T::SCHEMA_NAME);
+        for (k, name) in names.iter().enumerate() {
+            assert_eq!(definition.position(name, &decoded.lens), Some(k), "{}: {name}", T::SCHEMA_NAME);
+        }
         assert_eq!(sample.header().seq, seq);
     }
 }
@@ -282,10 +326,10 @@ fn definitions_are_flat_ros2msg() {
     assert_eq!(JointState::SCHEMA_NAME, "acrl_msgs/msg/JointState");
     assert_eq!(
         JointState::ROS2MSG,
-        "uint64 seq\nuint64 t_origin_ns\nuint64 t_pub_ns\nuint32 flags\nfloat64 theta\nfloat64 target\nuint32 misses\nuint32 reserved\n"
+        "uint64 seq\nuint64 t_origin_ns\nuint64 t_pub_ns\nuint32 flags\nfloat64[] theta\nfloat64[] target\nfloat64[] velocity\nuint32 misses\nuint32 joints\n"
     );
-    assert!(EmgSample::ROS2MSG.contains("\nfloat64[8] raw\n"));
-    assert!(Features::ROS2MSG.contains("\nuint32[32] active\n"));
+    assert!(EmgSample::ROS2MSG.contains("\nfloat64[8] raw\nfloat64[] s_emg\n"));
+    assert!(Features::ROS2MSG.contains("\nuint32[] active\nuint32[] n_active\n"));
     let names = [
         JointState::SCHEMA_NAME,
         EmgSample::SCHEMA_NAME,
@@ -301,17 +345,19 @@ fn definitions_are_flat_ros2msg() {
 
 #[test]
 fn encoding_is_aligned_relative_to_the_header() {
-    // JointState: three eight-byte header fields, the four-byte flags padded to eight, two
-    // eight-byte fields, then two four-byte ones.
+    // JointState of two joints: three eight-byte header fields, the four-byte flags, the
+    // sequence's four-byte length, its two eight-byte values, ..., then two four-byte fields.
     let s = JointState::sample(10);
+    assert_eq!(s.joints, 2);
     let mut out = Vec::new();
     s.encode_cdr(&mut out);
     assert_eq!(&out[4..12], &10u64.to_le_bytes());
     assert_eq!(&out[28..32], &1u32.to_le_bytes(), "flags = seq % 3");
-    assert_eq!(&out[32..36], &[0; 4], "padding");
-    assert_eq!(&out[36..44], &s.theta.to_le_bytes());
-    assert_eq!(&out[52..56], &30u32.to_le_bytes());
-    assert_eq!(out.len(), 60);
+    assert_eq!(&out[32..36], &2u32.to_le_bytes(), "theta's length: no padding before it");
+    assert_eq!(&out[36..44], &s.theta[0].to_le_bytes());
+    assert_eq!(&out[52..56], &2u32.to_le_bytes(), "target's length");
+    assert_eq!(&out[56..60], &[0; 4], "padding to eight");
+    assert_eq!(&out[60..68], &s.target[0].to_le_bytes());
     // A string pads what follows to its own alignment.
     let mut gap = Vec::new();
     schema::encode_gap(&mut gap, "abc", 5, 6, 2, 2);
@@ -323,7 +369,7 @@ fn encoding_is_aligned_relative_to_the_header() {
     assert_eq!(&gap[8..11], b"ab\0");
     assert_eq!(gap[11], 0); // padding to 8
     assert_eq!(&gap[12..20], &5u64.to_le_bytes());
-    let values = MessageDefinition::parse(schema::GAP_ROS2MSG).unwrap().decode(&gap).unwrap();
+    let values = MessageDefinition::parse(schema::GAP_ROS2MSG).unwrap().decode(&gap).unwrap().values;
     assert_eq!(values[0], Value::Text("ab".into()));
     assert_eq!(values[4], Value::Uint(2));
 }
@@ -333,13 +379,13 @@ fn definition_parser_skips_comments_and_constants_and_refuses_what_it_cannot_dec
     let d =
         MessageDefinition::parse("# a comment\nuint32 END=1\nint16 x # trailing\n\nbool[2] b\nstring s\n")
             .unwrap();
-    assert_eq!(d.field_names(), ["x", "b[0]", "b[1]", "s"]);
+    assert_eq!(d.field_names(&[]), ["x", "b[0]", "b[1]", "s"]);
     let mut data = vec![0, 1, 0, 0];
     data.extend_from_slice(&(-3i16).to_le_bytes());
     data.extend_from_slice(&[1, 0]);
     data.extend_from_slice(&2u32.to_le_bytes());
     data.extend_from_slice(b"z\0");
-    let values = d.decode(&data).unwrap();
+    let values = d.decode(&data).unwrap().values;
     assert_eq!(values, [Value::Int(-3), Value::Bool(true), Value::Bool(false), Value::Text("z".into())]);
     let e = d.decode(&data[..7]).unwrap_err();
     assert_eq!(e, DecodeError::Short { field: "b[1]".into(), body: 3 });
@@ -350,7 +396,24 @@ fn definition_parser_skips_comments_and_constants_and_refuses_what_it_cannot_dec
     let mut long = data.clone();
     long.extend_from_slice(&[1, 2]);
     assert!(d.decode(&long).unwrap_err().to_string().contains("after its last field"));
-    assert!(MessageDefinition::parse("float64[] x").is_err());
+    assert!(MessageDefinition::parse("float64[<=4] x").is_err(), "bounded sequences");
+    assert!(MessageDefinition::parse("string[] x").is_err());
+    // A sequence: its length, then its values; the lengths say where each value is.
+    let d = MessageDefinition::parse("float64[] x\nuint8 y\n").unwrap();
+    let mut data = vec![0, 1, 0, 0];
+    data.extend_from_slice(&2u32.to_le_bytes());
+    data.extend_from_slice(&[0; 4]);
+    data.extend_from_slice(&1.5f64.to_le_bytes());
+    data.extend_from_slice(&(-2.0f64).to_le_bytes());
+    data.push(7);
+    let decoded = d.decode(&data).unwrap();
+    assert_eq!(decoded.lens, [2]);
+    assert_eq!(decoded.values, [Value::Float(1.5), Value::Float(-2.0), Value::Uint(7)]);
+    assert_eq!(d.field_names(&decoded.lens), ["x[0]", "x[1]", "y"]);
+    assert_eq!((d.position("x[1]", &decoded.lens), d.position("y", &decoded.lens)), (Some(1), Some(2)));
+    assert_eq!(d.position("x[2]", &decoded.lens), None, "past the message's length");
+    data[4] = 200;
+    assert!(matches!(d.decode(&data), Err(DecodeError::Short { .. })), "a length past the message");
     let e = MessageDefinition::parse("geometry_msgs/Point p").unwrap_err();
     assert!(matches!(e, DefinitionError::Line { line: 1, .. }), "{e}");
     assert!(e.to_string().contains("line 1: `geometry_msgs/Point p`"), "{e}");
@@ -429,15 +492,18 @@ fn every_payload_round_trips_through_a_file() {
 
     // The column and row helpers a report uses.
     let js = read_topic(file.path(), "/joint_state").unwrap();
-    let theta = js.column("theta").unwrap();
+    let theta = js.column("theta[0]").unwrap();
     assert_eq!(theta.len(), 50);
     assert_eq!(theta[3], 3.5);
     assert_eq!(js.column_u64("t_origin_ns").unwrap()[2], header(2).t_origin_ns);
-    assert_eq!(js.column_u64("theta"), None);
+    assert_eq!(js.column_u64("theta[0]"), None);
     assert_eq!(js.column("nope"), None);
+    assert_eq!(js.column("theta[2]"), None, "not every message has a third joint");
+    assert_eq!(js.value(5, "theta[2]"), Some(&Value::Float(JointState::sample(5).theta[2])));
     let row = js.row(4).unwrap();
     assert_eq!(row["seq"], 4.0);
-    assert_eq!(row["target"], -5.0);
+    assert_eq!(row["target[0]"], -5.0);
+    assert_eq!(row["target[1]"], -5.5);
     assert_eq!(js.value(4, "misses"), Some(&Value::Uint(12)));
     assert_eq!(all["emg"].column("raw[7]").unwrap()[10], EmgSample::sample(10).raw[7]);
     let e = read_topic(file.path(), "nope").unwrap_err();

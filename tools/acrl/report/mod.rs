@@ -19,6 +19,7 @@ pub mod plots;
 mod tests;
 
 use crate::experiment::trial::TickRecord;
+use acrl_arm::JointVec;
 use crate::record::{RecordError, TopicData, read_topics};
 use acrl_shared::messages::Header;
 use acrl_shared::{Config, Mode};
@@ -89,7 +90,11 @@ pub fn run(dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
         written.push(path);
         let threshold = cfg.as_ref().map_or(Config::paper().reward.threshold, |c| c.reward.threshold);
         let path = out.join("learning.png");
-        crate::plots::figure2(&path, &learning(&ticks), threshold)
+        let names: Vec<String> = match &cfg {
+            Some(c) => c.joints().iter().map(|j| j.name.clone()).collect(),
+            None => (0..ticks.first().map_or(1, |t| t.joints)).map(|j| format!("joint {j}")).collect(),
+        };
+        crate::plots::figure2(&path, &learning(&ticks), threshold, &names)
             .map_err(|message| ReportError::Plot { path: path.clone(), message })?;
         written.push(path);
     } else {
@@ -153,19 +158,27 @@ pub struct TickRow {
     pub seq: u64,
     /// When the arm sensed it, ns.
     pub t_sense_ns: u64,
-    /// The joint angle.
-    pub theta: f64,
-    /// The target angle.
-    pub target: f64,
-    /// When the learner published the tick's action, ns, with `a`, `mu`, `sigma`; `None` if
-    /// the recording has no action for the tick.
-    pub action: Option<(u64, f64, f64, f64)>,
-    /// The tick's total reward, if recorded.
+    /// Each joint's angle.
+    pub theta: JointVec,
+    /// Each joint's target angle.
+    pub target: JointVec,
+    /// How many joints.
+    pub joints: usize,
+    /// When the learner published the tick's action, ns, with each joint's `a`, `mu`, `sigma`;
+    /// `None` if the recording has no action for the tick.
+    pub action: Option<(u64, JointVec, JointVec, JointVec)>,
+    /// The tick's total reward (the whole arm's: the mean of the joints'), if recorded.
     pub reward: Option<f64>,
 }
 
-fn column(data: &TopicData, field: &'static str, path: &Path) -> Result<Vec<f64>, ReportError> {
-    data.column(field).ok_or_else(|| missing(data, field, "numeric", path))
+/// The first `joints` values of the per-joint field `field` (`theta` -> `theta[0]`, ...) of
+/// message `i`.
+fn joint_values(data: &TopicData, i: usize, field: &'static str, joints: usize, path: &Path) -> Result<JointVec, ReportError> {
+    let mut v = JointVec::zeros();
+    for (j, out) in v.iter_mut().enumerate().take(joints) {
+        *out = data.value(i, &format!("{field}[{j}]")).and_then(|x| x.as_f64()).ok_or_else(|| missing(data, field, "numeric", path))?;
+    }
+    Ok(v)
 }
 
 fn column_u64(data: &TopicData, field: &'static str, path: &Path) -> Result<Vec<u64>, ReportError> {
@@ -184,33 +197,45 @@ pub fn read_ticks(path: &Path) -> Result<Vec<TickRow>, ReportError> {
     };
     let (js, act, rew) = (topic("joint_state")?, topic("action")?, topic("reward")?);
 
+    let marks = u64::from(Header::END | Header::WARMUP);
     let a_seq = column_u64(act, "seq", path)?;
     let a_pub = column_u64(act, "t_pub_ns", path)?;
-    let (a_a, a_mu, a_sigma) =
-        (column(act, "a", path)?, column(act, "mu", path)?, column(act, "sigma", path)?);
     let a_flags = column_u64(act, "flags", path)?;
-    let actions: BTreeMap<u64, (u64, f64, f64, f64)> = (0..a_seq.len())
-        .filter(|&i| a_flags[i] & u64::from(Header::END | Header::WARMUP) == 0)
-        .map(|i| (a_seq[i], (a_pub[i], a_a[i], a_mu[i], a_sigma[i])))
-        .collect();
-    let (r_seq, r_total) = (column_u64(rew, "seq", path)?, column(rew, "total", path)?);
-    let rewards: BTreeMap<u64, f64> = r_seq.into_iter().zip(r_total).collect();
+    let a_joints = column_u64(act, "joints", path)?;
+    let mut actions = BTreeMap::new();
+    for i in (0..a_seq.len()).filter(|&i| a_flags[i] & marks == 0) {
+        let n = a_joints[i] as usize;
+        let values = |f| joint_values(act, i, f, n, path);
+        actions.insert(a_seq[i], (a_pub[i], values("a")?, values("mu")?, values("sigma")?));
+    }
+    let (r_seq, r_joints) = (column_u64(rew, "seq", path)?, column_u64(rew, "joints", path)?);
+    let mut rewards = BTreeMap::new();
+    for i in 0..r_seq.len() {
+        let n = (r_joints[i] as usize).max(1);
+        let total = joint_values(rew, i, "total", n, path)?;
+        let parts: Vec<acrl_reward::RewardParts> =
+            total.iter().take(n).map(|&t| acrl_reward::RewardParts { total: t, env: 0.0, human: 0.0 }).collect();
+        rewards.insert(r_seq[i], acrl_reward::RewardParts::mean_of(&parts).total);
+    }
 
     let seq = column_u64(js, "seq", path)?;
     let t_origin = column_u64(js, "t_origin_ns", path)?;
     let flags = column_u64(js, "flags", path)?;
-    let (theta, target) = (column(js, "theta", path)?, column(js, "target", path)?);
-    Ok((0..seq.len())
-        .filter(|&i| flags[i] & u64::from(Header::END | Header::WARMUP) == 0)
-        .map(|i| TickRow {
+    let joints = column_u64(js, "joints", path)?;
+    let mut rows = Vec::with_capacity(seq.len());
+    for i in (0..seq.len()).filter(|&i| flags[i] & marks == 0) {
+        let n = joints[i] as usize;
+        rows.push(TickRow {
             seq: seq[i],
             t_sense_ns: t_origin[i],
-            theta: theta[i],
-            target: target[i],
+            theta: joint_values(js, i, "theta", n, path)?,
+            target: joint_values(js, i, "target", n, path)?,
+            joints: n,
             action: actions.get(&seq[i]).copied(),
             reward: rewards.get(&seq[i]).copied(),
-        })
-        .collect())
+        });
+    }
+    Ok(rows)
 }
 
 /// The two panels of the time series: sense to action published, and the tick's start
@@ -258,7 +283,7 @@ fn timeseries_panels(ticks: &[TickRow], mode: Option<Mode>, rate_hz: f64, deadli
 /// Figure 2's input from the recorded ticks: a tick without an action keeps the last `mu` and
 /// `sigma` and acts 0, one without a reward gets 0.
 pub fn learning(ticks: &[TickRow]) -> Vec<TickRecord> {
-    let (mut mu, mut sigma) = (0.0, 0.0);
+    let (mut mu, mut sigma) = (JointVec::zeros(), JointVec::zeros());
     ticks
         .iter()
         .map(|t| {
@@ -267,9 +292,10 @@ pub fn learning(ticks: &[TickRow]) -> Vec<TickRecord> {
                     (mu, sigma) = (m, s);
                     a
                 }
-                None => 0.0,
+                None => JointVec::zeros(),
             };
-            TickRecord { theta: t.theta, target: t.target, reward: t.reward.unwrap_or(0.0), a, mu, sigma }
+            let reward = t.reward.unwrap_or(0.0);
+            TickRecord { theta: t.theta, target: t.target, reward, a, mu, sigma, joints: t.joints }
         })
         .collect()
 }

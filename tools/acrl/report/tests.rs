@@ -5,7 +5,7 @@ use super::*;
 use crate::pipeline::summary::{DevicesSummary, RunSummary, SUMMARY_SCHEMA};
 use crate::record::Recording;
 use acrl_shared::latency::LatencyHistogram;
-use acrl_shared::messages::{Action, JointState, Reward};
+use acrl_shared::messages::{Action, JointState, Reward, slots};
 
 /// A temporary folder, removed on drop.
 struct TempDir(PathBuf);
@@ -90,17 +90,20 @@ fn write_recording(dir: &Path) {
         let t = T0 + k * PERIOD + (k % 5) * 40_000;
         let theta = 0.5 + 0.3 * (k as f64 / 50.0).sin();
         let header = Header::new(k, t, t + 5_000);
-        rec.write(js, &JointState { header, theta, target: 0.8, misses: 0, reserved: 0 }, t + 6_000).unwrap();
+        let state = JointState { header, theta: slots(&[theta]), target: slots(&[0.8]), joints: 1, ..Default::default() };
+        rec.write(js, &state, t + 6_000).unwrap();
         let header = Header::new(k, t, t + 20_000);
-        let reward = Reward { header, total: if k % 3 == 0 { 1.0 } else { -0.5 }, ..Default::default() };
+        let total = slots(&[if k % 3 == 0 { 1.0 } else { -0.5 }]);
+        let reward = Reward { header, total, joints: 1, ..Default::default() };
         rec.write(rew, &reward, t + 21_000).unwrap();
         if k != 7 {
             let header = Header::new(k, t, t + 90_000 + k * 100);
             let a = Action {
                 header,
-                a: 0.01,
-                mu: k as f64 * 1e-3,
-                sigma: 1.0 - k as f64 * 1e-3,
+                a: slots(&[0.01]),
+                mu: slots(&[k as f64 * 1e-3]),
+                sigma: slots(&[1.0 - k as f64 * 1e-3]),
+                joints: 1,
                 ..Default::default()
             };
             rec.write(act, &a, t + 95_000).unwrap();
@@ -150,7 +153,7 @@ fn ticks_are_joined_by_sequence() {
     assert_eq!(t3.reward, Some(1.0));
     let fig = learning(&ticks);
     // The missed tick keeps the last mu and acts 0.
-    assert_eq!((fig[7].a, fig[7].mu), (0.0, fig[6].mu));
+    assert_eq!((fig[7].a[0], fig[7].mu), (0.0, fig[6].mu));
     let panels = timeseries_panels(&ticks, Some(Mode::Realtime), 1e9 / PERIOD as f64, &[]);
     assert_eq!(panels[0].points.len(), TICKS as usize - 1);
     // Ticks start up to 160 us late in this recording, the most punctual at 0.

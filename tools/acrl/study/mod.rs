@@ -162,7 +162,7 @@ fn run_one(cfg: &Config, condition: Condition, block: u64, seed: u64, steps: u64
             let mut trial = Trial::new(cfg, source, seed, steps);
             for k in 0..steps {
                 let t = trial.step();
-                record(k, t.theta - t.target);
+                record(k, t.arm_error());
             }
             (source.uses_human().then(|| trial.presses()), Some(trial.learner().digest()))
         }

@@ -1,4 +1,4 @@
-//! The `arm` role: the clock of the loop. Each tick it senses the joint and the target, and
+//! The `arm` role: the clock of the loop. Each tick it senses every joint and its target, and
 //! applies the learner's action for that tick. In realtime an action that misses the deadline
 //! is not applied: the arm holds and the miss is counted.
 //!
@@ -10,31 +10,33 @@
 //! ends the loop as at the last tick and reports the fault in its results.
 
 use crate::devices::actuator::Actuator;
-use crate::pipeline::results::ArmResults;
+use crate::pipeline::results::{ArmResults, JointMae};
 use crate::pipeline::runtime::{ClockRole, ClockRun, RoleError};
-use acrl_arm::{ArmModel, TrackingError, Trajectory};
+use acrl_arm::{ArmTracking, JointVec, SimArm, Targets};
 use acrl_shared::Config;
 use acrl_shared::clock::now_ns;
 use acrl_shared::messages::{Action, JointState};
-use acrl_shared::seeds::{Stream, stream_seed};
-use acrl_shared::world::tick_time;
+use acrl_shared::world::{self, tick_time};
 use serde::{Deserialize, Serialize};
 
 /// What the arm must not lose across a crash.
 #[derive(Serialize, Deserialize)]
 pub struct ArmState {
-    arm: ArmModel,
-    tracking: TrackingError,
+    arm: SimArm,
+    tracking: ArmTracking,
     misses: u64,
     held: u64,
-    /// The error of the tick sensed last.
-    error: f64,
+    /// Each joint's error of the tick sensed last.
+    error: JointVec,
+    /// The angles sensed last, for the velocity.
+    sensed: Option<JointVec>,
 }
 
-/// The arm: the joint, the target it follows and its deadline.
+/// The arm: the joints, the targets they follow and the deadline.
 pub struct ArmRole {
     cfg: Config,
-    traj: Trajectory,
+    targets: Targets,
+    joints: usize,
     deadline_ns: u64,
     act: Actuator,
 }
@@ -43,7 +45,8 @@ impl ArmRole {
     pub fn new(cfg: &Config) -> Self {
         Self {
             cfg: cfg.clone(),
-            traj: Trajectory::new(&cfg.target),
+            targets: world::targets(cfg),
+            joints: cfg.joint_count(),
             deadline_ns: (cfg.run.deadline_ms * 1e6) as u64,
             act: Actuator::Sim,
         }
@@ -56,11 +59,12 @@ impl ClockRole for ArmRole {
 
     fn fresh(&self) -> ArmState {
         ArmState {
-            arm: ArmModel::new(&self.cfg.arm, stream_seed(self.cfg.run.seed, Stream::Arm)),
-            tracking: TrackingError::new(self.cfg.run.steps),
+            arm: world::sim_arm(&self.cfg, self.cfg.run.seed),
+            tracking: ArmTracking::new(self.joints, self.cfg.run.steps),
             misses: 0,
             held: 0,
-            error: 0.0,
+            error: JointVec::zeros(),
+            sensed: None,
         }
     }
 
@@ -74,16 +78,25 @@ impl ClockRole for ArmRole {
         if self.act.lost() {
             return None;
         }
-        let target = self.traj.target(tick_time(k, self.cfg.run.rate_hz));
+        let target = self.targets.at(tick_time(k, self.cfg.run.rate_hz));
         st.error = theta - target;
-        Some(JointState { theta, target, misses: st.misses as u32, ..Default::default() })
+        let velocity = st.sensed.map_or_else(JointVec::zeros, |before| (theta - before) * self.cfg.run.rate_hz);
+        st.sensed = Some(theta);
+        Some(JointState {
+            theta: theta.into(),
+            target: target.into(),
+            velocity: velocity.into(),
+            misses: st.misses as u32,
+            joints: self.joints as u32,
+            ..Default::default()
+        })
     }
 
     fn act(&mut self, st: &mut ArmState, k: u64, action: Option<Action>, t_sense: u64) -> Option<u64> {
-        st.tracking.record(k, st.error);
+        st.tracking.record(k, &st.error);
         match action {
             Some(a) if a.hold == 0 => {
-                if self.act.apply(&mut st.arm, a.a, k) {
+                if self.act.apply(&mut st.arm, &JointVec::from(a.a), k) {
                     let latency = now_ns() - t_sense;
                     if latency > self.deadline_ns {
                         st.misses += 1;
@@ -116,16 +129,23 @@ impl ClockRole for ArmRole {
     }
 
     fn last(&mut self, st: &ArmState) -> JointState {
-        JointState { theta: self.act.final_theta(&st.arm), misses: st.misses as u32, ..Default::default() }
+        JointState {
+            theta: self.act.final_theta(&st.arm).into(),
+            misses: st.misses as u32,
+            joints: self.joints as u32,
+            ..Default::default()
+        }
     }
 
     fn finish(&mut self, st: &ArmState, run: ClockRun) -> ArmResults {
         let mae = st.tracking.mae();
+        let per_joint = st.tracking.per_joint();
         let (report, fault) = std::mem::replace(&mut self.act, Actuator::Sim).close();
         ArmResults {
             mae_all: mae.mae_all,
             mae_last10k: mae.mae_last10k,
             mae_last5k: mae.mae_last5k,
+            joints: self.cfg.joints().iter().zip(per_joint).map(|(j, m)| JointMae::new(&j.name, m)).collect(),
             deadline_ns: run.deadline_ns,
             deadline_misses: st.misses,
             held_ticks: st.held,

@@ -1,5 +1,5 @@
-//! The `emg` role: EMG acquisition and conditioning. It publishes every raw sample with the
-//! conditioned `s_emg` after it. In lockstep it is driven by the ticks (the samples of tick
+//! The `emg` role: EMG acquisition and conditioning. It publishes every raw sample with each
+//! joint's conditioned `s_emg` after it. In lockstep it is driven by the ticks (the samples of tick
 //! `k + EMG_LEAD` are taken when tick k starts, so they are ready long before that tick
 //! senses, and no tick waits for this process's wake-up on the other CPU); in realtime it
 //! samples on its own absolute 200 Hz deadlines from the first tick on.
@@ -16,6 +16,7 @@ use crate::devices::emg_source::EmgSource;
 use crate::pipeline::pace::EMG_LEAD;
 use crate::pipeline::results::EmgResults;
 use crate::pipeline::runtime::{Emit, FreeRole, RoleError, Session, Tick, TickRole, Wiring};
+use acrl_arm::JointVec;
 use acrl_emg::{EmgAcquisition, RawEmg, samples_through_tick};
 use acrl_shared::clock::{now_ns, sleep_until_ns};
 use acrl_shared::devices::{EmgBackend, ReplayPace};
@@ -107,7 +108,7 @@ impl EmgRole {
                     None => break,
                 },
             };
-            out.send(sample(n, tick, t, raw, s, st.acq.taken() == until))?;
+            out.send(sample(n, tick, t, raw, s, st.acq.joints(), st.acq.taken() == until))?;
         }
         st.emitted_through = st.emitted_through.max(Some(tick));
         Ok(())
@@ -125,10 +126,11 @@ impl EmgRole {
     }
 }
 
-/// Sample `n`, for tick `tick`; `closes` if it is that tick's last.
-fn sample(n: u64, tick: u64, t_origin: u64, raw: RawEmg, s_emg: f64, closes: bool) -> EmgSample {
+/// Sample `n`, for tick `tick`, with each of `joints` joints' `s_emg`; `closes` if it is that
+/// tick's last.
+fn sample(n: u64, tick: u64, t_origin: u64, raw: RawEmg, s_emg: JointVec, joints: usize, closes: bool) -> EmgSample {
     let header = Header::new(n, t_origin, now_ns());
-    EmgSample { header, tick, raw, s_emg, closes_tick: u32::from(closes), reserved: 0 }
+    EmgSample { header, tick, raw, s_emg: s_emg.into(), closes_tick: u32::from(closes), joints: joints as u32 }
 }
 
 impl TickRole for EmgRole {
@@ -228,7 +230,7 @@ impl FreeRole for EmgRole {
             let tick = (n as f64 * rate / emg_rate).ceil() as u64;
             let closes = samples_through_tick(tick, emg_rate, rate) == n + 1;
             let (raw, s) = st.acq.next_sample();
-            out.send(sample(n, tick, t, raw, s, closes))?;
+            out.send(sample(n, tick, t, raw, s, st.acq.joints(), closes))?;
             return Ok(Some(tick));
         };
         // A device, at its own pace: an armband's, or the recorded times.
@@ -244,7 +246,7 @@ impl FreeRole for EmgRole {
         let tick = tick_of(t);
         let s = st.acq.condition(&raw);
         // Whether a sample closes its tick is known only when the ticks drive it.
-        out.send(sample(n, tick, t, raw, s, false))?;
+        out.send(sample(n, tick, t, raw, s, st.acq.joints(), false))?;
         Ok(Some(tick))
     }
 

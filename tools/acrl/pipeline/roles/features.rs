@@ -1,14 +1,16 @@
-//! The `features` role: normalizes the state `<theta, s_emg>` of each tick and tile-codes it
-//! into the active features `x(s)`. In lockstep it uses the EMG sample that closes the tick
+//! The `features` role: normalizes the state `<theta, s_emg>` of each joint of each tick and
+//! tile-codes it into the active features `x(s)` (one block per joint, or one of the whole
+//! state). In lockstep it uses the EMG sample that closes the tick
 //! (taken ticks ahead, so normally already there); in realtime it uses the latest EMG value
 //! and says how old it is.
 
 use crate::pipeline::results::FeaturesResults;
 use crate::pipeline::runtime::{Emit, Ready, RoleError, Tick, TickRole, Wiring};
-use acrl_features::TileCoder;
-use acrl_shared::messages::{EmgSample, Features, JointState, MAX_ACTIVE};
+use acrl_arm::JointVec;
+use acrl_features::{ActiveFeatures, StateCoder};
+use acrl_shared::messages::{EmgSample, Features, JointState, MAX_JOINTS};
 use acrl_shared::services::Topic;
-use acrl_shared::world::{StateNormalizer, tile_coder};
+use acrl_shared::world::{StateNormalizer, state_coder};
 use acrl_shared::{Config, Mode};
 use serde::{Deserialize, Serialize};
 
@@ -19,8 +21,8 @@ const CLOSED: usize = 64;
 #[derive(Serialize, Deserialize)]
 pub struct EmgSeen {
     /// `(tick, s_emg)` of the ticks whose EMG is complete, at `tick % CLOSED`.
-    closed: Vec<(u64, f64)>,
-    latest: f64,
+    closed: Vec<(u64, JointVec)>,
+    latest: JointVec,
     latest_t: Option<u64>,
     /// The newest EMG sample taken (a restarted EMG process sends some again).
     emg_seq: Option<u64>,
@@ -28,7 +30,7 @@ pub struct EmgSeen {
 }
 
 impl EmgSeen {
-    fn closed(&self, tick: u64) -> Option<f64> {
+    fn closed(&self, tick: u64) -> Option<JointVec> {
         let (t, s) = self.closed[(tick % CLOSED as u64) as usize];
         (t == tick).then_some(s)
     }
@@ -38,8 +40,9 @@ impl EmgSeen {
 pub struct FeaturesRole {
     lockstep: bool,
     period_ns: f64,
-    tiles: TileCoder,
+    coder: StateCoder,
     norm: StateNormalizer,
+    joints: usize,
 }
 
 impl FeaturesRole {
@@ -47,8 +50,9 @@ impl FeaturesRole {
         Self {
             lockstep: cfg.run.mode == Mode::Lockstep,
             period_ns: 1e9 / cfg.run.rate_hz,
-            tiles: tile_coder(cfg),
+            coder: state_coder(cfg),
             norm: StateNormalizer::new(cfg),
+            joints: cfg.joint_count(),
         }
     }
 }
@@ -67,8 +71,8 @@ impl TickRole for FeaturesRole {
 
     fn fresh(&self) -> EmgSeen {
         EmgSeen {
-            closed: vec![(u64::MAX, 0.0); CLOSED],
-            latest: 0.0,
+            closed: vec![(u64::MAX, JointVec::zeros()); CLOSED],
+            latest: JointVec::zeros(),
             latest_t: None,
             emg_seq: None,
             stale_ticks: 0,
@@ -80,10 +84,10 @@ impl TickRole for FeaturesRole {
             return;
         }
         st.emg_seq = Some(e.header.seq);
-        st.latest = e.s_emg;
+        st.latest = JointVec::from(e.s_emg);
         st.latest_t = Some(e.header.t_origin_ns);
         if e.closes_tick != 0 {
-            st.closed[(e.tick % CLOSED as u64) as usize] = (e.tick, e.s_emg);
+            st.closed[(e.tick % CLOSED as u64) as usize] = (e.tick, st.latest);
         }
     }
 
@@ -111,20 +115,27 @@ impl TickRole for FeaturesRole {
         if age > 0 {
             st.stale_ticks += 1;
         }
-        let (u_theta, u_emg) = self.norm.normalize(js.theta, s_emg);
-        let x = self.tiles.encode(u_theta, u_emg);
-        let mut active = [0u32; MAX_ACTIVE];
-        active[..x.len()].copy_from_slice(x.as_slice());
-        out.send(Features {
+        let theta = JointVec::from(js.theta);
+        let (u_theta, u_emg) = self.norm.normalize(&theta, &s_emg);
+        let mut x = [ActiveFeatures::EMPTY; MAX_JOINTS];
+        let n = self.joints;
+        let blocks = self.coder.encode(&u_theta.as_slice()[..n], &u_emg.as_slice()[..n], &mut x);
+        let mut f = Features {
             header: tick.header(),
             theta: js.theta,
-            s_emg,
-            u_theta,
-            u_emg,
-            active,
-            n_active: x.len() as u32,
+            s_emg: s_emg.into(),
+            u_theta: u_theta.into(),
+            u_emg: u_emg.into(),
+            joints: n as u32,
+            blocks: blocks as u32,
             emg_age: age,
-        })
+            ..Features::default()
+        };
+        for (b, block) in x[..blocks].iter().enumerate() {
+            f.active[b][..block.len()].copy_from_slice(block.as_slice());
+            f.n_active[b] = block.len() as u32;
+        }
+        out.send(f)
     }
 
     fn finish(&mut self, st: &EmgSeen) -> FeaturesResults {

@@ -86,7 +86,7 @@ impl TeacherRole {
             kind,
             source,
             generation: self.generation,
-            reserved: 0,
+            joint: acrl_shared::messages::ALL_JOINTS,
         })
     }
 }
@@ -127,7 +127,7 @@ impl TickRole for TeacherRole {
         out: &mut Emit<'_, HumanFeedback>,
     ) -> Result<(), RoleError> {
         let (k, js) = (tick.k, &tick.sample);
-        st.teacher.observe(k, js.theta - js.target);
+        st.teacher.observe(k, js.theta[0] - js.target[0]);
         // Up to the tick after the last, which the reward's end of run waits for; one tick a
         // tick, but never a past one (a teacher started in the middle of a run closes from the
         // tick after the one it sees first).

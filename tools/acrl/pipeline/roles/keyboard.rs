@@ -126,7 +126,7 @@ impl Presser<'_> {
             kind: HumanFeedback::PRESS,
             source: HumanFeedback::KEYBOARD,
             generation: self.generation,
-            reserved: 0,
+            joint: acrl_shared::messages::ALL_JOINTS,
         })
     }
 }

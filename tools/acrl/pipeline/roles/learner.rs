@@ -9,7 +9,8 @@ use crate::pipeline::results::LearnerResults;
 use crate::pipeline::runtime::{Emit, Ready, RoleError, Tick, TickRole, Wiring};
 use acrl_features::ActiveFeatures;
 use acrl_learner::{ActorCritic, HumanCredit, UpdateOutcome};
-use acrl_shared::messages::{Action, Features, Reward};
+use acrl_reward::RewardParts;
+use acrl_shared::messages::{Action, Features, MAX_JOINTS, Reward};
 use acrl_shared::services::Topic;
 use acrl_shared::{Config, Mode, world};
 use serde::{Deserialize, Serialize};
@@ -132,7 +133,8 @@ impl TickRole for LearnerRole {
         // What the TD update takes (the total, or with window credit the environment's part)
         // and the presses to credit over the window (none with the trace).
         let (td, r_h) = reward.map_or((None, 0.0), |r| {
-            let (td, r_h) = self.credit.split(r.total, r.env, r.human);
+            let arm = arm_reward(&r);
+            let (td, r_h) = self.credit.split(arm.total, arm.env, arm.human);
             (Some(td), r_h)
         });
         // A NaN or infinite reward would poison every weight: the update is skipped, as for a
@@ -149,21 +151,19 @@ impl TickRole for LearnerRole {
                     "the human parts of such rewards are not credited"
                 };
                 tracing::warn!(
-                    "tick {k}: the reward process of generation {} ({}) sent a reward of {}; {skipped}",
+                    "tick {k}: the reward process of generation {} ({}) sent a reward of {:?}; {skipped}",
                     r.generation,
                     crate::pipeline::control::reward_source_name(r.source),
-                    r.total
+                    &r.total[..(r.joints as usize).min(MAX_JOINTS)]
                 );
             }
         }
-        let x = ActiveFeatures::from_slice(&f.active[..(f.n_active as usize).min(f.active.len())])
-            .ok_or_else(|| bad(k, "too many active indices".to_string()))?;
+        let x = ActiveFeatures::from_slice(f.block(0)).ok_or_else(|| bad(k, "too many active indices".to_string()))?;
         if x.end() > st.learner.num_features() {
             let n = st.learner.num_features();
             return Err(bad(k, format!("names feature {} of {n}", x.end() - 1)));
         }
         let (acts, outcome) = st.learner.step_human(usable, r_h, &x);
-        let act = acts[0];
         let (update, delta) = match outcome {
             UpdateOutcome::FirstTick => (Action::FIRST_TICK, 0.0),
             UpdateOutcome::Updated { delta } => (Action::UPDATED, delta),
@@ -171,17 +171,21 @@ impl TickRole for LearnerRole {
         };
         let hold = u32::from(self.realtime && f.emg_age > self.stale_ticks);
         st.held_stale += u64::from(hold);
-        out.send(Action {
+        let mut action = Action {
             header: tick.header(),
-            a: act.a,
-            mu: act.mu,
-            sigma: act.sigma,
-            delta,
             update,
             hold,
             reward_source: reward.map_or(u32::MAX, |r| r.source),
             reward_generation: reward.map_or(u32::MAX, |r| r.generation),
-        })
+            joints: acts.len() as u32,
+            critics: 1,
+            ..Action::default()
+        };
+        for (j, act) in acts.iter().enumerate().take(MAX_JOINTS) {
+            (action.a[j], action.mu[j], action.sigma[j]) = (act.a, act.mu, act.sigma);
+        }
+        action.delta[0] = delta;
+        out.send(action)
     }
 
     fn finish(&mut self, st: &LearnerState) -> LearnerResults {
@@ -193,6 +197,14 @@ impl TickRole for LearnerRole {
             non_finite_rewards: st.non_finite,
         }
     }
+}
+
+/// The whole arm's reward of a tick: the mean of its joints' (one joint's own, to the bit).
+fn arm_reward(r: &Reward) -> RewardParts {
+    let n = (r.joints as usize).clamp(1, MAX_JOINTS);
+    let joints: [RewardParts; MAX_JOINTS] =
+        std::array::from_fn(|j| RewardParts { total: r.total[j], env: r.env[j], human: r.human[j] });
+    RewardParts::mean_of(&joints[..n])
 }
 
 /// A features sample the learner cannot take.

@@ -25,7 +25,6 @@ use crate::record::standard::{
 };
 use crate::record::{Recordable, Recording, TopicId};
 use acrl_shared::clock::{monotonic_of, now_ns, wall_time_of};
-use acrl_shared::devices::ArmBackend;
 use acrl_shared::messages::{
     Action, EmgSample, Features, HumanFeedback, JointState, Reward, RoleStatus, Stamped,
 };
@@ -38,9 +37,6 @@ use std::path::Path;
 
 /// The file in the run folder that holds the live view's address, `ws://HOST:PORT`.
 pub const LIVE_URL_FILE: &str = "live.url";
-
-/// The joint's name in `/joint_states` (a Nao's is its own, `devices.nao.joint`).
-const JOINT_NAME: &str = "elbow";
 
 /// How often the roles' logs are looked at for new lines.
 const LOG_POLL_EVERY_NS: u64 = 250_000_000;
@@ -187,20 +183,21 @@ struct Taps {
     feedback: Tap<HumanFeedback>,
     status: Reader<RoleStatus>,
     status_topic: TopicId,
-    /// The standard topics: the joint and the roles' health.
+    /// The standard topics: the joints and the roles' health.
     joint_states: TopicId,
-    joint_name: String,
+    joint_names: Vec<String>,
     diagnostics: TopicId,
 }
 
 impl Taps {
     /// Writes everything pending; sets `ended` when the joint state closes the run.
     fn drain_all(&self, rec: &mut Recording, health: &mut Health, ended: &mut bool) -> Result<u64, String> {
-        let joint_name = self.joint_name.as_str();
+        let names = self.joint_names.as_slice();
         let joint_states = |rec: &mut Recording, js: &JointState| {
             let h = &js.header;
+            let n = (js.joints as usize).min(names.len());
             rec.write_encoded(self.joint_states, h.seq as u32, now_ns(), h.t_pub_ns, |out| {
-                encode_joint_state(out, h.t_origin_ns, &[joint_name], &[js.theta])
+                encode_joint_state(out, h.t_origin_ns, &names[..n], &js.theta[..n], &js.velocity[..n])
             })?;
             Ok(())
         };
@@ -267,10 +264,6 @@ pub fn run(ctx: &mut Session) -> Result<u64, String> {
             .map_err(|e| format!("{}: {e}", ctx.dir.join(LIVE_URL_FILE).display()))?;
         rec.mirror_to(Box::new(live));
     }
-    let joint_name = match &ctx.cfg.devices.arm {
-        ArmBackend::Nao { .. } => ctx.cfg.devices.nao.joint.clone(),
-        _ => JOINT_NAME.to_string(),
-    };
     let taps = Taps {
         joints: Tap::open(ctx, &mut rec, Topic::JointState, &st)?,
         emg: Tap::open(ctx, &mut rec, Topic::Emg, &st)?,
@@ -282,7 +275,7 @@ pub fn run(ctx: &mut Session) -> Result<u64, String> {
         status: ctx.ipc.reader::<RoleStatus>(Topic::Status, 256)?,
         status_topic: rec.add_topic::<RoleStatus>(Topic::Status.name())?,
         joint_states: rec.add_schema_topic(JOINT_STATES_TOPIC, JOINT_STATE_SCHEMA, JOINT_STATE_ROS2MSG)?,
-        joint_name,
+        joint_names: ctx.cfg.joints().iter().map(|j| j.name.clone()).collect(),
         diagnostics: rec.add_schema_topic(
             DIAGNOSTICS_TOPIC,
             DIAGNOSTIC_ARRAY_SCHEMA,

@@ -1,24 +1,35 @@
-//! The `reward` role: each tick's reward from the joint state and, for the human conditions,
-//! the presses due on that tick, smeared by the decayed human trace (or as they are, for the
-//! learner's window credit). In lockstep with the simulated teacher it waits until the teacher
+//! The `reward` role: each tick's reward of every joint from the joint state and, for the human
+//! conditions, the presses due on that tick (each for one joint or for all), smeared by each
+//! joint's decayed human trace (or as they are, for the learner's window credit). In lockstep with the simulated teacher it waits until the teacher
 //! has closed the tick, so every press lands on the same tick as in the in-process experiment.
 //! A process of a newer generation (a restart, or a hot swap to another source) takes over its
 //! state.
 
 use crate::pipeline::results::RewardResults;
 use crate::pipeline::runtime::{Emit, Ready, RoleError, Tick, TickRole, Wiring};
+use acrl_arm::JointVec;
 use acrl_reward::{HumanTrace, RewardParams, RewardSource};
-use acrl_shared::messages::{HumanFeedback, JointState, Reward, Sources};
+use acrl_shared::messages::{ALL_JOINTS, HumanFeedback, JointState, MAX_JOINTS, Reward, Sources};
 use acrl_shared::services::Topic;
 use acrl_shared::{Config, HumanSource, Mode};
 use serde::{Deserialize, Serialize};
 
-/// The human trace and the presses not yet due: all the reward source must not lose.
+/// A press received and not yet due.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+struct Pending {
+    due: u64,
+    value: f64,
+    /// The joint it is about, or [`ALL_JOINTS`].
+    joint: u32,
+}
+
+/// The human traces and the presses not yet due: all the reward source must not lose.
 #[derive(Serialize, Deserialize)]
 pub struct RewardState {
-    trace: HumanTrace,
-    /// Presses received and not yet due: `(due tick, value, generation of their source)`.
-    presses: Vec<(u64, f64, u32)>,
+    /// One trace per joint.
+    traces: Vec<HumanTrace>,
+    /// Presses received and not yet due.
+    presses: Vec<Pending>,
     /// Every press due at or before this tick has arrived (the teacher's marks).
     closed_through: Option<u64>,
     /// What the feedback process before the newest had closed: a newer process (a teacher of
@@ -40,7 +51,7 @@ impl RewardState {
         match self.feedback_seen {
             Some((g, s)) if f.generation < g || (f.generation == g && f.header.seq <= s) => return,
             Some((g, _)) if f.generation > g => {
-                self.presses.retain(|&(due, _, _)| due < f.due_tick || due == HumanFeedback::NEXT_TICK);
+                self.presses.retain(|p| p.due < f.due_tick || p.due == HumanFeedback::NEXT_TICK);
                 self.closed_before = self.closed_through.take().max(self.closed_before);
             }
             _ => {}
@@ -52,21 +63,26 @@ impl RewardState {
         }
         self.feedback_seen = Some((f.generation, f.header.seq));
         match f.kind {
-            HumanFeedback::PRESS => self.presses.push((f.due_tick, f.value, f.generation)),
+            HumanFeedback::PRESS => self.presses.push(Pending { due: f.due_tick, value: f.value, joint: f.joint }),
             HumanFeedback::CLOSED => self.closed_through = self.closed_through.max(Some(f.due_tick)),
             _ => {}
         }
     }
 
-    /// Removes and sums the presses due at or before tick `k` (a live press is due on the
-    /// next tick).
-    fn take_due(&mut self, k: u64) -> (f64, u32) {
-        let mut r_h = 0.0;
+    /// Removes the presses due at or before tick `k` (a live press is due on the next tick)
+    /// and sums them per joint, a press for every joint in each; returns the sums and how many
+    /// presses there were.
+    fn take_due(&mut self, k: u64, joints: usize) -> (JointVec, u32) {
+        let mut r_h = JointVec::zeros();
         let mut n = 0u32;
-        self.presses.retain(|&(due, value, _)| {
-            let now = due == HumanFeedback::NEXT_TICK || due <= k;
+        self.presses.retain(|p| {
+            let now = p.due == HumanFeedback::NEXT_TICK || p.due <= k;
             if now {
-                r_h += value;
+                for (j, r) in r_h.iter_mut().enumerate().take(joints) {
+                    if p.joint == ALL_JOINTS || p.joint as usize == j {
+                        *r += p.value;
+                    }
+                }
                 n += 1;
             }
             !now
@@ -85,6 +101,7 @@ pub struct RewardRole {
     generation: u32,
     /// The decay of the human trace: the paper's, or 0 (the raw presses) for window credit.
     human_decay: f64,
+    joints: usize,
 }
 
 impl RewardRole {
@@ -96,6 +113,7 @@ impl RewardRole {
             human: cfg.run.human,
             generation,
             human_decay: acrl_shared::world::human_decay(cfg),
+            joints: cfg.joint_count(),
         }
     }
 }
@@ -114,7 +132,7 @@ impl TickRole for RewardRole {
 
     fn fresh(&self) -> RewardState {
         RewardState {
-            trace: HumanTrace::default(),
+            traces: vec![HumanTrace::default(); self.joints],
             presses: Vec::with_capacity(64),
             closed_through: None,
             closed_before: None,
@@ -144,20 +162,22 @@ impl TickRole for RewardRole {
         out: &mut Emit<'_, Reward>,
     ) -> Result<(), RoleError> {
         let js = &tick.sample;
-        let (r_h, n) = st.take_due(tick.k);
+        let (r_h, n) = st.take_due(tick.k, self.joints);
         st.presses_used += u64::from(n);
-        let h = st.trace.tick(self.human_decay, r_h);
-        let parts = self.source.reward(&self.params, js.theta, js.target, h);
-        out.send(Reward {
+        let mut r = Reward {
             header: tick.header(),
-            total: parts.total,
-            env: parts.env,
-            human: parts.human,
             presses: n,
             source: u32::from(self.source.code()),
             generation: self.generation,
-            reserved: 0,
-        })
+            joints: self.joints as u32,
+            ..Reward::default()
+        };
+        for j in 0..self.joints.min(MAX_JOINTS) {
+            let h = st.traces[j].tick(self.human_decay, r_h[j]);
+            let parts = self.source.reward(&self.params, js.theta[j], js.target[j], h);
+            (r.total[j], r.env[j], r.human[j]) = (parts.total, parts.env, parts.human);
+        }
+        out.send(r)
     }
 
     fn finish(&mut self, st: &RewardState) -> RewardResults {
