@@ -6,7 +6,7 @@ mod common;
 
 use acrl::experiment::trial::Trial;
 use acrl::record::read_topics;
-use acrl_reward::RewardSource;
+use acrl_reward::{RewardParts, RewardSource};
 use acrl_shared::Config;
 use common::{acrl, leftovers, live_nodes, serial, status_tick, wait_for};
 use serde_json::Value;
@@ -76,16 +76,29 @@ fn assert_same_as_experiment_with(
         assert_eq!(s[key], expected[key], "{key} differs from the in-process trial");
     }
     let rec = read_topics(&dir.join("recording.mcap"), &["joint_state", "action", "reward"]).unwrap();
-    let theta = rec["joint_state"].column("theta[0]").unwrap();
-    let a = rec["action"].column("a[0]").unwrap();
-    let mu = rec["action"].column("mu[0]").unwrap();
-    let reward = rec["reward"].column("total[0]").unwrap();
-    assert_eq!(theta.len() as u64, steps + 1, "every tick and the closing sample");
-    assert_eq!(a.len() as u64, steps);
+    let joints = cfg.joint_count();
+    // The whole arm's reward of each recorded tick: the mean of its joints'.
+    let totals: Vec<Vec<f64>> = (0..joints).map(|j| rec["reward"].column(&format!("total[{j}]")).unwrap()).collect();
+    let reward: Vec<f64> = (0..totals[0].len())
+        .map(|k| {
+            let parts: Vec<RewardParts> =
+                totals.iter().map(|t| RewardParts { total: t[k], env: 0.0, human: 0.0 }).collect();
+            RewardParts::mean_of(&parts).total
+        })
+        .collect();
+    for j in 0..joints {
+        let theta = rec["joint_state"].column(&format!("theta[{j}]")).unwrap();
+        let a = rec["action"].column(&format!("a[{j}]")).unwrap();
+        let mu = rec["action"].column(&format!("mu[{j}]")).unwrap();
+        assert_eq!(theta.len() as u64, steps + 1, "every tick and the closing sample");
+        assert_eq!(a.len() as u64, steps);
+        for (k, t) in ticks.iter().enumerate() {
+            assert_eq!(theta[k].to_bits(), t.theta[j].to_bits(), "angle of joint {j}, tick {k}");
+            assert_eq!(a[k].to_bits(), t.a[j].to_bits(), "action of joint {j}, tick {k}");
+            assert_eq!(mu[k].to_bits(), t.mu[j].to_bits(), "mu of joint {j}, tick {k}");
+        }
+    }
     for (k, t) in ticks.iter().enumerate() {
-        assert_eq!(theta[k].to_bits(), t.theta.to_bits(), "angle of tick {k}");
-        assert_eq!(a[k].to_bits(), t.a.to_bits(), "action of tick {k}");
-        assert_eq!(mu[k].to_bits(), t.mu.to_bits(), "mu of tick {k}");
         assert_eq!(reward[k].to_bits(), t.reward.to_bits(), "reward of tick {k}");
     }
 }
