@@ -94,7 +94,7 @@ fn the_python_payloads_and_service_settings_match_this_build() {
     assert!(out.status.success(), "{}", stderr(&out));
     // The comparison sees a difference when there is one.
     let text = String::from_utf8(layouts.stdout).unwrap();
-    let changed = text.replacen("\"acrl::Reward.v2\"", "\"acrl::Reward.v9\"", 1);
+    let changed = text.replacen("\"acrl::Reward.v3\"", "\"acrl::Reward.v9\"", 1);
     let mut check = Command::new(python())
         .args(["-m", "acrl_node.layouts"])
         .env("PYTHONPATH", repo().join("python"))
@@ -350,14 +350,14 @@ fn a_program_with_another_payload_layout_is_refused_naming_the_service() {
         "layout.py",
         "import ctypes\nfrom acrl_node import Session\n\
          class Reward(ctypes.Structure):\n    _fields_ = [('total', ctypes.c_double)]\n    \
-         @staticmethod\n    def type_name():\n        return 'acrl::Reward.v2'\n\
+         @staticmethod\n    def type_name():\n        return 'acrl::Reward.v3'\n\
          Session().outbox(Reward, 'reward')\n",
     );
     let out = start("badlayout", &dir, &["--steps", "1000", "--reward", &source]).wait_with_output().unwrap();
     assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
     let text = stderr(&out);
     assert!(
-        text.contains("cannot open service acrl/badlayout/reward with payload acrl::Reward.v2 (8 bytes)"),
+        text.contains("cannot open service acrl/badlayout/reward with payload acrl::Reward.v3 (8 bytes)"),
         "{text}"
     );
     assert_eq!(leftovers(), Vec::<String>::new());

@@ -94,8 +94,9 @@ class RewardNode(TickNode):
             raise ValueError(f"the reward function gave {len(totals)} rewards for {joints} joints on tick {k}")
         if not all(math.isfinite(t) for t in totals):
             if not self.refused:
+                shown = totals[0] if len(totals) == 1 else totals
                 print(
-                    f"acrl_node: the reward function returned {totals} on tick {k}: "
+                    f"acrl_node: the reward function returned {shown} on tick {k}: "
                     "the learner skips the updates of such ticks",
                     file=sys.stderr,
                     flush=True,

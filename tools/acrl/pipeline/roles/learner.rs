@@ -150,11 +150,15 @@ impl TickRole for LearnerRole {
                 } else {
                     "the human parts of such rewards are not credited"
                 };
+                let totals = &r.total[..(r.joints as usize).clamp(1, MAX_JOINTS)];
+                let shown = match totals {
+                    [one] => one.to_string(),
+                    several => format!("{several:?}"),
+                };
                 tracing::warn!(
-                    "tick {k}: the reward process of generation {} ({}) sent a reward of {:?}; {skipped}",
+                    "tick {k}: the reward process of generation {} ({}) sent a reward of {shown}; {skipped}",
                     r.generation,
                     crate::pipeline::control::reward_source_name(r.source),
-                    &r.total[..(r.joints as usize).min(MAX_JOINTS)]
                 );
             }
         }
