@@ -15,10 +15,30 @@ use std::path::Path;
 /// The learner digest and MAEs of the paper's one joint, seed 1, 40,000 ticks, per condition,
 /// as the build before the joints were added gave them (`acrl experiment`'s first trial).
 const ONE_JOINT: [(&str, &str, f64, f64); 4] = [
-    ("fixed", "2128448d11d6f38700a3daca35478f07ac4fb3b297d6001bbdea31bbd4921ac6", 0.16917705076196435, 0.09103513059524475),
-    ("relative", "ce8be545fcfed0e9588a7927f07cb536e8cc4904ec95d9f6426882a6af6099ba", 0.11830840323487417, 0.07565911424467442),
-    ("human", "e1d8d77913a05221d857a68c9a5131fbe9366051eb90e259a1ba4fbbcf7f69ca", 0.41314241960369363, 0.3890618474219483),
-    ("fixed+human", "f895065ef65f742dec0281e316c286e16720db132b5ce1a7518c513851a7e8c0", 0.17397862349269388, 0.11138931540805083),
+    (
+        "fixed",
+        "2128448d11d6f38700a3daca35478f07ac4fb3b297d6001bbdea31bbd4921ac6",
+        0.16917705076196435,
+        0.09103513059524475,
+    ),
+    (
+        "relative",
+        "ce8be545fcfed0e9588a7927f07cb536e8cc4904ec95d9f6426882a6af6099ba",
+        0.11830840323487417,
+        0.07565911424467442,
+    ),
+    (
+        "human",
+        "e1d8d77913a05221d857a68c9a5131fbe9366051eb90e259a1ba4fbbcf7f69ca",
+        0.41314241960369363,
+        0.3890618474219483,
+    ),
+    (
+        "fixed+human",
+        "f895065ef65f742dec0281e316c286e16720db132b5ce1a7518c513851a7e8c0",
+        0.17397862349269388,
+        0.11138931540805083,
+    ),
 ];
 
 #[test]

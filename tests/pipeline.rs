@@ -78,7 +78,8 @@ fn assert_same_as_experiment_with(
     let rec = read_topics(&dir.join("recording.mcap"), &["joint_state", "action", "reward"]).unwrap();
     let joints = cfg.joint_count();
     // The whole arm's reward of each recorded tick: the mean of its joints'.
-    let totals: Vec<Vec<f64>> = (0..joints).map(|j| rec["reward"].column(&format!("total[{j}]")).unwrap()).collect();
+    let totals: Vec<Vec<f64>> =
+        (0..joints).map(|j| rec["reward"].column(&format!("total[{j}]")).unwrap()).collect();
     let reward: Vec<f64> = (0..totals[0].len())
         .map(|k| {
             let parts: Vec<RewardParts> =

@@ -358,7 +358,10 @@ impl Config {
     /// what the arm's device needs of them.
     fn validate_joints(&self) -> Result<(), (String, String)> {
         if self.joints.len() > MAX_JOINTS {
-            return Err(("joints".into(), format!("{} joints exceed the limit of {MAX_JOINTS}", self.joints.len())));
+            return Err((
+                "joints".into(),
+                format!("{} joints exceed the limit of {MAX_JOINTS}", self.joints.len()),
+            ));
         }
         let joints = self.joints();
         let key = |i: usize, k: &str| {
@@ -377,6 +380,29 @@ impl Config {
             j.arm.validate().map_err(|e| (key(i, e.key), e.problem))?;
             j.target.validate(&j.arm).map_err(|e| (key(i, &format!("target.{}", e.key)), e.problem))?;
             j.channels.validate().map_err(|e| (key(i, e.key), e.problem))?;
+        }
+        if joints.len() > 1 {
+            use acrl_features::StateLayout;
+            use acrl_learner::CriticLayout;
+            let shared = self.learner.critic == CriticLayout::Shared;
+            if shared && self.tiles.state == StateLayout::PerJoint {
+                return Err((
+                    "learner.critic".into(),
+                    format!(
+                        "\"shared\" learns one value of the whole arm's state, but tiles.state = \"per_joint\" \
+                         codes {} states apart: set tiles.state = \"whole\" or learner.critic = \"per_joint\"",
+                        joints.len()
+                    ),
+                ));
+            }
+            if shared && self.reward.scope == acrl_reward::RewardScope::Joint {
+                return Err((
+                    "reward.scope".into(),
+                    "\"joint\" gives each joint its own reward, which needs learner.critic = \"per_joint\" \
+                     (a shared critic learns the arm's)"
+                        .into(),
+                ));
+            }
         }
         if self.devices.arm == ArmBackend::ThreeLink && joints.len() != 3 {
             return Err((
@@ -413,7 +439,11 @@ impl Config {
                 servo,
             }];
         }
-        self.joints.iter().enumerate().map(|(i, e)| e.resolve(i, &self.arm, &self.target, &channels, &servo)).collect()
+        self.joints
+            .iter()
+            .enumerate()
+            .map(|(i, e)| e.resolve(i, &self.arm, &self.target, &channels, &servo))
+            .collect()
     }
 
     /// How many joints the run has.

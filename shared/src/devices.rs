@@ -426,11 +426,17 @@ impl DeviceParams {
         for (i, j) in joints.iter().enumerate() {
             let s = j.servo;
             if !DYNAMIXEL_IDS.contains(&s.id) {
-                let p = format!("{} is not a servo id (0..=252; 253 is reserved, 254 is the broadcast id)", s.id);
+                let p =
+                    format!("{} is not a servo id (0..=252; 253 is reserved, 254 is the broadcast id)", s.id);
                 return Err(fault(i, "servo.id", "dynamixel.id", p));
             }
             if let Some(o) = joints[..i].iter().position(|o| o.servo.id == s.id) {
-                return Err(fault(i, "servo.id", "dynamixel.id", format!("{} is also the id of joint {o}", s.id)));
+                return Err(fault(
+                    i,
+                    "servo.id",
+                    "dynamixel.id",
+                    format!("{} is also the id of joint {o}", s.id),
+                ));
             }
             if s.direction != 1 && s.direction != -1 {
                 let p = format!("{} must be 1 or -1", s.direction);
@@ -455,7 +461,8 @@ impl DeviceParams {
             for (i, j) in joints.iter().enumerate() {
                 let Some(nao) = nao_joint(&j.name) else {
                     let names: Vec<&str> = NAO_LEFT_ARM.iter().map(|n| n.name).collect();
-                    let p = format!("'{}' is not a joint of the Nao's left arm ({})", j.name, names.join(", "));
+                    let p =
+                        format!("'{}' is not a joint of the Nao's left arm ({})", j.name, names.join(", "));
                     return Err(fault(i, "name", "nao.joint", p));
                 };
                 let (lo, hi) = nao.limits();

@@ -60,11 +60,31 @@ pub fn payloads() -> Vec<PayloadLayout> {
         layout!(JointState { header, theta, target, velocity, misses, joints }),
         layout!(EmgSample { header, tick, raw, s_emg, closes_tick, joints }),
         layout!(Features {
-            header, theta, s_emg, u_theta, u_emg, active, n_active, joints, blocks, emg_age, reserved
+            header,
+            theta,
+            s_emg,
+            u_theta,
+            u_emg,
+            active,
+            n_active,
+            joints,
+            blocks,
+            emg_age,
+            reserved
         }),
         layout!(Reward { header, total, env, human, presses, source, generation, joints }),
         layout!(Action {
-            header, a, mu, sigma, delta, update, hold, reward_source, reward_generation, joints, critics
+            header,
+            a,
+            mu,
+            sigma,
+            delta,
+            update,
+            hold,
+            reward_source,
+            reward_generation,
+            joints,
+            critics
         }),
         layout!(HumanFeedback { header, due_tick, value, kind, source, generation, joint }),
         layout!(Sources { header, reward_source, reward_generation, human_source, feedback_generation }),

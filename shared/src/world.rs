@@ -9,7 +9,8 @@ use crate::seeds::{Stream, joint_seed, stream_seed};
 use acrl_arm::{JointVec, SimArm, SimKind, Targets};
 use acrl_emg::{EmgAcquisition, Intent};
 use acrl_features::{Normalizer, StateCoder, TileCoder};
-use acrl_learner::{ActorCritic, HumanCredit};
+use acrl_learner::{ArmLearner, CriticReward, HumanCredit};
+use acrl_reward::{RewardParts, RewardScope};
 
 /// The time, in seconds, at which tick `k` senses.
 pub fn tick_time(k: u64, rate_hz: f64) -> f64 {
@@ -21,7 +22,13 @@ pub fn tick_time(k: u64, rate_hz: f64) -> f64 {
 pub fn emg_acquisition(cfg: &Config, seed: u64) -> EmgAcquisition {
     let joints = cfg.joints();
     let intents = joints.trajectories().iter().map(|t| Intent::of_target(t, &cfg.emg)).collect();
-    EmgAcquisition::new(&cfg.emg, &joints.channel_groups(), intents, cfg.run.rate_hz, stream_seed(seed, Stream::Emg))
+    EmgAcquisition::new(
+        &cfg.emg,
+        &joints.channel_groups(),
+        intents,
+        cfg.run.rate_hz,
+        stream_seed(seed, Stream::Emg),
+    )
 }
 
 /// The simulated arm of a configuration (its joints on their own, or the three-link arm), a
@@ -78,20 +85,36 @@ pub fn state_coder(cfg: &Config) -> StateCoder {
     StateCoder::new(&cfg.tiles, cfg.joint_count()).expect("validated")
 }
 
-/// The learner of a validated configuration, one actor per joint, drawing from `seed`'s
-/// learner stream; with window credit its window is the reaction delays in ticks at
-/// `run.rate_hz`.
-pub fn learner(cfg: &Config, seed: u64) -> ActorCritic {
+/// The learner of a validated configuration: one actor per joint, a critic shared or one per
+/// joint; joint `j`'s agent draws from `seed`'s learner stream of that joint. With window
+/// credit its window is the reaction delays in ticks at `run.rate_hz`.
+pub fn learner(cfg: &Config, seed: u64) -> ArmLearner {
     let coder = state_coder(cfg);
-    ActorCritic::new(
-        &cfg.learner,
-        coder.num_features(),
-        coder.num_active(),
-        cfg.joint_count(),
-        stream_seed(seed, Stream::Learner),
-    )
-    .expect("validated")
-    .with_tick_rate(cfg.run.rate_hz)
+    let joints = cfg.joint_count();
+    let seeds: Vec<u64> = (0..joints).map(|j| joint_seed(seed, Stream::Learner, j)).collect();
+    ArmLearner::new(&cfg.learner, coder.num_features(), coder.num_active(), joints, coder.blocks(), &seeds)
+        .expect("validated")
+        .with_tick_rate(cfg.run.rate_hz)
+}
+
+/// What each of `critics` critics learns from on a tick whose joints' rewards are `joints`:
+/// one shared critic the whole arm's (the mean of the joints'); a critic per joint its joint's
+/// (`reward.scope = "joint"`) or the arm's. Each is split as `learner.human_credit` says: the
+/// reward for line 7 and the presses to credit. A reward or a part to credit that is not a
+/// finite number is none ([`CriticReward::r`] `None`, `r_h` 0): such a tick is not learned from.
+pub fn critic_rewards(cfg: &Config, critics: usize, joints: &[RewardParts], out: &mut [CriticReward]) {
+    let split = |p: &RewardParts| {
+        let (r, r_h) = cfg.learner.human_credit.split(p.total, p.env, p.human);
+        CriticReward { r: r.is_finite().then_some(r), r_h: if r_h.is_finite() { r_h } else { 0.0 } }
+    };
+    if critics == 1 || cfg.reward.scope == RewardScope::Arm {
+        let arm = split(&RewardParts::mean_of(joints));
+        out[..critics].fill(arm);
+    } else {
+        for (o, p) in out[..critics].iter_mut().zip(joints) {
+            *o = split(p);
+        }
+    }
 }
 
 /// The decay of the human reward trace: the paper's for trace credit; 0 for window credit,
@@ -112,11 +135,11 @@ mod tests {
     fn window_credit_takes_the_raw_presses_over_the_reaction_delays() {
         let trace = Config::paper();
         assert_eq!(human_decay(&trace), 0.01);
-        assert!(learner(&trace, 1).credit_window().is_none());
+        assert!(learner(&trace, 1).agents()[0].credit_window().is_none());
         let window = Config::load(None, &["learner.human_credit=window".into()]).unwrap();
         assert_eq!(human_decay(&window), 0.0);
         let w = learner(&window, 1);
-        let w = w.credit_window().expect("a window");
+        let w = w.agents()[0].credit_window().expect("a window");
         // 0.2 s and 0.8 s at 33 Hz.
         assert_eq!((w.min_ticks(), w.max_ticks()), (7, 26));
         assert_eq!(learner(&trace, 1).digest(), learner(&window, 1).digest(), "both start at 0");

@@ -70,7 +70,11 @@ impl Mae {
             let first = values.next().unwrap_or(0.0);
             values.fold(first, |s, v| s + v) / joints.len().max(1) as f64
         };
-        Mae { mae_all: mean(|m| m.mae_all), mae_last10k: mean(|m| m.mae_last10k), mae_last5k: mean(|m| m.mae_last5k) }
+        Mae {
+            mae_all: mean(|m| m.mae_all),
+            mae_last10k: mean(|m| m.mae_last10k),
+            mae_last5k: mean(|m| m.mae_last5k),
+        }
     }
 }
 

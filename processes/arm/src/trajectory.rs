@@ -107,7 +107,13 @@ mod tests {
     use super::*;
 
     fn traj() -> Trajectory {
-        Trajectory::new(&TrajectoryParams { low: 0.4, high: 1.2, period_s: 8.0, transition_s: 1.0, phase_s: 0.0 })
+        Trajectory::new(&TrajectoryParams {
+            low: 0.4,
+            high: 1.2,
+            period_s: 8.0,
+            transition_s: 1.0,
+            phase_s: 0.0,
+        })
     }
 
     #[test]

@@ -26,7 +26,13 @@ impl EmgAcquisition {
     /// The EMG of a person with one `intent` per joint, each joint's signal from its channel
     /// group in `groups`, at `emg`'s rate, the control loop ticking at `tick_rate` Hz; `seed`
     /// seeds the simulator's noise.
-    pub fn new(emg: &EmgParams, groups: &[ChannelGroup], intents: Vec<Intent>, tick_rate: f64, seed: u64) -> Self {
+    pub fn new(
+        emg: &EmgParams,
+        groups: &[ChannelGroup],
+        intents: Vec<Intent>,
+        tick_rate: f64,
+        seed: u64,
+    ) -> Self {
         assert_eq!(groups.len(), intents.len(), "one channel group per joint's intent");
         Self {
             intents,

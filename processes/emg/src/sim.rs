@@ -159,7 +159,9 @@ mod tests {
         // Joint 0 reached: its flexors carry the flexor gain, its extensors rest. Joint 1
         // retracted: its extensors carry the extensor gain, its flexors rest.
         let near = |got: f64, want: f64| (got - want).abs() < 0.05 * want + 0.01;
-        for (c, want) in [(0, 1.05), (1, 1.05), (4, 0.05), (5, 0.05), (2, 0.05), (3, 0.05), (6, 0.35), (7, 0.35)] {
+        for (c, want) in
+            [(0, 1.05), (1, 1.05), (4, 0.05), (5, 0.05), (2, 0.05), (3, 0.05), (6, 0.35), (7, 0.35)]
+        {
             assert!(near(rms[c], want), "channel {c}: rms {} not {want}", rms[c]);
         }
     }

@@ -439,7 +439,8 @@ mod tests {
             }
             active
         };
-        let other = TileParams { tilings: 3, resolutions: vec![1, 4, 7], baseline: false, ..TileParams::paper() };
+        let other =
+            TileParams { tilings: 3, resolutions: vec![1, 4, 7], baseline: false, ..TileParams::paper() };
         // Every tile edge of every tiling of both (multiples of 1/120 and of 1/84) and between.
         let steps = 120 * 7 * 2;
         let edges = [-0.5, -0.0, f64::NAN, f64::INFINITY, 1.0 + f64::EPSILON, 1.0 - f64::EPSILON / 2.0];

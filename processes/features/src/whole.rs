@@ -55,7 +55,13 @@ impl WholeTiles {
             }
         }
         let baseline = params.baseline.then_some(base);
-        Ok(Self { dims, tilings, hashed, baseline, num_features: base as usize + usize::from(params.baseline) })
+        Ok(Self {
+            dims,
+            tilings,
+            hashed,
+            baseline,
+            num_features: base as usize + usize::from(params.baseline),
+        })
     }
 
     /// The length of `x(s)`.

@@ -257,6 +257,12 @@ impl ActorCritic {
     /// bit-identical learning.
     pub fn digest(&self) -> String {
         let mut h = Sha256::new();
+        self.hash_weights(&mut h);
+        hex(h)
+    }
+
+    /// Feeds the learned weights to `h`, in the order [`ActorCritic::digest`] gives.
+    pub fn hash_weights(&self, h: &mut Sha256) {
         let mut feed = |w: &[f64]| {
             for x in w {
                 h.update(x.to_le_bytes());
@@ -270,8 +276,12 @@ impl ActorCritic {
         if let Some(phi) = &self.potential {
             feed(&phi.v());
         }
-        h.finalize().iter().map(|b| format!("{b:02x}")).collect()
     }
+}
+
+/// A finished SHA-256 in hex.
+pub(crate) fn hex(h: Sha256) -> String {
+    h.finalize().iter().map(|b| format!("{b:02x}")).collect()
 }
 
 #[cfg(test)]

@@ -11,6 +11,7 @@
 
 pub mod actor;
 pub mod agent;
+pub mod arm;
 pub mod credit;
 pub mod critic;
 pub mod params;
@@ -18,5 +19,6 @@ pub mod policy;
 pub mod traces;
 
 pub use agent::{ActorCritic, JointAction, UpdateOutcome};
+pub use arm::{ArmLearner, ArmLearnerError, CriticReward};
 pub use credit::{CreditWindow, HumanCredit};
-pub use params::{LearnerParams, LearnerParamsError};
+pub use params::{CriticLayout, LearnerParams, LearnerParamsError};

@@ -37,6 +37,24 @@ pub struct LearnerParams {
     pub credit_delay_min_s: f64,
     /// The longest such delay, seconds.
     pub credit_delay_max_s: f64,
+    /// With several joints, one critic for the whole arm or one per joint (see
+    /// [`crate::arm`]). One joint: the same.
+    #[serde(default)]
+    pub critic: CriticLayout,
+}
+
+/// Whose value a critic learns when the arm has several joints.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum CriticLayout {
+    /// One critic of the whole arm's state and reward; one actor per joint (Section 3.1: "one
+    /// set of actor parameters may be maintained for each action").
+    #[serde(rename = "shared")]
+    Shared,
+    /// A critic per joint, each with its joint's actor: one agent per joint, as Pilarski et
+    /// al.'s two-joint experiment (ICRA 2011) runs them.
+    #[default]
+    #[serde(rename = "per_joint")]
+    PerJoint,
 }
 
 /// A parameter outside its valid range: the field's name, its value and what it must be.
@@ -74,6 +92,7 @@ impl LearnerParams {
             human_credit: HumanCredit::Trace,
             credit_delay_min_s: 0.2,
             credit_delay_max_s: 0.8,
+            critic: CriticLayout::PerJoint,
         }
     }
 

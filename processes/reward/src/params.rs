@@ -52,7 +52,13 @@ impl std::error::Error for RewardParamsError {}
 impl RewardParams {
     /// The values of Section 4.
     pub fn paper() -> Self {
-        Self { threshold: 0.1, on_target: 1.0, fixed_off_target: -0.5, human_decay: 0.01, scope: RewardScope::Arm }
+        Self {
+            threshold: 0.1,
+            on_target: 1.0,
+            fixed_off_target: -0.5,
+            human_decay: 0.01,
+            scope: RewardScope::Arm,
+        }
     }
 
     /// Refuses a non-positive threshold, non-finite rewards and a decay outside [0, 1).

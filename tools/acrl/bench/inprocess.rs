@@ -94,7 +94,8 @@ pub fn run(plan: &BenchPlan) -> InProcess {
     for chunk in states.chunks(BATCH as usize) {
         let t0 = Instant::now();
         for (x, r) in chunk {
-            black_box(learner.step(Some(*r), x));
+            let reward = [acrl_learner::CriticReward { r: Some(*r), r_h: 0.0 }];
+            black_box(learner.step(&reward, std::slice::from_ref(x)));
         }
         learner_ns.push(t0.elapsed().as_nanos() as f64 / chunk.len() as f64);
     }

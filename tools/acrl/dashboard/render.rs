@@ -298,7 +298,13 @@ mod tests {
             };
             s.on_joint_state(&js);
             let header = Header::new(k, t, t + 123_000);
-            s.on_action(&Action { header, mu: slots(&[0.0123]), sigma: slots(&[0.0456]), joints: 1, ..Default::default() });
+            s.on_action(&Action {
+                header,
+                mu: slots(&[0.0123]),
+                sigma: slots(&[0.0456]),
+                joints: 1,
+                ..Default::default()
+            });
             s.on_reward(&Reward {
                 header: Header::new(k, t, t),
                 total: slots(&[0.75]),

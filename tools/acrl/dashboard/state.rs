@@ -531,7 +531,13 @@ mod tests {
         for k in 0..2000u64 {
             let t0 = k * 30 * MS;
             let header = Header::new(k, t0, t0 + (k + 1) * 1000);
-            s.on_action(&Action { header, mu: slots(&[0.01]), sigma: slots(&[0.2]), joints: 1, ..Default::default() });
+            s.on_action(&Action {
+                header,
+                mu: slots(&[0.01]),
+                sigma: slots(&[0.2]),
+                joints: 1,
+                ..Default::default()
+            });
         }
         s.refresh(0);
         assert_eq!(s.numbers().act_p99_ns, Some(1_990_000));

@@ -120,7 +120,12 @@ impl DynamixelArm {
     /// Opens the bus, pings `servo` and checks it is an X-series model, sets position control
     /// (torque off), the motion profile and the goal to where it stands, then enables the
     /// torque. The first angle is read.
-    pub fn open(path: &Path, p: &DynamixelParams, servo: Servo, arm: &ArmParams) -> Result<Self, DeviceError> {
+    pub fn open(
+        path: &Path,
+        p: &DynamixelParams,
+        servo: Servo,
+        arm: &ArmParams,
+    ) -> Result<Self, DeviceError> {
         let who = describe(path, servo.id);
         let bus = Bus::open(path, p.baud).map_err(|e| {
             let why = why_not_open(&e, "adapter");

@@ -6,7 +6,7 @@ use acrl_arm::{ArmTracking, JointVec, Mae, SimArm, Targets};
 use acrl_emg::EmgAcquisition;
 use acrl_features::{ActiveFeatures, StateCoder};
 use acrl_feedback::Teacher;
-use acrl_learner::ActorCritic;
+use acrl_learner::{ArmLearner, CriticReward};
 use acrl_reward::{HumanTrace, RewardParts, RewardSource};
 use acrl_shared::Config;
 use acrl_shared::messages::MAX_JOINTS;
@@ -82,7 +82,7 @@ pub struct Trial<'a> {
     teacher: Teacher,
     /// One human trace per joint.
     human: Vec<HumanTrace>,
-    learner: ActorCritic,
+    learner: ArmLearner,
     tracking: ArmTracking,
     presses: Presses,
     joints: usize,
@@ -135,8 +135,10 @@ impl<'a> Trial<'a> {
         }
         let reward = RewardParts::mean_of(&parts[..n]);
         // Learn and act (Algorithm 1); the teacher sees this tick; the arm moves.
-        let (r, r_h) = cfg.learner.human_credit.split(reward.total, reward.env, reward.human);
-        let acts = self.learner.step_human(Some(r), r_h, &x[0]).0;
+        let critics = self.learner.critics();
+        let mut rewards = [CriticReward { r: None, r_h: 0.0 }; MAX_JOINTS];
+        world::critic_rewards(cfg, critics, &parts[..n], &mut rewards);
+        let acts = self.learner.step(&rewards[..critics], &x[..self.coder.blocks()]).0;
         let (mut a, mut mu, mut sigma) = (JointVec::zeros(), JointVec::zeros(), JointVec::zeros());
         for (j, act) in acts.iter().enumerate() {
             (a[j], mu[j], sigma[j]) = (act.a, act.mu, act.sigma);
@@ -162,7 +164,7 @@ impl<'a> Trial<'a> {
     }
 
     /// The learner.
-    pub fn learner(&self) -> &ActorCritic {
+    pub fn learner(&self) -> &ArmLearner {
         &self.learner
     }
 }

@@ -120,7 +120,12 @@ pub struct JointMae {
 impl JointMae {
     /// The MAEs of the joint `name`.
     pub fn new(name: &str, m: acrl_arm::Mae) -> Self {
-        Self { name: name.to_string(), mae_all: m.mae_all, mae_last10k: m.mae_last10k, mae_last5k: m.mae_last5k }
+        Self {
+            name: name.to_string(),
+            mae_all: m.mae_all,
+            mae_last10k: m.mae_last10k,
+            mae_last5k: m.mae_last5k,
+        }
     }
 }
 

@@ -2,7 +2,7 @@
 //! latency table printed at the end of a run.
 
 use super::results::{
-    ArmResults, EmgResults, LearnerResults, MyoReport, NaoReport, RecordResults, RecordingReport,
+    ArmResults, EmgResults, JointMae, LearnerResults, MyoReport, NaoReport, RecordResults, RecordingReport,
     ReplayReport, ResultsError, RoleReport, ServoReport, read_report, read_versioned,
 };
 use super::rt::RtObtained;
@@ -47,6 +47,8 @@ pub struct RunSummary {
     pub mae_all: Option<f64>,
     pub mae_last10k: Option<f64>,
     pub mae_last5k: Option<f64>,
+    /// Each joint's MAEs (the three above are the whole arm's: their mean).
+    pub joints: Vec<JointMae>,
     pub learner_digest: Option<String>,
     pub steps_per_second: Option<f64>,
     pub deadline_ns: Option<u64>,
@@ -171,6 +173,7 @@ pub fn compose(
         mae_all: arm.map(|a| a.mae_all),
         mae_last10k: arm.map(|a| a.mae_last10k),
         mae_last5k: arm.map(|a| a.mae_last5k),
+        joints: arm.map(|a| a.joints.clone()).unwrap_or_default(),
         learner_digest: own.learner.as_ref().map(|l| l.learner_digest.clone()),
         steps_per_second: arm.map(|a| a.steps_per_second),
         deadline_ns: arm.map(|a| a.deadline_ns),
@@ -290,7 +293,7 @@ mod tests {
 
         let v = serde_json::to_value(&s).unwrap();
         let keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
-        let want = "schema_version run mode steps seed reward human mae_all mae_last10k mae_last5k \
+        let want = "schema_version run mode steps seed reward human mae_all mae_last10k mae_last5k joints \
                     learner_digest steps_per_second deadline_ns deadline_misses latency_ns processes \
                     realtime recording devices device_fault device_lost_at_tick interrupted";
         assert_eq!(keys, want.split_whitespace().collect::<Vec<_>>());

@@ -265,7 +265,8 @@ impl MessageDefinition {
                 }
             };
             for i in 0..count {
-                let name = || if f.shape == Shape::Scalar { f.name.clone() } else { format!("{}[{i}]", f.name) };
+                let name =
+                    || if f.shape == Shape::Scalar { f.name.clone() } else { format!("{}[{i}]", f.name) };
                 values.push(primitive_named(body, &mut pos, f.prim, name)?);
             }
         }

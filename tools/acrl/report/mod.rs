@@ -19,8 +19,8 @@ pub mod plots;
 mod tests;
 
 use crate::experiment::trial::TickRecord;
-use acrl_arm::JointVec;
 use crate::record::{RecordError, TopicData, read_topics};
+use acrl_arm::JointVec;
 use acrl_shared::messages::Header;
 use acrl_shared::{Config, Mode};
 pub use error::ReportError;
@@ -173,10 +173,19 @@ pub struct TickRow {
 
 /// The first `joints` values of the per-joint field `field` (`theta` -> `theta[0]`, ...) of
 /// message `i`.
-fn joint_values(data: &TopicData, i: usize, field: &'static str, joints: usize, path: &Path) -> Result<JointVec, ReportError> {
+fn joint_values(
+    data: &TopicData,
+    i: usize,
+    field: &'static str,
+    joints: usize,
+    path: &Path,
+) -> Result<JointVec, ReportError> {
     let mut v = JointVec::zeros();
     for (j, out) in v.iter_mut().enumerate().take(joints) {
-        *out = data.value(i, &format!("{field}[{j}]")).and_then(|x| x.as_f64()).ok_or_else(|| missing(data, field, "numeric", path))?;
+        *out = data
+            .value(i, &format!("{field}[{j}]"))
+            .and_then(|x| x.as_f64())
+            .ok_or_else(|| missing(data, field, "numeric", path))?;
     }
     Ok(v)
 }
@@ -213,8 +222,11 @@ pub fn read_ticks(path: &Path) -> Result<Vec<TickRow>, ReportError> {
     for i in 0..r_seq.len() {
         let n = (r_joints[i] as usize).max(1);
         let total = joint_values(rew, i, "total", n, path)?;
-        let parts: Vec<acrl_reward::RewardParts> =
-            total.iter().take(n).map(|&t| acrl_reward::RewardParts { total: t, env: 0.0, human: 0.0 }).collect();
+        let parts: Vec<acrl_reward::RewardParts> = total
+            .iter()
+            .take(n)
+            .map(|&t| acrl_reward::RewardParts { total: t, env: 0.0, human: 0.0 })
+            .collect();
         rewards.insert(r_seq[i], acrl_reward::RewardParts::mean_of(&parts).total);
     }
 

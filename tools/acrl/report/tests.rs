@@ -55,6 +55,7 @@ fn write_latency(dir: &Path) {
         mae_all: None,
         mae_last10k: None,
         mae_last5k: None,
+        joints: Vec::new(),
         learner_digest: None,
         steps_per_second: None,
         deadline_ns: Some(30_000_000),
@@ -90,7 +91,13 @@ fn write_recording(dir: &Path) {
         let t = T0 + k * PERIOD + (k % 5) * 40_000;
         let theta = 0.5 + 0.3 * (k as f64 / 50.0).sin();
         let header = Header::new(k, t, t + 5_000);
-        let state = JointState { header, theta: slots(&[theta]), target: slots(&[0.8]), joints: 1, ..Default::default() };
+        let state = JointState {
+            header,
+            theta: slots(&[theta]),
+            target: slots(&[0.8]),
+            joints: 1,
+            ..Default::default()
+        };
         rec.write(js, &state, t + 6_000).unwrap();
         let header = Header::new(k, t, t + 20_000);
         let total = slots(&[if k % 3 == 0 { 1.0 } else { -0.5 }]);

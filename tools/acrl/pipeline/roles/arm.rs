@@ -80,7 +80,8 @@ impl ClockRole for ArmRole {
         }
         let target = self.targets.at(tick_time(k, self.cfg.run.rate_hz));
         st.error = theta - target;
-        let velocity = st.sensed.map_or_else(JointVec::zeros, |before| (theta - before) * self.cfg.run.rate_hz);
+        let velocity =
+            st.sensed.map_or_else(JointVec::zeros, |before| (theta - before) * self.cfg.run.rate_hz);
         st.sensed = Some(theta);
         Some(JointState {
             theta: theta.into(),

@@ -128,9 +128,24 @@ impl EmgRole {
 
 /// Sample `n`, for tick `tick`, with each of `joints` joints' `s_emg`; `closes` if it is that
 /// tick's last.
-fn sample(n: u64, tick: u64, t_origin: u64, raw: RawEmg, s_emg: JointVec, joints: usize, closes: bool) -> EmgSample {
+fn sample(
+    n: u64,
+    tick: u64,
+    t_origin: u64,
+    raw: RawEmg,
+    s_emg: JointVec,
+    joints: usize,
+    closes: bool,
+) -> EmgSample {
     let header = Header::new(n, t_origin, now_ns());
-    EmgSample { header, tick, raw, s_emg: s_emg.into(), closes_tick: u32::from(closes), joints: joints as u32 }
+    EmgSample {
+        header,
+        tick,
+        raw,
+        s_emg: s_emg.into(),
+        closes_tick: u32::from(closes),
+        joints: joints as u32,
+    }
 }
 
 impl TickRole for EmgRole {

@@ -8,7 +8,7 @@
 use crate::pipeline::results::LearnerResults;
 use crate::pipeline::runtime::{Emit, Ready, RoleError, Tick, TickRole, Wiring};
 use acrl_features::ActiveFeatures;
-use acrl_learner::{ActorCritic, HumanCredit, UpdateOutcome};
+use acrl_learner::{ArmLearner, CriticReward, HumanCredit, UpdateOutcome};
 use acrl_reward::RewardParts;
 use acrl_shared::messages::{Action, Features, MAX_JOINTS, Reward};
 use acrl_shared::services::Topic;
@@ -23,7 +23,7 @@ const REWARD_GRACE_SHARE: f64 = 0.25;
 /// All the learner must not lose.
 #[derive(Serialize, Deserialize)]
 pub struct LearnerState {
-    learner: ActorCritic,
+    learner: ArmLearner,
     /// Ticks the arm was told to hold for stale EMG.
     held_stale: u64,
     /// The newest generation of the reward process heard from.
@@ -39,9 +39,9 @@ pub struct LearnerState {
 /// reward from one source, never going back to the old one.
 pub struct LearnerRole {
     /// Algorithm 1 before its first tick.
-    initial: ActorCritic,
-    /// Which parts of a reward the TD update takes and which it credits over the window.
-    credit: HumanCredit,
+    initial: ArmLearner,
+    /// The configuration: how a tick's rewards become each critic's.
+    cfg: Config,
     realtime: bool,
     grace_ns: u64,
     stale_ticks: u32,
@@ -52,7 +52,7 @@ impl LearnerRole {
     pub fn new(cfg: &Config) -> Result<Self, RoleError> {
         Ok(Self {
             initial: world::learner(cfg, cfg.run.seed),
-            credit: cfg.learner.human_credit,
+            cfg: cfg.clone(),
             realtime: cfg.run.mode == Mode::Realtime,
             grace_ns: (cfg.run.deadline_ms * 1e6 * REWARD_GRACE_SHARE) as u64,
             stale_ticks: (cfg.run.emg_stale_ms * 1e-3 * cfg.run.rate_hz).ceil() as u32,
@@ -130,65 +130,77 @@ impl TickRole for LearnerRole {
             st.learner.interrupt();
         }
         let reward = self.reward_of(k, st.reward_generation);
-        // What the TD update takes (the total, or with window credit the environment's part)
-        // and the presses to credit over the window (none with the trace).
-        let (td, r_h) = reward.map_or((None, 0.0), |r| {
-            let arm = arm_reward(&r);
-            let (td, r_h) = self.credit.split(arm.total, arm.env, arm.human);
-            (Some(td), r_h)
-        });
-        // A NaN or infinite reward would poison every weight: the update is skipped, as for a
-        // missing reward (the learner ignores such an `r_h`), and the process that sent it is
-        // named once.
-        let usable = td.filter(|r| r.is_finite());
-        if let Some(r) = reward.filter(|_| usable.is_none() || !r_h.is_finite()) {
-            st.non_finite += 1;
-            if st.non_finite_from != Some(r.generation) {
-                st.non_finite_from = Some(r.generation);
-                let skipped = if usable.is_none() {
-                    "updates on such rewards are skipped"
-                } else {
-                    "the human parts of such rewards are not credited"
-                };
-                let totals = &r.total[..(r.joints as usize).clamp(1, MAX_JOINTS)];
-                let shown = match totals {
-                    [one] => one.to_string(),
-                    several => format!("{several:?}"),
-                };
-                tracing::warn!(
-                    "tick {k}: the reward process of generation {} ({}) sent a reward of {shown}; {skipped}",
-                    r.generation,
-                    crate::pipeline::control::reward_source_name(r.source),
-                );
+        // What each critic's update takes (the total, or with window credit the environment's
+        // part) and the presses to credit over the window (none with the trace).
+        let critics = st.learner.critics();
+        let mut rewards = [CriticReward { r: None, r_h: 0.0 }; MAX_JOINTS];
+        if let Some(r) = &reward {
+            let n = (r.joints as usize).clamp(1, MAX_JOINTS);
+            let parts: [RewardParts; MAX_JOINTS] =
+                std::array::from_fn(|j| RewardParts { total: r.total[j], env: r.env[j], human: r.human[j] });
+            world::critic_rewards(&self.cfg, critics, &parts[..n], &mut rewards);
+            // A NaN or infinite reward would poison every weight: the update is skipped, as for
+            // a missing reward (the learner credits no such presses), and the process that sent
+            // it is named once.
+            let skipped = rewards[..critics].iter().any(|c| c.r.is_none());
+            let credits = self.cfg.learner.human_credit != HumanCredit::Trace;
+            let uncredited = credits && r.human[..n].iter().any(|h| !h.is_finite());
+            if skipped || uncredited {
+                st.non_finite += 1;
+                if st.non_finite_from != Some(r.generation) {
+                    st.non_finite_from = Some(r.generation);
+                    let skipped = if skipped {
+                        "updates on such rewards are skipped"
+                    } else {
+                        "the human parts of such rewards are not credited"
+                    };
+                    let shown = match &r.total[..n] {
+                        [one] => one.to_string(),
+                        several => format!("{several:?}"),
+                    };
+                    tracing::warn!(
+                        "tick {k}: the reward process of generation {} ({}) sent a reward of {shown}; {skipped}",
+                        r.generation,
+                        crate::pipeline::control::reward_source_name(r.source),
+                    );
+                }
             }
         }
-        let x = ActiveFeatures::from_slice(f.block(0)).ok_or_else(|| bad(k, "too many active indices".to_string()))?;
-        if x.end() > st.learner.num_features() {
-            let n = st.learner.num_features();
-            return Err(bad(k, format!("names feature {} of {n}", x.end() - 1)));
+        let blocks = (f.blocks as usize).clamp(1, MAX_JOINTS);
+        let mut x = [ActiveFeatures::EMPTY; MAX_JOINTS];
+        for (b, block) in x.iter_mut().enumerate().take(blocks) {
+            *block = ActiveFeatures::from_slice(f.block(b))
+                .ok_or_else(|| bad(k, "too many active indices".into()))?;
+            if block.end() > st.learner.num_features() {
+                let n = st.learner.num_features();
+                return Err(bad(k, format!("block {b} names feature {} of {n}", block.end() - 1)));
+            }
         }
-        let (acts, outcome) = st.learner.step_human(usable, r_h, &x);
-        let (update, delta) = match outcome {
-            UpdateOutcome::FirstTick => (Action::FIRST_TICK, 0.0),
-            UpdateOutcome::Updated { delta } => (Action::UPDATED, delta),
-            UpdateOutcome::SkippedNoReward => (Action::SKIPPED, 0.0),
-        };
+        let (acts, outcomes) = st.learner.step(&rewards[..critics], &x[..blocks]);
         let hold = u32::from(self.realtime && f.emg_age > self.stale_ticks);
         st.held_stale += u64::from(hold);
         let mut action = Action {
             header: tick.header(),
-            update,
+            update: match outcomes[0] {
+                UpdateOutcome::FirstTick => Action::FIRST_TICK,
+                UpdateOutcome::Updated { .. } => Action::UPDATED,
+                UpdateOutcome::SkippedNoReward => Action::SKIPPED,
+            },
             hold,
             reward_source: reward.map_or(u32::MAX, |r| r.source),
             reward_generation: reward.map_or(u32::MAX, |r| r.generation),
             joints: acts.len() as u32,
-            critics: 1,
+            critics: outcomes.len() as u32,
             ..Action::default()
         };
         for (j, act) in acts.iter().enumerate().take(MAX_JOINTS) {
             (action.a[j], action.mu[j], action.sigma[j]) = (act.a, act.mu, act.sigma);
         }
-        action.delta[0] = delta;
+        for (c, outcome) in outcomes.iter().enumerate().take(MAX_JOINTS) {
+            if let UpdateOutcome::Updated { delta } = outcome {
+                action.delta[c] = *delta;
+            }
+        }
         out.send(action)
     }
 
@@ -201,14 +213,6 @@ impl TickRole for LearnerRole {
             non_finite_rewards: st.non_finite,
         }
     }
-}
-
-/// The whole arm's reward of a tick: the mean of its joints' (one joint's own, to the bit).
-fn arm_reward(r: &Reward) -> RewardParts {
-    let n = (r.joints as usize).clamp(1, MAX_JOINTS);
-    let joints: [RewardParts; MAX_JOINTS] =
-        std::array::from_fn(|j| RewardParts { total: r.total[j], env: r.env[j], human: r.human[j] });
-    RewardParts::mean_of(&joints[..n])
 }
 
 /// A features sample the learner cannot take.

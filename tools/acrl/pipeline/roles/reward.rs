@@ -63,7 +63,9 @@ impl RewardState {
         }
         self.feedback_seen = Some((f.generation, f.header.seq));
         match f.kind {
-            HumanFeedback::PRESS => self.presses.push(Pending { due: f.due_tick, value: f.value, joint: f.joint }),
+            HumanFeedback::PRESS => {
+                self.presses.push(Pending { due: f.due_tick, value: f.value, joint: f.joint })
+            }
             HumanFeedback::CLOSED => self.closed_through = self.closed_through.max(Some(f.due_tick)),
             _ => {}
         }
