@@ -95,12 +95,29 @@ fn kill_a_role(supervisor: u32, rng: &mut Lcg) -> Option<String> {
 
 #[test]
 fn twenty_kills_at_random_leave_a_lockstep_run_bit_identical() {
+    twenty_kills("chaos", None);
+}
+
+#[test]
+fn twenty_kills_at_random_leave_a_two_joint_lockstep_run_bit_identical() {
+    twenty_kills("chaos2", Some("two_joints.toml"));
+}
+
+/// Twenty role processes killed at random moments of a lockstep run (of the paper's joint, or
+/// of the shipped configuration `config`): the run ends as the uninterrupted in-process trial.
+fn twenty_kills(name: &str, config: Option<&str>) {
     let _g = serial();
     // Long enough for twenty kills 30-150 ms apart at full lockstep speed.
-    let (name, steps, seed) = ("chaos", 100_000u64, 4u64);
+    let (steps, seed) = (100_000u64, 4u64);
     let dir = scratch(name);
     let started = Instant::now();
-    let mut run = start(name, &dir, &["--mode", "lockstep", "--steps", "100000", "--seed", "4"]);
+    let file = config.map(|f| common::repo().join("config").join(f));
+    let cfg = Config::load(file.as_deref(), &[]).unwrap();
+    let mut args = vec!["--mode", "lockstep", "--steps", "100000", "--seed", "4"];
+    if let Some(f) = &file {
+        args.extend(["--config", f.to_str().unwrap()]);
+    }
+    let mut run = start(name, &dir, &args);
     let supervisor = run.id();
     let mut rng = Lcg(2026);
     let mut kills = 0;
@@ -148,7 +165,7 @@ fn twenty_kills_at_random_leave_a_lockstep_run_bit_identical() {
     assert!(restarts >= 20, "{restarts} restarts for {kills} kills");
     assert_eq!(s["steps"], steps);
     // Bit-identical to an uninterrupted run: the in-process trial of the same seed.
-    let o = uninterrupted(seed, steps);
+    let o = uninterrupted_with(&cfg, seed, steps);
     assert_eq!(s["mae_all"].as_f64().unwrap().to_bits(), o.mae.mae_all.to_bits());
     assert_eq!(s["mae_last10k"].as_f64().unwrap().to_bits(), o.mae.mae_last10k.to_bits());
     assert_eq!(s["mae_last5k"].as_f64().unwrap().to_bits(), o.mae.mae_last5k.to_bits());

@@ -51,8 +51,17 @@ fn summary(dir: &Path) -> Value {
 
 /// The in-process trial of `source`: what a lockstep run of `steps` ticks with `seed` gives.
 fn in_process(source: RewardSource, seed: u64, steps: u64) -> acrl::experiment::trial::TrialOutcome {
-    let cfg = Config::paper();
-    let mut trial = Trial::new(&cfg, source, seed, steps);
+    in_process_with(&Config::paper(), source, seed, steps)
+}
+
+/// The same under `cfg`.
+fn in_process_with(
+    cfg: &Config,
+    source: RewardSource,
+    seed: u64,
+    steps: u64,
+) -> acrl::experiment::trial::TrialOutcome {
+    let mut trial = Trial::new(cfg, source, seed, steps);
     for _ in 0..steps {
         trial.step();
     }
@@ -129,6 +138,27 @@ fn a_python_relative_source_gives_the_built_in_relative_result_to_the_bit() {
     let sources = rec["reward"].column_u64("source").unwrap();
     assert_eq!(sources.len() as u64, steps);
     assert!(sources.iter().all(|&c| c == u64::from(Reward::EXTERNAL_SOURCE)));
+    assert_eq!(leftovers(), Vec::<String>::new());
+}
+
+#[test]
+fn a_python_relative_source_of_two_joints_gives_the_built_in_result_to_the_bit() {
+    let _g = serial();
+    let (name, steps, seed) = ("pyrelative2", 4000u64, 3u64);
+    let dir = common::scratch("nodes", name);
+    let source = exec_source("relative_reward.py");
+    let config = repo().join("config").join("two_joints.toml");
+    let args = ["--steps", "4000", "--seed", "3", "--reward", &source, "--config", config.to_str().unwrap()];
+    let out = start(name, &dir, &args).wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    let s = summary(&dir);
+    let cfg = Config::load(Some(&config), &[]).unwrap();
+    let o = in_process_with(&cfg, RewardSource::Relative, seed, steps);
+    assert_eq!(s["learner_digest"], o.learner_digest, "{s}");
+    assert_eq!(s["joints"].as_array().unwrap().len(), 2, "{s}");
+    let rec = read_topics(&dir.join("recording.mcap"), &["reward"]).unwrap();
+    let wrist = rec["reward"].column("total[1]").unwrap();
+    assert_eq!(wrist.len() as u64, steps, "a reward of the wrist every tick");
     assert_eq!(leftovers(), Vec::<String>::new());
 }
 

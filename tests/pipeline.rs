@@ -105,6 +105,30 @@ fn assert_same_as_experiment_with(
 }
 
 #[test]
+fn lockstep_runs_of_two_and_of_three_joints_are_their_in_process_experiment_to_the_bit() {
+    let _g = serial();
+    for (name, config) in [("twojoints", "two_joints.toml"), ("threelink", "three_link.toml")] {
+        let file = common::repo().join("config").join(config);
+        let args = ["--steps", "5000", "--seed", "2", "--config", file.to_str().unwrap()];
+        let (o, dir) = run(name, &args);
+        assert!(o.status.success(), "{config}: {}", stderr(&o));
+        let s = summary(&dir);
+        let cfg = Config::load(Some(&file), &[]).unwrap();
+        assert_same_as_experiment_with(&cfg, &dir, &s, RewardSource::FixedPlusHuman, 2, 5000);
+        let names: Vec<&str> =
+            s["joints"].as_array().unwrap().iter().map(|j| j["name"].as_str().unwrap()).collect();
+        let want: Vec<String> = cfg.joints().iter().map(|j| j.name.clone()).collect();
+        assert_eq!(names, want, "{config}: each joint's MAEs in the summary");
+        assert_eq!(s["recording"]["dropped"], 0);
+    }
+    // `--arm sim:three_link` alone takes the arm's own three joints.
+    let (o, dir) = run("threelinkflag", &["--steps", "500", "--arm", "sim:three_link"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(summary(&dir)["joints"].as_array().unwrap().len(), 3);
+    assert_eq!(leftovers(), Vec::<String>::new());
+}
+
+#[test]
 fn a_lockstep_run_is_the_in_process_experiment_to_the_bit() {
     let _g = serial();
     let (o, dir) = run("determinism", &["--mode", "lockstep", "--steps", "40000", "--seed", "3"]);

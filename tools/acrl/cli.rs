@@ -316,7 +316,7 @@ struct BenchArgs {
     /// 1 kHz for 100,000 (about an hour in all).
     #[arg(long)]
     full: bool,
-    /// Run only these parts, comma-separated: inprocess, lockstep, realtime, memory.
+    /// Run only these parts, comma-separated: inprocess, lockstep, realtime, memory, joints.
     #[arg(long, value_name = "PARTS", value_parser = crate::bench::Parts::parse)]
     only: Option<crate::bench::Parts>,
 }

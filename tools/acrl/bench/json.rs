@@ -1,6 +1,7 @@
 //! The layout of `bench.json`: the machine, the parts that ran and each part's figures.
 
 use super::inprocess::InProcessReport;
+use super::joints::JointsReport;
 use super::memory::MemoryReport;
 use super::pipeline::LockstepReport;
 use super::realtime::RealtimeReport;
@@ -27,6 +28,8 @@ pub struct BenchJson {
     pub realtime: Option<RealtimeReport>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub memory: Option<MemoryReport>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joints: Option<JointsReport>,
     /// How long the whole bench took.
     pub seconds: f64,
 }

@@ -7,10 +7,12 @@
 //! - [`inprocess`]: one full learning step, tile coding, the learner update (no IPC);
 //! - [`pipeline`]: lockstep throughput, with and without the recorder, against the ring;
 //! - [`realtime`]: sense-to-act at 33 Hz and 1 kHz, idle and under [`load`], against [`floor`];
-//! - [`memory`]: every role's resident memory over a long lockstep run.
+//! - [`memory`]: every role's resident memory over a long lockstep run;
+//! - [`joints`]: the in-process step and lockstep throughput for 1, 2, 4 and 6 joints.
 
 pub mod floor;
 pub mod inprocess;
+pub mod joints;
 pub mod json;
 pub mod load;
 pub mod memory;
@@ -53,20 +55,23 @@ pub struct Parts {
     pub realtime: bool,
     /// [`memory`].
     pub memory: bool,
+    /// [`joints`].
+    pub joints: bool,
 }
 
 impl Default for Parts {
     fn default() -> Self {
-        Self { inprocess: true, lockstep: true, realtime: true, memory: true }
+        Self { inprocess: true, lockstep: true, realtime: true, memory: true, joints: true }
     }
 }
 
 impl Parts {
     /// No part.
-    const NONE: Self = Self { inprocess: false, lockstep: false, realtime: false, memory: false };
+    const NONE: Self =
+        Self { inprocess: false, lockstep: false, realtime: false, memory: false, joints: false };
 
     /// The names `--only` takes.
-    pub const NAMES: [&str; 4] = ["inprocess", "lockstep", "realtime", "memory"];
+    pub const NAMES: [&str; 5] = ["inprocess", "lockstep", "realtime", "memory", "joints"];
 
     /// Parses a comma-separated list of [`Parts::NAMES`].
     pub fn parse(list: &str) -> Result<Self, String> {
@@ -77,6 +82,7 @@ impl Parts {
                 "lockstep" => &mut parts.lockstep,
                 "realtime" => &mut parts.realtime,
                 "memory" => &mut parts.memory,
+                "joints" => &mut parts.joints,
                 other => {
                     return Err(format!(
                         "unknown bench part '{other}' (expected {})",
@@ -94,7 +100,7 @@ impl Parts {
 
     /// The names of the parts that run.
     pub fn names(&self) -> Vec<&'static str> {
-        let on = [self.inprocess, self.lockstep, self.realtime, self.memory];
+        let on = [self.inprocess, self.lockstep, self.realtime, self.memory, self.joints];
         Self::NAMES.into_iter().zip(on).filter(|(_, on)| *on).map(|(n, _)| n).collect()
     }
 }
@@ -126,6 +132,7 @@ pub fn run_with(out: &Path, opts: &BenchOptions) -> Result<(), String> {
         lockstep: None,
         realtime: None,
         memory: None,
+        joints: None,
         seconds: 0.0,
     };
 
@@ -164,6 +171,13 @@ pub fn run_with(out: &Path, opts: &BenchOptions) -> Result<(), String> {
         let mem = memory::run(out, opts)?;
         println!("{}", mem.table());
         report.memory = Some(mem.report());
+    }
+
+    if parts.joints {
+        eprintln!("the cost of a tick for 1, 2, 4 and 6 joints ...");
+        let j = joints::run(out, &plan)?;
+        println!("{}", j.table());
+        report.joints = Some(j.report());
     }
 
     report.seconds = started.elapsed().as_secs_f64();
