@@ -145,6 +145,31 @@ mod tests {
         assert_eq!(learner(&trace, 1).digest(), learner(&window, 1).digest(), "both start at 0");
     }
 
+    /// Every pure core a role keeps in its state file, for the paper's joint, two joints and
+    /// the three-link arm, through the state files' binary encoding (postcard: no optional
+    /// fields, no self-description) and back.
+    #[test]
+    fn every_core_a_role_saves_comes_back_from_the_state_encoding() {
+        fn back<T: serde::Serialize + serde::de::DeserializeOwned + PartialEq + std::fmt::Debug>(v: &T) {
+            let bytes = postcard::to_stdvec(v).unwrap();
+            assert_eq!(&postcard::from_bytes::<T>(&bytes).unwrap(), v);
+        }
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config");
+        for file in [None, Some(dir.join("two_joints.toml")), Some(dir.join("three_link.toml"))] {
+            let cfg = Config::load(file.as_deref(), &[]).unwrap();
+            let mut arm = sim_arm(&cfg, 3);
+            arm.apply(&JointVec::from_element(0.01));
+            back(&arm);
+            back(&targets(&cfg));
+            back(&learner(&cfg, 3));
+            let mut emg = emg_acquisition(&cfg, 3);
+            emg.through_tick(50);
+            let bytes = postcard::to_stdvec(&emg).unwrap();
+            let restored: EmgAcquisition = postcard::from_bytes(&bytes).unwrap();
+            assert_eq!(restored.s_emg(), emg.s_emg(), "{file:?}");
+        }
+    }
+
     #[test]
     fn each_joint_is_normalized_by_its_own_range() {
         let cfg = Config::paper();

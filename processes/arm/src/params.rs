@@ -91,13 +91,10 @@ pub struct TrajectoryParams {
     /// Duration of each move between the levels (a half-cosine), seconds.
     pub transition_s: f64,
     /// How much later than the run's clock this trajectory runs, seconds: joints of one arm
-    /// move one after another rather than all at once (0 for the paper's one joint).
-    #[serde(default, skip_serializing_if = "is_zero")]
+    /// move one after another rather than all at once (0 for the paper's one joint). (Always
+    /// written: the role states' binary encoding has no optional fields.)
+    #[serde(default)]
     pub phase_s: f64,
-}
-
-fn is_zero(v: &f64) -> bool {
-    *v == 0.0
 }
 
 /// A parameter at fault: its key below `arm` or `target` and what is wrong.
