@@ -74,8 +74,9 @@ enum Command {
 
 #[derive(Debug, Args)]
 struct SimDeviceArgs {
-    /// `dynamixel` (an XM430-W350, id 1), `myo` (a BLED112 dongle with a Myo in range) or
-    /// `nao` (a Nao's ALMotion on libqi, with devices.nao.python).
+    /// `dynamixel` (a chain of XM430-W350s: the servos of --ids, or of the configuration's
+    /// joints), `myo` (a BLED112 dongle with a Myo in range) or `nao` (a Nao's ALMotion on
+    /// libqi serving every joint of its left arm, with devices.nao.python).
     kind: String,
     /// Where to link the device (the path to give `--arm dynamixel:PATH` or `--emg myo:PATH`).
     #[arg(long, value_name = "PATH")]
@@ -86,10 +87,19 @@ struct SimDeviceArgs {
     /// For `nao`: append every ALMotion call to this file (JSON lines).
     #[arg(long, value_name = "FILE")]
     log: Option<PathBuf>,
+    /// For `dynamixel`: the ids of the servos on the line, e.g. 1,2,3,4,5 (default: those of
+    /// the configuration's joints, id 1 for the paper's one joint).
+    #[arg(long, value_name = "ID,...", value_delimiter = ',')]
+    ids: Vec<u8>,
     /// Vanish, as if unplugged, this many seconds after starting.
     #[arg(long, value_name = "SECONDS")]
     unplug_after: Option<f64>,
-    /// The simulated person behind a `myo` (EMG parameters, target, seed).
+    /// For `dynamixel`, with --unplug-after: only the servo of this id vanishes (it stops
+    /// answering), the rest of the chain and the line stay.
+    #[arg(long, value_name = "ID", requires = "unplug_after")]
+    unplug_id: Option<u8>,
+    /// The joints behind a `dynamixel` chain, the simulated person behind a `myo` (EMG
+    /// parameters, each joint's channels and target, seed).
     #[command(flatten)]
     config: ConfigArgs,
 }
@@ -500,7 +510,14 @@ fn run_command(command: Command) -> Result<(), String> {
             .and_then(|path| crate::bench::ring::member(&a.ring, path, a.index, a.rounds)),
         Command::SimDevice(a) => a.config.load(&[]).and_then(|cfg| match (a.kind.as_str(), &a.link) {
             ("nao", _) => crate::devices::run_sim_nao(&a.url, a.log.as_deref(), &cfg),
-            (kind, Some(link)) => crate::devices::run_sim_device_with(kind, link, a.unplug_after, &cfg),
+            (kind, Some(link)) => {
+                let options = crate::devices::SimDeviceOptions {
+                    ids: a.ids.clone(),
+                    unplug_after_s: a.unplug_after,
+                    unplug_id: a.unplug_id,
+                };
+                crate::devices::run_sim_device_with(kind, link, &options, &cfg)
+            }
             (kind, None) => Err(format!("sim-device {kind} needs --link PATH")),
         }),
         Command::Experiment(args) => run_experiment(args),

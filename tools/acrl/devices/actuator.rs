@@ -1,30 +1,30 @@
 //! What moves the arm's joints: the simulated arm (its model kept in the arm's saved state), a
-//! Dynamixel servo or a Nao's joint, behind one interface the arm role drives the same way,
-//! every joint at once.
+//! chain of Dynamixel servos or a Nao's arm, behind one interface the arm role drives the same
+//! way, every joint at once.
 
-use super::dynamixel::DynamixelArm;
+use super::dynamixel::DynamixelChain;
 use super::nao::NaoArm;
-use super::report::{DeviceFault, NaoReport, ServoReport};
+use super::report::{ChainServoReport, DeviceFault, NaoReport, ServoReport};
 use super::{DeviceError, HOME_TOLERANCE, seconds};
 use acrl_arm::{JointVec, SimArm};
 use acrl_shared::Config;
 use acrl_shared::devices::ArmBackend;
 
-/// The joint's backend.
+/// The joints' backend.
 pub enum Actuator {
-    /// The simulated joint.
+    /// The simulated joints.
     Sim,
-    /// A device: a servo or a robot's joint.
+    /// A device: servos or a robot's joints.
     Device(Box<Device>),
 }
 
-/// A hardware joint.
+/// The hardware that moves the joints.
 enum Joint {
-    Dynamixel(DynamixelArm),
+    Dynamixel(DynamixelChain),
     Nao(NaoArm),
 }
 
-/// A hardware joint and what went wrong with it.
+/// The hardware and what went wrong with it.
 pub struct Device {
     joint: Joint,
     /// Transfers that failed (each one a held tick or a stale angle).
@@ -41,39 +41,46 @@ pub struct ActuatorReport {
 }
 
 impl Actuator {
-    /// The joint of `cfg`: a servo opened, torqued and (on a first start, with
-    /// `devices.dynamixel.home`) moved to `arm.theta_0`; a restarted arm takes the servo where
-    /// it stands. A Nao's joint is made stiff where it stands.
+    /// The joints of `cfg`: the servo of each joint opened, torqued and (on a first start,
+    /// with `devices.dynamixel.home`) moved to its `theta_0`; a restarted arm takes the servos
+    /// where they stand. A Nao's joints are made stiff where they stand.
     pub fn open(cfg: &Config, resumed: bool) -> Result<Self, String> {
+        let joints = cfg.joints();
         let joint = match &cfg.devices.arm {
             ArmBackend::Sim | ArmBackend::ThreeLink => return Ok(Self::Sim),
             ArmBackend::Dynamixel { path } => {
                 let p = &cfg.devices.dynamixel;
-                let mut arm = DynamixelArm::open(path, p, p.servo(), &cfg.arm).map_err(|e| e.to_string())?;
-                let info = arm.info();
-                let (lo, hi) = info.tick_range;
-                tracing::info!(
-                    "{} (model {}, firmware {}) id {} on {}, goals within ticks {lo}..={hi}",
-                    info.model_name,
-                    info.model,
-                    info.firmware,
-                    p.id,
-                    path.display()
-                );
-                if p.home && !resumed {
-                    let at = arm
-                        .home(cfg.arm.theta_0, HOME_TOLERANCE, seconds(p.home_timeout_s))
-                        .map_err(|e| e.to_string())?;
-                    tracing::info!("homed to {at:.4} rad");
+                let mut chain = DynamixelChain::open(path, p, &joints).map_err(|e| e.to_string())?;
+                for info in chain.info() {
+                    let (lo, hi) = info.tick_range;
+                    tracing::info!(
+                        "{} (model {}, firmware {}) id {} on {}: joint {}, goals within ticks {lo}..={hi}",
+                        info.model_name,
+                        info.model,
+                        info.firmware,
+                        info.id,
+                        path.display(),
+                        info.joint
+                    );
                 }
-                Joint::Dynamixel(arm)
+                if p.home && !resumed {
+                    let mut theta_0 = JointVec::zeros();
+                    for (t, j) in theta_0.iter_mut().zip(&joints) {
+                        *t = j.arm.theta_0;
+                    }
+                    let at = chain
+                        .home(&theta_0, HOME_TOLERANCE, seconds(p.home_timeout_s))
+                        .map_err(|e| e.to_string())?;
+                    tracing::info!("homed to {} rad", angles(&at, joints.len()));
+                }
+                Joint::Dynamixel(chain)
             }
             ArmBackend::Nao { url } => {
-                let nao = NaoArm::open(url, &cfg.devices.nao, &cfg.arm).map_err(|e| e.to_string())?;
+                let nao = NaoArm::open(url, &cfg.devices.nao, &joints).map_err(|e| e.to_string())?;
                 tracing::info!(
-                    "Nao {} through NAOqi at {url}, stiff at theta {:.4} rad",
-                    nao.info().joint,
-                    nao.theta()
+                    "Nao {} through NAOqi at {url}, stiff at theta {} rad",
+                    nao.info().joints.join(", "),
+                    angles(&nao.theta(), joints.len())
                 );
                 Joint::Nao(nao)
             }
@@ -108,11 +115,11 @@ impl Actuator {
         }
     }
 
-    /// Holds the joint where it was sensed (a Nao gets no command on a held tick).
+    /// Holds the joints where they were sensed (a Nao gets no command on a held tick).
     pub fn hold(&mut self, k: u64) {
         if let Self::Device(d) = self
-            && let Joint::Dynamixel(arm) = &mut d.joint
-            && let Err(e) = arm.hold()
+            && let Joint::Dynamixel(chain) = &mut d.joint
+            && let Err(e) = chain.hold()
         {
             d.trouble(&e, k);
         }
@@ -140,7 +147,7 @@ impl Actuator {
         let released = |outcome: Result<(), DeviceError>, what: &str| match outcome {
             Ok(()) => true,
             Err(_) if lost.is_some() => {
-                tracing::warn!("the device is lost: its {what} could not be turned off");
+                tracing::warn!("the device is lost: {what} could not be turned off");
                 false
             }
             Err(e) => {
@@ -149,23 +156,29 @@ impl Actuator {
             }
         };
         let report = match joint {
-            Joint::Dynamixel(arm) => {
-                let info = arm.info().clone();
-                let torque_off = released(arm.close(), "torque");
-                let servo = ServoReport {
-                    model: info.model_name.to_string(),
-                    model_number: info.model,
-                    firmware: info.firmware,
-                    tick_range: [info.tick_range.0, info.tick_range.1],
-                    errors,
-                    torque_off,
-                };
+            Joint::Dynamixel(chain) => {
+                let (infos, (sync_writes, sync_reads)) = (chain.info(), chain.syncs());
+                let servos: Vec<ChainServoReport> = infos
+                    .into_iter()
+                    .zip(chain.close())
+                    .map(|(info, outcome)| ChainServoReport {
+                        torque_off: released(outcome, &format!("the torque of servo id {}", info.id)),
+                        joint: info.joint,
+                        id: info.id,
+                        model: info.model_name.to_string(),
+                        model_number: info.model,
+                        firmware: info.firmware,
+                        tick_range: [info.tick_range.0, info.tick_range.1],
+                    })
+                    .collect();
+                let torque_off = servos.iter().all(|s| s.torque_off);
+                let servo = ServoReport { servos, errors, torque_off, sync_writes, sync_reads };
                 ActuatorReport { servo: Some(servo), nao: None }
             }
             Joint::Nao(nao) => {
                 let info = nao.info().clone();
-                let stiffness_off = released(nao.close(), "stiffness");
-                let nao = NaoReport { url: info.url, joint: info.joint, errors, stiffness_off };
+                let stiffness_off = released(nao.close(), "its stiffness");
+                let nao = NaoReport { url: info.url, joints: info.joints, errors, stiffness_off };
                 ActuatorReport { servo: None, nao: Some(nao) }
             }
         };
@@ -179,32 +192,30 @@ impl Actuator {
     }
 }
 
-/// One joint's value as the first lane of a joint vector.
-fn first(v: f64) -> JointVec {
-    let mut out = JointVec::zeros();
-    out[0] = v;
-    out
+/// The first `n` angles of `theta`, for the log.
+fn angles(theta: &JointVec, n: usize) -> String {
+    theta.iter().take(n).map(|t| format!("{t:.4}")).collect::<Vec<_>>().join(", ")
 }
 
 impl Joint {
     fn sense(&mut self) -> Result<JointVec, DeviceError> {
         match self {
-            Self::Dynamixel(arm) => arm.sense().map(first),
-            Self::Nao(nao) => nao.sense().map(first),
+            Self::Dynamixel(chain) => chain.sense(),
+            Self::Nao(nao) => nao.sense(),
         }
     }
 
     fn apply(&mut self, a: &JointVec) -> Result<JointVec, DeviceError> {
         match self {
-            Self::Dynamixel(arm) => arm.apply(a[0]).map(first),
-            Self::Nao(nao) => nao.apply(a[0]).map(first),
+            Self::Dynamixel(chain) => chain.apply(a),
+            Self::Nao(nao) => nao.apply(a),
         }
     }
 
     fn theta(&self) -> JointVec {
         match self {
-            Self::Dynamixel(arm) => first(arm.theta()),
-            Self::Nao(nao) => first(nao.theta()),
+            Self::Dynamixel(chain) => chain.theta(),
+            Self::Nao(nao) => nao.theta(),
         }
     }
 }

@@ -1,24 +1,27 @@
-//! The `arm` role's hardware backend: one joint of a Dynamixel X-series servo in position
-//! control, through the `dynamixel2` crate. At start it pings the servo and checks the model,
-//! sets Operating Mode 3 with the torque off, and enables the torque; each tick it reads Present
-//! Position as the joint angle and writes the learner's increment, applied to that angle and
-//! clipped like the simulated joint, as Goal Position. Holding writes the sensed angle back as the
-//! goal; closing turns the torque off.
+//! The `arm` role's hardware backend: a chain of Dynamixel X-series servos on one bus, one
+//! servo per joint, in position control, through the `dynamixel2` crate (the paper's one joint
+//! is a chain of one, id 1). At start it pings every servo and checks its model, sets
+//! Operating Mode 3 with the torque off, reads its position limits, sets the motion profile and
+//! the goal to where it stands, and enables the torque. Each tick is one Sync Read of every
+//! Present Position (the joint angles) and one Sync Write of every Goal Position (the learner's
+//! increments, applied to those angles and clipped like the simulated joints); holding writes
+//! the sensed angles back as the goals; closing turns the torque off on every servo.
 //!
-//! Every failure becomes a [`DeviceError`] that names the device and what happened; after
-//! `max_failures` failed transfers in a row, an error status that shut the motor down, or the
-//! device vanishing, the servo is given up and no more I/O is done: a powered servo keeps its
-//! last goal, which is the safe hold.
+//! Every failure becomes a [`DeviceError`] that names the servo by its id (or the bus) and
+//! says what happened. A servo that fails `max_failures` Sync Reads in a row or whose motor
+//! has shut down, `max_failures` Sync Writes that cannot be sent, or the adapter vanishing
+//! give the chain up: nothing more is sent, and a powered servo keeps its last goal, which is
+//! the safe hold.
 
-use super::dynamixel_protocol::{self as dxl, Field, table};
+use super::dynamixel_protocol::{self as dxl, BROADCAST_ID, Field, table};
 use super::{DeviceError, FaultKind, io_says_gone, seconds, why_not_open};
-use acrl_arm::{ArmParams, Joint};
+use acrl_arm::{ArmParams, Joint, JointVec};
 use acrl_shared::devices::DynamixelParams;
-use acrl_shared::joints::Servo;
+use acrl_shared::joints::{JointSpec, Servo};
+use dynamixel2::instructions::SyncWriteData;
 use dynamixel2::{Bus, ReadError, TransferError, WriteError};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
-
 /// Joint angle <-> servo position ticks, within the joint limits and the servo's own.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AngleMap {
@@ -74,9 +77,13 @@ impl AngleMap {
     }
 }
 
-/// What the servo told the backend at start.
+/// What a servo told the backend at start.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ServoInfo {
+    /// Its id on the bus.
+    pub id: u8,
+    /// The joint it moves.
+    pub joint: String,
     /// The model number.
     pub model: u16,
     /// The model's name.
@@ -87,41 +94,51 @@ pub struct ServoInfo {
     pub tick_range: (u32, u32),
 }
 
-/// One servo joint, opened and torqued.
+/// One servo of the chain: its joint and what was last sensed of it.
 #[derive(Debug)]
-pub struct DynamixelArm {
-    bus: Bus<Vec<u8>, Vec<u8>>,
-    path: PathBuf,
-    id: u8,
-    timeout: Duration,
-    max_failures: u32,
-    /// Failed transfers in a row, of reads (and pings) and of writes apart: a servo that answers
-    /// reads but refuses every goal is as lost as a silent one.
-    failures: [u32; 2],
-    map: AngleMap,
-    joint: Joint,
+struct ChainServo {
     info: ServoInfo,
+    map: AngleMap,
+    /// Clips an increment as the simulated joint clips it.
+    joint: Joint,
     /// The last sensed angle (the base of the next increment and of a hold).
     theta: f64,
-    /// Set once the servo is given up.
-    lost: Option<DeviceError>,
+    /// Sync Reads in a row it did not answer well.
+    failures: u32,
     torque_on: bool,
 }
 
-/// How often homing looks where the servo has got to.
+/// The servos of the joints on one bus, opened and torqued.
+#[derive(Debug)]
+pub struct DynamixelChain {
+    bus: Bus<Vec<u8>, Vec<u8>>,
+    path: PathBuf,
+    servos: Vec<ChainServo>,
+    /// How long a servo may take to answer: an instruction's status, or its turn in a Sync Read.
+    timeout: Duration,
+    max_failures: u32,
+    /// Sync Writes in a row that could not be sent.
+    send_failures: u32,
+    /// Set once the chain is given up.
+    lost: Option<DeviceError>,
+    sync_writes: u64,
+    sync_reads: u64,
+}
+
+/// How often homing looks where the servos have got to.
 const HOME_POLL: Duration = Duration::from_millis(5);
 
-/// How the servo is named in messages.
+/// How a servo is named in messages.
 fn describe(path: &Path, id: u8) -> String {
     format!("Dynamixel servo id {id} on {}", path.display())
 }
 
-impl DynamixelArm {
-    /// Opens the bus, pings `servo` and checks it is an X-series model, sets position control
-    /// (torque off), the motion profile and the goal to where it stands, then enables the
-    /// torque. The first angle is read.
-    pub fn open(path: &Path, p: &DynamixelParams, servo: Servo, arm: &ArmParams) -> Result<Self, DeviceError> {
-        let who = describe(path, servo.id);
+impl DynamixelChain {
+    /// Opens the bus and starts the servo of every joint of `joints` in turn: pings it and
+    /// checks it is an X-series model, sets position control (torque off), the motion profile
+    /// and the goal to where it stands, then enables its torque. The first angles are read. If
+    /// one servo fails, the torque of those started goes off again.
+    pub fn open(path: &Path, p: &DynamixelParams, joints: &[JointSpec]) -> Result<Self, DeviceError> {
         let bus = Bus::open(path, p.baud).map_err(|e| {
             let why = why_not_open(&e, "adapter");
             DeviceError::lost(
@@ -129,118 +146,197 @@ impl DynamixelArm {
                 format!("cannot open {} at {} baud: {why}", path.display(), p.baud),
             )
         })?;
+        let servos = joints
+            .iter()
+            .map(|j| ChainServo {
+                info: ServoInfo {
+                    id: j.servo.id,
+                    joint: j.name.clone(),
+                    model: 0,
+                    model_name: "",
+                    firmware: 0,
+                    tick_range: (0, 0),
+                },
+                map: AngleMap::new(p, j.servo, &j.arm),
+                joint: Joint::new(&j.arm),
+                theta: j.arm.theta_0,
+                failures: 0,
+                torque_on: false,
+            })
+            .collect();
         let mut me = Self {
             bus,
             path: path.to_path_buf(),
-            id: servo.id,
+            servos,
             timeout: seconds(p.timeout_ms / 1e3),
             max_failures: p.max_failures,
-            failures: [0; 2],
-            map: AngleMap::new(p, servo, arm),
-            joint: Joint::new(arm),
-            info: ServoInfo { model: 0, model_name: "", firmware: 0, tick_range: (0, 0) },
-            theta: arm.theta_0,
+            send_failures: 0,
             lost: None,
-            torque_on: false,
+            sync_writes: 0,
+            sync_reads: 0,
         };
-        me.start(p).map_err(|e| {
-            let e = DeviceError::lost(e.kind, format!("{who}: cannot start: {}", e.message));
-            me.lost = Some(e.clone());
-            e
-        })?;
+        for i in 0..me.servos.len() {
+            // Dropping `me` on an error lets go of the servos already torqued.
+            me.start(i, p).map_err(|e| DeviceError::lost(e.kind, format!("cannot start: {}", e.message)))?;
+        }
         Ok(me)
     }
 
-    fn start(&mut self, p: &DynamixelParams) -> Result<(), DeviceError> {
-        let reply = self.transfer("PING", dxl::instruction::PING, &[], 3)?;
+    fn start(&mut self, i: usize, p: &DynamixelParams) -> Result<(), DeviceError> {
+        let reply = self.transfer(i, "PING", dxl::instruction::PING, &[], 3)?;
         let model = u16::from_le_bytes([reply[0], reply[1]]);
         let Some(model_name) = dxl::x_series_name(model) else {
             return Err(DeviceError::new(
                 FaultKind::Unavailable,
-                format!("model number {model} is not an X-series servo (this backend drives X-series only)"),
+                format!(
+                    "{}: model number {model} is not an X-series servo (this backend drives X-series only)",
+                    self.who(i)
+                ),
             ));
         };
-        self.info.model = model;
-        self.info.model_name = model_name;
-        self.info.firmware = reply[2];
+        let info = &mut self.servos[i].info;
+        (info.model, info.model_name, info.firmware) = (model, model_name, reply[2]);
         // The EEPROM (operating mode, limits) is writable only with the torque off.
-        self.write(table::TORQUE_ENABLE, 0)?;
-        if self.read(table::OPERATING_MODE)? != u32::from(dxl::POSITION_CONTROL) {
-            self.write(table::OPERATING_MODE, u32::from(dxl::POSITION_CONTROL))?;
+        self.write(i, table::TORQUE_ENABLE, 0)?;
+        if self.read(i, table::OPERATING_MODE)? != u32::from(dxl::POSITION_CONTROL) {
+            self.write(i, table::OPERATING_MODE, u32::from(dxl::POSITION_CONTROL))?;
         }
-        let (lo, hi) = (self.read(table::MIN_POSITION_LIMIT)?, self.read(table::MAX_POSITION_LIMIT)?);
-        self.map = self.map.clone().within(lo, hi);
-        self.info.tick_range = self.map.tick_range();
-        self.write(table::PROFILE_ACCELERATION, p.profile_acceleration)?;
-        self.write(table::PROFILE_VELOCITY, p.profile_velocity)?;
+        let (lo, hi) = (self.read(i, table::MIN_POSITION_LIMIT)?, self.read(i, table::MAX_POSITION_LIMIT)?);
+        let s = &mut self.servos[i];
+        s.map = s.map.clone().within(lo, hi);
+        s.info.tick_range = s.map.tick_range();
+        self.write(i, table::PROFILE_ACCELERATION, p.profile_acceleration)?;
+        self.write(i, table::PROFILE_VELOCITY, p.profile_velocity)?;
         // Enabling the torque must not jump to a goal left over from before.
-        let here = self.read(table::PRESENT_POSITION)?;
-        self.theta = self.map.angle(here as i32);
-        let (lo, hi) = self.map.tick_range();
-        self.write(table::GOAL_POSITION, (here as i32).clamp(lo as i32, hi as i32) as u32)?;
-        self.write(table::TORQUE_ENABLE, 1)?;
-        self.torque_on = true;
+        let here = self.read(i, table::PRESENT_POSITION)? as i32;
+        let s = &mut self.servos[i];
+        s.theta = s.map.angle(here);
+        let (lo, hi) = s.map.tick_range();
+        self.write(i, table::GOAL_POSITION, here.clamp(lo as i32, hi as i32) as u32)?;
+        self.write(i, table::TORQUE_ENABLE, 1)?;
+        self.servos[i].torque_on = true;
         Ok(())
     }
 
-    /// What the servo is.
-    pub fn info(&self) -> &ServoInfo {
-        &self.info
+    /// What each servo is, in the joints' order.
+    pub fn info(&self) -> Vec<ServoInfo> {
+        self.servos.iter().map(|s| s.info.clone()).collect()
     }
 
-    /// The angle mapping in use.
-    pub fn map(&self) -> &AngleMap {
-        &self.map
+    /// The angle mapping of joint `j`'s servo.
+    pub fn map(&self, j: usize) -> &AngleMap {
+        &self.servos[j].map
     }
 
-    /// The last sensed angle.
-    pub fn theta(&self) -> f64 {
-        self.theta
+    /// The last sensed angles.
+    pub fn theta(&self) -> JointVec {
+        let mut theta = JointVec::zeros();
+        for (t, s) in theta.iter_mut().zip(&self.servos) {
+            *t = s.theta;
+        }
+        theta
     }
 
-    /// Why the servo was given up, if it was.
+    /// Why the chain was given up, if it was.
     pub fn fault(&self) -> Option<&DeviceError> {
         self.lost.as_ref()
     }
 
-    /// Reads Present Position: the joint angle of this tick.
-    pub fn sense(&mut self) -> Result<f64, DeviceError> {
-        let tick = self.read(table::PRESENT_POSITION)? as i32;
-        self.theta = self.map.angle(tick);
-        Ok(self.theta)
+    /// The Sync Writes and Sync Reads sent so far.
+    pub fn syncs(&self) -> (u64, u64) {
+        (self.sync_writes, self.sync_reads)
     }
 
-    /// Sends the joint toward the last sensed angle plus the increment `a` (clipped to the step
-    /// and the joint limits like the simulated joint); returns the goal angle.
-    pub fn apply(&mut self, a: f64) -> Result<f64, DeviceError> {
-        let goal = self.joint.command(self.theta, a);
-        self.write(table::GOAL_POSITION, self.map.tick(goal))?;
-        Ok(goal)
+    /// One Sync Read of Present Position: the joint angles of this tick. A servo that does not
+    /// answer keeps its last angle and the error names it.
+    pub fn sense(&mut self) -> Result<JointVec, DeviceError> {
+        if let Some(e) = &self.lost {
+            return Err(e.clone());
+        }
+        let what = format!("SYNC READ {}", table::PRESENT_POSITION);
+        let answers = match self.sync_read(table::PRESENT_POSITION) {
+            Ok(answers) => answers,
+            Err(trouble) => return Err(self.send_failed(&what, trouble)),
+        };
+        let mut failed = Vec::new();
+        for (i, answer) in answers.into_iter().enumerate() {
+            match answer {
+                Ok(tick) => {
+                    let s = &mut self.servos[i];
+                    s.theta = s.map.angle(tick as i32);
+                    s.failures = 0;
+                }
+                Err(trouble) => {
+                    self.servos[i].failures += 1;
+                    failed.push((i, self.classify(Some(i), &what, trouble)));
+                }
+            }
+        }
+        let Some((_, first)) = failed.first().cloned() else { return Ok(self.theta()) };
+        let others: Vec<String> =
+            failed[1..].iter().map(|(i, _)| self.servos[*i].info.id.to_string()).collect();
+        let also =
+            if others.is_empty() { String::new() } else { format!("; ids {} failed too", others.join(", ")) };
+        // The chain is given up for the first servo that is lost or has failed too often.
+        let given_up = failed.iter().find(|(i, e)| e.lost || self.servos[*i].failures >= self.max_failures);
+        if let Some((i, e)) = given_up {
+            let note = if e.lost {
+                String::new()
+            } else {
+                format!(" ({} failures in a row: giving {} up)", self.servos[*i].failures, self.whole())
+            };
+            let lost = DeviceError::lost(e.kind, format!("{}{note}{also}", e.message));
+            self.lost = Some(lost.clone());
+            return Err(lost);
+        }
+        Err(DeviceError::new(first.kind, format!("{}{also}", first.message)))
     }
 
-    /// Holds: the last sensed angle becomes the goal, so the joint stops where it was sensed.
+    /// Sends every joint toward its last sensed angle plus its increment in `a` (clipped to the
+    /// step and the joint limits like the simulated joint), in one Sync Write; returns the goal
+    /// angles.
+    pub fn apply(&mut self, a: &JointVec) -> Result<JointVec, DeviceError> {
+        let mut goals = JointVec::zeros();
+        for (j, s) in self.servos.iter().enumerate() {
+            goals[j] = s.joint.command(s.theta, a[j]);
+        }
+        let ticks: Vec<u32> = self.servos.iter().enumerate().map(|(j, s)| s.map.tick(goals[j])).collect();
+        self.write_goals(&ticks)?;
+        Ok(goals)
+    }
+
+    /// Holds: the last sensed angles become the goals, so the joints stop where they were sensed.
     pub fn hold(&mut self) -> Result<(), DeviceError> {
-        self.write(table::GOAL_POSITION, self.map.tick(self.theta))
+        let ticks: Vec<u32> = self.servos.iter().map(|s| s.map.tick(s.theta)).collect();
+        self.write_goals(&ticks)
     }
 
-    /// Moves to `theta` (within the joint limits) and waits until the servo is within
-    /// `tolerance` rad of it, or `timeout` has passed (an error then).
-    pub fn home(&mut self, theta: f64, tolerance: f64, timeout: Duration) -> Result<f64, DeviceError> {
-        let goal = self.map.tick(theta);
-        self.write(table::GOAL_POSITION, goal)?;
-        let target = self.map.angle(goal as i32);
+    /// Moves each joint to its angle in `theta` (within its limits) and waits until every
+    /// servo is within `tolerance` rad of it, or `timeout` has passed (an error naming a servo
+    /// that is not there yet).
+    pub fn home(
+        &mut self,
+        theta: &JointVec,
+        tolerance: f64,
+        timeout: Duration,
+    ) -> Result<JointVec, DeviceError> {
+        let ticks: Vec<u32> = self.servos.iter().enumerate().map(|(j, s)| s.map.tick(theta[j])).collect();
+        self.write_goals(&ticks)?;
+        let targets: Vec<f64> = self.servos.iter().zip(&ticks).map(|(s, &t)| s.map.angle(t as i32)).collect();
         let until = Instant::now() + timeout;
         loop {
             let now = self.sense()?;
-            if (now - target).abs() <= tolerance {
+            let Some(j) = (0..targets.len()).find(|&j| (now[j] - targets[j]).abs() > tolerance) else {
                 return Ok(now);
-            }
+            };
             if Instant::now() >= until {
                 return Err(DeviceError::new(
                     FaultKind::NoAnswer,
                     format!(
-                        "{}: did not reach {target:.4} rad within {timeout:?} (stuck at {now:.4} rad)",
-                        describe(&self.path, self.id)
+                        "{}: did not reach {:.4} rad within {timeout:?} (stuck at {:.4} rad)",
+                        self.who(j),
+                        targets[j],
+                        now[j]
                     ),
                 ));
             }
@@ -248,100 +344,194 @@ impl DynamixelArm {
         }
     }
 
-    /// Turns the torque off (the joint goes limp) and gives the bus up.
-    pub fn close(mut self) -> Result<(), DeviceError> {
-        self.torque_off()
+    /// Turns the torque off on every servo (the joints go limp) and gives the bus up: for each
+    /// servo, whether that worked. A servo of a chain given up is still let go if the bus is
+    /// there; on a bus that is gone nothing can be.
+    pub fn close(mut self) -> Vec<Result<(), DeviceError>> {
+        let released = self.torque_off();
+        // Once is enough: dropping the chain tries no servo again.
+        for s in &mut self.servos {
+            s.torque_on = false;
+        }
+        released
     }
 
-    fn torque_off(&mut self) -> Result<(), DeviceError> {
-        if !self.torque_on {
-            return Ok(());
-        }
+    fn torque_off(&mut self) -> Vec<Result<(), DeviceError>> {
+        let gone = self.lost.as_ref().filter(|e| e.kind == FaultKind::Gone).cloned();
+        (0..self.servos.len())
+            .map(|i| {
+                if !self.servos[i].torque_on {
+                    return Ok(());
+                }
+                if let Some(e) = &gone {
+                    return Err(DeviceError::lost(
+                        e.kind,
+                        format!("cannot turn the torque off: {}", e.message),
+                    ));
+                }
+                let f = table::TORQUE_ENABLE;
+                let what = format!("WRITE {f} = 0");
+                // A motor that has shut down says so in every status; the torque goes off all the same.
+                match self.exchange(self.servos[i].info.id, dxl::instruction::WRITE, &write_params(f, 0), 0) {
+                    Ok(_) => {
+                        self.servos[i].torque_on = false;
+                        Ok(())
+                    }
+                    Err(t) => {
+                        let e = self.classify(Some(i), &what, t);
+                        Err(DeviceError::new(e.kind, format!("cannot turn the torque off: {}", e.message)))
+                    }
+                }
+            })
+            .collect()
+    }
+
+    /// One Sync Write of Goal Position, `ticks` in the joints' order.
+    fn write_goals(&mut self, ticks: &[u32]) -> Result<(), DeviceError> {
         if let Some(e) = &self.lost {
-            return Err(DeviceError::lost(e.kind, format!("cannot turn the torque off: {}", e.message)));
+            return Err(e.clone());
         }
-        self.write(table::TORQUE_ENABLE, 0)?;
-        self.torque_on = false;
-        Ok(())
+        let goals: Vec<SyncWriteData<u32>> = self
+            .servos
+            .iter()
+            .zip(ticks)
+            .map(|(s, &data)| SyncWriteData { motor_id: s.info.id, data })
+            .collect();
+        match self.bus.sync_write_u32(table::GOAL_POSITION.address, goals.iter()) {
+            Ok(()) => {
+                self.sync_writes += 1;
+                self.send_failures = 0;
+                Ok(())
+            }
+            Err(e) => Err(self.send_failed(
+                &format!("SYNC WRITE {}", table::GOAL_POSITION),
+                Trouble::Bus(TransferError::WriteError(e)),
+            )),
+        }
     }
 
-    fn read(&mut self, field: Field) -> Result<u32, DeviceError> {
+    /// Counts a sync instruction that could not be sent; too many in a row, or a bus that is
+    /// gone, give the chain up.
+    fn send_failed(&mut self, what: &str, trouble: Trouble) -> DeviceError {
+        let e = self.classify(None, what, trouble);
+        self.send_failures += 1;
+        if e.lost || self.send_failures >= self.max_failures {
+            let note = if e.lost {
+                String::new()
+            } else {
+                format!(" ({} failures in a row: giving {} up)", self.send_failures, self.whole())
+            };
+            let lost = DeviceError::lost(e.kind, format!("{}{note}", e.message));
+            self.lost = Some(lost.clone());
+            return lost;
+        }
+        e
+    }
+
+    /// One Sync Read of `field` from every servo: each one's value or what went wrong with it,
+    /// or what kept the instruction from being sent. The servos answer in the order asked, each
+    /// within the timeout of the one before it (dynamixel2's own Sync Read gives each answer a
+    /// fixed 34 ms and takes them by place, so a silent servo would be blamed on the next).
+    fn sync_read(&mut self, field: Field) -> Result<Vec<Result<u32, Trouble>>, Trouble> {
+        let ids: Vec<u8> = self.servos.iter().map(|s| s.info.id).collect();
+        let params = dxl::sync_read_params(field, &ids);
+        self.bus
+            .write_instruction(BROADCAST_ID, dxl::instruction::SYNC_READ, params.len(), |b| {
+                b.copy_from_slice(&params)
+            })
+            .map_err(|e| Trouble::Bus(TransferError::WriteError(e)))?;
+        self.sync_reads += 1;
+        let mut answers: Vec<Result<u32, Trouble>> = Vec::with_capacity(ids.len());
+        let mut alerted = Vec::new();
+        while answers.len() < ids.len() {
+            let next = answers.len();
+            let status = self.bus.read_status_response_deadline(Instant::now() + self.timeout);
+            let (id, alert, data) = match status {
+                Ok(s) => (s.packet_id(), s.alert(), s.parameters().to_vec()),
+                Err(e) => {
+                    answers.push(Err(Trouble::Bus(TransferError::ReadError(e))));
+                    continue;
+                }
+            };
+            let Some(at) = ids[next..].iter().position(|&i| i == id) else {
+                answers.push(Err(Trouble::Reply(format!("a status from id {id} instead"))));
+                continue;
+            };
+            // Those asked before it that it answered after are silent.
+            for _ in 0..at {
+                answers.push(Err(Trouble::Skipped(id)));
+            }
+            answers.push(if alert {
+                alerted.push(next + at);
+                Err(Trouble::Alert(0))
+            } else if data.len() == usize::from(field.size) {
+                let mut bytes = [0u8; 4];
+                bytes[..data.len()].copy_from_slice(&data);
+                Ok(u32::from_le_bytes(bytes))
+            } else {
+                Err(Trouble::Reply(format!("{} parameter bytes instead of {}", data.len(), field.size)))
+            });
+        }
+        // What shut a motor down is asked once the answers are all in.
+        for i in alerted {
+            answers[i] = Err(Trouble::Alert(self.hardware_error(self.servos[i].info.id)));
+        }
+        Ok(answers)
+    }
+
+    fn read(&mut self, i: usize, field: Field) -> Result<u32, DeviceError> {
         let mut params = field.address.to_le_bytes().to_vec();
         params.extend_from_slice(&field.size.to_le_bytes());
         let what = format!("READ {field}");
-        let data = self.transfer(&what, dxl::instruction::READ, &params, usize::from(field.size))?;
+        let data = self.transfer(i, &what, dxl::instruction::READ, &params, usize::from(field.size))?;
         let mut bytes = [0u8; 4];
         bytes[..data.len()].copy_from_slice(&data);
         Ok(u32::from_le_bytes(bytes))
     }
 
-    fn write(&mut self, field: Field, value: u32) -> Result<(), DeviceError> {
-        let mut params = field.address.to_le_bytes().to_vec();
-        params.extend_from_slice(&value.to_le_bytes()[..usize::from(field.size)]);
+    fn write(&mut self, i: usize, field: Field, value: u32) -> Result<(), DeviceError> {
         let what = format!("WRITE {field} = {value}");
-        self.transfer(&what, dxl::instruction::WRITE, &params, 0).map(|_| ())
+        self.transfer(i, &what, dxl::instruction::WRITE, &write_params(field, value), 0).map(|_| ())
     }
 
-    /// One instruction and its status, within the configured timeout; returns the status's
-    /// parameters. Failures are counted; too many in a row (of reads, or of writes), or a fatal
-    /// one, give the servo up.
+    /// One instruction to servo `i` and its status, within the timeout; returns the status's
+    /// parameters. A status with the alert bit is a motor that has shut down.
     fn transfer(
         &mut self,
+        i: usize,
         what: &str,
         instruction: u8,
         params: &[u8],
         expect: usize,
     ) -> Result<Vec<u8>, DeviceError> {
-        if let Some(e) = &self.lost {
-            return Err(e.clone());
-        }
-        let kind = usize::from(instruction == dxl::instruction::WRITE);
-        let result = match self.exchange(instruction, params, expect) {
-            Ok((_, true)) => Err(Trouble::Alert(self.hardware_error())),
+        let id = self.servos[i].info.id;
+        let result = match self.exchange(id, instruction, params, expect) {
+            Ok((_, true)) => Err(Trouble::Alert(self.hardware_error(id))),
             Ok((data, false)) => Ok(data),
             Err(e) => Err(e),
         };
-        match result {
-            Ok(data) => {
-                self.failures[kind] = 0;
-                Ok(data)
-            }
-            Err(e) => {
-                let e = self.classify(what, e);
-                self.failures[kind] += 1;
-                let failures = self.failures[kind];
-                if e.lost || failures >= self.max_failures {
-                    let note = if e.lost {
-                        String::new()
-                    } else {
-                        format!(" ({failures} failures in a row: giving the servo up)")
-                    };
-                    let lost = DeviceError::lost(e.kind, format!("{}{note}", e.message));
-                    self.lost = Some(lost.clone());
-                    return Err(lost);
-                }
-                Err(e)
-            }
-        }
+        result.map_err(|t| self.classify(Some(i), what, t))
     }
 
-    /// The raw exchange: the status's parameters and its alert bit, or what went wrong.
+    /// The raw exchange with servo `id`: the status's parameters and its alert bit, or what
+    /// went wrong.
     fn exchange(
         &mut self,
+        id: u8,
         instruction: u8,
         params: &[u8],
         expect: usize,
     ) -> Result<(Vec<u8>, bool), Trouble> {
         self.bus
-            .write_instruction(self.id, instruction, params.len(), |buf| buf.copy_from_slice(params))
+            .write_instruction(id, instruction, params.len(), |buf| buf.copy_from_slice(params))
             .map_err(|e| Trouble::Bus(TransferError::WriteError(e)))?;
         let status = self
             .bus
             .read_status_response_deadline(Instant::now() + self.timeout)
             .map_err(|e| Trouble::Bus(TransferError::ReadError(e)))?;
-        let (id, alert, data) = (status.packet_id(), status.alert(), status.parameters().to_vec());
-        if id != self.id {
-            return Err(Trouble::Reply(format!("a status from id {id} instead")));
+        let (from, alert, data) = (status.packet_id(), status.alert(), status.parameters().to_vec());
+        if from != id {
+            return Err(Trouble::Reply(format!("a status from id {from} instead")));
         }
         if data.len() != expect {
             return Err(Trouble::Reply(format!("{} parameter bytes instead of {expect}", data.len())));
@@ -349,26 +539,61 @@ impl DynamixelArm {
         Ok((data, alert))
     }
 
-    /// Reads Hardware Error Status after an alert (0 if that fails too).
-    fn hardware_error(&mut self) -> u8 {
+    /// Reads Hardware Error Status of servo `id` after an alert (0 if that fails too).
+    fn hardware_error(&mut self, id: u8) -> u8 {
         let f = table::HARDWARE_ERROR_STATUS;
         let mut params = f.address.to_le_bytes().to_vec();
         params.extend_from_slice(&f.size.to_le_bytes());
-        match self.exchange(dxl::instruction::READ, &params, 1) {
+        match self.exchange(id, dxl::instruction::READ, &params, 1) {
             Ok((data, _)) => data[0],
             Err(_) => 0,
         }
     }
 
-    fn classify(&self, what: &str, trouble: Trouble) -> DeviceError {
-        let who = describe(&self.path, self.id);
+    /// Servo `i` as messages name it.
+    fn who(&self, i: usize) -> String {
+        describe(&self.path, self.servos[i].info.id)
+    }
+
+    /// The bus as messages name it: its one servo, or the chain with its ids.
+    fn bus_who(&self) -> String {
+        match &self.servos[..] {
+            [_] => self.who(0),
+            servos => {
+                let ids: Vec<String> = servos.iter().map(|s| s.info.id.to_string()).collect();
+                format!("Dynamixel chain of ids {} on {}", ids.join(", "), self.path.display())
+            }
+        }
+    }
+
+    /// What is given up when it fails: the servo or the chain.
+    fn whole(&self) -> &'static str {
+        if self.servos.len() == 1 { "the servo" } else { "the chain" }
+    }
+
+    /// Describes what went wrong in `what`, naming servo `i` (or, for `None` and for a bus
+    /// that is gone, the bus).
+    fn classify(&self, i: Option<usize>, what: &str, trouble: Trouble) -> DeviceError {
+        let who = i.map_or_else(|| self.bus_who(), |i| self.who(i));
         let gone = || {
             DeviceError::lost(
                 FaultKind::Gone,
-                format!("{who}: the device is gone during {what} (unplugged, or the adapter lost power)"),
+                format!(
+                    "{}: the device is gone during {what} (unplugged, or the adapter lost power)",
+                    self.bus_who()
+                ),
             )
         };
         let path_gone = std::fs::metadata(&self.path).is_err();
+        let no_answer = || {
+            DeviceError::new(
+                FaultKind::NoAnswer,
+                format!(
+                    "{who}: no answer to {what} within {} ms (check the power, the id and the baud rate)",
+                    self.timeout.as_millis()
+                ),
+            )
+        };
         match trouble {
             Trouble::Alert(bits) => DeviceError::lost(
                 FaultKind::ErrorStatus,
@@ -380,6 +605,11 @@ impl DynamixelArm {
             Trouble::Reply(why) => {
                 DeviceError::new(FaultKind::Protocol, format!("{who}: {what}: unexpected reply: {why}"))
             }
+            Trouble::Skipped(_) if path_gone => gone(),
+            Trouble::Skipped(by) => DeviceError::new(
+                FaultKind::NoAnswer,
+                format!("{who}: no answer to {what} (id {by}, asked after it, answered instead)"),
+            ),
             Trouble::Bus(TransferError::WriteError(e)) => match e {
                 WriteError::Write(io) | WriteError::DiscardBuffer(io) if path_gone || io_says_gone(&io) => {
                     gone()
@@ -394,13 +624,7 @@ impl DynamixelArm {
             },
             Trouble::Bus(TransferError::ReadError(e)) => match e {
                 ReadError::Io(io) if path_gone || io_says_gone(&io) => gone(),
-                ReadError::Io(io) if io.kind() == std::io::ErrorKind::TimedOut => DeviceError::new(
-                    FaultKind::NoAnswer,
-                    format!(
-                        "{who}: no answer to {what} within {} ms (check the power, the id and the baud rate)",
-                        self.timeout.as_millis()
-                    ),
-                ),
+                ReadError::Io(io) if io.kind() == std::io::ErrorKind::TimedOut => no_answer(),
                 ReadError::Io(io) => DeviceError::new(FaultKind::NoAnswer, format!("{who}: {what}: {io}")),
                 ReadError::MotorError(m) => {
                     let message = format!(
@@ -427,19 +651,27 @@ impl DynamixelArm {
     }
 }
 
+/// The parameters of a WRITE of `value` to `field`.
+fn write_params(field: Field, value: u32) -> Vec<u8> {
+    let mut params = field.address.to_le_bytes().to_vec();
+    params.extend_from_slice(&value.to_le_bytes()[..usize::from(field.size)]);
+    params
+}
+
 /// What went wrong in one exchange, before it is described.
 enum Trouble {
     Bus(TransferError),
     Reply(String),
     Alert(u8),
+    /// A servo asked after this one answered in its place.
+    Skipped(u8),
 }
 
-impl Drop for DynamixelArm {
+impl Drop for DynamixelChain {
     fn drop(&mut self) {
-        // A servo left torqued after the process ends holds on forever: let it go.
-        if self.lost.is_none() {
-            let _ = self.torque_off();
-        }
+        // A servo left torqued after the process ends holds on forever: let it go (all but
+        // those of a bus that is gone, which cannot be reached).
+        let _ = self.torque_off();
     }
 }
 
@@ -448,7 +680,7 @@ mod tests {
     use super::*;
     use crate::devices::dynamixel_protocol::error;
     use crate::devices::pty::{Ending, SimThread};
-    use crate::devices::sim_servo::{self, Fault, SimServoOptions, SimServoReport};
+    use crate::devices::sim_servo::{self, Fault, SimBusOptions, SimBusReport, SimServoOptions};
     use acrl_shared::Config;
 
     fn params() -> (DynamixelParams, ArmParams) {
@@ -458,10 +690,30 @@ mod tests {
         (p, c.arm)
     }
 
-    /// A simulated servo served by a thread, behind a fresh link.
-    type Sim = SimThread<SimServoReport>;
+    /// The paper's one joint, on servo id 1.
+    fn one_joint() -> Vec<JointSpec> {
+        Config::paper().joints()
+    }
 
-    fn serve(name: &str, options: SimServoOptions) -> Sim {
+    /// The five joints of the shipped chain, ids 1 to 5.
+    fn chain_joints() -> Vec<JointSpec> {
+        let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/dynamixel_chain.toml");
+        Config::load(Some(&file), &[]).unwrap().joints()
+    }
+
+    fn lanes(values: &[f64]) -> JointVec {
+        let mut v = JointVec::zeros();
+        for (lane, value) in v.iter_mut().zip(values) {
+            *lane = *value;
+        }
+        v
+    }
+
+    /// A simulated chain served by a thread, behind a fresh link.
+    type Sim = SimThread<SimBusReport>;
+
+    fn serve(name: &str, options: impl Into<SimBusOptions>) -> Sim {
+        let options = options.into();
         SimThread::start("dxl", name, move |pty, c| sim_servo::serve_pty(pty, options, c))
     }
 
@@ -488,56 +740,167 @@ mod tests {
     fn drives_the_simulated_servo_and_lets_it_go_on_close() {
         let sim = serve("drive", SimServoOptions::default());
         let (p, arm) = params();
-        let mut servo = DynamixelArm::open(&sim.link, &p, p.servo(), &arm).unwrap();
-        assert_eq!(servo.info().model_name, "XM430-W350");
-        assert!(servo.theta().abs() < 1e-9, "it stood at the centre");
-        let home = servo.home(arm.theta_0, 0.002, Duration::from_secs(2)).unwrap();
-        assert!((home - 0.5).abs() < 0.002, "{home}");
+        let mut servo = DynamixelChain::open(&sim.link, &p, &one_joint()).unwrap();
+        assert_eq!((servo.info()[0].model_name, servo.info()[0].id), ("XM430-W350", 1));
+        assert!(servo.theta()[0].abs() < 1e-9, "it stood at the centre");
+        let home = servo.home(&lanes(&[arm.theta_0]), 0.002, Duration::from_secs(2)).unwrap();
+        assert!((home[0] - 0.5).abs() < 0.002, "{home}");
         let step = std::f64::consts::TAU / 4096.0;
         for _ in 0..10 {
-            let before = servo.sense().unwrap();
-            let goal = servo.apply(0.03).unwrap();
+            let before = servo.sense().unwrap()[0];
+            let goal = servo.apply(&lanes(&[0.03])).unwrap()[0];
             assert!((goal - before - 0.03).abs() < 1e-12);
-            let after = servo.sense().unwrap();
+            let after = servo.sense().unwrap()[0];
             assert!((after - goal).abs() <= step / 2.0 + 1e-9, "{after} vs {goal}");
         }
-        let theta = servo.sense().unwrap();
+        let theta = servo.sense().unwrap()[0];
         assert!((theta - 0.8).abs() < 0.01, "{theta}");
         // A step larger than max_step is clipped like the simulated joint clips it.
-        let goal = servo.apply(1.0).unwrap();
+        let goal = servo.apply(&lanes(&[1.0])).unwrap()[0];
         assert!((goal - theta - arm.max_step).abs() < 1e-12);
         // Holding stops it where it was sensed.
         servo.hold().unwrap();
-        assert!((servo.sense().unwrap() - theta).abs() <= step);
+        assert!((servo.sense().unwrap()[0] - theta).abs() <= step);
         for _ in 0..100 {
             servo.sense().unwrap();
-            servo.apply(arm.max_step).unwrap();
+            servo.apply(&lanes(&[arm.max_step])).unwrap();
         }
-        let top = servo.sense().unwrap();
-        assert_eq!(servo.map().tick(top), 3054, "held at the upper joint limit");
-        servo.close().unwrap();
+        let top = servo.sense().unwrap()[0];
+        assert_eq!(servo.map(0).tick(top), 3054, "held at the upper joint limit");
+        // Each tick, whatever the joints, is one Sync Write and one Sync Read.
+        let (writes, reads) = servo.syncs();
+        assert_eq!(writes, 1 + 10 + 1 + 1 + 100, "home, ten steps, the clipped one, the hold, a hundred");
+        assert!(reads >= 10 * 2 + 2 + 100 + 1, "{reads}");
+        assert!(servo.close().iter().all(Result::is_ok));
         let report = sim.stop();
-        assert!(!report.servo.torque(), "the torque is off after close");
-        assert_eq!(report.servo.get(table::OPERATING_MODE), 3);
-        assert_eq!(report.servo.get(table::PROFILE_VELOCITY), p.profile_velocity);
-        assert_eq!(report.servo.goal(), 3054);
+        assert_eq!(
+            (report.bus.sync_writes, report.bus.sync_reads),
+            (writes, reads),
+            "as the line carried them"
+        );
+        let s = report.servo();
+        assert!(!s.torque(), "the torque is off after close");
+        assert_eq!(s.get(table::OPERATING_MODE), 3);
+        assert_eq!(s.get(table::PROFILE_VELOCITY), p.profile_velocity);
+        assert_eq!(s.goal(), 3054);
+        assert!((2071..=3054).contains(&s.goal_min) && s.goal_max == 3054, "{s:?}");
+    }
+
+    #[test]
+    fn a_chain_moves_every_joint_with_one_sync_write_and_one_sync_read_a_tick() {
+        let joints = chain_joints();
+        let ids: Vec<u8> = joints.iter().map(|j| j.servo.id).collect();
+        assert_eq!(ids, [1, 2, 3, 4, 5]);
+        // The servos are on the line in another order than the joints'.
+        let sim = serve("chain", SimBusOptions::chain(&[5, 3, 1, 2, 4], SimServoOptions::default()));
+        let (p, _) = params();
+        let mut chain = DynamixelChain::open(&sim.link, &p, &joints).unwrap();
+        let info = chain.info();
+        assert_eq!(info.iter().map(|i| i.id).collect::<Vec<_>>(), ids, "in the joints' order");
+        assert_eq!(info[4].joint, "hand");
+        assert_eq!(info[4].tick_range, (1024, 1675), "the hand's limits on its own zero tick");
+        assert_eq!(info[3].tick_range, (1527, 2569), "the wrist's limits, mounted the other way");
+        let theta_0: Vec<f64> = joints.iter().map(|j| j.arm.theta_0).collect();
+        let home = chain.home(&lanes(&theta_0), 0.002, Duration::from_secs(5)).unwrap();
+        for (j, t) in theta_0.iter().enumerate() {
+            assert!((home[j] - t).abs() < 0.002, "joint {j}: {} vs {t}", home[j]);
+        }
+        let (writes, reads) = chain.syncs();
+        let steps = [0.05, -0.05, 0.02, 0.04, 0.03];
+        for _ in 0..20 {
+            let before = chain.sense().unwrap();
+            let goals = chain.apply(&lanes(&steps)).unwrap();
+            for (j, spec) in joints.iter().enumerate() {
+                let want = (before[j] + steps[j]).clamp(spec.arm.theta_min, spec.arm.theta_max);
+                assert!((goals[j] - want).abs() < 1e-12, "joint {j}");
+            }
+        }
+        let after = chain.sense().unwrap();
+        // The wrist flexion's servo turns the other way; its angle still grows by its steps.
+        // (Each goal is rounded to a tick: 20 of them are within 20 half ticks.)
+        let ticks_off = 20.0 * std::f64::consts::PI / 4096.0;
+        assert!((after[3] - (theta_0[3] + 0.8)).abs() < ticks_off, "{}", after[3]);
+        assert!((after[4] - 0.8).abs() < ticks_off, "the hand opened by 20 x 0.03: {}", after[4]);
+        assert_eq!(chain.map(1).tick(after[1]), info[1].tick_range.0, "the elbow stopped at its lower limit");
+        assert_eq!(chain.syncs(), (writes + 20, reads + 21), "one of each a tick for all five servos");
+        assert!(chain.close().iter().all(Result::is_ok));
+        let report = sim.stop();
+        assert_eq!(report.bus.sync_writes, writes + 20);
+        for (j, spec) in joints.iter().enumerate() {
+            let s = report.bus.servo(spec.servo.id).unwrap();
+            assert!(!s.torque(), "{} is let go", spec.name);
+            let (lo, hi) = info[j].tick_range;
+            assert!(
+                lo <= s.goal_min && s.goal_max <= hi,
+                "{}: goals {}..{} within {lo}..{hi}",
+                spec.name,
+                s.goal_min,
+                s.goal_max
+            );
+            assert_eq!(
+                s.position_reads,
+                1 + reads + 21,
+                "{}: its start's read, then every Sync Read",
+                spec.name
+            );
+        }
+    }
+
+    #[test]
+    fn a_servo_that_falls_silent_is_named_by_its_id_and_the_others_are_let_go() {
+        let joints = chain_joints();
+        let mut options = SimBusOptions::chain(&[1, 2, 3, 4, 5], SimServoOptions::default());
+        options.servos[2].fault = Fault::SilentAfter(60);
+        let sim = serve("silent", options);
+        let (p, _) = params();
+        let mut chain = DynamixelChain::open(&sim.link, &p, &joints).unwrap();
+        let (mut ok, mut failed) = (0, 0);
+        let e = loop {
+            match chain.sense() {
+                Ok(_) => ok += 1,
+                Err(e) if e.is_lost() => break e,
+                Err(e) => {
+                    failed += 1;
+                    assert!(e.message.contains("servo id 3 on"), "{e}");
+                    assert!(e.message.contains("; ids 4, 5 failed too"), "they wait for 3: {e}");
+                }
+            }
+            chain.hold().unwrap();
+            assert!(ok < 100, "the silent servo was never found");
+        };
+        assert_eq!((ok, failed), (60 - 1, p.max_failures - 1), "one read of its start, then {ok} ticks");
+        assert_eq!(e.kind, FaultKind::NoAnswer);
+        let want = format!(
+            "Dynamixel servo id 3 on {}: no answer to SYNC READ Present Position (132) within 30 ms",
+            sim.link.display()
+        );
+        assert!(e.message.starts_with(&want), "{e}");
+        assert!(e.message.contains("3 failures in a row: giving the chain up"), "{e}");
+        assert_eq!(chain.fault(), Some(&e));
+        assert_eq!(chain.hold().unwrap_err(), e, "nothing more is sent");
+        // At the end every servo that answers is let go; the silent one cannot be.
+        let released = chain.close();
+        assert_eq!(released.iter().map(Result::is_ok).collect::<Vec<_>>(), [true, true, false, true, true]);
+        let report = sim.stop();
+        let torque: Vec<bool> = (1..=5).map(|id| report.bus.servo(id).unwrap().torque()).collect();
+        assert_eq!(torque, [false, false, true, false, false]);
     }
 
     #[test]
     fn dropping_the_backend_turns_the_torque_off() {
-        let sim = serve("drop", SimServoOptions::default());
-        let (p, arm) = params();
-        let servo = DynamixelArm::open(&sim.link, &p, p.servo(), &arm).unwrap();
-        drop(servo);
-        assert!(!sim.stop().servo.torque());
+        let sim = serve("drop", SimBusOptions::chain(&[1, 2, 3, 4, 5], SimServoOptions::default()));
+        let (p, _) = params();
+        let chain = DynamixelChain::open(&sim.link, &p, &chain_joints()).unwrap();
+        drop(chain);
+        assert!(sim.stop().bus.servos().iter().all(|s| !s.torque()));
     }
 
     #[test]
     fn a_servo_that_does_not_answer_is_a_clear_error_not_a_hang() {
         let sim = serve("mute", SimServoOptions { fault: Fault::Mute, ..Default::default() });
-        let (p, arm) = params();
+        let (p, _) = params();
         let start = Instant::now();
-        let e = DynamixelArm::open(&sim.link, &p, p.servo(), &arm).unwrap_err();
+        let e = DynamixelChain::open(&sim.link, &p, &one_joint()).unwrap_err();
         assert!(start.elapsed() < Duration::from_secs(1), "{:?}", start.elapsed());
         assert_eq!(e.kind, FaultKind::NoAnswer);
         assert!(e.message.contains("no answer to PING within 30 ms"), "{e}");
@@ -545,50 +908,47 @@ mod tests {
         // A wrong id is the same silence.
         drop(sim);
         let sim = serve("wrong-id", SimServoOptions { id: 7, ..Default::default() });
-        let e = DynamixelArm::open(&sim.link, &p, p.servo(), &arm).unwrap_err();
+        let e = DynamixelChain::open(&sim.link, &p, &one_joint()).unwrap_err();
         assert_eq!(e.kind, FaultKind::NoAnswer, "{e}");
+        // A chain with a servo missing names the one missing, and lets the others go.
+        drop(sim);
+        let sim = serve("missing-id", SimBusOptions::chain(&[1, 2, 4, 5], SimServoOptions::default()));
+        let e = DynamixelChain::open(&sim.link, &p, &chain_joints()).unwrap_err();
+        assert!(e.message.starts_with("cannot start: Dynamixel servo id 3 on"), "{e}");
+        let report = sim.stop();
+        assert!(report.bus.servos().iter().all(|s| !s.torque()), "ids 1 and 2 were let go again");
     }
 
     #[test]
     fn a_missing_device_and_a_wrong_model_are_refused() {
-        let (p, arm) = params();
-        let e = DynamixelArm::open(Path::new("/dev/nonexistent-ttyUSB9"), &p, p.servo(), &arm).unwrap_err();
+        let (p, _) = params();
+        let e = DynamixelChain::open(Path::new("/dev/nonexistent-ttyUSB9"), &p, &one_joint()).unwrap_err();
         assert_eq!(e.kind, FaultKind::Unavailable);
         assert!(e.message.contains("no such device"), "{e}");
         let sim = serve("xl320", SimServoOptions { model: 350, ..Default::default() });
-        let e = DynamixelArm::open(&sim.link, &p, p.servo(), &arm).unwrap_err();
+        let e = DynamixelChain::open(&sim.link, &p, &one_joint()).unwrap_err();
         assert!(e.message.contains("model number 350 is not an X-series servo"), "{e}");
-        assert!(!sim.stop().servo.torque(), "nothing was enabled");
+        assert!(!sim.stop().servo().torque(), "nothing was enabled");
     }
 
     #[test]
-    fn error_statuses_carry_their_meaning_and_repeated_ones_give_the_servo_up() {
+    fn a_refused_setting_at_start_carries_its_meaning() {
         let refuse =
-            Fault::Refuse { address: table::GOAL_POSITION.address, error: error::RESULT_FAIL, after: 1 };
+            Fault::Refuse { address: table::PROFILE_VELOCITY.address, error: error::RESULT_FAIL, after: 0 };
         let sim = serve("refuse", SimServoOptions { fault: refuse, ..Default::default() });
-        let (p, arm) = params();
-        let mut servo = DynamixelArm::open(&sim.link, &p, p.servo(), &arm).unwrap();
-        servo.sense().unwrap();
-        let e = servo.apply(0.01).unwrap_err();
+        let (p, _) = params();
+        let e = DynamixelChain::open(&sim.link, &p, &one_joint()).unwrap_err();
         assert_eq!(e.kind, FaultKind::ErrorStatus);
-        assert!(e.message.contains("refused WRITE Goal Position (116)"), "{e}");
+        assert!(e.message.contains("refused WRITE Profile Velocity (112) = 100"), "{e}");
         assert!(e.message.contains("Result Fail"), "{e}");
-        assert!(!e.is_lost());
-        servo.sense().unwrap();
-        assert!(servo.apply(0.01).is_err());
-        let e = servo.hold().unwrap_err();
-        assert!(e.is_lost(), "{e}");
-        assert!(e.message.contains("giving the servo up"), "{e}");
-        assert_eq!(servo.fault(), Some(&e));
-        let e2 = servo.sense().unwrap_err();
-        assert_eq!(e2, e, "no more I/O once given up");
+        assert!(e.is_lost());
     }
 
     #[test]
     fn a_shut_down_motor_is_reported_with_its_hardware_error() {
         let sim = serve("alert", SimServoOptions { fault: Fault::Alert(0x24), ..Default::default() });
-        let (p, arm) = params();
-        let e = DynamixelArm::open(&sim.link, &p, p.servo(), &arm).unwrap_err();
+        let (p, _) = params();
+        let e = DynamixelChain::open(&sim.link, &p, &one_joint()).unwrap_err();
         assert_eq!(e.kind, FaultKind::ErrorStatus);
         assert!(e.message.contains("shut its motor down (overheating, overload)"), "{e}");
     }
@@ -596,11 +956,11 @@ mod tests {
     #[test]
     fn unplugging_mid_run_gives_up_the_servo_with_a_clear_message() {
         let mut sim = serve("unplug", SimServoOptions::default());
-        let (p, arm) = params();
-        let mut servo = DynamixelArm::open(&sim.link, &p, p.servo(), &arm).unwrap();
+        let (p, _) = params();
+        let mut servo = DynamixelChain::open(&sim.link, &p, &one_joint()).unwrap();
         for _ in 0..5 {
             servo.sense().unwrap();
-            servo.apply(0.01).unwrap();
+            servo.apply(&lanes(&[0.01])).unwrap();
         }
         assert_eq!(sim.unplug().ending, Ending::Unplugged);
         let start = Instant::now();
@@ -615,12 +975,13 @@ mod tests {
         assert!(start.elapsed() < Duration::from_millis(500), "{:?}", start.elapsed());
         assert_eq!(e.kind, FaultKind::Gone, "{e}");
         assert!(e.message.contains("the device is gone"), "{e}");
-        assert!(e.message.contains(&sim.link.display().to_string()), "{e}");
+        assert!(e.message.contains(&format!("servo id 1 on {}", sim.link.display())), "{e}");
         let t = Instant::now();
-        assert!(servo.apply(0.01).unwrap_err().is_lost());
+        assert!(servo.apply(&lanes(&[0.01])).unwrap_err().is_lost());
         assert!(servo.hold().is_err());
         assert!(t.elapsed() < Duration::from_millis(5), "no I/O on a lost servo");
-        let e = servo.close().unwrap_err();
+        let released = servo.close();
+        let e = released[0].as_ref().unwrap_err();
         assert!(e.message.contains("cannot turn the torque off"), "{e}");
     }
 }

@@ -19,6 +19,10 @@ pub mod instruction {
     pub const READ: u8 = 0x02;
     /// Writes bytes of the control table.
     pub const WRITE: u8 = 0x03;
+    /// Reads one field of several servos: each answers with a status, in the order asked.
+    pub const SYNC_READ: u8 = 0x82;
+    /// Writes one field of several servos, each its own value; none answers.
+    pub const SYNC_WRITE: u8 = 0x83;
     /// A servo's answer.
     pub const STATUS: u8 = 0x55;
 }
@@ -268,6 +272,64 @@ pub fn status_packet(id: u8, error: u8, params: &[u8]) -> Vec<u8> {
     encode(&Packet { id, instruction: instruction::STATUS, error, params: params.to_vec() })
 }
 
+/// The parameters of a Sync Read of `field` from `ids`: the address, the size, then the ids
+/// in the order they are to answer.
+pub fn sync_read_params(field: Field, ids: &[u8]) -> Vec<u8> {
+    let mut params = field.address.to_le_bytes().to_vec();
+    params.extend_from_slice(&field.size.to_le_bytes());
+    params.extend_from_slice(ids);
+    params
+}
+
+/// The parameters of a Sync Write of `field`: the address, the size, then for each servo its
+/// id and its value in `field.size` little-endian bytes.
+pub fn sync_write_params(field: Field, values: &[(u8, u32)]) -> Vec<u8> {
+    let mut params = field.address.to_le_bytes().to_vec();
+    params.extend_from_slice(&field.size.to_le_bytes());
+    for (id, value) in values {
+        params.push(*id);
+        params.extend_from_slice(&value.to_le_bytes()[..usize::from(field.size)]);
+    }
+    params
+}
+
+/// A Sync Read or Sync Write as a servo takes it in: the address and size of the field, and the
+/// servos it names (with their data, for a write).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Sync {
+    /// The first address.
+    pub address: u16,
+    /// The bytes per servo.
+    pub size: u16,
+    /// The servos in the packet's order, each with its bytes (none for a read).
+    pub servos: Vec<(u8, Vec<u8>)>,
+}
+
+impl Sync {
+    /// The Sync Read or Sync Write in `packet`, `None` if it is neither or its parameters do not
+    /// add up (a servo ignores such a packet: neither instruction has a reply to refuse it in).
+    pub fn parse(packet: &Packet) -> Option<Self> {
+        let (head, rest) = packet.params.split_at_checked(4)?;
+        let address = u16::from_le_bytes([head[0], head[1]]);
+        let size = u16::from_le_bytes([head[2], head[3]]);
+        if size == 0 || packet.id != BROADCAST_ID {
+            return None;
+        }
+        let servos = match packet.instruction {
+            instruction::SYNC_READ => rest.iter().map(|&id| (id, Vec::new())).collect(),
+            instruction::SYNC_WRITE => {
+                let stride = 1 + usize::from(size);
+                if rest.len() % stride != 0 {
+                    return None;
+                }
+                rest.chunks_exact(stride).map(|c| (c[0], c[1..].to_vec())).collect()
+            }
+            _ => return None,
+        };
+        Some(Self { address, size, servos })
+    }
+}
+
 /// What the parser found in the byte stream.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Parsed {
@@ -381,6 +443,78 @@ mod tests {
             "WRITE Goal Position (116) = 512"
         );
         assert_eq!(status_packet(1, 0, &[]), hex("FF FF FD 00 01 04 00 55 00 A1 0C"), "WRITE status");
+    }
+
+    /// The e-manual's Sync Read of Present Position from ids 1 and 2 and their answers, and its
+    /// Sync Write of Goal Position (150 to id 1, 170 to id 2): header, broadcast id 0xFE, the
+    /// length (parameters + 3), the instruction, address and size little-endian, then per servo
+    /// its id (and value), then the CRC low byte first.
+    #[test]
+    fn sync_packets_match_the_e_manual_examples() {
+        let read = instruction_packet(
+            BROADCAST_ID,
+            instruction::SYNC_READ,
+            &sync_read_params(table::PRESENT_POSITION, &[1, 2]),
+        );
+        assert_eq!(read, hex("FF FF FD 00 FE 09 00 82 84 00 04 00 01 02 CE FA"));
+        assert_eq!(
+            status_packet(1, 0, &166u32.to_le_bytes()),
+            hex("FF FF FD 00 01 08 00 55 00 A6 00 00 00 8C C0")
+        );
+        assert_eq!(
+            status_packet(2, 0, &2079u32.to_le_bytes()),
+            hex("FF FF FD 00 02 08 00 55 00 1F 08 00 00 BA BE")
+        );
+        let write = instruction_packet(
+            BROADCAST_ID,
+            instruction::SYNC_WRITE,
+            &sync_write_params(table::GOAL_POSITION, &[(1, 150), (2, 170)]),
+        );
+        assert_eq!(write, hex("FF FF FD 00 FE 11 00 83 74 00 04 00 01 96 00 00 00 02 AA 00 00 00 82 87"));
+        // What a servo takes from them.
+        let parsed = |bytes: &[u8]| match Parser::new().push(bytes).pop() {
+            Some(Parsed::Packet(p)) => Sync::parse(&p),
+            other => panic!("{other:?}"),
+        };
+        assert_eq!(
+            parsed(&read),
+            Some(Sync { address: 132, size: 4, servos: vec![(1, vec![]), (2, vec![])] })
+        );
+        assert_eq!(
+            parsed(&write),
+            Some(Sync {
+                address: 116,
+                size: 4,
+                servos: vec![(1, vec![0x96, 0, 0, 0]), (2, vec![0xAA, 0, 0, 0])]
+            })
+        );
+    }
+
+    #[test]
+    fn a_sync_packet_that_does_not_add_up_is_ignored() {
+        let sync = |id, instruction, params: &[u8]| {
+            Sync::parse(&Packet { id, instruction, error: 0, params: params.to_vec() })
+        };
+        let mut params = sync_write_params(table::GOAL_POSITION, &[(1, 150), (2, 170)]);
+        assert!(sync(BROADCAST_ID, instruction::SYNC_WRITE, &params).is_some());
+        assert_eq!(sync(1, instruction::SYNC_WRITE, &params), None, "not broadcast");
+        params.pop();
+        assert_eq!(sync(BROADCAST_ID, instruction::SYNC_WRITE, &params), None, "a value cut short");
+        assert_eq!(sync(BROADCAST_ID, instruction::SYNC_READ, &[0x84, 0]), None, "no size");
+        assert_eq!(sync(BROADCAST_ID, instruction::SYNC_READ, &[0x84, 0, 0, 0, 1]), None, "size 0");
+        assert_eq!(sync(BROADCAST_ID, instruction::WRITE, &params), None);
+        // A value that spells the header is stuffed on the wire and comes back whole.
+        let values = [(3, 0xFDFF_FF00), (4, 7)];
+        let bytes = instruction_packet(
+            BROADCAST_ID,
+            instruction::SYNC_WRITE,
+            &sync_write_params(table::GOAL_POSITION, &values),
+        );
+        assert_eq!(bytes[8 + 6..8 + 10], [0xFF, 0xFF, 0xFD, 0xFD], "{bytes:02X?}");
+        let Some(Parsed::Packet(p)) = Parser::new().push(&bytes).pop() else { panic!("{bytes:02X?}") };
+        let servos = Sync::parse(&p).unwrap().servos;
+        assert_eq!(servos[0], (3, vec![0x00, 0xFF, 0xFF, 0xFD]));
+        assert_eq!(servos[1], (4, vec![7, 0, 0, 0]));
     }
 
     #[test]

@@ -1,12 +1,13 @@
 //! The hardware backends of the `arm` and `emg` roles and the simulated devices they are tested
 //! against:
 //!
-//! - [`dynamixel`]: one joint of a Dynamixel X-series servo (Protocol 2.0, through the
-//!   `dynamixel2` crate), with [`sim_servo`] the simulated servo on a pty;
-//! - [`nao`]: one joint of an Aldebaran Nao through NAOqi, by a bridge on its Python binding,
-//!   with `acrl sim-device nao` a simulated Nao on the same binding;
+//! - [`dynamixel`]: a chain of Dynamixel X-series servos on one bus, one per joint (Protocol
+//!   2.0, through the `dynamixel2` crate), with [`sim_servo`] the simulated chain on a pty;
+//! - [`nao`]: joints of an Aldebaran Nao's left arm through NAOqi, by a bridge on its Python
+//!   binding, with `acrl sim-device nao` a simulated Nao on the same binding;
 //! - [`myo`]: a Myo armband's raw EMG through the BLED112 dongle (BGAPI), with [`sim_dongle`]
-//!   the simulated dongle and armband on a pty;
+//!   the simulated dongle and armband on a pty (the emg role conditions each joint's channel
+//!   group of the raw channels, whatever their source);
 //! - [`replay`]: raw EMG from an earlier run's `recording.mcap` or from a CSV.
 //!
 //! The protocols are pure ([`dynamixel_protocol`], [`bgapi`]); the I/O is in thin wrappers.
@@ -27,6 +28,7 @@ pub mod sim_servo;
 
 use acrl_shared::Config;
 use acrl_shared::devices::{ArmBackend, EmgBackend};
+use acrl_shared::joints::JointTable;
 use std::fmt;
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -124,20 +126,25 @@ pub(crate) fn io_says_gone(e: &std::io::Error) -> bool {
     matches!(errno, Some(rustix::io::Errno::IO | rustix::io::Errno::NXIO | rustix::io::Errno::NODEV))
 }
 
-/// How close to `arm.theta_0` the servo must come when it homes, rad (about 6 ticks: a loaded
+/// How close to its `theta_0` each servo must come when it homes, rad (about 6 ticks: a loaded
 /// servo settles a few ticks off its goal).
 pub const HOME_TOLERANCE: f64 = 0.01;
 
-/// The servo `devices.arm` names, opened, torqued and (with `devices.dynamixel.home`) moved to
-/// `arm.theta_0`; `None` when the arm is simulated.
-pub fn open_arm(cfg: &Config) -> Result<Option<dynamixel::DynamixelArm>, DeviceError> {
+/// The servos of the joints on the bus `devices.arm` names, opened, torqued and (with
+/// `devices.dynamixel.home`) moved to their `theta_0`; `None` when the arm is not a servo chain.
+pub fn open_arm(cfg: &Config) -> Result<Option<dynamixel::DynamixelChain>, DeviceError> {
     let ArmBackend::Dynamixel { path } = &cfg.devices.arm else { return Ok(None) };
     let p = &cfg.devices.dynamixel;
-    let mut arm = dynamixel::DynamixelArm::open(path, p, p.servo(), &cfg.arm)?;
+    let joints = cfg.joints();
+    let mut chain = dynamixel::DynamixelChain::open(path, p, &joints)?;
     if p.home {
-        arm.home(cfg.arm.theta_0, HOME_TOLERANCE, seconds(p.home_timeout_s))?;
+        let mut theta_0 = acrl_arm::JointVec::zeros();
+        for (t, j) in theta_0.iter_mut().zip(&joints) {
+            *t = j.arm.theta_0;
+        }
+        chain.home(&theta_0, HOME_TOLERANCE, seconds(p.home_timeout_s))?;
     }
-    Ok(Some(arm))
+    Ok(Some(chain))
 }
 
 /// A hardware or recorded EMG source.
@@ -229,15 +236,16 @@ fn reachable(url: &str, timeout: Duration) -> Result<(), String> {
     ))
 }
 
-/// Serves a simulated Nao: a libqi session listening at `url` with an `ALMotion` whose joint
-/// moves toward the commanded angle at a bounded speed while it is stiff
+/// Serves a simulated Nao: a libqi session listening at `url` with an `ALMotion` whose left-arm
+/// joints (all of [`acrl_shared::devices::NAO_LEFT_ARM`], within their ranges) move toward
+/// their commanded angles at a bounded speed while they are stiff
 /// (`python -m acrl_node.nao sim`, with `devices.nao.python`), replacing this process.
 pub fn run_sim_nao(url: &str, log: Option<&Path>, cfg: &Config) -> Result<(), String> {
     use std::os::unix::process::CommandExt;
     ArmBackend::naoqi_address(url)?;
     let python = &cfg.devices.nao.python;
     let mut cmd = std::process::Command::new(python);
-    cmd.args(["-m", "acrl_node.nao", "sim", "--url", url]);
+    cmd.args(["-m", "acrl_node.nao", "sim", "--url", url, "--joints", &nao::sim_joints_arg()]);
     if let Some(log) = log {
         cmd.arg("--log").arg(log);
     }
@@ -248,34 +256,86 @@ pub fn run_sim_nao(url: &str, log: Option<&Path>, cfg: &Config) -> Result<(), St
 /// The simulated devices `acrl sim-device` serves.
 pub const SIM_DEVICES: [&str; 3] = ["dynamixel", "myo", "nao"];
 
-/// Serves a simulated device (`dynamixel`: an XM430-W350 with id 1; `myo`: a BLED112 with a
-/// Myo in range streaming the paper's simulated person) on a pty linked at `link`, until the
-/// process is asked to stop (SIGINT, SIGTERM) or, with `unplug_after_s`, until it unplugs
-/// itself after that many seconds. The link goes with the device. It prints the link and the
-/// pty it serves when it starts and, at the end, the device's final state as `key=value`
-/// pairs (the servo's position and goal in ticks and its torque; the dongle's notifications).
-pub fn run_sim_device(kind: &str, link: &Path, unplug_after_s: Option<f64>) -> Result<(), String> {
-    run_sim_device_with(kind, link, unplug_after_s, &Config::paper())
+/// The simulated chain `options` ask for: the servos of their ids (or of the joints of `cfg`),
+/// and when to unplug which.
+fn sim_chain(options: &SimDeviceOptions, cfg: &Config) -> Result<sim_servo::SimBusOptions, String> {
+    let ids = if options.ids.is_empty() {
+        cfg.joints().iter().map(|j| j.servo.id).collect()
+    } else {
+        options.ids.clone()
+    };
+    if let Some(id) = ids.iter().find(|&&id| !acrl_shared::devices::DYNAMIXEL_IDS.contains(&id)) {
+        return Err(format!("--ids: {id} is not a servo id (0..=252)"));
+    }
+    if let Some((i, id)) = ids.iter().enumerate().find(|(i, id)| ids[..*i].contains(id)) {
+        return Err(format!("--ids: {id} is given twice (at {i})"));
+    }
+    let mut chain = sim_servo::SimBusOptions::chain(&ids, sim_servo::SimServoOptions::default());
+    if let Some(id) = options.unplug_id {
+        let Some(after) = options.unplug_after_s else {
+            return Err(format!("--unplug-id {id} needs --unplug-after SECONDS"));
+        };
+        if !ids.contains(&id) {
+            return Err(format!("--unplug-id {id}: no servo of the chain has that id"));
+        }
+        chain.unplug = Some((id, seconds(after)));
+    }
+    Ok(chain)
 }
 
-/// [`run_sim_device`] with the simulated person (EMG parameters, target, seed) of `cfg`.
+/// What `acrl sim-device` simulates beyond its kind.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SimDeviceOptions {
+    /// The ids of a simulated Dynamixel chain; none: the servo ids of the configuration's joints.
+    pub ids: Vec<u8>,
+    /// The device vanishes after this many seconds, as an unplugged adapter does.
+    pub unplug_after_s: Option<f64>,
+    /// With `unplug_after_s`, only the servo of this id vanishes, the rest of the chain stays.
+    pub unplug_id: Option<u8>,
+}
+
+/// Serves a simulated device on a pty linked at `link` until the process is asked to stop
+/// (SIGINT, SIGTERM) or, with `unplug_after_s`, until it unplugs itself: `dynamixel`, a chain
+/// of XM430-W350s with the ids of `options` (or of the joints of `cfg`), answering Sync Read and
+/// Sync Write; `myo`, a BLED112 with a Myo in range streaming the simulated person of `cfg`, a
+/// channel group for each joint. The link goes with the device. It prints the link and the pty
+/// it serves when it starts and, at the end, the device's final state as `key=value` pairs: the
+/// sync instructions the bus received, then each servo's position, goal, torque, reads of
+/// Present Position and the goals it took; the dongle's notifications.
+pub fn run_sim_device(kind: &str, link: &Path, options: &SimDeviceOptions) -> Result<(), String> {
+    run_sim_device_with(kind, link, options, &Config::paper())
+}
+
+/// [`run_sim_device`] with the joints and the simulated person (EMG parameters, targets, seed)
+/// of `cfg`.
 pub fn run_sim_device_with(
     kind: &str,
     link: &Path,
-    unplug_after_s: Option<f64>,
+    options: &SimDeviceOptions,
     cfg: &Config,
 ) -> Result<(), String> {
     use iceoryx2::prelude::*;
     use iceoryx2::waitset::{WaitSetRunError, WaitSetRunResult};
+    let unplug_after_s = options.unplug_after_s;
     if let Some(s) = unplug_after_s
         && !(s.is_finite() && s >= 0.0)
     {
         return Err(format!("--unplug-after {s}: must be a number of seconds >= 0"));
     }
-    let what = match kind {
-        "dynamixel" => "Dynamixel XM430-W350 (id 1, any baud)",
-        "myo" => "BLED112 dongle with a Myo armband in range",
-        _ => return Err(format!("unknown simulated device `{kind}`: expected {}", SIM_DEVICES.join(" or "))),
+    if !matches!(kind, "dynamixel" | "myo") {
+        return Err(format!("`{kind}` is not a simulated device on a pty: expected dynamixel or myo"));
+    }
+    let chain = if kind == "dynamixel" { Some(sim_chain(options, cfg)?) } else { None };
+    if chain.is_none() && (!options.ids.is_empty() || options.unplug_id.is_some()) {
+        return Err(format!("--ids and --unplug-id are for a dynamixel chain, not `{kind}`"));
+    }
+    let what = match &chain {
+        Some(c) if c.servos.len() == 1 => format!("Dynamixel XM430-W350 (id {}, any baud)", c.servos[0].id),
+        Some(c) => {
+            let ids: Vec<String> = c.servos.iter().map(|s| s.id.to_string()).collect();
+            format!("chain of {} Dynamixel XM430-W350s (ids {}, any baud)", ids.len(), ids.join(", "))
+        }
+        None => "BLED112 dongle with a Myo armband in range".to_string(),
     };
     // The WaitSet only listens for termination signals, waking every slice to look at the clock.
     // Its first run installs the signal handlers: before the link appears, so that whoever sees
@@ -297,24 +357,38 @@ pub fn run_sim_device_with(
     println!("simulated {what} at {} -> {}", link.display(), pty.slave_path().display());
     let control = pty::SimControl::new();
     let c = control.clone();
-    let serving = match kind {
-        "dynamixel" => std::thread::spawn(move || {
-            sim_servo::serve_pty(pty, sim_servo::SimServoOptions::default(), &c).map(|r| {
-                let s = &r.servo;
-                let torque = if s.torque() { "on" } else { "off" };
-                let end = format!(
-                    "servo at the end: position={} goal={} torque={torque} position_reads={}",
-                    s.position(),
-                    s.goal(),
-                    s.position_reads
-                );
-                (r.ending, end)
+    let serving = match chain {
+        Some(chain) => std::thread::spawn(move || {
+            sim_servo::serve_pty(pty, chain, &c).map(|r| {
+                let b = &r.bus;
+                let mut end = vec![format!("bus at the end: sync_writes={} sync_reads={}", b.sync_writes, b.sync_reads)];
+                end.extend(b.servos().iter().map(|s| {
+                    let torque = if s.torque() { "on" } else { "off" };
+                    let answering = if s.answering() { "yes" } else { "no" };
+                    let (lo, hi) = if s.goals == 0 {
+                        ("-".to_string(), "-".to_string())
+                    } else {
+                        (s.goal_min.to_string(), s.goal_max.to_string())
+                    };
+                    format!(
+                        "servo at the end: id={} position={} goal={} torque={torque} position_reads={} goals={} \
+                         goal_min={lo} goal_max={hi} answering={answering}",
+                        s.id(),
+                        s.position(),
+                        s.goal(),
+                        s.position_reads,
+                        s.goals
+                    )
+                }));
+                (r.ending, end.join("\n"))
             })
         }),
-        _ => {
+        None => {
+            let joints = cfg.joints();
             let mut options = sim_dongle::SimDongleOptions::paper();
             options.emg = cfg.emg.clone();
-            options.target = cfg.target.clone();
+            options.groups = joints.channel_groups();
+            options.targets = joints.trajectories();
             options.seed = acrl_shared::seeds::stream_seed(cfg.run.seed, acrl_shared::seeds::Stream::Emg);
             std::thread::spawn(move || {
                 sim_dongle::serve_pty(pty, options, &c).map(|r| {
@@ -328,6 +402,8 @@ pub fn run_sim_device_with(
             })
         }
     };
+    // With an id to unplug, the chain pulls that servo's plug itself; the line stays.
+    let unplug_after_s = unplug_after_s.filter(|_| options.unplug_id.is_none());
     let unplug_at = unplug_after_s.map(|s| Instant::now() + seconds(s));
     while !serving.is_finished() {
         let r = ws.wait_and_process_once(|_| CallbackProgression::Continue);
@@ -355,7 +431,8 @@ mod tests {
     fn a_simulated_device_unplugs_itself_on_schedule_and_takes_its_link() {
         let link = std::env::temp_dir().join(format!("acrl-simdev-{}", std::process::id()));
         let l = link.clone();
-        let t = std::thread::spawn(move || run_sim_device("dynamixel", &l, Some(0.5)));
+        let unplug = SimDeviceOptions { unplug_after_s: Some(0.5), ..Default::default() };
+        let t = std::thread::spawn(move || run_sim_device("dynamixel", &l, &unplug));
         let start = Instant::now();
         while std::fs::symlink_metadata(&link).is_err() {
             assert!(start.elapsed() < Duration::from_secs(2));
@@ -364,7 +441,7 @@ mod tests {
         let cfg = Config::load(None, &[format!("devices.arm=dynamixel:{}", link.display())]).unwrap();
         preflight(&cfg).unwrap();
         let mut arm = open_arm(&cfg).unwrap().unwrap();
-        assert!((arm.theta() - cfg.arm.theta_0).abs() <= HOME_TOLERANCE, "homed");
+        assert!((arm.theta()[0] - cfg.arm.theta_0).abs() <= HOME_TOLERANCE, "homed");
         t.join().unwrap().unwrap();
         assert!(start.elapsed() >= Duration::from_millis(500));
         assert!(std::fs::symlink_metadata(&link).is_err());
@@ -372,7 +449,19 @@ mod tests {
         assert_eq!(e.kind, FaultKind::Gone, "{e}");
         let e = preflight(&cfg).unwrap_err();
         assert!(e.starts_with("devices.arm: "), "{e}");
-        assert!(run_sim_device("nao", &link, None).unwrap_err().contains("expected dynamixel or myo"));
+        let none = SimDeviceOptions::default();
+        assert!(run_sim_device("nao", &link, &none).unwrap_err().contains("expected dynamixel or myo"));
+        let bad = |o: SimDeviceOptions| run_sim_device("dynamixel", &link, &o).unwrap_err();
+        let ids = |ids: &[u8]| SimDeviceOptions { ids: ids.to_vec(), ..Default::default() };
+        assert!(bad(ids(&[1, 2, 1])).contains("--ids: 1 is given twice"));
+        assert!(bad(ids(&[1, 254])).contains("--ids: 254 is not a servo id"));
+        let e = bad(SimDeviceOptions { unplug_id: Some(3), ..ids(&[1, 2, 3]) });
+        assert!(e.contains("--unplug-id 3 needs --unplug-after"), "{e}");
+        let e = bad(SimDeviceOptions { unplug_id: Some(4), unplug_after_s: Some(1.0), ..ids(&[1, 2, 3]) });
+        assert!(e.contains("--unplug-id 4: no servo of the chain has that id"), "{e}");
+        let e = run_sim_device("myo", &link, &ids(&[1])).unwrap_err();
+        assert!(e.contains("are for a dynamixel chain"), "{e}");
+        assert!(std::fs::symlink_metadata(&link).is_err(), "nothing was served");
     }
 
     /// The variable that makes [`sim_device_child`] serve a device (at the path it holds).
@@ -382,7 +471,7 @@ mod tests {
     #[test]
     fn sim_device_child() {
         if let Ok(link) = std::env::var(CHILD_LINK) {
-            run_sim_device("myo", Path::new(&link), None).unwrap();
+            run_sim_device("myo", Path::new(&link), &SimDeviceOptions::default()).unwrap();
         }
     }
 

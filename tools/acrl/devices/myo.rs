@@ -558,8 +558,9 @@ mod tests {
 
     #[test]
     fn a_line_that_does_not_speak_bgapi_is_a_clear_error() {
-        let servo =
-            SimThread::start("myo", "servo", |pty, c| sim_servo::serve_pty(pty, Default::default(), c));
+        let servo = SimThread::start("myo", "servo", |pty, c| {
+            sim_servo::serve_pty(pty, sim_servo::SimServoOptions::default(), c)
+        });
         let start = Instant::now();
         let e = MyoEmg::connect(&servo.link, &params()).unwrap_err();
         assert!(start.elapsed() < Duration::from_secs(1));

@@ -1,58 +1,71 @@
-//! One joint of an Aldebaran Nao, the paper's robot, through NAOqi's `ALMotion`. No NAOqi
-//! client for Rust is published, so the arm talks to a bridge process on the official Python
-//! binding (`python -m acrl_node.nao bridge`, over its stdin and stdout, one line a call),
-//! which keeps the clock, the deadline and the hold logic here, in the arm.
+//! Joints of an Aldebaran Nao's left arm, the paper's robot, through NAOqi's `ALMotion`. No
+//! NAOqi client for Rust is published, so the arm talks to a bridge process on the official
+//! Python binding (`python -m acrl_node.nao bridge`, over its stdin and stdout, one line a call),
+//! which keeps the clock, the deadline and the hold logic here, in the arm. Each tick is one
+//! `getAngles` and one `setAngles` of every joint, their names in one list.
 //!
-//! The paper's `theta` is the magnitude of the left elbow roll, which NAOqi reports negative
-//! ([-1.5446, -0.0349] rad): [`joint_angle`] and [`theta_of`] are the one place that maps them.
+//! Each joint's sign from the paper's `theta` to NAOqi's angle and its NAOqi range are those of
+//! [`NAO_LEFT_ARM`]: the paper's `theta` is the magnitude of the left elbow roll, which NAOqi
+//! reports negative ([-1.5446, -0.0349] rad).
 
 use super::{DeviceError, FaultKind, seconds};
-use acrl_arm::{ArmParams, Joint};
-use acrl_shared::devices::NaoParams;
+use acrl_arm::{Joint, JointVec};
+use acrl_shared::devices::{NAO_LEFT_ARM, NaoJoint, NaoParams, nao_joint};
+use acrl_shared::joints::JointSpec;
 use std::io::{BufRead, BufReader, Write};
 use std::process::{Child, ChildStdin, Command, Stdio};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
 use std::time::Duration;
 
-/// The Nao's left elbow roll range, rad: minus the paper's `theta` range.
-pub const LELBOWROLL_LIMITS: (f64, f64) = (-1.5446, -0.0349);
-
-/// NAOqi's angle of the joint for the paper's `theta`.
-pub fn joint_angle(theta: f64) -> f64 {
-    -theta
-}
-
-/// The paper's `theta` for NAOqi's angle of the joint.
-pub fn theta_of(joint_angle: f64) -> f64 {
-    -joint_angle
-}
-
 /// What the arm knows of the Nao it moves.
 #[derive(Debug, Clone)]
 pub struct NaoInfo {
     pub url: String,
-    pub joint: String,
+    /// NAOqi's names of the joints, in the joints' order.
+    pub joints: Vec<String>,
 }
 
-/// A Nao's joint, moved through the bridge process.
+/// One joint of the arm: NAOqi's joint, and the clip of the increments.
+struct NaoArmJoint {
+    nao: NaoJoint,
+    joint: Joint,
+}
+
+/// A Nao's joints, moved through the bridge process.
 pub struct NaoArm {
     bridge: Child,
     to_bridge: ChildStdin,
     replies: Receiver<String>,
-    joint: Joint,
+    joints: Vec<NaoArmJoint>,
     timeout: Duration,
-    theta: f64,
+    theta: JointVec,
     info: NaoInfo,
     lost: bool,
 }
 
+/// The left-arm joint named `name`, or an error naming the arm's joints.
+fn left_arm_joint(name: &str) -> Result<NaoJoint, DeviceError> {
+    nao_joint(name).ok_or_else(|| {
+        let names: Vec<&str> = NAO_LEFT_ARM.iter().map(|j| j.name).collect();
+        DeviceError::lost(
+            FaultKind::Unavailable,
+            format!("'{name}' is not a joint of the Nao's left arm ({})", names.join(", ")),
+        )
+    })
+}
+
 impl NaoArm {
-    /// Starts the bridge to NAOqi at `url`: it connects, turns the joint's stiffness on and
-    /// says where the joint is.
-    pub fn open(url: &str, p: &NaoParams, arm: &ArmParams) -> Result<Self, DeviceError> {
+    /// Starts the bridge to NAOqi at `url` for the joints `joints` (NAOqi's names): it
+    /// connects, turns their stiffness on and says where they are.
+    pub fn open(url: &str, p: &NaoParams, joints: &[JointSpec]) -> Result<Self, DeviceError> {
         let unavailable = |what: String| DeviceError::lost(FaultKind::Unavailable, what);
+        let joints = joints
+            .iter()
+            .map(|j| Ok(NaoArmJoint { nao: left_arm_joint(&j.name)?, joint: Joint::new(&j.arm) }))
+            .collect::<Result<Vec<_>, DeviceError>>()?;
+        let names: Vec<String> = joints.iter().map(|j| j.nao.name.to_string()).collect();
         let mut bridge = Command::new(&p.python)
-            .args(["-m", "acrl_node.nao", "bridge", "--url", url, "--joint", &p.joint])
+            .args(["-m", "acrl_node.nao", "bridge", "--url", url, "--joints", &names.join(",")])
             .args(["--speed", &p.speed.to_string(), "--stiffness", &p.stiffness.to_string()])
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
@@ -71,14 +84,18 @@ impl NaoArm {
                 }
             }
         });
-        let info = NaoInfo { url: url.to_string(), joint: p.joint.clone() };
+        let mut theta = JointVec::zeros();
+        for (t, j) in theta.iter_mut().zip(&joints) {
+            *t = j.joint.theta();
+        }
+        let info = NaoInfo { url: url.to_string(), joints: names };
         let mut nao = Self {
             bridge,
             to_bridge,
             replies,
-            joint: Joint::new(arm),
+            joints,
             timeout: seconds(p.timeout_ms / 1e3),
-            theta: arm.theta_0,
+            theta,
             info,
             lost: false,
         };
@@ -86,8 +103,8 @@ impl NaoArm {
             nao.kill();
             DeviceError::lost(FaultKind::Unavailable, e.message)
         })?;
-        match ready.strip_prefix("ready ").and_then(|a| a.trim().parse::<f64>().ok()) {
-            Some(angle) => nao.theta = theta_of(angle),
+        match ready.strip_prefix("ready ").and_then(|a| nao.thetas(a)) {
+            Some(theta) => nao.theta = theta,
             None => {
                 nao.kill();
                 return Err(unavailable(format!("NAOqi at {url}: the bridge said `{ready}`")));
@@ -96,36 +113,41 @@ impl NaoArm {
         Ok(nao)
     }
 
-    /// The Nao and joint.
+    /// The Nao and its joints.
     pub fn info(&self) -> &NaoInfo {
         &self.info
     }
 
-    /// The last sensed angle (`theta`).
-    pub fn theta(&self) -> f64 {
+    /// The last sensed angles (`theta`).
+    pub fn theta(&self) -> JointVec {
         self.theta
     }
 
-    /// Reads the joint's angle (`getAngles(joint, True)`) as `theta`.
-    pub fn sense(&mut self) -> Result<f64, DeviceError> {
+    /// Reads the joints' angles (one `getAngles(names, True)`) as `theta`.
+    pub fn sense(&mut self) -> Result<JointVec, DeviceError> {
         let reply = self.call("sense")?;
-        let angle = reply
-            .strip_prefix("angle ")
-            .and_then(|a| a.trim().parse::<f64>().ok())
+        let theta = reply
+            .strip_prefix("angles ")
+            .and_then(|a| self.thetas(a))
             .ok_or_else(|| self.protocol(&reply))?;
-        self.theta = theta_of(angle);
-        Ok(self.theta)
+        self.theta = theta;
+        Ok(theta)
     }
 
-    /// Sends the joint toward the last sensed angle plus the increment `a`, clipped as the
-    /// simulated joint clips it (`setAngles`, which does not wait for the move).
-    pub fn apply(&mut self, a: f64) -> Result<f64, DeviceError> {
-        let goal = self.joint.command(self.theta, a);
-        let reply = self.call(&format!("set {:?}", joint_angle(goal)))?;
+    /// Sends each joint toward its last sensed angle plus its increment in `a`, clipped as the
+    /// simulated joint clips it, in one `setAngles` (which does not wait for the move).
+    pub fn apply(&mut self, a: &JointVec) -> Result<JointVec, DeviceError> {
+        let mut goals = JointVec::zeros();
+        let mut angles = Vec::with_capacity(self.joints.len());
+        for (i, j) in self.joints.iter().enumerate() {
+            goals[i] = j.joint.command(self.theta[i], a[i]);
+            angles.push(format!("{:?}", j.nao.sign * goals[i]));
+        }
+        let reply = self.call(&format!("set {}", angles.join(" ")))?;
         if reply != "ok" {
             return Err(self.protocol(&reply));
         }
-        Ok(goal)
+        Ok(goals)
     }
 
     /// Turns the stiffness off and ends the bridge.
@@ -133,6 +155,20 @@ impl NaoArm {
         let outcome = if self.lost { Ok(()) } else { self.call("close").map(|_| ()) };
         let _ = self.bridge.wait();
         outcome
+    }
+
+    /// The paper's angles of NAOqi's angles `text` (one a joint, separated by spaces), `None`
+    /// unless there is one number for every joint.
+    fn thetas(&self, text: &str) -> Option<JointVec> {
+        let angles: Vec<f64> = text.split_whitespace().map(str::parse).collect::<Result<_, _>>().ok()?;
+        if angles.len() != self.joints.len() {
+            return None;
+        }
+        let mut theta = JointVec::zeros();
+        for (i, (j, angle)) in self.joints.iter().zip(angles).enumerate() {
+            theta[i] = j.nao.sign * angle;
+        }
+        Some(theta)
     }
 
     fn call(&mut self, command: &str) -> Result<String, DeviceError> {
@@ -179,6 +215,12 @@ impl NaoArm {
     }
 }
 
+/// The simulated Nao's joints as `acrl_node.nao sim --joints` takes them: `NAME:MIN:MAX` of
+/// every joint of the left arm, NAOqi's ranges, separated by commas.
+pub fn sim_joints_arg() -> String {
+    NAO_LEFT_ARM.iter().map(|j| format!("{}:{:?}:{:?}", j.name, j.min, j.max)).collect::<Vec<_>>().join(",")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -186,12 +228,23 @@ mod tests {
     #[test]
     fn the_papers_theta_is_the_magnitude_of_the_left_elbow_roll() {
         let arm = acrl_shared::Config::paper().arm;
+        let elbow = left_arm_joint("LElbowRoll").unwrap();
         // The paper's joint range is the Nao's, negated.
-        assert_eq!(joint_angle(arm.theta_min), LELBOWROLL_LIMITS.1);
-        assert_eq!(joint_angle(arm.theta_max), LELBOWROLL_LIMITS.0);
+        assert_eq!(elbow.sign * arm.theta_min, elbow.max);
+        assert_eq!(elbow.sign * arm.theta_max, elbow.min);
+        assert_eq!(elbow.limits(), (arm.theta_min, arm.theta_max));
         for theta in [arm.theta_min, 0.7, arm.theta_max] {
-            assert_eq!(theta_of(joint_angle(theta)), theta);
-            assert!(joint_angle(theta) < 0.0, "the left elbow roll is negative");
+            assert!(elbow.sign * theta < 0.0, "the left elbow roll is negative");
         }
+        let e = left_arm_joint("RElbowRoll").unwrap_err();
+        assert!(e.message.contains("not a joint of the Nao's left arm (LShoulderPitch, "), "{e}");
+    }
+
+    #[test]
+    fn the_simulated_nao_serves_every_joint_of_the_table() {
+        let arg = sim_joints_arg();
+        assert!(arg.starts_with("LShoulderPitch:-2.0857:2.0857,LShoulderRoll:-0.3142:1.3265,"), "{arg}");
+        assert_eq!(arg.split(',').count(), NAO_LEFT_ARM.len());
+        assert!(arg.contains("LElbowRoll:-1.5446:-0.0349"), "{arg}");
     }
 }

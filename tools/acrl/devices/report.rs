@@ -2,23 +2,42 @@
 
 use serde::{Deserialize, Serialize};
 
-/// What became of a Dynamixel servo.
+/// What became of the Dynamixel servos of the joints, on one bus.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct ServoReport {
+    /// Each servo, in the joints' order.
+    pub servos: Vec<ChainServoReport>,
+    /// Transfers that failed (each one a held tick or stale angles).
+    pub errors: u64,
+    /// Whether the torque went off on every servo at the end.
+    pub torque_off: bool,
+    /// Sync Writes of the goals sent (one a tick, applied or held, and one to home).
+    pub sync_writes: u64,
+    /// Sync Reads of the positions sent (one a tick, and those of homing).
+    pub sync_reads: u64,
+}
+
+/// What became of one servo of the bus.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ChainServoReport {
+    /// The joint it moves.
+    pub joint: String,
+    pub id: u8,
     pub model: String,
     pub model_number: u16,
     pub firmware: u8,
+    /// The goals it may be given, ticks: its joint's limits within its own.
     pub tick_range: [u32; 2],
-    pub errors: u64,
     pub torque_off: bool,
 }
 
-/// What became of a Nao's joint.
+/// What became of a Nao's joints.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct NaoReport {
     /// NAOqi's URL.
     pub url: String,
-    pub joint: String,
+    /// NAOqi's names of the joints moved, in the joints' order.
+    pub joints: Vec<String>,
     /// Calls that failed (each one a held tick or a stale angle).
     pub errors: u64,
     /// Whether the stiffness was turned off at the end.

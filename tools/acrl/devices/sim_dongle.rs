@@ -4,15 +4,15 @@
 //! and GATT handles, and once raw EMG is on and the EMG characteristics are subscribed it
 //! streams a notification of two samples every 10 ms, cycling over the four characteristics:
 //! 200 samples a second. The samples are the simulated person of `acrl_emg::EmgSimulator`
-//! following the target trajectory (from the moment EMG is switched on), so that a run on the
-//! simulated armband learns; they are sent at [`COUNTS_PER_UNIT`] counts per unit of the
-//! simulator, saturating at the int8 range as a real armband does.
+//! following each joint's target trajectory with that joint's channel group (from the moment
+//! EMG is switched on), so that a run on the simulated armband learns; they are sent at
+//! [`COUNTS_PER_UNIT`] counts per unit of the simulator, saturating at the int8 range as a real
+//! armband does.
 
 use super::bgapi::{self, Address, Command, Message, cmd, myo, result};
 use super::pty::{Ending, Output, SimControl, SimDevice, SimPty, serve_device};
-use acrl_arm::TrajectoryParams;
-use acrl_emg::Intent;
-use acrl_emg::{EmgParams, EmgSimulator};
+use acrl_arm::{JointVec, TrajectoryParams};
+use acrl_emg::{ChannelGroup, EmgParams, EmgSimulator, Intent};
 use std::path::Path;
 use std::time::{Duration, Instant};
 
@@ -46,8 +46,10 @@ pub struct SimDongleOptions {
     pub other_device: bool,
     /// The simulated person's EMG.
     pub emg: EmgParams,
-    /// What the person follows.
-    pub target: TrajectoryParams,
+    /// The channels of each joint's control signal.
+    pub groups: Vec<ChannelGroup>,
+    /// What the person follows with each joint.
+    pub targets: Vec<TrajectoryParams>,
     /// The seed of the person's EMG noise.
     pub seed: u64,
     /// After this many notifications the armband goes out of range: the dongle reports the
@@ -63,8 +65,9 @@ impl SimDongleOptions {
             address: bgapi::address_from_printed([0xd4, 0xf5, 0x13, 0x7a, 0x2b, 0x01]),
             firmware: [1, 5, 1970, 2],
             other_device: true,
+            groups: vec![c.emg.group()],
             emg: c.emg,
-            target: c.target,
+            targets: vec![c.target],
             seed: acrl_shared::seeds::stream_seed(c.run.seed, acrl_shared::seeds::Stream::Emg),
             disconnect_after: None,
         }
@@ -75,13 +78,18 @@ impl SimDongleOptions {
 #[derive(Debug, Clone)]
 struct Person {
     sim: EmgSimulator,
-    intent: Intent,
+    /// One a joint.
+    intents: Vec<Intent>,
     taken: u64,
 }
 
 impl Person {
     fn next(&mut self) -> [i8; myo::CHANNELS] {
-        let raw = self.sim.next(self.intent.reach(self.taken));
+        let mut reaches = JointVec::zeros();
+        for (r, intent) in reaches.iter_mut().zip(&mut self.intents) {
+            *r = intent.reach(self.taken);
+        }
+        let raw = self.sim.next_joints(&reaches);
         self.taken += 1;
         raw.map(|v| (v * COUNTS_PER_UNIT).round().clamp(f64::from(i8::MIN), f64::from(i8::MAX)) as i8)
     }
@@ -112,9 +120,10 @@ pub struct SimDongle {
 impl SimDongle {
     /// A dongle with the armband in range, nothing connected.
     pub fn new(options: SimDongleOptions) -> Self {
+        let delay = options.emg.sim.delay_s;
         let person = Person {
-            sim: EmgSimulator::new(&options.emg, options.seed),
-            intent: Intent::new(&options.target, myo::SAMPLE_RATE_HZ, options.emg.sim.delay_s),
+            sim: EmgSimulator::with_groups(&options.emg, &options.groups, options.seed),
+            intents: options.targets.iter().map(|t| Intent::new(t, myo::SAMPLE_RATE_HZ, delay)).collect(),
             taken: 0,
         };
         Self {
@@ -453,7 +462,7 @@ mod tests {
         let o = SimDongleOptions::paper();
         let mut d = SimDongle::new(o.clone());
         let mut c = Conditioner::new(&o.emg);
-        let half = (o.target.period_s / 2.0 * myo::SAMPLE_RATE_HZ) as usize;
+        let half = (o.targets[0].period_s / 2.0 * myo::SAMPLE_RATE_HZ) as usize;
         let (mut reach, mut retract) = (0.0, 0.0);
         // Samples 2 s into each half, when the person holds still at the level.
         for n in 0..2 * half {
@@ -486,5 +495,36 @@ mod tests {
         );
         assert_eq!(next, None);
         assert!(!d.connected());
+    }
+
+    #[test]
+    fn each_joint_of_the_simulated_person_drives_its_own_channels() {
+        let mut o = SimDongleOptions::paper();
+        let (elbow, wrist) = (
+            ChannelGroup { flexors: vec![0], extensors: vec![4] },
+            ChannelGroup { flexors: vec![1], extensors: vec![5] },
+        );
+        o.groups = vec![elbow.clone(), wrist.clone()];
+        // The wrist reaches half a period after the elbow: while one reaches, the other is back.
+        let mut late = o.targets[0].clone();
+        late.phase_s = late.period_s / 2.0;
+        o.targets.push(late);
+        let mut d = SimDongle::new(o.clone());
+        let mut c = [&elbow, &wrist].map(|g| Conditioner::of_group(g, o.emg.tau));
+        let half = (o.targets[0].period_s / 2.0 * myo::SAMPLE_RATE_HZ) as usize;
+        let mut level = [[0.0; 2]; 2];
+        for n in 0..2 * half {
+            let raw = myo::scale(&d.person.next());
+            let s = c.each_mut().map(|c| c.push(&raw));
+            for (j, s) in s.iter().enumerate() {
+                if (400..half).contains(&n) {
+                    level[j][0] += s;
+                } else if (half + 400..2 * half).contains(&n) {
+                    level[j][1] += s;
+                }
+            }
+        }
+        assert!(level[0][0] > 2.5 * level[0][1], "the elbow reaches first: {level:?}");
+        assert!(level[1][1] > 2.5 * level[1][0], "then the wrist: {level:?}");
     }
 }
