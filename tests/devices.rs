@@ -1,14 +1,16 @@
 //! The hardware backends through real `acrl run`s, each against the simulated device that
-//! `acrl sim-device` serves on a pty: the arm role drives a simulated Dynamixel servo, the emg
-//! role streams a simulated Myo through its BLED112 dongle, an earlier run's recording and a
-//! CSV are replayed, and a servo unplugged mid-run leads to a safe hold, a clear message and
-//! a summary that reports it. Nothing is left in shared memory.
+//! `acrl sim-device` serves on a pty: the arm role drives a simulated Dynamixel servo and a
+//! chain of five, the emg role streams a simulated Myo through its BLED112 dongle, an earlier
+//! run's recording and a CSV are replayed, and a servo unplugged mid-run (the adapter, or one
+//! servo of the chain) leads to a safe hold, a clear message naming it and a summary that
+//! reports it. Nothing is left in shared memory.
 
 mod common;
 
 use acrl::record::read_topics;
 use acrl_shared::Config;
-use common::{acrl, leftovers, serial};
+use acrl_shared::joints::JointSpec;
+use common::{acrl, leftovers, repo, serial};
 use serde_json::Value;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -76,8 +78,14 @@ struct SimDevice {
 impl SimDevice {
     /// Starts a simulated `kind` at `link` and waits until it says where it serves.
     fn start(kind: &str, link: &Path) -> Self {
+        Self::start_with(kind, link, &[])
+    }
+
+    /// [`SimDevice::start`] with more arguments of `acrl sim-device`.
+    fn start_with(kind: &str, link: &Path, args: &[&str]) -> Self {
         std::fs::create_dir_all(link.parent().unwrap()).unwrap();
         let mut child = acrl(&["sim-device", kind, "--link", link.to_str().unwrap()])
+            .args(args)
             .stdout(Stdio::piped())
             .spawn()
             .unwrap();
@@ -150,7 +158,8 @@ fn the_arm_role_drives_a_simulated_servo_through_a_realtime_run() {
     let s = summary(&dir);
     assert_eq!(s["steps"], steps);
     assert_eq!(s["devices"]["arm"], arm.as_str());
-    assert_eq!(s["devices"]["servo"]["model"], "XM430-W350");
+    assert_eq!(s["devices"]["servo"]["servos"][0]["model"], "XM430-W350");
+    assert_eq!(s["devices"]["servo"]["servos"][0]["id"], 1);
     assert_eq!(s["devices"]["servo"]["torque_off"], true);
     assert_eq!(s["device_fault"], Value::Null);
 
@@ -394,6 +403,147 @@ fn a_servo_unplugged_mid_run_is_held_reported_and_the_run_ends_cleanly() {
     assert_eq!(s["recording"]["dropped"], 0);
     // The servo was left holding its last goal, torque on, until its line went.
     assert_eq!(field(end.last().unwrap(), "torque"), "on");
+    assert_eq!(leftovers(), Vec::<String>::new(), "nothing left in shared memory");
+}
+
+/// The shipped chain of five servos.
+fn chain_config() -> PathBuf {
+    repo().join("config/dynamixel_chain.toml")
+}
+
+/// The joints of the shipped chain.
+fn chain_joints() -> Vec<JointSpec> {
+    Config::load(Some(&chain_config()), &[]).unwrap().joints()
+}
+
+/// The last lines of a simulated chain: the bus's, then each servo's by id.
+fn chain_end(end: &[String]) -> (&str, Vec<&str>) {
+    let bus = end.iter().position(|l| l.starts_with("bus at the end:")).expect("the bus's line");
+    (&end[bus], end[bus + 1..].iter().map(String::as_str).collect())
+}
+
+/// The goals a joint's servo may take, ticks: its limits mapped, rounded inwards.
+fn goal_range(j: &JointSpec) -> (f64, f64) {
+    let d = Config::paper().devices.dynamixel;
+    let (a, b) = (d.tick_of(j.servo, j.arm.theta_min), d.tick_of(j.servo, j.arm.theta_max));
+    (a.min(b).ceil(), a.max(b).floor())
+}
+
+#[test]
+fn a_five_servo_chain_moves_every_joint_with_one_sync_write_a_tick() {
+    let _g = serial();
+    let link = scratch("chain-link").join("ttyDXL");
+    let device = SimDevice::start_with("dynamixel", &link, &["--ids", "1,2,3,4,5"]);
+    let arm = format!("dynamixel:{}", link.display());
+    let steps = 100;
+    let config = chain_config();
+    let args = ["--mode", "realtime", "--steps", "100", "--arm", &arm, "--config", config.to_str().unwrap()];
+    let (o, dir) = run("chain", &args);
+    let end = device.stop();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = summary(&dir);
+    assert_eq!(s["steps"], steps);
+    assert_eq!(s["device_fault"], Value::Null);
+    let servo = &s["devices"]["servo"];
+    let joints = chain_joints();
+    let ids: Vec<u64> =
+        servo["servos"].as_array().unwrap().iter().map(|v| v["id"].as_u64().unwrap()).collect();
+    assert_eq!(ids, [1, 2, 3, 4, 5]);
+    assert_eq!(servo["torque_off"], true, "{servo}");
+
+    // One Sync Write a tick (the action's goals, or the hold's) and one to home; one Sync Read
+    // a tick of every position, as the simulated line counted them.
+    let (bus, servos) = chain_end(&end);
+    let sync_writes: u64 = field(bus, "sync_writes").parse().unwrap();
+    assert_eq!(sync_writes, steps as u64 + 1, "{bus}");
+    assert_eq!(servo["sync_writes"], sync_writes);
+    let sync_reads: u64 = field(bus, "sync_reads").parse().unwrap();
+    assert_eq!(servo["sync_reads"], sync_reads);
+    assert!(sync_reads > steps as u64, "{bus}");
+
+    // Every goal each servo took lies within its joint's limits; every torque is off.
+    assert_eq!(servos.len(), 5);
+    for (j, line) in joints.iter().zip(&servos) {
+        assert_eq!(field(line, "id"), j.servo.id.to_string(), "{line}");
+        assert_eq!(field(line, "torque"), "off", "{}: {line}", j.name);
+        let (lo, hi) = goal_range(j);
+        let (min, max): (f64, f64) =
+            (field(line, "goal_min").parse().unwrap(), field(line, "goal_max").parse().unwrap());
+        assert!(lo <= min && max <= hi, "{}: goals {min}..{max} outside {lo}..{hi}", j.name);
+        assert!(field(line, "goals").parse::<u64>().unwrap() > steps as u64, "{line}");
+    }
+
+    // Each applied tick moves every joint where the action sends it (to the nearest tick).
+    let rec = read_topics(&dir.join("recording.mcap"), &["joint_state", "action"]).unwrap();
+    let hold = rec["action"].column("hold").unwrap();
+    let half_tick = std::f64::consts::PI / 4096.0 + 1e-9;
+    let held = results(&dir, "arm")["held_ticks"].as_u64().unwrap();
+    for (i, j) in joints.iter().enumerate() {
+        let theta = rec["joint_state"].column(&format!("theta[{i}]")).unwrap();
+        let a = rec["action"].column(&format!("a[{i}]")).unwrap();
+        assert!(
+            (theta[0] - j.arm.theta_0).abs() <= acrl::devices::HOME_TOLERANCE,
+            "{} homed: {}",
+            j.name,
+            theta[0]
+        );
+        let joint = acrl_arm::Joint::new(&j.arm);
+        let followed = (0..steps)
+            .filter(|&k| hold[k] == 0.0 && (theta[k + 1] - joint.command(theta[k], a[k])).abs() <= half_tick)
+            .count() as u64;
+        assert!(
+            followed + held >= steps as u64 * 9 / 10,
+            "{}: {followed} ticks followed, {held} held",
+            j.name
+        );
+        assert!(
+            theta.iter().all(|t| (j.arm.theta_min - half_tick..=j.arm.theta_max + half_tick).contains(t)),
+            "{}",
+            j.name
+        );
+    }
+    assert_eq!(leftovers(), Vec::<String>::new(), "nothing left in shared memory");
+}
+
+#[test]
+fn a_servo_of_the_chain_unplugged_mid_run_is_named_by_its_id() {
+    let _g = serial();
+    let link = scratch("chain-unplug-link").join("ttyDXL");
+    let unplug = ["--ids", "1,2,3,4,5", "--unplug-id", "3", "--unplug-after", "3"];
+    let device = SimDevice::start_with("dynamixel", &link, &unplug);
+    let arm = format!("dynamixel:{}", link.display());
+    let config = chain_config();
+    let args = ["--mode", "realtime", "--steps", "1000", "--arm", &arm, "--config", config.to_str().unwrap()];
+    let (o, dir) = run("chain-unplug", &args);
+    let end = device.stop();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    let message = err.lines().find(|l| l.contains("device lost at tick")).unwrap_or_else(|| panic!("{err}"));
+    assert!(message.contains(&format!("Dynamixel servo id 3 on {}", link.display())), "{message}");
+    assert!(message.contains("giving the chain up"), "{message}");
+    let s = summary(&dir);
+    let lost = s["device_lost_at_tick"].as_u64().unwrap();
+    assert!((10..1000).contains(&lost), "lost at tick {lost}");
+    assert_eq!(s["steps"], lost, "the tick whose read found it lost was never sensed");
+    assert!(s["device_fault"].as_str().unwrap().contains("servo id 3 on"), "{}", s["device_fault"]);
+    // The others are let go; the one gone cannot be.
+    let torque_off: Vec<bool> = s["devices"]["servo"]["servos"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v["torque_off"].as_bool().unwrap())
+        .collect();
+    assert_eq!(torque_off, [true, true, false, true, true]);
+    assert_eq!(s["interrupted"], false);
+    // Every role finished: the closing sample went round, the recording is complete.
+    let rec = read_topics(&dir.join("recording.mcap"), &["joint_state"]).unwrap();
+    assert!(rec["joint_state"].complete, "the recording is finished");
+    assert_eq!(rec["joint_state"].column("theta[4]").unwrap().len() as u64, lost + 1);
+    assert_eq!(s["recording"]["dropped"], 0);
+    let (_, servos) = chain_end(&end);
+    let state: Vec<(&str, &str)> =
+        servos.iter().map(|l| (field(l, "torque"), field(l, "answering"))).collect();
+    assert_eq!(state, [("off", "yes"), ("off", "yes"), ("on", "no"), ("off", "yes"), ("off", "yes")]);
     assert_eq!(leftovers(), Vec::<String>::new(), "nothing left in shared memory");
 }
 

@@ -1,12 +1,15 @@
-//! The paper's robot: realtime runs whose arm moves a Nao's left elbow roll through NAOqi,
-//! against `acrl sim-device nao`, a simulated Nao on libqi (the official binding on both
-//! ends, in the Python environment the tests make). Every commanded angle arrives and none on
-//! a held tick, the joint follows with the right sign within its limits, the stiffness goes on
-//! at the start and off at the end, and a Nao that vanishes mid-run is held and reported.
+//! The paper's robot: realtime runs whose arm moves a Nao's left elbow roll, and five joints
+//! of its left arm, through NAOqi, against `acrl sim-device nao`, a simulated Nao on libqi (the
+//! official binding on both ends, in the Python environment the tests make). Every commanded
+//! angle arrives, all joints' in one `setAngles` a tick and none on a held tick, each joint
+//! follows with its sign within its limits, the stiffness goes on at the start and off at the
+//! end, and a Nao that vanishes mid-run is held and reported.
 
 mod common;
 
 use acrl::record::read_topics;
+use acrl_shared::Config;
+use acrl_shared::devices::nao_joint;
 use common::{acrl, leftovers, python, repo, serial, signal};
 use serde_json::Value;
 use std::io::{BufRead, BufReader};
@@ -22,6 +25,11 @@ struct SimNao {
 
 impl SimNao {
     fn start(dir: &Path) -> Self {
+        Self::start_with(dir, &[])
+    }
+
+    /// [`SimNao::start`] with more arguments of `acrl sim-device nao`.
+    fn start_with(dir: &Path, args: &[&str]) -> Self {
         std::fs::create_dir_all(dir).unwrap();
         // A port nobody listens on now.
         let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
@@ -30,6 +38,7 @@ impl SimNao {
         let python_set = format!("devices.nao.python={:?}", python().display().to_string());
         let mut child = acrl(&["sim-device", "nao", "--url", &url, "--log", log.to_str().unwrap()])
             .args(["--set", &python_set])
+            .args(args)
             .env("PYTHONPATH", repo().join("python"))
             .stdout(Stdio::piped())
             .stderr(Stdio::null())
@@ -63,10 +72,16 @@ impl Drop for SimNao {
 }
 
 fn run_against(nao: &SimNao, name: &str, dir: &Path, steps: &str) -> Child {
+    run_with(nao, name, dir, steps, &[])
+}
+
+/// [`run_against`] with more arguments of `acrl run`.
+fn run_with(nao: &SimNao, name: &str, dir: &Path, steps: &str, args: &[&str]) -> Child {
     let arm = format!("nao:{}", nao.url);
     let python_set = format!("devices.nao.python={:?}", python().display().to_string());
     acrl(&["run", "--quiet", "--name", name, "--out", dir.to_str().unwrap(), "--mode", "realtime"])
         .args(["--steps", steps, "--arm", &arm, "--set", &python_set])
+        .args(args)
         .env("PYTHONPATH", repo().join("python"))
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
@@ -82,6 +97,23 @@ fn summary(dir: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
 }
 
+fn held_ticks(dir: &Path) -> u64 {
+    let arm: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("results").join("arm.json")).unwrap())
+            .unwrap();
+    arm["held_ticks"].as_u64().unwrap()
+}
+
+/// The calls of `method`, as their arguments.
+fn calls_of<'a>(calls: &'a [(String, Vec<Value>)], method: &str) -> Vec<&'a [Value]> {
+    calls.iter().filter(|(m, _)| m == method).map(|(_, a)| &a[..]).collect()
+}
+
+/// A JSON list of numbers.
+fn numbers(v: &Value) -> Vec<f64> {
+    v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+}
+
 #[test]
 fn a_realtime_run_moves_the_nao_elbow_with_every_command_and_the_right_sign() {
     let _g = serial();
@@ -92,22 +124,18 @@ fn a_realtime_run_moves_the_nao_elbow_with_every_command_and_the_right_sign() {
     assert!(out.status.success(), "{}", stderr(&out));
     let s = summary(&dir);
     assert_eq!(s["steps"], steps);
-    assert_eq!(s["devices"]["nao"]["joint"], "LElbowRoll", "{s}");
+    assert_eq!(s["devices"]["nao"]["joints"], serde_json::json!(["LElbowRoll"]), "{s}");
     assert_eq!(s["devices"]["nao"]["stiffness_off"], true, "{s}");
     let calls = nao.calls();
     // Stiff first, limp last.
-    let stiffness: Vec<f64> =
-        calls.iter().filter(|(m, _)| m == "setStiffnesses").map(|(_, a)| a[1].as_f64().unwrap()).collect();
-    assert_eq!(stiffness, [1.0, 0.0], "{calls:?}");
+    let stiffness: Vec<Vec<f64>> =
+        calls_of(&calls, "setStiffnesses").iter().map(|a| numbers(&a[1])).collect();
+    assert_eq!(stiffness, [[1.0], [0.0]], "{calls:?}");
     assert_eq!(calls.first().unwrap().0, "setStiffnesses");
     assert_eq!(calls.last().unwrap().0, "setStiffnesses");
     // One setAngles per applied tick, none on a held one.
-    let arm: Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("results").join("arm.json")).unwrap())
-            .unwrap();
-    let held = arm["held_ticks"].as_u64().unwrap();
-    let angles: Vec<f64> =
-        calls.iter().filter(|(m, _)| m == "setAngles").map(|(_, a)| a[1].as_f64().unwrap()).collect();
+    let held = held_ticks(&dir);
+    let angles: Vec<f64> = calls_of(&calls, "setAngles").iter().map(|a| numbers(&a[1])[0]).collect();
     assert_eq!(angles.len() as u64, steps - held, "{held} ticks held");
     let rec = read_topics(&dir.join("recording.mcap"), &["joint_state"]).unwrap();
     // NAOqi's angles are the paper's theta negated, within the left elbow roll's range.
@@ -117,6 +145,71 @@ fn a_realtime_run_moves_the_nao_elbow_with_every_command_and_the_right_sign() {
     // The joint follows: each sensed angle is near the one commanded a tick before.
     let (first_theta, first_angle) = (theta[1], angles[0]);
     assert!((first_theta + first_angle).abs() < 0.06, "theta {first_theta} after a command of {first_angle}");
+    assert_eq!(leftovers(), Vec::<String>::new());
+}
+
+#[test]
+fn a_realtime_run_moves_five_joints_of_the_left_arm_with_one_call_a_tick() {
+    let _g = serial();
+    let (name, steps) = ("naoarm", 200u64);
+    let dir = common::scratch("nao", name);
+    let config = repo().join("config/nao_left_arm.toml");
+    // The Nao stands at the run's start angles, as it is posed before a run.
+    let nao = SimNao::start_with(&dir.join("sim"), &["--config", config.to_str().unwrap()]);
+    let out = run_with(&nao, name, &dir, "200", &["--config", config.to_str().unwrap()])
+        .wait_with_output()
+        .unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    let joints = Config::load(Some(&config), &[]).unwrap().joints();
+    let names: Vec<&str> = joints.iter().map(|j| j.name.as_str()).collect();
+    assert_eq!(names, ["LShoulderPitch", "LShoulderRoll", "LElbowYaw", "LElbowRoll", "LWristYaw"]);
+    let s = summary(&dir);
+    assert_eq!(s["steps"], steps);
+    assert_eq!(s["devices"]["nao"]["joints"], serde_json::json!(names), "{s}");
+    assert_eq!(s["devices"]["nao"]["stiffness_off"], true, "{s}");
+
+    // Every call names all five joints; the stiffness goes on for them first and off last.
+    let calls = nao.calls();
+    assert!(calls.iter().all(|(_, a)| a[0] == serde_json::json!(names)), "a call for fewer joints");
+    let stiffness: Vec<Vec<f64>> =
+        calls_of(&calls, "setStiffnesses").iter().map(|a| numbers(&a[1])).collect();
+    assert_eq!(stiffness, [[1.0; 5], [0.0; 5]]);
+    assert_eq!(
+        (calls.first().unwrap().0.as_str(), calls.last().unwrap().0.as_str()),
+        ("setStiffnesses", "setStiffnesses")
+    );
+    // One getAngles a tick (and at the start and the end), one setAngles a tick applied.
+    assert_eq!(calls_of(&calls, "getAngles").len() as u64, steps + 2);
+    let set = calls_of(&calls, "setAngles");
+    assert_eq!(set.len() as u64, steps - held_ticks(&dir));
+
+    // NAOqi's angles are each joint's theta times its sign, within the joint's limits.
+    let rec = read_topics(&dir.join("recording.mcap"), &["joint_state"]).unwrap();
+    for (i, j) in joints.iter().enumerate() {
+        let sign = nao_joint(&j.name).unwrap().sign;
+        let angles: Vec<f64> = set.iter().map(|a| numbers(&a[1])[i]).collect();
+        assert!(
+            angles.iter().all(|a| (j.arm.theta_min..=j.arm.theta_max).contains(&(sign * a))),
+            "{}",
+            j.name
+        );
+        let theta = rec["joint_state"].column(&format!("theta[{i}]")).unwrap();
+        assert!(
+            theta.iter().all(|t| (j.arm.theta_min..=j.arm.theta_max).contains(t)),
+            "{}: sensed out of range",
+            j.name
+        );
+        // The joint follows: the angle sensed after the first command is near it.
+        assert!(
+            (theta[1] - sign * angles[0]).abs() < 0.06,
+            "{}: theta {} after {}",
+            j.name,
+            theta[1],
+            angles[0]
+        );
+        let (lo, hi) = theta.iter().fold((f64::MAX, f64::MIN), |(l, h), t| (l.min(*t), h.max(*t)));
+        assert!(hi - lo > 0.02, "{} moved: {lo}..{hi}", j.name);
+    }
     assert_eq!(leftovers(), Vec::<String>::new());
 }
 

@@ -3,7 +3,7 @@ arm process moves joints of a real or simulated Nao, and a simulated Nao that sp
 protocol a Nao speaks (a libqi session serving an ``ALMotion`` service).
 
     python -m acrl_node.nao bridge --url tcp://nao.local:9559 --joints LShoulderPitch,LElbowRoll
-    python -m acrl_node.nao sim --url tcp://127.0.0.1:9559 --joints LElbowRoll:-1.5446:-0.0349,...
+    python -m acrl_node.nao sim --url tcp://127.0.0.1:9559 --joints LElbowRoll:-1.5446:-0.0349:-0.5,...
 
 The bridge reads one command a line on stdin and answers one line on stdout, the angles of the
 joints in the order of ``--joints``, separated by spaces: ``sense`` -> ``angles A...`` (one
@@ -12,9 +12,9 @@ joints in the order of ``--joints``, separated by spaces: ``sense`` -> ``angles 
 when it starts and says ``ready A...``; it says ``error MESSAGE`` and exits with 1 when NAOqi
 cannot be reached or stops answering, and turns the stiffness off if stdin closes.
 
-The simulated Nao serves the joints of ``--joints`` (``NAME:MIN:MAX``, NAOqi's ranges, as
-``acrl sim-device nao`` passes the arm's table), each starting in the middle of its range and
-moving toward its commanded angle at a bounded speed while it is stiff."""
+The simulated Nao serves the joints of ``--joints`` (``NAME:MIN:MAX:START``, NAOqi's ranges and
+where each joint stands at power-up, as ``acrl sim-device nao`` passes them from the arm's
+table), each moving toward its commanded angle at a bounded speed while it is stiff."""
 
 import argparse
 import json
@@ -86,9 +86,9 @@ def bridge(url: str, joints: list, speed: float, stiffness: float) -> int:
 class SimulatedJoint:
     """One joint: where it is, where it is sent, how fast and how stiff."""
 
-    def __init__(self, low: float, high: float):
+    def __init__(self, low: float, high: float, start: float):
         self.range = (low, high)
-        self.angle = (low + high) / 2.0
+        self.angle = max(low, min(high, start))
         self.target = self.angle
         self.speed = 0.0
         self.stiffness = 0.0
@@ -150,7 +150,9 @@ class SimulatedMotion:
     def getAngles(self, names, use_sensors):
         with self._lock:
             self._advance()
-            return [self._joints[n].angle for n in self._names(names)]
+            names = self._names(names)
+            self._note("getAngles", names, bool(use_sensors))
+            return [self._joints[n].angle for n in names]
 
     def setAngles(self, names, angles, fraction_max_speed):
         with self._lock:
@@ -168,8 +170,8 @@ class SimulatedMotion:
 def _joint_table(text: str) -> dict:
     joints = {}
     for entry in text.split(","):
-        name, low, high = entry.split(":")
-        joints[name] = SimulatedJoint(float(low), float(high))
+        name, low, high, start = entry.split(":")
+        joints[name] = SimulatedJoint(float(low), float(high), float(start))
     return joints
 
 
@@ -198,7 +200,7 @@ def main() -> int:
     b.add_argument("--stiffness", type=float, default=1.0)
     s = sub.add_parser("sim", help="serve a simulated Nao's ALMotion")
     s.add_argument("--url", default="tcp://127.0.0.1:9559")
-    s.add_argument("--joints", required=True, type=_joint_table, help="NAME:MIN:MAX of each joint, separated by commas")
+    s.add_argument("--joints", required=True, type=_joint_table, help="NAME:MIN:MAX:START of each joint, separated by commas")
     s.add_argument("--log", help="append every ALMotion call to this file (JSON lines)")
     a = p.parse_args()
     if a.what == "bridge":

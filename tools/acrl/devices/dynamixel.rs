@@ -745,6 +745,7 @@ mod tests {
         assert!(servo.theta()[0].abs() < 1e-9, "it stood at the centre");
         let home = servo.home(&lanes(&[arm.theta_0]), 0.002, Duration::from_secs(2)).unwrap();
         assert!((home[0] - 0.5).abs() < 0.002, "{home}");
+        let (_, homing_reads) = servo.syncs();
         let step = std::f64::consts::TAU / 4096.0;
         for _ in 0..10 {
             let before = servo.sense().unwrap()[0];
@@ -770,7 +771,7 @@ mod tests {
         // Each tick, whatever the joints, is one Sync Write and one Sync Read.
         let (writes, reads) = servo.syncs();
         assert_eq!(writes, 1 + 10 + 1 + 1 + 100, "home, ten steps, the clipped one, the hold, a hundred");
-        assert!(reads >= 10 * 2 + 2 + 100 + 1, "{reads}");
+        assert_eq!(reads, homing_reads + 10 * 2 + 2 + 100 + 1, "one a sense");
         assert!(servo.close().iter().all(Result::is_ok));
         let report = sim.stop();
         assert_eq!(

@@ -239,13 +239,17 @@ fn reachable(url: &str, timeout: Duration) -> Result<(), String> {
 /// Serves a simulated Nao: a libqi session listening at `url` with an `ALMotion` whose left-arm
 /// joints (all of [`acrl_shared::devices::NAO_LEFT_ARM`], within their ranges) move toward
 /// their commanded angles at a bounded speed while they are stiff
-/// (`python -m acrl_node.nao sim`, with `devices.nao.python`), replacing this process.
+/// (`python -m acrl_node.nao sim`, with `devices.nao.python`), replacing this process. The
+/// joints a run of `cfg` on a Nao moves stand at their `theta_0` at power-up.
 pub fn run_sim_nao(url: &str, log: Option<&Path>, cfg: &Config) -> Result<(), String> {
     use std::os::unix::process::CommandExt;
     ArmBackend::naoqi_address(url)?;
+    let mut on_nao = cfg.clone();
+    on_nao.devices.arm = ArmBackend::Nao { url: url.to_string() };
+    let joints = nao::sim_joints_arg(&on_nao.joints());
     let python = &cfg.devices.nao.python;
     let mut cmd = std::process::Command::new(python);
-    cmd.args(["-m", "acrl_node.nao", "sim", "--url", url, "--joints", &nao::sim_joints_arg()]);
+    cmd.args(["-m", "acrl_node.nao", "sim", "--url", url, "--joints", &joints]);
     if let Some(log) = log {
         cmd.arg("--log").arg(log);
     }

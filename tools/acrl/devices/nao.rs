@@ -37,7 +37,10 @@ pub struct NaoArm {
     to_bridge: ChildStdin,
     replies: Receiver<String>,
     joints: Vec<NaoArmJoint>,
+    /// How long a call of a tick may take.
     timeout: Duration,
+    /// How long connecting, and letting go at the end, may take: off the ticks' deadline.
+    patience: Duration,
     theta: JointVec,
     info: NaoInfo,
     lost: bool,
@@ -95,11 +98,12 @@ impl NaoArm {
             replies,
             joints,
             timeout: seconds(p.timeout_ms / 1e3),
+            patience: seconds(p.connect_timeout_s),
             theta,
             info,
             lost: false,
         };
-        let ready = nao.reply(seconds(p.connect_timeout_s)).map_err(|e| {
+        let ready = nao.reply(nao.patience).map_err(|e| {
             nao.kill();
             DeviceError::lost(FaultKind::Unavailable, e.message)
         })?;
@@ -152,7 +156,7 @@ impl NaoArm {
 
     /// Turns the stiffness off and ends the bridge.
     pub fn close(mut self) -> Result<(), DeviceError> {
-        let outcome = if self.lost { Ok(()) } else { self.call("close").map(|_| ()) };
+        let outcome = if self.lost { Ok(()) } else { self.call_within("close", self.patience).map(|_| ()) };
         let _ = self.bridge.wait();
         outcome
     }
@@ -172,13 +176,17 @@ impl NaoArm {
     }
 
     fn call(&mut self, command: &str) -> Result<String, DeviceError> {
+        self.call_within(command, self.timeout)
+    }
+
+    fn call_within(&mut self, command: &str, timeout: Duration) -> Result<String, DeviceError> {
         if self.lost {
             return Err(DeviceError::lost(FaultKind::Gone, format!("NAOqi at {}: given up", self.info.url)));
         }
         if writeln!(self.to_bridge, "{command}").and_then(|_| self.to_bridge.flush()).is_err() {
             return Err(self.give_up("the bridge is gone".into()));
         }
-        self.reply(self.timeout)
+        self.reply(timeout)
     }
 
     /// The bridge's next reply; an `error` reply or a bridge that ended gives the Nao up.
@@ -215,10 +223,19 @@ impl NaoArm {
     }
 }
 
-/// The simulated Nao's joints as `acrl_node.nao sim --joints` takes them: `NAME:MIN:MAX` of
-/// every joint of the left arm, NAOqi's ranges, separated by commas.
-pub fn sim_joints_arg() -> String {
-    NAO_LEFT_ARM.iter().map(|j| format!("{}:{:?}:{:?}", j.name, j.min, j.max)).collect::<Vec<_>>().join(",")
+/// The simulated Nao's joints as `acrl_node.nao sim --joints` takes them: `NAME:MIN:MAX:START`
+/// of every joint of the left arm, NAOqi's ranges, separated by commas. A joint of `joints`
+/// stands at its `theta_0` at power-up (as a Nao posed for the run), any other in the middle of
+/// its range.
+pub fn sim_joints_arg(joints: &[JointSpec]) -> String {
+    let start = |j: &NaoJoint| {
+        joints.iter().find(|s| s.name == j.name).map_or((j.min + j.max) / 2.0, |s| j.sign * s.arm.theta_0)
+    };
+    NAO_LEFT_ARM
+        .iter()
+        .map(|j| format!("{}:{:?}:{:?}:{:?}", j.name, j.min, j.max, start(j)))
+        .collect::<Vec<_>>()
+        .join(",")
 }
 
 #[cfg(test)]
@@ -241,10 +258,15 @@ mod tests {
     }
 
     #[test]
-    fn the_simulated_nao_serves_every_joint_of_the_table() {
-        let arg = sim_joints_arg();
-        assert!(arg.starts_with("LShoulderPitch:-2.0857:2.0857,LShoulderRoll:-0.3142:1.3265,"), "{arg}");
+    fn the_simulated_nao_serves_every_joint_of_the_table_posed_at_the_start() {
+        let mut cfg = acrl_shared::Config::paper();
+        cfg.devices.arm = "nao:tcp://127.0.0.1:9559".parse().unwrap();
+        let arg = sim_joints_arg(&cfg.joints());
+        assert!(
+            arg.starts_with("LShoulderPitch:-2.0857:2.0857:0.0,LShoulderRoll:-0.3142:1.3265:0.5061"),
+            "{arg}"
+        );
         assert_eq!(arg.split(',').count(), NAO_LEFT_ARM.len());
-        assert!(arg.contains("LElbowRoll:-1.5446:-0.0349"), "{arg}");
+        assert!(arg.contains(",LElbowRoll:-1.5446:-0.0349:-0.5,"), "the paper's joint at its theta_0: {arg}");
     }
 }
