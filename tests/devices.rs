@@ -1,9 +1,10 @@
 //! The hardware backends through real `acrl run`s, each against the simulated device that
 //! `acrl sim-device` serves on a pty: the arm role drives a simulated Dynamixel servo and a
-//! chain of five, the emg role streams a simulated Myo through its BLED112 dongle, an earlier
-//! run's recording and a CSV are replayed, and a servo unplugged mid-run (the adapter, or one
-//! servo of the chain) leads to a safe hold, a clear message naming it and a summary that
-//! reports it. Nothing is left in shared memory.
+//! chain of five, the emg role streams a simulated Myo through its BLED112 dongle (for one
+//! joint, and for five, each from its own channel group), an earlier run's recording and a CSV
+//! are replayed, and a servo unplugged mid-run (the adapter, or one servo of the chain) leads to
+//! a safe hold, a clear message naming it and a summary that reports it. Nothing is left in
+//! shared memory.
 
 mod common;
 
@@ -238,6 +239,43 @@ fn the_emg_role_streams_a_simulated_myo_through_its_dongle() {
 
     let last = end.last().expect("the dongle's final state");
     assert!(field(last, "notifications").parse::<u64>().unwrap() * 2 >= samples, "{last}");
+    assert_eq!(leftovers(), Vec::<String>::new(), "nothing left in shared memory");
+}
+
+#[test]
+fn the_emg_role_conditions_each_joints_channel_group_of_a_simulated_myo() {
+    let _g = serial();
+    let link = scratch("myo-joints-link").join("ttyBLED");
+    // The simulated person moves the five joints of the chain, each with its own pods.
+    let config = chain_config();
+    let device = SimDevice::start_with("myo", &link, &["--config", config.to_str().unwrap()]);
+    let emg = format!("myo:{}", link.display());
+    let args = [
+        "--mode",
+        "realtime",
+        "--steps",
+        "100",
+        "--arm",
+        "sim",
+        "--emg",
+        &emg,
+        "--config",
+        config.to_str().unwrap(),
+    ];
+    let (o, dir) = run("myo-joints", &args);
+    device.stop();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rec = read_topics(&dir.join("recording.mcap"), &["emg"]).unwrap();
+    assert!(rec["emg"].column_u64("joints").unwrap().iter().all(|&n| n == 5));
+    let s_emg: Vec<Vec<f64>> = (0..5).map(|j| rec["emg"].column(&format!("s_emg[{j}]")).unwrap()).collect();
+    for (j, s) in s_emg.iter().enumerate() {
+        assert!(s.iter().all(|v| v.is_finite()) && s.iter().any(|v| *v != s[0]), "joint {j}: {:?}", &s[..5]);
+    }
+    // Each joint's signal is its own pods' (the hand's shares the wrists'), not one signal copied.
+    for j in 1..5 {
+        assert_ne!(s_emg[j], s_emg[0], "joint {j} has joint 0's signal");
+    }
+    assert!(results(&dir, "learner")["held_for_stale_emg"].as_u64().unwrap() <= 3);
     assert_eq!(leftovers(), Vec::<String>::new(), "nothing left in shared memory");
 }
 

@@ -22,6 +22,7 @@ use dynamixel2::instructions::SyncWriteData;
 use dynamixel2::{Bus, ReadError, TransferError, WriteError};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
+
 /// Joint angle <-> servo position ticks, within the joint limits and the servo's own.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AngleMap {
@@ -272,24 +273,31 @@ impl DynamixelChain {
                 }
             }
         }
-        let Some((_, first)) = failed.first().cloned() else { return Ok(self.theta()) };
-        let others: Vec<String> =
-            failed[1..].iter().map(|(i, _)| self.servos[*i].info.id.to_string()).collect();
-        let also =
-            if others.is_empty() { String::new() } else { format!("; ids {} failed too", others.join(", ")) };
+        let Some(first) = failed.first() else { return Ok(self.theta()) };
         // The chain is given up for the first servo that is lost or has failed too often.
         let given_up = failed.iter().find(|(i, e)| e.lost || self.servos[*i].failures >= self.max_failures);
-        if let Some((i, e)) = given_up {
-            let note = if e.lost {
-                String::new()
-            } else {
-                format!(" ({} failures in a row: giving {} up)", self.servos[*i].failures, self.whole())
-            };
-            let lost = DeviceError::lost(e.kind, format!("{}{note}{also}", e.message));
-            self.lost = Some(lost.clone());
-            return Err(lost);
+        let (named, e) = given_up.unwrap_or(first);
+        let others: Vec<String> = failed
+            .iter()
+            .filter(|(i, _)| i != named)
+            .map(|(i, _)| self.servos[*i].info.id.to_string())
+            .collect();
+        let also = if others.is_empty() || e.kind == FaultKind::Gone {
+            String::new()
+        } else {
+            format!("; ids {} failed too", others.join(", "))
+        };
+        if given_up.is_none() {
+            return Err(DeviceError::new(e.kind, format!("{}{also}", e.message)));
         }
-        Err(DeviceError::new(first.kind, format!("{}{also}", first.message)))
+        let note = if e.lost {
+            String::new()
+        } else {
+            format!(" ({} failures in a row: giving {} up)", self.servos[*named].failures, self.whole())
+        };
+        let lost = DeviceError::lost(e.kind, format!("{}{note}{also}", e.message));
+        self.lost = Some(lost.clone());
+        Err(lost)
     }
 
     /// Sends every joint toward its last sensed angle plus its increment in `a` (clipped to the

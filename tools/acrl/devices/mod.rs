@@ -257,8 +257,16 @@ pub fn run_sim_nao(url: &str, log: Option<&Path>, cfg: &Config) -> Result<(), St
     Err(format!("devices.nao.python = {python}: cannot start the simulated Nao: {e}"))
 }
 
-/// The simulated devices `acrl sim-device` serves.
-pub const SIM_DEVICES: [&str; 3] = ["dynamixel", "myo", "nao"];
+/// What `acrl sim-device` simulates beyond its kind.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SimDeviceOptions {
+    /// The ids of a simulated Dynamixel chain; none: the servo ids of the configuration's joints.
+    pub ids: Vec<u8>,
+    /// The device vanishes after this many seconds, as an unplugged adapter does.
+    pub unplug_after_s: Option<f64>,
+    /// With `unplug_after_s`, only the servo of this id vanishes, the rest of the chain stays.
+    pub unplug_id: Option<u8>,
+}
 
 /// The simulated chain `options` ask for: the servos of their ids (or of the joints of `cfg`),
 /// and when to unplug which.
@@ -271,8 +279,8 @@ fn sim_chain(options: &SimDeviceOptions, cfg: &Config) -> Result<sim_servo::SimB
     if let Some(id) = ids.iter().find(|&&id| !acrl_shared::devices::DYNAMIXEL_IDS.contains(&id)) {
         return Err(format!("--ids: {id} is not a servo id (0..=252)"));
     }
-    if let Some((i, id)) = ids.iter().enumerate().find(|(i, id)| ids[..*i].contains(id)) {
-        return Err(format!("--ids: {id} is given twice (at {i})"));
+    if let Some((_, id)) = ids.iter().enumerate().find(|(i, id)| ids[..*i].contains(id)) {
+        return Err(format!("--ids: {id} is given twice"));
     }
     let mut chain = sim_servo::SimBusOptions::chain(&ids, sim_servo::SimServoOptions::default());
     if let Some(id) = options.unplug_id {
@@ -285,17 +293,6 @@ fn sim_chain(options: &SimDeviceOptions, cfg: &Config) -> Result<sim_servo::SimB
         chain.unplug = Some((id, seconds(after)));
     }
     Ok(chain)
-}
-
-/// What `acrl sim-device` simulates beyond its kind.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct SimDeviceOptions {
-    /// The ids of a simulated Dynamixel chain; none: the servo ids of the configuration's joints.
-    pub ids: Vec<u8>,
-    /// The device vanishes after this many seconds, as an unplugged adapter does.
-    pub unplug_after_s: Option<f64>,
-    /// With `unplug_after_s`, only the servo of this id vanishes, the rest of the chain stays.
-    pub unplug_id: Option<u8>,
 }
 
 /// Serves a simulated device on a pty linked at `link` until the process is asked to stop
