@@ -15,7 +15,7 @@ use acrl_shared::joints::JointSpec;
 use std::io::{BufRead, BufReader, Write};
 use std::process::{Child, ChildStdin, Command, Stdio};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// What the arm knows of the Nao it moves.
 #[derive(Debug, Clone)]
@@ -44,6 +44,9 @@ pub struct NaoArm {
     theta: JointVec,
     info: NaoInfo,
     lost: bool,
+    /// Replies still to come to calls that timed out: the bridge answers every command, in
+    /// order, so each is dropped when it comes rather than taken for the answer to a later call.
+    late: usize,
 }
 
 /// The left-arm joint named `name`, or an error naming the arm's joints.
@@ -102,6 +105,7 @@ impl NaoArm {
             theta,
             info,
             lost: false,
+            late: 0,
         };
         let ready = nao.reply(nao.patience).map_err(|e| {
             nao.kill();
@@ -189,18 +193,26 @@ impl NaoArm {
         self.reply(timeout)
     }
 
-    /// The bridge's next reply; an `error` reply or a bridge that ended gives the Nao up.
+    /// The bridge's reply to the last command, within `timeout` (late replies to earlier ones
+    /// are dropped); an `error` reply or a bridge that ended gives the Nao up.
     fn reply(&mut self, timeout: Duration) -> Result<String, DeviceError> {
-        match self.replies.recv_timeout(timeout) {
-            Ok(line) => match line.strip_prefix("error ") {
-                Some(message) => Err(self.give_up(message.to_string())),
-                None => Ok(line),
-            },
-            Err(RecvTimeoutError::Timeout) => Err(DeviceError::new(
-                FaultKind::NoAnswer,
-                format!("NAOqi at {}: no answer within {timeout:?}", self.info.url),
-            )),
-            Err(RecvTimeoutError::Disconnected) => Err(self.give_up("the bridge ended".into())),
+        let until = Instant::now() + timeout;
+        loop {
+            match self.replies.recv_timeout(until.saturating_duration_since(Instant::now())) {
+                Ok(line) => match line.strip_prefix("error ") {
+                    Some(message) => return Err(self.give_up(message.to_string())),
+                    None if self.late > 0 => self.late -= 1,
+                    None => return Ok(line),
+                },
+                Err(RecvTimeoutError::Timeout) => {
+                    self.late += 1;
+                    return Err(DeviceError::new(
+                        FaultKind::NoAnswer,
+                        format!("NAOqi at {}: no answer within {timeout:?}", self.info.url),
+                    ));
+                }
+                Err(RecvTimeoutError::Disconnected) => return Err(self.give_up("the bridge ended".into())),
+            }
         }
     }
 
@@ -255,6 +267,57 @@ mod tests {
         }
         let e = left_arm_joint("RElbowRoll").unwrap_err();
         assert!(e.message.contains("not a joint of the Nao's left arm (LShoulderPitch, "), "{e}");
+    }
+
+    /// A bridge that answers as `acrl_node.nao` does, its first `sense` late.
+    const SLOW_BRIDGE: &str = r#"#!/bin/sh
+echo "ready -0.5 0.1"
+late=1
+while read command rest; do
+  case $command in
+    sense) [ $late = 1 ] && sleep 0.2; late=0; echo "angles -0.6 0.2" ;;
+    set) echo ok ;;
+    close) echo closed; exit 0 ;;
+  esac
+done
+"#;
+
+    #[test]
+    fn a_late_answer_is_dropped_not_taken_for_the_next_one() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = std::env::temp_dir().join(format!("acrl-nao-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let bridge = dir.join("bridge");
+        std::fs::write(&bridge, SLOW_BRIDGE).unwrap();
+        std::fs::set_permissions(&bridge, std::fs::Permissions::from_mode(0o755)).unwrap();
+        let cfg = acrl_shared::Config::paper();
+        let mut joints = cfg.joints();
+        joints[0].name = "LElbowRoll".into();
+        let mut pitch = joints[0].clone();
+        (pitch.name, pitch.arm.theta_0) = ("LShoulderPitch".into(), 0.1);
+        joints.push(pitch);
+        let mut p = cfg.devices.nao.clone();
+        (p.python, p.timeout_ms) = (bridge.display().to_string(), 20.0);
+        let mut nao = NaoArm::open("tcp://127.0.0.1:9559", &p, &joints).unwrap();
+        assert_eq!((nao.theta()[0], nao.theta()[1]), (0.5, 0.1), "the elbow roll's sign is undone");
+        let e = nao.sense().unwrap_err();
+        assert_eq!(e.kind, FaultKind::NoAnswer, "{e}");
+        // Until the late answer has come, the calls time out; then each gets its own answer.
+        let start = Instant::now();
+        let theta = loop {
+            match nao.sense() {
+                Ok(theta) => break theta,
+                Err(e) => assert_eq!(e.kind, FaultKind::NoAnswer, "{e}"),
+            }
+            assert!(start.elapsed() < Duration::from_secs(5), "no answer came");
+        };
+        assert_eq!((theta[0], theta[1]), (0.6, 0.2));
+        let mut a = JointVec::zeros();
+        a[0] = 0.01;
+        let goals = nao.apply(&a).unwrap();
+        assert!((goals[0] - 0.61).abs() < 1e-12 && goals[1] == 0.2, "{goals}");
+        nao.close().unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]
