@@ -104,6 +104,18 @@ fn held_ticks(dir: &Path) -> u64 {
     arm["held_ticks"].as_u64().unwrap()
 }
 
+/// Asserts that the Nao got `set` setAngles for a run of `steps` ticks: one for each tick
+/// applied, none for one held, except that a call whose answer came too late (one of the Nao's
+/// `errors`) may have been carried out although its tick counts as held.
+fn assert_one_set_a_tick_applied(set: usize, steps: u64, dir: &Path) {
+    let (held, late) = (held_ticks(dir), summary(dir)["devices"]["nao"]["errors"].as_u64().unwrap());
+    let set = set as u64;
+    assert!(
+        steps - held <= set && set <= steps - held + late,
+        "{set} setAngles, {held} ticks held, {late} late"
+    );
+}
+
 /// The calls of `method`, as their arguments.
 fn calls_of<'a>(calls: &'a [(String, Vec<Value>)], method: &str) -> Vec<&'a [Value]> {
     calls.iter().filter(|(m, _)| m == method).map(|(_, a)| &a[..]).collect()
@@ -134,9 +146,8 @@ fn a_realtime_run_moves_the_nao_elbow_with_every_command_and_the_right_sign() {
     assert_eq!(calls.first().unwrap().0, "setStiffnesses");
     assert_eq!(calls.last().unwrap().0, "setStiffnesses");
     // One setAngles per applied tick, none on a held one.
-    let held = held_ticks(&dir);
     let angles: Vec<f64> = calls_of(&calls, "setAngles").iter().map(|a| numbers(&a[1])[0]).collect();
-    assert_eq!(angles.len() as u64, steps - held, "{held} ticks held");
+    assert_one_set_a_tick_applied(angles.len(), steps, &dir);
     let rec = read_topics(&dir.join("recording.mcap"), &["joint_state"]).unwrap();
     // NAOqi's angles are the paper's theta negated, within the left elbow roll's range.
     assert!(angles.iter().all(|a| (-1.5446..=-0.0349).contains(a)), "{angles:?}");
@@ -181,7 +192,7 @@ fn a_realtime_run_moves_five_joints_of_the_left_arm_with_one_call_a_tick() {
     // One getAngles a tick (and at the start and the end), one setAngles a tick applied.
     assert_eq!(calls_of(&calls, "getAngles").len() as u64, steps + 2);
     let set = calls_of(&calls, "setAngles");
-    assert_eq!(set.len() as u64, steps - held_ticks(&dir));
+    assert_one_set_a_tick_applied(set.len(), steps, &dir);
 
     // NAOqi's angles are each joint's theta times its sign, within the joint's limits.
     let rec = read_topics(&dir.join("recording.mcap"), &["joint_state"]).unwrap();
