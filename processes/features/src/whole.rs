@@ -122,6 +122,9 @@ fn mix(mut z: u64) -> u64 {
 /// The features of a state of `joints` joints, as `tiles.state` says: one block per joint, or
 /// one block of the whole state.
 #[derive(Debug, Clone)]
+// One coder a process, built once: the paper's coder stays inline, out of a box the tick's
+// coding would look through.
+#[allow(clippy::large_enum_variant)]
 pub enum StateCoder {
     /// Each joint's `<theta_j, s_emg_j>` by the paper's coder.
     PerJoint { coder: TileCoder, joints: usize },

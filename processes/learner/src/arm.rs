@@ -199,7 +199,10 @@ mod tests {
 
     fn rewards(n: usize, k: u32) -> Vec<CriticReward> {
         (0..n)
-            .map(|j| CriticReward { r: Some(if (k + j as u32) % 3 == 0 { 1.0 } else { -0.5 }), r_h: 0.0 })
+            .map(|j| CriticReward {
+                r: Some(if (k + j as u32).is_multiple_of(3) { 1.0 } else { -0.5 }),
+                r_h: 0.0,
+            })
             .collect()
     }
 

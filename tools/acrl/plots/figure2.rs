@@ -14,7 +14,9 @@ const ACTUAL: RGBColor = RGBColor(40, 40, 40);
 /// Draws Figure 2 into `path` from one trial's ticks, the joints named `joints`.
 pub fn figure2(path: &Path, ticks: &[TickRecord], threshold: f64, joints: &[String]) -> Result<(), String> {
     init_fonts();
-    let n = joints.len().max(1);
+    let unnamed = [String::new()];
+    let names = if joints.is_empty() { &unnamed[..] } else { joints };
+    let n = names.len();
     let rows = 1 + 3 * n;
     let root = BitMapBackend::new(path, (1200, 350 * rows as u32)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
@@ -28,9 +30,9 @@ pub fn figure2(path: &Path, ticks: &[TickRecord], threshold: f64, joints: &[Stri
         })
         .collect();
     line_panel(&panels[0], "Total accumulated reward", "reward", &[(&accumulated, BLUE, "")])?;
-    for j in 0..n {
+    for (j, name) in names.iter().enumerate() {
         // One joint's panels are titled as the paper's; several say whose they are.
-        let title = |what: &str| if n == 1 { what.to_string() } else { format!("{}: {what}", joints[j]) };
+        let title = |what: &str| if n == 1 { what.to_string() } else { format!("{name}: {what}") };
         let at = 1 + 3 * j;
         angle_panel(&panels[at], &title("Actual and follow angle"), ticks, j, threshold)?;
         let mu: Vec<f64> = ticks.iter().map(|t| t.mu[j]).collect();
