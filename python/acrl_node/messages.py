@@ -103,7 +103,7 @@ class Reward(ctypes.Structure):
     ]
 
 
-@_payload("acrl::Action.v2")
+@_payload("acrl::Action.v3")
 class Action(ctypes.Structure):
     _fields_ = [
         ("header", Header),
@@ -111,6 +111,8 @@ class Action(ctypes.Structure):
         ("mu", c_f64),
         ("sigma", c_f64),
         ("delta", c_f64),
+        ("h", c_f64),
+        ("h_known", c_f64),
         ("update", c_u32),
         ("hold", c_u32),
         ("reward_source", c_u32),

@@ -336,9 +336,37 @@ impl Config {
         self.emg.validate().map_err(|e| (at("emg", e.key), e.problem))?;
         self.reward.validate().map_err(|e| (at("reward", e.key), e.problem))?;
         self.feedback.validate().map_err(|e| (at("feedback", e.key), e.problem))?;
+        if self.feedback.ask == acrl_feedback::Ask::Uncertain && !self.learner.learns_model() {
+            return Err((
+                "feedback.ask".into(),
+                "\"uncertain\" asks where H, the learner's model of the presses, is uncertain: set \
+                 learner.model = true or a learner.human_credit of \"model-*\""
+                    .into(),
+            ));
+        }
         self.devices.validate(&self.arm).map_err(|e| (at("devices", e.key), e.problem))?;
         self.realtime.validate().map_err(|e| (at("realtime", &e.key), e.problem))?;
         Ok(())
+    }
+
+    /// This configuration with `key=value` overrides laid over it, as `--set` lays them, and
+    /// validated; an error names the key.
+    pub fn with(&self, overrides: &[String]) -> Result<Self, ConfigError> {
+        let mut table = parse(&self.to_toml(), BUILT_IN)?;
+        let mut set = toml::Table::new();
+        for kv in overrides {
+            let (key, value) = parse_override(kv)?;
+            insert_dotted(&mut set, &key, value);
+        }
+        merge(&mut table, set);
+        let cfg: Config =
+            serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| ConfigError {
+                origin: COMMAND_LINE.into(),
+                key: e.path().to_string(),
+                message: e.inner().to_string(),
+            })?;
+        cfg.validate().map_err(|(key, message)| ConfigError { origin: COMMAND_LINE.into(), key, message })?;
+        Ok(cfg)
     }
 
     /// The configuration as TOML, as written into a run folder.
@@ -544,6 +572,59 @@ mod tests {
         let e = Config::load(None, &["learner.credit_delay_max_s=0.1".into()]).unwrap_err();
         assert_eq!(e.key, "learner.credit_delay_max_s", "{e}");
         assert!(e.message.contains("0.1"), "{e}");
+    }
+
+    #[test]
+    fn the_feedback_options_are_set_by_name_and_asking_where_h_is_uncertain_needs_h() {
+        use acrl_feedback::{Ask, Judge};
+        use acrl_learner::{HumanCredit, WindowBaseline};
+        let c = Config::paper();
+        assert_eq!((c.feedback.teacher.judge, c.feedback.ask), (Judge::Error, Ask::Always), "today's");
+        assert!(!c.learner.learns_model() && c.reward.fixed_scale == 1.0);
+        let c = Config::load(
+            None,
+            &[
+                "feedback.teacher.judge=policy".into(),
+                "learner.human_credit=model-bias".into(),
+                "feedback.ask=uncertain".into(),
+            ],
+        )
+        .unwrap();
+        assert_eq!(
+            (c.feedback.teacher.judge, c.learner.human_credit),
+            (Judge::Policy, HumanCredit::ModelBias)
+        );
+        assert_eq!(Config::from_resolved(&c.to_toml(), "x").unwrap(), c);
+        let e = Config::load(None, &["feedback.ask=uncertain".into()]).unwrap_err();
+        assert_eq!(e.key, "feedback.ask", "{e}");
+        assert!(e.message.contains("learner.model = true"), "{e}");
+        assert!(Config::load(None, &["feedback.ask=uncertain".into(), "learner.model=true".into()]).is_ok());
+        let e = Config::load(None, &["learner.window_baseline=model".into()]).unwrap_err();
+        assert_eq!(e.key, "learner.window_baseline", "{e}");
+        let c = Config::load(
+            None,
+            &["learner.human_credit=window".into(), "learner.window_baseline=model".into()],
+        );
+        assert_eq!(c.unwrap().learner.window_baseline, WindowBaseline::Model);
+        let e = Config::load(None, &["learner.credit_span_s=0.5".into()]).unwrap_err();
+        assert_eq!(e.key, "learner.credit_span_s", "{e}");
+        let e = Config::load(None, &["feedback.teacher.judge=mood".into()]).unwrap_err();
+        assert!(e.key.starts_with("feedback.teacher") && e.message.contains("mood"), "{e}");
+        let e = Config::load(None, &["reward.fixed_scale=0".into()]).unwrap_err();
+        assert_eq!(e.key, "reward.fixed_scale", "{e}");
+    }
+
+    #[test]
+    fn overrides_laid_over_a_configuration_change_only_what_they_name() {
+        let base = Config::load(None, &["run.steps=1234".into()]).unwrap();
+        let c = base
+            .with(&["reward.fixed_scale=1.5".into(), "feedback.teacher.judge=\"events\"".into()])
+            .unwrap();
+        assert_eq!((c.run.steps, c.reward.fixed_scale), (1234, 1.5));
+        assert_eq!(c.feedback.teacher.judge, acrl_feedback::Judge::Events);
+        assert_eq!(base.with(&[]).unwrap(), base);
+        let e = base.with(&["learner.alpha_mu=0".into()]).unwrap_err();
+        assert_eq!((e.origin.as_str(), e.key.as_str()), ("--set", "learner.alpha_mu"));
     }
 
     #[test]

@@ -171,7 +171,7 @@ impl Reward {
 
 /// The learner's action for a tick.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("acrl::Action.v2")]
+#[type_name("acrl::Action.v3")]
 #[repr(C)]
 pub struct Action {
     /// `seq` is the tick the action is for.
@@ -184,6 +184,12 @@ pub struct Action {
     pub sigma: f64,
     /// The TD error of the update this tick (0 if none).
     pub delta: f64,
+    /// `H(s, a)`, the press the learner's model of the person expects for this action (0
+    /// where the learner learns no model).
+    pub h: f64,
+    /// The least credit of presses any of this state's features has had in `H`: below
+    /// `learner.model_known` it is uncertain there (0 without a model).
+    pub h_known: f64,
     /// What the update did: [`Action::FIRST_TICK`], [`Action::UPDATED`], [`Action::SKIPPED`].
     pub update: u32,
     /// 1 if the arm must hold instead of applying `a` (stale input).
@@ -540,7 +546,7 @@ mod tests {
         assert_eq!(size_of::<EmgSample>(), 32 + 8 + 64 + 8 + 8);
         assert_eq!(size_of::<Features>(), 32 + 32 + 4 * MAX_ACTIVE + 8);
         assert_eq!(size_of::<Reward>(), 32 + 24 + 16);
-        assert_eq!(size_of::<Action>(), 32 + 32 + 16);
+        assert_eq!(size_of::<Action>(), 32 + 48 + 16);
         assert_eq!(size_of::<Sources>(), 32 + 16);
         assert_eq!(size_of::<HumanFeedback>(), 32 + 16 + 16);
         assert_eq!(size_of::<RoleStatus>(), 32 + 8 + 16);

@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 /// Identifies the format.
 const MAGIC: [u8; 8] = *b"ACRLSTAT";
 /// Bumped whenever the layout or a payload's encoding changes.
-pub const STATE_VERSION: u32 = 12;
+pub const STATE_VERSION: u32 = 13;
 /// Header: magic, version, role code, config hash, slot capacity.
 const HEADER_LEN: usize = 8 + 4 + 4 + 8 + 8;
 /// Per slot: tick, payload length, checksum.

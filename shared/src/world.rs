@@ -5,6 +5,7 @@ use crate::Config;
 use crate::seeds::{Stream, stream_seed};
 use acrl_emg::{EmgAcquisition, Intent};
 use acrl_features::{Normalizer, TileCoder};
+use acrl_feedback::{SeenAction, Teacher};
 use acrl_learner::{ActorCritic, HumanCredit};
 
 /// The time, in seconds, at which tick `k` senses.
@@ -51,7 +52,8 @@ pub fn tile_coder(cfg: &Config) -> TileCoder {
 }
 
 /// The learner of a validated configuration for one joint, drawing from `seed`'s learner
-/// stream; with window credit its window is the reaction delays in ticks at `run.rate_hz`.
+/// stream; with window credit or `H` its window is the reaction delays in ticks at
+/// `run.rate_hz`, and `H` sees the actions as the arm clips them (`arm.max_step`).
 pub fn learner(cfg: &Config, seed: u64) -> ActorCritic {
     let tiles = tile_coder(cfg);
     ActorCritic::new(
@@ -63,15 +65,28 @@ pub fn learner(cfg: &Config, seed: u64) -> ActorCritic {
     )
     .expect("validated")
     .with_tick_rate(cfg.run.rate_hz)
+    .with_action_bound(cfg.arm.max_step)
 }
 
-/// The decay of the human reward trace: the paper's for trace credit; 0 for window credit,
-/// where the learner spreads each press itself and the reward's human part is the tick's raw
+/// The simulated teacher of a configuration, deciding from `seed`'s teacher stream.
+pub fn teacher(cfg: &Config, seed: u64) -> Teacher {
+    Teacher::new(&cfg.feedback, cfg.run.rate_hz, cfg.arm.max_step, stream_seed(seed, Stream::Teacher))
+}
+
+/// The learner's action as the teacher sees it on the next tick: the action `a`, the mean `mu`
+/// it was drawn from, and whether `H` is sure of it, by the credit of presses `h_known` its
+/// state has had (0 without a model).
+pub fn seen_action(cfg: &Config, a: f64, mu: f64, h_known: f64) -> SeenAction {
+    SeenAction { a, mu, model_sure: h_known >= cfg.learner.model_known }
+}
+
+/// The decay of the human reward trace: the paper's for trace credit; 0 for every other credit,
+/// where the learner takes each press itself and the reward's human part is the tick's raw
 /// presses.
 pub fn human_decay(cfg: &Config) -> f64 {
     match cfg.learner.human_credit {
         HumanCredit::Trace => cfg.reward.human_decay,
-        HumanCredit::Window | HumanCredit::Shaping => 0.0,
+        _ => 0.0,
     }
 }
 

@@ -7,5 +7,5 @@
 mod params;
 mod teacher;
 
-pub use params::{FeedbackParams, FeedbackParamsError, KeyName, KeyParams, TeacherParams};
-pub use teacher::{Press, Teacher};
+pub use params::{Ask, FeedbackParams, FeedbackParamsError, Judge, KeyName, KeyParams, TeacherParams};
+pub use teacher::{Press, SeenAction, Sight, Teacher};

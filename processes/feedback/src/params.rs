@@ -17,6 +17,62 @@ pub struct FeedbackParams {
     pub teacher: TeacherParams,
     /// The keyboard keys a person presses.
     pub keys: KeyParams,
+    /// Where feedback is asked for: everywhere, or only where `H` is uncertain (the teacher
+    /// judges only there; the keyboard's dashboard prompts only there).
+    pub ask: Ask,
+}
+
+/// What the simulated teacher judges.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Judge {
+    /// The error against the tolerance (and, with `lookback_s`, the progress over it): the
+    /// fixed reward's own test, so its presses carry nothing the fixed reward does not.
+    #[default]
+    #[serde(rename = "error")]
+    Error,
+    /// Whether the last motion brought the joint closer to the target or took it farther.
+    #[serde(rename = "direction")]
+    Direction,
+    /// Events, not random moments: arriving in the band (good), leaving it or overshooting
+    /// the target out of it (bad), at most `rate_hz` presses a second.
+    #[serde(rename = "events")]
+    Events,
+    /// The motion against the policy's mean (COACH, MacGlashan et al. 2017): good where the
+    /// action did better than the policy does on average, bad where worse.
+    #[serde(rename = "policy")]
+    Policy,
+}
+
+impl Judge {
+    /// Every judge, the default first.
+    pub const ALL: [Self; 4] = [Self::Error, Self::Direction, Self::Events, Self::Policy];
+
+    /// The name used in configuration.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Error => "error",
+            Self::Direction => "direction",
+            Self::Events => "events",
+            Self::Policy => "policy",
+        }
+    }
+
+    /// Whether the judge needs the learner's action of the tick before.
+    pub fn needs_action(self) -> bool {
+        self == Self::Policy
+    }
+}
+
+/// Where feedback is asked for.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Ask {
+    /// Everywhere (the paper's person presses whenever they like).
+    #[default]
+    #[serde(rename = "always")]
+    Always,
+    /// Only where `H` is uncertain: presses are the burden the paper names.
+    #[serde(rename = "uncertain")]
+    Uncertain,
 }
 
 /// The keys of the keyboard feedback, by name: a single character (`+`, `q`, case-sensitive)
@@ -172,7 +228,9 @@ impl KeyParams {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TeacherParams {
-    /// Presses per second while attentive, on average.
+    /// What the teacher judges.
+    pub judge: Judge,
+    /// Presses per second while attentive, on average (the event judge: at most).
     pub rate_hz: f64,
     /// Shortest reaction delay from seeing to pressing, seconds.
     pub delay_min_s: f64,

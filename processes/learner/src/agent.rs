@@ -6,15 +6,19 @@
 //!
 //! With window credit ([`HumanCredit::Window`]) a tick also brings the human's presses `r_h`,
 //! which the agent credits over the actions of the last ticks before it updates; with shaping
-//! ([`HumanCredit::Shaping`]) they teach a potential whose difference is added to the reward.
+//! ([`HumanCredit::Shaping`]) they teach a potential whose difference is added to the reward,
+//! with advice ([`HumanCredit::Advice`]) a potential over state and action; the `model-*`
+//! credits learn `H` ([`crate::model`]) from them and combine it with the update (shaping,
+//! Q-augmentation) or the choice of action (action biasing, control sharing).
 
 use crate::actor::Actor;
-use crate::credit::{CreditWindow, HumanCredit};
+use crate::credit::{CreditWindow, HumanCredit, WindowBaseline};
 use crate::critic::TdCritic;
+use crate::model::{Advice, HumanModel, ModelView};
 use crate::params::{LearnerParams, LearnerParamsError};
 use crate::policy::{self, SigmaBounds};
 use acrl_features::ActiveFeatures;
-use rand::SeedableRng;
+use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
@@ -64,13 +68,21 @@ pub struct ActorCritic {
     credit: Option<CreditWindow>,
     /// `phi`, the learned value of the presses, for shaping; `None` otherwise.
     potential: Option<TdCritic>,
+    /// `H`, the model of the presses, where an option uses it.
+    model: Option<HumanModel>,
+    /// `Phi(s, a)`, the advice potential, for advice.
+    advice: Option<Advice>,
+    /// `beta`, the weight of `H` in the `model-*` credits, and its decay per tick.
+    beta: f64,
+    beta_decay: f64,
 }
 
 impl ActorCritic {
     /// A learner over `num_features` features of which `m` are active at a time, for `joints`
     /// joints, drawing its actions from the stream seeded by `seed`. All weights and traces
     /// start at 0 (Section 4). Window credit turns its reaction delays into ticks, so it needs
-    /// [`ActorCritic::with_tick_rate`] as well.
+    /// [`ActorCritic::with_tick_rate`] as well; `H` and advice scale the actions by the arm's
+    /// largest increment, so they need [`ActorCritic::with_action_bound`].
     pub fn new(
         params: &LearnerParams,
         num_features: usize,
@@ -94,6 +106,10 @@ impl ActorCritic {
             skipped: 0,
             credit: None,
             potential: (params.human_credit == HumanCredit::Shaping).then(|| TdCritic::new(num_features, t)),
+            model: None,
+            advice: None,
+            beta: params.model_weight,
+            beta_decay: 1.0,
         })
     }
 
@@ -102,15 +118,30 @@ impl ActorCritic {
     /// learner as it was.
     pub fn with_tick_rate(mut self, rate_hz: f64) -> Self {
         let p = &self.params;
-        self.credit = match p.human_credit {
-            HumanCredit::Trace | HumanCredit::Shaping => None,
-            HumanCredit::Window => Some(CreditWindow::from_delays(
+        self.credit = p.credits_window().then(|| {
+            CreditWindow::from_delays(
                 p.credit_delay_min_s,
                 p.credit_delay_max_s,
+                p.credit_span_s,
                 rate_hz,
                 self.actors.len(),
-            )),
-        };
+            )
+        });
+        if p.human_credit.uses_model() {
+            // `beta` halves every `model_halflife_s` of ticks.
+            self.beta_decay = 0.5f64.powf(1.0 / (p.model_halflife_s * rate_hz));
+        }
+        self
+    }
+
+    /// The learner for an arm whose increment is clipped to `max_step`: `H` and the advice
+    /// potential model the action as the person saw it. Without them it is the learner as it
+    /// was.
+    pub fn with_action_bound(mut self, max_step: f64) -> Self {
+        let (p, n, joints) = (&self.params, self.critic.num_features(), self.actors.len());
+        self.model = p.learns_model().then(|| HumanModel::new(n, joints, max_step));
+        self.advice = (p.human_credit == HumanCredit::Advice)
+            .then(|| Advice::new(n, joints, max_step, p.trace_threshold));
         self
     }
 
@@ -122,48 +153,99 @@ impl ActorCritic {
     }
 
     /// One tick with the human's presses of total value `r_h` due at it. With window credit
-    /// they are first credited to the actions of the last ticks ([`CreditWindow::credit`]),
-    /// then the tick is a [`ActorCritic::step`] on `reward`, the environment's reward, and the
-    /// new state and actions join the window. With shaping, `reward` plus `gamma phi(s') -
-    /// phi(s)` is line 7's reward and `phi` learns `r_h`. With the trace `r_h` is not used: the
-    /// presses are in `reward`. A non-finite `r_h` is ignored.
+    /// they are first credited to the actions of the last ticks ([`CreditWindow::credit`]), and
+    /// `H` learns them ([`HumanModel::learn`]); then the tick is a [`ActorCritic::step`] on
+    /// `reward`, the environment's reward, and the new state and actions join the window. With
+    /// shaping, `reward` plus `gamma phi(s') - phi(s)` is line 7's reward and `phi` learns
+    /// `r_h`; with advice, plus `gamma Phi(s', mu') - Phi(s, a)`; with `model-shaping`, plus
+    /// `beta H(s, a)`. With the trace `r_h` is not used: the presses are in `reward`. A
+    /// non-finite `r_h` is ignored.
     ///
     /// # Panics
     ///
-    /// With window credit, if the learner was built without [`ActorCritic::with_tick_rate`].
+    /// With window credit or `H`, if the learner was built without
+    /// [`ActorCritic::with_tick_rate`]; with `H` or advice, without
+    /// [`ActorCritic::with_action_bound`].
     pub fn step_human(
         &mut self,
         reward: Option<f64>,
         r_h: f64,
         x_next: &ActiveFeatures,
     ) -> (&[JointAction], UpdateOutcome) {
+        let credit = self.params.human_credit;
         match &self.credit {
             Some(window) if r_h != 0.0 && r_h.is_finite() => {
-                let (am, asg) = (self.params.alpha_mu / self.m, self.params.alpha_sigma / self.m);
-                window.credit(r_h, am, asg, &mut self.actors);
+                if credit == HumanCredit::Window {
+                    let (am, asg) = (self.params.alpha_mu / self.m, self.params.alpha_sigma / self.m);
+                    match (&self.model, self.params.window_baseline) {
+                        (Some(h), WindowBaseline::Model) => {
+                            window.credit(r_h, am, asg, &mut self.actors, |x, acts| h.predict_mean(x, acts))
+                        }
+                        _ => window.credit(r_h, am, asg, &mut self.actors, |_, _| 0.0),
+                    }
+                }
+                if let Some(h) = &mut self.model {
+                    h.learn(r_h, window, self.params.alpha_h);
+                }
             }
-            None if self.params.human_credit == HumanCredit::Window => {
+            None if self.params.credits_window() => {
                 panic!("window credit needs the tick rate: build the learner with `with_tick_rate`")
             }
             _ => {}
         }
-        let reward = match (&mut self.potential, self.previous.as_ref(), reward) {
-            (Some(phi), Some(x), Some(r)) if r.is_finite() => {
-                // `gamma phi(s') - phi(s)` with `phi` as it was, then `phi` learns this tick's
-                // presses by TD(lambda_v), as the critic learns the reward (lines 7-9).
-                let p = &self.params;
-                let shaping = p.gamma * phi.value(x_next) - phi.value(x);
-                let r_h = if r_h.is_finite() { r_h } else { 0.0 };
-                phi.update(r_h, p.gamma, x, x_next, p.alpha_v / self.m, p.lambda_v);
-                Some(r + shaping)
-            }
+        if self.model.is_none() && self.params.learns_model()
+            || self.advice.is_none() && credit == HumanCredit::Advice
+        {
+            panic!(
+                "H and advice need the arm's largest increment: build the learner with `with_action_bound`"
+            )
+        }
+        let shapes = self.potential.is_some() || self.advice.is_some() || credit == HumanCredit::ModelShaping;
+        let reward = match (self.previous, reward) {
+            (Some(x), Some(r)) if shapes && r.is_finite() => Some(self.shaped(r, r_h, &x, x_next)),
             _ => reward,
         };
         let outcome = self.learn_and_select(reward, x_next);
+        if self.model.is_some() {
+            self.beta *= self.beta_decay;
+        }
         if let Some(window) = &mut self.credit {
             window.push(x_next, &self.actions);
         }
         (&self.actions, outcome)
+    }
+
+    /// Line 7's reward for the transition `x -> x_next` of the environment's reward `r`:
+    /// `r` itself, or with the shaping term of the credit.
+    fn shaped(&mut self, r: f64, r_h: f64, x: &ActiveFeatures, x_next: &ActiveFeatures) -> f64 {
+        let p = &self.params;
+        let r_h = if r_h.is_finite() { r_h } else { 0.0 };
+        if let Some(phi) = &mut self.potential {
+            // `gamma phi(s') - phi(s)` with `phi` as it was, then `phi` learns this tick's
+            // presses by TD(lambda_v), as the critic learns the reward (lines 7-9).
+            let shaping = p.gamma * phi.value(x_next) - phi.value(x);
+            phi.update(r_h, p.gamma, x, x_next, p.alpha_v / self.m, p.lambda_v);
+            return r + shaping;
+        }
+        if let Some(advice) = &mut self.advice {
+            let (actors, bounds) = (&self.actors, &self.sigma_bounds);
+            let mu_next = |j: usize| actors[j].policy(x_next, bounds).0;
+            let (alpha, lambda) = (p.alpha_v / self.m, p.lambda_v);
+            return r + advice.shape_and_learn(
+                r_h,
+                x,
+                &self.actions,
+                x_next,
+                mu_next,
+                p.gamma,
+                alpha,
+                lambda,
+            );
+        }
+        match (&self.model, p.human_credit) {
+            (Some(h), HumanCredit::ModelShaping) => r + self.beta * h.predict(x, &self.actions),
+            _ => r,
+        }
     }
 
     /// Lines 3-14 of one tick; the actions selected are left in `self.actions`.
@@ -171,15 +253,20 @@ impl ActorCritic {
     fn learn_and_select(&mut self, reward: Option<f64>, x_next: &ActiveFeatures) -> UpdateOutcome {
         // `x(s)` is borrowed where it is, not copied out: the copy's reads of what the copy had
         // just written waited for its stores.
-        let Self { params: p, m, critic, actors, actions, previous, .. } = self;
+        let Self { params: p, m, critic, actors, actions, previous, model, beta, .. } = self;
         let outcome = match (previous.as_ref(), reward) {
             (None, _) => UpdateOutcome::FirstTick,
             (Some(x), Some(r)) if r.is_finite() => {
                 // Lines 7-9.
                 let delta = critic.update(r, p.gamma, x, x_next, p.alpha_v / *m, p.lambda_v);
+                let augment = model.as_ref().filter(|_| p.human_credit == HumanCredit::ModelAugment);
                 // Lines 10-13, once per joint.
-                for (actor, act) in actors.iter_mut().zip(actions.iter()) {
+                for (j, (actor, act)) in actors.iter_mut().zip(actions.iter()).enumerate() {
                     let (am, asg) = (p.alpha_mu / *m, p.alpha_sigma / *m);
+                    let delta = match augment {
+                        Some(h) => delta + *beta * h.advantage(j, x, act),
+                        None => delta,
+                    };
                     actor.update(delta, x, act.a, act.mu, act.sigma, am, asg, p.lambda_w);
                 }
                 self.updates += 1;
@@ -192,10 +279,32 @@ impl ActorCritic {
         };
         // Line 14: s <- s'; then lines 3-5 in the new state.
         self.previous = Some(*x_next);
-        for (actor, out) in self.actors.iter().zip(self.actions.iter_mut()) {
+        // Action biasing and control sharing act on `H` only where it has been taught.
+        let steer = match (&self.model, p.human_credit) {
+            (Some(h), c @ (HumanCredit::ModelBias | HumanCredit::ModelControl))
+                if h.known(x_next) >= p.model_known =>
+            {
+                Some((h, c))
+            }
+            _ => None,
+        };
+        for (j, (actor, out)) in self.actors.iter().zip(self.actions.iter_mut()).enumerate() {
             let (mu, sigma) = actor.policy(x_next, &self.sigma_bounds);
-            let a = policy::sample(mu, sigma, &mut self.rng);
-            *out = JointAction { a, mu, sigma };
+            *out = match steer {
+                None => JointAction { a: policy::sample(mu, sigma, &mut self.rng), mu, sigma },
+                Some((h, HumanCredit::ModelBias)) => {
+                    let mu = mu + self.beta * (h.best(j, x_next, mu) - mu);
+                    JointAction { a: policy::sample(mu, sigma, &mut self.rng), mu, sigma }
+                }
+                Some((h, _)) => {
+                    let a = if self.rng.random::<f64>() < self.beta {
+                        h.best(j, x_next, mu)
+                    } else {
+                        policy::sample(mu, sigma, &mut self.rng)
+                    };
+                    JointAction { a, mu, sigma }
+                }
+            };
         }
         outcome
     }
@@ -211,6 +320,9 @@ impl ActorCritic {
         self.critic.clear_traces();
         if let Some(phi) = &mut self.potential {
             phi.clear_traces();
+        }
+        if let Some(advice) = &mut self.advice {
+            advice.clear_traces();
         }
         for actor in &mut self.actors {
             actor.clear_traces();
@@ -247,14 +359,29 @@ impl ActorCritic {
         &self.actors
     }
 
-    /// The credit window, with window credit.
+    /// The credit window, with window credit or `H`.
     pub fn credit_window(&self) -> Option<&CreditWindow> {
         self.credit.as_ref()
     }
 
+    /// `H`, where an option learns it.
+    pub fn model(&self) -> Option<&HumanModel> {
+        self.model.as_ref()
+    }
+
+    /// What `H` says of the actions selected on the last tick, where it is learned.
+    pub fn model_view(&self) -> Option<ModelView> {
+        self.model.as_ref().zip(self.previous.as_ref()).map(|(h, x)| h.view(x, &self.actions))
+    }
+
+    /// `beta`, the weight of `H` in the `model-*` credits now.
+    pub fn model_weight(&self) -> f64 {
+        self.beta
+    }
+
     /// A SHA-256 of the learned weights (`v`, then `w_mu` and `w_sigma` of each joint, then
-    /// with shaping the potential's, as little-endian f64), in hex: equal digests mean
-    /// bit-identical learning.
+    /// with shaping the potential's, then `H`'s and the advice potential's where they are
+    /// learned, as little-endian f64), in hex: equal digests mean bit-identical learning.
     pub fn digest(&self) -> String {
         let mut h = Sha256::new();
         let mut feed = |w: &[f64]| {
@@ -269,6 +396,12 @@ impl ActorCritic {
         }
         if let Some(phi) = &self.potential {
             feed(&phi.v());
+        }
+        if let Some(model) = &self.model {
+            feed(&model.weights().collect::<Vec<f64>>());
+        }
+        if let Some(advice) = &self.advice {
+            feed(&advice.weights());
         }
         h.finalize().iter().map(|b| format!("{b:02x}")).collect()
     }
@@ -555,6 +688,205 @@ mod tests {
     fn bad_credit_delays_are_refused_naming_the_field() {
         let p = LearnerParams { credit_delay_max_s: 0.1, ..LearnerParams::paper() };
         assert_eq!(ActorCritic::new(&p, 40, 2, 1, 27).unwrap_err().field, "credit_delay_max_s");
+    }
+
+    /// A learner of the paper's tiles with `credit`, at 33 Hz for an arm clipped to 0.05 rad.
+    fn credit_agent(credit: HumanCredit, seed: u64) -> (ActorCritic, TileCoder) {
+        let tc = TileCoder::new(&TileParams::paper()).unwrap();
+        let p = LearnerParams { human_credit: credit, ..LearnerParams::paper() };
+        let ac = ActorCritic::new(&p, tc.num_features(), 16, 1, seed)
+            .unwrap()
+            .with_tick_rate(33.0)
+            .with_action_bound(0.05);
+        (ac, tc)
+    }
+
+    /// Tick `k` of a toy world: its state, the environment's reward and the presses.
+    fn toy(tc: &TileCoder, k: u32) -> (ActiveFeatures, f64, f64) {
+        let x = tc.encode((k % 13) as f64 / 13.0, (k % 29) as f64 / 29.0);
+        let r = if k.is_multiple_of(3) { 1.0 } else { -0.5 };
+        (x, r, [0.0, 0.0, 1.0, 0.0, 0.0, -0.5, 0.0][k as usize % 7])
+    }
+
+    const MODEL_CREDITS: [HumanCredit; 4] = [
+        HumanCredit::ModelShaping,
+        HumanCredit::ModelAugment,
+        HumanCredit::ModelBias,
+        HumanCredit::ModelControl,
+    ];
+
+    #[test]
+    fn without_presses_every_model_option_learns_as_the_paper_on_the_environments_reward() {
+        let run = |credit| {
+            let (mut ac, tc) = credit_agent(credit, 30);
+            for k in 0..3000 {
+                let (x, r, _) = toy(&tc, k);
+                ac.step_human(Some(r), 0.0, &x);
+            }
+            (ac.critic().v(), ac.actors()[0].w_mu(), ac.model().map(|h| h.presses()))
+        };
+        let (v, w_mu, _) = run(HumanCredit::Trace);
+        for credit in MODEL_CREDITS.into_iter().chain([HumanCredit::Advice]) {
+            let (cv, cw, presses) = run(credit);
+            assert_eq!((cv, cw), (v.clone(), w_mu.clone()), "{credit}");
+            assert_eq!(presses, credit.uses_model().then_some(0), "{credit}");
+        }
+    }
+
+    #[test]
+    fn model_shaping_adds_beta_h_of_the_action_taken_to_the_reward() {
+        // The shaping learner's critic against a paper learner fed `r + beta H(s, a)` by hand,
+        // `H` followed on a copy that learns each tick's presses first.
+        let (mut ac, tc) = credit_agent(HumanCredit::ModelShaping, 31);
+        let mut by_hand = ActorCritic::new(&LearnerParams::paper(), tc.num_features(), 16, 1, 31).unwrap();
+        let mut previous: Option<(ActiveFeatures, Vec<JointAction>)> = None;
+        for k in 0..3000 {
+            let (x, r, r_h) = toy(&tc, k);
+            let mut h = ac.model().unwrap().clone();
+            if r_h != 0.0 {
+                h.learn(r_h, ac.credit_window().unwrap(), ac.params.alpha_h);
+            }
+            let shaped =
+                previous.as_ref().map_or(r, |(x0, acts)| r + ac.model_weight() * h.predict(x0, acts));
+            ac.step_human(Some(r), r_h, &x);
+            by_hand.step(Some(shaped), &x);
+            previous = Some((x, ac.actions().to_vec()));
+        }
+        assert_eq!(ac.critic().v(), by_hand.critic().v());
+        assert!(ac.model().unwrap().presses() > 800, "H learned every press");
+        assert!(ac.model_weight() < 1.0 && ac.model_weight() > 0.5, "beta decays: {}", ac.model_weight());
+    }
+
+    #[test]
+    fn q_augmentation_changes_the_actors_and_leaves_the_critic_the_environments() {
+        let (mut aug, tc) = credit_agent(HumanCredit::ModelAugment, 32);
+        let (mut paper, _) = credit_agent(HumanCredit::Trace, 32);
+        for k in 0..3000 {
+            let (x, r, r_h) = toy(&tc, k);
+            aug.step_human(Some(r), r_h, &x);
+            paper.step_human(Some(r), 0.0, &x);
+        }
+        assert_eq!(aug.critic().v(), paper.critic().v(), "the critic learns the environment's value");
+        assert_ne!(aug.actors()[0].w_mu(), paper.actors()[0].w_mu(), "the actors learn H's advantage");
+    }
+
+    #[test]
+    fn biasing_and_control_sharing_act_on_h_only_where_it_is_sure() {
+        for credit in [HumanCredit::ModelBias, HumanCredit::ModelControl] {
+            let (mut ac, tc) = credit_agent(credit, 33);
+            let bounds = SigmaBounds::new(ac.params.sigma_min, ac.params.log_sigma_max);
+            // Presses at one state teach H there, for most of the time; another state, visited
+            // in stretches far from any press's window, stays unknown.
+            let (taught, unknown) = (tc.encode(0.2, 0.2), tc.encode(0.9, 0.9));
+            let (mut on_best, mut steered) = (0, 0);
+            for k in 0..4000u32 {
+                let away = k % 200 >= 150;
+                let x = if away { unknown } else { taught };
+                let r_h = match (away, k % 4) {
+                    (false, 0) if (30..120).contains(&(k % 200)) => {
+                        if ac.actions()[0].a > 0.0 {
+                            1.0
+                        } else {
+                            -0.5
+                        }
+                    }
+                    _ => 0.0,
+                };
+                let act = ac.step_human(Some(-0.5), r_h, &x).0[0];
+                // The actor and H as they were when the action was selected, after the update.
+                let mu = ac.actors()[0].policy(&x, &bounds).0;
+                let h = ac.model().unwrap();
+                let sure = h.known(&x) >= ac.params.model_known;
+                let best = h.best(0, &x, mu);
+                if !sure {
+                    assert_eq!(act.mu, mu, "{credit}: tick {k}: no steering where H is unsure");
+                    continue;
+                }
+                assert_eq!(x, taught, "tick {k}: the untaught state is not sure");
+                steered += 1;
+                match credit {
+                    HumanCredit::ModelBias => {
+                        // beta has decayed once since the selection (undone here to an ulp).
+                        let beta = ac.model_weight() / ac.beta_decay;
+                        let want = mu + beta * (best - mu);
+                        assert!((act.mu - want).abs() < 1e-12, "tick {k}: {} != {want}", act.mu);
+                        on_best += usize::from((act.mu - mu).abs() > 1e-3);
+                    }
+                    _ => on_best += usize::from(act.a == best),
+                }
+            }
+            assert!(steered > 1000, "{credit}: H became sure of the taught state: {steered}");
+            // Half the weight is gone after 150 s of 33 Hz ticks, nearly 5,000: most actions are
+            // H's best, most means moved toward it.
+            assert!(
+                on_best * 10 > steered * 6,
+                "{credit}: {on_best} of {steered} steered to H's best action"
+            );
+        }
+    }
+
+    #[test]
+    fn the_advice_potential_shapes_the_reward_by_hand() {
+        let (mut ac, tc) = credit_agent(HumanCredit::Advice, 34);
+        let mut by_hand = ActorCritic::new(&LearnerParams::paper(), tc.num_features(), 16, 1, 34).unwrap();
+        let bounds = SigmaBounds::new(ac.params.sigma_min, ac.params.log_sigma_max);
+        let mut previous: Option<(ActiveFeatures, Vec<JointAction>)> = None;
+        for k in 0..3000 {
+            let (x, r, r_h) = toy(&tc, k);
+            let shaped = previous.as_ref().map_or(r, |(x0, acts)| {
+                let mut phi = ac.advice.clone().unwrap();
+                let mu_next = |_| ac.actors()[0].policy(&x, &bounds).0;
+                let p = &ac.params;
+                r + phi.shape_and_learn(r_h, x0, acts, &x, mu_next, p.gamma, p.alpha_v / 16.0, p.lambda_v)
+            });
+            ac.step_human(Some(r), r_h, &x);
+            by_hand.step(Some(shaped), &x);
+            previous = Some((x, ac.actions().to_vec()));
+        }
+        assert_eq!(ac.critic().v(), by_hand.critic().v());
+        assert!(ac.advice.as_ref().unwrap().weights().iter().any(|&w| w != 0.0), "Phi learned");
+    }
+
+    #[test]
+    fn a_restored_learner_with_h_carries_on_to_the_bit() {
+        for credit in MODEL_CREDITS.into_iter().chain([HumanCredit::Advice]) {
+            let (mut a, tc) = credit_agent(credit, 35);
+            for k in 0..700 {
+                let (x, r, r_h) = toy(&tc, k);
+                a.step_human(Some(r), r_h, &x);
+            }
+            let mut b: ActorCritic = serde_json::from_str(&serde_json::to_string(&a).unwrap()).unwrap();
+            assert_eq!(a, b, "{credit}");
+            for k in 700..1400 {
+                let (x, r, r_h) = toy(&tc, k);
+                a.step_human(Some(r), r_h, &x);
+                b.step_human(Some(r), r_h, &x);
+            }
+            assert_eq!(a.digest(), b.digest(), "{credit}");
+            assert_eq!(a, b, "{credit}");
+        }
+    }
+
+    #[test]
+    fn the_model_is_seen_only_where_it_is_learned_and_in_the_digest() {
+        let (mut paper, tc) = credit_agent(HumanCredit::Trace, 36);
+        let mut unwatched = paper.clone();
+        unwatched.step(None, &tc.encode(0.1, 0.1));
+        assert_eq!(unwatched.model_view(), None);
+        let p = LearnerParams { model: true, ..LearnerParams::paper() };
+        let mut watched = ActorCritic::new(&p, tc.num_features(), 16, 1, 36)
+            .unwrap()
+            .with_tick_rate(33.0)
+            .with_action_bound(0.05);
+        for k in 0..2000 {
+            let (x, r, r_h) = toy(&tc, k);
+            watched.step_human(Some(r), r_h, &x);
+            paper.step_human(Some(r), r_h, &x);
+        }
+        assert_eq!(watched.critic().v(), paper.critic().v(), "H beside the trace changes nothing learned");
+        let view = watched.model_view().unwrap();
+        assert!(view.h != 0.0 && view.known > 0.0, "{view:?}");
+        assert_ne!(watched.digest(), paper.digest(), "the digest covers H");
     }
 
     #[test]

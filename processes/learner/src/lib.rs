@@ -2,7 +2,8 @@
 //! names them: eligibility [`traces`], the Gaussian [`policy`] (`mu`, `sigma`), the TD
 //! [`critic`] (`v`, `e_v`), one [`actor`] per joint (`w_mu`, `w_sigma`, `e_mu`, `e_sigma`),
 //! and the [`agent`] that runs lines 3-14 once per control tick; [`credit`], not in the paper,
-//! optionally credits the human's presses over a history window rather than in the reward. The weights and their
+//! optionally credits the human's presses over a history window rather than in the reward, and
+//! [`model`] learns `H`, a model of them, and a potential over state and action. The weights and their
 //! [`traces`] are stored so that a tick costs time in proportion to the 16 active features,
 //! not to all 491.
 //!
@@ -13,10 +14,12 @@ pub mod actor;
 pub mod agent;
 pub mod credit;
 pub mod critic;
+pub mod model;
 pub mod params;
 pub mod policy;
 pub mod traces;
 
 pub use agent::{ActorCritic, JointAction, UpdateOutcome};
-pub use credit::{CreditWindow, HumanCredit};
+pub use credit::{CreditWindow, HumanCredit, WindowBaseline};
+pub use model::{HumanModel, ModelView};
 pub use params::{LearnerParams, LearnerParamsError};

@@ -1,6 +1,6 @@
 //! The learning parameters of Section 4.
 
-use crate::credit::HumanCredit;
+use crate::credit::{HumanCredit, WindowBaseline};
 use serde::{Deserialize, Serialize};
 
 /// Step sizes, discount and trace decays of Algorithm 1.
@@ -37,6 +37,25 @@ pub struct LearnerParams {
     pub credit_delay_min_s: f64,
     /// The longest such delay, seconds.
     pub credit_delay_max_s: f64,
+    /// The span of motion a press judges, seconds: each press credits the actions of this span
+    /// before each tick its reaction delay points at (0: the one action that moved the arm
+    /// the person saw).
+    pub credit_span_s: f64,
+    /// What window credit subtracts from a press before it stands for `delta`.
+    pub window_baseline: WindowBaseline,
+    /// Learn `H` (the model of the person's presses, [`crate::model`]) beside any credit;
+    /// the `model-*` credits and the `model` baseline learn it whatever this says.
+    pub model: bool,
+    /// The step size of `H`'s normalized regression: the share of its error that one press
+    /// corrects at the ticks it is credited to.
+    pub alpha_h: f64,
+    /// `beta_0`, the weight of `H` in the `model-*` credits at the start (decays).
+    pub model_weight: f64,
+    /// The time in which that weight halves, seconds.
+    pub model_halflife_s: f64,
+    /// `H` is sure of a state each of whose features has received at least this much credit
+    /// of presses (a press credits 1 in all); elsewhere it is uncertain.
+    pub model_known: f64,
 }
 
 /// A parameter outside its valid range: the field's name, its value and what it must be.
@@ -44,8 +63,8 @@ pub struct LearnerParams {
 pub struct LearnerParamsError {
     /// The field at fault.
     pub field: &'static str,
-    /// Its value.
-    pub value: f64,
+    /// Its value, as written.
+    pub value: String,
     /// What the value must be.
     pub expected: &'static str,
 }
@@ -74,11 +93,29 @@ impl LearnerParams {
             human_credit: HumanCredit::Trace,
             credit_delay_min_s: 0.2,
             credit_delay_max_s: 0.8,
+            credit_span_s: 0.0,
+            window_baseline: WindowBaseline::None,
+            model: false,
+            alpha_h: 0.2,
+            model_weight: 1.0,
+            model_halflife_s: 150.0,
+            model_known: 5.0,
         }
     }
 
-    /// Refuses step sizes that are not positive, decays or discounts outside [0, 1], and
-    /// reaction delays that are not a finite range from 0 up.
+    /// Whether the learner keeps `H`, the model of the person's presses.
+    pub fn learns_model(&self) -> bool {
+        self.model || self.human_credit.uses_model() || self.window_baseline == WindowBaseline::Model
+    }
+
+    /// Whether presses are credited over the reaction-delay window: by window credit, or to
+    /// `H`.
+    pub fn credits_window(&self) -> bool {
+        self.human_credit == HumanCredit::Window || self.learns_model()
+    }
+
+    /// Refuses step sizes that are not positive, decays or discounts outside [0, 1], reaction
+    /// delays that are not a finite range from 0 up, and options that do not go together.
     pub fn validate(&self) -> Result<(), LearnerParamsError> {
         let positive = [
             ("alpha_v", self.alpha_v),
@@ -88,33 +125,33 @@ impl LearnerParams {
         ];
         for (field, value) in positive {
             if !(value.is_finite() && value > 0.0) {
-                return Err(LearnerParamsError { field, value, expected: "> 0" });
+                return Err(LearnerParamsError { field, value: value.to_string(), expected: "> 0" });
             }
         }
         let unit = [("gamma", self.gamma), ("lambda_w", self.lambda_w), ("lambda_v", self.lambda_v)];
         for (field, value) in unit {
             if !(0.0..=1.0).contains(&value) {
-                return Err(LearnerParamsError { field, value, expected: "in [0, 1]" });
+                return Err(LearnerParamsError { field, value: value.to_string(), expected: "in [0, 1]" });
             }
         }
         if !(self.log_sigma_max.is_finite() && self.log_sigma_max.exp() > self.sigma_min) {
             return Err(LearnerParamsError {
                 field: "log_sigma_max",
-                value: self.log_sigma_max,
+                value: self.log_sigma_max.to_string(),
                 expected: "finite, with exp(log_sigma_max) > sigma_min",
             });
         }
         if !self.log_sigma_max.exp().is_finite() || self.log_sigma_max > 300.0 {
             return Err(LearnerParamsError {
                 field: "log_sigma_max",
-                value: self.log_sigma_max,
+                value: self.log_sigma_max.to_string(),
                 expected: "<= 300 so that sigma^2 stays finite",
             });
         }
         if !(self.trace_threshold.is_finite() && self.trace_threshold >= 0.0) {
             return Err(LearnerParamsError {
                 field: "trace_threshold",
-                value: self.trace_threshold,
+                value: self.trace_threshold.to_string(),
                 expected: ">= 0",
             });
         }
@@ -122,15 +159,56 @@ impl LearnerParams {
         if !(min.is_finite() && min >= 0.0) {
             return Err(LearnerParamsError {
                 field: "credit_delay_min_s",
-                value: min,
+                value: min.to_string(),
                 expected: "finite and >= 0",
             });
         }
         if !(max.is_finite() && max > min) {
             return Err(LearnerParamsError {
                 field: "credit_delay_max_s",
-                value: max,
+                value: max.to_string(),
                 expected: "finite and > credit_delay_min_s",
+            });
+        }
+        let span = self.credit_span_s;
+        if !(span.is_finite() && span >= 0.0) {
+            return Err(LearnerParamsError {
+                field: "credit_span_s",
+                value: span.to_string(),
+                expected: ">= 0",
+            });
+        }
+        if span > 0.0 && !self.credits_window() {
+            return Err(LearnerParamsError {
+                field: "credit_span_s",
+                value: span.to_string(),
+                expected: "0 unless presses are credited over the window (human_credit \"window\" or \"model-*\", or model = true)",
+            });
+        }
+        if self.window_baseline == WindowBaseline::Model && self.human_credit != HumanCredit::Window {
+            return Err(LearnerParamsError {
+                field: "window_baseline",
+                value: self.window_baseline.name().to_string(),
+                expected: "\"none\" unless human_credit = \"window\" (the baseline is window credit's)",
+            });
+        }
+        for (field, value) in [("alpha_h", self.alpha_h), ("model_halflife_s", self.model_halflife_s)] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(LearnerParamsError { field, value: value.to_string(), expected: "> 0" });
+            }
+        }
+        if !(0.0..=1.0).contains(&self.model_weight) {
+            return Err(LearnerParamsError {
+                field: "model_weight",
+                value: self.model_weight.to_string(),
+                expected: "in [0, 1]",
+            });
+        }
+        if !(self.model_known.is_finite() && self.model_known >= 0.0) {
+            return Err(LearnerParamsError {
+                field: "model_known",
+                value: self.model_known.to_string(),
+                expected: ">= 0",
             });
         }
         Ok(())

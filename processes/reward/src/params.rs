@@ -12,6 +12,9 @@ pub struct RewardParams {
     pub on_target: f64,
     /// Fixed reward off target (paper: -0.5).
     pub fixed_off_target: f64,
+    /// The fixed reward's scale: both its values are multiplied by it (paper: 1; the study's
+    /// control at the scale of fixed + human sets it).
+    pub fixed_scale: f64,
     /// Decay of the human trace `r(t+1) = decay * r(t) + r_h` (paper: 0.01).
     pub human_decay: f64,
 }
@@ -36,7 +39,7 @@ impl std::error::Error for RewardParamsError {}
 impl RewardParams {
     /// The values of Section 4.
     pub fn paper() -> Self {
-        Self { threshold: 0.1, on_target: 1.0, fixed_off_target: -0.5, human_decay: 0.01 }
+        Self { threshold: 0.1, on_target: 1.0, fixed_off_target: -0.5, fixed_scale: 1.0, human_decay: 0.01 }
     }
 
     /// Refuses a non-positive threshold, non-finite rewards and a decay outside [0, 1).
@@ -51,6 +54,12 @@ impl RewardParams {
             if !v.is_finite() {
                 return Err(RewardParamsError { key, problem: format!("{v} must be finite") });
             }
+        }
+        if !(self.fixed_scale.is_finite() && self.fixed_scale > 0.0) {
+            return Err(RewardParamsError {
+                key: "fixed_scale",
+                problem: format!("{} must be > 0", self.fixed_scale),
+            });
         }
         if !(0.0..1.0).contains(&self.human_decay) {
             return Err(RewardParamsError {

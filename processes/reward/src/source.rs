@@ -6,7 +6,8 @@ use serde::{Deserialize, Serialize};
 /// Which reward the learner receives.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum RewardSource {
-    /// 1) `r_fixed`: `on_target` within the threshold, else `fixed_off_target`.
+    /// 1) `r_fixed`: `on_target` within the threshold, else `fixed_off_target`, each times
+    ///    `fixed_scale`.
     #[serde(rename = "fixed")]
     Fixed,
     /// 2) `r_relative`: `on_target` within the threshold, else `-|theta - theta_t|`.
@@ -95,7 +96,7 @@ impl RewardSource {
     pub fn reward(self, p: &RewardParams, theta: f64, target: f64, human: f64) -> RewardParts {
         let error = (theta - target).abs();
         let on_target = error <= p.threshold;
-        let fixed = if on_target { p.on_target } else { p.fixed_off_target };
+        let fixed = if on_target { p.on_target } else { p.fixed_off_target } * p.fixed_scale;
         let (env, human) = match self {
             Self::Fixed => (fixed, 0.0),
             Self::Relative => (if on_target { p.on_target } else { -error }, 0.0),
@@ -123,6 +124,11 @@ mod tests {
         assert_eq!(r(RewardSource::FixedPlusHuman, 1.3, 1.0), 0.5);
         assert_eq!(r(RewardSource::FixedPlusHuman, 1.0, -0.5), 0.5);
         assert_eq!(r(RewardSource::Fixed, 1.3, 5.0), -0.5, "fixed ignores presses");
+        let scaled = RewardParams { fixed_scale: 1.25, ..RewardParams::paper() };
+        assert_eq!(RewardSource::Fixed.reward(&scaled, 1.05, 1.0, 0.0).total, 1.25);
+        assert_eq!(RewardSource::FixedPlusHuman.reward(&scaled, 1.3, 1.0, 1.0).total, 1.0 - 0.625);
+        let relative = |p: &RewardParams| RewardSource::Relative.reward(p, 1.3, 1.0, 0.0).total;
+        assert_eq!(relative(&scaled), relative(&p), "the fixed reward only");
     }
 
     #[test]

@@ -6,6 +6,8 @@ float64 a
 float64 mu
 float64 sigma
 float64 delta
+float64 h
+float64 h_known
 uint32 update
 uint32 hold
 uint32 reward_source

@@ -5,7 +5,7 @@
 use acrl_arm::{ArmModel, Mae, TrackingError, Trajectory};
 use acrl_emg::EmgAcquisition;
 use acrl_features::TileCoder;
-use acrl_feedback::Teacher;
+use acrl_feedback::{SeenAction, Sight, Teacher};
 use acrl_learner::ActorCritic;
 use acrl_reward::{HumanTrace, RewardSource};
 use acrl_shared::Config;
@@ -27,6 +27,8 @@ pub struct TickRecord {
     pub mu: f64,
     /// The policy standard deviation.
     pub sigma: f64,
+    /// `H(s, a)` of the action, where the learner learns `H`.
+    pub h: Option<f64>,
 }
 
 /// The outcome of a trial.
@@ -69,8 +71,14 @@ pub struct Trial<'a> {
     teacher: Teacher,
     human: HumanTrace,
     learner: ActorCritic,
+    /// Whether the learner learns: an unlearned policy acts from its initial weights.
+    learns: bool,
+    /// The action of the tick before, as the teacher sees it.
+    seen: Option<SeenAction>,
     tracking: TrackingError,
     presses: Presses,
+    /// The sum of the rewards' sizes `|r|`.
+    reward_size: f64,
     k: u64,
 }
 
@@ -86,14 +94,23 @@ impl<'a> Trial<'a> {
             traj: Trajectory::new(&cfg.target),
             arm: ArmModel::new(&cfg.arm, stream_seed(seed, Stream::Arm)),
             emg: emg_acquisition(cfg, seed),
-            teacher: Teacher::new(&cfg.feedback, cfg.run.rate_hz, stream_seed(seed, Stream::Teacher)),
+            teacher: world::teacher(cfg, seed),
             human: HumanTrace::default(),
             learner,
+            learns: true,
+            seen: None,
             tracking: TrackingError::new(steps),
             tiles,
             presses: Presses::default(),
+            reward_size: 0.0,
             k: 0,
         }
+    }
+
+    /// The same trial with a learner that never learns: the initial policy acts throughout
+    /// (a floor of the study: what acting without learning scores).
+    pub fn unlearned(cfg: &'a Config, seed: u64, steps: u64) -> Self {
+        Self { learns: false, ..Self::new(cfg, RewardSource::Fixed, seed, steps) }
     }
 
     /// One tick: acquire EMG, sense, code the state, reward, learn and act, apply.
@@ -113,13 +130,22 @@ impl<'a> Trial<'a> {
         let r_h = self.teacher.take_due(k).inspect(|p| presses.count(p.value)).map(|p| p.value).sum();
         let h = self.human.tick(world::human_decay(cfg), r_h);
         let reward = self.source.reward(&cfg.reward, theta, target, h);
-        // Learn and act (Algorithm 1); the teacher sees this tick; the arm moves.
+        self.reward_size += reward.total.abs();
+        // Learn and act (Algorithm 1); the teacher sees this tick, moved to by the action of
+        // the tick before; the arm moves.
         let (r, r_h) = cfg.learner.human_credit.split(reward.total, reward.env, reward.human);
-        let act = self.learner.step_human(Some(r), r_h, &x).0[0];
-        self.teacher.observe(k, theta - target);
+        let act = if self.learns {
+            self.learner.step_human(Some(r), r_h, &x).0[0]
+        } else {
+            self.learner.step(None, &x).0[0]
+        };
+        let model = self.learner.model_view();
+        self.teacher.observe(&Sight { tick: k, theta, target, action: self.seen });
+        self.seen = Some(world::seen_action(cfg, act.a, act.mu, model.map_or(0.0, |m| m.known)));
         self.arm.apply(act.a);
         self.k += 1;
-        TickRecord { theta, target, reward: reward.total, a: act.a, mu: act.mu, sigma: act.sigma }
+        let h = model.map(|m| m.h);
+        TickRecord { theta, target, reward: reward.total, a: act.a, mu: act.mu, sigma: act.sigma, h }
     }
 
     /// The outcome so far.
@@ -130,6 +156,16 @@ impl<'a> Trial<'a> {
     /// The presses the teacher delivered so far (whether or not the condition uses them).
     pub fn presses(&self) -> Presses {
         self.presses
+    }
+
+    /// The mean size of the rewards so far, `mean |r|`.
+    pub fn mean_reward_size(&self) -> f64 {
+        self.reward_size / self.k.max(1) as f64
+    }
+
+    /// The teacher.
+    pub fn teacher(&self) -> &Teacher {
+        &self.teacher
     }
 
     /// The learner.

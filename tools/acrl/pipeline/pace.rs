@@ -7,7 +7,6 @@
 //! the other one.
 
 use super::ipc::{Ipc, Svc};
-use acrl_feedback::Teacher;
 use acrl_shared::services::Topic;
 use acrl_shared::{Config, HumanSource, Mode};
 use iceoryx2::port::notifier::Notifier;
@@ -39,7 +38,7 @@ pub fn ahead_every(cfg: &Config) -> u64 {
 
 /// The simulated teacher's lead: how many ticks past the last one it saw it has closed.
 fn teacher_lead(cfg: &Config) -> u64 {
-    Teacher::new(&cfg.feedback, cfg.run.rate_hz, 0).lead()
+    acrl_shared::world::teacher(cfg, 0).lead()
 }
 
 /// How many of its last joint states a restarted arm sends again, for the teacher, which reads

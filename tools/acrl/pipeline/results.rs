@@ -148,6 +148,9 @@ pub struct LearnerResults {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct TeacherResults {
     pub presses: u64,
+    /// Judgements not made because `H` was sure of the action (`feedback.ask = "uncertain"`).
+    #[serde(default)]
+    pub spared: u64,
 }
 
 /// A person's keyboard process's results.

@@ -180,6 +180,8 @@ recordable!(Action, "acrl_msgs/msg/Action", {
     float64 mu;
     float64 sigma;
     float64 delta;
+    float64 h;
+    float64 h_known;
     uint32 update;
     uint32 hold;
     uint32 reward_source;

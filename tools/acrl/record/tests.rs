@@ -201,6 +201,8 @@ impl Expected for Action {
             hold: 0,
             reward_source: 3,
             reward_generation: seq as u32,
+            h: 0.25 - 0.001 * seq as f64,
+            h_known: 2.5,
         }
     }
     fn expected(&self) -> Vec<(String, Value)> {
@@ -210,6 +212,8 @@ impl Expected for Action {
             f("mu", self.mu),
             f("sigma", self.sigma),
             f("delta", self.delta),
+            f("h", self.h),
+            f("h_known", self.h_known),
             u("update", self.update),
             u("hold", self.hold),
             u("reward_source", self.reward_source),

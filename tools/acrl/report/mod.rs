@@ -269,7 +269,15 @@ pub fn learning(ticks: &[TickRow]) -> Vec<TickRecord> {
                 }
                 None => 0.0,
             };
-            TickRecord { theta: t.theta, target: t.target, reward: t.reward.unwrap_or(0.0), a, mu, sigma }
+            TickRecord {
+                theta: t.theta,
+                target: t.target,
+                reward: t.reward.unwrap_or(0.0),
+                a,
+                mu,
+                sigma,
+                h: None,
+            }
         })
         .collect()
 }

@@ -5,22 +5,29 @@
 //! parameters) after the tick it saw, so having seen tick `k` it closes tick `k + lead`: the
 //! reward of a tick never waits for the teacher's view of the tick before. A restarted
 //! teacher presses the same keys.
+//!
+//! A teacher that judges the policy, or asks only where `H` is uncertain, also reads the
+//! learner's actions: tick `k` is judged with the action of tick `k - 1`, which moved the arm
+//! there and was sent before the arm sensed tick `k`. In lockstep it waits for that action, so
+//! it sees what the in-process teacher sees; in realtime it waits at most a tick's period.
 
 use super::sequence::keyboard_sequence;
 use crate::pipeline::results::TeacherResults;
-use crate::pipeline::runtime::{Emit, RoleError, Session, Tick, TickRole, Wiring};
-use acrl_feedback::Teacher;
-use acrl_shared::Config;
+use crate::pipeline::runtime::{Emit, Ready, RoleError, Session, Tick, TickRole, Wiring};
+use acrl_feedback::{Ask, SeenAction, Sight, Teacher};
 use acrl_shared::clock::now_ns;
-use acrl_shared::messages::{Header, HumanFeedback, JointState};
-use acrl_shared::seeds::{Stream, stream_seed};
+use acrl_shared::messages::{Action, Header, HumanFeedback, JointState};
 use acrl_shared::services::Topic;
+use acrl_shared::{Config, Mode, world};
 use serde::{Deserialize, Serialize};
 
 /// How many of its last messages a restarted teacher keeps to send again (whole ticks only):
 /// the marks of more ticks than it runs ahead of the loop, and more presses than a person
 /// gives in them.
 const RESEND: usize = 16;
+
+/// The learner's actions kept for the ticks the teacher has yet to judge.
+const ACTIONS: usize = 16;
 
 /// All the teacher process must not lose.
 #[derive(Serialize, Deserialize)]
@@ -31,6 +38,15 @@ pub struct FeedbackState {
     /// The next message's sequence number.
     pub(super) seq: u64,
     presses: u64,
+    /// The learner's recent actions as the teacher sees them, by tick, oldest first.
+    actions: Vec<(u64, SeenAction)>,
+}
+
+impl FeedbackState {
+    /// The learner's action of tick `k`, if it has come.
+    fn action(&self, k: u64) -> Option<SeenAction> {
+        self.actions.iter().find(|(t, _)| *t == k).map(|(_, a)| *a)
+    }
 }
 
 /// The simulated teacher.
@@ -41,13 +57,26 @@ pub struct TeacherRole {
     /// keyboard earlier in the run (see `sequence`).
     seq_floor: u64,
     lead: u64,
+    /// Whether it judges with the learner's actions.
+    reads_actions: bool,
+    /// In realtime, how long a tick waits for the action of the tick before, ns.
+    action_grace_ns: Option<u64>,
 }
 
 impl TeacherRole {
     pub fn new(session: &Session) -> Self {
         let cfg = session.cfg.clone();
-        let lead = Teacher::new(&cfg.feedback, cfg.run.rate_hz, 0).lead();
-        Self { cfg, generation: session.generation, seq_floor: keyboard_sequence(session), lead }
+        let lead = world::teacher(&cfg, 0).lead();
+        let reads_actions = cfg.feedback.teacher.judge.needs_action() || cfg.feedback.ask == Ask::Uncertain;
+        let action_grace_ns = (cfg.run.mode == Mode::Realtime).then(|| (1e9 / cfg.run.rate_hz) as u64);
+        Self {
+            cfg,
+            generation: session.generation,
+            seq_floor: keyboard_sequence(session),
+            lead,
+            reads_actions,
+            action_grace_ns,
+        }
     }
 
     /// Sends the presses due at `tick`, then the mark that closes it.
@@ -93,23 +122,40 @@ impl TeacherRole {
 
 impl TickRole for TeacherRole {
     type Ticks = JointState;
-    type Reads = JointState;
+    type Reads = Action;
     type Out = HumanFeedback;
     type State = FeedbackState;
     type Results = TeacherResults;
     const OUT: Topic = Topic::Feedback;
 
     fn wiring(&self) -> Wiring {
-        Wiring::ahead(RESEND)
+        Wiring { reads: self.reads_actions.then_some(Topic::Action), ..Wiring::ahead(RESEND) }
     }
 
     fn fresh(&self) -> FeedbackState {
-        let teacher = Teacher::new(
-            &self.cfg.feedback,
-            self.cfg.run.rate_hz,
-            stream_seed(self.cfg.run.seed, Stream::Teacher),
-        );
-        FeedbackState { teacher, closed_through: 0, seq: 0, presses: 0 }
+        let teacher = world::teacher(&self.cfg, self.cfg.run.seed);
+        let actions = Vec::with_capacity(ACTIONS);
+        FeedbackState { teacher, closed_through: 0, seq: 0, presses: 0, actions }
+    }
+
+    /// Keeps the actions of the ticks from the one before the next to judge on.
+    fn take(&mut self, st: &mut FeedbackState, next_tick: u64, a: &Action) {
+        let k = a.header.seq;
+        if k + 1 < next_tick || st.action(k).is_some() {
+            return;
+        }
+        if st.actions.len() == ACTIONS {
+            st.actions.remove(0);
+        }
+        st.actions.push((k, world::seen_action(&self.cfg, a.a, a.mu, a.h_known)));
+    }
+
+    /// With the learner's actions, tick `k` waits for the action of tick `k - 1`.
+    fn ready(&self, st: &FeedbackState, tick: &Tick<JointState>) -> Ready {
+        if !self.reads_actions || tick.k == 0 || st.action(tick.k - 1).is_some() {
+            return Ready::Now;
+        }
+        Ready::Wait(self.action_grace_ns.map(|g| tick.arrived_ns + g))
     }
 
     /// Nothing is due before the teacher's first reaction, but those ticks must be closed.
@@ -127,7 +173,9 @@ impl TickRole for TeacherRole {
         out: &mut Emit<'_, HumanFeedback>,
     ) -> Result<(), RoleError> {
         let (k, js) = (tick.k, &tick.sample);
-        st.teacher.observe(k, js.theta - js.target);
+        let action = if self.reads_actions { k.checked_sub(1).and_then(|p| st.action(p)) } else { None };
+        st.teacher.observe(&Sight { tick: k, theta: js.theta, target: js.target, action });
+        st.actions.retain(|(t, _)| *t >= k);
         // Up to the tick after the last, which the reward's end of run waits for; one tick a
         // tick, but never a past one (a teacher started in the middle of a run closes from the
         // tick after the one it sees first).
@@ -144,6 +192,6 @@ impl TickRole for TeacherRole {
     }
 
     fn finish(&mut self, st: &FeedbackState) -> TeacherResults {
-        TeacherResults { presses: st.presses }
+        TeacherResults { presses: st.presses, spared: st.teacher.spared() }
     }
 }

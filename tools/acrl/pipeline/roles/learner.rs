@@ -164,6 +164,7 @@ impl TickRole for LearnerRole {
         }
         let (acts, outcome) = st.learner.step_human(usable, r_h, &x);
         let act = acts[0];
+        let model = st.learner.model_view();
         let (update, delta) = match outcome {
             UpdateOutcome::FirstTick => (Action::FIRST_TICK, 0.0),
             UpdateOutcome::Updated { delta } => (Action::UPDATED, delta),
@@ -181,6 +182,8 @@ impl TickRole for LearnerRole {
             hold,
             reward_source: reward.map_or(u32::MAX, |r| r.source),
             reward_generation: reward.map_or(u32::MAX, |r| r.generation),
+            h: model.map_or(0.0, |m| m.h),
+            h_known: model.map_or(0.0, |m| m.known),
         })
     }
 
