@@ -378,9 +378,16 @@ struct ExperimentArgs {
 struct StudyArgs {
     #[command(flatten)]
     config: ConfigArgs,
-    /// Reward conditions to run, comma-separated (the floors, still-arm and oracle, always run).
-    #[arg(long, value_delimiter = ',', default_value = "fixed,relative,human,fixed+human")]
-    conditions: Vec<RewardSource>,
+    /// Which claims to test: the paper's (with the floors and the matched-scale control), or the
+    /// feedback study's hypotheses (teachers with information, credit, H and its combinations;
+    /// docs/study.md).
+    #[arg(long, value_enum, default_value = "paper")]
+    design: crate::study::design::Design,
+    /// Learner conditions to run, comma-separated [default: the design's]: fixed, relative,
+    /// human, fixed+human, or a condition of the feedback design (fh-direction, ...). The
+    /// floors (still-arm, unlearned, oracle) and the matched controls the claims need always run.
+    #[arg(long, value_delimiter = ',')]
+    conditions: Vec<String>,
     /// Trials per condition in each block; trial i of block b uses seed S + 1000 b + i.
     #[arg(long, default_value_t = 30)]
     trials: u64,
@@ -692,8 +699,14 @@ fn run_study(args: StudyArgs) -> Result<(), String> {
         })
         .collect::<Result<Vec<_>, String>>()?;
     let cfg = &points[0].1;
+    let conditions = if args.conditions.is_empty() {
+        args.design.conditions()
+    } else {
+        args.conditions.iter().map(|n| study::design::variant(n)).collect::<Result<_, _>>()?
+    };
     let plan = StudyPlan {
-        conditions: args.conditions,
+        design: args.design,
+        conditions,
         trials: args.trials,
         blocks: args.blocks,
         steps: cfg.run.steps,
@@ -702,9 +715,10 @@ fn run_study(args: StudyArgs) -> Result<(), String> {
         progress: !args.quiet,
     };
     plan.validate()?;
+    study::check(&points, &plan)?;
     eprintln!("{}", output::describe(&plan, points.len()));
     let started = std::time::Instant::now();
-    let trials = study::run(&points, &plan);
+    let trials = study::run(&points, &plan)?;
     let report = StudyReport::new(&plan, &trials);
     let elapsed = started.elapsed();
     let written = output::write(&args.out, &report, &trials).map_err(|e| e.to_string())?;

@@ -9,18 +9,22 @@ use super::{Condition, PointTrials, StudyPlan, TrialRecord};
 use serde::Serialize;
 
 /// The version of `study.json`'s layout.
-pub const SCHEMA_VERSION: u32 = 1;
+pub const SCHEMA_VERSION: u32 = 2;
 
 /// `study.json`.
 #[derive(Debug, Clone, Serialize)]
 pub struct StudyReport {
     pub schema_version: u32,
+    /// The design whose claims were tested (`paper`, `feedback`).
+    pub design: String,
     pub steps: u64,
     pub trials_per_block: u64,
     /// `[first, last]` seed of each block.
     pub blocks: Vec<[u64; 2]>,
     /// The level below which a p-value counts.
     pub alpha: f64,
+    /// `[first, last]` seed of the block that calibrates the matched controls.
+    pub calibration_block: [u64; 2],
     /// The swept keys, in order (none without a sweep).
     pub sweep_keys: Vec<String>,
     pub points: Vec<PointReport>,
@@ -32,8 +36,21 @@ pub struct PointReport {
     pub label: String,
     /// The swept keys' values at this point, as written.
     pub values: Vec<(String, String)>,
+    /// The matched controls' scales, from the calibration block.
+    pub matched_scales: Vec<ScaleReport>,
     pub conditions: Vec<ConditionReport>,
     pub claims: Vec<ClaimReport>,
+}
+
+/// A matched control's scale: the condition it is matched to, the mean reward sizes `|r|` of
+/// its and the fixed reward's calibration trials, and their ratio (`reward.fixed_scale`).
+#[derive(Debug, Clone, Serialize)]
+pub struct ScaleReport {
+    pub control: String,
+    pub of: String,
+    pub reward_size: f64,
+    pub fixed_reward_size: f64,
+    pub fixed_scale: f64,
 }
 
 /// One condition's trials (all blocks) summarized.
@@ -48,9 +65,12 @@ pub struct ConditionReport {
     pub convergence_step: Summary,
     /// The convergence step of the mean curve, whose windows are far less noisy than a trial's.
     pub mean_curve_convergence_step: u64,
-    /// Presses per trial, for a condition that uses them.
+    /// Presses per trial the learner received (0 where the reward ignores them; none for a
+    /// floor).
     pub presses: Option<Summary>,
     pub positive_share: Option<Summary>,
+    /// The mean size `|r|` of a trial's rewards (none for a floor).
+    pub reward_size: Option<Summary>,
     pub curve: CurveBand,
 }
 
@@ -99,12 +119,15 @@ impl StudyReport {
                 }
             }
         }
+        let c = super::CALIBRATION_BLOCK;
         Self {
             schema_version: SCHEMA_VERSION,
+            design: plan.design.name().to_string(),
             steps: plan.steps,
             trials_per_block: plan.trials,
             blocks,
             alpha: claims::ALPHA,
+            calibration_block: [plan.seed_of(c, 0), plan.seed_of(c, plan.trials - 1)],
             sweep_keys: keys,
             points: points.iter().map(|p| PointReport::new(plan, p)).collect(),
         }
@@ -113,14 +136,25 @@ impl StudyReport {
 
 impl PointReport {
     fn new(plan: &StudyPlan, p: &PointTrials) -> Self {
-        let conditions =
-            plan.all_conditions().into_iter().map(|c| ConditionReport::new(c, &of(p, c, None))).collect();
-        let claims = claims::all()
+        let ran = plan.all_conditions();
+        let conditions = ran.iter().map(|&c| ConditionReport::new(c, &of(p, c, None))).collect();
+        let claims = claims::of(plan.design)
             .into_iter()
-            .filter(|c| c.test.needs().iter().all(|n| plan.all_conditions().contains(n)))
+            .filter(|c| c.test.needs().iter().all(|n| ran.contains(n)))
             .map(|c| ClaimReport::new(plan, p, &c))
             .collect();
-        Self { label: p.point.label(), values: p.point.values.clone(), conditions, claims }
+        let matched_scales = p
+            .scales
+            .iter()
+            .map(|s| ScaleReport {
+                control: super::Condition::Matched(s.of).name(),
+                of: s.of.name.to_string(),
+                reward_size: s.sizes[0],
+                fixed_reward_size: s.sizes[1],
+                fixed_scale: s.scale,
+            })
+            .collect();
+        Self { label: p.point.label(), values: p.point.values.clone(), matched_scales, conditions, claims }
     }
 
     /// The summary of `condition`, if it ran.
@@ -146,13 +180,14 @@ fn column(trials: &[&TrialRecord], f: impl Fn(&TrialRecord) -> f64) -> Vec<f64> 
 impl ConditionReport {
     fn new(condition: Condition, trials: &[&TrialRecord]) -> Self {
         let presses: Vec<_> = trials.iter().filter_map(|t| t.presses).collect();
+        let sizes: Vec<f64> = trials.iter().filter_map(|t| t.reward_size).collect();
         let windows = trials.first().map_or(0, |t| t.curve.len());
         let per_window: Vec<Summary> =
             (0..windows).map(|w| stats::summarize(&column(trials, |t| t.curve[w]))).collect();
         let mean: Vec<f64> = per_window.iter().map(|s| s.mean).collect();
         Self {
-            condition: condition.name().to_string(),
-            floor: matches!(condition, Condition::Floor(_)),
+            condition: condition.name(),
+            floor: condition.is_floor(),
             mae_all: stats::summarize(&column(trials, |t| t.mae.mae_all)),
             mae_last10k: stats::summarize(&column(trials, |t| t.mae.mae_last10k)),
             mae_last5k: stats::summarize(&column(trials, |t| t.mae.mae_last5k)),
@@ -169,6 +204,7 @@ impl ConditionReport {
                 };
                 stats::summarize(&presses.iter().map(share).collect::<Vec<_>>())
             }),
+            reward_size: (!sizes.is_empty()).then(|| stats::summarize(&sizes)),
             curve: CurveBand {
                 window_steps: WINDOW,
                 mean,
@@ -189,6 +225,14 @@ impl ClaimReport {
             Test::ConvergesBefore { a, step } => {
                 stats::one_sample(&column(&of(p, a, block), |t| t.convergence_step as f64), step)
             }
+            Test::FewerPresses { a, b } => {
+                let presses = |c| {
+                    column(&of(p, c, block), |t| {
+                        t.presses.map_or(f64::NAN, |p| (p.positive + p.negative) as f64)
+                    })
+                };
+                stats::welch(&presses(a), &presses(b))
+            }
         };
         let blocks: Vec<BlockTest> = (0..plan.blocks)
             .map(|b| {
@@ -198,8 +242,8 @@ impl ClaimReport {
             .collect();
         let verdict = Verdict::over(&blocks.iter().map(|b| b.verdict).collect::<Vec<_>>());
         Self {
-            id: claim.id.to_string(),
-            claim: claim.text.to_string(),
+            id: claim.id.clone(),
+            claim: claim.text.clone(),
             source: claim.source.to_string(),
             test: claim.test.describe(),
             blocks,

@@ -1,7 +1,11 @@
-//! The floors of the task, run on the same world as the learner: an arm that never moves (what
-//! learning nothing scores) and an oracle that follows the target within the arm's 0.05 rad
-//! clip, as late as the person's EMG follows it (what a perfect policy of this state could score).
+//! The floors of the task, run on the same world as the learner: an arm that never moves, the
+//! learner's initial policy acting unlearned throughout (what acting without learning scores:
+//! the still arm flatters, since `theta_0` is the low target level and an arm that stays there
+//! is on target half the time), and an oracle that follows the target within the arm's
+//! 0.05 rad clip, as late as the person's EMG follows it (what a perfect policy of this state
+//! could score).
 
+use crate::experiment::trial::Trial;
 use acrl_arm::{ArmModel, Trajectory};
 use acrl_shared::Config;
 use acrl_shared::seeds::{Stream, stream_seed};
@@ -12,26 +16,38 @@ use acrl_shared::world::tick_time;
 pub enum Floor {
     /// The joint stays at `arm.theta_0`.
     StillArm,
+    /// The learner's initial policy (`mu = 0`, `sigma = 1`, all weights 0) acts, never updated.
+    Unlearned,
     /// Each tick the joint is sent to where the target was `emg.sim.delay_s` before the next tick.
     Oracle,
 }
 
 impl Floor {
-    /// Both, in table order.
-    pub const ALL: [Self; 2] = [Self::StillArm, Self::Oracle];
+    /// Every floor, in table order.
+    pub const ALL: [Self; 3] = [Self::StillArm, Self::Unlearned, Self::Oracle];
 
     /// The name in tables, CSV and JSON.
     pub fn name(self) -> &'static str {
         match self {
             Self::StillArm => "still-arm",
+            Self::Unlearned => "unlearned",
             Self::Oracle => "oracle",
         }
     }
 }
 
-/// Runs `steps` ticks of `floor` on the arm of `seed` (its noise, if the arm is physical);
-/// calls `each_tick(k, theta - target)`.
+/// Runs `steps` ticks of `floor` on the world of `seed` (the arm's noise, if it is physical;
+/// the learner's stream of actions for the unlearned policy); calls `each_tick(k, theta -
+/// target)`.
 pub fn run_floor(cfg: &Config, floor: Floor, seed: u64, steps: u64, mut each_tick: impl FnMut(u64, f64)) {
+    if floor == Floor::Unlearned {
+        let mut trial = Trial::unlearned(cfg, seed, steps);
+        for k in 0..steps {
+            let t = trial.step();
+            each_tick(k, t.theta - t.target);
+        }
+        return;
+    }
     let rate = cfg.run.rate_hz;
     let traj = Trajectory::new(&cfg.target);
     let mut arm = ArmModel::new(&cfg.arm, stream_seed(seed, Stream::Arm));
@@ -39,8 +55,8 @@ pub fn run_floor(cfg: &Config, floor: Floor, seed: u64, steps: u64, mut each_tic
         let theta = arm.theta();
         each_tick(k, theta - traj.target(tick_time(k, rate)));
         let a = match floor {
-            Floor::StillArm => 0.0,
             Floor::Oracle => traj.target(tick_time(k + 1, rate) - cfg.emg.sim.delay_s) - theta,
+            Floor::StillArm | Floor::Unlearned => 0.0,
         };
         arm.apply(a);
     }
@@ -58,8 +74,12 @@ mod tests {
     }
 
     #[test]
-    fn the_oracle_is_far_below_the_still_arm() {
+    fn the_oracle_is_far_below_the_still_arm_and_the_unlearned_policy_above_it() {
         let (still, oracle) = (mae(Floor::StillArm), mae(Floor::Oracle));
+        // The initial policy's actions, sigma = 1 clipped to 0.05 rad, walk the joint at random
+        // between its limits.
+        let unlearned = mae(Floor::Unlearned);
+        assert!(unlearned > still + 0.05, "unlearned {unlearned}, still arm {still}");
         // Theta_0 = 0.5 rad is the retracted level: the still arm is off by the reach (0.6 rad)
         // for a little under half of each period.
         assert!((0.2..0.35).contains(&still), "still arm {still}");

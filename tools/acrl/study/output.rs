@@ -98,6 +98,7 @@ fn trials_csv(
         "convergence_step",
         "presses_positive",
         "presses_negative",
+        "reward_size",
         "learner_digest",
     ];
     w.write_record(header(keys, &rest))?;
@@ -105,7 +106,7 @@ fn trials_csv(
         for t in &trials.trials {
             let mut row = point_fields(p, keys, trials);
             row.extend([
-                t.condition.name().to_string(),
+                t.condition.name(),
                 t.block.to_string(),
                 t.seed.to_string(),
                 t.mae.mae_all.to_string(),
@@ -114,6 +115,7 @@ fn trials_csv(
                 t.convergence_step.to_string(),
                 t.presses.map_or(String::new(), |p| p.positive.to_string()),
                 t.presses.map_or(String::new(), |p| p.negative.to_string()),
+                t.reward_size.map_or(String::new(), |r| r.to_string()),
                 t.learner_digest.clone().unwrap_or_default(),
             ]);
             w.write_record(row)?;
@@ -134,7 +136,7 @@ fn curves_csv(
                 let mut row = point_fields(p, keys, trials);
                 let end = (i as u64 + 1) * super::curve::WINDOW;
                 row.extend([
-                    t.condition.name().into(),
+                    t.condition.name(),
                     t.block.to_string(),
                     t.seed.to_string(),
                     end.to_string(),
@@ -217,6 +219,7 @@ pub fn markdown(report: &StudyReport) -> String {
         report.steps,
         report.alpha
     );
+    let [c0, c1] = report.calibration_block;
     if report.points.len() > 1 {
         s += &format!("\n{}", sweep_table(report));
     }
@@ -225,6 +228,22 @@ pub fn markdown(report: &StudyReport) -> String {
             s += &format!("\n### {}\n", p.label);
         }
         s += &format!("\n{}\n{}", conditions_table(&p.conditions), claims_table(&p.claims, report));
+        if !p.matched_scales.is_empty() {
+            let scales: Vec<String> = p
+                .matched_scales
+                .iter()
+                .map(|m| {
+                    format!(
+                        "{} x {:.4} (mean |r| {:.4} against {:.4})",
+                        m.control, m.fixed_scale, m.reward_size, m.fixed_reward_size
+                    )
+                })
+                .collect();
+            s += &format!(
+                "\nMatched controls, the fixed reward times the ratio of mean reward sizes on seeds {c0}-{c1}: {}.\n",
+                scales.join("; ")
+            );
+        }
     }
     s
 }
@@ -240,13 +259,14 @@ fn cell(x: Summary, digits: usize) -> String {
 /// The Figure 3 table with its intervals, the convergence steps and the presses.
 pub fn conditions_table(conditions: &[ConditionReport]) -> String {
     let mut s = String::from(
-        "| Condition | Trials | MAE all (rad) | MAE last 10k | MAE last 5k | Trial settled after (steps) | Mean curve settled after | Presses per trial |\n\
-         |---|---:|---:|---:|---:|---:|---:|---:|\n",
+        "| Condition | Trials | MAE all (rad) | MAE last 10k | MAE last 5k | Trial settled after (steps) | Mean curve settled after | Presses per trial | Mean reward size |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|---:|\n",
     );
     for c in conditions {
         let presses = c.presses.map_or("–".into(), |p| cell(p, 0));
+        let size = c.reward_size.map_or("–".into(), |r| format!("{:.4}", r.mean));
         s += &format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
             c.condition,
             c.mae_all.n,
             cell(c.mae_all, 4),
@@ -254,7 +274,8 @@ pub fn conditions_table(conditions: &[ConditionReport]) -> String {
             cell(c.mae_last5k, 4),
             cell(c.convergence_step, 0),
             c.mean_curve_convergence_step,
-            presses
+            presses,
+            size
         );
     }
     s
@@ -273,7 +294,7 @@ pub fn claims_table(claims: &[ClaimReport], report: &StudyReport) -> String {
         firsts.join(", ")
     );
     for c in claims {
-        let digits = if c.id.contains("15k") { 0 } else { 4 };
+        let digits = if c.test.starts_with("last-5k") { 4 } else { 0 };
         let ps: Vec<String> = c.blocks.iter().map(|b| p_value(b.test.p)).collect();
         s += &format!(
             "| {} | {} | {} | {:.d$} [{:.d$}, {:.d$}] | {:.2} | {} | **{}** |\n",
@@ -322,10 +343,14 @@ fn sweep_table(report: &StudyReport) -> String {
 
 /// A plan's one-line description, for the log.
 pub fn describe(plan: &StudyPlan, points: usize) -> String {
+    let all = plan.all_conditions();
+    let controls = all.iter().filter(|c| matches!(c, super::Condition::Matched(_))).count();
     format!(
-        "acrl study: {} point(s) x {} condition(s) + {} floors x {} block(s) x {} trial(s) x {} steps, {} worker(s)",
+        "acrl study ({} design): {} point(s) x {} condition(s) + {} matched control(s) + {} floors x {} block(s) x {} trial(s) x {} steps, {} worker(s)",
+        plan.design.name(),
         points,
         plan.conditions.len(),
+        controls,
         super::floors::Floor::ALL.len(),
         plan.blocks,
         plan.trials,
