@@ -69,12 +69,8 @@ impl Lcg {
 /// The in-process trial's results for the default condition: what an uninterrupted lockstep
 /// run of `steps` ticks with `seed` gives.
 fn uninterrupted(seed: u64, steps: u64) -> acrl::experiment::trial::TrialOutcome {
-    uninterrupted_with(&Config::paper(), seed, steps)
-}
-
-/// The same under `cfg`.
-fn uninterrupted_with(cfg: &Config, seed: u64, steps: u64) -> acrl::experiment::trial::TrialOutcome {
-    let mut trial = Trial::new(cfg, RewardSource::FixedPlusHuman, seed, steps);
+    let cfg = Config::paper();
+    let mut trial = Trial::new(&cfg, RewardSource::FixedPlusHuman, seed, steps);
     for _ in 0..steps {
         trial.step();
     }
@@ -378,28 +374,104 @@ fn a_role_stopped_by_sigterm_mid_run_is_restarted_and_the_run_stays_bit_identica
 }
 
 #[test]
-fn a_learner_killed_mid_run_with_window_credit_or_shaping_resumes_bit_identically() {
+fn a_learner_and_a_teacher_killed_mid_run_with_every_feedback_option_resume_bit_identically() {
     let _g = serial();
     let (steps, seed) = (20_000u64, 6u64);
-    for credit in ["window", "shaping"] {
-        let name = format!("{credit}-kill");
-        let set = format!("learner.human_credit={credit}");
+    let credits: [(&str, &[&str]); 2] = [
+        ("fixed+human", &["learner.human_credit=window"]),
+        ("fixed+human", &["learner.human_credit=shaping"]),
+    ];
+    for (i, (source, sets)) in credits.iter().chain(common::FEEDBACK_OPTIONS.iter()).enumerate() {
+        let name = format!("options-kill-{i}");
         let dir = scratch(&name);
-        let run =
-            start(&name, &dir, &["--mode", "lockstep", "--steps", "20000", "--seed", "6", "--set", &set]);
-        if !wait_for(Duration::from_secs(30), || status_tick(&name).is_some_and(|t| t > 3000)) {
-            fail(run, &dir, "the run was not past tick 3000 after 30 s");
-        }
+        let mut args = vec!["--mode", "lockstep", "--steps", "20000", "--seed", "6"];
+        args.extend(common::option_args(source, sets));
+        let run = start(&name, &dir, &args);
         // The learner dies holding a full window of states and actions that later presses
-        // credit, or a potential that later ticks shape with.
-        kill9(pid_of(&name, "learner").expect("a learner"));
+        // credit, H, or a potential that later ticks shape with; then the teacher, holding
+        // the presses it has decided and the learner's actions it judges with.
+        for (role, at) in [("learner", 3000), ("feedback", 8000)] {
+            if !wait_for(Duration::from_secs(30), || status_tick(&name).is_some_and(|t| t > at)) {
+                fail(run, &dir, &format!("{sets:?}: the run was not past tick {at} after 30 s"));
+            }
+            kill9(pid_of(&name, role).unwrap_or_else(|| panic!("{sets:?}: a {role}")));
+        }
         let out = run.wait_with_output().unwrap();
-        assert!(out.status.success(), "{}", stderr(&out));
+        assert!(out.status.success(), "{sets:?}: {}", stderr(&out));
         let s = summary(&dir);
-        let p = s["processes"].as_array().unwrap().iter().find(|p| p["role"] == "learner").unwrap().clone();
-        assert_eq!(p["restarts"], 1, "{credit}: {p}");
-        let cfg = Config::load(None, std::slice::from_ref(&set)).unwrap();
-        assert_eq!(s["learner_digest"], uninterrupted_with(&cfg, seed, steps).learner_digest, "{credit}");
+        for role in ["learner", "feedback"] {
+            let p = s["processes"].as_array().unwrap().iter().find(|p| p["role"] == role).unwrap().clone();
+            assert_eq!(p["restarts"], 1, "{sets:?}: {p}");
+        }
+        let overrides: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let cfg = Config::load(None, &overrides).unwrap();
+        let mut trial = Trial::new(&cfg, source.parse().unwrap(), seed, steps);
+        for _ in 0..steps {
+            trial.step();
+        }
+        assert_eq!(s["learner_digest"], trial.outcome().learner_digest, "{sets:?}");
+        assert_eq!(
+            s["mae_all"].as_f64().unwrap().to_bits(),
+            trial.outcome().mae.mae_all.to_bits(),
+            "{sets:?}"
+        );
+    }
+    assert_eq!(leftovers(), Vec::<String>::new());
+}
+
+#[test]
+fn swaps_of_the_reward_and_the_teacher_leave_every_feedback_option_one_reward_a_tick() {
+    let _g = serial();
+    for (i, (source, sets)) in common::FEEDBACK_OPTIONS.iter().enumerate() {
+        let name = format!("options-swap-{i}");
+        let dir = scratch(&name);
+        // Longer than the swaps take, however slowly the new processes start; stopped below.
+        let mut args = vec!["--mode", "lockstep", "--steps", "100000000", "--seed", "3"];
+        args.extend(common::option_args(source, sets));
+        let run = start(&name, &dir, &args);
+        if !wait_for(Duration::from_secs(30), || status_tick(&name).is_some_and(|t| t > 2000)) {
+            fail(run, &dir, &format!("{sets:?}: the run did not tick"));
+        }
+        // The reward away and back, the teacher out and in again: the learner keeps its
+        // options (window, H, potentials) through every swap.
+        let swaps = [
+            ("reward", "relative", "reward relative,"),
+            ("feedback", "none", "feedback none"),
+            ("reward", source, ""),
+            ("feedback", "teacher", "feedback teacher"),
+        ];
+        for (role, to, shown) in swaps {
+            let out = acrl(&["swap", "--run", &name, role, to]).output().unwrap();
+            assert!(out.status.success(), "{sets:?}: swap {role} {to}: {}", stderr(&out));
+            let shown = if shown.is_empty() { format!("reward {to},") } else { shown.to_string() };
+            let done = wait_for(Duration::from_secs(20), || {
+                let o = acrl(&["status", "--run", &name]).output().unwrap();
+                String::from_utf8_lossy(&o.stdout).contains(&shown)
+            });
+            if !done {
+                fail(run, &dir, &format!("{sets:?}: the swap of {role} to {to} did not complete"));
+            }
+        }
+        let at = status_tick(&name).unwrap_or(0);
+        if !wait_for(Duration::from_secs(30), || status_tick(&name).is_some_and(|t| t > at + 2000)) {
+            fail(run, &dir, &format!("{sets:?}: the run did not go on after the swaps"));
+        }
+        let stop = acrl(&["stop", "--run", &name]).output().unwrap();
+        assert!(stop.status.success(), "{}", stderr(&stop));
+        let out = run.wait_with_output().unwrap();
+        assert_eq!(out.status.code(), Some(130), "{sets:?}: {}", stderr(&out));
+        let rec = read_topics(&dir.join("recording.mcap"), &["action", "feedback"]).unwrap();
+        let seq = rec["action"].column_u64("seq").unwrap();
+        let update = rec["action"].column_u64("update").unwrap();
+        let generation = rec["action"].column_u64("reward_generation").unwrap();
+        assert!(seq.len() as u64 > at, "{sets:?}: {} actions", seq.len());
+        assert!(seq.iter().enumerate().all(|(k, &q)| q == k as u64), "{sets:?}: one action per tick");
+        assert!(update[1..].iter().all(|u| *u == 1), "{sets:?}: every later tick learned from a reward");
+        assert!(generation.windows(2).all(|w| w[1] >= w[0]), "{sets:?}: generations never go back");
+        assert_eq!(generation.windows(2).filter(|w| w[1] != w[0]).count(), 2, "{sets:?}: two reward swaps");
+        let teachers: std::collections::BTreeSet<u64> =
+            rec["feedback"].column_u64("generation").unwrap().into_iter().collect();
+        assert_eq!(teachers.len(), 2, "{sets:?}: the teacher before and after its swap: {teachers:?}");
     }
     assert_eq!(leftovers(), Vec::<String>::new());
 }

@@ -380,3 +380,68 @@ impl Drop for Background {
         self.interrupt();
     }
 }
+
+/// The value the dashboard shows beside `label`, if the row is on the screen.
+fn row_value<'a>(screen: &'a str, label: &str) -> Option<&'a str> {
+    let row = screen.lines().find(|l| l.contains(&format!("│{label} ")))?;
+    let after = &row[row.find(label)? + label.len()..];
+    Some(after.trim_end_matches([' ', '│']).trim())
+}
+
+#[test]
+fn the_dashboard_shows_what_the_model_predicts_and_asks_where_it_is_unsure() {
+    if !tmux_or_skip("the_dashboard_shows_what_the_model_predicts_and_asks_where_it_is_unsure") {
+        return;
+    }
+    let _g = serial();
+    let name = "kb-model";
+    let dir = scratch(name);
+    let pane = Pane::start(name);
+    let exe = env!("CARGO_BIN_EXE_acrl");
+    pane.type_line(&format!(
+        "{} '{exe}' run --mode realtime --rate 33 --human keyboard --reward human --steps {STEPS} \
+         --set learner.model=true --set feedback.ask=uncertain --name {name} --out '{}' --quiet; echo acrl-exit-$?",
+        common::domain().shell_env(),
+        dir.display()
+    ));
+    // Before any press H knows nothing: it predicts 0, unsure, and asks for feedback.
+    let screen = pane.wait_until("the model's rows on a running dashboard", Duration::from_secs(30), |s| {
+        s.contains("· running")
+            && row_value(s, "Ĥ predicts").is_some()
+            && dashboard_step(s).is_some_and(|k| k >= 10)
+    });
+    assert_eq!(row_value(&screen, "Ĥ predicts"), Some("+0.000 (unsure)"), "{screen}");
+    assert_eq!(row_value(&screen, "feedback"), Some("wanted here"), "{screen}");
+    for (i, key) in ["+", "+", "+"].iter().enumerate() {
+        if i > 0 {
+            std::thread::sleep(BETWEEN_PRESSES);
+        }
+        pane.key(key);
+    }
+    pane.wait_until("the dashboard to count the presses", Duration::from_secs(5), |s| {
+        row_value(s, "presses") == Some("+3  -0")
+    });
+    // The presses teach H: what it predicts of the arm's actions is no longer 0.
+    let screen = pane.wait_until("H to predict the presses", Duration::from_secs(10), |s| {
+        row_value(s, "Ĥ predicts").is_some_and(|v| !v.starts_with("+0.000") && !v.starts_with("-0.000"))
+    });
+    assert!(row_value(&screen, "  when asked").is_some_and(|v| v.ends_with("of 3")), "{screen}");
+    let screen = pane.wait_until("the run to end", Duration::from_secs(40), |s| {
+        s.lines().any(|l| l.trim_end().starts_with("acrl-exit-") && !l.contains('$'))
+    });
+    assert!(has_line(&screen, "acrl-exit-0"), "acrl run failed:\n{screen}");
+    pane.assert_terminal_restored();
+    // The keyboard counted the ticks it asked on and the presses given while it asked: the
+    // first press came before H knew anything.
+    let keyboard: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("results").join("feedback.json")).unwrap())
+            .unwrap();
+    assert!(keyboard["asked_ticks"].as_u64().unwrap() > 0, "{keyboard}");
+    let asked = keyboard["presses_asked"].as_u64().unwrap();
+    assert!((1..=3).contains(&asked), "{keyboard}");
+    // The recording has what H predicted of every action.
+    let h = column_u64(&dir, "action", "seq").len();
+    assert_eq!(h as u64, STEPS);
+    assert!(rows(&dir, "action", &["h"]).iter().any(|r| r[0] != 0.0), "H's predictions are recorded");
+    assert_eq!(leftovers(), Vec::<String>::new(), "nothing left in shared memory");
+}

@@ -287,36 +287,48 @@ fn a_killed_python_reward_gives_way_to_the_configured_built_in_source() {
 #[test]
 fn a_python_teacher_killed_mid_run_gives_the_uninterrupted_result() {
     let _g = serial();
-    let steps = 20_000u64;
     let teacher = exec_source("teacher.py");
-    let args = ["--mode", "lockstep", "--steps", "20000", "--seed", "6", "--human", &teacher];
-    let dir = common::scratch("nodes", "pyteacher");
-    let out = start("pyteacher", &dir, &args).wait_with_output().unwrap();
-    assert!(out.status.success(), "{}", stderr(&out));
-    let whole = summary(&dir);
-    let presses: Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("results").join("reward.json")).unwrap())
-            .unwrap();
-    assert!(presses["presses"].as_u64().unwrap() > 100, "the teacher pressed: {presses}");
+    // The paper's trace, then H by action biasing: the learner's options take a teacher of
+    // the user's presses as they take the built-in one's.
+    let mut digests = Vec::new();
+    for (i, sets) in [&[][..], &["--set", "learner.human_credit=model-bias"][..]].into_iter().enumerate() {
+        let steps = 20_000u64;
+        let mut args = vec!["--mode", "lockstep", "--steps", "20000", "--seed", "6", "--human", &teacher];
+        args.extend_from_slice(sets);
+        let dir = common::scratch("nodes", &format!("pyteacher-{i}"));
+        let out = start(&format!("pyteacher-{i}"), &dir, &args).wait_with_output().unwrap();
+        assert!(out.status.success(), "{}", stderr(&out));
+        let whole = summary(&dir);
+        let presses: Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("results").join("reward.json")).unwrap())
+                .unwrap();
+        assert!(presses["presses"].as_u64().unwrap() > 100, "the teacher pressed: {presses}");
 
-    let (name, dir) = ("pyteacherkill", common::scratch("nodes", "pyteacherkill"));
-    let run = start(name, &dir, &args);
-    let mut victim = None;
-    let found = wait_for(Duration::from_secs(30), || {
-        victim = python_processes(name, "feedback").first().copied();
-        victim.is_some() && status_tick(name).is_some_and(|t| t > 5000)
-    });
-    assert!(found, "a Python teacher runs");
-    signal(victim.unwrap(), rustix::process::Signal::KILL);
-    let out = run.wait_with_output().unwrap();
-    assert!(out.status.success(), "{}", stderr(&out));
-    let s = summary(&dir);
-    let feedback =
-        s["processes"].as_array().unwrap().iter().find(|p| p["role"] == "feedback").unwrap().clone();
-    assert_eq!(feedback["restarts"], 1, "{feedback}");
-    assert_eq!(s["steps"], steps);
-    assert_eq!(s["learner_digest"], whole["learner_digest"], "the kill changed what was learned");
-    assert_eq!(s["recording"]["dropped"], 0, "{s}");
+        let name = format!("pyteacherkill-{i}");
+        let dir = common::scratch("nodes", &name);
+        let run = start(&name, &dir, &args);
+        let mut victim = None;
+        let found = wait_for(Duration::from_secs(30), || {
+            victim = python_processes(&name, "feedback").first().copied();
+            victim.is_some() && status_tick(&name).is_some_and(|t| t > 5000)
+        });
+        assert!(found, "a Python teacher runs");
+        signal(victim.unwrap(), rustix::process::Signal::KILL);
+        let out = run.wait_with_output().unwrap();
+        assert!(out.status.success(), "{}", stderr(&out));
+        let s = summary(&dir);
+        let feedback =
+            s["processes"].as_array().unwrap().iter().find(|p| p["role"] == "feedback").unwrap().clone();
+        assert_eq!(feedback["restarts"], 1, "{feedback}");
+        assert_eq!(s["steps"], steps);
+        assert_eq!(
+            s["learner_digest"], whole["learner_digest"],
+            "{sets:?}: the kill changed what was learned"
+        );
+        assert_eq!(s["recording"]["dropped"], 0, "{s}");
+        digests.push(whole["learner_digest"].clone());
+    }
+    assert_ne!(digests[0], digests[1], "H learned the Python teacher's presses");
     assert_eq!(leftovers(), Vec::<String>::new());
 }
 

@@ -79,6 +79,7 @@ fn assert_same_as_experiment_with(
     let theta = rec["joint_state"].column("theta").unwrap();
     let a = rec["action"].column("a").unwrap();
     let mu = rec["action"].column("mu").unwrap();
+    let h = rec["action"].column("h").unwrap();
     let reward = rec["reward"].column("total").unwrap();
     assert_eq!(theta.len() as u64, steps + 1, "every tick and the closing sample");
     assert_eq!(a.len() as u64, steps);
@@ -87,6 +88,7 @@ fn assert_same_as_experiment_with(
         assert_eq!(a[k].to_bits(), t.a.to_bits(), "action of tick {k}");
         assert_eq!(mu[k].to_bits(), t.mu.to_bits(), "mu of tick {k}");
         assert_eq!(reward[k].to_bits(), t.reward.to_bits(), "reward of tick {k}");
+        assert_eq!(h[k].to_bits(), t.h.unwrap_or(0.0).to_bits(), "H's prediction of tick {k}");
     }
 }
 
@@ -159,6 +161,27 @@ fn window_credit_and_shaping_in_lockstep_are_the_in_process_experiment_to_the_bi
         for (k, (h, n)) in human.iter().zip(&presses).enumerate() {
             assert!(*n > 0 || *h == 0.0, "{credit}: tick {k}: human {h} without a press");
         }
+    }
+    assert_eq!(leftovers(), Vec::<String>::new());
+}
+
+#[test]
+fn every_feedback_option_in_lockstep_is_the_in_process_experiment_to_the_bit() {
+    let _g = serial();
+    let (steps, seed) = (4000u64, 11u64);
+    for (i, (source, sets)) in common::FEEDBACK_OPTIONS.iter().enumerate() {
+        let mut args = vec!["--mode", "lockstep", "--steps", "4000", "--seed", "11"];
+        args.extend(common::option_args(source, sets));
+        let (o, dir) = run(&format!("options-{i}"), &args);
+        assert!(o.status.success(), "{sets:?}: {}", stderr(&o));
+        let s = summary(&dir);
+        let overrides: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let cfg = Config::load(None, &overrides).unwrap();
+        let source: RewardSource = source.parse().unwrap();
+        assert_same_as_experiment_with(&cfg, &dir, &s, source, seed, steps);
+        // H's prediction is published where it is learned.
+        let h = read_topics(&dir.join("recording.mcap"), &["action"]).unwrap()["action"].column("h").unwrap();
+        assert_eq!(h.iter().any(|&v| v != 0.0), cfg.learner.learns_model(), "{sets:?}");
     }
     assert_eq!(leftovers(), Vec::<String>::new());
 }

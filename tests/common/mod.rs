@@ -56,6 +56,40 @@ impl Domain {
     }
 }
 
+/// The feedback options (teachers, credit, H and its combinations, the reward's scale), each
+/// in at least one of these sets of `--set` overrides, with the reward source they run with;
+/// the tests of lockstep, crashes and swaps go through every set.
+pub const FEEDBACK_OPTIONS: [(&str, &[&str]); 8] = [
+    (
+        "fixed+human",
+        &["feedback.teacher.judge=policy", "learner.human_credit=model-bias", "feedback.ask=uncertain"],
+    ),
+    ("fixed+human", &["feedback.teacher.judge=direction", "learner.human_credit=model-control"]),
+    ("fixed+human", &["feedback.teacher.judge=events", "learner.human_credit=model-shaping"]),
+    ("fixed+human", &["learner.human_credit=model-augment"]),
+    ("fixed+human", &["feedback.teacher.judge=direction", "learner.human_credit=advice"]),
+    (
+        "fixed+human",
+        &[
+            "feedback.teacher.lookback_s=0.5",
+            "learner.human_credit=window",
+            "learner.window_baseline=model",
+            "learner.credit_span_s=0.5",
+        ],
+    ),
+    ("human", &["learner.model=true"]),
+    ("fixed", &["reward.fixed_scale=1.25"]),
+];
+
+/// The `acrl run` arguments of an option set: `--reward SOURCE --set KEY=VALUE ...`.
+pub fn option_args<'a>(source: &'a str, sets: &'a [&'a str]) -> Vec<&'a str> {
+    let mut args = vec!["--reward", source];
+    for s in sets {
+        args.extend(["--set", s]);
+    }
+    args
+}
+
 /// Held while a test's processes run; dropping it lets the next test start.
 pub struct Serial {
     _file: File,

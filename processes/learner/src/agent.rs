@@ -158,8 +158,8 @@ impl ActorCritic {
     /// `reward`, the environment's reward, and the new state and actions join the window. With
     /// shaping, `reward` plus `gamma phi(s') - phi(s)` is line 7's reward and `phi` learns
     /// `r_h`; with advice, plus `gamma Phi(s', mu') - Phi(s, a)`; with `model-shaping`, plus
-    /// `beta H(s, a)`. With the trace `r_h` is not used: the presses are in `reward`. A
-    /// non-finite `r_h` is ignored.
+    /// `beta H(s, a)`. With the trace the presses are in `reward`: `r_h` is learned by `H`
+    /// only, where it is learned. A non-finite `r_h` is ignored.
     ///
     /// # Panics
     ///

@@ -126,14 +126,15 @@ impl HumanCredit {
         matches!(self, Self::ModelShaping | Self::ModelAugment | Self::ModelBias | Self::ModelControl)
     }
 
-    /// A tick's reward `total = env + human` divided between what the learner takes:
-    /// `(reward for the TD update, r_h to credit over the window)`. With the trace the human
-    /// part is already in the reward and nothing is credited; with the window `human` is the
-    /// tick's raw presses and the TD update takes the environment's part (shaping, advice
-    /// and `H` add their own terms to it).
-    pub fn split(self, total: f64, env: f64, human: f64) -> (f64, f64) {
+    /// A tick's reward `total = env + human`, which carries `presses` presses, divided
+    /// between what the learner takes: `(reward for the TD update, r_h)`. With the trace the
+    /// human part is already in the reward and nothing is credited: `r_h` is only for `H`,
+    /// the human part of a tick that carries presses (the press, and 1% of the trace before
+    /// it); with the other credits `human` is the tick's raw presses and the TD update takes
+    /// the environment's part (shaping, advice and `H` add their own terms to it).
+    pub fn split(self, total: f64, env: f64, human: f64, presses: u32) -> (f64, f64) {
         match self {
-            Self::Trace => (total, 0.0),
+            Self::Trace => (total, if presses > 0 { human } else { 0.0 }),
             _ => (env, human),
         }
     }
@@ -371,8 +372,9 @@ mod tests {
         }
         assert_eq!(HumanCredit::default(), HumanCredit::Trace, "the paper's");
         assert_eq!("windows".parse::<HumanCredit>(), Err(UnknownCredit("windows".into())));
-        assert_eq!(HumanCredit::Trace.split(0.5, -0.5, 1.0), (0.5, 0.0));
-        assert_eq!(HumanCredit::Window.split(0.5, -0.5, 1.0), (-0.5, 1.0));
+        assert_eq!(HumanCredit::Trace.split(0.5, -0.5, 1.0, 1), (0.5, 1.0), "for H");
+        assert_eq!(HumanCredit::Trace.split(-0.49, -0.5, 0.01, 0), (-0.49, 0.0), "no press, no label");
+        assert_eq!(HumanCredit::Window.split(0.5, -0.5, 1.0, 1), (-0.5, 1.0));
     }
 
     #[test]

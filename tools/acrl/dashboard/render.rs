@@ -1,6 +1,6 @@
 //! Draws the dashboard: a heading with the run, a chart of the target and actual angle with
-//! the threshold band, charts of the policy and the reward, the numbers panel, and the line
-//! of key bindings. The same view serves the person giving keyboard feedback and a watcher
+//! the threshold band, charts of the policy and of the reward (with what `H`, the learner's
+//! model of the presses, predicts), the numbers panel, and the line of key bindings. The same view serves the person giving keyboard feedback and a watcher
 //! (`acrl watch`); a [`Chrome`] says which. Reads the state only; any ratatui backend will do
 //! (the tests use the headless `TestBackend`).
 
@@ -20,6 +20,10 @@ pub const ANGLE_TITLE: &str = " Angle (rad): target, actual and the threshold ba
 pub const POLICY_TITLE: &str = " Policy (rad): mu, sigma ";
 /// Title of the reward chart.
 pub const REWARD_TITLE: &str = " Reward ";
+/// The label of what `H` predicts, in the numbers panel and the reward chart's legend.
+pub const MODEL_LABEL: &str = "Ĥ predicts";
+/// The label of the prompt for feedback.
+pub const ASK_LABEL: &str = "feedback";
 /// Title of the numbers panel.
 pub const NUMBERS_TITLE: &str = " Numbers ";
 /// Width of the numbers panel, borders included.
@@ -35,6 +39,7 @@ const BAND: Color = Color::DarkGray;
 const MU: Color = Color::Green;
 const SIGMA: Color = Color::Magenta;
 const REWARD: Color = Color::LightBlue;
+const MODEL: Color = Color::LightRed;
 
 /// Who the dashboard is drawn for: what its heading calls it, the line of keys, and whether
 /// presses are given from it (then it counts them).
@@ -81,7 +86,13 @@ pub fn render(frame: &mut Frame, state: &DashboardState, chrome: &Chrome) {
     render_policy(frame, policy, state);
     render_reward(frame, reward, state);
     let row = |(label, value): (&str, String)| {
-        Line::from(vec![Span::raw(format!("{label:<LABEL_WIDTH$}")), Span::raw(value)])
+        // The prompt stands out while it asks.
+        let style = if label == ASK_LABEL && n.asking {
+            Style::new().fg(Color::Black).bg(Color::Yellow).add_modifier(Modifier::BOLD)
+        } else {
+            Style::new()
+        };
+        Line::from(vec![Span::raw(format!("{label:<LABEL_WIDTH$}")), Span::styled(value, style)])
     };
     let mut lines: Vec<Line> = number_rows(state, &n, chrome.presses_here).into_iter().map(row).collect();
     let processes = process_rows(state);
@@ -146,6 +157,14 @@ pub fn number_rows(state: &DashboardState, n: &Numbers, presses_here: bool) -> V
     }
     rows.push(("mu", n.mu.map_or_else(dash, |v| format!("{v:+.4} rad"))));
     rows.push(("sigma", n.sigma.map_or_else(dash, |v| format!("{v:.4} rad"))));
+    if let Some(m) = n.model {
+        // What the model thinks the person would press for what the arm does now.
+        rows.push((MODEL_LABEL, format!("{:+.3} ({})", m.h, if m.sure { "sure" } else { "unsure" })));
+    }
+    if state.asks() {
+        let ask = if n.asking { "wanted here" } else { "not needed here" };
+        rows.push((ASK_LABEL, ask.to_string()));
+    }
     rows.push(("misses", n.misses.to_string()));
     // Only the arm sees the action arrive; this is sensing to the learner's send.
     rows.push(("sense-act p99", n.act_p99_ns.map_or_else(dash, |ns| format!(">= {}", duration(ns)))));
@@ -161,6 +180,10 @@ pub fn number_rows(state: &DashboardState, n: &Numbers, presses_here: bool) -> V
     };
     rows.push(("  last press", last));
     rows.push(("  rewarded", format!("{} (all sources)", n.rewarded_presses)));
+    if state.asks() {
+        let given = n.presses_positive + n.presses_negative;
+        rows.push(("  when asked", format!("{} of {given}", n.presses_asked)));
+    }
     rows
 }
 
@@ -262,8 +285,13 @@ fn render_policy(frame: &mut Frame, area: Rect, state: &DashboardState) {
 }
 
 fn render_reward(frame: &mut Frame, area: Rect, state: &DashboardState) {
-    let (lo, hi) = y_range(&[state.reward()]);
-    let chart = Chart::new(vec![line(None, state.reward(), REWARD)])
+    let (lo, hi) = y_range(&[state.reward(), state.h()]);
+    let mut lines = vec![line(None, state.reward(), REWARD)];
+    if !state.h().is_empty() {
+        lines[0] = line(Some("reward"), state.reward(), REWARD);
+        lines.push(line(Some(MODEL_LABEL), state.h(), MODEL));
+    }
+    let chart = Chart::new(lines)
         .block(Block::bordered().title(REWARD_TITLE))
         .x_axis(time_axis(state))
         .y_axis(value_axis(lo, hi, 2));
@@ -405,6 +433,46 @@ mod tests {
         let text = screen.join("\n");
         assert!(!text.contains("last press") && !text.contains("good (+1)"), "{text}");
         assert!(screen.last().unwrap().starts_with("q, Esc or Ctrl-C: leave (the run goes on"));
+    }
+
+    #[test]
+    fn the_dashboard_shows_what_h_predicts_and_asks_only_where_it_is_unsure() {
+        let sets = ["learner.model=true".to_string(), "feedback.ask=uncertain".to_string()];
+        let cfg = Config::load(None, &sets).unwrap();
+        let bindings = KeyBindings::new(&cfg.feedback).unwrap();
+        let action = |k: u64, h: f64, h_known: f64| {
+            let t = 1_000_000_000 + k * PERIOD_NS;
+            Action {
+                header: Header::new(k, t, t + 1000),
+                mu: 0.01,
+                sigma: 0.2,
+                h,
+                h_known,
+                ..Default::default()
+            }
+        };
+        let mut s = DashboardState::new(&cfg, "demo");
+        s.on_action(&action(0, 0.25, 1.0));
+        s.on_press(1.0);
+        let screen = draw(&s, &Chrome::keyboard(&bindings), 120, 40);
+        assert_eq!(value(&screen, MODEL_LABEL), "+0.250 (unsure)");
+        assert_eq!(value(&screen, ASK_LABEL), "wanted here");
+        assert_eq!(value(&screen, "  when asked"), "1 of 1");
+        let text = screen.join("\n");
+        assert!(text.contains(MODEL_LABEL) && text.contains("reward"), "the chart's legend: {text}");
+        // Where H is sure it asks for nothing; a press there is not an asked one.
+        s.on_action(&action(1, -0.4, 7.5));
+        s.on_press(-0.5);
+        let screen = draw(&s, &Chrome::keyboard(&bindings), 120, 40);
+        assert_eq!(value(&screen, MODEL_LABEL), "-0.400 (sure)");
+        assert_eq!(value(&screen, ASK_LABEL), "not needed here");
+        assert_eq!(value(&screen, "  when asked"), "1 of 2");
+        assert_eq!(s.numbers().asked_ticks, 1);
+        // A watcher sees the model's prediction too; without H the rows are not there.
+        let screen = draw(&s, &Chrome::watch(), 120, 40);
+        assert_eq!(value(&screen, MODEL_LABEL), "-0.400 (sure)");
+        let plain = draw(&known_state(&Config::paper()), &Chrome::watch(), 120, 40).join("\n");
+        assert!(!plain.contains(MODEL_LABEL) && !plain.contains("wanted"), "{plain}");
     }
 
     #[test]

@@ -1,8 +1,10 @@
 //! What the dashboard knows about the running loop, built from the samples it reads: the last
-//! seconds of the target and actual angle, the policy and the reward, the tick rate, a
-//! sense-to-act figure, the reward source and the presses. Pure: samples and the time come
-//! in as arguments; nothing allocates per sample once the state is built.
+//! seconds of the target and actual angle, the policy and the reward, what `H` (the learner's
+//! model of the person's presses) predicts and whether it asks for feedback, the tick rate, a
+//! sense-to-act figure, the reward source and the presses. Pure: samples and the time come in
+//! as arguments; nothing allocates per sample once the state is built.
 
+use acrl_feedback::Ask;
 use acrl_reward::RewardSource;
 use acrl_shared::Config;
 use acrl_shared::messages::{Action, JointState, Reward, RoleStatus};
@@ -121,6 +123,15 @@ pub struct RewardFigures {
     pub generation: u32,
 }
 
+/// What `H` says of the latest action.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModelFigures {
+    /// `H(s, a)`: the press it expects for the action.
+    pub h: f64,
+    /// Whether it is sure of the action's state (`learner.model_known`).
+    pub sure: bool,
+}
+
 /// The figures of the numbers panel; `None` until the first sample of its kind.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Numbers {
@@ -148,6 +159,13 @@ pub struct Numbers {
     pub presses_negative: u64,
     /// Presses the rewards carried, from every feedback source.
     pub rewarded_presses: u64,
+    /// What `H` says of the latest action, where the learner learns it.
+    pub model: Option<ModelFigures>,
+    /// Feedback is asked for now (`feedback.ask = "uncertain"` and `H` unsure here).
+    pub asking: bool,
+    /// Ticks on which feedback was asked for, and presses given here while it was.
+    pub asked_ticks: u64,
+    pub presses_asked: u64,
     /// The latest announced state of the arm ([`RoleStatus::READY`], ...).
     pub arm_state: Option<u32>,
     /// The arm has sent the joint state that ends the run.
@@ -177,6 +195,8 @@ pub struct DashboardState {
     mu: Window<Point>,
     sigma: Window<Point>,
     reward: Window<Point>,
+    /// `H(s, a)` of each action, where the learner learns `H`.
+    h: Window<Point>,
     latency: Window<u64>,
     /// Where the percentile is selected, so that the latency window keeps its order.
     scratch: Vec<u64>,
@@ -194,6 +214,14 @@ pub struct DashboardState {
     last_press: Option<(f64, Option<u64>)>,
     ticks_per_s: f64,
     act_p99_ns: Option<u64>,
+    /// Whether the learner learns `H`, whether feedback is asked only where it is unsure, and
+    /// the credit of presses it is sure at.
+    model: bool,
+    ask: bool,
+    model_known: f64,
+    asking: bool,
+    asked_ticks: u64,
+    presses_asked: u64,
 }
 
 impl DashboardState {
@@ -215,6 +243,7 @@ impl DashboardState {
             mu: window(),
             sigma: window(),
             reward: window(),
+            h: window(),
             latency: Window::new(LATENCY_SAMPLES),
             scratch: Vec::with_capacity(LATENCY_SAMPLES),
             rate: RateMeter::new(),
@@ -231,6 +260,12 @@ impl DashboardState {
             last_press: None,
             ticks_per_s: 0.0,
             act_p99_ns: None,
+            model: cfg.learner.learns_model(),
+            ask: cfg.feedback.ask == Ask::Uncertain,
+            model_known: cfg.learner.model_known,
+            asking: false,
+            asked_ticks: 0,
+            presses_asked: 0,
         }
     }
 
@@ -275,6 +310,11 @@ impl DashboardState {
         self.sigma.push((t, a.sigma));
         // The action's origin is its tick's sensing time: sensing to the learner's send.
         self.latency.push(a.header.t_pub_ns.saturating_sub(a.header.t_origin_ns));
+        if self.model {
+            self.h.push((t, a.h));
+            self.asking = self.ask && a.h_known < self.model_known;
+            self.asked_ticks += u64::from(self.asking);
+        }
         self.last_action = Some(*a);
     }
 
@@ -304,6 +344,7 @@ impl DashboardState {
             self.presses_negative += 1;
         }
         self.last_press = Some((value, self.last_joint.map(|js| js.header.seq)));
+        self.presses_asked += u64::from(self.asking);
     }
 
     /// Updates the figures taken over a span of time, for a frame drawn at `now_ns`.
@@ -342,6 +383,13 @@ impl DashboardState {
             presses_positive: self.presses_positive,
             presses_negative: self.presses_negative,
             rewarded_presses: self.rewarded_presses,
+            model: self
+                .last_action
+                .filter(|_| self.model)
+                .map(|a| ModelFigures { h: a.h, sure: a.h_known >= self.model_known }),
+            asking: self.asking,
+            asked_ticks: self.asked_ticks,
+            presses_asked: self.presses_asked,
             arm_state: self.roles[Role::Arm.code() as usize].map(|r| r.state),
             ended: self.ended,
         }
@@ -400,6 +448,16 @@ impl DashboardState {
     /// The reward over the window.
     pub fn reward(&self) -> &[Point] {
         self.reward.as_slice()
+    }
+
+    /// What `H` predicted of each action over the window (empty without `H`).
+    pub fn h(&self) -> &[Point] {
+        self.h.as_slice()
+    }
+
+    /// Whether feedback is asked only where `H` is unsure.
+    pub fn asks(&self) -> bool {
+        self.ask
     }
 
     /// The charts' x range, simulated s: the window ending at the latest tick, or starting at

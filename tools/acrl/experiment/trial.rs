@@ -126,14 +126,20 @@ impl<'a> Trial<'a> {
         let (u_theta, u_emg) = self.norm.normalize(theta, s_emg);
         let x = self.tiles.encode(u_theta, u_emg);
         // Reward, with the presses due at this tick.
-        let presses = &mut self.presses;
-        let r_h = self.teacher.take_due(k).inspect(|p| presses.count(p.value)).map(|p| p.value).sum();
+        let (presses, mut n) = (&mut self.presses, 0u32);
+        let r_h = self
+            .teacher
+            .take_due(k)
+            .inspect(|p| presses.count(p.value))
+            .inspect(|_| n += 1)
+            .map(|p| p.value)
+            .sum();
         let h = self.human.tick(world::human_decay(cfg), r_h);
         let reward = self.source.reward(&cfg.reward, theta, target, h);
         self.reward_size += reward.total.abs();
         // Learn and act (Algorithm 1); the teacher sees this tick, moved to by the action of
         // the tick before; the arm moves.
-        let (r, r_h) = cfg.learner.human_credit.split(reward.total, reward.env, reward.human);
+        let (r, r_h) = cfg.learner.human_credit.split(reward.total, reward.env, reward.human, n);
         let act = if self.learns {
             self.learner.step_human(Some(r), r_h, &x).0[0]
         } else {

@@ -47,7 +47,7 @@ const MAX_SUBSCRIBERS: usize = 16;
 /// The most nodes on one service.
 const MAX_NODES: usize = 32;
 /// How many samples a topic keeps for a subscriber that connects late (a restarted process).
-const HISTORY: usize = 64;
+pub const HISTORY: usize = 64;
 /// The most samples any subscriber can hold unread.
 const MAX_BUFFER: usize = 4096;
 /// A subscriber's buffer on the loop (the loop never lets more than a few pile up).

@@ -161,6 +161,12 @@ pub struct KeyboardResults {
     pub last_tick: Option<u64>,
     /// How the person left: `quit key`, `ctrl-c`, `run ended`, `terminated`, `swapped out`.
     pub exit: String,
+    /// Ticks on which feedback was asked for (`feedback.ask = "uncertain"`), and the presses
+    /// given while it was.
+    #[serde(default)]
+    pub asked_ticks: u64,
+    #[serde(default)]
+    pub presses_asked: u64,
     pub frames: u64,
     #[serde(deserialize_with = "nan_if_null")]
     pub frames_per_second: f64,

@@ -26,8 +26,10 @@ use serde::{Deserialize, Serialize};
 /// gives in them.
 const RESEND: usize = 16;
 
-/// The learner's actions kept for the ticks the teacher has yet to judge.
-const ACTIONS: usize = 16;
+/// The learner's actions kept for the ticks the teacher has yet to judge: as many as a topic's
+/// history, which a teacher swapped in or restarted after a while receives of the joint states
+/// and of the actions alike, and steps through before the newest.
+const ACTIONS: usize = crate::pipeline::ipc::HISTORY;
 
 /// All the teacher process must not lose.
 #[derive(Serialize, Deserialize)]

@@ -302,6 +302,8 @@ pub fn run(ctx: &mut Session) -> Result<u64, String> {
         presses_negative: n.presses_negative,
         last_tick: n.tick,
         exit: exit.name().to_string(),
+        asked_ticks: n.asked_ticks,
+        presses_asked: n.presses_asked,
         frames: drawn.frames,
         frames_per_second: drawn.frames as f64 / drawn.seconds.max(1e-9),
     };

@@ -132,7 +132,7 @@ impl TickRole for LearnerRole {
         // What the TD update takes (the total, or with window credit the environment's part)
         // and the presses to credit over the window (none with the trace).
         let (td, r_h) = reward.map_or((None, 0.0), |r| {
-            let (td, r_h) = self.credit.split(r.total, r.env, r.human);
+            let (td, r_h) = self.credit.split(r.total, r.env, r.human, r.presses);
             (Some(td), r_h)
         });
         // A NaN or infinite reward would poison every weight: the update is skipped, as for a
