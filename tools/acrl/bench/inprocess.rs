@@ -4,6 +4,7 @@
 //! samples).
 
 use super::BenchPlan;
+use super::credit::{self, CreditBench, CreditStep};
 use super::stats::{SampleStats, Samples, human_ns};
 use crate::experiment::trial::Trial;
 use acrl_reward::RewardSource;
@@ -22,6 +23,7 @@ pub struct InProcess {
     tiles: Samples,
     emg: Samples,
     learner: Samples,
+    credits: CreditBench,
     rss_start_kib: u64,
     rss_end_kib: u64,
     memory_steps: u64,
@@ -99,6 +101,9 @@ pub fn run(plan: &BenchPlan) -> InProcess {
         learner_ns.push(t0.elapsed().as_nanos() as f64 / chunk.len() as f64);
     }
 
+    // The learner step of every human credit, side by side.
+    let credits = credit::run(if plan.quick { 5 } else { 21 });
+
     // Resident memory across a long trial.
     let memory_steps = if plan.quick { 200_000 } else { 1_000_000 };
     let mut trial = Trial::new(&cfg, source, 7, memory_steps);
@@ -117,6 +122,7 @@ pub fn run(plan: &BenchPlan) -> InProcess {
         tiles: Samples::new(tiles_ns),
         emg: Samples::new(emg_ns),
         learner: Samples::new(learner_ns),
+        credits,
         rss_start_kib,
         rss_end_kib,
         memory_steps,
@@ -154,7 +160,7 @@ impl InProcess {
             self.rss_end_kib,
             growth * 100.0
         );
-        t
+        t + "\n" + &self.credits.table()
     }
 
     /// The figures for `bench.json`.
@@ -166,6 +172,7 @@ impl InProcess {
             tile_coding_ns: self.tiles.stats(),
             emg_tick_ns: self.emg.stats(),
             learner_step_ns: self.learner.stats(),
+            learner_step_by_credit: self.credits.report(),
             memory: InProcessMemory {
                 steps: self.memory_steps,
                 rss_start_kib: self.rss_start_kib,
@@ -184,6 +191,9 @@ pub struct InProcessReport {
     pub tile_coding_ns: SampleStats,
     pub emg_tick_ns: SampleStats,
     pub learner_step_ns: SampleStats,
+    /// The learner step of each human credit, measured in turns, with its ratio to the trace's.
+    #[serde(default)]
+    pub learner_step_by_credit: Vec<CreditStep>,
     pub memory: InProcessMemory,
 }
 

@@ -4,11 +4,13 @@
 //! latency). Into the output folder go `bench.json`, the histograms of every realtime run and
 //! timer loop (`latency/`, each as `.hgrm` and `.hlog`), and their percentile-distribution plots.
 //!
-//! - [`inprocess`]: one full learning step, tile coding, the learner update (no IPC);
+//! - [`inprocess`]: one full learning step, tile coding, the learner update (no IPC), and
+//!   [`credit`], the learner step of every way of crediting the presses against the paper's;
 //! - [`pipeline`]: lockstep throughput, with and without the recorder, against the ring;
 //! - [`realtime`]: sense-to-act at 33 Hz and 1 kHz, idle and under [`load`], against [`floor`];
 //! - [`memory`]: every role's resident memory over a long lockstep run.
 
+pub mod credit;
 pub mod floor;
 pub mod inprocess;
 pub mod json;
