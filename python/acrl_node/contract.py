@@ -19,7 +19,9 @@ ROLES = {"emg": 0, "features": 1, "reward": 2, "learner": 3, "arm": 4, "feedback
 HUMAN_SOURCES = {"teacher": 0, "keyboard": 1, "none": 2}
 
 #: The settings of every service (``acrl layouts`` prints the Rust build's; the tests compare).
-HISTORY = 64
+HISTORY = 4096
+#: The history a node's subscriber asks for (a restarted recorder asks for all of HISTORY).
+LOOP_HISTORY = 64
 HISTORY_LATEST_ONLY = 1
 SUBSCRIBER_MAX_BUFFER_SIZE = 4096
 MAX_PUBLISHERS = 32
@@ -28,9 +30,9 @@ MAX_NODES = 32
 MAX_EVENT_PORTS = 32
 EVENT_ID_MAX_VALUE = 1
 #: Topics that overwrite their oldest sample instead of waiting for a slow subscriber.
-LOSSY = ("status", "info", "sources")
+LOSSY = ("status", "info", "sources", "recorded")
 #: Topics of which a late subscriber gets the newest sample only.
-LATEST_ONLY = ("info", "sources")
+LATEST_ONLY = ("info", "sources", "recorded")
 #: A subscriber's buffer on the loop.
 LOOP_BUFFER = 256
 

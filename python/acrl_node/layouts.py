@@ -12,6 +12,7 @@ from .messages import PAYLOADS
 #: The service settings of ``acrl layouts`` and this package's names for them.
 SETTINGS = {
     "history": contract.HISTORY,
+    "loop_history": contract.LOOP_HISTORY,
     "history_latest_only": contract.HISTORY_LATEST_ONLY,
     "subscriber_max_buffer_size": contract.SUBSCRIBER_MAX_BUFFER_SIZE,
     "max_publishers": contract.MAX_PUBLISHERS,

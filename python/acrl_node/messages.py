@@ -167,6 +167,13 @@ class RoleStatus(ctypes.Structure):
     ]
 
 
+@_payload("acrl::Recorded.v1")
+class Recorded(ctypes.Structure):
+    """How far the run's recording is on the disk (the arm's concern; no node sends it)."""
+
+    _fields_ = [("header", Header)]
+
+
 @_payload("acrl::RunInfo.v2")
 class RunInfo(ctypes.Structure):
     _fields_ = [
@@ -194,5 +201,6 @@ PAYLOADS = {
         Sources,
         RoleStatus,
         RunInfo,
+        Recorded,
     )
 }

@@ -77,7 +77,8 @@ class Inbox:
         self.payload = payload
         self.topic = topic
         svc = session.pubsub(payload, topic)
-        self.subscriber = svc.subscriber_builder().buffer_size(buffer).create()
+        history = 1 if topic in c.LATEST_ONLY else min(c.LOOP_HISTORY, buffer)
+        self.subscriber = svc.subscriber_builder().buffer_size(buffer).history_request(history).create()
         self.listener = session.event(woken_by or topic).listener_builder().create()
 
     def receive(self):

@@ -143,6 +143,10 @@ pub struct SupervisorParams {
     pub max_backoff_ms: f64,
     /// Restarts of one role after which the run is given up.
     pub max_restarts: u32,
+    /// Failures of one role in a row, each the same way (the same exit status and last log
+    /// line, without a tick of progress between), after which the run is given up: a restart
+    /// cannot help a role that fails the same way each time.
+    pub max_same_failures: u32,
     /// When a reward process of the user's (`exec:`) dies, swap to this built-in source
     /// instead of restarting it; unset: restart it by its policy.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -315,6 +319,9 @@ impl Config {
             if !(v.is_finite() && v >= 0.0) {
                 return Err((key.into(), format!("{v} must be >= 0")));
             }
+        }
+        if sv.max_same_failures == 0 {
+            return Err(("supervisor.max_same_failures".into(), "0 must be >= 1".into()));
         }
         if let Some(role) = sv.roles.keys().find(|r| !ROLE_NAMES.contains(&r.as_str())) {
             return Err((

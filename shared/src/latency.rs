@@ -176,7 +176,7 @@ impl LatencyHistogram {
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir)?;
         }
-        std::fs::write(path, self.to_hgrm())
+        crate::storage::write_atomic(path, self.to_hgrm().as_bytes())
     }
 
     /// An HdrHistogram interval log (`.hlog`, as Java's `HistogramLogWriter` writes and
@@ -211,7 +211,7 @@ impl LatencyHistogram {
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir)?;
         }
-        std::fs::write(path, text)
+        crate::storage::write_atomic(path, &text)
     }
 
     /// Writes both forms of the histogram into `dir` (created if need be), as every writer of

@@ -66,6 +66,7 @@ pub fn payloads() -> Vec<PayloadLayout> {
         layout!(Sources { header, reward_source, reward_generation, human_source, feedback_generation }),
         layout!(RoleStatus { header, tick, role, pid, state, generation }),
         layout!(RunInfo { header, supervisor_pid, dir_len, dir }),
+        layout!(Recorded { header }),
     ]
 }
 

@@ -1,7 +1,7 @@
 //! What every `acrl` process links: the one typed [`config::Config`] (loaded from
 //! `config/paper.toml` and overlays), the seeded random [`seeds`] of each component, the facts
 //! of the world that more than one component needs ([`world`]), the pipeline's [`messages`]
-//! and [`services`], and the [`clock`] they are stamped with.
+//! and [`services`], the [`clock`] they are stamped with, and the [`storage`] that survives faults.
 
 pub mod clock;
 pub mod config;
@@ -15,6 +15,7 @@ pub mod recording;
 pub mod seeds;
 pub mod services;
 pub mod state_file;
+pub mod storage;
 pub mod world;
 
 pub use config::{Config, ConfigError, HumanSource, Mode};

@@ -272,7 +272,7 @@ macro_rules! stamped {
     )*};
 }
 
-stamped!(JointState, EmgSample, Features, Reward, Action, Sources, RoleStatus);
+stamped!(JointState, EmgSample, Features, Reward, Action, Sources, RoleStatus, Recorded);
 
 impl Stamped for HumanFeedback {
     fn header(&self) -> &Header {
@@ -487,6 +487,23 @@ impl RoleStatus {
     pub const FINISHED: u32 = 2;
     /// Gave up with an error.
     pub const FAILED: u32 = 3;
+}
+
+/// How far the run's recording is on the disk: every sample of the ticks before `header.seq`
+/// is in a closed chunk of a segment. The recorder sends it after each chunk it closes; the
+/// supervisor sends [`Recorded::UNRECORDED`] for a run without a recorder, or whose recorder it
+/// gave up. The lockstep arm runs only so far ahead of it (see `pace::record_window`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[type_name("acrl::Recorded.v1")]
+#[repr(C)]
+pub struct Recorded {
+    /// `seq`: the first tick not yet durable.
+    pub header: Header,
+}
+
+impl Recorded {
+    /// No recorder: nothing to wait for.
+    pub const UNRECORDED: u64 = u64::MAX;
 }
 
 /// What the supervisor tells every role about the run.

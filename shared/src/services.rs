@@ -105,6 +105,9 @@ pub enum Topic {
     /// [`crate::messages::Sources`], supervisor to every role: the active reward and feedback
     /// sources and their generations.
     Sources,
+    /// [`crate::messages::Recorded`], recorder (and supervisor) to the arm: how far the
+    /// recording is on the disk.
+    Recorded,
 }
 
 impl Topic {
@@ -128,6 +131,7 @@ impl Topic {
             Topic::RecordTicks => "record_ticks",
             Topic::Control => "control",
             Topic::Sources => "sources",
+            Topic::Recorded => "recorded",
         }
     }
 }

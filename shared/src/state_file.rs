@@ -3,12 +3,15 @@
 //!
 //! The file is memory-mapped and holds a header and two slots. Each write goes to the older
 //! slot: the payload first, then the slot's tick, length and checksum. A `kill -9` loses
-//! nothing the page cache already holds (no fsync on the hot path: the file survives the
-//! process, not a power cut); a process killed in the middle of a write leaves that slot
-//! failing its checksum, and the other slot, one tick older, is used. A file whose header is
-//! not this format, this version, this role or this configuration is refused, never
-//! overwritten.
+//! nothing the page cache already holds; a process killed in the middle of a write leaves that
+//! slot failing its checksum, and the other slot, one tick older, is used. The file is
+//! allocated in full and synced when it is made, so writing a slot can never fail for lack of
+//! space (a memory-mapped write would raise SIGBUS); a role syncs it again ([`StateFile::sync`])
+//! before it reports a tick as done, not after every tick, which a sync would slow a
+//! hundredfold. A file whose header is not this format, this version, this role or this
+//! configuration is refused, never overwritten.
 
+use crate::storage::{self, NoSpace};
 use memmap2::MmapMut;
 use std::fs::OpenOptions;
 use std::path::{Path, PathBuf};
@@ -39,6 +42,8 @@ pub enum StateFileError {
         /// Why.
         reason: String,
     },
+    /// The file could not be allocated: its filesystem is full.
+    NoSpace(NoSpace),
 }
 
 impl std::fmt::Display for StateFileError {
@@ -50,6 +55,7 @@ impl std::fmt::Display for StateFileError {
                 "{}: refused: {reason}; delete it, or run with --fresh, to start this role anew",
                 path.display()
             ),
+            Self::NoSpace(e) => e.fmt(f),
         }
     }
 }
@@ -121,9 +127,17 @@ impl StateFile {
             .open(if existed { path } else { &creating })
             .map_err(|e| io(format!("cannot open: {e}")))?;
         let len = file.metadata().map_err(|e| io(e.to_string()))?.len() as usize;
+        // Every block the map will write is taken now (a file of an older build, or one being
+        // created, may be sparse): on a full disk this fails here, naming the file.
+        let allocate = |len: usize| {
+            storage::allocate(&file, len as u64).map_err(|e| match storage::no_space(path, &e) {
+                Some(full) => StateFileError::NoSpace(full),
+                None => io(format!("cannot allocate {len} bytes: {e}")),
+            })
+        };
         if !existed || len == 0 {
             let total = HEADER_LEN + 2 * (SLOT_HEADER_LEN + capacity);
-            file.set_len(total as u64).map_err(|e| io(format!("cannot size: {e}")))?;
+            allocate(total)?;
             // SAFETY: the file is this process's own, opened read-write and sized above; no
             // other process maps it while this role runs (one process per role).
             let mut map = unsafe { MmapMut::map_mut(&file) }.map_err(|e| io(format!("cannot map: {e}")))?;
@@ -132,14 +146,19 @@ impl StateFile {
             map[12..16].copy_from_slice(&role.to_le_bytes());
             map[16..24].copy_from_slice(&config_hash.to_le_bytes());
             map[24..32].copy_from_slice(&(capacity as u64).to_le_bytes());
+            map.flush().map_err(|e| io(format!("cannot sync: {e}")))?;
             if !existed {
                 std::fs::rename(&creating, path).map_err(|e| io(format!("cannot create: {e}")))?;
+                if let Some(dir) = path.parent() {
+                    storage::sync_dir(dir).map_err(|e| io(format!("cannot sync its folder: {e}")))?;
+                }
             }
             return Ok((
                 Self { path: path.to_path_buf(), map, capacity, newest: 1, newest_tick: None },
                 None,
             ));
         }
+        allocate(len)?;
         // SAFETY: as above; `parse` checks the length against the header before any access.
         let map = unsafe { MmapMut::map_mut(&file) }.map_err(|e| io(format!("cannot map: {e}")))?;
         let (capacity, newest, restored) = parse(&map, path, role, config_hash)?;
@@ -202,6 +221,14 @@ impl StateFile {
         self.newest = slot;
         self.newest_tick = Some(tick);
         Ok(())
+    }
+
+    /// Writes the slots back to the disk and waits until it has them: a state synced this way
+    /// survives a power cut, not only the process.
+    pub fn sync(&self) -> Result<(), StateFileError> {
+        self.map
+            .flush()
+            .map_err(|e| StateFileError::Io { path: self.path.clone(), message: format!("cannot sync: {e}") })
     }
 
     /// The largest payload the file holds.

@@ -523,19 +523,28 @@ fn run_command(command: Command) -> Result<(), String> {
 
 /// Runs a role process. If its supervisor dies, it finishes as at the run's end, and the last
 /// role to go cleans up after the run. Its error, if it fails, is the last line of its log.
+/// A role stopped by a full disk exits with [`acrl_shared::storage::NO_SPACE_EXIT`]: the
+/// supervisor then stops the run rather than restart it.
 fn run_role(role: Role, a: &RoleArgs) -> ExitCode {
     crate::logging::init(role.name());
-    let outcome = join_and_run(role, a);
-    if let Err(e) = &outcome {
-        tracing::error!("{e}");
+    match join_and_run(role, a) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            tracing::error!("{e}");
+            if e.no_space().is_some() {
+                ExitCode::from(acrl_shared::storage::NO_SPACE_EXIT)
+            } else {
+                ExitCode::FAILURE
+            }
+        }
     }
-    if outcome.is_ok() { ExitCode::SUCCESS } else { ExitCode::FAILURE }
 }
 
-fn join_and_run(role: Role, a: &RoleArgs) -> Result<(), String> {
-    orphan::watch_supervisor().map_err(|e| format!("the {} process: {e}", role.name()))?;
+fn join_and_run(role: Role, a: &RoleArgs) -> Result<(), crate::pipeline::runtime::RoleError> {
+    use crate::pipeline::runtime::RoleError;
+    orphan::watch_supervisor().map_err(|e| RoleError::Usage(format!("the {} process: {e}", role.name())))?;
     // The role's node is gone once it returns: only then can an orphan clean up after the run.
-    let outcome = roles::run(role, &a.run, &a.options()).map_err(String::from);
+    let outcome = roles::run(role, &a.run, &a.options());
     crate::pipeline::rt::leave();
     if orphan::orphaned() {
         orphan::clean_up_after_the_run();

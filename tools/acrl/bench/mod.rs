@@ -168,8 +168,7 @@ pub fn run_with(out: &Path, opts: &BenchOptions) -> Result<(), String> {
 
     report.seconds = started.elapsed().as_secs_f64();
     let path = out.join("bench.json");
-    let text = serde_json::to_string_pretty(&report).expect("plain data serializes");
-    std::fs::write(&path, text + "\n").map_err(|e| format!("{}: {e}", path.display()))?;
+    crate::pipeline::results::write_json(&path, &report).map_err(|e| e.to_string())?;
     for p in &written {
         eprintln!("wrote {}", p.display());
     }

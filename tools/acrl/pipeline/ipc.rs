@@ -46,8 +46,12 @@ const MAX_PORTS: usize = 32;
 const MAX_SUBSCRIBERS: usize = 16;
 /// The most nodes on one service.
 const MAX_NODES: usize = 32;
-/// How many samples a topic keeps for a subscriber that connects late (a restarted process).
-const HISTORY: usize = 64;
+/// How many samples a topic keeps for a subscriber that connects late: a restarted recorder
+/// gets again what its dead predecessor had not made durable (see `pace::record_window`).
+pub const HISTORY: usize = 4096;
+/// How much of it a restarted role on the loop asks for: a few ticks more than the resend
+/// windows, so that it does not step ticks long gone again.
+pub const LOOP_HISTORY: usize = 64;
 /// The most samples any subscriber can hold unread.
 const MAX_BUFFER: usize = 4096;
 /// A subscriber's buffer on the loop (the loop never lets more than a few pile up).
@@ -70,6 +74,8 @@ const BACKPRESSURE_LIMIT: Duration = Duration::from_millis(500);
 pub struct ServiceSettings {
     /// History of every data topic.
     pub history: usize,
+    /// The history a subscriber of a role on the loop asks for (`history_request`).
+    pub loop_history: usize,
     /// History of the topics of which only the newest sample matters.
     pub history_latest_only: usize,
     pub subscriber_max_buffer_size: usize,
@@ -87,19 +93,20 @@ pub struct ServiceSettings {
 
 /// Whether `topic` may overwrite old samples: the advisory ones. The data topics never do.
 fn is_lossy(topic: Topic) -> bool {
-    matches!(topic, Topic::Status | Topic::Info | Topic::Sources)
+    matches!(topic, Topic::Status | Topic::Info | Topic::Sources | Topic::Recorded)
 }
 
 /// Whether only the newest sample of `topic` matters to a late subscriber.
 fn is_latest_only(topic: Topic) -> bool {
-    matches!(topic, Topic::Info | Topic::Sources)
+    matches!(topic, Topic::Info | Topic::Sources | Topic::Recorded)
 }
 
 /// The settings of a run's services.
 pub fn service_settings() -> ServiceSettings {
-    let all = [Topic::Status, Topic::Info, Topic::Sources];
+    let all = [Topic::Status, Topic::Info, Topic::Sources, Topic::Recorded];
     ServiceSettings {
         history: HISTORY,
+        loop_history: LOOP_HISTORY,
         history_latest_only: 1,
         subscriber_max_buffer_size: MAX_BUFFER,
         max_publishers: MAX_PORTS,
@@ -386,16 +393,37 @@ impl Ipc {
 
     /// A subscriber on `topic` holding up to `buffer` samples, without a listener: for a
     /// receiver woken by another topic (the recorder), which then spares every publisher
-    /// of this topic a wake-up per sample.
+    /// of this topic a wake-up per sample. It asks for [`LOOP_HISTORY`] samples of history.
     pub fn reader<T: Debug + ZeroCopySend + Copy + 'static>(
         &self,
         topic: Topic,
         buffer: usize,
     ) -> Result<Reader<T>, String> {
+        self.reader_with_history(topic, buffer, LOOP_HISTORY)
+    }
+
+    /// The recorder's subscriber on a data topic: [`RECORDER_BUFFER`] samples, and the whole
+    /// [`HISTORY`], which holds what a dead recorder had not made durable.
+    pub fn recorder_reader<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        topic: Topic,
+    ) -> Result<Reader<T>, String> {
+        self.reader_with_history(topic, RECORDER_BUFFER, HISTORY)
+    }
+
+    fn reader_with_history<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        topic: Topic,
+        buffer: usize,
+        history: usize,
+    ) -> Result<Reader<T>, String> {
+        let buffer = buffer.min(MAX_BUFFER);
+        let history = if is_latest_only(topic) { 1 } else { history.min(buffer) };
         let subscriber = self
             .pubsub::<T>(topic)?
             .subscriber_builder()
-            .buffer_size(buffer.min(MAX_BUFFER))
+            .buffer_size(buffer)
+            .history_request(history)
             .create()
             .map_err(|e| format!("cannot subscribe to {}: {e:?}", service_name(&self.run, topic)))?;
         Ok(Reader { subscriber, topic })

@@ -50,6 +50,24 @@ pub fn arm_resend(cfg: &Config) -> usize {
     teacher_lead(cfg) as usize + 2
 }
 
+/// The most messages a lockstep tick brings on one topic, for a teacher's feedback: a mark and
+/// a press (a press is decided at most once a tick), and one more for a wrong key.
+const FEEDBACK_PER_TICK: u64 = 3;
+
+/// How many ticks the lockstep arm may run ahead of the recorder's durable tick (the first
+/// tick whose samples are not all in a closed chunk yet). Whatever a recorder killed now had
+/// not made durable is then still in its publishers' history ([`super::ipc::HISTORY`] samples
+/// a topic), and its next generation receives it again: half of the history holds the ticks
+/// of the window and those the EMG and the teacher run ahead by, on the topic with the most
+/// messages a tick. The recorder closes a chunk every half window, so a live recorder never
+/// holds the loop up.
+pub fn record_window(cfg: &Config) -> u64 {
+    let emg_per_tick = (cfg.emg.sample_rate_hz / cfg.run.rate_hz).ceil() as u64 + 1;
+    let per_tick = emg_per_tick.max(FEEDBACK_PER_TICK);
+    let ahead = EMG_LEAD.max(teacher_lead(cfg)) + ahead_every(cfg);
+    (super::ipc::HISTORY as u64 / 2 / per_tick).saturating_sub(ahead).max(RECORD_EVERY + 1)
+}
+
 /// Every how many ticks the arm wakes the recorder: [`RECORD_EVERY`] in lockstep, every tick
 /// in realtime.
 pub fn record_every(cfg: &Config) -> u64 {
@@ -119,5 +137,17 @@ mod tests {
         let mut realtime = Config::paper();
         realtime.run.mode = Mode::Realtime;
         assert_eq!((ahead_every(&realtime), record_every(&realtime)), (1, 1));
+    }
+
+    #[test]
+    fn what_the_lockstep_arm_runs_ahead_of_the_recording_fits_the_history() {
+        let cfg = Config::paper();
+        let window = record_window(&cfg);
+        // Seven EMG samples a tick, 7 + 3 ticks of lead: 2048 / 8 - 11.
+        assert_eq!(window, 245);
+        // The EMG of the window and of its lead, at the most a tick brings, is in the history.
+        let lead = EMG_LEAD + ahead_every(&cfg);
+        assert!((window + lead) * 8 <= crate::pipeline::ipc::HISTORY as u64);
+        assert!(window > 2 * RECORD_EVERY, "the recorder is woken twice within a window");
     }
 }

@@ -5,6 +5,7 @@ use super::rt::RtObtained;
 pub use crate::devices::report::{DeviceFault, MyoReport, NaoReport, ReplayReport, ServoReport};
 use acrl_shared::latency::LatencySummary;
 use acrl_shared::process::RssProbe;
+use acrl_shared::storage::{self, NoSpace};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Deserializer, Serialize};
 use std::collections::BTreeMap;
@@ -163,22 +164,37 @@ pub struct KeyboardResults {
     pub frames_per_second: f64,
 }
 
-/// The recorder's results.
+/// The recorder's results: the segment this process wrote.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct RecordResults {
-    pub recording: RecordingReport,
+    pub segment: SegmentReport,
 }
 
-/// The recording as the recorder finished it.
+/// A run's recording, over all its segments.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct RecordingReport {
-    pub path: String,
-    /// Messages written per topic (without the slash).
+    /// Messages written per topic (without the slash), over every segment.
     pub messages: BTreeMap<String, u64>,
-    /// Samples missing from the recording.
+    /// Samples missing from the recording, over every segment.
     pub dropped: u64,
-    /// The recording files of this run, oldest first.
-    pub segments: Vec<String>,
+    /// The segments, in the order they were written.
+    pub segments: Vec<SegmentReport>,
+}
+
+/// One segment of a run's recording.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct SegmentReport {
+    pub path: String,
+    /// The first and last tick it holds (none: it holds no tick).
+    pub first_tick: Option<u64>,
+    pub last_tick: Option<u64>,
+    /// Messages it holds, of every topic.
+    pub messages: u64,
+    /// Samples it found missing.
+    pub dropped: u64,
+    /// Its recorder finished it. A segment finished by the next recorder or at the run's end
+    /// lost its writer's last, unfinished chunk (which, in lockstep, the next segment holds).
+    pub complete: bool,
 }
 
 /// Why a results file (or another versioned JSON file of a run) could not be read or written.
@@ -192,6 +208,26 @@ pub enum ResultsError {
     Schema { path: PathBuf, found: u32, expected: u32 },
     #[error("{path}: cannot write: {source}")]
     Write { path: PathBuf, source: std::io::Error },
+    #[error(transparent)]
+    NoSpace(#[from] NoSpace),
+}
+
+impl ResultsError {
+    /// A failed write of `path`: for lack of space, or otherwise.
+    pub fn write(path: &Path, source: std::io::Error) -> Self {
+        match storage::no_space(path, &source) {
+            Some(full) => Self::NoSpace(full),
+            None => Self::Write { path: path.to_path_buf(), source },
+        }
+    }
+}
+
+/// Writes `value` as pretty JSON to `path` atomically ([`storage::write_atomic`]): a reader
+/// sees the old file or the new one, never a partial one. Every JSON file of a run, of a
+/// bench and of a study is written by it.
+pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), ResultsError> {
+    let json = serde_json::to_string_pretty(value).expect("plain data serializes");
+    storage::write_atomic(path, (json + "\n").as_bytes()).map_err(|e| ResultsError::write(path, e))
 }
 
 /// The results file of `role` in run folder `dir`.
@@ -235,11 +271,9 @@ pub fn read_versioned<T: DeserializeOwned>(path: &Path, schema: u32) -> Result<O
 pub fn write_report<T: Serialize>(dir: &Path, report: &RoleReport<T>) -> Result<(), ResultsError> {
     let path = results_path(dir, &report.role);
     if let Some(parent) = path.parent() {
-        std::fs::create_dir_all(parent)
-            .map_err(|source| ResultsError::Write { path: path.clone(), source })?;
+        std::fs::create_dir_all(parent).map_err(|e| ResultsError::write(&path, e))?;
     }
-    let json = serde_json::to_string_pretty(report).expect("plain data serializes");
-    std::fs::write(&path, json + "\n").map_err(|source| ResultsError::Write { path, source })
+    write_json(&path, report)
 }
 
 #[cfg(test)]

@@ -1,11 +1,12 @@
-//! The run's `summary.json`, composed from what each role wrote into `results/`, and the
-//! latency table printed at the end of a run.
+//! The run's `summary.json`, composed from what each role wrote into `results/` and from the
+//! segments of its recording, and the latency table printed at the end of a run.
 
 use super::results::{
-    ArmResults, EmgResults, LearnerResults, MyoReport, NaoReport, RecordResults, RecordingReport,
-    ReplayReport, ResultsError, RoleReport, ServoReport, read_report, read_versioned,
+    ArmResults, EmgResults, LearnerResults, MyoReport, NaoReport, RecordingReport, ReplayReport,
+    ResultsError, RoleReport, SegmentReport, ServoReport, read_report, read_versioned,
 };
 use super::rt::RtObtained;
+use crate::record::segment;
 use acrl_reward::RewardSource;
 use acrl_shared::latency::{LatencySummary, latency_table};
 use acrl_shared::services::Role;
@@ -28,7 +29,7 @@ pub struct Process {
 }
 
 /// The version of `summary.json`'s layout; a reader refuses another.
-pub const SUMMARY_SCHEMA: u32 = 1;
+pub const SUMMARY_SCHEMA: u32 = 2;
 
 /// A finished (or interrupted) run, as `summary.json` holds it. A figure its role did not
 /// report (the run was interrupted before the role finished) is `null`.
@@ -110,7 +111,6 @@ struct Own {
     arm: Option<ArmResults>,
     emg: Option<EmgResults>,
     learner: Option<LearnerResults>,
-    record: Option<RecordResults>,
 }
 
 /// Builds the summary of a finished (or interrupted) run. An unreadable results file is an
@@ -121,6 +121,7 @@ pub fn compose(
     dir: &Path,
     processes: &[Process],
     interrupted: bool,
+    recording: Option<RecordingReport>,
 ) -> Result<RunSummary, String> {
     let mut own = Own::default();
     let mut common: Vec<(Role, RoleReport<()>)> = Vec::new();
@@ -129,7 +130,6 @@ pub fn compose(
             Role::Arm => read_split(dir, role, &mut own.arm),
             Role::Emg => read_split(dir, role, &mut own.emg),
             Role::Learner => read_split(dir, role, &mut own.learner),
-            Role::Record => read_split(dir, role, &mut own.record),
             _ => read_split::<()>(dir, role, &mut None),
         }
         .map_err(|e| e.to_string())?;
@@ -178,7 +178,7 @@ pub fn compose(
         latency_ns,
         processes,
         realtime,
-        recording: own.record.as_ref().map(|r| r.recording.clone()),
+        recording,
         devices: DevicesSummary {
             arm: cfg.devices.arm.to_string(),
             emg: cfg.devices.emg.to_string(),
@@ -191,6 +191,42 @@ pub fn compose(
         device_lost_at_tick,
         interrupted,
     })
+}
+
+/// The recording of run folder `dir`, over every segment (`None` if it has none): a segment
+/// whose writer died (the recorder killed at the run's end, or given up) is finished first,
+/// its last complete chunk kept. An error names the segment.
+pub fn recording(dir: &Path) -> Result<Option<RecordingReport>, String> {
+    let paths = segment::segments(dir);
+    if paths.is_empty() {
+        return Ok(None);
+    }
+    segment::remove_unfinished_recoveries(dir);
+    let mut report = RecordingReport::default();
+    for path in paths {
+        if let Some(r) = segment::finish(&path).map_err(|e| e.to_string())? {
+            tracing::info!(
+                "finished {}: its last {} bytes were an unfinished chunk",
+                path.display(),
+                r.lost_bytes
+            );
+        }
+        let s = segment::read_segment(&path).map_err(|e| e.to_string())?;
+        let ticks = s.ticks();
+        for (topic, t) in &s.facts.topics {
+            *report.messages.entry(topic.clone()).or_default() += t.messages;
+        }
+        report.dropped += s.facts.dropped;
+        report.segments.push(SegmentReport {
+            path: path.display().to_string(),
+            first_tick: ticks.map(|t| t.0),
+            last_tick: ticks.map(|t| t.1),
+            messages: s.facts.topics.values().map(|t| t.messages).sum(),
+            dropped: s.facts.dropped,
+            complete: s.complete,
+        });
+    }
+    Ok(Some(report))
 }
 
 /// Reads the results of `role`, keeps its own figures in `own` and returns the rest.
@@ -285,7 +321,7 @@ mod tests {
         report(&dir, Role::Reward, 100, "joint_state-reward", ());
         let cfg = Config::paper();
         let procs = [Process { role: Role::Arm, pid: 1, restarts: 0, generations: 1 }];
-        let s = compose(&cfg, "t", &dir, &procs, false).unwrap();
+        let s = compose(&cfg, "t", &dir, &procs, false, None).unwrap();
         let _ = std::fs::remove_dir_all(&dir);
 
         let v = serde_json::to_value(&s).unwrap();

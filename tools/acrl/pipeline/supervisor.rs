@@ -10,16 +10,18 @@ use super::orphan::SUPERVISOR_PID_VAR;
 use super::runtime::state::{generations, state_dir};
 use super::runtime::wait::{asked_to_stop, termination_requested, waitset};
 use super::summary::{self, Process};
+use crate::record::segment;
 use acrl_reward::RewardSource;
 use acrl_shared::clock::now_ns;
 use acrl_shared::config::RestartPolicy;
 use acrl_shared::messages::{
-    ControlRequest, ControlResponse, EXTERNAL_SOURCE, Header, MAX_PROCESSES, ProcessRow, RoleStatus, RunInfo,
-    Sources,
+    ControlRequest, ControlResponse, EXTERNAL_SOURCE, Header, MAX_PROCESSES, ProcessRow, Recorded,
+    RoleStatus, RunInfo, Sources,
 };
 use acrl_shared::services::{
     EXEC_PREFIX, GENERATION_VAR, ROLE_VAR, RUN_VAR, Role, Topic, check_run_name, service_name,
 };
+use acrl_shared::storage::{self, NO_SPACE_EXIT};
 use acrl_shared::{Config, HumanSource, Mode};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::server::Server;
@@ -64,8 +66,12 @@ const SILENCE_LIMIT: Duration = Duration::from_secs(10);
 /// The supervisor's own pace: reaping children, progress, control requests.
 const SUPERVISOR_PERIOD: Duration = Duration::from_millis(20);
 
-/// Files of an earlier run in the same folder that this run rewrites.
-const OUTPUTS: [&str; 5] = ["results", "latency", "logs", "recording.mcap", "summary.json"];
+/// Files of an earlier run in the same folder that this run rewrites. (Its recording
+/// segments go too, unless this run resumes from its state: then it appends segments.)
+const OUTPUTS: [&str; 4] = ["results", "latency", "logs", "summary.json"];
+
+/// What the state files, logs, results and histograms of a run take at most, bytes.
+const FOLDER_BYTES: u64 = 8 << 20;
 
 /// One started role process.
 struct Proc {
@@ -109,6 +115,11 @@ struct Slot {
     /// The role was stopped on purpose (feedback swapped to none or keyboard).
     stopped: bool,
     last_pid: u32,
+    /// The last failure (exit status and last log line), how many times in a row it came, and
+    /// the tick the role had reached then: progress beyond it ends the row.
+    last_failure: Option<String>,
+    same_failures: u32,
+    failed_at_tick: u64,
 }
 
 impl Slot {
@@ -156,6 +167,7 @@ pub fn run(plan: &RunPlan) -> Result<summary::RunSummary, String> {
             pids.join(", ")
         ));
     }
+    check_folder(&plan.out, &plan.cfg, plan.record)?;
     prepare_folder(&plan.out, &plan.cfg, plan.fresh)?;
     let dir = std::fs::canonicalize(&plan.out).map_err(|e| format!("{}: {e}", plan.out.display()))?;
 
@@ -164,11 +176,38 @@ pub fn run(plan: &RunPlan) -> Result<summary::RunSummary, String> {
     // last of a dead supervisor's roles does, which waits for what is still settling.
     super::orphan::clean_up_after_the_run();
     let (processes, interrupted) = outcome?;
-    let summary = summary::compose(&plan.cfg, name, &dir, &processes, interrupted)?;
-    let path = dir.join("summary.json");
-    let text = serde_json::to_string_pretty(&summary).expect("plain data serializes");
-    std::fs::write(&path, text + "\n").map_err(|e| format!("{}: {e}", path.display()))?;
+    let recording = summary::recording(&dir)?;
+    let summary = summary::compose(&plan.cfg, name, &dir, &processes, interrupted, recording)?;
+    let path = summary::summary_path(&dir);
+    super::results::write_json(&path, &summary).map_err(|e| e.to_string())?;
     Ok(summary)
+}
+
+/// Refuses a run folder that cannot take the run before anything starts: one that cannot be
+/// written (a read-only filesystem, no permission), or whose filesystem has less free space
+/// than the run will write (its recording's estimate for `run.steps` ticks, see
+/// [`crate::record::size`], and [`FOLDER_BYTES`] for the rest).
+fn check_folder(out: &Path, cfg: &Config, record: bool) -> Result<(), String> {
+    let unwritable = |e: std::io::Error| {
+        format!("{}: the run folder cannot be written ({e}); choose another --out", out.display())
+    };
+    std::fs::create_dir_all(out).map_err(unwritable)?;
+    storage::check_writable(out).map_err(unwritable)?;
+    let recording = if record { crate::record::size::estimate(cfg) } else { 0 };
+    let needed = recording + FOLDER_BYTES;
+    match storage::free_bytes(out) {
+        Some(free) if free < needed => Err(format!(
+            "{}: {} free there, and this run needs about {} ({} for the recording of {} ticks, {} for \
+             its state, logs and results); free some space, or choose another --out, fewer --steps or --no-record",
+            out.display(),
+            storage::format_bytes(free),
+            storage::format_bytes(needed),
+            storage::format_bytes(recording),
+            cfg.run.steps,
+            storage::format_bytes(FOLDER_BYTES),
+        )),
+        _ => Ok(()),
+    }
 }
 
 /// The signal (SIGINT, SIGTERM) that asked this run to stop, once one has.
@@ -201,24 +240,40 @@ fn prepare_folder(out: &Path, cfg: &Config, fresh: bool) -> Result<(), String> {
         let p = out.join(old);
         let _ = if p.is_dir() { std::fs::remove_dir_all(&p) } else { std::fs::remove_file(&p) };
     }
-    // Recording segments of restarted recorders.
-    if let Ok(entries) = std::fs::read_dir(out) {
-        for e in entries.flatten() {
-            let n = e.file_name().to_string_lossy().to_string();
-            if n.starts_with("recording-") && n.ends_with(".mcap") {
-                let _ = std::fs::remove_file(e.path());
-            }
+    // What writers killed before their rename left.
+    for e in std::fs::read_dir(out).into_iter().flatten().flatten() {
+        if storage::is_temp_name(&e.file_name().to_string_lossy()) {
+            let _ = std::fs::remove_file(e.path());
         }
     }
     let state = state_dir(out);
     if fresh {
         let _ = std::fs::remove_dir_all(&state);
-    } else if state.is_dir() && std::fs::read_dir(&state).is_ok_and(|mut d| d.next().is_some()) {
+    }
+    let resuming = state.is_dir() && std::fs::read_dir(&state).is_ok_and(|mut d| d.next().is_some());
+    if resuming {
         info!("resuming from the state files in {} (--fresh starts anew)", state.display());
+    } else {
+        // A run that starts anew records anew.
+        for path in segment::segments(out) {
+            let _ = std::fs::remove_file(path);
+        }
     }
     std::fs::create_dir_all(out.join("logs")).map_err(|e| format!("{}: {e}", out.display()))?;
     let config = out.join("config.toml");
-    std::fs::write(&config, cfg.to_toml()).map_err(|e| format!("{}: {e}", config.display()))
+    storage::write_atomic(&config, cfg.to_toml().as_bytes()).map_err(|e| {
+        match storage::no_space(&config, &e) {
+            Some(full) => full.to_string(),
+            None => format!("{}: {e}", config.display()),
+        }
+    })
+}
+
+/// The message of the last line of `role`'s log (without its stamp), or the line itself.
+fn last_message(dir: &Path, role: Role) -> String {
+    let tail = log_tail(dir, role);
+    let line = tail.lines().last().unwrap_or("");
+    crate::logging::parse_line(line).map_or_else(|| line.to_string(), |l| l.message)
 }
 
 fn log_tail(dir: &Path, role: Role) -> String {
@@ -271,6 +326,8 @@ struct Supervisor<'a> {
     ipc: Ipc,
     info_out: Outbox<RunInfo>,
     sources_out: Outbox<Sources>,
+    /// The arm's word that there is no recorder to wait for (see [`Recorded`]).
+    recorded_out: Outbox<Recorded>,
     refresh: Notifier<Svc>,
     server: Server<Svc, ControlRequest, (), ControlResponse, ()>,
     procs: Vec<Proc>,
@@ -293,6 +350,11 @@ impl<'a> Supervisor<'a> {
         let info_out = ipc.outbox::<RunInfo>(Topic::Info)?;
         info_out.send(info)?;
         let sources_out = ipc.outbox::<Sources>(Topic::Sources)?;
+        let recorded_out = ipc.outbox::<Recorded>(Topic::Recorded)?;
+        if !plan.record {
+            let now = now_ns();
+            recorded_out.send(Recorded { header: Header::new(Recorded::UNRECORDED, now, now) })?;
+        }
         let refresh = ipc.event_notifier(Topic::Refresh)?;
         let control = service_name(name, Topic::Control);
         let server = ipc
@@ -327,6 +389,7 @@ impl<'a> Supervisor<'a> {
             ipc,
             info_out,
             sources_out,
+            recorded_out,
             refresh,
             server,
             procs: Vec::new(),
@@ -450,6 +513,12 @@ impl<'a> Supervisor<'a> {
                 }
                 RoleStatus::RUNNING => {
                     p.ready = true;
+                    if let Some(slot) = self.slots.get_mut(&role)
+                        && st.tick > slot.failed_at_tick
+                    {
+                        // Progress since the last failure: a new failure starts a new row.
+                        slot.same_failures = 0;
+                    }
                     if role == Role::Arm {
                         self.tick = st.tick;
                         bar.set_position(st.tick);
@@ -583,8 +652,13 @@ impl<'a> Supervisor<'a> {
     /// the run.
     fn schedule_restarts(&mut self, crashed: Vec<(Role, ExitStatus, bool)>) -> Result<(), String> {
         for (role, status, cut_short) in crashed {
+            // A full disk: restarting would fail the same way; the run stops with the cause.
+            if status.code() == Some(NO_SPACE_EXIT.into()) {
+                return Err(self.no_space_message(role));
+            }
             // The dead process's ports must leave the services before its successor joins.
             ipc::cleanup_dead_nodes();
+            self.same_failure(role, status, cut_short)?;
             let policy = self.plan.cfg.supervisor.policy(role.name());
             let slot = self.slots.get_mut(&role).expect("a started role");
             let users = slot.source.as_deref().is_some_and(|s| s.starts_with(EXEC_PREFIX));
@@ -608,6 +682,10 @@ impl<'a> Supervisor<'a> {
                 if role == Role::Record {
                     warn!("the recorder exited ({status}); the run goes on without a recording");
                     slot.stopped = true;
+                    // The arm no longer waits for it.
+                    let now = now_ns();
+                    self.recorded_out
+                        .send(Recorded { header: Header::new(Recorded::UNRECORDED, now, now) })?;
                     continue;
                 }
                 return Err(format!(
@@ -638,6 +716,52 @@ impl<'a> Supervisor<'a> {
         }
         self.procs.retain(|p| p.exit.is_none() || !p.retiring);
         Ok(())
+    }
+
+    /// Counts a failure of `role` that ended its process with `status`; an error once the role
+    /// has failed the same way (exit status and last log line) `supervisor.max_same_failures`
+    /// times in a row without progress between. A process killed from outside (SIGKILL, or a
+    /// stray SIGTERM) did not fail: it ends the row.
+    fn same_failure(&mut self, role: Role, status: ExitStatus, cut_short: bool) -> Result<(), String> {
+        let killed = cut_short || status.signal() == Some(Signal::KILL.as_raw());
+        let failure = (!killed).then(|| format!("{status}: {}", last_message(self.dir, role)));
+        let tick = self.procs.iter().filter(|p| p.role == role).map(|p| p.tick).max().unwrap_or(0);
+        let limit = self.plan.cfg.supervisor.max_same_failures;
+        let slot = self.slots.get_mut(&role).expect("a started role");
+        let Some(failure) = failure else {
+            slot.same_failures = 0;
+            return Ok(());
+        };
+        if slot.last_failure.as_ref() == Some(&failure) && slot.same_failures > 0 {
+            slot.same_failures += 1;
+        } else {
+            slot.same_failures = 1;
+            slot.last_failure = Some(failure);
+        }
+        slot.failed_at_tick = tick;
+        if slot.same_failures >= limit {
+            return Err(format!(
+                "the {} process failed the same way {limit} times in a row ({status}), and is not \
+                 restarted again (supervisor.max_same_failures):\n{}",
+                role.name(),
+                log_tail(self.dir, role)
+            ));
+        }
+        Ok(())
+    }
+
+    /// The one message of a run stopped by a full disk: the role's own (its log's last line
+    /// names the file and the free space), or, if the disk was too full for that line, the run
+    /// folder and its free space.
+    fn no_space_message(&self, role: Role) -> String {
+        let said = last_message(self.dir, role);
+        let cause =
+            if said.contains("no space left") { said } else { storage::NoSpace::at(self.dir).to_string() };
+        format!(
+            "the {} process could not write: {cause}; the run stops (the state files and the finished \
+             recording segments are kept: free some space and run again with the same --name and --out to resume)",
+            role.name()
+        )
     }
 
     /// Starts the restarts whose time has come; returns how many.
@@ -836,6 +960,7 @@ impl<'a> Supervisor<'a> {
                 return Err(format!("roles did not become ready: {}", pending.join(", ")));
             }
             self.info_out.refresh();
+            self.recorded_out.refresh();
             let r = ws.wait_and_process_once(|_| {
                 let _ = status_in.listener().try_wait(|_| {});
                 CallbackProgression::Continue
@@ -849,6 +974,11 @@ impl<'a> Supervisor<'a> {
             // stopped for it has not failed.
             if !crashed.is_empty() && termination_requested(&self.ipc) {
                 return Ok(true);
+            }
+            if let Some((role, _, _)) =
+                crashed.iter().find(|(_, status, _)| status.code() == Some(NO_SPACE_EXIT.into()))
+            {
+                return Err(self.no_space_message(*role));
             }
             if let Some((role, status, _)) = crashed.iter().find(|(_, status, _)| status.signal().is_none()) {
                 return Err(format!(
@@ -912,6 +1042,7 @@ impl<'a> Supervisor<'a> {
                 // connections.
                 self.info_out.refresh();
                 self.sources_out.refresh();
+                self.recorded_out.refresh();
                 self.take_status(&status_in, &bar)?;
                 // Roles that stopped for the same Ctrl-C are not restarted.
                 if termination_requested(&self.ipc) {

@@ -1,7 +1,8 @@
 //! What can go wrong writing or reading a recording. Every error names the file; those about
 //! one topic name it too.
 
-use std::path::PathBuf;
+use acrl_shared::storage::{self, NoSpace};
+use std::path::{Path, PathBuf};
 
 /// An error of [`super::Recording`] or of reading a recording back.
 #[derive(Debug, thiserror::Error)]
@@ -39,6 +40,22 @@ pub enum RecordError {
     /// A message that does not decode by its topic's definition.
     #[error("{path}: /{topic}: message {index} (seq {seq}): {source}")]
     Decode { path: PathBuf, topic: String, index: usize, seq: u32, source: DecodeError },
+    /// Not an MCAP file, or one cut before its first records.
+    #[error("{path}: not an MCAP recording: {why}")]
+    NotMcap { path: PathBuf, why: String },
+    /// A write failed: the disk is full.
+    #[error(transparent)]
+    NoSpace(#[from] NoSpace),
+}
+
+impl RecordError {
+    /// A failed file operation on `path`; a full disk is told apart.
+    pub fn io(path: &Path, what: &'static str, source: std::io::Error) -> Self {
+        match storage::no_space(path, &source) {
+            Some(full) => Self::NoSpace(full),
+            None => Self::Io { path: path.to_path_buf(), what, source },
+        }
+    }
 }
 
 /// A `ros2msg` definition this reader does not take.

@@ -9,7 +9,10 @@
 //! - [`standard`]: the standard ROS 2 messages beside them (`/joint_states`, `/diagnostics`,
 //!   `/rosout`), and [`health`], which makes the roles' status into diagnostics;
 //! - [`read`]: [`read_summary`] and [`read_topic`], which decode messages into named values
-//!   by the definitions stored in the file ([`decode`]).
+//!   by the definitions stored in the file ([`decode`]);
+//! - [`segment`]: a run's recording as the segments its recorder processes wrote: listed,
+//!   finished when their writer died ([`segment::recover`]), read as one;
+//! - [`size`]: how large a run's recording grows, for the check of free space before it starts.
 
 pub mod decode;
 pub mod error;
@@ -17,6 +20,8 @@ pub mod health;
 pub mod interfaces;
 pub mod read;
 pub mod schema;
+pub mod segment;
+pub mod size;
 pub mod standard;
 pub mod writer;
 
@@ -27,7 +32,10 @@ pub use decode::{MessageDefinition, Value};
 pub use error::{DecodeError, DefinitionError, RecordError};
 pub use read::{ReadBack, RecordedMessage, TopicData, read_summary, read_topic, read_topics};
 pub use schema::Recordable;
+pub use segment::{
+    FIRST_SEGMENT, Recovery, Segment, read_segment, read_segments, recover, run_segments, segments,
+};
 pub use writer::{
     CONFIG_METADATA, GAPS_TOPIC, Mirror, PROFILE, RECORDING_METADATA, RUN_METADATA, Recording,
-    RecordingSummary, TopicId,
+    RecordingSummary, SegmentFacts, TopicFacts, TopicId,
 };

@@ -58,12 +58,11 @@ fn mcap_error(path: &Path, what: impl Into<String>) -> impl FnOnce(mcap::McapErr
 }
 
 /// Reads the summary section of a finished recording (an error if it has none, e.g. the
-/// recorder was killed): per-topic message counts, schema names and the metadata records.
+/// recorder was killed): per-topic message counts, schema names and the metadata records. Only
+/// the file's end is read.
 pub fn read_summary(path: &Path) -> Result<ReadBack, RecordError> {
-    let buf = read_file(path)?;
-    let summary = mcap::Summary::read(&buf)
-        .map_err(mcap_error(path, "cannot read the summary section"))?
-        .ok_or_else(|| RecordError::Unfinished { path: path.to_path_buf() })?;
+    let summary =
+        super::segment::summary(path)?.ok_or_else(|| RecordError::Unfinished { path: path.to_path_buf() })?;
     let stats =
         summary.stats.as_ref().ok_or_else(|| RecordError::NoStatistics { path: path.to_path_buf() })?;
     let mut messages = BTreeMap::new();
@@ -76,9 +75,10 @@ pub fn read_summary(path: &Path) -> Result<ReadBack, RecordError> {
         schemas.insert(topic, schema);
     }
     let mut metadata = BTreeMap::new();
+    let mut file =
+        std::fs::File::open(path).map_err(|e| RecordError::io(path, "cannot read the recording", e))?;
     for index in &summary.metadata_indexes {
-        let record = mcap::read::metadata(&buf, index)
-            .map_err(mcap_error(path, format!("cannot read metadata `{}`", index.name)))?;
+        let record = super::segment::metadata_at(path, &mut file, index)?;
         metadata.insert(record.name, record.metadata);
     }
     Ok(ReadBack {
@@ -166,6 +166,17 @@ pub fn read_topic(path: &Path, topic: &str) -> Result<TopicData, RecordError> {
 /// read up to its damaged end, with [`TopicData::complete`] false. A topic with no channel in
 /// the file is an error.
 pub fn read_topics(path: &Path, topics: &[&str]) -> Result<BTreeMap<String, TopicData>, RecordError> {
+    let out = read_present(path, topics)?;
+    for name in topics.iter().map(|t| t.strip_prefix('/').unwrap_or(t)) {
+        if !out.contains_key(name) {
+            return Err(RecordError::NoTopic { path: path.to_path_buf(), topic: name.to_string() });
+        }
+    }
+    Ok(out)
+}
+
+/// [`read_topics`] of the topics the file has a channel of; the others are left out.
+pub(crate) fn read_present(path: &Path, topics: &[&str]) -> Result<BTreeMap<String, TopicData>, RecordError> {
     let buf = read_file(path)?;
     let summary = mcap::Summary::read(&buf).ok().flatten();
     let complete = summary.is_some();
@@ -226,10 +237,7 @@ pub fn read_topics(path: &Path, topics: &[&str]) -> Result<BTreeMap<String, Topi
             values,
         });
     }
-    for name in &wanted {
-        let data = out
-            .get_mut(*name)
-            .ok_or_else(|| RecordError::NoTopic { path: path.to_path_buf(), topic: name.to_string() })?;
+    for data in out.values_mut() {
         data.complete = complete && !truncated;
     }
     Ok(out)

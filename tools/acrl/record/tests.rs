@@ -83,7 +83,7 @@ fn header_fields(h: &Header) -> Vec<(String, Value)> {
 }
 
 /// The fields a payload should decode to, written out by hand for each type.
-trait Expected: Recordable {
+trait Expected: Recordable + acrl_shared::messages::Stamped {
     fn sample(seq: u64) -> Self;
     fn expected(&self) -> Vec<(String, Value)>;
 }
@@ -263,7 +263,7 @@ fn check_encoding<T: Expected>() {
         let values = definition.decode(cdr).unwrap();
         let wanted: Vec<Value> = expected.into_iter().map(|(_, v)| v).collect();
         assert_eq!(values, wanted, "{}: values of seq {seq}", T::SCHEMA_NAME);
-        assert_eq!(sample.header().seq, seq);
+        assert_eq!(Recordable::header(&sample).seq, seq);
     }
 }
 
@@ -381,7 +381,7 @@ fn check_topic<T: Expected>(data: &TopicData, n: u64) {
     for (i, m) in data.messages.iter().enumerate() {
         let sample = T::sample(i as u64);
         assert_eq!(m.log_time, 5_000_000_000 + i as u64 * 1000);
-        assert_eq!(m.publish_time, sample.header().t_pub_ns);
+        assert_eq!(m.publish_time, Recordable::header(&sample).t_pub_ns);
         assert_eq!(m.sequence, i as u32);
         let wanted: Vec<Value> = sample.expected().into_iter().map(|(_, v)| v).collect();
         assert_eq!(m.values, wanted, "/{} message {i}", data.topic);
@@ -547,7 +547,8 @@ fn sequence_gaps_are_counted_per_topic() {
     assert!(rec.note_gap(d, 5, 4, 0).is_err());
     let summary = rec.summary();
     assert_eq!(summary.dropped, 8 + 100 + 3);
-    assert_eq!(summary.messages["recording_gaps"], 2);
+    // Every gap is a message of its own, the ones seen in the sequence numbers too.
+    assert_eq!(summary.messages["recording_gaps"], 7);
     assert_eq!(summary.messages["c"], 2);
     let finished = rec.finish().unwrap();
     assert_eq!(finished, summary);
@@ -559,13 +560,14 @@ fn sequence_gaps_are_counted_per_topic() {
     assert_eq!(back.messages, finished.messages);
     let gaps = read_topic(file.path(), GAPS_TOPIC).unwrap();
     assert_eq!(gaps.schema_name, "acrl_msgs/msg/RecordingGap");
-    assert_eq!(gaps.messages.len(), 2);
-    assert_eq!(gaps.value(0, "topic").and_then(Value::as_str), Some("c"));
-    assert_eq!(gaps.column_u64("first_missing").unwrap(), [1, 0]);
-    assert_eq!(gaps.column_u64("last_missing").unwrap(), [100, 1]);
-    assert_eq!(gaps.column_u64("missing").unwrap(), [100, 2]);
-    assert_eq!(gaps.column_u64("dropped_total").unwrap(), [108, 110]);
-    assert_eq!(gaps.messages[1].log_time, 9_000);
+    assert_eq!(gaps.messages.len(), 7);
+    let topics: Vec<&str> = (0..7).map(|i| gaps.value(i, "topic").and_then(Value::as_str).unwrap()).collect();
+    assert_eq!(topics, ["a", "a", "b", "b", "c", "d", "d"]);
+    assert_eq!(gaps.column_u64("first_missing").unwrap(), [13, 17, 0, 2, 1, 0, 2]);
+    assert_eq!(gaps.column_u64("last_missing").unwrap(), [14, 17, 3, 2, 100, 1, 2]);
+    assert_eq!(gaps.column_u64("missing").unwrap(), [2, 1, 4, 1, 100, 2, 1]);
+    assert_eq!(gaps.column_u64("dropped_total").unwrap(), [2, 3, 7, 8, 108, 110, 111]);
+    assert_eq!(gaps.messages[5].log_time, 9_000);
     assert_eq!(gaps.column("topic"), None);
     assert_eq!(gaps.row(0).unwrap().len(), 4);
 }
@@ -591,12 +593,30 @@ fn a_killed_recorder_leaves_what_it_flushed_readable() {
     assert!(len > 500 * 100, "{len} bytes");
     let e = read_summary(copy.path()).unwrap_err();
     // Its end is cut off mid-chunk: the summary section's place holds no magic number.
-    assert!(matches!(&e, RecordError::Mcap { path, .. } if path == copy.path()), "{e}");
+    assert!(matches!(&e, RecordError::Unfinished { path } if path == copy.path()), "{e}");
     assert!(e.to_string().contains(&copy.path().display().to_string()), "{e}");
     let data = read_topic(copy.path(), "features").unwrap();
     assert!(!data.complete);
     assert_eq!(data.messages.len(), 500);
     check_prefix(&data);
+    // Finished as the next recorder finishes it: the complete chunk kept, the open one not.
+    let recovery = crate::record::segment::finish(copy.path()).unwrap().expect("it was unfinished");
+    assert_eq!((recovery.chunks, recovery.messages), (1, 500));
+    assert!(recovery.lost_bytes > 0 && recovery.stopped.is_some(), "{recovery:?}");
+    let data = read_topic(copy.path(), "features").unwrap();
+    assert!(data.complete);
+    assert_eq!(data.messages.len(), 500);
+    check_prefix(&data);
+    let segment = crate::record::segment::read_segment(copy.path()).unwrap();
+    assert!(!segment.complete, "a recovered segment lost its open chunk");
+    // The samples' flags are `seq % 3`: 499 is an end mark, 498 the newest data sample.
+    let facts = segment.facts.topics["features"];
+    assert_eq!(
+        (facts.messages, facts.first, facts.last, facts.end_seq),
+        (500, Some((0, 0)), Some((0, 498)), Some(499))
+    );
+    assert_eq!(read_summary(copy.path()).unwrap().metadata["run"], run, "its metadata kept");
+    assert_eq!(crate::record::segment::finish(copy.path()).unwrap(), None, "finished once");
     // The original still finishes normally.
     let summary = rec.finish().unwrap();
     assert_eq!(summary.messages["features"], 2_000);

@@ -1,6 +1,9 @@
-//! Writing a recording: one MCAP file per run (profile `ros2`), chunked, with the run's
-//! resolved configuration as metadata, one `cdr` channel per topic, the sequence gaps the
-//! recorder saw, and a summary section written on [`Recording::finish`].
+//! Writing a recording: one MCAP file per recorder process (a segment of the run's recording,
+//! profile `ros2`), chunked, with the run's resolved configuration as metadata, one `cdr`
+//! channel per topic, every sequence gap the recorder saw as a message of its own, and a
+//! summary section written on [`Recording::finish`]. A chunk is closed when its writer says
+//! ([`Recording::flush`]) or when it holds [`CHUNK_BYTES`]: what a closed chunk holds is in the
+//! file, and a writer killed at any moment loses only the open chunk.
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -9,7 +12,9 @@ use std::path::{Path, PathBuf};
 
 use mcap::records::{MessageHeader, Metadata};
 
+use acrl_shared::messages::Stamped;
 use acrl_shared::recording::Compression;
+use acrl_shared::storage;
 
 use super::error::RecordError;
 use super::schema::{GAP_ROS2MSG, GAP_SCHEMA_NAME, Recordable, encode_gap};
@@ -26,9 +31,19 @@ pub const CONFIG_METADATA: &str = "config";
 /// The name of the metadata record holding the run description given to [`Recording::create`].
 pub const RUN_METADATA: &str = "run";
 
-/// The name of the metadata record [`Recording::finish`] writes: `messages` and `dropped` in
-/// total, and `<topic>.messages` and `<topic>.dropped` for every topic.
+/// The name of the metadata record [`Recording::finish`] writes (and a recovery, for the
+/// segment it finished): `messages` and `dropped` in total; for every topic
+/// `<topic>.messages` and `<topic>.dropped`, and, once it has data samples, `<topic>.first_seq`,
+/// `<topic>.last_seq` and `<topic>.last_generation` (the first and newest written, end marks
+/// left out) and `<topic>.end_seq` (the end mark's, if one was written).
 pub const RECORDING_METADATA: &str = "recording";
+
+/// The most bytes of messages a chunk holds before the writer closes it by itself.
+pub const CHUNK_BYTES: u64 = 1 << 20;
+
+/// What a message costs in a chunk beyond its CDR bytes: its record (opcode, length, channel,
+/// sequence, log and publish time) and its entry in the chunk's message index.
+pub const MESSAGE_OVERHEAD: u64 = 1 + 8 + 2 + 4 + 8 + 8 + 16;
 
 /// Somewhere else every message of a recording also goes as it is written (the live view): it
 /// is told of each channel once, then handed each message's CDR bytes. It must not block.
@@ -85,6 +100,11 @@ struct Topic {
     dropped: u64,
     /// The sequence number the next sample should carry, once known.
     next_seq: Option<u64>,
+    /// The `(generation, seq)` of the first and of the newest data sample written.
+    first: Option<(u32, u64)>,
+    last: Option<(u32, u64)>,
+    /// The `seq` of the end mark written, if any.
+    end_seq: Option<u64>,
 }
 
 /// An MCAP recording being written.
@@ -112,6 +132,8 @@ pub struct Recording {
     buf: Vec<u8>,
     /// Where messages also go, and the index there of each channel by MCAP channel id.
     mirror: Mirrored,
+    /// Bytes of messages written since the last chunk was closed.
+    unflushed: u64,
 }
 
 impl Recording {
@@ -132,23 +154,24 @@ impl Recording {
         run: &BTreeMap<String, String>,
         compression: Compression,
     ) -> Result<Self, RecordError> {
-        let err =
-            |what: &str, source| RecordError::Mcap { path: path.to_path_buf(), what: what.into(), source };
-        let file = File::create(path).map_err(|source| RecordError::Io {
-            path: path.to_path_buf(),
-            what: "cannot create the recording",
-            source,
-        })?;
+        let err = |what: &str, source| mcap_error(path, what, source);
+        // A segment is never written over: each recorder process writes a file of its own.
+        let file = File::options()
+            .write(true)
+            .create_new(true)
+            .open(path)
+            .map_err(|e| RecordError::io(path, "cannot create the recording", e))?;
         let compression = match compression {
             Compression::None => None,
             Compression::Zstd => Some(mcap::Compression::Zstd),
         };
         // Profile `ros2`: every channel is `cdr` with a `ros2msg` schema, so ROS 2 tools read it.
-        let options = mcap::WriteOptions::new().profile(PROFILE).compression(compression).library(format!(
-            "acrl {} ({})",
-            env!("CARGO_PKG_VERSION"),
-            mcap::LIBRARY_IDENTIFIER
-        ));
+        // Chunks are closed here, not by the library: what is durable must be known.
+        let options = mcap::WriteOptions::new()
+            .profile(PROFILE)
+            .compression(compression)
+            .chunk_size(None)
+            .library(library());
         let mut writer = options
             .create(BufWriter::with_capacity(1 << 16, file))
             .map_err(|e| err("cannot start the recording", e))?;
@@ -171,6 +194,7 @@ impl Recording {
             dropped: 0,
             buf: Vec::with_capacity(1024),
             mirror: None,
+            unflushed: 0,
         })
     }
 
@@ -208,7 +232,7 @@ impl Recording {
     }
 
     fn error(&self, what: impl Into<String>, source: mcap::McapError) -> RecordError {
-        RecordError::Mcap { path: self.path.clone(), what: what.into(), source }
+        mcap_error(&self.path, what, source)
     }
 
     fn schema_id(&mut self, name: &'static str, definition: &str) -> Result<u16, RecordError> {
@@ -261,6 +285,9 @@ impl Recording {
             messages: 0,
             dropped: 0,
             next_seq: None,
+            first: None,
+            last: None,
+            end_seq: None,
         });
         Ok(TopicId(self.topics.len() - 1))
     }
@@ -291,12 +318,16 @@ impl Recording {
             return Err(self.error(format!("cannot write to /{name}"), e));
         }
         t.messages += 1;
+        self.unflushed += self.buf.len() as u64 + MESSAGE_OVERHEAD;
+        if self.unflushed >= CHUNK_BYTES {
+            self.flush()?;
+        }
         Ok(())
     }
 
     /// Writes a sample of a topic whose sequence numbers are not one publisher's count (the
     /// roles' status, from many processes): no gap is counted for it.
-    pub fn write_unsequenced<T: Recordable>(
+    pub fn write_unsequenced<T: Recordable + Stamped>(
         &mut self,
         topic: TopicId,
         sample: &T,
@@ -334,13 +365,14 @@ impl Recording {
     /// Writes one sample: log_time = `log_time_ns` (when the recorder received it),
     /// publish_time = the header's `t_pub_ns`; the MCAP message sequence = the header's `seq`
     /// (truncated to u32). A sample whose `seq` is above the expected one (the previous + 1,
-    /// or the one given to [`Self::expect_seq`]) adds the difference to `dropped`; the first
-    /// sample of a topic with no expectation starts the count at its `seq`; a `seq` at or
-    /// below the previous one (a restarted publisher) adds nothing and restarts the count.
+    /// or the one given to [`Self::expect_seq`]) is a gap, written as [`Self::note_gap`] does
+    /// before the sample; the first sample of a topic with no expectation starts the count at
+    /// its `seq`; a `seq` at or below the previous one (a restarted publisher) adds nothing
+    /// and restarts the count.
     ///
     /// Allocates nothing once warmed up: the encoding buffer is reused (the `mcap` writer grows
     /// its per-chunk indexes amortized).
-    pub fn write<T: Recordable>(
+    pub fn write<T: Recordable + Stamped>(
         &mut self,
         topic: TopicId,
         sample: &T,
@@ -357,19 +389,24 @@ impl Recording {
                 held: t.schema_name,
             });
         }
-        let header = *sample.header();
+        let header = *Recordable::header(sample);
+        if let Some(expected) = t.next_seq
+            && header.seq > expected
+        {
+            self.note_gap(topic, expected, header.seq - 1, log_time_ns)?;
+        }
         self.write_encoded(topic, header.seq as u32, log_time_ns, header.t_pub_ns, |out| {
             sample.encode_cdr(out)
         })?;
         let t = &mut self.topics[topic.0];
-        if let Some(expected) = t.next_seq
-            && header.seq > expected
-        {
-            let missing = header.seq - expected;
-            t.dropped += missing;
-            self.dropped += missing;
-        }
         t.next_seq = Some(header.seq.wrapping_add(1));
+        if header.is_end() {
+            t.end_seq = Some(header.seq);
+        } else if !header.is_warmup() {
+            let key = (Stamped::generation(sample), header.seq);
+            t.first.get_or_insert(key);
+            t.last = Some(key);
+        }
         Ok(())
     }
 
@@ -425,10 +462,29 @@ impl Recording {
         Ok(())
     }
 
-    /// Flushes the buffered writer to the file (called periodically so a kill -9 loses
-    /// little): closes the open chunk, so everything written so far is readable.
+    /// Closes the open chunk and hands the file everything written so far: a writer killed
+    /// after this loses none of it.
     pub fn flush(&mut self) -> Result<(), RecordError> {
-        self.writer.flush().map_err(|e| self.error("cannot write the recording", e))
+        self.writer.flush().map_err(|e| self.error("cannot write the recording", e))?;
+        self.unflushed = 0;
+        Ok(())
+    }
+
+    /// Bytes of messages written since the last chunk was closed.
+    pub fn unflushed_bytes(&self) -> u64 {
+        self.unflushed
+    }
+
+    /// What one topic holds so far.
+    pub fn topic_facts(&self, topic: TopicId) -> Option<TopicFacts> {
+        let t = self.topics.get(topic.0)?;
+        Some(TopicFacts {
+            messages: t.messages,
+            dropped: t.dropped,
+            first: t.first,
+            last: t.last,
+            end_seq: t.end_seq,
+        })
     }
 
     /// Messages written and samples dropped so far on one topic.
@@ -440,26 +496,26 @@ impl Recording {
     /// linear scan) and closes the file.
     pub fn finish(mut self) -> Result<RecordingSummary, RecordError> {
         let summary = self.summary();
-        let mut counts = BTreeMap::new();
-        counts.insert("messages".to_string(), summary.messages.values().sum::<u64>().to_string());
-        counts.insert("dropped".to_string(), self.dropped.to_string());
-        for t in &self.topics {
-            counts.insert(format!("{}.messages", t.name), t.messages.to_string());
-            counts.insert(format!("{}.dropped", t.name), t.dropped.to_string());
+        let mut facts = SegmentFacts { dropped: self.dropped, ..SegmentFacts::default() };
+        for (i, t) in self.topics.iter().enumerate() {
+            facts
+                .topics
+                .insert(t.name.clone(), self.topic_facts(TopicId(i)).expect("a topic of this recording"));
         }
         if self.gaps.is_some() {
-            counts.insert(format!("{GAPS_TOPIC}.messages"), self.gaps_written.to_string());
+            let gaps = TopicFacts { messages: u64::from(self.gaps_written), ..TopicFacts::default() };
+            facts.topics.insert(GAPS_TOPIC.to_string(), gaps);
         }
-        let record = Metadata { name: RECORDING_METADATA.to_string(), metadata: counts };
+        let record = facts.metadata();
         self.writer.write_metadata(&record).map_err(|e| self.error("cannot write metadata", e))?;
         self.writer.finish().map_err(|e| self.error("cannot finish the recording", e))?;
         let Self { writer, path, .. } = self;
         let what = "cannot finish the recording";
         let file = match writer.into_inner().into_inner() {
             Ok(file) => file,
-            Err(e) => return Err(RecordError::Io { path, what, source: e.into_error() }),
+            Err(e) => return Err(RecordError::io(&path, what, e.into_error())),
         };
-        file.sync_all().map_err(|source| RecordError::Io { path, what, source })?;
+        file.sync_all().map_err(|e| RecordError::io(&path, what, e))?;
         Ok(summary)
     }
 
@@ -471,5 +527,91 @@ impl Recording {
             messages.insert(GAPS_TOPIC.to_string(), u64::from(self.gaps_written));
         }
         RecordingSummary { path: self.path.display().to_string(), messages, dropped: self.dropped }
+    }
+}
+
+/// The `library` field of the files this build writes.
+pub fn library() -> String {
+    format!("acrl {} ({})", env!("CARGO_PKG_VERSION"), mcap::LIBRARY_IDENTIFIER)
+}
+
+/// An error of the `mcap` library about `path`; a full disk is told apart.
+pub(crate) fn mcap_error(path: &Path, what: impl Into<String>, source: mcap::McapError) -> RecordError {
+    match source {
+        mcap::McapError::Io(e) => match storage::no_space(path, &e) {
+            Some(full) => RecordError::NoSpace(full),
+            None => RecordError::Mcap {
+                path: path.to_path_buf(),
+                what: what.into(),
+                source: mcap::McapError::Io(e),
+            },
+        },
+        source => RecordError::Mcap { path: path.to_path_buf(), what: what.into(), source },
+    }
+}
+
+/// What one topic of a segment holds, as its [`RECORDING_METADATA`] record says.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct TopicFacts {
+    pub messages: u64,
+    pub dropped: u64,
+    /// The `(generation, seq)` of the first and of the newest data sample (end marks aside).
+    pub first: Option<(u32, u64)>,
+    pub last: Option<(u32, u64)>,
+    /// The `seq` of its end mark, if one was written.
+    pub end_seq: Option<u64>,
+}
+
+/// What a segment holds: per topic (without the slash) and the samples it found missing.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct SegmentFacts {
+    pub topics: BTreeMap<String, TopicFacts>,
+    pub dropped: u64,
+}
+
+impl SegmentFacts {
+    /// The [`RECORDING_METADATA`] record of these facts.
+    pub fn metadata(&self) -> Metadata {
+        let mut m = BTreeMap::new();
+        let total: u64 = self.topics.values().map(|t| t.messages).sum();
+        m.insert("messages".to_string(), total.to_string());
+        m.insert("dropped".to_string(), self.dropped.to_string());
+        for (name, t) in &self.topics {
+            m.insert(format!("{name}.messages"), t.messages.to_string());
+            if name != GAPS_TOPIC {
+                m.insert(format!("{name}.dropped"), t.dropped.to_string());
+            }
+            if let (Some(first), Some(last)) = (t.first, t.last) {
+                m.insert(format!("{name}.first_seq"), first.1.to_string());
+                m.insert(format!("{name}.last_seq"), last.1.to_string());
+                m.insert(format!("{name}.last_generation"), last.0.to_string());
+            }
+            if let Some(end) = t.end_seq {
+                m.insert(format!("{name}.end_seq"), end.to_string());
+            }
+        }
+        Metadata { name: RECORDING_METADATA.to_string(), metadata: m }
+    }
+
+    /// The facts a [`RECORDING_METADATA`] record gives; `None` if it does not say how many
+    /// messages and samples missing it holds.
+    pub fn from_metadata(m: &BTreeMap<String, String>) -> Option<Self> {
+        let number = |key: &str| m.get(key).and_then(|v| v.parse::<u64>().ok());
+        let dropped = number("dropped")?;
+        let mut topics = BTreeMap::new();
+        for key in m.keys() {
+            let Some(name) = key.strip_suffix(".messages") else { continue };
+            let at = |field: &str| number(&format!("{name}.{field}"));
+            let last_generation = at("last_generation").and_then(|g| u32::try_from(g).ok()).unwrap_or(0);
+            let facts = TopicFacts {
+                messages: at("messages")?,
+                dropped: at("dropped").unwrap_or(0),
+                first: at("first_seq").map(|s| (0, s)),
+                last: at("last_seq").map(|s| (last_generation, s)),
+                end_seq: at("end_seq"),
+            };
+            topics.insert(name.to_string(), facts);
+        }
+        Some(Self { topics, dropped })
     }
 }

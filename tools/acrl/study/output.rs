@@ -30,7 +30,7 @@ pub fn write(
     let json = out.join("study.json");
     let mut text = serde_json::to_string_pretty(report).expect("plain data serializes");
     text.push('\n');
-    std::fs::write(&json, text).map_err(io(&json, "cannot write"))?;
+    acrl_shared::storage::write_atomic(&json, text.as_bytes()).map_err(io(&json, "cannot write"))?;
     written.push(json);
     for (name, f) in [("trials.csv", trials_csv as CsvWriter), ("curves.csv", curves_csv)] {
         let path = out.join(name);

@@ -72,7 +72,7 @@ pub fn run(role: Role, run: &str, opts: &RoleOptions) -> Result<(), RoleError> {
                 tick::run(&mut session, teacher)
             }
         }
-        Role::Record => record::run(&mut session).map_err(RoleError::Ipc),
+        Role::Record => record::run(&mut session),
     };
     match &outcome {
         Ok(tick) => {

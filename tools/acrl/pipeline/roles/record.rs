@@ -1,8 +1,15 @@
 //! The `record` role: subscribes to every data topic of the run (and to the roles' status, so
-//! restarts are in the recording) and writes each sample into `recording.mcap`, which
-//! Foxglove opens. It never drops a sample on its own (publishers wait for it when it falls
-//! behind); a gap in a topic's sequence numbers is counted. A restarted recorder writes a new
-//! segment, `recording-<generation>.mcap`, and counts what it missed while it was down.
+//! restarts are in the recording) and writes each sample into its segment of the run's
+//! recording (`recording.mcap`, then `recording-<generation>.mcap`), which Foxglove opens. It
+//! never drops a sample on its own (publishers wait for it when it falls behind); a gap in a
+//! topic's sequence numbers is written into the recording and counted.
+//!
+//! It closes a chunk at least every [`FLUSH_EVERY_NS`] and, in lockstep, every half of
+//! `pace::record_window` ticks, and then tells the arm how far the recording is durable
+//! ([`Recorded`]). A restarted recorder first finishes the segments of the recorders before it
+//! (their last complete chunk kept, see [`crate::record::segment`]) and goes on from what they
+//! hold: what its predecessor had not made durable reaches it again from the publishers'
+//! history, and each sample is in exactly one segment.
 //!
 //! Beside the project's own topics it writes the standard ones ([`crate::record::standard`]):
 //! the joint as `/joint_states`, each role's health as `/diagnostics`, and every line of the
@@ -10,24 +17,26 @@
 //! also serves every channel to Foxglove as it writes it ([`crate::pipeline::live`]).
 
 use crate::logging::{Level, parse_line};
-use crate::pipeline::ipc::{RECORDER_BUFFER, Reader};
+use crate::pipeline::ipc::Reader;
 use crate::pipeline::live::Live;
 use crate::pipeline::logtail::LogTail;
-use crate::pipeline::results::{RecordResults, RecordingReport};
-use crate::pipeline::runtime::Session;
+use crate::pipeline::pace;
+use crate::pipeline::results::{RecordResults, SegmentReport};
 use crate::pipeline::runtime::state::Persist;
 use crate::pipeline::runtime::wait::{wait_attached, waitset};
+use crate::pipeline::runtime::{RoleError, Session};
 use crate::record::health::Health;
+use crate::record::segment::{self, Segment};
 use crate::record::standard::{
     DIAGNOSTIC_ARRAY_ROS2MSG, DIAGNOSTIC_ARRAY_SCHEMA, DIAGNOSTICS_TOPIC, JOINT_STATE_ROS2MSG,
     JOINT_STATE_SCHEMA, JOINT_STATES_TOPIC, LOG_ROS2MSG, LOG_SCHEMA, LogMessage, ROSOUT_TOPIC,
     encode_diagnostics, encode_joint_state, encode_log,
 };
-use crate::record::{Recordable, Recording, TopicId};
+use crate::record::{RecordError, Recordable, Recording, TopicFacts, TopicId};
 use acrl_shared::clock::{monotonic_of, now_ns, wall_time_of};
 use acrl_shared::devices::ArmBackend;
 use acrl_shared::messages::{
-    Action, EmgSample, Features, HumanFeedback, JointState, Reward, RoleStatus, Stamped,
+    Action, EmgSample, Features, Header, HumanFeedback, JointState, Recorded, Reward, RoleStatus, Stamped,
 };
 use acrl_shared::services::Topic;
 use iceoryx2::prelude::ZeroCopySend;
@@ -48,17 +57,15 @@ const LOG_POLL_EVERY_NS: u64 = 250_000_000;
 /// How often `/diagnostics` repeats the roles' health when nothing changes.
 const DIAGNOSTICS_EVERY_NS: u64 = 1_000_000_000;
 
-/// Flush the file after this many samples, so a crash loses little.
-const FLUSH_EVERY: u64 = 50_000;
+/// A chunk is closed at least this often (while it holds anything): what a chunk holds is
+/// lost only if every process of the run dies before it is closed.
+pub const FLUSH_EVERY_NS: u64 = 100_000_000;
 
-/// The newest `(generation, seq)` written per topic: a restarted recorder counts the gap after
-/// it.
+/// What a restarted recorder cannot learn from the segments: how far each role's log has been
+/// copied to `/rosout`, as of the last chunk closed (a kill before the next save copies a few
+/// lines twice, never loses one).
 #[derive(Default, Serialize, Deserialize)]
 struct RecordState {
-    last_seq: BTreeMap<String, (u32, u64)>,
-    /// The recording files written so far, oldest first.
-    segments: Vec<String>,
-    /// How far each role's log has been copied to `/rosout`.
     log_offsets: BTreeMap<String, u64>,
 }
 
@@ -71,7 +78,7 @@ struct Rosout {
 }
 
 impl Rosout {
-    fn open(ctx: &Session, rec: &mut Recording, st: &RecordState) -> Result<Self, String> {
+    fn open(ctx: &Session, rec: &mut Recording, st: &RecordState) -> Result<Self, RecordError> {
         Ok(Self {
             tail: LogTail::new(&ctx.dir.join("logs"), &st.log_offsets),
             topic: rec.add_schema_topic(ROSOUT_TOPIC, LOG_SCHEMA, LOG_ROS2MSG)?,
@@ -84,7 +91,7 @@ impl Rosout {
     /// unless `now`; returns whether it looked. A line that is not a log line (a program of
     /// the user's printing, a traceback) is copied as an info line of its file's role,
     /// stamped when it was read.
-    fn copy(&mut self, rec: &mut Recording, now: bool) -> Result<bool, String> {
+    fn copy(&mut self, rec: &mut Recording, now: bool) -> Result<bool, RecordError> {
         let t = now_ns();
         if !now && t.saturating_sub(self.polled_ns) < LOG_POLL_EVERY_NS {
             return Ok(false);
@@ -111,7 +118,7 @@ impl Rosout {
             let done = rec.write_encoded(topic, *written, log_time, log_time, |out| encode_log(out, &log));
             *written += 1;
             if let Err(e) = done {
-                failed.get_or_insert(e.to_string());
+                failed.get_or_insert(e);
             }
         });
         failed.map_or(Ok(true), Err)
@@ -122,57 +129,75 @@ impl Rosout {
 struct Tap<T: Recordable + Stamped + Debug + ZeroCopySend + 'static> {
     reader: Reader<T>,
     topic: TopicId,
-    name: &'static str,
-    /// The newest `(generation, seq)` written (a cell: the WaitSet holds a borrow of the
-    /// inbox).
+    /// The newest `(generation, seq)` of a data sample in this or an earlier segment (a cell:
+    /// the WaitSet holds a borrow of the inbox).
     last: std::cell::Cell<Option<(u32, u64)>>,
+    /// The `seq` of the end mark written, in this or an earlier segment.
+    end: std::cell::Cell<Option<u64>>,
 }
 
 impl<T: Recordable + Stamped + Debug + ZeroCopySend + 'static> Tap<T> {
-    fn open(ctx: &Session, rec: &mut Recording, topic: Topic, st: &RecordState) -> Result<Self, String> {
-        let reader = ctx.ipc.reader::<T>(topic, RECORDER_BUFFER)?;
+    /// Subscribes to `topic` (with the whole history: what a dead recorder had not made
+    /// durable) and goes on from where the earlier segments stop.
+    fn open(ctx: &Session, rec: &mut Recording, topic: Topic, earlier: &Earlier) -> Result<Self, RoleError> {
+        let reader = ctx.ipc.recorder_reader::<T>(topic)?;
         let name = topic.name();
         let id = rec.add_topic::<T>(name)?;
-        let last = st.last_seq.get(name).copied();
-        if let Some((_, seq)) = last {
+        let held = earlier.topics.get(name).copied().unwrap_or_default();
+        if let Some((_, seq)) = held.last {
             rec.expect_seq(id, seq + 1)?;
         }
-        Ok(Self { reader, topic: id, name, last: std::cell::Cell::new(last) })
+        Ok(Self {
+            reader,
+            topic: id,
+            last: std::cell::Cell::new(held.last),
+            end: std::cell::Cell::new(held.end_seq),
+        })
     }
 
     /// Writes every pending sample that carries data (not the warm-up round's, not the end
-    /// marks other than the joint state's, which holds the final angle, and not what an
-    /// earlier segment already holds); returns how many were written. Calls `on` for each
+    /// marks other than the joint state's, which holds the final angle, and not what this or
+    /// an earlier segment already holds); returns how many were written. Calls `on` for each
     /// sample received and `written` for each one written.
     fn drain(
         &self,
         rec: &mut Recording,
         keep_end: bool,
         mut on: impl FnMut(&T),
-        mut written: impl FnMut(&mut Recording, &T) -> Result<(), String>,
-    ) -> Result<u64, String> {
+        mut written: impl FnMut(&mut Recording, &T) -> Result<(), RecordError>,
+    ) -> Result<u64, RoleError> {
         let mut n = 0;
         while let Some(sample) = self.reader.receive()? {
             on(&sample);
             let h = Recordable::header(&sample);
             let at = (Stamped::generation(&sample), h.seq);
-            if h.is_warmup() || (h.is_end() && !keep_end) || self.last.get().is_some_and(|l| at <= l) {
+            if h.is_warmup() {
                 continue;
             }
-            if self.last.get().is_some_and(|(g, _)| at.0 > g) {
-                // A newer process numbers its messages afresh: no gap to count at the change.
-                rec.restart_seq(self.topic)?;
+            if h.is_end() {
+                if !keep_end || self.end.get() == Some(h.seq) {
+                    continue;
+                }
+                self.end.set(Some(h.seq));
+            } else {
+                if self.last.get().is_some_and(|l| at <= l) {
+                    continue;
+                }
+                if self.last.get().is_some_and(|(g, _)| at.0 > g) {
+                    // A newer process numbers its messages afresh: no gap to count at the change.
+                    rec.restart_seq(self.topic)?;
+                }
+                self.last.set(Some(at));
             }
             rec.write(self.topic, &sample, now_ns())?;
             written(rec, &sample)?;
-            self.last.set(Some(at));
             n += 1;
         }
         Ok(n)
     }
 
     /// [`Self::drain`] of a topic whose end mark carries nothing and that nothing else mirrors.
-    fn drain_data(&self, rec: &mut Recording) -> Result<u64, String> {
+    fn drain_data(&self, rec: &mut Recording) -> Result<u64, RoleError> {
         self.drain(rec, false, |_| {}, |_, _| Ok(()))
     }
 }
@@ -195,7 +220,12 @@ struct Taps {
 
 impl Taps {
     /// Writes everything pending; sets `ended` when the joint state closes the run.
-    fn drain_all(&self, rec: &mut Recording, health: &mut Health, ended: &mut bool) -> Result<u64, String> {
+    fn drain_all(
+        &self,
+        rec: &mut Recording,
+        health: &mut Health,
+        ended: &mut bool,
+    ) -> Result<u64, RoleError> {
         let joint_name = self.joint_name.as_str();
         let joint_states = |rec: &mut Recording, js: &JointState| {
             let h = &js.header;
@@ -226,32 +256,116 @@ impl Taps {
         Ok(n)
     }
 
-    /// The newest `seq` written per topic.
-    fn last_seqs(&self) -> [(&'static str, Option<(u32, u64)>); 6] {
-        [
-            (self.joints.name, self.joints.last.get()),
-            (self.emg.name, self.emg.last.get()),
-            (self.features.name, self.features.last.get()),
-            (self.rewards.name, self.rewards.last.get()),
-            (self.actions.name, self.actions.last.get()),
-            (self.feedback.name, self.feedback.last.get()),
-        ]
+    /// The last tick whose joint state is written (end marks aside).
+    fn last_tick(&self) -> Option<u64> {
+        self.joints.last.get().map(|(_, seq)| seq)
     }
 }
 
-/// The recording file of a generation of the recorder.
-fn segment(dir: &Path, generation: u32) -> std::path::PathBuf {
-    // The run's first recorder writes `recording.mcap` (a resumed run's first one is of a
-    // later generation); a restarted one, a segment of its own.
-    let first = dir.join("recording.mcap");
-    if first.exists() { dir.join(format!("recording-{generation}.mcap")) } else { first }
+/// Where the segments written before this recorder's stop: what each topic holds last.
+#[derive(Default)]
+struct Earlier {
+    topics: BTreeMap<String, TopicFacts>,
 }
 
-pub fn run(ctx: &mut Session) -> Result<u64, String> {
+impl Earlier {
+    /// Finishes every segment of run folder `dir` whose writer died (a recorder killed, every
+    /// process of an earlier run killed at once) and reads what they hold: per topic, its
+    /// newest data sample and the last end mark, of the newest segment that has them.
+    fn finish_and_read(dir: &Path) -> Result<Self, RoleError> {
+        segment::remove_unfinished_recoveries(dir);
+        let mut held = Self::default();
+        for path in segment::segments(dir) {
+            if let Some(r) = segment::finish(&path)? {
+                tracing::info!(
+                    "finished {}: {} complete chunks ({} messages) kept, {} bytes of an unfinished chunk left out",
+                    path.display(),
+                    r.chunks,
+                    r.messages,
+                    r.lost_bytes
+                );
+            }
+            let Segment { facts, .. } = segment::read_segment(&path)?;
+            for (name, t) in facts.topics {
+                let held = held.topics.entry(name).or_default();
+                if t.last.is_some() {
+                    held.last = t.last;
+                }
+                if t.end_seq.is_some() {
+                    held.end_seq = t.end_seq;
+                }
+            }
+        }
+        Ok(held)
+    }
+
+    /// The first tick whose samples may not all be on the disk: the earlier segments' last
+    /// joint state's.
+    fn durable(&self) -> u64 {
+        self.topics.get(Topic::JointState.name()).and_then(|t| t.last).map_or(0, |(_, seq)| seq)
+    }
+}
+
+/// When the open chunk is closed, and what the arm is told then.
+struct Durability {
+    out: std::rc::Rc<crate::pipeline::ipc::Outbox<Recorded>>,
+    flushed_ns: u64,
+    /// The last tick written when the chunk was last closed.
+    flushed_tick: Option<u64>,
+    /// Ticks after which a lockstep recorder closes its chunk: half the arm's window.
+    every_ticks: Option<u64>,
+}
+
+impl Durability {
+    /// Whether the open chunk is due to be closed.
+    fn due(&self, rec: &Recording, tick: Option<u64>, now: u64) -> bool {
+        let ticks = match (tick, self.flushed_tick) {
+            (Some(t), Some(f)) => t.saturating_sub(f),
+            (Some(t), None) => t,
+            _ => 0,
+        };
+        rec.unflushed_bytes() > 0
+            && (now.saturating_sub(self.flushed_ns) >= FLUSH_EVERY_NS
+                || self.every_ticks.is_some_and(|every| ticks >= every))
+    }
+
+    /// Closes the chunk and tells the arm that the ticks before `tick` are durable: all their
+    /// samples were published before tick `tick`'s joint state, and taken with it or before.
+    fn flush(&mut self, rec: &mut Recording, tick: Option<u64>, now: u64) -> Result<(), RoleError> {
+        rec.flush()?;
+        self.flushed_ns = now;
+        self.flushed_tick = tick;
+        if let Some(t) = tick {
+            self.tell(t)?;
+        }
+        Ok(())
+    }
+
+    /// Tells the arm that every sample of the ticks before `tick` is on the disk.
+    fn tell(&self, tick: u64) -> Result<(), RoleError> {
+        let now = now_ns();
+        Ok(self.out.send(Recorded { header: Header::new(tick, now, now) })?)
+    }
+}
+
+/// This recorder's segment in the summary's terms.
+fn segment_report(rec: &Recording, first_tick: Option<u64>, last_tick: Option<u64>) -> SegmentReport {
+    let s = rec.summary();
+    SegmentReport {
+        path: s.path,
+        first_tick,
+        last_tick,
+        messages: s.messages.values().sum(),
+        dropped: s.dropped,
+        complete: true,
+    }
+}
+
+pub fn run(ctx: &mut Session) -> Result<u64, RoleError> {
     let (mut persist, restored) = Persist::open(ctx, &RecordState::default())?;
     let mut st = restored.map_or_else(RecordState::default, |(_, s)| s);
-    let path = segment(&ctx.dir, ctx.generation);
-    st.segments.push(path.display().to_string());
+    let earlier = Earlier::finish_and_read(&ctx.dir)?;
+    let path = segment::segment_path(&ctx.dir, ctx.generation);
     let mut run = BTreeMap::new();
     run.insert("mode".to_string(), ctx.cfg.run.mode.name().to_string());
     run.insert("reward".to_string(), ctx.cfg.run.reward.name().to_string());
@@ -263,8 +377,9 @@ pub fn run(ctx: &mut Session) -> Result<u64, String> {
     if let Some(addr) = ctx.cfg.record.live {
         let live = Live::start(addr, ctx.ipc.run())?;
         // The address actually served (port 0 asks for any free one), for the viewer to read.
-        std::fs::write(ctx.dir.join(LIVE_URL_FILE), format!("{}\n", live.url()))
-            .map_err(|e| format!("{}: {e}", ctx.dir.join(LIVE_URL_FILE).display()))?;
+        let url = ctx.dir.join(LIVE_URL_FILE);
+        acrl_shared::storage::write_atomic(&url, format!("{}\n", live.url()).as_bytes())
+            .map_err(|e| RecordError::io(&url, "cannot write", e))?;
         rec.mirror_to(Box::new(live));
     }
     let joint_name = match &ctx.cfg.devices.arm {
@@ -272,12 +387,12 @@ pub fn run(ctx: &mut Session) -> Result<u64, String> {
         _ => JOINT_NAME.to_string(),
     };
     let taps = Taps {
-        joints: Tap::open(ctx, &mut rec, Topic::JointState, &st)?,
-        emg: Tap::open(ctx, &mut rec, Topic::Emg, &st)?,
-        features: Tap::open(ctx, &mut rec, Topic::Features, &st)?,
-        rewards: Tap::open(ctx, &mut rec, Topic::Reward, &st)?,
-        actions: Tap::open(ctx, &mut rec, Topic::Action, &st)?,
-        feedback: Tap::open(ctx, &mut rec, Topic::Feedback, &st)?,
+        joints: Tap::open(ctx, &mut rec, Topic::JointState, &earlier)?,
+        emg: Tap::open(ctx, &mut rec, Topic::Emg, &earlier)?,
+        features: Tap::open(ctx, &mut rec, Topic::Features, &earlier)?,
+        rewards: Tap::open(ctx, &mut rec, Topic::Reward, &earlier)?,
+        actions: Tap::open(ctx, &mut rec, Topic::Action, &earlier)?,
+        feedback: Tap::open(ctx, &mut rec, Topic::Feedback, &earlier)?,
         // Status messages come from many processes, each counting on its own: no gap counting.
         status: ctx.ipc.reader::<RoleStatus>(Topic::Status, 256)?,
         status_topic: rec.add_topic::<RoleStatus>(Topic::Status.name())?,
@@ -291,49 +406,56 @@ pub fn run(ctx: &mut Session) -> Result<u64, String> {
     };
     let mut health = Health::default();
     let mut rosout = Rosout::open(ctx, &mut rec, &st)?;
-    // Woken by the arm every many ticks (see `pace`), it takes everything pending on every topic;
-    // it listens to no other topic, so their publishers have no wake-up to send it.
+    let lockstep = ctx.cfg.run.mode == acrl_shared::Mode::Lockstep;
+    let mut durability = Durability {
+        out: ctx.outbox::<Recorded>(Topic::Recorded)?,
+        flushed_ns: now_ns(),
+        flushed_tick: taps.last_tick(),
+        every_ticks: lockstep.then(|| pace::record_window(&ctx.cfg) / 2),
+    };
+    // What the earlier segments hold is durable (less their last tick, whose other samples the
+    // dead writer may not have closed): a restarted arm reads it from the history.
+    durability.tell(earlier.durable().saturating_sub(1))?;
+    // Woken by the arm every many ticks (see `pace`), it takes everything pending on every
+    // topic; it listens to no other topic, so their publishers have no wake-up to send it. It
+    // also wakes every [`FLUSH_EVERY_NS`], to close its chunk and to take what publishers hand
+    // a new recorder as history while the loop waits for it.
     // (It must also receive while the publishers are still sending: iceoryx2 0.10 does not
     // hand a subscriber the samples of a publisher that stopped sending before the
     // subscriber's first receive.)
     let refresh = ctx.refresh_listener()?;
     let ws = waitset()?;
     let tick = ctx.ipc.event_listener(Topic::RecordTicks)?;
-    let g_joint = ws.attach_notification(&tick).map_err(|e| format!("{e:?}"))?;
-    let g_refresh = ws.attach_notification(&refresh).map_err(|e| format!("{e:?}"))?;
+    let attach_error = |e| RoleError::Wait { what: "cannot attach to a WaitSet", detail: format!("{e:?}") };
+    let g_joint = ws.attach_notification(&tick).map_err(attach_error)?;
+    let g_refresh = ws.attach_notification(&refresh).map_err(attach_error)?;
     let attached = [(&g_joint, &tick), (&g_refresh, &refresh)];
     ctx.announce(RoleStatus::READY, 0);
 
     let mut ended = false;
     let mut written = 0u64;
-    let mut since_flush = 0u64;
+    let every = std::time::Duration::from_nanos(FLUSH_EVERY_NS);
     loop {
-        let woken = wait_attached(&ws, &attached, None)?;
+        let woken = wait_attached(&ws, &attached, Some(every))?;
+        if woken.fired(1) {
+            // A restarted arm reads how far the recording is from the history.
+            durability.out.refresh();
+        }
         let n = taps.drain_all(&mut rec, &mut health, &mut ended)?;
-        if rosout.copy(&mut rec, false)? {
-            st.log_offsets = rosout.tail.offsets();
-        }
+        rosout.copy(&mut rec, false)?;
         written += n;
-        since_flush += n;
-        if since_flush >= FLUSH_EVERY {
-            rec.flush()?;
-            since_flush = 0;
-        }
-        if n > 0 || ended {
-            for (name, last) in taps.last_seqs() {
-                // Updated in place: no allocation once every topic has its entry.
-                match (last, st.last_seq.get_mut(name)) {
-                    (Some(l), Some(v)) => *v = l,
-                    (Some(l), None) => {
-                        st.last_seq.insert(name.to_string(), l);
-                    }
-                    (None, _) => {}
-                }
-            }
+        let now = now_ns();
+        if durability.due(&rec, taps.last_tick(), now) {
+            durability.flush(&mut rec, taps.last_tick(), now)?;
+            // The offsets as of the chunk just closed: a kill before the next copies a few
+            // lines again rather than losing them.
+            st.log_offsets = rosout.tail.offsets();
             persist.save(written, &st)?;
-            if let Some((_, tick)) = taps.joints.last.get() {
-                ctx.progress(tick);
-            }
+        }
+        if let Some(tick) = taps.last_tick()
+            && n > 0
+        {
+            ctx.progress(&persist, tick)?;
         }
         if ended || woken.stop {
             // Whatever was published before the end is in the queues: take it all.
@@ -342,13 +464,12 @@ pub fn run(ctx: &mut Session) -> Result<u64, String> {
             break;
         }
     }
-    let summary = rec.finish()?;
-    let recording = RecordingReport {
-        path: summary.path,
-        messages: summary.messages,
-        dropped: summary.dropped,
-        segments: st.segments.clone(),
-    };
-    ctx.write_results(written, &[], RecordResults { recording })?;
+    let ticks = rec.topic_facts(taps.joints.topic).unwrap_or_default();
+    let segment = segment_report(&rec, ticks.first.map(|k| k.1), ticks.last.map(|k| k.1));
+    rec.finish()?;
+    st.log_offsets = rosout.tail.offsets();
+    persist.save(written, &st)?;
+    persist.sync()?;
+    ctx.write_results(written, &[], RecordResults { segment })?;
     Ok(written)
 }

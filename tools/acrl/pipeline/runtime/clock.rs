@@ -3,7 +3,9 @@
 //! it takes in lockstep) and applies it or holds. The runtime does the protocol around it:
 //! the warm-up round before tick 0, the epoch, the ticks missed while a realtime arm was down,
 //! the resend of its last joint states after a restart, the wake-ups of the roles off the
-//! tick's path, the end mark, the state saved after every tick, sense-to-act and the hop.
+//! tick's path, the end mark, the state saved after every tick, sense-to-act and the hop. In
+//! lockstep it also waits for the recorder, as for any role: it runs no further ahead of the
+//! recording's durable tick than `pace::record_window`.
 
 use super::error::{RoleError, wait_error};
 use super::session::{Session, hop_histogram, record_hop};
@@ -14,7 +16,7 @@ use crate::pipeline::pace::{self, OffPathWake};
 use acrl_shared::Mode;
 use acrl_shared::clock::{now_ns, sleep_until_ns};
 use acrl_shared::latency::LatencyHistogram;
-use acrl_shared::messages::{Action, Header, JointState, RoleStatus, Stamped};
+use acrl_shared::messages::{Action, Header, JointState, Recorded, RoleStatus, Stamped};
 use acrl_shared::services::Topic;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -94,6 +96,17 @@ pub fn run<R: ClockRole>(session: &mut Session, mut role: R) -> Result<u64, Role
         ws.attach_notification(actions.listener()).map_err(wait_error("cannot attach to a WaitSet"))?;
     let g_refresh = ws.attach_notification(&refresh).map_err(wait_error("cannot attach to a WaitSet"))?;
     let attached = [(&g_action, actions.listener()), (&g_refresh, &refresh)];
+    // How far the recording is durable, and the wait for it (lockstep only).
+    let recorded = session.ipc.inbox::<Recorded>(Topic::Recorded, 4)?;
+    let ws_recorded = waitset()?;
+    let g_recorded = ws_recorded
+        .attach_notification(recorded.listener())
+        .map_err(wait_error("cannot attach to a WaitSet"))?;
+    let g_refresh2 =
+        ws_recorded.attach_notification(&refresh).map_err(wait_error("cannot attach to a WaitSet"))?;
+    let on_recorded = [(&g_recorded, recorded.listener()), (&g_refresh2, &refresh)];
+    let window = pace::record_window(&cfg);
+    let mut durable = 0u64;
 
     let fresh =
         Saved { next_tick: 0, epoch_ns: 0, sent: Sent::new(pace::arm_resend(&cfg)), role: role.fresh() };
@@ -169,6 +182,34 @@ pub fn run<R: ClockRole>(session: &mut Session, mut role: R) -> Result<u64, Role
         off_path.now();
     }
 
+    // Waits until tick `k` is within the window of the recording's durable tick; `true` if
+    // asked to stop meanwhile. Only a tick at the window's edge looks at the recorder's word.
+    let mut await_recording = |k: u64| -> Result<bool, RoleError> {
+        let mut woke = false;
+        while k >= durable.saturating_add(window) {
+            while let Some(r) = recorded.receive()? {
+                durable = durable.max(r.header.seq);
+            }
+            if k < durable.saturating_add(window) {
+                break;
+            }
+            if !woke {
+                // The recorder may be asleep until its next wake-up: it has all it needs now.
+                off_path.now();
+                woke = true;
+            }
+            let woken = wait_attached(&ws_recorded, &on_recorded, None)?;
+            if woken.fired(1) {
+                joint_out.refresh();
+                off_path.now();
+            }
+            if woken.stop {
+                return Ok(true);
+            }
+        }
+        Ok(false)
+    };
+
     let started = now_ns();
     let first = st.next_tick;
     let mut interrupted = false;
@@ -176,6 +217,9 @@ pub fn run<R: ClockRole>(session: &mut Session, mut role: R) -> Result<u64, Role
         let k = st.next_tick;
         if realtime {
             sleep_until_ns(st.epoch_ns + k * period_ns);
+        } else if await_recording(k)? {
+            interrupted = true;
+            break;
         }
         let t_sense = now_ns();
         let Some(mut js) = role.sense(&mut st.role, k) else { break };
@@ -199,7 +243,7 @@ pub fn run<R: ClockRole>(session: &mut Session, mut role: R) -> Result<u64, Role
         if role.lost() {
             break;
         }
-        session.progress(st.next_tick);
+        session.progress(&persist, st.next_tick)?;
     }
     let elapsed_s = (now_ns() - started) as f64 / 1e9;
     let mut last = role.last(&st.role);
@@ -207,6 +251,7 @@ pub fn run<R: ClockRole>(session: &mut Session, mut role: R) -> Result<u64, Role
     joint_out.send(last)?;
     off_path.now();
 
+    persist.sync()?;
     let run = ClockRun { elapsed_s, stepped: st.next_tick - first, interrupted, deadline_ns };
     let results = role.finish(&st.role, run);
     session.write_results(st.next_tick, &[sense_to_act, hop], results)?;

@@ -3,6 +3,7 @@
 use super::super::results::ResultsError;
 use acrl_shared::config::ConfigError;
 use acrl_shared::state_file::StateFileError;
+use acrl_shared::storage::NoSpace;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -61,6 +62,26 @@ pub enum RoleError {
     /// The person's terminal (the keyboard role) failed.
     #[error("{0}")]
     Terminal(String),
+    /// A file of the run could not be written: the disk is full.
+    #[error(transparent)]
+    NoSpace(#[from] NoSpace),
+    /// The recording could not be written or finished.
+    #[error(transparent)]
+    Recording(#[from] crate::record::RecordError),
+}
+
+impl RoleError {
+    /// The full disk that stopped the role, if that is what did: the run then stops, as a
+    /// restart would fail the same way.
+    pub fn no_space(&self) -> Option<&NoSpace> {
+        match self {
+            Self::NoSpace(e)
+            | Self::State(StateFileError::NoSpace(e))
+            | Self::Results(ResultsError::NoSpace(e))
+            | Self::Recording(crate::record::RecordError::NoSpace(e)) => Some(e),
+            _ => None,
+        }
+    }
 }
 
 /// The ipc layer's errors are messages that name the service at fault.

@@ -74,12 +74,12 @@ pub fn run<R: FreeRole>(session: &mut Session, mut role: R) -> Result<u64, RoleE
             && !js.header.is_warmup()
         {
             if js.header.is_end() {
-                return finish(session, &mut role, &st, ticks);
+                return finish(session, &persist, &mut role, &st, ticks);
             }
             break js.header.t_origin_ns.saturating_sub((js.header.seq as f64 * period_ns) as u64);
         }
         if wait_attached(&ws, &attached, role.idle_every())?.stop {
-            return finish(session, &mut role, &st, ticks);
+            return finish(session, &persist, &mut role, &st, ticks);
         }
         role.idle();
     };
@@ -91,7 +91,7 @@ pub fn run<R: FreeRole>(session: &mut Session, mut role: R) -> Result<u64, RoleE
         match sent {
             Some(tick) => {
                 persist.save(tick, &st)?;
-                session.progress(tick);
+                session.progress(&persist, tick)?;
                 ticks = ticks.max(tick + 1);
             }
             None => {
@@ -118,10 +118,17 @@ pub fn run<R: FreeRole>(session: &mut Session, mut role: R) -> Result<u64, RoleE
             break;
         }
     }
-    finish(session, &mut role, &st, ticks)
+    finish(session, &persist, &mut role, &st, ticks)
 }
 
-fn finish<R: FreeRole>(session: &Session, role: &mut R, st: &R::State, ticks: u64) -> Result<u64, RoleError> {
+fn finish<R: FreeRole>(
+    session: &Session,
+    persist: &Persist,
+    role: &mut R,
+    st: &R::State,
+    ticks: u64,
+) -> Result<u64, RoleError> {
+    persist.sync()?;
     let results = role.finish(st);
     session.write_results(ticks, &[], results)?;
     Ok(ticks)

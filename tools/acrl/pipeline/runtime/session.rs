@@ -7,12 +7,14 @@ use super::super::ipc::{Inbox, Ipc, Outbox, Refresh, init_logging};
 use super::super::results::{RESULTS_SCHEMA, RoleReport, write_report};
 use super::super::rt::{self, RtObtained};
 use super::error::RoleError;
+use super::state::Persist;
 use super::wait::{STOP_REQUESTED, wait_attached, waitset};
 use acrl_shared::Config;
 use acrl_shared::clock::{now_ns, wall_time_of};
 use acrl_shared::latency::{Interval, LatencyHistogram};
 use acrl_shared::messages::{Header, RoleStatus, RunInfo};
 use acrl_shared::services::{Role, Topic, check_run_name};
+use acrl_shared::storage;
 use iceoryx2::prelude::*;
 use serde::Serialize;
 use std::path::PathBuf;
@@ -102,11 +104,20 @@ impl Session {
     }
 
     /// Announces [`RoleStatus::RUNNING`] with the last completed `tick`, at most every
-    /// [`PROGRESS_EVERY_NS`]: the supervisor's progress bar and `acrl status` show it.
-    pub fn progress(&mut self, tick: u64) {
+    /// [`PROGRESS_EVERY_NS`]: the supervisor's progress bar and `acrl status` show it. The
+    /// state file is synced first, so a tick the run reports as done is on the disk.
+    pub fn progress(&mut self, persist: &Persist, tick: u64) -> Result<(), RoleError> {
         if now_ns().saturating_sub(self.announced_ns) >= PROGRESS_EVERY_NS {
-            self.announce(RoleStatus::RUNNING, tick);
+            self.report(persist, RoleStatus::RUNNING, tick)?;
         }
+        Ok(())
+    }
+
+    /// Announces `state` with the last completed `tick` once the state file is synced.
+    pub fn report(&mut self, persist: &Persist, state: u32, tick: u64) -> Result<(), RoleError> {
+        persist.sync()?;
+        self.announce(state, tick);
+        Ok(())
     }
 
     /// The run-wide refresh event: the supervisor fires it after a restarted role is ready,
@@ -176,8 +187,10 @@ impl Session {
         };
         let latency = self.dir.join("latency");
         for h in histograms {
-            h.write_files(&latency, &interval)
-                .map_err(|e| RoleError::Histogram { path: e.path, detail: e.source.to_string() })?;
+            h.write_files(&latency, &interval).map_err(|e| match storage::no_space(&e.path, &e.source) {
+                Some(full) => RoleError::NoSpace(full),
+                None => RoleError::Histogram { path: e.path, detail: e.source.to_string() },
+            })?;
         }
         let report = RoleReport {
             schema_version: RESULTS_SCHEMA,

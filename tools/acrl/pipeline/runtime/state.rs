@@ -121,6 +121,12 @@ impl Persist {
             })
             .map_err(RoleError::from)
     }
+
+    /// Syncs the state file: the state saved last survives a power cut. Called before a role
+    /// reports a tick as done (progress, its end), at most every 100 ms.
+    pub fn sync(&self) -> Result<(), RoleError> {
+        self.file.sync().map_err(RoleError::from)
+    }
 }
 
 /// How many of its last samples a role on the tick's path (features, reward, learner) keeps to

@@ -333,7 +333,7 @@ pub fn run<R: TickRole>(session: &mut Session, mut role: R) -> Result<u64, RoleE
                         Header::new(h.seq, h.t_origin_ns, now_ns()).with_flags(Header::END),
                     ))?;
                 }
-                return finish(session, &mut role, &st, hops);
+                return finish(session, &persist, &mut role, &st, hops);
             }
             if h.seq < st.next_tick {
                 continue;
@@ -367,15 +367,15 @@ pub fn run<R: TickRole>(session: &mut Session, mut role: R) -> Result<u64, RoleE
             st.next_tick = tick.k + 1;
             persist.save(tick.k, &st)?;
             if delivered {
-                session.progress(tick.k);
+                session.progress(&persist, tick.k)?;
             } else {
                 // A swapped-in process says at once that it delivers, so the old one can go.
-                session.announce(RoleStatus::RUNNING, tick.k);
+                session.report(&persist, RoleStatus::RUNNING, tick.k)?;
                 delivered = true;
             }
         }
     }
-    finish(session, &mut role, &st, hops)
+    finish(session, &persist, &mut role, &st, hops)
 }
 
 /// Drops every pending tick but the newest (and an end mark after it).
@@ -394,10 +394,12 @@ fn keep_newest<T: Stamped>(pending: &mut VecDeque<(T, u64)>) {
 
 fn finish<R: TickRole>(
     session: &Session,
+    persist: &Persist,
     role: &mut R,
     st: &Saved<R::State, R::Out>,
     hops: Hops,
 ) -> Result<u64, RoleError> {
+    persist.sync()?;
     let results = role.finish(&st.role);
     let mut all = vec![hops.ticks];
     all.extend(hops.reads);
