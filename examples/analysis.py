@@ -1,7 +1,8 @@
 """Analysis of an acrl run, and of a study, in pandas and matplotlib: a starting point to copy.
 
-It loads a run folder's `summary.json` and `recording.mcap` (every topic, one DataFrame per
-topic, decoded by `mcap-ros2-support` from the recording's ros2msg/CDR messages), computes the
+It loads a run folder's `summary.json` and its recording (every segment, `recording.mcap` then
+`recording-<generation>.mcap`, read as one; every topic, one DataFrame per topic, decoded by
+`mcap-ros2-support` from the recording's ros2msg/CDR messages), computes the
 paper's MAEs from `/joint_state` beside the figures `summary.json` gives, and draws the paper's
 Figure 2 from the recording: the accumulated reward, the target and actual angle with the
 threshold band, and the policy's mu and sigma, over the ticks. Given a study folder (`acrl
@@ -69,17 +70,30 @@ def flatten(msg) -> dict:
     return row
 
 
-def load_recording(path: Path) -> dict[str, pd.DataFrame]:
-    """Every topic of the recording as a DataFrame: the message's fields plus the MCAP log and
-    publish times, in the order recorded."""
+def segments(run: Path) -> list[Path]:
+    """The run's recording, segment by segment in the order written: each recorder process
+    (the first, a restarted one, a resumed run's) writes one, and each tick is in exactly one."""
+
+    def generation(p: Path) -> int:
+        return -1 if p.name == "recording.mcap" else int(p.stem.split("-", 1)[1])
+
+    found = [p for p in run.glob("recording*.mcap")
+             if p.name == "recording.mcap" or p.stem.split("-", 1)[-1].isdigit()]
+    return sorted(found, key=generation)
+
+
+def load_recording(paths: list[Path]) -> dict[str, pd.DataFrame]:
+    """Every topic of the recording's segments as a DataFrame: the message's fields plus the
+    MCAP log and publish times, in the order recorded."""
     rows: dict[str, list] = {t: [] for t in TOPICS}
-    try:
-        for m in read_ros2_messages(str(path), topics=TOPICS):
-            row = flatten(m.ros_msg)
-            row["log_time_ns"], row["publish_time_ns"] = m.log_time_ns, m.publish_time_ns
-            rows[m.channel.topic].append(row)
-    except Exception as e:  # the mcap readers raise their own kinds; any of them means a bad file
-        sys.exit(f"analysis.py: {path}: not a readable acrl recording: {e}")
+    for path in paths:
+        try:
+            for m in read_ros2_messages(str(path), topics=TOPICS):
+                row = flatten(m.ros_msg)
+                row["log_time_ns"], row["publish_time_ns"] = m.log_time_ns, m.publish_time_ns
+                rows[m.channel.topic].append(row)
+        except Exception as e:  # the mcap readers raise their own kinds; any means a bad file
+            sys.exit(f"analysis.py: {path}: not a readable acrl recording: {e}")
     return {topic: pd.DataFrame(r) for topic, r in rows.items()}
 
 
@@ -151,8 +165,8 @@ def learning_curves(curves: pd.DataFrame, path: Path) -> None:
 
 def analyse_run(run: Path, out: Path) -> None:
     summary = load_summary(run)
-    recording = need(run / "recording.mcap", "the run's recording; runs with --no-record have none")
-    frames = load_recording(recording)
+    need(run / "recording.mcap", "the run's recording; runs with --no-record have none")
+    frames = load_recording(segments(run))
     print(f"run {summary.get('run')}: {summary.get('mode')}, {summary.get('steps')} steps, "
           f"reward {summary.get('reward')}, seed {summary.get('seed')}")
     recorded = summary.get("recording", {}).get("messages", {})
@@ -171,7 +185,7 @@ def analyse_run(run: Path, out: Path) -> None:
     print(f"  reward         {t['reward'].sum():.3f} accumulated, {on_target:.1%} of ticks on target")
 
     path = out / "figure2.png"
-    title = f"{summary.get('run')}: {summary.get('reward')} reward, from recording.mcap"
+    title = f"{summary.get('run')}: {summary.get('reward')} reward, from its recording"
     figure2(t, threshold, title, path)
     print(f"wrote {path}")
 

@@ -156,7 +156,7 @@ fn a_python_reward_swapped_in_and_killed_twice_leaves_every_tick_one_reward() {
     let dir = common::scratch("nodes", name);
     // Longer than the test needs, however slowly the Python processes start: the built-in source
     // goes on at full speed until the swap completes. The run is stopped with Ctrl-C below.
-    let run = start(name, &dir, &["--mode", "lockstep", "--steps", "100000000", "--seed", "4"]);
+    let run = start(name, &dir, &["--mode", "lockstep", "--steps", "2000000", "--seed", "4"]);
     assert!(
         wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|t| t > 2000)),
         "the run ticks"

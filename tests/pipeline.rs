@@ -218,7 +218,7 @@ fn shared_memory_of_a_killed_run_is_cleaned_at_the_next_start() {
     let _g = serial();
     let dir = scratch("killed");
     let mut child =
-        acrl(&["run", "--quiet", "--name", "killed", "--steps", "100000000", "--out", dir.to_str().unwrap()])
+        acrl(&["run", "--quiet", "--name", "killed", "--steps", "2000000", "--out", dir.to_str().unwrap()])
             .process_group(0)
             .stdout(Stdio::null())
             .stderr(Stdio::null())
@@ -320,7 +320,7 @@ fn start_long_run(name: &str) -> (std::process::Child, PathBuf) {
     use std::os::unix::process::CommandExt;
     let dir = scratch(name);
     let child =
-        acrl(&["run", "--quiet", "--name", name, "--steps", "100000000", "--out", dir.to_str().unwrap()])
+        acrl(&["run", "--quiet", "--name", name, "--steps", "2000000", "--out", dir.to_str().unwrap()])
             .process_group(0)
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
@@ -348,7 +348,7 @@ fn ctrl_c_and_sigterm_stop_every_role_and_keep_what_the_run_did() {
     let s = summary(&dir);
     assert_eq!(s["interrupted"], true);
     let steps = s["steps"].as_u64().unwrap();
-    assert!(steps > 2000 && steps < 100_000_000, "partial: {steps} steps");
+    assert!(steps > 2000 && steps < 2_000_000, "partial: {steps} steps");
     // The recording is finished (a summary section) and holds every tick the arm completed.
     let topics = read_topics(&dir.join("recording.mcap"), &["joint_state", "action"]).unwrap();
     assert!(topics["joint_state"].complete, "the recorder finished the file");

@@ -46,6 +46,10 @@ enum Command {
     Bench(BenchArgs),
     /// Draw a run folder's figures (latency distributions, per-tick latency, learning) as PNG.
     Report(ReportArgs),
+    /// Finish an MCAP file whose writer died (a killed recorder, a full disk, a cut copy): its
+    /// complete chunks kept, its summary and indexes written, as the MCAP CLI's `recover` does.
+    #[command(long_about = RECOVER_ABOUT)]
+    Recover(RecoverArgs),
     /// Role: EMG acquisition and conditioning, joining a running pipeline.
     Emg(RoleArgs),
     /// Role: state normalization and tile coding.
@@ -321,6 +325,28 @@ struct BenchArgs {
     only: Option<crate::bench::Parts>,
 }
 
+/// `acrl recover --help`.
+const RECOVER_ABOUT: &str = "Finish an MCAP file whose writer died: a recording segment of a \
+killed recorder, of a run stopped by a full disk, or a copy cut short. Its records are read in \
+order up to the first one that is incomplete or damaged (the unfinished chunk a killed writer \
+leaves, whose length was never written); every message of the complete chunks before it is kept, \
+with its channel and schema, and the summary, its indexes and the end magic are written, so that \
+any MCAP reader (Foxglove, the Python mcap package) opens the file. A run's own segments are \
+finished by the next recorder or at the run's end; this is for files left by an older crash.
+
+The file is rewritten in place (through a temporary file, renamed over it once synced: a kill \
+meanwhile leaves it as it was), or written to --out. A file that is already finished is left \
+alone. Exit status 1 if the file is not an MCAP file at all.";
+
+#[derive(Debug, Args)]
+struct RecoverArgs {
+    /// The MCAP file.
+    file: PathBuf,
+    /// Write the finished file here instead of over FILE.
+    #[arg(long, short, value_name = "OUT")]
+    out: Option<PathBuf>,
+}
+
 #[derive(Debug, Args)]
 struct ReportArgs {
     /// A run folder (`acrl run --out`), or a bench folder.
@@ -513,6 +539,7 @@ fn run_command(command: Command) -> Result<(), String> {
                 parts: args.only.unwrap_or_default(),
             },
         ),
+        Command::Recover(args) => recover(&args),
         Command::Report(args) => crate::report::run(&args.dir).map_err(|e| e.to_string()).map(|written| {
             for path in written {
                 println!("{}", path.display());
@@ -526,7 +553,7 @@ fn run_command(command: Command) -> Result<(), String> {
 /// A role stopped by a full disk exits with [`acrl_shared::storage::NO_SPACE_EXIT`]: the
 /// supervisor then stops the run rather than restart it.
 fn run_role(role: Role, a: &RoleArgs) -> ExitCode {
-    crate::logging::init(role.name());
+    crate::logging::init_role(role.name());
     match join_and_run(role, a) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -553,6 +580,36 @@ fn join_and_run(role: Role, a: &RoleArgs) -> Result<(), crate::pipeline::runtime
         crate::pipeline::ipc::remove_idle_iceoryx2_files();
     }
     outcome
+}
+
+/// `acrl recover FILE [--out OUT]`: says what it kept and what it left out.
+fn recover(a: &RecoverArgs) -> Result<(), String> {
+    use crate::record::segment;
+    use acrl_shared::storage::format_bytes;
+    let file = &a.file;
+    if segment::summary(file).map_err(|e| e.to_string())?.is_some() {
+        match &a.out {
+            Some(out) => {
+                std::fs::copy(file, out)
+                    .map_err(|e| format!("{}: cannot copy to {}: {e}", file.display(), out.display()))?;
+                println!("{}: already finished; copied to {}", file.display(), out.display());
+            }
+            None => println!("{}: already finished; nothing to do", file.display()),
+        }
+        return Ok(());
+    }
+    let out = a.out.as_deref().unwrap_or(file);
+    let r = segment::recover(file, out).map_err(|e| e.to_string())?;
+    let why = r.stopped.as_deref().map_or(String::new(), |w| format!(" ({w})"));
+    println!(
+        "{}: kept {} messages in {} complete chunks ({}); left out the last {}{why}",
+        out.display(),
+        r.messages,
+        r.chunks,
+        format_bytes(r.kept_bytes),
+        format_bytes(r.lost_bytes),
+    );
+    Ok(())
 }
 
 fn run_swap(a: SwapArgs) -> Result<(), String> {

@@ -169,8 +169,12 @@ impl EmgRecording {
     /// Reads the `/emg` topic of an acrl recording: every sample's `raw[0..8]`, once per `seq`
     /// (a restarted process's repeats left out), timed by `t_origin_ns`; a lockstep run's
     /// samples (taken in bursts, one per tick) are timed by their index at the recorded EMG rate.
+    /// A run's first segment (`recording.mcap`) stands for the whole run: its segments are read
+    /// as one recording.
     pub fn from_mcap(path: &Path) -> Result<Self, String> {
-        let data = crate::record::read_topic(path, "emg")?;
+        let segments = crate::record::run_segments(path);
+        let mut data = crate::record::read_segments(&segments, &["emg"])?;
+        let data = data.remove("emg").expect("read_segments returns every topic asked for");
         let at = |what: &str| format!("{}: /emg: {what}", path.display());
         let seqs = data.column_u64("seq").ok_or_else(|| at("no `seq` field"))?;
         let origins = data.column_u64("t_origin_ns").ok_or_else(|| at("no `t_origin_ns` field"))?;

@@ -12,6 +12,7 @@ pub mod line;
 
 pub use line::{Level, LogLine, parse_line, parse_log};
 
+use acrl_shared::storage::{NO_SPACE_EXIT, is_no_space};
 use std::time::{SystemTime, UNIX_EPOCH};
 use tracing::{Event, Subscriber};
 use tracing_subscriber::filter::{EnvFilter, LevelFilter};
@@ -30,6 +31,31 @@ pub fn init(name: &str) {
     let spec = std::env::var(FILTER_VAR).unwrap_or_default();
     let _ = tracing_subscriber::registry().with(filter(&spec)).with(layer(name, std::io::stderr)).try_init();
     iceoryx::forward();
+}
+
+/// As [`init`] for a role process, whose standard error is its log file in the run folder: a
+/// line that cannot be written for lack of space stops the role, as a full disk does wherever
+/// the role writes (exit status [`NO_SPACE_EXIT`]), instead of going unseen.
+pub fn init_role(name: &str) {
+    let spec = std::env::var(FILTER_VAR).unwrap_or_default();
+    let _ = tracing_subscriber::registry().with(filter(&spec)).with(layer(name, || RoleLog)).try_init();
+    iceoryx::forward();
+}
+
+/// A role's standard error, which stops the role when its disk is full.
+struct RoleLog;
+
+impl std::io::Write for RoleLog {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        match std::io::stderr().write(buf) {
+            Err(e) if is_no_space(&e) => std::process::exit(NO_SPACE_EXIT.into()),
+            written => written,
+        }
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        std::io::stderr().flush()
+    }
 }
 
 /// The filter of `RUST_LOG`'s value `spec`: `info` when it is empty; a directive that does

@@ -3,7 +3,9 @@
 //! channel per topic, every sequence gap the recorder saw as a message of its own, and a
 //! summary section written on [`Recording::finish`]. A chunk is closed when its writer says
 //! ([`Recording::flush`]) or when it holds [`CHUNK_BYTES`]: what a closed chunk holds is in the
-//! file, and a writer killed at any moment loses only the open chunk.
+//! file, and a writer killed at any moment loses only the open chunk. Room for what is still to
+//! come is allocated ahead of the file's end ([`Recording::out_of_room`]): when the disk has no
+//! more to give, the open chunk and the summary still fit, and the file can be finished.
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -40,6 +42,15 @@ pub const RECORDING_METADATA: &str = "recording";
 
 /// The most bytes of messages a chunk holds before the writer closes it by itself.
 pub const CHUNK_BYTES: u64 = 1 << 20;
+
+/// The room allocated ahead of a recording's end (beyond [`ROOM_PER_CHUNK`] for each chunk
+/// closed, which its index in the summary takes): an open chunk of [`CHUNK_BYTES`] with its
+/// message index, the summary's fixed part, and what a lockstep loop still sends once the disk
+/// is full (see `pace::record_window`).
+pub const ROOM_BYTES: u64 = 2 << 20;
+
+/// The room a closed chunk's index takes in the summary, at most.
+pub const ROOM_PER_CHUNK: u64 = 256;
 
 /// What a message costs in a chunk beyond its CDR bytes: its record (opcode, length, channel,
 /// sequence, log and publish time) and its entry in the chunk's message index.
@@ -134,6 +145,11 @@ pub struct Recording {
     mirror: Mirrored,
     /// Bytes of messages written since the last chunk was closed.
     unflushed: u64,
+    /// The file again, for its allocation (the writer owns the first handle).
+    file: File,
+    chunks: u64,
+    /// Set once the room ahead of the file's end could not be allocated: the disk is full.
+    full: Option<storage::NoSpace>,
 }
 
 impl Recording {
@@ -161,6 +177,7 @@ impl Recording {
             .create_new(true)
             .open(path)
             .map_err(|e| RecordError::io(path, "cannot create the recording", e))?;
+        let room = file.try_clone().map_err(|e| RecordError::io(path, "cannot create the recording", e))?;
         let compression = match compression {
             Compression::None => None,
             Compression::Zstd => Some(mcap::Compression::Zstd),
@@ -195,7 +212,42 @@ impl Recording {
             buf: Vec::with_capacity(1024),
             mirror: None,
             unflushed: 0,
+            file: room,
+            chunks: 0,
+            full: None,
         })
+        .and_then(|mut rec| {
+            rec.allocate_room()?;
+            match rec.full.take() {
+                Some(full) => Err(RecordError::NoSpace(full)),
+                None => Ok(rec),
+            }
+        })
+    }
+
+    /// Allocates [`ROOM_BYTES`] and the summary's room ahead of the file's end (without
+    /// growing the file); on a full disk notes it ([`Self::out_of_room`]). A filesystem
+    /// without `fallocate` gets no room: its recordings lose the open chunk on a full disk.
+    fn allocate_room(&mut self) -> Result<(), RecordError> {
+        use rustix::fs::{FallocateFlags, fallocate};
+        let what = "cannot allocate room for the recording";
+        let end = self.file.metadata().map_err(|e| RecordError::io(&self.path, what, e))?.len();
+        let room = ROOM_BYTES + self.chunks * ROOM_PER_CHUNK;
+        match fallocate(&self.file, FallocateFlags::KEEP_SIZE, end, room) {
+            Ok(()) => Ok(()),
+            Err(e) if e == rustix::io::Errno::OPNOTSUPP => Ok(()),
+            Err(e) if e == rustix::io::Errno::NOSPC || e == rustix::io::Errno::DQUOT => {
+                self.full.get_or_insert_with(|| storage::NoSpace::at(&self.path));
+                Ok(())
+            }
+            Err(e) => Err(RecordError::io(&self.path, what, e.into())),
+        }
+    }
+
+    /// The full disk the recording found when it last closed a chunk: its room ahead still
+    /// takes what is in flight and the summary ([`Self::finish`]), then the writer must stop.
+    pub fn out_of_room(&self) -> Option<&storage::NoSpace> {
+        self.full.as_ref()
     }
 
     /// Sends every message written from now on to `mirror` as well (add it before the topics).
@@ -467,7 +519,8 @@ impl Recording {
     pub fn flush(&mut self) -> Result<(), RecordError> {
         self.writer.flush().map_err(|e| self.error("cannot write the recording", e))?;
         self.unflushed = 0;
-        Ok(())
+        self.chunks += 1;
+        self.allocate_room()
     }
 
     /// Bytes of messages written since the last chunk was closed.
@@ -509,13 +562,18 @@ impl Recording {
         let record = facts.metadata();
         self.writer.write_metadata(&record).map_err(|e| self.error("cannot write metadata", e))?;
         self.writer.finish().map_err(|e| self.error("cannot finish the recording", e))?;
-        let Self { writer, path, .. } = self;
+        let Self { writer, path, chunks, .. } = self;
         let what = "cannot finish the recording";
         let file = match writer.into_inner().into_inner() {
             Ok(file) => file,
             Err(e) => return Err(RecordError::io(&path, what, e.into_error())),
         };
         file.sync_all().map_err(|e| RecordError::io(&path, what, e))?;
+        // The room allocated ahead of the end is given back.
+        if let Ok(end) = file.metadata().map(|m| m.len()) {
+            let flags = rustix::fs::FallocateFlags::PUNCH_HOLE | rustix::fs::FallocateFlags::KEEP_SIZE;
+            let _ = rustix::fs::fallocate(&file, flags, end, ROOM_BYTES + chunks * ROOM_PER_CHUNK);
+        }
         Ok(summary)
     }
 

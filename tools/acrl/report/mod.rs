@@ -2,7 +2,7 @@
 //!
 //! - `latency_distribution.png`: every histogram of `DIR/latency/*.hgrm` as an HdrHistogram
 //!   percentile distribution, with the deadline of `summary.json` drawn in;
-//! - `latency_timeseries.png`: from `recording.mcap`, per tick, the time from sensing to the
+//! - `latency_timeseries.png`: from the recording (every segment of it, as one), per tick, the time from sensing to the
 //!   learner publishing the action (the recorded stamps; the arm's `sense_to_act` adds the
 //!   action's hop to the arm), and how late each tick started (realtime) or how long each tick
 //!   took (lockstep);
@@ -19,7 +19,7 @@ pub mod plots;
 mod tests;
 
 use crate::experiment::trial::TickRecord;
-use crate::record::{RecordError, TopicData, read_topics};
+use crate::record::{RecordError, TopicData, read_segments, segments};
 use acrl_shared::messages::Header;
 use acrl_shared::{Config, Mode};
 pub use error::ReportError;
@@ -40,8 +40,8 @@ pub fn run(dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
     let summary = crate::pipeline::summary::read(dir)?;
     let cfg = read_config(&dir.join("config.toml"))?;
     let hists = read_histograms(&dir.join("latency"))?;
-    let recording = dir.join("recording.mcap");
-    if hists.is_empty() && !recording.exists() {
+    let recording = segments(dir);
+    if hists.is_empty() && recording.is_empty() {
         return Err(ReportError::Nothing(dir.to_path_buf()));
     }
     let out = dir.join("report");
@@ -80,11 +80,11 @@ pub fn run(dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
         written.push(path);
     }
 
-    if recording.exists() {
+    if !recording.is_empty() {
         let ticks = read_ticks(&recording)?;
         let rate_hz = cfg.as_ref().map_or(33.0, |c| c.run.rate_hz);
         let path = out.join("latency_timeseries.png");
-        let title = format!("Per-tick latency: {run_name} ({mode_name}, from recording.mcap)");
+        let title = format!("Per-tick latency: {run_name} ({mode_name}, from its recording)");
         plots::timeseries(&path, &title, &timeseries_panels(&ticks, mode, rate_hz, &deadline))?;
         written.push(path);
         let threshold = cfg.as_ref().map_or(Config::paper().reward.threshold, |c| c.reward.threshold);
@@ -93,7 +93,7 @@ pub fn run(dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
             .map_err(|message| ReportError::Plot { path: path.clone(), message })?;
         written.push(path);
     } else {
-        eprintln!("acrl report: {}: no recording.mcap, so no per-tick or learning plots", dir.display());
+        eprintln!("acrl report: {}: no recording, so no per-tick or learning plots", dir.display());
     }
     Ok(written)
 }
@@ -176,9 +176,12 @@ fn missing(data: &TopicData, field: &'static str, kind: &'static str, path: &Pat
     ReportError::Field { path: path.to_path_buf(), topic: data.topic.clone(), field, kind }
 }
 
-/// Every tick of a recording, joined by sequence number; the end mark is left out.
-pub fn read_ticks(path: &Path) -> Result<Vec<TickRow>, ReportError> {
-    let topics = read_topics(path, &["joint_state", "action", "reward"])?;
+/// Every tick of a recording made of `segments` (in order), joined by sequence number; the end
+/// marks are left out, and a tick is taken once.
+pub fn read_ticks(segments: &[PathBuf]) -> Result<Vec<TickRow>, ReportError> {
+    let first = segments.first().cloned().unwrap_or_default();
+    let path = first.as_path();
+    let topics = read_segments(segments, &["joint_state", "action", "reward"])?;
     let topic = |name: &str| {
         topics.get(name).ok_or_else(|| RecordError::NoTopic { path: path.to_path_buf(), topic: name.into() })
     };
@@ -200,8 +203,9 @@ pub fn read_ticks(path: &Path) -> Result<Vec<TickRow>, ReportError> {
     let t_origin = column_u64(js, "t_origin_ns", path)?;
     let flags = column_u64(js, "flags", path)?;
     let (theta, target) = (column(js, "theta", path)?, column(js, "target", path)?);
+    let mut seen = std::collections::BTreeSet::new();
     Ok((0..seq.len())
-        .filter(|&i| flags[i] & u64::from(Header::END | Header::WARMUP) == 0)
+        .filter(|&i| flags[i] & u64::from(Header::END | Header::WARMUP) == 0 && seen.insert(seq[i]))
         .map(|i| TickRow {
             seq: seq[i],
             t_sense_ns: t_origin[i],

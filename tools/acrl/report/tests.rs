@@ -141,7 +141,7 @@ fn a_full_run_folder_gets_every_figure() {
 fn ticks_are_joined_by_sequence() {
     let dir = TempDir::new("ticks");
     write_recording(&dir.0);
-    let ticks = read_ticks(&dir.0.join("recording.mcap")).unwrap();
+    let ticks = read_ticks(&[dir.0.join("recording.mcap")]).unwrap();
     assert_eq!(ticks.len(), TICKS as usize, "the end mark is left out");
     assert!(ticks[7].action.is_none());
     let t3 = ticks[3];

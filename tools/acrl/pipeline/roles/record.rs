@@ -57,6 +57,10 @@ const LOG_POLL_EVERY_NS: u64 = 250_000_000;
 /// How often `/diagnostics` repeats the roles' health when nothing changes.
 const DIAGNOSTICS_EVERY_NS: u64 = 1_000_000_000;
 
+/// How long a recorder on a full disk waits for the lockstep loop to reach its window's edge
+/// before it finishes its segment anyway.
+const FULL_DISK_GRACE_NS: u64 = 1_000_000_000;
+
 /// A chunk is closed at least this often (while it holds anything): what a chunk holds is
 /// lost only if every process of the run dies before it is closed.
 pub const FLUSH_EVERY_NS: u64 = 100_000_000;
@@ -299,8 +303,7 @@ impl Earlier {
         Ok(held)
     }
 
-    /// The first tick whose samples may not all be on the disk: the earlier segments' last
-    /// joint state's.
+    /// The earlier segments' last tick: the first whose samples may not all be on the disk.
     fn durable(&self) -> u64 {
         self.topics.get(Topic::JointState.name()).and_then(|t| t.last).map_or(0, |(_, seq)| seq)
     }
@@ -312,8 +315,10 @@ struct Durability {
     flushed_ns: u64,
     /// The last tick written when the chunk was last closed.
     flushed_tick: Option<u64>,
-    /// Ticks after which a lockstep recorder closes its chunk: half the arm's window.
-    every_ticks: Option<u64>,
+    /// The lockstep arm's window (`pace::record_window`): a chunk is closed every half of it.
+    window: Option<u64>,
+    /// The first tick not durable, as last told.
+    told: u64,
 }
 
 impl Durability {
@@ -326,25 +331,38 @@ impl Durability {
         };
         rec.unflushed_bytes() > 0
             && (now.saturating_sub(self.flushed_ns) >= FLUSH_EVERY_NS
-                || self.every_ticks.is_some_and(|every| ticks >= every))
+                || self.window.is_some_and(|window| ticks >= window / 2))
     }
 
     /// Closes the chunk and tells the arm that the ticks before `tick` are durable: all their
     /// samples were published before tick `tick`'s joint state, and taken with it or before.
+    /// Once the disk is full the arm is told nothing more: it stops at its window's edge.
     fn flush(&mut self, rec: &mut Recording, tick: Option<u64>, now: u64) -> Result<(), RoleError> {
         rec.flush()?;
         self.flushed_ns = now;
         self.flushed_tick = tick;
-        if let Some(t) = tick {
+        if let Some(t) = tick
+            && rec.out_of_room().is_none()
+        {
             self.tell(t)?;
         }
         Ok(())
     }
 
     /// Tells the arm that every sample of the ticks before `tick` is on the disk.
-    fn tell(&self, tick: u64) -> Result<(), RoleError> {
+    fn tell(&mut self, tick: u64) -> Result<(), RoleError> {
         let now = now_ns();
+        self.told = self.told.max(tick);
         Ok(self.out.send(Recorded { header: Header::new(tick, now, now) })?)
+    }
+
+    /// Whether the recording holds everything the loop can send before it waits: in lockstep
+    /// the arm's last tick before its window's edge, in realtime whatever came so far.
+    fn caught_up(&self, last_tick: Option<u64>) -> bool {
+        match self.window {
+            Some(window) => last_tick.is_some_and(|t| t + 1 >= self.told.saturating_add(window)),
+            None => true,
+        }
     }
 }
 
@@ -411,11 +429,13 @@ pub fn run(ctx: &mut Session) -> Result<u64, RoleError> {
         out: ctx.outbox::<Recorded>(Topic::Recorded)?,
         flushed_ns: now_ns(),
         flushed_tick: taps.last_tick(),
-        every_ticks: lockstep.then(|| pace::record_window(&ctx.cfg) / 2),
+        window: lockstep.then(|| pace::record_window(&ctx.cfg)),
+        told: 0,
     };
-    // What the earlier segments hold is durable (less their last tick, whose other samples the
-    // dead writer may not have closed): a restarted arm reads it from the history.
-    durability.tell(earlier.durable().saturating_sub(1))?;
+    // What the earlier segments hold is durable: a restarted arm reads it from the history.
+    // (Of their last tick, the dead writer may not have closed every sample: those are still
+    // in the publishers' history, half of which is a margin.)
+    durability.tell(earlier.durable())?;
     // Woken by the arm every many ticks (see `pace`), it takes everything pending on every
     // topic; it listens to no other topic, so their publishers have no wake-up to send it. It
     // also wakes every [`FLUSH_EVERY_NS`], to close its chunk and to take what publishers hand
@@ -435,6 +455,9 @@ pub fn run(ctx: &mut Session) -> Result<u64, RoleError> {
     let mut ended = false;
     let mut written = 0u64;
     let every = std::time::Duration::from_nanos(FLUSH_EVERY_NS);
+    // Once the disk is full: since when. The recorder takes what the loop still sends, into
+    // the room its recording allocated ahead, finishes its segment and stops the run.
+    let mut full_since = None;
     loop {
         let woken = wait_attached(&ws, &attached, Some(every))?;
         if woken.fired(1) {
@@ -452,6 +475,13 @@ pub fn run(ctx: &mut Session) -> Result<u64, RoleError> {
             st.log_offsets = rosout.tail.offsets();
             persist.save(written, &st)?;
         }
+        if let Some(full) = rec.out_of_room() {
+            let since = *full_since.get_or_insert(now);
+            if durability.caught_up(taps.last_tick()) || now.saturating_sub(since) >= FULL_DISK_GRACE_NS {
+                tracing::error!("{full}: finishing the recording, then the run stops");
+                break;
+            }
+        }
         if let Some(tick) = taps.last_tick()
             && n > 0
         {
@@ -466,10 +496,16 @@ pub fn run(ctx: &mut Session) -> Result<u64, RoleError> {
     }
     let ticks = rec.topic_facts(taps.joints.topic).unwrap_or_default();
     let segment = segment_report(&rec, ticks.first.map(|k| k.1), ticks.last.map(|k| k.1));
+    let full = rec.out_of_room().cloned();
     rec.finish()?;
     st.log_offsets = rosout.tail.offsets();
     persist.save(written, &st)?;
     persist.sync()?;
+    if let Some(full) = full {
+        // The segment is finished; the run must stop (the results may not fit any more).
+        let _ = ctx.write_results(written, &[], RecordResults { segment });
+        return Err(RoleError::NoSpace(full));
+    }
     ctx.write_results(written, &[], RecordResults { segment })?;
     Ok(written)
 }
