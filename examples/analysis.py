@@ -74,12 +74,17 @@ def segments(run: Path) -> list[Path]:
     """The run's recording, segment by segment in the order written: each recorder process
     (the first, a restarted one, a resumed run's) writes one, and each tick is in exactly one."""
 
-    def generation(p: Path) -> int:
-        return -1 if p.name == "recording.mcap" else int(p.stem.split("-", 1)[1])
+    def order(p: Path):
+        """`recording.mcap` first, then `recording-<generation>[-<part>].mcap` in that order."""
+        if p.name == "recording.mcap":
+            return (-1, 0)
+        numbers = p.stem.removeprefix("recording-").split("-")
+        if len(numbers) > 2 or not all(n.isdigit() for n in numbers):
+            return None
+        return (int(numbers[0]), int(numbers[1]) if len(numbers) == 2 else 0)
 
-    found = [p for p in run.glob("recording*.mcap")
-             if p.name == "recording.mcap" or p.stem.split("-", 1)[-1].isdigit()]
-    return sorted(found, key=generation)
+    found = [p for p in run.glob("recording*.mcap") if order(p) is not None]
+    return sorted(found, key=order)
 
 
 def load_recording(paths: list[Path]) -> dict[str, pd.DataFrame]:

@@ -140,7 +140,9 @@ pub fn run(out: &Path, opts: &BenchOptions) -> Result<Memory, String> {
         return Err(format!("{name}: `acrl run` failed ({status}): {}", err.trim()));
     }
     // The recording of a long run is large and not needed here.
-    let _ = std::fs::remove_file(dir.join("recording.mcap"));
+    for segment in crate::record::segments(&dir) {
+        let _ = std::fs::remove_file(segment);
+    }
 
     let mut roles = Vec::new();
     for role in Role::ALL {

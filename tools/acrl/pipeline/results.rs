@@ -164,10 +164,10 @@ pub struct KeyboardResults {
     pub frames_per_second: f64,
 }
 
-/// The recorder's results: the segment this process wrote.
+/// The recorder's results: the segments this process wrote.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct RecordResults {
-    pub segment: SegmentReport,
+    pub segments: Vec<SegmentReport>,
 }
 
 /// A run's recording, over all its segments.

@@ -1,6 +1,8 @@
-//! A run's recording as segments. Each recorder process writes a file of its own: the run's
-//! first `recording.mcap`, every later one (a restart, a resumed run) `recording-<generation>.mcap`;
-//! together, in that order, they are the run's recording, each tick in exactly one of them.
+//! A run's recording as segments. Each recorder process writes files of its own: the run's
+//! first `recording.mcap`, every later one (a restart, a resumed run) `recording-<generation>.mcap`,
+//! and a recorder that goes on in a new file after [`super::writer::SEGMENT_CHUNKS`] chunks
+//! `recording-<generation>-<part>.mcap`; together, in that order, they are the run's
+//! recording, each tick in exactly one of them.
 //! This module lists a run's segments, reads what each holds from its summary (its
 //! [`RECORDING_METADATA`] record), finishes a segment whose writer died ([`recover`]: every
 //! complete chunk kept, the summary and its indexes written, as the MCAP CLI's `recover`
@@ -34,17 +36,26 @@ pub fn segment_path(dir: &Path, generation: u32) -> PathBuf {
     if first.exists() { dir.join(format!("recording-{generation}.mcap")) } else { first }
 }
 
-/// The generation in a segment's file name; the first segment comes before every other.
-fn order(name: &str) -> Option<i64> {
+/// The file in which the recorder of `generation`, which began in `first` (its
+/// [`segment_path`]), goes on after `part` files.
+pub fn part_path(first: &Path, generation: u32, part: u32) -> PathBuf {
+    first.with_file_name(format!("recording-{generation}-{part}.mcap"))
+}
+
+/// The generation and part in a segment's file name; the first segment comes before every
+/// other.
+fn order(name: &str) -> Option<(i64, u32)> {
     if name == FIRST_SEGMENT {
-        return Some(-1);
+        return Some((-1, 0));
     }
-    name.strip_prefix("recording-")?.strip_suffix(".mcap")?.parse::<u32>().ok().map(i64::from)
+    let rest = name.strip_prefix("recording-")?.strip_suffix(".mcap")?;
+    let (generation, part) = rest.split_once('-').unwrap_or((rest, "0"));
+    Some((i64::from(generation.parse::<u32>().ok()?), part.parse().ok()?))
 }
 
 /// The segments of run folder `dir`, in the order they were written.
 pub fn segments(dir: &Path) -> Vec<PathBuf> {
-    let mut found: Vec<(i64, PathBuf)> = std::fs::read_dir(dir)
+    let mut found: Vec<((i64, u32), PathBuf)> = std::fs::read_dir(dir)
         .into_iter()
         .flatten()
         .flatten()

@@ -699,3 +699,41 @@ fn errors_name_the_file_and_the_problem() {
     let _ = std::fs::remove_file(file.path().with_extension("other"));
     rec.finish().unwrap();
 }
+
+#[test]
+fn a_recording_goes_on_in_a_new_file_with_the_same_topics_and_its_gap_count() {
+    let first = TempFile::new("roll-1");
+    let second = TempFile::new("roll-2");
+    let (toml, run) = config_and_run();
+    let mut rec = Recording::create(first.path(), &toml, &run).unwrap();
+    let js = rec.add_topic::<JointState>("joint_state").unwrap();
+    let ft = rec.add_topic::<Features>("features").unwrap();
+    for seq in 0..300 {
+        rec.write(js, &JointState::sample(seq), seq).unwrap();
+        rec.write(ft, &Features::sample(seq), seq).unwrap();
+    }
+    rec.flush().unwrap();
+    assert_eq!(rec.chunks(), 1);
+    let done = rec.roll(second.path()).unwrap();
+    assert_eq!((done.messages["joint_state"], done.dropped), (300, 0));
+    assert_eq!(rec.chunks(), 0, "the new file's count starts afresh");
+    // The sequence goes on across the files: a gap at the change is the new file's.
+    for seq in 310..400 {
+        rec.write(js, &JointState::sample(seq), seq).unwrap();
+    }
+    let summary = rec.finish().unwrap();
+    assert_eq!((summary.messages["joint_state"], summary.messages["features"], summary.dropped), (90, 0, 10));
+    for (file, messages) in [(first.path(), 600), (second.path(), 90 + 1)] {
+        let back = read_summary(file).unwrap();
+        assert_eq!(back.messages.values().sum::<u64>(), messages, "{}", file.display());
+        assert_eq!(back.metadata["run"], run, "every file has the run's metadata");
+        assert_eq!(back.schemas["joint_state"], "acrl_msgs/msg/JointState");
+    }
+    let facts = crate::record::segment::read_segment(second.path()).unwrap().facts;
+    let js_facts = facts.topics["joint_state"];
+    // Flags are `seq % 3`: 310 is an end mark and 311 a warm-up sample; 312 and 399 are data.
+    assert_eq!(
+        (js_facts.messages, js_facts.dropped, js_facts.first, js_facts.last),
+        (90, 10, Some((0, 312)), Some((0, 399)))
+    );
+}

@@ -1,5 +1,6 @@
-//! Writing a recording: one MCAP file per recorder process (a segment of the run's recording,
-//! profile `ros2`), chunked, with the run's resolved configuration as metadata, one `cdr`
+//! Writing a recording: MCAP files of the run's recording (its segments, profile `ros2`; a
+//! recorder process writes one, and goes on in another when it has closed [`SEGMENT_CHUNKS`]
+//! chunks, [`Recording::roll`]), chunked, with the run's resolved configuration as metadata, one `cdr`
 //! channel per topic, every sequence gap the recorder saw as a message of its own, and a
 //! summary section written on [`Recording::finish`]. A chunk is closed when its writer says
 //! ([`Recording::flush`]) or when it holds [`CHUNK_BYTES`]: what a closed chunk holds is in the
@@ -42,6 +43,11 @@ pub const RECORDING_METADATA: &str = "recording";
 
 /// The most bytes of messages a chunk holds before the writer closes it by itself.
 pub const CHUNK_BYTES: u64 = 1 << 20;
+
+/// The chunks a file holds before its writer goes on in a new one: the index of a file's
+/// chunks, which its summary needs, is kept in memory until it is finished (some 450 bytes a
+/// chunk), and so bounded to about a megabyte.
+pub const SEGMENT_CHUNKS: u64 = 2048;
 
 /// The room allocated ahead of a recording's end (beyond [`ROOM_PER_CHUNK`] for each chunk
 /// closed, which its index in the summary takes): an open chunk of [`CHUNK_BYTES`] with its
@@ -106,6 +112,7 @@ struct Topic {
     /// Without the slash.
     name: String,
     channel: u16,
+    schema: u16,
     schema_name: &'static str,
     messages: u64,
     dropped: u64,
@@ -132,11 +139,15 @@ struct Topic {
 pub struct Recording {
     path: PathBuf,
     writer: mcap::Writer<BufWriter<File>>,
-    /// Schema ids by schema name, one per payload type.
-    schemas: Vec<(&'static str, u16)>,
+    /// How each file is written, and the metadata each starts with.
+    options: mcap::WriteOptions,
+    metadata: [Metadata; 2],
+    /// Schema ids by schema name, one per payload type, with their definitions.
+    schemas: Vec<(&'static str, u16, &'static str)>,
     topics: Vec<Topic>,
     /// The gap channel, added on the first gap.
     gaps: Option<u16>,
+    /// Gaps written and samples missing, in this file.
     gaps_written: u32,
     dropped: u64,
     /// The encoding buffer every write reuses.
@@ -147,6 +158,7 @@ pub struct Recording {
     unflushed: u64,
     /// The file again, for its allocation (the writer owns the first handle).
     file: File,
+    /// Chunks closed in this file.
     chunks: u64,
     /// Set once the room ahead of the file's end could not be allocated: the disk is full.
     full: Option<storage::NoSpace>,
@@ -170,14 +182,6 @@ impl Recording {
         run: &BTreeMap<String, String>,
         compression: Compression,
     ) -> Result<Self, RecordError> {
-        let err = |what: &str, source| mcap_error(path, what, source);
-        // A segment is never written over: each recorder process writes a file of its own.
-        let file = File::options()
-            .write(true)
-            .create_new(true)
-            .open(path)
-            .map_err(|e| RecordError::io(path, "cannot create the recording", e))?;
-        let room = file.try_clone().map_err(|e| RecordError::io(path, "cannot create the recording", e))?;
         let compression = match compression {
             Compression::None => None,
             Compression::Zstd => Some(mcap::Compression::Zstd),
@@ -189,21 +193,18 @@ impl Recording {
             .compression(compression)
             .chunk_size(None)
             .library(library());
-        let mut writer = options
-            .create(BufWriter::with_capacity(1 << 16, file))
-            .map_err(|e| err("cannot start the recording", e))?;
         let config = Metadata {
             name: CONFIG_METADATA.to_string(),
             metadata: BTreeMap::from([("toml".to_string(), config_toml.to_string())]),
         };
         let run = Metadata { name: RUN_METADATA.to_string(), metadata: run.clone() };
-        for record in [&config, &run] {
-            writer.write_metadata(record).map_err(|e| err("cannot write metadata", e))?;
-        }
-        writer.flush().map_err(|e| err("cannot write the recording", e))?;
-        Ok(Self {
+        let metadata = [config, run];
+        let (writer, file) = open_file(path, &options, &metadata)?;
+        let mut rec = Self {
             path: path.to_path_buf(),
             writer,
+            options,
+            metadata,
             schemas: Vec::new(),
             topics: Vec::new(),
             gaps: None,
@@ -212,17 +213,54 @@ impl Recording {
             buf: Vec::with_capacity(1024),
             mirror: None,
             unflushed: 0,
-            file: room,
+            file,
             chunks: 0,
             full: None,
-        })
-        .and_then(|mut rec| {
-            rec.allocate_room()?;
-            match rec.full.take() {
-                Some(full) => Err(RecordError::NoSpace(full)),
-                None => Ok(rec),
-            }
-        })
+        };
+        rec.allocate_room()?;
+        match rec.full.take() {
+            Some(full) => Err(RecordError::NoSpace(full)),
+            None => Ok(rec),
+        }
+    }
+
+    /// Finishes this file (its summary written) and goes on writing into a new one at `path`,
+    /// with the same topics under the same channel ids (and so the same mirror): the counts,
+    /// gaps and sequences of each file are its own, the gap counting goes on across them.
+    /// Returns what the finished file holds.
+    pub fn roll(&mut self, path: &Path) -> Result<RecordingSummary, RecordError> {
+        let (mut writer, file) = open_file(path, &self.options, &self.metadata)?;
+        for (name, id, definition) in &self.schemas {
+            writer
+                .add_schema_with_id(*id, name, "ros2msg", definition.as_bytes())
+                .map_err(|e| mcap_error(path, format!("cannot add schema {name}"), e))?;
+        }
+        let gap_schema =
+            self.schemas.iter().find(|(n, ..)| *n == GAP_SCHEMA_NAME).map_or(0, |(_, id, _)| *id);
+        let gaps = self.gaps.map(|channel| (channel, GAPS_TOPIC.to_string(), gap_schema));
+        let channels = self.topics.iter().map(|t| (t.channel, t.name.clone(), t.schema)).chain(gaps);
+        for (channel, name, schema) in channels {
+            writer
+                .add_channel_with_id(channel, schema, &format!("/{name}"), "cdr", &BTreeMap::new())
+                .map_err(|e| mcap_error(path, format!("cannot add topic /{name}"), e))?;
+        }
+        let summary = self.summary();
+        let facts = self.facts().metadata();
+        let old_writer = std::mem::replace(&mut self.writer, writer);
+        let old_file = std::mem::replace(&mut self.file, file);
+        let old_path = std::mem::replace(&mut self.path, path.to_path_buf());
+        close_file(old_writer, old_file, &old_path, &facts, self.chunks)?;
+        for t in &mut self.topics {
+            (t.messages, t.dropped, t.first, t.last, t.end_seq) = (0, 0, None, None, None);
+        }
+        (self.gaps_written, self.dropped, self.chunks, self.unflushed) = (0, 0, 0, 0);
+        self.allocate_room()?;
+        Ok(summary)
+    }
+
+    /// Chunks closed in the file being written.
+    pub fn chunks(&self) -> u64 {
+        self.chunks
     }
 
     /// Allocates [`ROOM_BYTES`] and the summary's room ahead of the file's end (without
@@ -287,15 +325,15 @@ impl Recording {
         mcap_error(&self.path, what, source)
     }
 
-    fn schema_id(&mut self, name: &'static str, definition: &str) -> Result<u16, RecordError> {
-        if let Some(&(_, id)) = self.schemas.iter().find(|(n, _)| *n == name) {
+    fn schema_id(&mut self, name: &'static str, definition: &'static str) -> Result<u16, RecordError> {
+        if let Some(&(_, id, _)) = self.schemas.iter().find(|(n, ..)| *n == name) {
             return Ok(id);
         }
         let id = self
             .writer
             .add_schema(name, "ros2msg", definition.as_bytes())
             .map_err(|e| self.error(format!("cannot add schema {name}"), e))?;
-        self.schemas.push((name, id));
+        self.schemas.push((name, id, definition));
         Ok(id)
     }
 
@@ -333,6 +371,7 @@ impl Recording {
         self.topics.push(Topic {
             name: name.to_string(),
             channel,
+            schema,
             schema_name,
             messages: 0,
             dropped: 0,
@@ -547,8 +586,16 @@ impl Recording {
 
     /// Writes the [`RECORDING_METADATA`] record and the summary section (so readers need no
     /// linear scan) and closes the file.
-    pub fn finish(mut self) -> Result<RecordingSummary, RecordError> {
+    pub fn finish(self) -> Result<RecordingSummary, RecordError> {
         let summary = self.summary();
+        let facts = self.facts().metadata();
+        let Self { writer, file, path, chunks, .. } = self;
+        close_file(writer, file, &path, &facts, chunks)?;
+        Ok(summary)
+    }
+
+    /// What the file being written holds so far.
+    fn facts(&self) -> SegmentFacts {
         let mut facts = SegmentFacts { dropped: self.dropped, ..SegmentFacts::default() };
         for (i, t) in self.topics.iter().enumerate() {
             facts
@@ -559,22 +606,7 @@ impl Recording {
             let gaps = TopicFacts { messages: u64::from(self.gaps_written), ..TopicFacts::default() };
             facts.topics.insert(GAPS_TOPIC.to_string(), gaps);
         }
-        let record = facts.metadata();
-        self.writer.write_metadata(&record).map_err(|e| self.error("cannot write metadata", e))?;
-        self.writer.finish().map_err(|e| self.error("cannot finish the recording", e))?;
-        let Self { writer, path, chunks, .. } = self;
-        let what = "cannot finish the recording";
-        let file = match writer.into_inner().into_inner() {
-            Ok(file) => file,
-            Err(e) => return Err(RecordError::io(&path, what, e.into_error())),
-        };
-        file.sync_all().map_err(|e| RecordError::io(&path, what, e))?;
-        // The room allocated ahead of the end is given back.
-        if let Ok(end) = file.metadata().map(|m| m.len()) {
-            let flags = rustix::fs::FallocateFlags::PUNCH_HOLE | rustix::fs::FallocateFlags::KEEP_SIZE;
-            let _ = rustix::fs::fallocate(&file, flags, end, ROOM_BYTES + chunks * ROOM_PER_CHUNK);
-        }
-        Ok(summary)
+        facts
     }
 
     /// Counts so far: messages per topic (the gap topic included once it exists) and dropped.
@@ -586,6 +618,52 @@ impl Recording {
         }
         RecordingSummary { path: self.path.display().to_string(), messages, dropped: self.dropped }
     }
+}
+
+/// Creates the file at `path` (never over another: each writer has a file of its own) and its
+/// writer, with `metadata` written first.
+fn open_file(
+    path: &Path,
+    options: &mcap::WriteOptions,
+    metadata: &[Metadata],
+) -> Result<(mcap::Writer<BufWriter<File>>, File), RecordError> {
+    let what = "cannot create the recording";
+    let file = File::options()
+        .write(true)
+        .create_new(true)
+        .open(path)
+        .map_err(|e| RecordError::io(path, what, e))?;
+    let room = file.try_clone().map_err(|e| RecordError::io(path, what, e))?;
+    let mut writer = options
+        .clone()
+        .create(BufWriter::with_capacity(1 << 16, file))
+        .map_err(|e| mcap_error(path, "cannot start the recording", e))?;
+    for record in metadata {
+        writer.write_metadata(record).map_err(|e| mcap_error(path, "cannot write metadata", e))?;
+    }
+    writer.flush().map_err(|e| mcap_error(path, "cannot write the recording", e))?;
+    Ok((writer, room))
+}
+
+/// Writes the [`RECORDING_METADATA`] record `facts` and the summary section (so readers need
+/// no linear scan), syncs the file and gives back the room allocated ahead of its end.
+fn close_file(
+    mut writer: mcap::Writer<BufWriter<File>>,
+    room: File,
+    path: &Path,
+    facts: &Metadata,
+    chunks: u64,
+) -> Result<(), RecordError> {
+    writer.write_metadata(facts).map_err(|e| mcap_error(path, "cannot write metadata", e))?;
+    writer.finish().map_err(|e| mcap_error(path, "cannot finish the recording", e))?;
+    let what = "cannot finish the recording";
+    let file = writer.into_inner().into_inner().map_err(|e| RecordError::io(path, what, e.into_error()))?;
+    file.sync_all().map_err(|e| RecordError::io(path, what, e))?;
+    if let Ok(end) = room.metadata().map(|m| m.len()) {
+        let flags = rustix::fs::FallocateFlags::PUNCH_HOLE | rustix::fs::FallocateFlags::KEEP_SIZE;
+        let _ = rustix::fs::fallocate(&room, flags, end, ROOM_BYTES + chunks * ROOM_PER_CHUNK);
+    }
+    Ok(())
 }
 
 /// The `library` field of the files this build writes.

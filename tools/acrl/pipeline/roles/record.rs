@@ -32,6 +32,7 @@ use crate::record::standard::{
     JOINT_STATE_SCHEMA, JOINT_STATES_TOPIC, LOG_ROS2MSG, LOG_SCHEMA, LogMessage, ROSOUT_TOPIC,
     encode_diagnostics, encode_joint_state, encode_log,
 };
+use crate::record::writer::SEGMENT_CHUNKS;
 use crate::record::{RecordError, Recordable, Recording, TopicFacts, TopicId};
 use acrl_shared::clock::{monotonic_of, now_ns, wall_time_of};
 use acrl_shared::devices::ArmBackend;
@@ -63,7 +64,7 @@ const FULL_DISK_GRACE_NS: u64 = 1_000_000_000;
 
 /// A chunk is closed at least this often (while it holds anything): what a chunk holds is
 /// lost only if every process of the run dies before it is closed.
-pub const FLUSH_EVERY_NS: u64 = 100_000_000;
+pub const FLUSH_EVERY_NS: u64 = 250_000_000;
 
 /// What a restarted recorder cannot learn from the segments: how far each role's log has been
 /// copied to `/rosout`, as of the last chunk closed (a kill before the next save copies a few
@@ -366,13 +367,14 @@ impl Durability {
     }
 }
 
-/// This recorder's segment in the summary's terms.
-fn segment_report(rec: &Recording, first_tick: Option<u64>, last_tick: Option<u64>) -> SegmentReport {
+/// The file `rec` is writing, in the summary's terms, once finished by its writer.
+fn segment_report(rec: &Recording, joints: TopicId) -> SegmentReport {
     let s = rec.summary();
+    let ticks = rec.topic_facts(joints).unwrap_or_default();
     SegmentReport {
         path: s.path,
-        first_tick,
-        last_tick,
+        first_tick: ticks.first.map(|k| k.1),
+        last_tick: ticks.last.map(|k| k.1),
         messages: s.messages.values().sum(),
         dropped: s.dropped,
         complete: true,
@@ -384,6 +386,8 @@ pub fn run(ctx: &mut Session) -> Result<u64, RoleError> {
     let mut st = restored.map_or_else(RecordState::default, |(_, s)| s);
     let earlier = Earlier::finish_and_read(&ctx.dir)?;
     let path = segment::segment_path(&ctx.dir, ctx.generation);
+    let mut parts = 0;
+    let mut finished = Vec::new();
     let mut run = BTreeMap::new();
     run.insert("mode".to_string(), ctx.cfg.run.mode.name().to_string());
     run.insert("reward".to_string(), ctx.cfg.run.reward.name().to_string());
@@ -474,6 +478,12 @@ pub fn run(ctx: &mut Session) -> Result<u64, RoleError> {
             // lines again rather than losing them.
             st.log_offsets = rosout.tail.offsets();
             persist.save(written, &st)?;
+            if rec.chunks() >= SEGMENT_CHUNKS && rec.out_of_room().is_none() {
+                parts += 1;
+                let report = segment_report(&rec, taps.joints.topic);
+                rec.roll(&segment::part_path(&path, ctx.generation, parts))?;
+                finished.push(report);
+            }
         }
         if let Some(full) = rec.out_of_room() {
             let since = *full_since.get_or_insert(now);
@@ -494,18 +504,18 @@ pub fn run(ctx: &mut Session) -> Result<u64, RoleError> {
             break;
         }
     }
-    let ticks = rec.topic_facts(taps.joints.topic).unwrap_or_default();
-    let segment = segment_report(&rec, ticks.first.map(|k| k.1), ticks.last.map(|k| k.1));
+    finished.push(segment_report(&rec, taps.joints.topic));
     let full = rec.out_of_room().cloned();
     rec.finish()?;
     st.log_offsets = rosout.tail.offsets();
     persist.save(written, &st)?;
     persist.sync()?;
+    let results = RecordResults { segments: finished };
     if let Some(full) = full {
         // The segment is finished; the run must stop (the results may not fit any more).
-        let _ = ctx.write_results(written, &[], RecordResults { segment });
+        let _ = ctx.write_results(written, &[], results);
         return Err(RoleError::NoSpace(full));
     }
-    ctx.write_results(written, &[], RecordResults { segment })?;
+    ctx.write_results(written, &[], results)?;
     Ok(written)
 }
