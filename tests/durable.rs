@@ -187,6 +187,7 @@ fn a_recorder_killed_at_twenty_random_moments_leaves_every_tick_in_exactly_one_r
     let segments = listed_segments(&s);
     assert_eq!(segments, acrl::record::segments(&dir), "the summary lists every segment once, in order");
     assert!(segments.len() > 2, "{segments:?}");
+    eprintln!("{kills} kills, {} segments", segments.len());
     let incomplete = s["recording"]["segments"].as_array().unwrap().iter().filter(|g| g["complete"] == false);
     assert!(incomplete.count() > 0, "the killed recorders' segments were finished by their successors");
     assert_every_tick_once(&read_with_python(&segments), steps);
@@ -438,6 +439,7 @@ fn a_run_on_a_full_disk_stops_with_one_message_and_keeps_its_state() {
     let o = run.wait_with_output().unwrap();
     let took = filled.elapsed();
     let err = stderr(&o);
+    eprintln!("the run stopped {} ms after the disk filled", took.as_millis());
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(took < Duration::from_secs(2), "stopped {took:?} after the disk filled: {err}");
     let message: Vec<&str> = err.lines().filter(|l| l.starts_with("acrl: ")).collect();

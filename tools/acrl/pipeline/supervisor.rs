@@ -740,11 +740,12 @@ impl<'a> Supervisor<'a> {
         }
         slot.failed_at_tick = tick;
         if slot.same_failures >= limit {
+            let tail = log_tail(self.dir, role);
+            let said = if tail.is_empty() { String::new() } else { format!(":\n{tail}") };
             return Err(format!(
                 "the {} process failed the same way {limit} times in a row ({status}), and is not \
-                 restarted again (supervisor.max_same_failures):\n{}",
+                 restarted again (supervisor.max_same_failures){said}",
                 role.name(),
-                log_tail(self.dir, role)
             ));
         }
         Ok(())
