@@ -8,62 +8,22 @@ use acrl::experiment::trial::Trial;
 use acrl::record::read_topics;
 use acrl_reward::RewardSource;
 use acrl_shared::Config;
-use common::{acrl, leftovers, live_nodes, process_alive, role_processes, serial, status_tick, wait_for};
+use common::{
+    Lcg, acrl, fail, kill9, leftovers, live_nodes, process_alive, role_processes, serial, start_run,
+    status_tick, stderr, summary, wait_for,
+};
 use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::{Child, Output, Stdio};
+use std::path::PathBuf;
+
 use std::time::{Duration, Instant};
 
 fn scratch(name: &str) -> PathBuf {
     common::scratch("crash", name)
 }
 
-fn start(name: &str, dir: &Path, args: &[&str]) -> Child {
-    let mut all = vec!["run", "--quiet", "--name", name, "--out", dir.to_str().unwrap()];
-    all.extend_from_slice(args);
-    acrl(&all).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap()
-}
-
-fn summary(dir: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).to_string()
-}
-
 /// The pid of the live process of `role` in run `name`.
 fn pid_of(name: &str, role: &str) -> Option<u32> {
     live_nodes(&format!("acrl/{name}/{role}")).into_iter().map(|(_, p)| p).next()
-}
-
-/// Stops `run` and fails the test with `what` and the run's own messages.
-fn fail(run: Child, dir: &Path, what: &str) -> ! {
-    let pid = rustix::process::Pid::from_raw(run.id() as i32).unwrap();
-    let _ = rustix::process::kill_process(pid, rustix::process::Signal::INT);
-    let out = run.wait_with_output().unwrap();
-    let mut logs = String::new();
-    for entry in std::fs::read_dir(dir.join("logs")).into_iter().flatten().flatten() {
-        let text = std::fs::read_to_string(entry.path()).unwrap_or_default();
-        let tail: Vec<&str> = text.lines().rev().take(5).collect();
-        logs += &format!("{}:\n  {}\n", entry.path().display(), tail.join("\n  "));
-    }
-    panic!("{what}; the run said:\n{}\n{logs}", stderr(&out));
-}
-
-fn kill9(pid: u32) {
-    let pid = rustix::process::Pid::from_raw(pid as i32).unwrap();
-    let _ = rustix::process::kill_process(pid, rustix::process::Signal::KILL);
-}
-
-/// A small deterministic random source for the kill schedule (the test's own seed).
-struct Lcg(u64);
-
-impl Lcg {
-    fn next(&mut self, n: u64) -> u64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (self.0 >> 33) % n
-    }
 }
 
 /// The in-process trial's results for the default condition: what an uninterrupted lockstep
@@ -100,7 +60,7 @@ fn twenty_kills_at_random_leave_a_lockstep_run_bit_identical() {
     let (name, steps, seed) = ("chaos", 100_000u64, 4u64);
     let dir = scratch(name);
     let started = Instant::now();
-    let mut run = start(name, &dir, &["--mode", "lockstep", "--steps", "100000", "--seed", "4"]);
+    let mut run = start_run(name, &dir, &["--mode", "lockstep", "--steps", "100000", "--seed", "4"]);
     let supervisor = run.id();
     let mut rng = Lcg(2026);
     let mut kills = 0;
@@ -162,7 +122,7 @@ fn a_killed_supervisor_lets_every_role_finish_and_a_second_run_resumes_from_the_
     let (name, steps, seed) = ("orphans", 60_000u64, 5u64);
     let dir = scratch(name);
     let args = ["--mode", "lockstep", "--steps", "60000", "--seed", "5"];
-    let mut run = start(name, &dir, &args);
+    let mut run = start_run(name, &dir, &args);
     let ticking = wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|t| t > 5000));
     if !ticking {
         fail(
@@ -204,7 +164,7 @@ fn a_killed_supervisor_lets_every_role_finish_and_a_second_run_resumes_from_the_
     assert!(rec["joint_state"].complete, "the recorder finished its file");
     assert_eq!(leftovers(), Vec::<String>::new(), "the last role cleaned up after the run");
     // The same run again resumes from the state files and ends as an uninterrupted run would.
-    let o = start(name, &dir, &args).wait_with_output().unwrap();
+    let o = start_run(name, &dir, &args).wait_with_output().unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("resuming from the state files"), "{}", stderr(&o));
     let s = summary(&dir);
@@ -217,7 +177,7 @@ fn a_killed_learner_in_realtime_leaves_the_arm_holding_and_resumes() {
     let _g = serial();
     let name = "outage";
     let dir = scratch(name);
-    let run = start(name, &dir, &["--mode", "realtime", "--rate", "33", "--steps", "330"]);
+    let run = start_run(name, &dir, &["--mode", "realtime", "--rate", "33", "--steps", "330"]);
     assert!(wait_for(Duration::from_secs(30), || pid_of(name, "arm").is_some()), "the run started");
     // Two seconds in, the learner dies.
     std::thread::sleep(Duration::from_secs(2));
@@ -265,7 +225,8 @@ fn ten_reward_swaps_give_every_tick_exactly_one_reward() {
     let dir = scratch(name);
     // Long enough that ten swaps, each a process start, happen while it runs at full speed.
     let steps = 160_000u64;
-    let mut run = start(name, &dir, &["--mode", "lockstep", "--steps", &steps.to_string(), "--seed", "2"]);
+    let mut run =
+        start_run(name, &dir, &["--mode", "lockstep", "--steps", &steps.to_string(), "--seed", "2"]);
     assert!(wait_for(Duration::from_secs(30), || pid_of(name, "arm").is_some()), "the run started");
     let sources = ["relative", "fixed", "human", "fixed+human"];
     for i in 0..10 {
@@ -302,7 +263,7 @@ fn a_teacher_swapped_into_a_lockstep_run_without_feedback_takes_over() {
     let dir = scratch(name);
     let steps = 160_000u64;
     let mut run =
-        start(name, &dir, &["--mode", "lockstep", "--human", "none", "--steps", &steps.to_string()]);
+        start_run(name, &dir, &["--mode", "lockstep", "--human", "none", "--steps", &steps.to_string()]);
     assert!(wait_for(Duration::from_secs(30), || pid_of(name, "arm").is_some()), "the run started");
     let out = acrl(&["swap", "--run", name, "feedback", "teacher"]).output().unwrap();
     assert!(out.status.success(), "{}", stderr(&out));
@@ -361,7 +322,7 @@ fn a_role_stopped_by_sigterm_mid_run_is_restarted_and_the_run_stays_bit_identica
     let _g = serial();
     let (name, steps, seed) = ("sigterm", 20_000u64, 7u64);
     let dir = scratch(name);
-    let run = start(name, &dir, &["--mode", "lockstep", "--steps", "20000", "--seed", "7"]);
+    let run = start_run(name, &dir, &["--mode", "lockstep", "--steps", "20000", "--seed", "7"]);
     if !wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|t| t > 3000)) {
         fail(run, &dir, "the run was not past tick 3000 after 30 s");
     }
@@ -386,7 +347,7 @@ fn a_learner_killed_mid_run_with_window_credit_or_shaping_resumes_bit_identicall
         let set = format!("learner.human_credit={credit}");
         let dir = scratch(&name);
         let run =
-            start(&name, &dir, &["--mode", "lockstep", "--steps", "20000", "--seed", "6", "--set", &set]);
+            start_run(&name, &dir, &["--mode", "lockstep", "--steps", "20000", "--seed", "6", "--set", &set]);
         if !wait_for(Duration::from_secs(30), || status_tick(&name).is_some_and(|t| t > 3000)) {
             fail(run, &dir, "the run was not past tick 3000 after 30 s");
         }

@@ -9,56 +9,18 @@ mod common;
 use acrl::experiment::trial::Trial;
 use acrl_reward::RewardSource;
 use acrl_shared::Config;
-use common::{acrl, leftovers, python, repo, role_processes, serial, status_tick, wait_for};
+use common::{
+    Lcg, acrl, fail, kill9, leftovers, python, repo, role_processes, serial, start_run, status_tick, stderr,
+    summary, wait_for,
+};
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 fn scratch(name: &str) -> PathBuf {
     common::scratch("durable", name)
-}
-
-fn start(name: &str, dir: &Path, args: &[&str]) -> Child {
-    let mut all = vec!["run", "--quiet", "--name", name, "--out", dir.to_str().unwrap()];
-    all.extend_from_slice(args);
-    acrl(&all).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap()
-}
-
-fn summary(dir: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).to_string()
-}
-
-/// Stops `run` and fails the test with `what` and the run's own messages.
-fn fail(run: Child, dir: &Path, what: &str) -> ! {
-    common::signal(run.id(), rustix::process::Signal::INT);
-    let out = run.wait_with_output().unwrap();
-    let mut logs = String::new();
-    for entry in std::fs::read_dir(dir.join("logs")).into_iter().flatten().flatten() {
-        let text = std::fs::read_to_string(entry.path()).unwrap_or_default();
-        let tail: Vec<&str> = text.lines().rev().take(5).collect();
-        logs += &format!("{}:\n  {}\n", entry.path().display(), tail.join("\n  "));
-    }
-    panic!("{what}; the run said:\n{}\n{logs}", stderr(&out));
-}
-
-fn kill9(pid: u32) {
-    common::signal(pid, rustix::process::Signal::KILL);
-}
-
-/// A small deterministic random source for the kill schedules and the cuts (the test's own seed).
-struct Lcg(u64);
-
-impl Lcg {
-    fn next(&mut self, n: u64) -> u64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (self.0 >> 33) % n
-    }
 }
 
 /// The learner digest of an uninterrupted lockstep run of the default condition.
@@ -135,7 +97,7 @@ fn a_recorder_killed_at_twenty_random_moments_leaves_every_tick_in_exactly_one_r
     let (name, steps, seed) = ("recorder-kills", 40_000u64, 11u64);
     let dir = scratch(name);
     let started = Instant::now();
-    let mut run = start(name, &dir, &["--mode", "lockstep", "--steps", "40000", "--seed", "11"]);
+    let mut run = start_run(name, &dir, &["--mode", "lockstep", "--steps", "40000", "--seed", "11"]);
     let supervisor = run.id();
     let recorder = || role_processes(supervisor).into_iter().find(|(r, _)| r == "record").map(|(_, p)| p);
     let mut rng = Lcg(26);
@@ -239,7 +201,8 @@ fn acrl_recover_keeps_every_chunk_before_a_cut_at_fifty_random_offsets() {
     let _venv = python();
     let _g = serial();
     let dir = scratch("recover");
-    let o = start("recover", &dir, &["--mode", "lockstep", "--steps", "3000"]).wait_with_output().unwrap();
+    let o =
+        start_run("recover", &dir, &["--mode", "lockstep", "--steps", "3000"]).wait_with_output().unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     let original = dir.join("recording.mcap");
     let bytes = std::fs::read(&original).unwrap();
@@ -289,7 +252,7 @@ fn a_resumed_run_appends_a_segment_and_its_segments_hold_every_tick_once() {
     let (name, steps, seed) = ("resumed", 40_000u64, 5u64);
     let dir = scratch(name);
     let args = ["--mode", "lockstep", "--steps", "40000", "--seed", "5"];
-    let mut run = start(name, &dir, &args);
+    let mut run = start_run(name, &dir, &args);
     if !wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|t| t > 5000)) {
         fail(run, &dir, "the run did not tick");
     }
@@ -301,7 +264,7 @@ fn a_resumed_run_appends_a_segment_and_its_segments_hold_every_tick_once() {
     let first = acrl::record::read_segment(&dir.join("recording.mcap")).unwrap();
     let stopped_at = first.ticks().unwrap().1;
     assert!(stopped_at < steps - 1, "stopped at tick {stopped_at}");
-    let o = start(name, &dir, &args).wait_with_output().unwrap();
+    let o = start_run(name, &dir, &args).wait_with_output().unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("resuming from the state files"), "{}", stderr(&o));
     let s = summary(&dir);
@@ -339,7 +302,7 @@ fn a_resumed_run_appends_a_segment_and_its_segments_hold_every_tick_once() {
     rustix::process::kill_process_group(pgid, rustix::process::Signal::KILL).unwrap();
     let _ = run.wait();
     assert!(acrl::record::read_segment(&dir.join("recording.mcap")).is_err(), "left unfinished");
-    let o = start("resumed-all", &dir, &args).wait_with_output().unwrap();
+    let o = start_run("resumed-all", &dir, &args).wait_with_output().unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     let s = summary(&dir);
     assert_eq!(s["learner_digest"], uninterrupted_digest(seed, steps), "the state files were whole");
@@ -427,7 +390,7 @@ fn a_run_on_a_full_disk_stops_with_one_message_and_keeps_its_state() {
     // A run that fits, until the disk fills while it runs (another program takes the rest).
     let name = "full-disk";
     let args = ["--mode", "realtime", "--rate", "100", "--steps", "600"];
-    let run = start(name, &out, &args);
+    let run = start_run(name, &out, &args);
     let mut before = 0;
     if !wait_for(Duration::from_secs(30), || {
         status_tick(name).inspect(|t| before = *t).is_some_and(|t| t > 50)
@@ -450,7 +413,7 @@ fn a_run_on_a_full_disk_stops_with_one_message_and_keeps_its_state() {
     // The state files are whole: with the space back, the run resumes from them and ends, its
     // unfinished segment finished and the earlier part of the recording kept.
     std::fs::remove_file(filler).unwrap();
-    let o = start(name, &out, &args).wait_with_output().unwrap();
+    let o = start_run(name, &out, &args).wait_with_output().unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("resuming from the state files"), "{}", stderr(&o));
     let s = summary(&out);
@@ -490,7 +453,7 @@ fn a_role_that_fails_the_same_way_again_and_again_is_given_up_with_its_cause() {
     // A reward program that dies of SIGBUS each time it starts, as a role whose memory-mapped
     // file could not grow did.
     let started = Instant::now();
-    let o = start("same-failure", &dir, &["--steps", "1000", "--reward", "exec:sh -c 'kill -BUS $$'"])
+    let o = start_run("same-failure", &dir, &["--steps", "1000", "--reward", "exec:sh -c 'kill -BUS $$'"])
         .wait_with_output()
         .unwrap();
     let err = stderr(&o);
@@ -510,7 +473,7 @@ fn a_killed_acrl_run_leaves_no_partial_json() {
         let name = format!("json-{i}");
         let dir = scratch(&name);
         let started = Instant::now();
-        let mut run = start(&name, &dir, &["--mode", "lockstep", "--steps", "3000"]);
+        let mut run = start_run(&name, &dir, &["--mode", "lockstep", "--steps", "3000"]);
         // Somewhere between the roles' start and the summary's writing.
         let at = Duration::from_millis(300 + rng.next(1200));
         let ended = wait_for(at, || run.try_wait().unwrap().is_some());

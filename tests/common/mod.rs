@@ -11,7 +11,7 @@ pub mod tmux;
 use acrl::pipeline::ipc;
 use std::fs::File;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::sync::OnceLock;
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::sync::{Mutex, MutexGuard};
@@ -240,4 +240,46 @@ pub fn python() -> &'static Path {
         }
         venv.join("bin").join("python")
     })
+}
+
+/// `acrl run --quiet --name NAME --out DIR ARGS...`, started with its standard error piped.
+pub fn start_run(name: &str, dir: &Path, args: &[&str]) -> Child {
+    let mut all = vec!["run", "--quiet", "--name", name, "--out", dir.to_str().unwrap()];
+    all.extend_from_slice(args);
+    acrl(&all).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap()
+}
+
+/// The `summary.json` of run folder `dir`.
+pub fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+/// Stops `run` (a [`start_run`]) and fails the test with `what`, the run's own messages and
+/// the last lines of its roles' logs.
+pub fn fail(run: Child, dir: &Path, what: &str) -> ! {
+    signal(run.id(), rustix::process::Signal::INT);
+    let out = run.wait_with_output().unwrap();
+    let mut logs = String::new();
+    for entry in std::fs::read_dir(dir.join("logs")).into_iter().flatten().flatten() {
+        let text = std::fs::read_to_string(entry.path()).unwrap_or_default();
+        let tail: Vec<&str> = text.lines().rev().take(5).collect();
+        logs += &format!("{}:\n  {}\n", entry.path().display(), tail.join("\n  "));
+    }
+    panic!("{what}; the run said:\n{}\n{logs}", stderr(&out));
+}
+
+/// `kill -9 PID`.
+pub fn kill9(pid: u32) {
+    signal(pid, rustix::process::Signal::KILL);
+}
+
+/// A small deterministic random source for a test's kill schedules (the test's own seed).
+pub struct Lcg(pub u64);
+
+impl Lcg {
+    /// A number in `0..n`.
+    pub fn next(&mut self, n: u64) -> u64 {
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (self.0 >> 33) % n
+    }
 }
