@@ -204,12 +204,16 @@ pub fn recording(dir: &Path) -> Result<Option<RecordingReport>, String> {
     segment::remove_unfinished_recoveries(dir);
     let mut report = RecordingReport::default();
     for path in paths {
-        if let Some(r) = segment::finish(&path).map_err(|e| e.to_string())? {
-            tracing::info!(
-                "finished {}: its last {} bytes were an unfinished chunk",
-                path.display(),
-                r.lost_bytes
-            );
+        match segment::finish(&path).map_err(|e| e.to_string())? {
+            segment::Finished::Whole => {}
+            segment::Finished::Recovered(r) => {
+                tracing::info!(
+                    "finished {}: its last {} bytes were an unfinished chunk",
+                    path.display(),
+                    r.lost_bytes
+                )
+            }
+            segment::Finished::Empty => continue,
         }
         let s = segment::read_segment(&path).map_err(|e| e.to_string())?;
         let ticks = s.ticks();

@@ -194,12 +194,37 @@ pub struct Recovery {
     pub stopped: Option<String>,
 }
 
-/// Finishes `path` in place if its writer did not: see [`recover`]. `None` if it was finished.
-pub fn finish(path: &Path) -> Result<Option<Recovery>, RecordError> {
+/// What [`finish`] found.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Finished {
+    /// Its writer had finished it.
+    Whole,
+    /// Finished now, as [`recover`] says.
+    Recovered(Recovery),
+    /// Removed: its writer was killed before it wrote the file's header, so it held nothing.
+    Empty,
+}
+
+/// The most bytes a segment's writer has written before its header is in the file: the
+/// header and the run's metadata go out together, in its first write.
+const HEADERLESS_MOST: u64 = 64 * 1024;
+
+/// Finishes the segment `path` in place if its writer did not ([`recover`]); removes it if the
+/// writer died before it wrote the header (a file of a few bytes at most, which holds nothing).
+pub fn finish(path: &Path) -> Result<Finished, RecordError> {
     if summary(path)?.is_some() {
-        return Ok(None);
+        return Ok(Finished::Whole);
     }
-    recover(path, path).map(Some)
+    match recover(path, path) {
+        Ok(r) => Ok(Finished::Recovered(r)),
+        Err(RecordError::NotMcap { .. })
+            if std::fs::metadata(path).is_ok_and(|m| m.len() < HEADERLESS_MOST) =>
+        {
+            std::fs::remove_file(path).map_err(|e| RecordError::io(path, "cannot remove", e))?;
+            Ok(Finished::Empty)
+        }
+        Err(e) => Err(e),
+    }
 }
 
 /// The bookkeeping of one channel while a file is recovered.

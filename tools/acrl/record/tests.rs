@@ -600,7 +600,8 @@ fn a_killed_recorder_leaves_what_it_flushed_readable() {
     assert_eq!(data.messages.len(), 500);
     check_prefix(&data);
     // Finished as the next recorder finishes it: the complete chunk kept, the open one not.
-    let recovery = crate::record::segment::finish(copy.path()).unwrap().expect("it was unfinished");
+    let finished = crate::record::segment::finish(copy.path()).unwrap();
+    let crate::record::segment::Finished::Recovered(recovery) = finished else { panic!("{finished:?}") };
     assert_eq!((recovery.chunks, recovery.messages), (1, 500));
     assert!(recovery.lost_bytes > 0 && recovery.stopped.is_some(), "{recovery:?}");
     let data = read_topic(copy.path(), "features").unwrap();
@@ -616,7 +617,11 @@ fn a_killed_recorder_leaves_what_it_flushed_readable() {
         (500, Some((0, 0)), Some((0, 498)), Some(499))
     );
     assert_eq!(read_summary(copy.path()).unwrap().metadata["run"], run, "its metadata kept");
-    assert_eq!(crate::record::segment::finish(copy.path()).unwrap(), None, "finished once");
+    assert_eq!(crate::record::segment::finish(copy.path()).unwrap(), crate::record::segment::Finished::Whole);
+    // A writer killed before its first write leaves a file without a header: it goes.
+    std::fs::write(copy.path(), &std::fs::read(copy.path()).unwrap()[..5]).unwrap();
+    assert_eq!(crate::record::segment::finish(copy.path()).unwrap(), crate::record::segment::Finished::Empty);
+    assert!(!copy.path().exists());
     // The original still finishes normally.
     let summary = rec.finish().unwrap();
     assert_eq!(summary.messages["features"], 2_000);

@@ -26,7 +26,7 @@ use crate::pipeline::runtime::state::Persist;
 use crate::pipeline::runtime::wait::{wait_attached, waitset};
 use crate::pipeline::runtime::{RoleError, Session};
 use crate::record::health::Health;
-use crate::record::segment::{self, Segment};
+use crate::record::segment::{self, Finished, Segment};
 use crate::record::standard::{
     DIAGNOSTIC_ARRAY_ROS2MSG, DIAGNOSTIC_ARRAY_SCHEMA, DIAGNOSTICS_TOPIC, JOINT_STATE_ROS2MSG,
     JOINT_STATE_SCHEMA, JOINT_STATES_TOPIC, LOG_ROS2MSG, LOG_SCHEMA, LogMessage, ROSOUT_TOPIC,
@@ -281,14 +281,19 @@ impl Earlier {
         segment::remove_unfinished_recoveries(dir);
         let mut held = Self::default();
         for path in segment::segments(dir) {
-            if let Some(r) = segment::finish(&path)? {
-                tracing::info!(
+            match segment::finish(&path)? {
+                Finished::Whole => {}
+                Finished::Recovered(r) => tracing::info!(
                     "finished {}: {} complete chunks ({} messages) kept, {} bytes of an unfinished chunk left out",
                     path.display(),
                     r.chunks,
                     r.messages,
                     r.lost_bytes
-                );
+                ),
+                Finished::Empty => {
+                    tracing::info!("removed {}: its recorder died before it wrote anything", path.display());
+                    continue;
+                }
             }
             let Segment { facts, .. } = segment::read_segment(&path)?;
             for (name, t) in facts.topics {
