@@ -372,7 +372,7 @@ fn fill(dir: &Path) -> PathBuf {
 #[test]
 fn a_run_on_a_full_disk_stops_with_one_message_and_keeps_its_state() {
     let _g = serial();
-    let Some(disk) = SmallDisk::mount("small-disk", "size=8m") else { return };
+    let Some(disk) = SmallDisk::mount("small-disk", "size=12m") else { return };
     let out = disk.dir.join("run");
     // Too big a run for the disk is refused before anything starts.
     let o =

@@ -71,7 +71,7 @@ const SUPERVISOR_PERIOD: Duration = Duration::from_millis(20);
 const OUTPUTS: [&str; 4] = ["results", "latency", "logs", "summary.json"];
 
 /// What the state files, logs, results and histograms of a run take at most, bytes.
-const FOLDER_BYTES: u64 = 2 << 20;
+const FOLDER_BYTES: u64 = 4 << 20;
 
 /// One started role process.
 struct Proc {

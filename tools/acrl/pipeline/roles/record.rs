@@ -482,7 +482,7 @@ pub fn run(ctx: &mut Session) -> Result<u64, RoleError> {
             // The offsets as of the chunk just closed: a kill before the next copies a few
             // lines again rather than losing them.
             st.log_offsets = rosout.tail.offsets();
-            persist.save(written, &st)?;
+            persist.save(taps.last_tick().unwrap_or(0), &st)?;
             if rec.chunks() >= SEGMENT_CHUNKS && rec.out_of_room().is_none() {
                 parts += 1;
                 let report = segment_report(&rec, taps.joints.topic);
@@ -497,10 +497,8 @@ pub fn run(ctx: &mut Session) -> Result<u64, RoleError> {
                 break;
             }
         }
-        if let Some(tick) = taps.last_tick()
-            && n > 0
-        {
-            ctx.progress(&persist, tick)?;
+        if n > 0 {
+            ctx.progress(&mut persist);
         }
         if ended || woken.stop {
             // Whatever was published before the end is in the queues: take it all.
@@ -513,7 +511,7 @@ pub fn run(ctx: &mut Session) -> Result<u64, RoleError> {
     let full = rec.out_of_room().cloned();
     rec.finish()?;
     st.log_offsets = rosout.tail.offsets();
-    persist.save(written, &st)?;
+    persist.save(taps.last_tick().unwrap_or(0), &st)?;
     persist.sync()?;
     let results = RecordResults { segments: finished };
     if let Some(full) = full {

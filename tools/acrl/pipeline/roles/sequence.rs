@@ -29,7 +29,8 @@ impl Sequence {
         let path = state_dir(&ctx.dir).join(SEQUENCE_FILE);
         let hash = config_hash(&ctx.cfg.to_toml());
         let (file, restored) =
-            StateFile::open(&path, Role::Feedback.code(), hash, 8).map_err(|e| e.to_string())?;
+            StateFile::open(&path, Role::Feedback.code(), hash, 8, crate::pipeline::rt::leave)
+                .map_err(|e| e.to_string())?;
         // The slot's tick is the next number itself, which rises with every write.
         let next = restored.map_or(0, |r| r.tick).max(at_least);
         Ok(Self { file, next })

@@ -243,7 +243,7 @@ pub fn run<R: ClockRole>(session: &mut Session, mut role: R) -> Result<u64, Role
         if role.lost() {
             break;
         }
-        session.progress(&persist, st.next_tick)?;
+        session.progress(&mut persist);
     }
     let elapsed_s = (now_ns() - started) as f64 / 1e9;
     let mut last = role.last(&st.role);

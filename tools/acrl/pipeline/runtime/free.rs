@@ -74,12 +74,12 @@ pub fn run<R: FreeRole>(session: &mut Session, mut role: R) -> Result<u64, RoleE
             && !js.header.is_warmup()
         {
             if js.header.is_end() {
-                return finish(session, &persist, &mut role, &st, ticks);
+                return finish(session, &mut persist, &mut role, &st, ticks);
             }
             break js.header.t_origin_ns.saturating_sub((js.header.seq as f64 * period_ns) as u64);
         }
         if wait_attached(&ws, &attached, role.idle_every())?.stop {
-            return finish(session, &persist, &mut role, &st, ticks);
+            return finish(session, &mut persist, &mut role, &st, ticks);
         }
         role.idle();
     };
@@ -91,7 +91,7 @@ pub fn run<R: FreeRole>(session: &mut Session, mut role: R) -> Result<u64, RoleE
         match sent {
             Some(tick) => {
                 persist.save(tick, &st)?;
-                session.progress(&persist, tick)?;
+                session.progress(&mut persist);
                 ticks = ticks.max(tick + 1);
             }
             None => {
@@ -118,12 +118,12 @@ pub fn run<R: FreeRole>(session: &mut Session, mut role: R) -> Result<u64, RoleE
             break;
         }
     }
-    finish(session, &persist, &mut role, &st, ticks)
+    finish(session, &mut persist, &mut role, &st, ticks)
 }
 
 fn finish<R: FreeRole>(
     session: &Session,
-    persist: &Persist,
+    persist: &mut Persist,
     role: &mut R,
     st: &R::State,
     ticks: u64,

@@ -103,21 +103,20 @@ impl Session {
         let _ = self.status.send(status);
     }
 
-    /// Announces [`RoleStatus::RUNNING`] with the last completed `tick`, at most every
-    /// [`PROGRESS_EVERY_NS`]: the supervisor's progress bar and `acrl status` show it. The
-    /// state file is synced first, so a tick the run reports as done is on the disk.
-    pub fn progress(&mut self, persist: &Persist, tick: u64) -> Result<(), RoleError> {
+    /// Announces [`RoleStatus::RUNNING`] at most every [`PROGRESS_EVERY_NS`] (the supervisor's
+    /// progress bar and `acrl status` show it), with the tick of the newest state on the disk:
+    /// a tick the role reports as done survives a power cut. The state saved last becomes the
+    /// next checkpoint ([`Persist::checkpoint`]).
+    pub fn progress(&mut self, persist: &mut Persist) {
         if now_ns().saturating_sub(self.announced_ns) >= PROGRESS_EVERY_NS {
-            self.report(persist, RoleStatus::RUNNING, tick)?;
+            self.report(persist, RoleStatus::RUNNING);
         }
-        Ok(())
     }
 
-    /// Announces `state` with the last completed `tick` once the state file is synced.
-    pub fn report(&mut self, persist: &Persist, state: u32, tick: u64) -> Result<(), RoleError> {
-        persist.sync()?;
+    /// Announces `state` with the tick of the newest state on the disk (0 before the first).
+    pub fn report(&mut self, persist: &mut Persist, state: u32) {
+        let tick = persist.checkpoint().unwrap_or(0);
         self.announce(state, tick);
-        Ok(())
     }
 
     /// The run-wide refresh event: the supervisor fires it after a restarted role is ready,

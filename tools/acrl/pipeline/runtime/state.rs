@@ -82,7 +82,8 @@ impl Persist {
             postcard::to_stdvec(initial).map_err(|e| codec(format!("cannot encode the state: {e}")))?.len();
         let capacity = 2 * size + HEADROOM;
         remove_half_made(&ctx.dir, role, ctx.generation);
-        let (file, restored) = StateFile::open(&mine, ctx.role.code(), hash, capacity)?;
+        let (file, restored) =
+            StateFile::open(&mine, ctx.role.code(), hash, capacity, crate::pipeline::rt::leave)?;
         if let Some(r) = restored {
             let state: S = postcard::from_bytes(&r.payload).map_err(|e| {
                 codec(format!("refused: the state does not decode ({e}); delete it, or run with --fresh"))
@@ -122,9 +123,15 @@ impl Persist {
             .map_err(RoleError::from)
     }
 
-    /// Syncs the state file: the state saved last survives a power cut. Called before a role
-    /// reports a tick as done (progress, its end), at most every 100 ms.
-    pub fn sync(&self) -> Result<(), RoleError> {
+    /// Takes a checkpoint of the state saved last, which the state file's thread syncs while
+    /// the role goes on; returns the tick of the newest checkpoint on the disk: the tick the
+    /// role may report as done. Called when the role reports progress, at most every 100 ms.
+    pub fn checkpoint(&mut self) -> Option<u64> {
+        self.file.checkpoint()
+    }
+
+    /// Waits until the state saved last is on the disk: at the role's end.
+    pub fn sync(&mut self) -> Result<(), RoleError> {
         self.file.sync().map_err(RoleError::from)
     }
 }

@@ -333,7 +333,7 @@ pub fn run<R: TickRole>(session: &mut Session, mut role: R) -> Result<u64, RoleE
                         Header::new(h.seq, h.t_origin_ns, now_ns()).with_flags(Header::END),
                     ))?;
                 }
-                return finish(session, &persist, &mut role, &st, hops);
+                return finish(session, &mut persist, &mut role, &st, hops);
             }
             if h.seq < st.next_tick {
                 continue;
@@ -367,15 +367,15 @@ pub fn run<R: TickRole>(session: &mut Session, mut role: R) -> Result<u64, RoleE
             st.next_tick = tick.k + 1;
             persist.save(tick.k, &st)?;
             if delivered {
-                session.progress(&persist, tick.k)?;
+                session.progress(&mut persist);
             } else {
                 // A swapped-in process says at once that it delivers, so the old one can go.
-                session.report(&persist, RoleStatus::RUNNING, tick.k)?;
+                session.report(&mut persist, RoleStatus::RUNNING);
                 delivered = true;
             }
         }
     }
-    finish(session, &persist, &mut role, &st, hops)
+    finish(session, &mut persist, &mut role, &st, hops)
 }
 
 /// Drops every pending tick but the newest (and an end mark after it).
@@ -394,7 +394,7 @@ fn keep_newest<T: Stamped>(pending: &mut VecDeque<(T, u64)>) {
 
 fn finish<R: TickRole>(
     session: &Session,
-    persist: &Persist,
+    persist: &mut Persist,
     role: &mut R,
     st: &Saved<R::State, R::Out>,
     hops: Hops,
