@@ -285,6 +285,18 @@ fn a_resumed_run_appends_a_segment_and_its_segments_hold_every_tick_once() {
         assert_eq!(found["topics"][topic]["distinct"], steps, "{topic}");
         assert_eq!(found["topics"][topic]["count"], steps, "{topic}");
     }
+    // The two segments read as one recording: `acrl report` draws the whole run, and its EMG
+    // replayed with its seed gives the run again, to the bit (from the first segment alone the
+    // replay would run out of EMG).
+    let o = acrl(&["report", dir.to_str().unwrap()]).output().unwrap();
+    assert!(common::succeeded(&o, "acrl report").contains("learning.png"));
+    let replayed = scratch("resumed-replay");
+    let emg = format!("replay:{}", dir.join("recording.mcap").display());
+    let o = start_run("resumed-replay", &replayed, &[&args[..], &["--emg", &emg]].concat())
+        .wait_with_output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(summary(&replayed)["learner_digest"], uninterrupted_digest(seed, steps), "the replayed run");
 
     // Every process killed at once: the resumed run finishes the segment nobody finished, and
     // what no process lived to make durable is counted as missing, not recorded twice.
