@@ -8,62 +8,22 @@ use acrl::experiment::trial::Trial;
 use acrl::record::read_topics;
 use acrl_reward::RewardSource;
 use acrl_shared::Config;
-use common::{acrl, leftovers, live_nodes, process_alive, role_processes, serial, status_tick, wait_for};
+use common::{
+    Lcg, acrl, fail, kill9, leftovers, live_nodes, process_alive, role_processes, serial, start_run,
+    status_tick, stderr, summary, wait_for,
+};
 use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::{Child, Output, Stdio};
+use std::path::PathBuf;
+
 use std::time::{Duration, Instant};
 
 fn scratch(name: &str) -> PathBuf {
     common::scratch("crash", name)
 }
 
-fn start(name: &str, dir: &Path, args: &[&str]) -> Child {
-    let mut all = vec!["run", "--quiet", "--name", name, "--out", dir.to_str().unwrap()];
-    all.extend_from_slice(args);
-    acrl(&all).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap()
-}
-
-fn summary(dir: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).to_string()
-}
-
 /// The pid of the live process of `role` in run `name`.
 fn pid_of(name: &str, role: &str) -> Option<u32> {
     live_nodes(&format!("acrl/{name}/{role}")).into_iter().map(|(_, p)| p).next()
-}
-
-/// Stops `run` and fails the test with `what` and the run's own messages.
-fn fail(run: Child, dir: &Path, what: &str) -> ! {
-    let pid = rustix::process::Pid::from_raw(run.id() as i32).unwrap();
-    let _ = rustix::process::kill_process(pid, rustix::process::Signal::INT);
-    let out = run.wait_with_output().unwrap();
-    let mut logs = String::new();
-    for entry in std::fs::read_dir(dir.join("logs")).into_iter().flatten().flatten() {
-        let text = std::fs::read_to_string(entry.path()).unwrap_or_default();
-        let tail: Vec<&str> = text.lines().rev().take(5).collect();
-        logs += &format!("{}:\n  {}\n", entry.path().display(), tail.join("\n  "));
-    }
-    panic!("{what}; the run said:\n{}\n{logs}", stderr(&out));
-}
-
-fn kill9(pid: u32) {
-    let pid = rustix::process::Pid::from_raw(pid as i32).unwrap();
-    let _ = rustix::process::kill_process(pid, rustix::process::Signal::KILL);
-}
-
-/// A small deterministic random source for the kill schedule (the test's own seed).
-struct Lcg(u64);
-
-impl Lcg {
-    fn next(&mut self, n: u64) -> u64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (self.0 >> 33) % n
-    }
 }
 
 /// The in-process trial's results for the default condition: what an uninterrupted lockstep
@@ -117,7 +77,7 @@ fn twenty_kills(name: &str, config: Option<&str>) {
     if let Some(f) = &file {
         args.extend(["--config", f.to_str().unwrap()]);
     }
-    let mut run = start(name, &dir, &args);
+    let mut run = start_run(name, &dir, &args);
     let supervisor = run.id();
     let mut rng = Lcg(2026);
     let mut kills = 0;
@@ -179,7 +139,7 @@ fn a_killed_supervisor_lets_every_role_finish_and_a_second_run_resumes_from_the_
     let (name, steps, seed) = ("orphans", 60_000u64, 5u64);
     let dir = scratch(name);
     let args = ["--mode", "lockstep", "--steps", "60000", "--seed", "5"];
-    let mut run = start(name, &dir, &args);
+    let mut run = start_run(name, &dir, &args);
     let ticking = wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|t| t > 5000));
     if !ticking {
         fail(
@@ -221,7 +181,7 @@ fn a_killed_supervisor_lets_every_role_finish_and_a_second_run_resumes_from_the_
     assert!(rec["joint_state"].complete, "the recorder finished its file");
     assert_eq!(leftovers(), Vec::<String>::new(), "the last role cleaned up after the run");
     // The same run again resumes from the state files and ends as an uninterrupted run would.
-    let o = start(name, &dir, &args).wait_with_output().unwrap();
+    let o = start_run(name, &dir, &args).wait_with_output().unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("resuming from the state files"), "{}", stderr(&o));
     let s = summary(&dir);
@@ -234,7 +194,7 @@ fn a_killed_learner_in_realtime_leaves_the_arm_holding_and_resumes() {
     let _g = serial();
     let name = "outage";
     let dir = scratch(name);
-    let run = start(name, &dir, &["--mode", "realtime", "--rate", "33", "--steps", "330"]);
+    let run = start_run(name, &dir, &["--mode", "realtime", "--rate", "33", "--steps", "330"]);
     assert!(wait_for(Duration::from_secs(30), || pid_of(name, "arm").is_some()), "the run started");
     // Two seconds in, the learner dies.
     std::thread::sleep(Duration::from_secs(2));
@@ -282,7 +242,8 @@ fn ten_reward_swaps_give_every_tick_exactly_one_reward() {
     let dir = scratch(name);
     // Long enough that ten swaps, each a process start, happen while it runs at full speed.
     let steps = 160_000u64;
-    let mut run = start(name, &dir, &["--mode", "lockstep", "--steps", &steps.to_string(), "--seed", "2"]);
+    let mut run =
+        start_run(name, &dir, &["--mode", "lockstep", "--steps", &steps.to_string(), "--seed", "2"]);
     assert!(wait_for(Duration::from_secs(30), || pid_of(name, "arm").is_some()), "the run started");
     let sources = ["relative", "fixed", "human", "fixed+human"];
     for i in 0..10 {
@@ -319,7 +280,7 @@ fn a_teacher_swapped_into_a_lockstep_run_without_feedback_takes_over() {
     let dir = scratch(name);
     let steps = 160_000u64;
     let mut run =
-        start(name, &dir, &["--mode", "lockstep", "--human", "none", "--steps", &steps.to_string()]);
+        start_run(name, &dir, &["--mode", "lockstep", "--human", "none", "--steps", &steps.to_string()]);
     assert!(wait_for(Duration::from_secs(30), || pid_of(name, "arm").is_some()), "the run started");
     let out = acrl(&["swap", "--run", name, "feedback", "teacher"]).output().unwrap();
     assert!(out.status.success(), "{}", stderr(&out));
@@ -378,7 +339,7 @@ fn a_role_stopped_by_sigterm_mid_run_is_restarted_and_the_run_stays_bit_identica
     let _g = serial();
     let (name, steps, seed) = ("sigterm", 20_000u64, 7u64);
     let dir = scratch(name);
-    let run = start(name, &dir, &["--mode", "lockstep", "--steps", "20000", "--seed", "7"]);
+    let run = start_run(name, &dir, &["--mode", "lockstep", "--steps", "20000", "--seed", "7"]);
     if !wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|t| t > 3000)) {
         fail(run, &dir, "the run was not past tick 3000 after 30 s");
     }
@@ -395,28 +356,104 @@ fn a_role_stopped_by_sigterm_mid_run_is_restarted_and_the_run_stays_bit_identica
 }
 
 #[test]
-fn a_learner_killed_mid_run_with_window_credit_or_shaping_resumes_bit_identically() {
+fn a_learner_and_a_teacher_killed_mid_run_with_every_feedback_option_resume_bit_identically() {
     let _g = serial();
     let (steps, seed) = (20_000u64, 6u64);
-    for credit in ["window", "shaping"] {
-        let name = format!("{credit}-kill");
-        let set = format!("learner.human_credit={credit}");
+    let credits: [(&str, &[&str]); 2] = [
+        ("fixed+human", &["learner.human_credit=window"]),
+        ("fixed+human", &["learner.human_credit=shaping"]),
+    ];
+    for (i, (source, sets)) in credits.iter().chain(common::FEEDBACK_OPTIONS.iter()).enumerate() {
+        let name = format!("options-kill-{i}");
         let dir = scratch(&name);
-        let run =
-            start(&name, &dir, &["--mode", "lockstep", "--steps", "20000", "--seed", "6", "--set", &set]);
-        if !wait_for(Duration::from_secs(30), || status_tick(&name).is_some_and(|t| t > 3000)) {
-            fail(run, &dir, "the run was not past tick 3000 after 30 s");
-        }
+        let mut args = vec!["--mode", "lockstep", "--steps", "20000", "--seed", "6"];
+        args.extend(common::option_args(source, sets));
+        let run = start_run(&name, &dir, &args);
         // The learner dies holding a full window of states and actions that later presses
-        // credit, or a potential that later ticks shape with.
-        kill9(pid_of(&name, "learner").expect("a learner"));
+        // credit, H, or a potential that later ticks shape with; then the teacher, holding
+        // the presses it has decided and the learner's actions it judges with.
+        for (role, at) in [("learner", 3000), ("feedback", 8000)] {
+            if !wait_for(Duration::from_secs(30), || status_tick(&name).is_some_and(|t| t > at)) {
+                fail(run, &dir, &format!("{sets:?}: the run was not past tick {at} after 30 s"));
+            }
+            kill9(pid_of(&name, role).unwrap_or_else(|| panic!("{sets:?}: a {role}")));
+        }
         let out = run.wait_with_output().unwrap();
-        assert!(out.status.success(), "{}", stderr(&out));
+        assert!(out.status.success(), "{sets:?}: {}", stderr(&out));
         let s = summary(&dir);
-        let p = s["processes"].as_array().unwrap().iter().find(|p| p["role"] == "learner").unwrap().clone();
-        assert_eq!(p["restarts"], 1, "{credit}: {p}");
-        let cfg = Config::load(None, std::slice::from_ref(&set)).unwrap();
-        assert_eq!(s["learner_digest"], uninterrupted_with(&cfg, seed, steps).learner_digest, "{credit}");
+        for role in ["learner", "feedback"] {
+            let p = s["processes"].as_array().unwrap().iter().find(|p| p["role"] == role).unwrap().clone();
+            assert_eq!(p["restarts"], 1, "{sets:?}: {p}");
+        }
+        let overrides: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let cfg = Config::load(None, &overrides).unwrap();
+        let mut trial = Trial::new(&cfg, source.parse().unwrap(), seed, steps);
+        for _ in 0..steps {
+            trial.step();
+        }
+        assert_eq!(s["learner_digest"], trial.outcome().learner_digest, "{sets:?}");
+        assert_eq!(
+            s["mae_all"].as_f64().unwrap().to_bits(),
+            trial.outcome().mae.mae_all.to_bits(),
+            "{sets:?}"
+        );
+    }
+    assert_eq!(leftovers(), Vec::<String>::new());
+}
+
+#[test]
+fn swaps_of_the_reward_and_the_teacher_leave_every_feedback_option_one_reward_a_tick() {
+    let _g = serial();
+    for (i, (source, sets)) in common::FEEDBACK_OPTIONS.iter().enumerate() {
+        let name = format!("options-swap-{i}");
+        let dir = scratch(&name);
+        // Longer than the swaps take, however slowly the new processes start; stopped below.
+        let mut args = vec!["--mode", "lockstep", "--steps", "100000000", "--seed", "3"];
+        args.extend(common::option_args(source, sets));
+        let run = start_run(&name, &dir, &args);
+        if !wait_for(Duration::from_secs(30), || status_tick(&name).is_some_and(|t| t > 2000)) {
+            fail(run, &dir, &format!("{sets:?}: the run did not tick"));
+        }
+        // The reward away and back, the teacher out and in again: the learner keeps its
+        // options (window, H, potentials) through every swap.
+        let swaps = [
+            ("reward", "relative", "reward relative,"),
+            ("feedback", "none", "feedback none"),
+            ("reward", source, ""),
+            ("feedback", "teacher", "feedback teacher"),
+        ];
+        for (role, to, shown) in swaps {
+            let out = acrl(&["swap", "--run", &name, role, to]).output().unwrap();
+            assert!(out.status.success(), "{sets:?}: swap {role} {to}: {}", stderr(&out));
+            let shown = if shown.is_empty() { format!("reward {to},") } else { shown.to_string() };
+            let done = wait_for(Duration::from_secs(20), || {
+                let o = acrl(&["status", "--run", &name]).output().unwrap();
+                String::from_utf8_lossy(&o.stdout).contains(&shown)
+            });
+            if !done {
+                fail(run, &dir, &format!("{sets:?}: the swap of {role} to {to} did not complete"));
+            }
+        }
+        let at = status_tick(&name).unwrap_or(0);
+        if !wait_for(Duration::from_secs(30), || status_tick(&name).is_some_and(|t| t > at + 2000)) {
+            fail(run, &dir, &format!("{sets:?}: the run did not go on after the swaps"));
+        }
+        let stop = acrl(&["stop", "--run", &name]).output().unwrap();
+        assert!(stop.status.success(), "{}", stderr(&stop));
+        let out = run.wait_with_output().unwrap();
+        assert_eq!(out.status.code(), Some(130), "{sets:?}: {}", stderr(&out));
+        let rec = read_topics(&dir.join("recording.mcap"), &["action", "feedback"]).unwrap();
+        let seq = rec["action"].column_u64("seq").unwrap();
+        let update = rec["action"].column_u64("update").unwrap();
+        let generation = rec["action"].column_u64("reward_generation").unwrap();
+        assert!(seq.len() as u64 > at, "{sets:?}: {} actions", seq.len());
+        assert!(seq.iter().enumerate().all(|(k, &q)| q == k as u64), "{sets:?}: one action per tick");
+        assert!(update[1..].iter().all(|u| *u == 1), "{sets:?}: every later tick learned from a reward");
+        assert!(generation.windows(2).all(|w| w[1] >= w[0]), "{sets:?}: generations never go back");
+        assert_eq!(generation.windows(2).filter(|w| w[1] != w[0]).count(), 2, "{sets:?}: two reward swaps");
+        let teachers: std::collections::BTreeSet<u64> =
+            rec["feedback"].column_u64("generation").unwrap().into_iter().collect();
+        assert_eq!(teachers.len(), 2, "{sets:?}: the teacher before and after its swap: {teachers:?}");
     }
     assert_eq!(leftovers(), Vec::<String>::new());
 }

@@ -91,12 +91,15 @@ fn assert_same_as_experiment_with(
         let theta = rec["joint_state"].column(&format!("theta[{j}]")).unwrap();
         let a = rec["action"].column(&format!("a[{j}]")).unwrap();
         let mu = rec["action"].column(&format!("mu[{j}]")).unwrap();
+        let h = rec["action"].column(&format!("h[{j}]")).unwrap();
         assert_eq!(theta.len() as u64, steps + 1, "every tick and the closing sample");
         assert_eq!(a.len() as u64, steps);
         for (k, t) in ticks.iter().enumerate() {
             assert_eq!(theta[k].to_bits(), t.theta[j].to_bits(), "angle of joint {j}, tick {k}");
             assert_eq!(a[k].to_bits(), t.a[j].to_bits(), "action of joint {j}, tick {k}");
             assert_eq!(mu[k].to_bits(), t.mu[j].to_bits(), "mu of joint {j}, tick {k}");
+            let h_k = t.h.map_or(0.0, |h| h[j]);
+            assert_eq!(h[k].to_bits(), h_k.to_bits(), "H's prediction of joint {j}, tick {k}");
         }
     }
     for (k, t) in ticks.iter().enumerate() {
@@ -202,6 +205,27 @@ fn window_credit_and_shaping_in_lockstep_are_the_in_process_experiment_to_the_bi
 }
 
 #[test]
+fn every_feedback_option_in_lockstep_is_the_in_process_experiment_to_the_bit() {
+    let _g = serial();
+    let (steps, seed) = (4000u64, 11u64);
+    for (i, (source, sets)) in common::FEEDBACK_OPTIONS.iter().enumerate() {
+        let mut args = vec!["--mode", "lockstep", "--steps", "4000", "--seed", "11"];
+        args.extend(common::option_args(source, sets));
+        let (o, dir) = run(&format!("options-{i}"), &args);
+        assert!(o.status.success(), "{sets:?}: {}", stderr(&o));
+        let s = summary(&dir);
+        let overrides: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let cfg = Config::load(None, &overrides).unwrap();
+        let source: RewardSource = source.parse().unwrap();
+        assert_same_as_experiment_with(&cfg, &dir, &s, source, seed, steps);
+        // H's prediction is published where it is learned.
+        let h = read_topics(&dir.join("recording.mcap"), &["action"]).unwrap()["action"].column("h").unwrap();
+        assert_eq!(h.iter().any(|&v| v != 0.0), cfg.learner.learns_model(), "{sets:?}");
+    }
+    assert_eq!(leftovers(), Vec::<String>::new());
+}
+
+#[test]
 fn a_realtime_run_at_33_hz_meets_every_deadline() {
     let _g = serial();
     let (o, dir) = run("realtime", &["--mode", "realtime", "--rate", "33", "--steps", "1000"]);
@@ -256,7 +280,7 @@ fn shared_memory_of_a_killed_run_is_cleaned_at_the_next_start() {
     let _g = serial();
     let dir = scratch("killed");
     let mut child =
-        acrl(&["run", "--quiet", "--name", "killed", "--steps", "100000000", "--out", dir.to_str().unwrap()])
+        acrl(&["run", "--quiet", "--name", "killed", "--steps", "2000000", "--out", dir.to_str().unwrap()])
             .process_group(0)
             .stdout(Stdio::null())
             .stderr(Stdio::null())
@@ -358,7 +382,7 @@ fn start_long_run(name: &str) -> (std::process::Child, PathBuf) {
     use std::os::unix::process::CommandExt;
     let dir = scratch(name);
     let child =
-        acrl(&["run", "--quiet", "--name", name, "--steps", "100000000", "--out", dir.to_str().unwrap()])
+        acrl(&["run", "--quiet", "--name", name, "--steps", "2000000", "--out", dir.to_str().unwrap()])
             .process_group(0)
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
@@ -386,7 +410,7 @@ fn ctrl_c_and_sigterm_stop_every_role_and_keep_what_the_run_did() {
     let s = summary(&dir);
     assert_eq!(s["interrupted"], true);
     let steps = s["steps"].as_u64().unwrap();
-    assert!(steps > 2000 && steps < 100_000_000, "partial: {steps} steps");
+    assert!(steps > 2000 && steps < 2_000_000, "partial: {steps} steps");
     // The recording is finished (a summary section) and holds every tick the arm completed.
     let topics = read_topics(&dir.join("recording.mcap"), &["joint_state", "action"]).unwrap();
     assert!(topics["joint_state"].complete, "the recorder finished the file");

@@ -116,7 +116,7 @@ class Reward(ctypes.Structure):
     ]
 
 
-@_payload("acrl::Action.v3")
+@_payload("acrl::Action.v4")
 class Action(ctypes.Structure):
     _fields_ = [
         ("header", Header),
@@ -124,6 +124,8 @@ class Action(ctypes.Structure):
         ("mu", JOINTS),
         ("sigma", JOINTS),
         ("delta", JOINTS),
+        ("h", JOINTS),
+        ("h_known", JOINTS),
         ("update", c_u32),
         ("hold", c_u32),
         ("reward_source", c_u32),
@@ -182,6 +184,13 @@ class RoleStatus(ctypes.Structure):
     ]
 
 
+@_payload("acrl::Recorded.v1")
+class Recorded(ctypes.Structure):
+    """How far the run's recording is on the disk (the arm's concern; no node sends it)."""
+
+    _fields_ = [("header", Header)]
+
+
 @_payload("acrl::RunInfo.v2")
 class RunInfo(ctypes.Structure):
     _fields_ = [
@@ -209,5 +218,6 @@ PAYLOADS = {
         Sources,
         RoleStatus,
         RunInfo,
+        Recorded,
     )
 }

@@ -206,7 +206,7 @@ impl Reward {
 
 /// The learner's action for a tick: each joint's increment and the policy it was drawn from.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("acrl::Action.v3")]
+#[type_name("acrl::Action.v4")]
 #[repr(C)]
 pub struct Action {
     /// `seq` is the tick the action is for.
@@ -220,6 +220,12 @@ pub struct Action {
     /// The TD error of each critic's update this tick (0 if none): one shared critic's in the
     /// first slot, or one per joint.
     pub delta: [f64; MAX_JOINTS],
+    /// Each joint's `H(s, a)`, the press the learner's model of the person expects for this
+    /// action (0 where the learner learns no model).
+    pub h: [f64; MAX_JOINTS],
+    /// Per joint, the least credit of presses any of this state's features has had in `H`:
+    /// below `learner.model_known` it is uncertain there (0 without a model).
+    pub h_known: [f64; MAX_JOINTS],
     /// What the update did: [`Action::FIRST_TICK`], [`Action::UPDATED`], [`Action::SKIPPED`].
     pub update: u32,
     /// 1 if the arm must hold instead of applying `a` (stale input).
@@ -312,7 +318,7 @@ macro_rules! stamped {
     )*};
 }
 
-stamped!(JointState, EmgSample, Features, Reward, Action, Sources, RoleStatus);
+stamped!(JointState, EmgSample, Features, Reward, Action, Sources, RoleStatus, Recorded);
 
 impl Stamped for HumanFeedback {
     fn header(&self) -> &Header {
@@ -529,6 +535,23 @@ impl RoleStatus {
     pub const FAILED: u32 = 3;
 }
 
+/// How far the run's recording is on the disk: every sample of the ticks before `header.seq`
+/// is in a closed chunk of a segment. The recorder sends it after each chunk it closes; the
+/// supervisor sends [`Recorded::UNRECORDED`] for a run without a recorder, or whose recorder it
+/// gave up. The lockstep arm runs only so far ahead of it (see `pace::record_window`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[type_name("acrl::Recorded.v1")]
+#[repr(C)]
+pub struct Recorded {
+    /// `seq`: the first tick not yet durable.
+    pub header: Header,
+}
+
+impl Recorded {
+    /// No recorder: nothing to wait for.
+    pub const UNRECORDED: u64 = u64::MAX;
+}
+
 /// What the supervisor tells every role about the run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
 #[type_name("acrl::RunInfo.v2")]
@@ -581,7 +604,7 @@ mod tests {
         assert_eq!(size_of::<EmgSample>(), 32 + 8 + 64 + 8 * j + 8);
         assert_eq!(size_of::<Features>(), 32 + 4 * 8 * j + 4 * MAX_ACTIVE * j + 4 * j + 16);
         assert_eq!(size_of::<Reward>(), 32 + 3 * 8 * j + 16);
-        assert_eq!(size_of::<Action>(), 32 + 4 * 8 * j + 24);
+        assert_eq!(size_of::<Action>(), 32 + 6 * 8 * j + 24);
         assert_eq!(size_of::<Sources>(), 32 + 16);
         assert_eq!(size_of::<HumanFeedback>(), 32 + 16 + 16);
         assert_eq!(size_of::<RoleStatus>(), 32 + 8 + 16);

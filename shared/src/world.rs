@@ -9,6 +9,7 @@ use crate::seeds::{Stream, joint_seed, stream_seed};
 use acrl_arm::{JointVec, SimArm, SimKind, Targets};
 use acrl_emg::{EmgAcquisition, Intent};
 use acrl_features::{Normalizer, StateCoder, TileCoder};
+use acrl_feedback::{SeenAction, Teacher};
 use acrl_learner::{ArmLearner, CriticReward, HumanCredit};
 use acrl_reward::{RewardParts, RewardScope};
 
@@ -87,24 +88,35 @@ pub fn state_coder(cfg: &Config) -> StateCoder {
 
 /// The learner of a validated configuration: one actor per joint, a critic shared or one per
 /// joint; joint `j`'s agent draws from `seed`'s learner stream of that joint. With window
-/// credit its window is the reaction delays in ticks at `run.rate_hz`.
+/// credit or `H` its window is the reaction delays in ticks at `run.rate_hz`, and `H` sees the
+/// actions as the arm clips them (each joint's `max_step`).
 pub fn learner(cfg: &Config, seed: u64) -> ArmLearner {
     let coder = state_coder(cfg);
-    let joints = cfg.joint_count();
-    let seeds: Vec<u64> = (0..joints).map(|j| joint_seed(seed, Stream::Learner, j)).collect();
-    ArmLearner::new(&cfg.learner, coder.num_features(), coder.num_active(), joints, coder.blocks(), &seeds)
+    let joints = cfg.joints();
+    let seeds: Vec<u64> = (0..joints.len()).map(|j| joint_seed(seed, Stream::Learner, j)).collect();
+    let max_steps: Vec<f64> = joints.iter().map(|j| j.arm.max_step).collect();
+    let (n, m) = (coder.num_features(), coder.num_active());
+    ArmLearner::new(&cfg.learner, n, m, joints.len(), coder.blocks(), &seeds)
         .expect("validated")
         .with_tick_rate(cfg.run.rate_hz)
+        .with_action_bounds(&max_steps)
 }
 
-/// What each of `critics` critics learns from on a tick whose joints' rewards are `joints`:
-/// one shared critic the whole arm's (the mean of the joints'); a critic per joint its joint's
-/// (`reward.scope = "joint"`) or the arm's. Each is split as `learner.human_credit` says: the
-/// reward for line 7 and the presses to credit. A reward or a part to credit that is not a
-/// finite number is none ([`CriticReward::r`] `None`, `r_h` 0): such a tick is not learned from.
-pub fn critic_rewards(cfg: &Config, critics: usize, joints: &[RewardParts], out: &mut [CriticReward]) {
+/// What each of `critics` critics learns from on a tick whose joints' rewards are `joints`
+/// and that carries `presses` presses: one shared critic the whole arm's (the mean of the
+/// joints'); a critic per joint its joint's (`reward.scope = "joint"`) or the arm's. Each is
+/// split as `learner.human_credit` says: the reward for line 7 and the presses to credit. A
+/// reward or a part to credit that is not a finite number is none ([`CriticReward::r`]
+/// `None`, `r_h` 0): such a tick is not learned from.
+pub fn critic_rewards(
+    cfg: &Config,
+    critics: usize,
+    joints: &[RewardParts],
+    presses: u32,
+    out: &mut [CriticReward],
+) {
     let split = |p: &RewardParts| {
-        let (r, r_h) = cfg.learner.human_credit.split(p.total, p.env, p.human);
+        let (r, r_h) = cfg.learner.human_credit.split(p.total, p.env, p.human, presses);
         CriticReward { r: r.is_finite().then_some(r), r_h: if r_h.is_finite() { r_h } else { 0.0 } }
     };
     if critics == 1 || cfg.reward.scope == RewardScope::Arm {
@@ -117,13 +129,30 @@ pub fn critic_rewards(cfg: &Config, critics: usize, joints: &[RewardParts], out:
     }
 }
 
-/// The decay of the human reward trace: the paper's for trace credit; 0 for window credit,
-/// where the learner spreads each press itself and the reward's human part is the tick's raw
+/// The simulated teacher of a configuration, deciding from `seed`'s teacher stream.
+pub fn teacher(cfg: &Config, seed: u64) -> Teacher {
+    Teacher::new(
+        &cfg.feedback,
+        cfg.run.rate_hz,
+        cfg.joints()[0].arm.max_step,
+        stream_seed(seed, Stream::Teacher),
+    )
+}
+
+/// The learner's action as the teacher sees it on the next tick: the action `a`, the mean `mu`
+/// it was drawn from, and whether `H` is sure of it, by the credit of presses `h_known` its
+/// state has had (0 without a model).
+pub fn seen_action(cfg: &Config, a: f64, mu: f64, h_known: f64) -> SeenAction {
+    SeenAction { a, mu, model_sure: h_known >= cfg.learner.model_known }
+}
+
+/// The decay of the human reward trace: the paper's for trace credit; 0 for every other credit,
+/// where the learner takes each press itself and the reward's human part is the tick's raw
 /// presses.
 pub fn human_decay(cfg: &Config) -> f64 {
     match cfg.learner.human_credit {
         HumanCredit::Trace => cfg.reward.human_decay,
-        HumanCredit::Window | HumanCredit::Shaping => 0.0,
+        _ => 0.0,
     }
 }
 

@@ -11,7 +11,7 @@ pub mod tmux;
 use acrl::pipeline::ipc;
 use std::fs::File;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::sync::OnceLock;
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::sync::{Mutex, MutexGuard};
@@ -54,6 +54,40 @@ impl Domain {
     pub fn shell_env(&self) -> String {
         format!("{}='{}' {}='{}'", ipc::ROOT_VAR, self.root.display(), ipc::PREFIX_VAR, self.prefix)
     }
+}
+
+/// The feedback options (teachers, credit, H and its combinations, the reward's scale), each
+/// in at least one of these sets of `--set` overrides, with the reward source they run with;
+/// the tests of lockstep, crashes and swaps go through every set.
+pub const FEEDBACK_OPTIONS: [(&str, &[&str]); 8] = [
+    (
+        "fixed+human",
+        &["feedback.teacher.judge=policy", "learner.human_credit=model-bias", "feedback.ask=uncertain"],
+    ),
+    ("fixed+human", &["feedback.teacher.judge=direction", "learner.human_credit=model-control"]),
+    ("fixed+human", &["feedback.teacher.judge=events", "learner.human_credit=model-shaping"]),
+    ("fixed+human", &["learner.human_credit=model-augment"]),
+    ("fixed+human", &["feedback.teacher.judge=direction", "learner.human_credit=advice"]),
+    (
+        "fixed+human",
+        &[
+            "feedback.teacher.lookback_s=0.5",
+            "learner.human_credit=window",
+            "learner.window_baseline=model",
+            "learner.credit_span_s=0.5",
+        ],
+    ),
+    ("human", &["learner.model=true"]),
+    ("fixed", &["reward.fixed_scale=1.25"]),
+];
+
+/// The `acrl run` arguments of an option set: `--reward SOURCE --set KEY=VALUE ...`.
+pub fn option_args<'a>(source: &'a str, sets: &'a [&'a str]) -> Vec<&'a str> {
+    let mut args = vec!["--reward", source];
+    for s in sets {
+        args.extend(["--set", s]);
+    }
+    args
 }
 
 /// Held while a test's processes run; dropping it lets the next test start.
@@ -240,4 +274,46 @@ pub fn python() -> &'static Path {
         }
         venv.join("bin").join("python")
     })
+}
+
+/// `acrl run --quiet --name NAME --out DIR ARGS...`, started with its standard error piped.
+pub fn start_run(name: &str, dir: &Path, args: &[&str]) -> Child {
+    let mut all = vec!["run", "--quiet", "--name", name, "--out", dir.to_str().unwrap()];
+    all.extend_from_slice(args);
+    acrl(&all).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap()
+}
+
+/// The `summary.json` of run folder `dir`.
+pub fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+/// Stops `run` (a [`start_run`]) and fails the test with `what`, the run's own messages and
+/// the last lines of its roles' logs.
+pub fn fail(run: Child, dir: &Path, what: &str) -> ! {
+    signal(run.id(), rustix::process::Signal::INT);
+    let out = run.wait_with_output().unwrap();
+    let mut logs = String::new();
+    for entry in std::fs::read_dir(dir.join("logs")).into_iter().flatten().flatten() {
+        let text = std::fs::read_to_string(entry.path()).unwrap_or_default();
+        let tail: Vec<&str> = text.lines().rev().take(5).collect();
+        logs += &format!("{}:\n  {}\n", entry.path().display(), tail.join("\n  "));
+    }
+    panic!("{what}; the run said:\n{}\n{logs}", stderr(&out));
+}
+
+/// `kill -9 PID`.
+pub fn kill9(pid: u32) {
+    signal(pid, rustix::process::Signal::KILL);
+}
+
+/// A small deterministic random source for a test's kill schedules (the test's own seed).
+pub struct Lcg(pub u64);
+
+impl Lcg {
+    /// A number in `0..n`.
+    pub fn next(&mut self, n: u64) -> u64 {
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (self.0 >> 33) % n
+    }
 }

@@ -6,6 +6,7 @@
 //! whole state's one block. One joint is the paper's learner, to the bit.
 
 use crate::agent::{ActorCritic, JointAction, UpdateOutcome, hex};
+use crate::model::ModelView;
 use crate::params::{CriticLayout, LearnerParams, LearnerParamsError};
 use acrl_features::ActiveFeatures;
 use serde::{Deserialize, Serialize};
@@ -109,6 +110,26 @@ impl ArmLearner {
     pub fn with_tick_rate(mut self, rate_hz: f64) -> Self {
         self.agents = self.agents.into_iter().map(|a| a.with_tick_rate(rate_hz)).collect();
         self
+    }
+
+    /// Every agent with the largest increments its joints take, `max_steps[j]` for joint `j`
+    /// (see [`ActorCritic::with_action_bound`]); the shared agent's `H` scales by the largest.
+    pub fn with_action_bounds(mut self, max_steps: &[f64]) -> Self {
+        let per_joint = self.layout == CriticLayout::PerJoint;
+        let largest = max_steps.iter().copied().fold(f64::MIN, f64::max);
+        self.agents = (self.agents.into_iter().enumerate())
+            .map(|(j, a)| a.with_action_bound(if per_joint { max_steps[j] } else { largest }))
+            .collect();
+        self
+    }
+
+    /// What `H` says of joint `j`'s action of the last tick, where it is learned: the shared
+    /// agent's view (of every joint's action), or joint `j`'s agent's.
+    pub fn model_view(&self, j: usize) -> Option<ModelView> {
+        match self.layout {
+            CriticLayout::PerJoint => self.agents.get(j)?.model_view(),
+            CriticLayout::Shared => self.agents[0].model_view(),
+        }
     }
 
     /// How many critics learn: one shared, or one per joint. [`ArmLearner::step`] takes one

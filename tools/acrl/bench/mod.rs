@@ -4,12 +4,14 @@
 //! latency). Into the output folder go `bench.json`, the histograms of every realtime run and
 //! timer loop (`latency/`, each as `.hgrm` and `.hlog`), and their percentile-distribution plots.
 //!
-//! - [`inprocess`]: one full learning step, tile coding, the learner update (no IPC);
+//! - [`inprocess`]: one full learning step, tile coding, the learner update (no IPC), and
+//!   [`credit`], the learner step of every way of crediting the presses against the paper's;
 //! - [`pipeline`]: lockstep throughput, with and without the recorder, against the ring;
 //! - [`realtime`]: sense-to-act at 33 Hz and 1 kHz, idle and under [`load`], against [`floor`];
 //! - [`memory`]: every role's resident memory over a long lockstep run;
 //! - [`joints`]: the in-process step and lockstep throughput for 1, 2, 4 and 6 joints.
 
+pub mod credit;
 pub mod floor;
 pub mod inprocess;
 pub mod joints;
@@ -182,8 +184,7 @@ pub fn run_with(out: &Path, opts: &BenchOptions) -> Result<(), String> {
 
     report.seconds = started.elapsed().as_secs_f64();
     let path = out.join("bench.json");
-    let text = serde_json::to_string_pretty(&report).expect("plain data serializes");
-    std::fs::write(&path, text + "\n").map_err(|e| format!("{}: {e}", path.display()))?;
+    crate::pipeline::results::write_json(&path, &report).map_err(|e| e.to_string())?;
     for p in &written {
         eprintln!("wrote {}", p.display());
     }

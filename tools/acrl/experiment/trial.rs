@@ -5,12 +5,11 @@
 use acrl_arm::{ArmTracking, JointVec, Mae, SimArm, Targets};
 use acrl_emg::EmgAcquisition;
 use acrl_features::{ActiveFeatures, StateCoder};
-use acrl_feedback::Teacher;
+use acrl_feedback::{SeenAction, Sight, Teacher};
 use acrl_learner::{ArmLearner, CriticReward};
 use acrl_reward::{HumanTrace, RewardParts, RewardSource};
 use acrl_shared::Config;
 use acrl_shared::messages::MAX_JOINTS;
-use acrl_shared::seeds::{Stream, stream_seed};
 use acrl_shared::world::{self, StateNormalizer, emg_acquisition, tick_time};
 
 /// What one tick produced, for the figures: every joint's values, and the arm's reward.
@@ -28,6 +27,8 @@ pub struct TickRecord {
     pub mu: JointVec,
     /// Each joint's policy standard deviation.
     pub sigma: JointVec,
+    /// Each joint's `H(s, a)` of its action, where the learner learns `H`.
+    pub h: Option<JointVec>,
     /// How many joints the vectors hold.
     pub joints: usize,
 }
@@ -83,8 +84,14 @@ pub struct Trial<'a> {
     /// One human trace per joint.
     human: Vec<HumanTrace>,
     learner: ArmLearner,
+    /// Whether the learner learns: an unlearned policy acts from its initial weights.
+    learns: bool,
+    /// The action of the tick before, as the teacher sees it.
+    seen: Option<SeenAction>,
     tracking: ArmTracking,
     presses: Presses,
+    /// The sum of the rewards' sizes `|r|`.
+    reward_size: f64,
     joints: usize,
     k: u64,
 }
@@ -101,14 +108,23 @@ impl<'a> Trial<'a> {
             targets: world::targets(cfg),
             arm: world::sim_arm(cfg, seed),
             emg: emg_acquisition(cfg, seed),
-            teacher: Teacher::new(&cfg.feedback, cfg.run.rate_hz, stream_seed(seed, Stream::Teacher)),
+            teacher: world::teacher(cfg, seed),
             human: vec![HumanTrace::default(); joints],
             learner: world::learner(cfg, seed),
+            learns: true,
+            seen: None,
             tracking: ArmTracking::new(joints, steps),
             presses: Presses::default(),
+            reward_size: 0.0,
             joints,
             k: 0,
         }
+    }
+
+    /// The same trial with a learner that never learns: the initial policy acts throughout
+    /// (a floor of the study: what acting without learning scores).
+    pub fn unlearned(cfg: &'a Config, seed: u64, steps: u64) -> Self {
+        Self { learns: false, ..Self::new(cfg, RewardSource::Fixed, seed, steps) }
     }
 
     /// One tick: acquire EMG, sense, code the state, reward, learn and act, apply.
@@ -126,27 +142,43 @@ impl<'a> Trial<'a> {
         let mut x = [ActiveFeatures::EMPTY; MAX_JOINTS];
         self.coder.encode(&u_theta.as_slice()[..n], &u_emg.as_slice()[..n], &mut x);
         // Reward, with the presses due at this tick (for every joint).
-        let presses = &mut self.presses;
-        let r_h: f64 = self.teacher.take_due(k).inspect(|p| presses.count(p.value)).map(|p| p.value).sum();
+        let (presses, mut count) = (&mut self.presses, 0u32);
+        let r_h: f64 = self
+            .teacher
+            .take_due(k)
+            .inspect(|p| presses.count(p.value))
+            .inspect(|_| count += 1)
+            .map(|p| p.value)
+            .sum();
         let mut parts = [RewardParts { total: 0.0, env: 0.0, human: 0.0 }; MAX_JOINTS];
         for j in 0..n {
             let h = self.human[j].tick(world::human_decay(cfg), r_h);
             parts[j] = self.source.reward(&cfg.reward, theta[j], target[j], h);
         }
         let reward = RewardParts::mean_of(&parts[..n]);
-        // Learn and act (Algorithm 1); the teacher sees this tick; the arm moves.
+        self.reward_size += reward.total.abs();
+        // Learn and act (Algorithm 1); the teacher sees this tick, moved to by the action of
+        // the tick before; the arm moves. An unlearned policy gets no reward to learn from.
         let critics = self.learner.critics();
         let mut rewards = [CriticReward { r: None, r_h: 0.0 }; MAX_JOINTS];
-        world::critic_rewards(cfg, critics, &parts[..n], &mut rewards);
+        if self.learns {
+            world::critic_rewards(cfg, critics, &parts[..n], count, &mut rewards);
+        }
         let acts = self.learner.step(&rewards[..critics], &x[..self.coder.blocks()]).0;
         let (mut a, mut mu, mut sigma) = (JointVec::zeros(), JointVec::zeros(), JointVec::zeros());
         for (j, act) in acts.iter().enumerate() {
             (a[j], mu[j], sigma[j]) = (act.a, act.mu, act.sigma);
         }
-        self.teacher.observe(k, theta[0] - target[0]);
+        let learner = &self.learner;
+        let h = learner.model_view(0).is_some().then(|| {
+            JointVec::from_fn(|j, _| if j < n { learner.model_view(j).map_or(0.0, |m| m.h) } else { 0.0 })
+        });
+        self.teacher.observe(&Sight { tick: k, theta: theta[0], target: target[0], action: self.seen });
+        let known = self.learner.model_view(0).map_or(0.0, |m| m.known);
+        self.seen = Some(world::seen_action(cfg, a[0], mu[0], known));
         self.arm.apply(&a);
         self.k += 1;
-        TickRecord { theta, target, reward: reward.total, a, mu, sigma, joints: n }
+        TickRecord { theta, target, reward: reward.total, a, mu, sigma, h, joints: n }
     }
 
     /// The outcome so far.
@@ -161,6 +193,16 @@ impl<'a> Trial<'a> {
     /// The presses the teacher delivered so far (whether or not the condition uses them).
     pub fn presses(&self) -> Presses {
         self.presses
+    }
+
+    /// The mean size of the rewards so far, `mean |r|`.
+    pub fn mean_reward_size(&self) -> f64 {
+        self.reward_size / self.k.max(1) as f64
+    }
+
+    /// The teacher.
+    pub fn teacher(&self) -> &Teacher {
+        &self.teacher
     }
 
     /// The learner.

@@ -211,6 +211,8 @@ recordable!(Action, "acrl_msgs/msg/Action", {
     float64[joints] mu;
     float64[joints] sigma;
     float64[critics] delta;
+    float64[joints] h;
+    float64[joints] h_known;
     uint32 update;
     uint32 hold;
     uint32 reward_source;

@@ -83,7 +83,7 @@ fn header_fields(h: &Header) -> Vec<(String, Value)> {
 }
 
 /// The fields a payload should decode to, written out by hand for each type.
-trait Expected: Recordable {
+trait Expected: Recordable + acrl_shared::messages::Stamped {
     fn sample(seq: u64) -> Self;
     fn expected(&self) -> Vec<(String, Value)>;
 }
@@ -237,6 +237,8 @@ impl Expected for Action {
             hold: 0,
             reward_source: 3,
             reward_generation: seq as u32,
+            h: per_joint(n, 0.25 - 0.001 * seq as f64, 0.1),
+            h_known: per_joint(n, 2.5, 1.0),
             joints: n,
             critics: 1,
         }
@@ -247,6 +249,8 @@ impl Expected for Action {
         v.extend(seq_f("mu", &self.mu, self.joints));
         v.extend(seq_f("sigma", &self.sigma, self.joints));
         v.extend(seq_f("delta", &self.delta, self.critics));
+        v.extend(seq_f("h", &self.h, self.joints));
+        v.extend(seq_f("h_known", &self.h_known, self.joints));
         v.extend([
             u("update", self.update),
             u("hold", self.hold),
@@ -307,7 +311,7 @@ fn check_encoding<T: Expected>() {
         for (k, name) in names.iter().enumerate() {
             assert_eq!(definition.position(name, &decoded.lens), Some(k), "{}: {name}", T::SCHEMA_NAME);
         }
-        assert_eq!(sample.header().seq, seq);
+        assert_eq!(Recordable::header(&sample).seq, seq);
     }
 }
 
@@ -444,7 +448,7 @@ fn check_topic<T: Expected>(data: &TopicData, n: u64) {
     for (i, m) in data.messages.iter().enumerate() {
         let sample = T::sample(i as u64);
         assert_eq!(m.log_time, 5_000_000_000 + i as u64 * 1000);
-        assert_eq!(m.publish_time, sample.header().t_pub_ns);
+        assert_eq!(m.publish_time, Recordable::header(&sample).t_pub_ns);
         assert_eq!(m.sequence, i as u32);
         let wanted: Vec<Value> = sample.expected().into_iter().map(|(_, v)| v).collect();
         assert_eq!(m.values, wanted, "/{} message {i}", data.topic);
@@ -613,7 +617,8 @@ fn sequence_gaps_are_counted_per_topic() {
     assert!(rec.note_gap(d, 5, 4, 0).is_err());
     let summary = rec.summary();
     assert_eq!(summary.dropped, 8 + 100 + 3);
-    assert_eq!(summary.messages["recording_gaps"], 2);
+    // Every gap is a message of its own, the ones seen in the sequence numbers too.
+    assert_eq!(summary.messages["recording_gaps"], 7);
     assert_eq!(summary.messages["c"], 2);
     let finished = rec.finish().unwrap();
     assert_eq!(finished, summary);
@@ -625,13 +630,14 @@ fn sequence_gaps_are_counted_per_topic() {
     assert_eq!(back.messages, finished.messages);
     let gaps = read_topic(file.path(), GAPS_TOPIC).unwrap();
     assert_eq!(gaps.schema_name, "acrl_msgs/msg/RecordingGap");
-    assert_eq!(gaps.messages.len(), 2);
-    assert_eq!(gaps.value(0, "topic").and_then(Value::as_str), Some("c"));
-    assert_eq!(gaps.column_u64("first_missing").unwrap(), [1, 0]);
-    assert_eq!(gaps.column_u64("last_missing").unwrap(), [100, 1]);
-    assert_eq!(gaps.column_u64("missing").unwrap(), [100, 2]);
-    assert_eq!(gaps.column_u64("dropped_total").unwrap(), [108, 110]);
-    assert_eq!(gaps.messages[1].log_time, 9_000);
+    assert_eq!(gaps.messages.len(), 7);
+    let topics: Vec<&str> = (0..7).map(|i| gaps.value(i, "topic").and_then(Value::as_str).unwrap()).collect();
+    assert_eq!(topics, ["a", "a", "b", "b", "c", "d", "d"]);
+    assert_eq!(gaps.column_u64("first_missing").unwrap(), [13, 17, 0, 2, 1, 0, 2]);
+    assert_eq!(gaps.column_u64("last_missing").unwrap(), [14, 17, 3, 2, 100, 1, 2]);
+    assert_eq!(gaps.column_u64("missing").unwrap(), [2, 1, 4, 1, 100, 2, 1]);
+    assert_eq!(gaps.column_u64("dropped_total").unwrap(), [2, 3, 7, 8, 108, 110, 111]);
+    assert_eq!(gaps.messages[5].log_time, 9_000);
     assert_eq!(gaps.column("topic"), None);
     assert_eq!(gaps.row(0).unwrap().len(), 4);
 }
@@ -657,12 +663,35 @@ fn a_killed_recorder_leaves_what_it_flushed_readable() {
     assert!(len > 500 * 100, "{len} bytes");
     let e = read_summary(copy.path()).unwrap_err();
     // Its end is cut off mid-chunk: the summary section's place holds no magic number.
-    assert!(matches!(&e, RecordError::Mcap { path, .. } if path == copy.path()), "{e}");
+    assert!(matches!(&e, RecordError::Unfinished { path } if path == copy.path()), "{e}");
     assert!(e.to_string().contains(&copy.path().display().to_string()), "{e}");
     let data = read_topic(copy.path(), "features").unwrap();
     assert!(!data.complete);
     assert_eq!(data.messages.len(), 500);
     check_prefix(&data);
+    // Finished as the next recorder finishes it: the complete chunk kept, the open one not.
+    let finished = crate::record::segment::finish(copy.path()).unwrap();
+    let crate::record::segment::Finished::Recovered(recovery) = finished else { panic!("{finished:?}") };
+    assert_eq!((recovery.chunks, recovery.messages), (1, 500));
+    assert!(recovery.lost_bytes > 0 && recovery.stopped.is_some(), "{recovery:?}");
+    let data = read_topic(copy.path(), "features").unwrap();
+    assert!(data.complete);
+    assert_eq!(data.messages.len(), 500);
+    check_prefix(&data);
+    let segment = crate::record::segment::read_segment(copy.path()).unwrap();
+    assert!(!segment.complete, "a recovered segment lost its open chunk");
+    // The samples' flags are `seq % 3`: 499 is an end mark, 498 the newest data sample.
+    let facts = segment.facts.topics["features"];
+    assert_eq!(
+        (facts.messages, facts.first, facts.last, facts.end_seq),
+        (500, Some((0, 0)), Some((0, 498)), Some(499))
+    );
+    assert_eq!(read_summary(copy.path()).unwrap().metadata["run"], run, "its metadata kept");
+    assert_eq!(crate::record::segment::finish(copy.path()).unwrap(), crate::record::segment::Finished::Whole);
+    // A writer killed before its first write leaves a file without a header: it goes.
+    std::fs::write(copy.path(), &std::fs::read(copy.path()).unwrap()[..5]).unwrap();
+    assert_eq!(crate::record::segment::finish(copy.path()).unwrap(), crate::record::segment::Finished::Empty);
+    assert!(!copy.path().exists());
     // The original still finishes normally.
     let summary = rec.finish().unwrap();
     assert_eq!(summary.messages["features"], 2_000);
@@ -744,4 +773,42 @@ fn errors_name_the_file_and_the_problem() {
     drop(other);
     let _ = std::fs::remove_file(file.path().with_extension("other"));
     rec.finish().unwrap();
+}
+
+#[test]
+fn a_recording_goes_on_in_a_new_file_with_the_same_topics_and_its_gap_count() {
+    let first = TempFile::new("roll-1");
+    let second = TempFile::new("roll-2");
+    let (toml, run) = config_and_run();
+    let mut rec = Recording::create(first.path(), &toml, &run).unwrap();
+    let js = rec.add_topic::<JointState>("joint_state").unwrap();
+    let ft = rec.add_topic::<Features>("features").unwrap();
+    for seq in 0..300 {
+        rec.write(js, &JointState::sample(seq), seq).unwrap();
+        rec.write(ft, &Features::sample(seq), seq).unwrap();
+    }
+    rec.flush().unwrap();
+    assert_eq!(rec.chunks(), 1);
+    let done = rec.roll(second.path()).unwrap();
+    assert_eq!((done.messages["joint_state"], done.dropped), (300, 0));
+    assert_eq!(rec.chunks(), 0, "the new file's count starts afresh");
+    // The sequence goes on across the files: a gap at the change is the new file's.
+    for seq in 310..400 {
+        rec.write(js, &JointState::sample(seq), seq).unwrap();
+    }
+    let summary = rec.finish().unwrap();
+    assert_eq!((summary.messages["joint_state"], summary.messages["features"], summary.dropped), (90, 0, 10));
+    for (file, messages) in [(first.path(), 600), (second.path(), 90 + 1)] {
+        let back = read_summary(file).unwrap();
+        assert_eq!(back.messages.values().sum::<u64>(), messages, "{}", file.display());
+        assert_eq!(back.metadata["run"], run, "every file has the run's metadata");
+        assert_eq!(back.schemas["joint_state"], "acrl_msgs/msg/JointState");
+    }
+    let facts = crate::record::segment::read_segment(second.path()).unwrap().facts;
+    let js_facts = facts.topics["joint_state"];
+    // Flags are `seq % 3`: 310 is an end mark and 311 a warm-up sample; 312 and 399 are data.
+    assert_eq!(
+        (js_facts.messages, js_facts.dropped, js_facts.first, js_facts.last),
+        (90, 10, Some((0, 312)), Some((0, 399)))
+    );
 }

@@ -138,7 +138,7 @@ impl TickRole for LearnerRole {
             let n = (r.joints as usize).clamp(1, MAX_JOINTS);
             let parts: [RewardParts; MAX_JOINTS] =
                 std::array::from_fn(|j| RewardParts { total: r.total[j], env: r.env[j], human: r.human[j] });
-            world::critic_rewards(&self.cfg, critics, &parts[..n], &mut rewards);
+            world::critic_rewards(&self.cfg, critics, &parts[..n], r.presses, &mut rewards);
             // A NaN or infinite reward would poison every weight: the update is skipped, as for
             // a missing reward (the learner credits no such presses), and the process that sent
             // it is named once.
@@ -199,6 +199,11 @@ impl TickRole for LearnerRole {
         for (c, outcome) in outcomes.iter().enumerate().take(MAX_JOINTS) {
             if let UpdateOutcome::Updated { delta } = outcome {
                 action.delta[c] = *delta;
+            }
+        }
+        for j in 0..(action.joints as usize).min(MAX_JOINTS) {
+            if let Some(m) = st.learner.model_view(j) {
+                (action.h[j], action.h_known[j]) = (m.h, m.known);
             }
         }
         out.send(action)
