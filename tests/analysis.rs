@@ -100,11 +100,22 @@ fn analysis_example_reads_a_run_and_a_study_to_their_own_figures() {
         assert!(arm > 0.0 && (mine - arm).abs() <= 1e-12, "{key}: {mine} vs summary {arm}\n{out}");
     }
 
-    // The study: every trial of trials.csv, four conditions and the two floors.
+    // The study: every trial of trials.csv, four conditions, the matched-scale control and
+    // the three floors.
+    let conditions = [
+        "fixed",
+        "relative",
+        "human",
+        "fixed+human",
+        "fixed@fixed+human",
+        "still-arm",
+        "unlearned",
+        "oracle",
+    ];
     let rows = std::fs::read_to_string(study.join("trials.csv")).unwrap().lines().count() - 1;
-    assert_eq!(rows, 2 * 6);
+    assert_eq!(rows, 2 * conditions.len());
     assert_eq!(fields(&out, "study")[2], format!("{rows}"), "{out}");
-    for condition in ["fixed", "relative", "human", "fixed+human", "still-arm", "oracle"] {
+    for condition in conditions {
         assert_eq!(number::<u64>(&out, condition), 2, "{condition}\n{out}");
     }
 

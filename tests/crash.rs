@@ -387,7 +387,7 @@ fn swaps_of_the_reward_and_the_teacher_leave_every_feedback_option_one_reward_a_
         let name = format!("options-swap-{i}");
         let dir = scratch(&name);
         // Longer than the swaps take, however slowly the new processes start; stopped below.
-        let mut args = vec!["--mode", "lockstep", "--steps", "100000000", "--seed", "3"];
+        let mut args = vec!["--mode", "lockstep", "--steps", "3000000", "--seed", "3"];
         args.extend(common::option_args(source, sets));
         let run = start_run(&name, &dir, &args);
         if !wait_for(Duration::from_secs(30), || status_tick(&name).is_some_and(|t| t > 2000)) {

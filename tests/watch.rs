@@ -104,8 +104,12 @@ fn a_watcher_follows_the_tick_leaves_on_q_and_the_run_goes_on_to_its_stop() {
     pane.assert_terminal_restored();
     assert!(wait_for(Duration::from_secs(5), || watchers(name).is_empty()), "{:?}", watchers(name));
     assert!(run.try_wait().unwrap().is_none(), "leaving the watcher stopped the run");
+    // The status may trail the dashboard's last sample by a tick; it reaches it.
+    assert!(
+        wait_for(Duration::from_secs(5), || status_tick(name).is_some_and(|k| k >= seen)),
+        "the run is no longer past tick {seen}"
+    );
     let after = status_tick(name).expect("the run answers");
-    assert!(after >= seen, "{after} < {seen}");
     assert!(
         wait_for(Duration::from_secs(10), || status_tick(name).is_some_and(|k| k > after)),
         "the run's tick no longer advances after the watcher left"
