@@ -103,27 +103,37 @@ def load_recording(paths: list[Path]) -> dict[str, pd.DataFrame]:
 
 
 def per_tick(frames: dict[str, pd.DataFrame]) -> pd.DataFrame:
-    """One row per tick (the header's `seq`): theta and target sensed at its start, the reward
-    of the tick and the policy's a, mu and sigma; the closing and warm-up samples left out."""
+    """One row per tick (the header's `seq`): each joint's theta and target sensed at its start
+    (`theta_0`, `target_0`, ...), the arm's reward of the tick (the mean of its joints') and
+    each joint's a, mu and sigma; `error`, the arm's tracking error, is the mean over the
+    joints of |theta - target|; `theta`, `target`, `mu` and `sigma` are the first joint's.
+    The closing and warm-up samples are left out."""
 
-    def ticks(topic, columns):
+    def ticks(topic):
         df = frames[topic]
         if df.empty:
             sys.exit(f"analysis.py: the recording has no {topic} message")
         df = df[(df["flags"] & (END | WARMUP)) == 0]
-        return df.drop_duplicates("seq", keep="last").set_index("seq")[columns]
+        return df.drop_duplicates("seq", keep="last").set_index("seq")
 
-    t = ticks("/joint_state", ["theta", "target"])
-    t = t.join(ticks("/reward", ["total"]).rename(columns={"total": "reward"}))
-    t = t.join(ticks("/action", ["a", "mu", "sigma"]))
+    js, reward, action = ticks("/joint_state"), ticks("/reward"), ticks("/action")
+    joints = int(js["joints"].max())
+    each = lambda df, name: [f"{name}_{j}" for j in range(joints)]  # noqa: E731
+    t = js[each(js, "theta") + each(js, "target")].copy()
+    t["error"] = sum((t[f"theta_{j}"] - t[f"target_{j}"]).abs() for j in range(joints)) / joints
+    t = t.join(reward[each(reward, "total")].mean(axis=1).rename("reward"))
+    t = t.join(action[each(action, "a") + each(action, "mu") + each(action, "sigma")])
+    for name in ["theta", "target", "mu", "sigma"]:
+        t[name] = t[f"{name}_0"]
     t.index.name = "tick"
     return t.sort_index()
 
 
 def maes(t: pd.DataFrame, steps: int) -> dict[str, float]:
-    """The paper's MAEs as the arm computes them (processes/arm/src/tracking.rs): over every
-    tick, and over the last 10k and 5k of the run's `steps` (all of them in a shorter run)."""
-    error = (t["theta"] - t["target"]).abs()
+    """The paper's MAEs as the arm computes them (processes/arm/src/tracking.rs), of the arm's
+    error: over every tick, and over the last 10k and 5k of the run's `steps` (all of them in
+    a shorter run)."""
+    error = t["error"]
     window = lambda w: error[error.index >= steps - w].sum() / max(min(steps, w), 1)  # noqa: E731
     return {"mae_all": error.mean(), "mae_last10k": window(10_000), "mae_last5k": window(5_000)}
 
@@ -186,7 +196,7 @@ def analyse_run(run: Path, out: Path) -> None:
         diff = f", difference {abs(value - theirs):.1e}" if theirs is not None else ""
         print(f"  {key:<14} {value:.17g} (summary.json: {theirs}{diff})")
     threshold = load_threshold(run)
-    on_target = (t["theta"] - t["target"]).abs().le(threshold).mean()
+    on_target = t["error"].le(threshold).mean()
     print(f"  reward         {t['reward'].sum():.3f} accumulated, {on_target:.1%} of ticks on target")
 
     path = out / "figure2.png"
