@@ -14,6 +14,9 @@ pub enum KeyAction {
     Negative,
     /// A quit key: leave the feedback process, the run goes on.
     Quit,
+    /// Tab (unless bound above): the presses and the charts go to the next joint (every
+    /// joint, then each in turn).
+    NextJoint,
     /// Ctrl-C: leave, and interrupt whatever Ctrl-C would have interrupted had the terminal
     /// not been in raw mode (raw mode turns the key into a character instead of a SIGINT).
     Interrupt,
@@ -60,6 +63,8 @@ impl KeyBindings {
             KeyAction::Negative
         } else if self.quit.contains(&key) {
             KeyAction::Quit
+        } else if key == KeyName::Tab {
+            KeyAction::NextJoint
         } else {
             KeyAction::Ignored
         }

@@ -6,7 +6,7 @@
 
 use super::keys::KeyBindings;
 use super::state::{DashboardState, Numbers, WINDOW_S};
-use acrl_shared::messages::RoleStatus;
+use acrl_shared::messages::{ALL_JOINTS, RoleStatus};
 use ratatui::Frame;
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::{Color, Modifier, Style};
@@ -102,7 +102,16 @@ pub fn render(frame: &mut Frame, state: &DashboardState, chrome: &Chrome) {
         lines.extend(processes.into_iter().map(row));
     }
     frame.render_widget(Paragraph::new(lines).block(Block::bordered().title(NUMBERS_TITLE)), numbers);
-    frame.render_widget(Paragraph::new(chrome.keys.as_str()).style(Style::new().fg(Color::Gray)), keys);
+    let keys_line = if state.joint_count() > 1 {
+        format!(
+            "{}   Tab: {}",
+            chrome.keys,
+            if chrome.presses_here { "next joint" } else { "show the next joint" }
+        )
+    } else {
+        chrome.keys.clone()
+    };
+    frame.render_widget(Paragraph::new(keys_line).style(Style::new().fg(Color::Gray)), keys);
 }
 
 /// The heading: what is running and where it is.
@@ -164,6 +173,23 @@ pub fn number_rows(state: &DashboardState, n: &Numbers, presses_here: bool) -> V
     if state.asks() {
         let ask = if n.asking { "wanted here" } else { "not needed here" };
         rows.push((ASK_LABEL, ask.to_string()));
+    }
+    // Every joint's error now; the marked one is the one the charts show and the presses go to
+    // (every one, when presses go to every joint).
+    for (i, j) in n.joints.iter().enumerate() {
+        let mark = if j.selected { ">" } else { " " };
+        rows.push((
+            if i == 0 { "joints |error|" } else { "" },
+            format!("{mark} {} {:.3} rad", j.name, j.error),
+        ));
+    }
+    if n.joints.len() > 1 && presses_here {
+        let to = if state.press_joint() == ALL_JOINTS {
+            "every joint".to_string()
+        } else {
+            state.shown_name().to_string()
+        };
+        rows.push(("  presses to", to));
     }
     rows.push(("misses", n.misses.to_string()));
     // Only the arm sees the action arrive; this is sensing to the learner's send.
@@ -260,6 +286,11 @@ fn line<'a>(name: Option<&'a str>, data: &'a [(f64, f64)], color: Color) -> Data
     }
 }
 
+/// A chart's title, with the name of the joint it shows when the arm has several.
+fn joint_title(state: &DashboardState, title: &'static str) -> String {
+    if state.joint_count() > 1 { format!("{}· {} ", title, state.shown_name()) } else { title.to_string() }
+}
+
 fn render_angle(frame: &mut Frame, area: Rect, state: &DashboardState) {
     let (high, low) = state.band();
     let [lo, hi] = state.theta_range();
@@ -269,7 +300,7 @@ fn render_angle(frame: &mut Frame, area: Rect, state: &DashboardState) {
         line(Some("target"), state.target(), TARGET),
         line(Some("actual"), state.theta(), ACTUAL),
     ])
-    .block(Block::bordered().title(ANGLE_TITLE))
+    .block(Block::bordered().title(joint_title(state, ANGLE_TITLE)))
     .x_axis(time_axis(state))
     .y_axis(value_axis(lo, hi, 2));
     frame.render_widget(chart, area);
@@ -278,7 +309,7 @@ fn render_angle(frame: &mut Frame, area: Rect, state: &DashboardState) {
 fn render_policy(frame: &mut Frame, area: Rect, state: &DashboardState) {
     let (lo, hi) = y_range(&[state.mu(), state.sigma()]);
     let chart = Chart::new(vec![line(Some("mu"), state.mu(), MU), line(Some("sigma"), state.sigma(), SIGMA)])
-        .block(Block::bordered().title(POLICY_TITLE))
+        .block(Block::bordered().title(joint_title(state, POLICY_TITLE)))
         .x_axis(time_axis(state))
         .y_axis(value_axis(lo, hi, 3));
     frame.render_widget(chart, area);
@@ -292,7 +323,7 @@ fn render_reward(frame: &mut Frame, area: Rect, state: &DashboardState) {
         lines.push(line(Some(MODEL_LABEL), state.h(), MODEL));
     }
     let chart = Chart::new(lines)
-        .block(Block::bordered().title(REWARD_TITLE))
+        .block(Block::bordered().title(joint_title(state, REWARD_TITLE)))
         .x_axis(time_axis(state))
         .y_axis(value_axis(lo, hi, 2));
     frame.render_widget(chart, area);

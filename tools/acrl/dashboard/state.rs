@@ -7,7 +7,7 @@
 use acrl_feedback::Ask;
 use acrl_reward::RewardSource;
 use acrl_shared::Config;
-use acrl_shared::messages::{Action, JointState, Reward, RoleStatus};
+use acrl_shared::messages::{ALL_JOINTS, Action, JointState, MAX_JOINTS, Reward, RoleStatus};
 use acrl_shared::services::Role;
 
 /// How much of the run the charts show, in simulated seconds (tick / rate): at the paper's
@@ -133,7 +133,7 @@ pub struct ModelFigures {
 }
 
 /// The figures of the numbers panel; `None` until the first sample of its kind.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Numbers {
     /// The latest tick.
     pub tick: Option<u64>,
@@ -170,6 +170,8 @@ pub struct Numbers {
     pub arm_state: Option<u32>,
     /// The arm has sent the joint state that ends the run.
     pub ended: bool,
+    /// Each joint's error, with several joints.
+    pub joints: Vec<JointFigures>,
 }
 
 /// The latest announcement of a role.
@@ -187,16 +189,15 @@ pub struct DashboardState {
     rate_hz: f64,
     steps: u64,
     threshold: f64,
-    theta_range: [f64; 2],
-    target: Window<Point>,
-    theta: Window<Point>,
-    band_high: Window<Point>,
-    band_low: Window<Point>,
-    mu: Window<Point>,
-    sigma: Window<Point>,
+    /// Each joint's name and range (the angle chart's y axis).
+    names: Vec<String>,
+    ranges: Vec<[f64; 2]>,
+    /// Each joint's charts.
+    charts: Vec<JointCharts>,
+    /// The joint the keyboard's presses go to, `None` for every joint; the charts show it
+    /// (the first joint for every joint).
+    selected: Option<usize>,
     reward: Window<Point>,
-    /// `H(s, a)` of each action, where the learner learns `H`.
-    h: Window<Point>,
     latency: Window<u64>,
     /// Where the percentile is selected, so that the latency window keeps its order.
     scratch: Vec<u64>,
@@ -224,6 +225,44 @@ pub struct DashboardState {
     presses_asked: u64,
 }
 
+/// One joint's charts over the window.
+#[derive(Debug, Clone)]
+struct JointCharts {
+    target: Window<Point>,
+    theta: Window<Point>,
+    band_high: Window<Point>,
+    band_low: Window<Point>,
+    mu: Window<Point>,
+    sigma: Window<Point>,
+    /// `H(s, a)` of each action, where the learner learns `H`.
+    h: Window<Point>,
+}
+
+impl JointCharts {
+    fn new(points: usize) -> Self {
+        let window = || Window::new(points);
+        Self {
+            target: window(),
+            theta: window(),
+            band_high: window(),
+            band_low: window(),
+            mu: window(),
+            sigma: window(),
+            h: window(),
+        }
+    }
+}
+
+/// One joint's row of the numbers panel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointFigures {
+    pub name: String,
+    /// `|theta - target|` at the latest tick, rad.
+    pub error: f64,
+    /// Whether the keyboard's presses go to this joint (every joint when all are).
+    pub selected: bool,
+}
+
 impl DashboardState {
     /// An empty view of run `run` with configuration `cfg`.
     pub fn new(cfg: &Config, run: &str) -> Self {
@@ -235,15 +274,11 @@ impl DashboardState {
             rate_hz: cfg.run.rate_hz,
             steps: cfg.run.steps,
             threshold: cfg.reward.threshold,
-            theta_range: [cfg.arm.theta_min, cfg.arm.theta_max],
-            target: window(),
-            theta: window(),
-            band_high: window(),
-            band_low: window(),
-            mu: window(),
-            sigma: window(),
+            names: cfg.joints().iter().map(|j| j.name.clone()).collect(),
+            ranges: cfg.joints().iter().map(|j| [j.arm.theta_min, j.arm.theta_max]).collect(),
+            charts: vec![JointCharts::new(points); cfg.joint_count()],
+            selected: None,
             reward: window(),
-            h: window(),
             latency: Window::new(LATENCY_SAMPLES),
             scratch: Vec::with_capacity(LATENCY_SAMPLES),
             rate: RateMeter::new(),
@@ -288,10 +323,12 @@ impl DashboardState {
             return;
         }
         let t = self.time(js.header.seq);
-        self.target.push((t, js.target[0]));
-        self.theta.push((t, js.theta[0]));
-        self.band_high.push((t, js.target[0] + self.threshold));
-        self.band_low.push((t, js.target[0] - self.threshold));
+        for (j, c) in self.charts.iter_mut().enumerate().take(js.joints as usize) {
+            c.target.push((t, js.target[j]));
+            c.theta.push((t, js.theta[j]));
+            c.band_high.push((t, js.target[j] + self.threshold));
+            c.band_low.push((t, js.target[j] - self.threshold));
+        }
         // The ticks since the last one seen: a watcher's lossy copy may skip some (lockstep
         // outruns its frames), and they were sensed all the same.
         let ticks = self.last_joint.map_or(1, |last| js.header.seq - last.header.seq);
@@ -306,13 +343,24 @@ impl DashboardState {
             return;
         }
         let t = self.time(a.header.seq);
-        self.mu.push((t, a.mu[0]));
-        self.sigma.push((t, a.sigma[0]));
+        for (j, c) in self.charts.iter_mut().enumerate().take(a.joints as usize) {
+            c.mu.push((t, a.mu[j]));
+            c.sigma.push((t, a.sigma[j]));
+            if self.model {
+                c.h.push((t, a.h[j]));
+            }
+        }
         // The action's origin is its tick's sensing time: sensing to the learner's send.
         self.latency.push(a.header.t_pub_ns.saturating_sub(a.header.t_origin_ns));
         if self.model {
-            self.h.push((t, a.h[0]));
-            self.asking = self.ask && a.h_known[0] < self.model_known;
+            // Feedback is wanted where `H` is unsure of the joint the presses go to (of any
+            // joint, when they go to every joint).
+            let n = (a.joints as usize).clamp(1, MAX_JOINTS);
+            let known = match self.selected {
+                Some(j) => a.h_known[j],
+                None => a.h_known[..n].iter().copied().fold(f64::INFINITY, f64::min),
+            };
+            self.asking = self.ask && known < self.model_known;
             self.asked_ticks += u64::from(self.asking);
         }
         self.last_action = Some(*a);
@@ -324,7 +372,7 @@ impl DashboardState {
         if r.header.is_warmup() || self.last_reward.is_some_and(|last| r.header.seq <= last.header.seq) {
             return;
         }
-        self.reward.push((self.time(r.header.seq), r.total[0]));
+        self.reward.push((self.time(r.header.seq), r.total[self.shown()]));
         self.rewarded_presses += u64::from(r.presses);
         self.last_reward = Some(*r);
     }
@@ -334,6 +382,31 @@ impl DashboardState {
         if let Some(slot) = self.roles.get_mut(s.role as usize) {
             *slot = Some(RoleSeen { state: s.state, tick: s.tick });
         }
+    }
+
+    /// The joint the charts show: the selected one, or the first.
+    pub fn shown(&self) -> usize {
+        self.selected.unwrap_or(0)
+    }
+
+    /// Selects the next joint for the presses and the charts: every joint, then each in
+    /// turn, then every joint again (one joint: always every joint, which is that joint).
+    /// The charts of a joint just selected hold the whole window already.
+    pub fn select_next_joint(&mut self) {
+        let n = self.names.len();
+        self.selected = match self.selected {
+            _ if n <= 1 => None,
+            None => Some(0),
+            Some(j) if j + 1 < n => Some(j + 1),
+            Some(_) => None,
+        };
+        // The reward chart is of the joint shown: it starts again.
+        self.reward = Window::new(self.reward.capacity());
+    }
+
+    /// The joint a press goes to, as [`HumanFeedback::joint`] says it.
+    pub fn press_joint(&self) -> u32 {
+        self.selected.map_or(ALL_JOINTS, |j| j as u32)
     }
 
     /// Counts a press of value `value` given here, at the latest tick seen.
@@ -370,14 +443,14 @@ impl DashboardState {
             steps: self.steps,
             rate: self.ticks_per_s,
             reward: self.last_reward.map(|r| RewardFigures {
-                total: r.total[0],
-                env: r.env[0],
-                human: r.human[0],
+                total: r.total[self.shown()],
+                env: r.env[self.shown()],
+                human: r.human[self.shown()],
                 source: u8::try_from(r.source).ok().and_then(RewardSource::from_code).ok_or(r.source),
                 generation: r.generation,
             }),
-            mu: self.last_action.map(|a| a.mu[0]),
-            sigma: self.last_action.map(|a| a.sigma[0]),
+            mu: self.last_action.map(|a| a.mu[self.shown()]),
+            sigma: self.last_action.map(|a| a.sigma[self.shown()]),
             misses: self.misses,
             act_p99_ns: self.act_p99_ns,
             presses_positive: self.presses_positive,
@@ -386,12 +459,14 @@ impl DashboardState {
             model: self
                 .last_action
                 .filter(|_| self.model)
-                .map(|a| ModelFigures { h: a.h[0], sure: a.h_known[0] >= self.model_known }),
+                .map(|a| (a.h[self.shown()], a.h_known[self.shown()]))
+                .map(|(h, known)| ModelFigures { h, sure: known >= self.model_known }),
             asking: self.asking,
             asked_ticks: self.asked_ticks,
             presses_asked: self.presses_asked,
             arm_state: self.roles[Role::Arm.code() as usize].map(|r| r.state),
             ended: self.ended,
+            joints: self.joint_figures(),
         }
     }
 
@@ -415,34 +490,60 @@ impl DashboardState {
         self.threshold
     }
 
-    /// The joint's range, rad: the angle chart's y axis.
+    /// Every joint's row of the numbers panel (none with one joint: the panel is its).
+    fn joint_figures(&self) -> Vec<JointFigures> {
+        let Some(js) = self.last_joint.filter(|_| self.names.len() > 1) else { return Vec::new() };
+        (self.names.iter().enumerate())
+            .map(|(j, name)| JointFigures {
+                name: name.clone(),
+                error: (js.theta[j] - js.target[j]).abs(),
+                selected: self.selected.is_none_or(|s| s == j),
+            })
+            .collect()
+    }
+
+    /// The name of the joint the charts show.
+    pub fn shown_name(&self) -> &str {
+        &self.names[self.shown()]
+    }
+
+    /// How many joints the run has.
+    pub fn joint_count(&self) -> usize {
+        self.names.len()
+    }
+
+    /// The shown joint's range, rad: the angle chart's y axis.
     pub fn theta_range(&self) -> [f64; 2] {
-        self.theta_range
+        self.ranges[self.shown()]
     }
 
-    /// The target angle over the window, as (simulated s, rad).
+    fn charts(&self) -> &JointCharts {
+        &self.charts[self.shown()]
+    }
+
+    /// The shown joint's target angle over the window, as (simulated s, rad).
     pub fn target(&self) -> &[Point] {
-        self.target.as_slice()
+        self.charts().target.as_slice()
     }
 
-    /// The actual angle over the window.
+    /// The shown joint's actual angle over the window.
     pub fn theta(&self) -> &[Point] {
-        self.theta.as_slice()
+        self.charts().theta.as_slice()
     }
 
-    /// The upper and lower edge of the threshold band around the target.
+    /// The upper and lower edge of the threshold band around the shown joint's target.
     pub fn band(&self) -> (&[Point], &[Point]) {
-        (self.band_high.as_slice(), self.band_low.as_slice())
+        (self.charts().band_high.as_slice(), self.charts().band_low.as_slice())
     }
 
-    /// The policy mean over the window, rad.
+    /// The shown joint's policy mean over the window, rad.
     pub fn mu(&self) -> &[Point] {
-        self.mu.as_slice()
+        self.charts().mu.as_slice()
     }
 
-    /// The policy standard deviation over the window, rad.
+    /// The shown joint's policy standard deviation over the window, rad.
     pub fn sigma(&self) -> &[Point] {
-        self.sigma.as_slice()
+        self.charts().sigma.as_slice()
     }
 
     /// The reward over the window.
@@ -450,9 +551,10 @@ impl DashboardState {
         self.reward.as_slice()
     }
 
-    /// What `H` predicted of each action over the window (empty without `H`).
+    /// What `H` predicted of each of the shown joint's actions over the window (empty
+    /// without `H`).
     pub fn h(&self) -> &[Point] {
-        self.h.as_slice()
+        self.charts().h.as_slice()
     }
 
     /// Whether feedback is asked only where `H` is unsure.
@@ -463,7 +565,7 @@ impl DashboardState {
     /// The charts' x range, simulated s: the window ending at the latest tick, or starting at
     /// 0 while the run is younger than the window.
     pub fn x_bounds(&self) -> [f64; 2] {
-        let newest = self.target.last().map_or(0.0, |p| p.0);
+        let newest = self.charts().target.last().map_or(0.0, |p| p.0);
         let low = (newest - WINDOW_S).max(0.0);
         [low, low + WINDOW_S]
     }
@@ -504,6 +606,43 @@ mod tests {
     }
 
     #[test]
+    fn with_two_joints_tab_moves_the_charts_and_the_presses_from_every_joint_to_each() {
+        let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/two_joints.toml");
+        let cfg = Config::load(Some(&file), &[]).unwrap();
+        let mut s = DashboardState::new(&cfg, "t");
+        for k in 0..10 {
+            let (theta, target) = (slots(&[0.5, 0.1]), slots(&[0.6, -0.2]));
+            let header = Header::new(k, k * 30 * MS, k * 30 * MS);
+            s.on_joint_state(&JointState { header, theta, target, joints: 2, ..Default::default() });
+            let (mu, sigma) = (slots(&[0.01, -0.02]), slots(&[1.0, 2.0]));
+            s.on_action(&Action { header, mu, sigma, joints: 2, ..Default::default() });
+        }
+        // Every joint at first: the charts show the first, a press goes to all.
+        assert_eq!((s.shown(), s.press_joint()), (0, ALL_JOINTS));
+        assert_eq!(s.theta().last().unwrap().1, 0.5);
+        let rows = s.numbers().joints;
+        assert_eq!(rows.iter().map(|j| j.name.as_str()).collect::<Vec<_>>(), ["elbow", "wrist"]);
+        assert!(rows.iter().all(|j| j.selected));
+        assert!((rows[1].error - 0.3).abs() < 1e-12);
+        s.select_next_joint();
+        assert_eq!((s.shown(), s.press_joint()), (0, 0));
+        s.select_next_joint();
+        // The wrist's charts hold the ticks seen while the elbow was shown.
+        assert_eq!((s.shown(), s.press_joint(), s.shown_name()), (1, 1, "wrist"));
+        assert_eq!(s.theta().len(), 10);
+        assert_eq!(s.theta().last().unwrap().1, 0.1);
+        assert_eq!(s.sigma().last().unwrap().1, 2.0);
+        assert_eq!(s.numbers().mu, Some(-0.02));
+        assert_eq!(s.numbers().joints.iter().map(|j| j.selected).collect::<Vec<_>>(), [false, true]);
+        s.select_next_joint();
+        assert_eq!(s.press_joint(), ALL_JOINTS, "and back to every joint");
+        // One joint: Tab changes nothing.
+        let mut one = DashboardState::new(&Config::paper(), "t");
+        one.select_next_joint();
+        assert_eq!((one.press_joint(), one.numbers().joints.len()), (ALL_JOINTS, 0));
+    }
+
+    #[test]
     fn a_window_keeps_the_last_items_contiguous_without_growing() {
         let mut w = Window::new(3);
         assert!(w.as_slice().is_empty());
@@ -538,7 +677,7 @@ mod tests {
         // A very fast run keeps at most MAX_POINTS.
         let mut fast = cfg.clone();
         fast.run.rate_hz = 1e6;
-        assert_eq!(DashboardState::new(&fast, "t").target.capacity(), MAX_POINTS);
+        assert_eq!(DashboardState::new(&fast, "t").charts[0].target.capacity(), MAX_POINTS);
     }
 
     #[test]

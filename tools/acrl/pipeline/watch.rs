@@ -15,7 +15,7 @@ use crate::dashboard::{Chrome, DashboardState, TerminalGuard, is_tty, keys::leav
 use acrl_shared::clock::now_ns;
 use acrl_shared::messages::{Action, JointState, Reward, RoleStatus};
 use acrl_shared::services::{Topic, check_run_name};
-use crossterm::event::{self, Event};
+use crossterm::event::{self, Event, KeyCode, KeyEventKind};
 use iceoryx2::prelude::ZeroCopySend;
 use rustix::event::{PollFd, PollFlags, Timespec, poll};
 use rustix::fd::OwnedFd;
@@ -139,7 +139,7 @@ fn watch_with(ipc: &Ipc, run: &str, supervisor: &OwnedFd) -> Result<(End, Option
             .terminal()
             .draw(|frame| render(frame, &state, &chrome))
             .map_err(|e| format!("cannot draw the dashboard: {e}"))?;
-        if leave_key_within(FRAME)? {
+        if leave_key_within(FRAME, &mut state)? {
             break End::Left;
         }
     };
@@ -147,8 +147,8 @@ fn watch_with(ipc: &Ipc, run: &str, supervisor: &OwnedFd) -> Result<(End, Option
     Ok((end, state.numbers().tick))
 }
 
-/// Reads keys for `span`; whether one of them leaves.
-fn leave_key_within(span: Duration) -> Result<bool, String> {
+/// Reads keys for `span`; whether one of them leaves. Tab shows the next joint.
+fn leave_key_within(span: Duration, state: &mut DashboardState) -> Result<bool, String> {
     let until = Instant::now() + span;
     loop {
         let left = until.saturating_duration_since(Instant::now());
@@ -156,10 +156,13 @@ fn leave_key_within(span: Duration) -> Result<bool, String> {
             return Ok(false);
         }
         // A resize or another event: the next frame draws to the new size.
-        if let Event::Key(key) = event::read().map_err(|e| format!("cannot read the keyboard: {e}"))?
-            && leaves_watch(&key)
-        {
-            return Ok(true);
+        if let Event::Key(key) = event::read().map_err(|e| format!("cannot read the keyboard: {e}"))? {
+            if leaves_watch(&key) {
+                return Ok(true);
+            }
+            if key.code == KeyCode::Tab && key.kind == KeyEventKind::Press {
+                state.select_next_joint();
+            }
         }
     }
 }

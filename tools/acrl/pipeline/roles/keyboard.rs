@@ -115,8 +115,9 @@ struct Presser<'a> {
 }
 
 impl Presser<'_> {
-    /// Sends a live press of `value` made at `t_press_ns`, and wakes the reward process.
-    fn press(&mut self, value: f64, t_press_ns: u64) -> Result<(), String> {
+    /// Sends a live press of `value` for `joint` (or every joint) made at `t_press_ns`, and
+    /// wakes the reward process.
+    fn press(&mut self, value: f64, joint: u32, t_press_ns: u64) -> Result<(), String> {
         let header = Header::new(self.seq.take()?, t_press_ns, now_ns());
         self.last_sent_ns = Some(header.t_pub_ns);
         self.out.send(HumanFeedback {
@@ -126,7 +127,7 @@ impl Presser<'_> {
             kind: HumanFeedback::PRESS,
             source: HumanFeedback::KEYBOARD,
             generation: self.generation,
-            joint: acrl_shared::messages::ALL_JOINTS,
+            joint,
         })
     }
 }
@@ -276,9 +277,11 @@ pub fn run(ctx: &mut Session) -> Result<u64, String> {
                 match action {
                     KeyAction::Quit => return Ok(Exit::Quit),
                     KeyAction::Interrupt => return Ok(Exit::Interrupt),
+                    KeyAction::NextJoint => lock(&state).select_next_joint(),
                     _ => {
                         if let Some(value) = bindings.value(action) {
-                            presser.press(value, now_ns())?;
+                            let joint = lock(&state).press_joint();
+                            presser.press(value, joint, now_ns())?;
                             lock(&state).on_press(value);
                         }
                     }
