@@ -110,18 +110,36 @@ fn assert_same_as_experiment_with(
 #[test]
 fn lockstep_runs_of_two_and_of_three_joints_are_their_in_process_experiment_to_the_bit() {
     let _g = serial();
-    for (name, config) in [("twojoints", "two_joints.toml"), ("threelink", "three_link.toml")] {
+    // The two joints also with a teacher per joint, each pressing for its own.
+    let runs = [
+        ("twojoints", "two_joints.toml", None),
+        ("twoteachers", "two_joints.toml", Some("feedback.scope=joint")),
+        ("threelink", "three_link.toml", None),
+    ];
+    for (name, config, set) in runs {
         let file = common::repo().join("config").join(config);
-        let args = ["--steps", "5000", "--seed", "2", "--config", file.to_str().unwrap()];
+        let mut args = vec!["--steps", "5000", "--seed", "2", "--config", file.to_str().unwrap()];
+        args.extend(set.iter().flat_map(|s| ["--set", s]));
         let (o, dir) = run(name, &args);
         assert!(o.status.success(), "{config}: {}", stderr(&o));
         let s = summary(&dir);
-        let cfg = Config::load(Some(&file), &[]).unwrap();
+        let sets: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+        let cfg = Config::load(Some(&file), &sets).unwrap();
         assert_same_as_experiment_with(&cfg, &dir, &s, RewardSource::FixedPlusHuman, 2, 5000);
         let names: Vec<&str> =
             s["joints"].as_array().unwrap().iter().map(|j| j["name"].as_str().unwrap()).collect();
         let want: Vec<String> = cfg.joints().iter().map(|j| j.name.clone()).collect();
         assert_eq!(names, want, "{config}: each joint's MAEs in the summary");
+        let rec = read_topics(&dir.join("recording.mcap"), &["feedback"]).unwrap();
+        let (kind, joint) =
+            (rec["feedback"].column_u64("kind").unwrap(), rec["feedback"].column_u64("joint").unwrap());
+        let pressed: std::collections::BTreeSet<u64> = (0..kind.len())
+            .filter(|&i| kind[i] == u64::from(acrl_shared::messages::HumanFeedback::PRESS))
+            .map(|i| joint[i])
+            .collect();
+        let every = u64::from(acrl_shared::messages::ALL_JOINTS);
+        let expected = if set.is_some() { vec![0, 1] } else { vec![every] };
+        assert_eq!(pressed.into_iter().collect::<Vec<_>>(), expected, "{name}: the joints pressed for");
         assert_eq!(s["recording"]["dropped"], 0);
     }
     // `--arm sim:three_link` alone takes the arm's own three joints.

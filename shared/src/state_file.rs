@@ -27,7 +27,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 /// Identifies the format.
 const MAGIC: [u8; 8] = *b"ACRLSTAT";
 /// Bumped whenever the layout or a payload's encoding changes.
-pub const STATE_VERSION: u32 = 14;
+pub const STATE_VERSION: u32 = 15;
 /// Slots 0 and 1 take the state after each tick, 2 and 3 the checkpoints.
 const SLOTS: usize = 4;
 /// Header: magic, version, role code, config hash, slot capacity.

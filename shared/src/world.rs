@@ -9,7 +9,7 @@ use crate::seeds::{Stream, joint_seed, stream_seed};
 use acrl_arm::{JointVec, SimArm, SimKind, Targets};
 use acrl_emg::{EmgAcquisition, Intent};
 use acrl_features::{Normalizer, StateCoder, TileCoder};
-use acrl_feedback::{SeenAction, Teacher};
+use acrl_feedback::{ArmTeacher, SeenAction};
 use acrl_learner::{ArmLearner, CriticReward, HumanCredit};
 use acrl_reward::{RewardParts, RewardScope};
 
@@ -129,14 +129,13 @@ pub fn critic_rewards(
     }
 }
 
-/// The simulated teacher of a configuration, deciding from `seed`'s teacher stream.
-pub fn teacher(cfg: &Config, seed: u64) -> Teacher {
-    Teacher::new(
-        &cfg.feedback,
-        cfg.run.rate_hz,
-        cfg.joints()[0].arm.max_step,
-        stream_seed(seed, Stream::Teacher),
-    )
+/// The simulated teacher of a configuration (one, or one per joint as `feedback.scope`
+/// says), teacher `j` deciding from `seed`'s teacher stream of joint `j`.
+pub fn teacher(cfg: &Config, seed: u64) -> ArmTeacher {
+    let joints = cfg.joints();
+    let max_steps: Vec<f64> = joints.iter().map(|j| j.arm.max_step).collect();
+    let seeds: Vec<u64> = (0..joints.len()).map(|j| joint_seed(seed, Stream::Teacher, j)).collect();
+    ArmTeacher::new(&cfg.feedback, cfg.run.rate_hz, &max_steps, &seeds)
 }
 
 /// The learner's action as the teacher sees it on the next tick: the action `a`, the mean `mu`

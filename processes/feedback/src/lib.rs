@@ -4,8 +4,10 @@
 //!
 //! Pure: no IPC, no clock, no I/O. Time is the control tick.
 
+mod arm;
 mod params;
 mod teacher;
 
-pub use params::{Ask, FeedbackParams, FeedbackParamsError, Judge, KeyName, KeyParams, TeacherParams};
+pub use arm::{ArmTeacher, JointPress};
+pub use params::{Ask, FeedbackParams, FeedbackParamsError, Judge, KeyName, KeyParams, Scope, TeacherParams};
 pub use teacher::{Press, SeenAction, Sight, Teacher};

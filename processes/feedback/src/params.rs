@@ -20,6 +20,22 @@ pub struct FeedbackParams {
     /// Where feedback is asked for: everywhere, or only where `H` is uncertain (the teacher
     /// judges only there; the keyboard's dashboard prompts only there).
     pub ask: Ask,
+    /// With several joints, whom the simulated teacher judges and the presses reward (one
+    /// joint: the same).
+    #[serde(default)]
+    pub scope: Scope,
+}
+
+/// Whom a simulated teacher of an arm of several joints judges.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Scope {
+    /// One person watching the first joint; each press goes to every joint.
+    #[default]
+    #[serde(rename = "arm")]
+    Arm,
+    /// A teacher per joint, each watching its joint; each press goes to its joint.
+    #[serde(rename = "joint")]
+    Joint,
 }
 
 /// What the simulated teacher judges.

@@ -255,15 +255,16 @@ impl Teacher {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::{KeyParams, TeacherParams};
 
-    fn params() -> FeedbackParams {
+    pub(crate) fn params() -> FeedbackParams {
         FeedbackParams {
             positive: 1.0,
             negative: -0.5,
             ask: Ask::Always,
+            scope: crate::Scope::Arm,
             teacher: TeacherParams {
                 judge: Judge::Error,
                 rate_hz: 2.0,

@@ -270,7 +270,7 @@ mod tests {
     #[test]
     fn a_shared_critic_over_the_whole_state_drives_an_actor_per_joint() {
         let tc = coder();
-        let p = LearnerParams::paper();
+        let p = LearnerParams { critic: CriticLayout::Shared, ..LearnerParams::paper() };
         let mut arm = ArmLearner::new(&p, tc.num_features(), 16, 3, 1, &[5, 6, 7]).unwrap();
         let mut one = ActorCritic::new(&p, tc.num_features(), 16, 3, 5).unwrap();
         for k in 0..500u32 {
@@ -283,7 +283,8 @@ mod tests {
 
     #[test]
     fn a_shared_critic_over_a_block_per_joint_is_refused() {
-        let e = ArmLearner::new(&LearnerParams::paper(), 491, 16, 2, 2, &[1, 2]).unwrap_err();
+        let p = LearnerParams { critic: CriticLayout::Shared, ..LearnerParams::paper() };
+        let e = ArmLearner::new(&p, 491, 16, 2, 2, &[1, 2]).unwrap_err();
         assert_eq!(e, ArmLearnerError::SharedOverBlocks { blocks: 2 });
         assert!(e.to_string().contains("tiles.state = \"whole\""), "{e}");
     }

@@ -5,7 +5,7 @@
 use acrl_arm::{ArmTracking, JointVec, Mae, SimArm, Targets};
 use acrl_emg::EmgAcquisition;
 use acrl_features::{ActiveFeatures, StateCoder};
-use acrl_feedback::{SeenAction, Sight, Teacher};
+use acrl_feedback::{ArmTeacher, SeenAction, Sight};
 use acrl_learner::{ArmLearner, CriticReward};
 use acrl_reward::{HumanTrace, RewardParts, RewardSource};
 use acrl_shared::Config;
@@ -80,14 +80,14 @@ pub struct Trial<'a> {
     targets: Targets,
     arm: SimArm,
     emg: EmgAcquisition,
-    teacher: Teacher,
+    teacher: ArmTeacher,
     /// One human trace per joint.
     human: Vec<HumanTrace>,
     learner: ArmLearner,
     /// Whether the learner learns: an unlearned policy acts from its initial weights.
     learns: bool,
-    /// The action of the tick before, as the teacher sees it.
-    seen: Option<SeenAction>,
+    /// Each joint's action of the tick before, as the teacher sees it.
+    seen: Option<[SeenAction; MAX_JOINTS]>,
     tracking: ArmTracking,
     presses: Presses,
     /// The sum of the rewards' sizes `|r|`.
@@ -141,18 +141,21 @@ impl<'a> Trial<'a> {
         let (u_theta, u_emg) = self.norm.normalize(&theta, &s_emg);
         let mut x = [ActiveFeatures::EMPTY; MAX_JOINTS];
         self.coder.encode(&u_theta.as_slice()[..n], &u_emg.as_slice()[..n], &mut x);
-        // Reward, with the presses due at this tick (for every joint).
-        let (presses, mut count) = (&mut self.presses, 0u32);
-        let r_h: f64 = self
-            .teacher
-            .take_due(k)
-            .inspect(|p| presses.count(p.value))
-            .inspect(|_| count += 1)
-            .map(|p| p.value)
-            .sum();
+        // Reward, with the presses due at this tick, each for its joint or for every joint, as
+        // the reward process sums them.
+        let (mut r_h, mut count) = (JointVec::zeros(), 0u32);
+        for p in self.teacher.take_due(k) {
+            self.presses.count(p.press.value);
+            count += 1;
+            for (j, r) in r_h.iter_mut().enumerate().take(n) {
+                if p.joint.is_none_or(|to| to == j) {
+                    *r += p.press.value;
+                }
+            }
+        }
         let mut parts = [RewardParts { total: 0.0, env: 0.0, human: 0.0 }; MAX_JOINTS];
         for j in 0..n {
-            let h = self.human[j].tick(world::human_decay(cfg), r_h);
+            let h = self.human[j].tick(world::human_decay(cfg), r_h[j]);
             parts[j] = self.source.reward(&cfg.reward, theta[j], target[j], h);
         }
         let reward = RewardParts::mean_of(&parts[..n]);
@@ -173,9 +176,17 @@ impl<'a> Trial<'a> {
         let h = learner.model_view(0).is_some().then(|| {
             JointVec::from_fn(|j, _| if j < n { learner.model_view(j).map_or(0.0, |m| m.h) } else { 0.0 })
         });
-        self.teacher.observe(&Sight { tick: k, theta: theta[0], target: target[0], action: self.seen });
-        let known = self.learner.model_view(0).map_or(0.0, |m| m.known);
-        self.seen = Some(world::seen_action(cfg, a[0], mu[0], known));
+        let sights: [Sight; MAX_JOINTS] = std::array::from_fn(|j| Sight {
+            tick: k,
+            theta: theta[j],
+            target: target[j],
+            action: self.seen.map(|seen| seen[j]),
+        });
+        self.teacher.observe(&sights[..n]);
+        self.seen = Some(std::array::from_fn(|j| {
+            let known = if j < n { self.learner.model_view(j).map_or(0.0, |m| m.known) } else { 0.0 };
+            world::seen_action(cfg, a[j], mu[j], known)
+        }));
         self.arm.apply(&a);
         self.k += 1;
         TickRecord { theta, target, reward: reward.total, a, mu, sigma, h, joints: n }
@@ -201,7 +212,7 @@ impl<'a> Trial<'a> {
     }
 
     /// The teacher.
-    pub fn teacher(&self) -> &Teacher {
+    pub fn teacher(&self) -> &ArmTeacher {
         &self.teacher
     }
 

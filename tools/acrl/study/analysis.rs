@@ -38,6 +38,9 @@ pub struct PointReport {
     pub values: Vec<(String, String)>,
     /// The matched controls' scales, from the calibration block.
     pub matched_scales: Vec<ScaleReport>,
+    /// The joints' names, with several joints.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub joints: Vec<String>,
     pub conditions: Vec<ConditionReport>,
     pub claims: Vec<ClaimReport>,
 }
@@ -72,6 +75,17 @@ pub struct ConditionReport {
     /// The mean size `|r|` of a trial's rewards (none for a floor).
     pub reward_size: Option<Summary>,
     pub curve: CurveBand,
+    /// Each joint's MAEs, in the point's joint order, with several joints.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub joints: Vec<JointMaes>,
+}
+
+/// One joint's MAEs over a condition's trials.
+#[derive(Debug, Clone, Serialize)]
+pub struct JointMaes {
+    pub joint: String,
+    pub mae_all: Summary,
+    pub mae_last5k: Summary,
 }
 
 /// The learning curve's mean and 95% interval per window.
@@ -137,7 +151,7 @@ impl StudyReport {
 impl PointReport {
     fn new(plan: &StudyPlan, p: &PointTrials) -> Self {
         let ran = plan.all_conditions();
-        let conditions = ran.iter().map(|&c| ConditionReport::new(c, &of(p, c, None))).collect();
+        let conditions = ran.iter().map(|&c| ConditionReport::new(c, &of(p, c, None), &p.joints)).collect();
         let claims = claims::of(plan.design)
             .into_iter()
             .filter(|c| c.test.needs().iter().all(|n| ran.contains(n)))
@@ -154,7 +168,14 @@ impl PointReport {
                 fixed_scale: s.scale,
             })
             .collect();
-        Self { label: p.point.label(), values: p.point.values.clone(), matched_scales, conditions, claims }
+        Self {
+            label: p.point.label(),
+            values: p.point.values.clone(),
+            matched_scales,
+            joints: p.joints.clone(),
+            conditions,
+            claims,
+        }
     }
 
     /// The summary of `condition`, if it ran.
@@ -178,7 +199,7 @@ fn column(trials: &[&TrialRecord], f: impl Fn(&TrialRecord) -> f64) -> Vec<f64> 
 }
 
 impl ConditionReport {
-    fn new(condition: Condition, trials: &[&TrialRecord]) -> Self {
+    fn new(condition: Condition, trials: &[&TrialRecord], joints: &[String]) -> Self {
         let presses: Vec<_> = trials.iter().filter_map(|t| t.presses).collect();
         let sizes: Vec<f64> = trials.iter().filter_map(|t| t.reward_size).collect();
         let windows = trials.first().map_or(0, |t| t.curve.len());
@@ -205,6 +226,13 @@ impl ConditionReport {
                 stats::summarize(&presses.iter().map(share).collect::<Vec<_>>())
             }),
             reward_size: (!sizes.is_empty()).then(|| stats::summarize(&sizes)),
+            joints: (joints.iter().enumerate())
+                .map(|(j, name)| JointMaes {
+                    joint: name.clone(),
+                    mae_all: stats::summarize(&column(trials, |t| t.joint_maes[j].mae_all)),
+                    mae_last5k: stats::summarize(&column(trials, |t| t.joint_maes[j].mae_last5k)),
+                })
+                .collect(),
             curve: CurveBand {
                 window_steps: WINDOW,
                 mean,

@@ -36,23 +36,24 @@ impl Floor {
 }
 
 /// Runs `steps` ticks of `floor` on the world of `seed` (the arm's noise, if it is physical;
-/// the learner's stream of actions for the unlearned policy); calls `each_tick(k, error)` with
-/// the arm's error, the mean over the joints of `|theta - target|`.
-pub fn run_floor(cfg: &Config, floor: Floor, seed: u64, steps: u64, mut each_tick: impl FnMut(u64, f64)) {
+/// the learner's stream of actions for the unlearned policy); calls `each_tick(k, errors)`
+/// with each joint's `|theta - target|`.
+pub fn run_floor(cfg: &Config, floor: Floor, seed: u64, steps: u64, mut each_tick: impl FnMut(u64, &[f64])) {
+    let n = cfg.joint_count();
     if floor == Floor::Unlearned {
         let mut trial = Trial::unlearned(cfg, seed, steps);
         for k in 0..steps {
-            each_tick(k, trial.step().arm_error());
+            let t = trial.step();
+            each_tick(k, (t.theta - t.target).abs().rows(0, n).as_slice());
         }
         return;
     }
-    let (rate, n) = (cfg.run.rate_hz, cfg.joint_count());
+    let rate = cfg.run.rate_hz;
     let targets = world::targets(cfg);
     let mut arm = world::sim_arm(cfg, seed);
     for k in 0..steps {
         let theta = arm.theta();
-        let error = (theta - targets.at(tick_time(k, rate))).abs();
-        each_tick(k, error.rows(0, n).iter().fold(0.0, |s, e| s + e) / n as f64);
+        each_tick(k, (theta - targets.at(tick_time(k, rate))).abs().rows(0, n).as_slice());
         let a = match floor {
             Floor::Oracle => targets.at(tick_time(k + 1, rate) - cfg.emg.sim.delay_s) - theta,
             Floor::StillArm | Floor::Unlearned => JointVec::zeros(),
@@ -68,7 +69,7 @@ mod tests {
     fn mae(floor: Floor) -> f64 {
         let cfg = Config::paper();
         let mut sum = 0.0;
-        run_floor(&cfg, floor, 1, 40_000, |_, e| sum += e.abs());
+        run_floor(&cfg, floor, 1, 40_000, |_, e| sum += e[0]);
         sum / 40_000.0
     }
 

@@ -148,7 +148,10 @@ pub struct TrialRecord {
     pub condition: Condition,
     pub block: u64,
     pub seed: u64,
+    /// The arm's MAEs: of the mean over the joints of `|theta - target|`.
     pub mae: Mae,
+    /// Each joint's MAEs, with several joints.
+    pub joint_maes: Vec<Mae>,
     /// The MAE of each window of [`curve::WINDOW`] steps.
     pub curve: Vec<f64>,
     /// The step after which the windowed MAE stays within 10% of its final value.
@@ -179,6 +182,8 @@ pub struct PointTrials {
     pub point: Point,
     /// The matched controls' scales.
     pub scales: Vec<Scale>,
+    /// The joints' names, with several joints (their MAEs are in [`TrialRecord::joint_maes`]).
+    pub joints: Vec<String>,
     pub trials: Vec<TrialRecord>,
 }
 
@@ -237,7 +242,11 @@ pub fn run(points: &[(Point, Config)], plan: &StudyPlan) -> Result<Vec<PointTria
     let mut out: Vec<PointTrials> = points
         .iter()
         .zip(scales)
-        .map(|((point, _), scales)| PointTrials { point: point.clone(), scales, trials: Vec::new() })
+        .map(|((point, cfg), scales)| {
+            let names = cfg.joints().iter().map(|j| j.name.clone()).collect::<Vec<_>>();
+            let joints = if names.len() > 1 { names } else { Vec::new() };
+            PointTrials { point: point.clone(), scales, joints, trials: Vec::new() }
+        })
         .collect();
     for (job, record) in jobs.iter().zip(records) {
         out[job.0].trials.push(record);
@@ -294,9 +303,16 @@ fn calibrate(points: &[(Point, Config)], plan: &StudyPlan) -> Result<Vec<Vec<Sca
 fn run_one(cfg: &Config, condition: Condition, block: u64, seed: u64, steps: u64) -> TrialRecord {
     let mut curve = LearningCurve::new(steps);
     let mut tracking = TrackingError::new(steps);
-    let mut record = |k, error| {
+    let joints = cfg.joint_count();
+    let mut each_joint = vec![TrackingError::new(steps); if joints > 1 { joints } else { 0 }];
+    // The arm's error is the mean of its joints' (one joint: its own, to the bit).
+    let mut record = |k, errors: &[f64]| {
+        let error = errors.iter().sum::<f64>() / errors.len() as f64;
         curve.record(k, error);
         tracking.record(k, error);
+        for (t, &e) in each_joint.iter_mut().zip(errors) {
+            t.record(k, e);
+        }
     };
     let source = match condition {
         Condition::Learner(v) => v.source,
@@ -310,7 +326,7 @@ fn run_one(cfg: &Config, condition: Condition, block: u64, seed: u64, steps: u64
     if let Some(trial) = &mut learner {
         for k in 0..steps {
             let t = trial.step();
-            record(k, t.arm_error());
+            record(k, (t.theta - t.target).abs().rows(0, joints).as_slice());
         }
     }
     let presses = learner.as_ref().map(|t| match condition {
@@ -323,6 +339,7 @@ fn run_one(cfg: &Config, condition: Condition, block: u64, seed: u64, steps: u64
         block,
         seed,
         mae: tracking.mae(),
+        joint_maes: each_joint.iter().map(TrackingError::mae).collect(),
         convergence_step: convergence_step(&curve),
         curve,
         presses,

@@ -101,7 +101,11 @@ fn trials_csv(
         "reward_size",
         "learner_digest",
     ];
-    w.write_record(header(keys, &rest))?;
+    // With several joints, each joint's MAEs after the arm's.
+    let joints = points.first().map_or(&[][..], |p| &p.joints[..]);
+    let mut head = header(keys, &rest);
+    head.extend(joints.iter().flat_map(|n| [format!("mae_all_{n}"), format!("mae_last5k_{n}")]));
+    w.write_record(head)?;
     for (p, trials) in points.iter().enumerate() {
         for t in &trials.trials {
             let mut row = point_fields(p, keys, trials);
@@ -118,6 +122,7 @@ fn trials_csv(
                 t.reward_size.map_or(String::new(), |r| r.to_string()),
                 t.learner_digest.clone().unwrap_or_default(),
             ]);
+            row.extend(t.joint_maes.iter().flat_map(|m| [m.mae_all.to_string(), m.mae_last5k.to_string()]));
             w.write_record(row)?;
         }
     }
@@ -228,6 +233,12 @@ pub fn markdown(report: &StudyReport) -> String {
             s += &format!("\n### {}\n", p.label);
         }
         s += &format!("\n{}\n{}", conditions_table(&p.conditions), claims_table(&p.claims, report));
+        if !p.joints.is_empty() {
+            s += &format!(
+                "\nEach joint's MAE (the table above is the arm's: the mean over the joints):\n\n{}",
+                joints_table(p)
+            );
+        }
         if !p.matched_scales.is_empty() {
             let scales: Vec<String> = p
                 .matched_scales
@@ -277,6 +288,25 @@ pub fn conditions_table(conditions: &[ConditionReport]) -> String {
             presses,
             size
         );
+    }
+    s
+}
+
+/// Each joint's MAE over all ticks and the last 5k, per condition.
+pub fn joints_table(p: &PointReport) -> String {
+    let mut s = String::from("| Condition |");
+    let mut rule = String::from("|---|");
+    for name in &p.joints {
+        s += &format!(" {name}: MAE all | {name}: last 5k |");
+        rule += "---:|---:|";
+    }
+    s += &format!("\n{rule}\n");
+    for c in &p.conditions {
+        s += &format!("| {} |", c.condition);
+        for j in &c.joints {
+            s += &format!(" {} | {} |", cell(j.mae_all, 4), cell(j.mae_last5k, 4));
+        }
+        s += "\n";
     }
     s
 }

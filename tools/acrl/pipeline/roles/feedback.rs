@@ -6,6 +6,9 @@
 //! reward of a tick never waits for the teacher's view of the tick before. A restarted
 //! teacher presses the same keys.
 //!
+//! With several joints the teacher watches the first and presses for every joint, or a
+//! teacher per joint watches its own and presses for it (`feedback.scope`).
+//!
 //! A teacher that judges the policy, or asks only where `H` is uncertain, also reads the
 //! learner's actions: tick `k` is judged with the action of tick `k - 1`, which moved the arm
 //! there and was sent before the arm sensed tick `k`. In lockstep it waits for that action, so
@@ -14,9 +17,9 @@
 use super::sequence::keyboard_sequence;
 use crate::pipeline::results::TeacherResults;
 use crate::pipeline::runtime::{Emit, Ready, RoleError, Session, Tick, TickRole, Wiring};
-use acrl_feedback::{Ask, SeenAction, Sight, Teacher};
+use acrl_feedback::{ArmTeacher, Ask, SeenAction, Sight};
 use acrl_shared::clock::now_ns;
-use acrl_shared::messages::{Action, Header, HumanFeedback, JointState};
+use acrl_shared::messages::{ALL_JOINTS, Action, Header, HumanFeedback, JointState, MAX_JOINTS};
 use acrl_shared::services::Topic;
 use acrl_shared::{Config, Mode, world};
 use serde::{Deserialize, Serialize};
@@ -34,19 +37,20 @@ const ACTIONS: usize = crate::pipeline::ipc::HISTORY;
 /// All the teacher process must not lose.
 #[derive(Serialize, Deserialize)]
 pub struct FeedbackState {
-    teacher: Teacher,
+    teacher: ArmTeacher,
     /// The newest tick closed.
     closed_through: u64,
     /// The next message's sequence number.
     pub(super) seq: u64,
     presses: u64,
-    /// The learner's recent actions as the teacher sees them, by tick, oldest first.
-    actions: Vec<(u64, SeenAction)>,
+    /// The learner's recent actions of every joint as the teacher sees them, by tick, oldest
+    /// first.
+    actions: Vec<(u64, [SeenAction; MAX_JOINTS])>,
 }
 
 impl FeedbackState {
-    /// The learner's action of tick `k`, if it has come.
-    fn action(&self, k: u64) -> Option<SeenAction> {
+    /// The learner's actions of tick `k`, if they have come.
+    fn action(&self, k: u64) -> Option<[SeenAction; MAX_JOINTS]> {
         self.actions.iter().find(|(t, _)| *t == k).map(|(_, a)| *a)
     }
 }
@@ -89,10 +93,11 @@ impl TeacherRole {
         tick: u64,
     ) -> Result<(), RoleError> {
         while let Some(p) = st.teacher.next_due(tick) {
-            self.send(st, out, tick, p.value, HumanFeedback::PRESS)?;
+            let joint = p.joint.map_or(ALL_JOINTS, |j| j as u32);
+            self.send(st, out, tick, p.press.value, HumanFeedback::PRESS, joint)?;
             st.presses += 1;
         }
-        self.send(st, out, tick, 0.0, HumanFeedback::CLOSED)?;
+        self.send(st, out, tick, 0.0, HumanFeedback::CLOSED, ALL_JOINTS)?;
         st.closed_through = tick;
         Ok(())
     }
@@ -104,21 +109,14 @@ impl TeacherRole {
         due_tick: u64,
         value: f64,
         kind: u32,
+        joint: u32,
     ) -> Result<(), RoleError> {
         let now = now_ns();
         st.seq = st.seq.max(self.seq_floor);
         let header = Header::new(st.seq, now, now);
         st.seq += 1;
         let source = HumanFeedback::TEACHER;
-        out.send(HumanFeedback {
-            header,
-            due_tick,
-            value,
-            kind,
-            source,
-            generation: self.generation,
-            joint: acrl_shared::messages::ALL_JOINTS,
-        })
+        out.send(HumanFeedback { header, due_tick, value, kind, source, generation: self.generation, joint })
     }
 }
 
@@ -149,7 +147,8 @@ impl TickRole for TeacherRole {
         if st.actions.len() == ACTIONS {
             st.actions.remove(0);
         }
-        st.actions.push((k, world::seen_action(&self.cfg, a.a[0], a.mu[0], a.h_known[0])));
+        let seen = std::array::from_fn(|j| world::seen_action(&self.cfg, a.a[j], a.mu[j], a.h_known[j]));
+        st.actions.push((k, seen));
     }
 
     /// With the learner's actions, tick `k` waits for the action of tick `k - 1`.
@@ -176,7 +175,14 @@ impl TickRole for TeacherRole {
     ) -> Result<(), RoleError> {
         let (k, js) = (tick.k, &tick.sample);
         let action = if self.reads_actions { k.checked_sub(1).and_then(|p| st.action(p)) } else { None };
-        st.teacher.observe(&Sight { tick: k, theta: js.theta[0], target: js.target[0], action });
+        let n = (js.joints as usize).clamp(1, MAX_JOINTS);
+        let sights: [Sight; MAX_JOINTS] = std::array::from_fn(|j| Sight {
+            tick: k,
+            theta: js.theta[j],
+            target: js.target[j],
+            action: action.map(|a| a[j]),
+        });
+        st.teacher.observe(&sights[..n]);
         st.actions.retain(|(t, _)| *t >= k);
         // Up to the tick after the last, which the reward's end of run waits for; one tick a
         // tick, but never a past one (a teacher started in the middle of a run closes from the
