@@ -442,6 +442,6 @@ fn the_dashboard_shows_what_the_model_predicts_and_asks_where_it_is_unsure() {
     // The recording has what H predicted of every action.
     let h = column_u64(&dir, "action", "seq").len();
     assert_eq!(h as u64, STEPS);
-    assert!(rows(&dir, "action", &["h"]).iter().any(|r| r[0] != 0.0), "H's predictions are recorded");
+    assert!(rows(&dir, "action", &["h[0]"]).iter().any(|r| r[0] != 0.0), "H's predictions are recorded");
     assert_eq!(leftovers(), Vec::<String>::new(), "nothing left in shared memory");
 }

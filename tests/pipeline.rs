@@ -237,7 +237,8 @@ fn every_feedback_option_in_lockstep_is_the_in_process_experiment_to_the_bit() {
         let source: RewardSource = source.parse().unwrap();
         assert_same_as_experiment_with(&cfg, &dir, &s, source, seed, steps);
         // H's prediction is published where it is learned.
-        let h = read_topics(&dir.join("recording.mcap"), &["action"]).unwrap()["action"].column("h").unwrap();
+        let h =
+            read_topics(&dir.join("recording.mcap"), &["action"]).unwrap()["action"].column("h[0]").unwrap();
         assert_eq!(h.iter().any(|&v| v != 0.0), cfg.learner.learns_model(), "{sets:?}");
     }
     assert_eq!(leftovers(), Vec::<String>::new());
