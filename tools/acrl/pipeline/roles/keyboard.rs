@@ -222,10 +222,11 @@ pub fn run(ctx: &mut Session) -> Result<u64, String> {
         ));
     }
     let bindings = KeyBindings::new(&cfg.feedback)?;
-    // After a simulated teacher: its generation (the reward process takes the newest) and
-    // the sequence above its messages.
+    // After a simulated teacher: a generation above its (the reward process and the recorder
+    // take the newest), so that no press is taken for one of its messages even where its last
+    // state on disk is older than its last message; and the sequence above its messages.
     let teacher = teacher_sequence(ctx);
-    ctx.generation = ctx.generation.max(teacher.map_or(0, |(g, _)| g));
+    ctx.generation = ctx.generation.max(teacher.map_or(0, |(g, _)| g + 1));
     let seq = Sequence::open(ctx, teacher.map_or(0, |(_, next)| next))?;
     let out = ctx.ipc.outbox::<HumanFeedback>(Topic::Feedback)?;
     let watch = Watch {
