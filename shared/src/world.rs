@@ -53,6 +53,7 @@ pub struct StateNormalizer {
     theta_min: JointVec,
     theta_max: JointVec,
     s_max: f64,
+    joints: usize,
 }
 
 impl StateNormalizer {
@@ -64,13 +65,16 @@ impl StateNormalizer {
             (theta_min[j], theta_max[j]) = (spec.arm.theta_min, spec.arm.theta_max);
         }
         Normalizer::new(0.0, cfg.emg.s_max).expect("validated");
-        Self { theta_min, theta_max, s_max: cfg.emg.s_max }
+        Self { theta_min, theta_max, s_max: cfg.emg.s_max, joints: cfg.joint_count() }
     }
 
-    /// Every joint's `(theta, s_emg)` normalized to [0, 1].
+    /// Every joint's `(theta, s_emg)` normalized to [0, 1] (the slots of no joint 0).
     pub fn normalize(&self, theta: &JointVec, s_emg: &JointVec) -> (JointVec, JointVec) {
-        let u_theta = theta.zip_zip_map(&self.theta_min, &self.theta_max, Normalizer::unit);
-        let u_emg = s_emg.map(|s| Normalizer::unit(s, 0.0, self.s_max));
+        let (mut u_theta, mut u_emg) = (JointVec::zeros(), JointVec::zeros());
+        for j in 0..self.joints {
+            u_theta[j] = Normalizer::unit(theta[j], self.theta_min[j], self.theta_max[j]);
+            u_emg[j] = Normalizer::unit(s_emg[j], 0.0, self.s_max);
+        }
         (u_theta, u_emg)
     }
 }

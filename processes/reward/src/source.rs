@@ -60,6 +60,9 @@ pub struct RewardParts {
 impl RewardParts {
     /// The whole arm's reward: the mean of the joints' (one joint's own, to the bit).
     pub fn mean_of(joints: &[RewardParts]) -> RewardParts {
+        if let [one] = joints {
+            return *one;
+        }
         let n = joints.len().max(1) as f64;
         let mean = |f: fn(&RewardParts) -> f64| {
             let mut values = joints.iter().map(f);

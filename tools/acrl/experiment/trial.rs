@@ -88,6 +88,10 @@ pub struct Trial<'a> {
     learns: bool,
     /// Each joint's action of the tick before, as the teacher sees it.
     seen: Option<[SeenAction; MAX_JOINTS]>,
+    /// The tick's feature blocks and the teacher's view of each joint, kept from tick to tick
+    /// so that a tick of few joints does not clear room for all of them.
+    x: [ActiveFeatures; MAX_JOINTS],
+    sights: Vec<Sight>,
     tracking: ArmTracking,
     presses: Presses,
     /// The sum of the rewards' sizes `|r|`.
@@ -113,6 +117,8 @@ impl<'a> Trial<'a> {
             learner: world::learner(cfg, seed),
             learns: true,
             seen: None,
+            x: [ActiveFeatures::EMPTY; MAX_JOINTS],
+            sights: Vec::with_capacity(MAX_JOINTS),
             tracking: ArmTracking::new(joints, steps),
             presses: Presses::default(),
             reward_size: 0.0,
@@ -139,8 +145,8 @@ impl<'a> Trial<'a> {
         self.tracking.record(k, &(theta - target));
         // Features.
         let (u_theta, u_emg) = self.norm.normalize(&theta, &s_emg);
-        let mut x = [ActiveFeatures::EMPTY; MAX_JOINTS];
-        self.coder.encode(&u_theta.as_slice()[..n], &u_emg.as_slice()[..n], &mut x);
+        let x = &mut self.x;
+        self.coder.encode(&u_theta.as_slice()[..n], &u_emg.as_slice()[..n], x);
         // Reward, with the presses due at this tick, each for its joint or for every joint, as
         // the reward process sums them.
         let (mut r_h, mut count) = (JointVec::zeros(), 0u32);
@@ -176,17 +182,21 @@ impl<'a> Trial<'a> {
         let h = learner.model_view(0).is_some().then(|| {
             JointVec::from_fn(|j, _| if j < n { learner.model_view(j).map_or(0.0, |m| m.h) } else { 0.0 })
         });
-        let sights: [Sight; MAX_JOINTS] = std::array::from_fn(|j| Sight {
+        self.sights.clear();
+        let seen = self.seen.as_ref();
+        self.sights.extend((0..n).map(|j| Sight {
             tick: k,
             theta: theta[j],
             target: target[j],
-            action: self.seen.map(|seen| seen[j]),
-        });
-        self.teacher.observe(&sights[..n]);
-        self.seen = Some(std::array::from_fn(|j| {
-            let known = if j < n { self.learner.model_view(j).map_or(0.0, |m| m.known) } else { 0.0 };
-            world::seen_action(cfg, a[j], mu[j], known)
+            action: seen.map(|seen| seen[j]),
         }));
+        self.teacher.observe(&self.sights);
+        let unseen = SeenAction { a: 0.0, mu: 0.0, model_sure: false };
+        let seen = self.seen.get_or_insert([unseen; MAX_JOINTS]);
+        for (j, s) in seen.iter_mut().enumerate().take(n) {
+            let known = self.learner.model_view(j).map_or(0.0, |m| m.known);
+            *s = world::seen_action(cfg, a[j], mu[j], known);
+        }
         self.arm.apply(&a);
         self.k += 1;
         TickRecord { theta, target, reward: reward.total, a, mu, sigma, h, joints: n }
