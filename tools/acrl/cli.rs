@@ -270,7 +270,7 @@ of any mode and any feedback source. It sends nothing and the run never waits fo
 lossy copies of the loop's samples, so a watcher that falls behind or stops loses samples \
 instead of holding the loop up.
 
-Keys: q, Esc or Ctrl-C leave; the run goes on. When the run ends the watcher says so and exits \
+Keys: q, Esc or Ctrl-C leave; the run goes on. With several joints, Tab shows the next joint. When the run ends the watcher says so and exits \
 with 0. It needs a terminal (stdin and stdout); without one it refuses, and `acrl status --run \
 NAME` prints the run's state once. The run is found as `acrl list` finds it, in the iceoryx2 \
 domain of ACRL_IPC_ROOT and ACRL_IPC_PREFIX if set.";
