@@ -1,4 +1,4 @@
-//! `acrl study`: the claims the study shows in the three seed blocks of the README (seeds 1,
+//! `acrl study`: the claims the study shows in the three seed blocks of docs/study.md (seeds 1,
 //! 1001 and 2001, 30 trials each) are checked on a fourth block, and nothing else is asserted of
 //! the outcome; its outputs are reproducible to the bit, tidy and complete; bad sweeps are refused.
 
@@ -21,7 +21,7 @@ fn scratch(name: &str) -> PathBuf {
     dir
 }
 
-/// The verdicts of the README's study (three blocks, p < 0.01 in each) that a fourth block,
+/// The verdicts of docs/study.md's study (three blocks, p < 0.01 in each) that a fourth block,
 /// seeds 3001 to 3030, must give again. `human-feedback-helps` held in none of the three
 /// blocks and is not asserted either way.
 const SHOWN: [(&str, Verdict); 9] = [
