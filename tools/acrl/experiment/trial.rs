@@ -33,14 +33,6 @@ pub struct TickRecord {
     pub joints: usize,
 }
 
-impl TickRecord {
-    /// The mean absolute error of the joints at this tick.
-    pub fn arm_error(&self) -> f64 {
-        let e = (self.theta - self.target).abs();
-        e.rows(0, self.joints).iter().fold(0.0, |s, v| s + v) / self.joints.max(1) as f64
-    }
-}
-
 /// The outcome of a trial.
 #[derive(Debug, Clone)]
 pub struct TrialOutcome {
