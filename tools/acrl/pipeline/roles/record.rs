@@ -61,6 +61,10 @@ const FULL_DISK_GRACE_NS: u64 = 1_000_000_000;
 /// A chunk is closed at least this often (while it holds anything): what a chunk holds is
 /// lost only if every process of the run dies before it is closed.
 pub const FLUSH_EVERY_NS: u64 = 250_000_000;
+/// How long a recorder asked to stop waits, at most, for the arm's end mark: every role is
+/// asked at once (Ctrl-C, or the supervisor's death), and the arm sends its end mark after it
+/// has stopped, so a recorder that left at once could close its segment without it.
+const END_MARK_GRACE: std::time::Duration = std::time::Duration::from_secs(2);
 
 /// What a restarted recorder cannot learn from the segments: how far each role's log has been
 /// copied to `/rosout`, as of the last chunk closed (a kill before the next save copies a few
@@ -496,6 +500,13 @@ pub fn run(ctx: &mut Session) -> Result<u64, RoleError> {
         if ended || woken.stop {
             // Whatever was published before the end is in the queues: take it all.
             written += taps.drain_all(&mut rec, &mut health, &mut ended)?;
+            // The stop request is sticky (the WaitSet returns at once from now on): the arm's
+            // end mark is waited for on its wake-up alone.
+            let asked = std::time::Instant::now();
+            while !ended && asked.elapsed() < END_MARK_GRACE {
+                let _ = tick.timed_wait(|_| {}, every / 10);
+                written += taps.drain_all(&mut rec, &mut health, &mut ended)?;
+            }
             rosout.copy(&mut rec, true)?;
             break;
         }
