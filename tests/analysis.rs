@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{acrl, leftovers, python, repo, scratch, serial, succeeded};
+use common::{acrl, isolated, leftovers, python, repo, scratch, succeeded};
 use serde_json::Value;
 use std::path::Path;
 use std::process::Command;
@@ -38,10 +38,10 @@ fn png_size(path: &Path) -> (u32, u32) {
 fn analysis_example_reads_a_run_and_a_study_to_their_own_figures() {
     // Make the virtual environment before the run, outside of its time.
     let python = python();
-    let _g = serial();
-    let dir = scratch("analysis", "run");
-    let study = scratch("analysis", "study");
-    let figures = scratch("analysis", "figures");
+    let _g = isolated();
+    let dir = scratch("run");
+    let study = scratch("study");
+    let figures = scratch("figures");
     let run = acrl(&[
         "run",
         "--quiet",

@@ -9,17 +9,12 @@ use acrl::record::read_topics;
 use acrl_reward::RewardSource;
 use acrl_shared::Config;
 use common::{
-    Lcg, acrl, fail, kill9, leftovers, live_nodes, process_alive, role_processes, serial, start_run,
-    status_tick, stderr, summary, wait_for,
+    Lcg, acrl, fail, isolated, kill9, leftovers, live_nodes, process_alive, role_processes, scratch,
+    start_run, status_tick, stderr, summary, wait_for,
 };
 use serde_json::Value;
-use std::path::PathBuf;
 
 use std::time::{Duration, Instant};
-
-fn scratch(name: &str) -> PathBuf {
-    common::scratch("crash", name)
-}
 
 /// The pid of the live process of `role` in run `name`.
 fn pid_of(name: &str, role: &str) -> Option<u32> {
@@ -66,7 +61,7 @@ fn twenty_kills_at_random_leave_a_two_joint_lockstep_run_bit_identical() {
 /// Twenty role processes killed at random moments of a lockstep run (of the paper's joint, or
 /// of the shipped configuration `config`): the run ends as the uninterrupted in-process trial.
 fn twenty_kills(name: &str, config: Option<&str>) {
-    let _g = serial();
+    let _g = isolated();
     // Long enough for twenty kills 30-150 ms apart at full lockstep speed.
     let (steps, seed) = (100_000u64, 4u64);
     let dir = scratch(name);
@@ -135,7 +130,7 @@ fn twenty_kills(name: &str, config: Option<&str>) {
 
 #[test]
 fn a_killed_supervisor_lets_every_role_finish_and_a_second_run_resumes_from_the_newest_state() {
-    let _g = serial();
+    let _g = isolated();
     let (name, steps, seed) = ("orphans", 60_000u64, 5u64);
     let dir = scratch(name);
     let args = ["--mode", "lockstep", "--steps", "60000", "--seed", "5"];
@@ -191,13 +186,13 @@ fn a_killed_supervisor_lets_every_role_finish_and_a_second_run_resumes_from_the_
 
 #[test]
 fn a_killed_learner_in_realtime_leaves_the_arm_holding_and_resumes() {
-    let _g = serial();
+    let _g = isolated();
     let name = "outage";
     let dir = scratch(name);
     let run = start_run(name, &dir, &["--mode", "realtime", "--rate", "33", "--steps", "330"]);
     assert!(wait_for(Duration::from_secs(30), || pid_of(name, "arm").is_some()), "the run started");
-    // Two seconds in, the learner dies.
-    std::thread::sleep(Duration::from_secs(2));
+    // Two seconds in (tick 66 at 33 Hz), the learner dies.
+    assert!(wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|k| k >= 66)), "the run ticked");
     kill9(pid_of(name, "learner").expect("a learner"));
     let out = run.wait_with_output().unwrap();
     assert!(out.status.success(), "{}", stderr(&out));
@@ -237,7 +232,7 @@ fn a_killed_learner_in_realtime_leaves_the_arm_holding_and_resumes() {
 
 #[test]
 fn ten_reward_swaps_give_every_tick_exactly_one_reward() {
-    let _g = serial();
+    let _g = isolated();
     let name = "swaps";
     let dir = scratch(name);
     // Long enough that ten swaps, each a process start, happen while it runs at full speed.
@@ -275,7 +270,7 @@ fn ten_reward_swaps_give_every_tick_exactly_one_reward() {
 
 #[test]
 fn a_teacher_swapped_into_a_lockstep_run_without_feedback_takes_over() {
-    let _g = serial();
+    let _g = isolated();
     let name = "teach-in";
     let dir = scratch(name);
     let steps = 160_000u64;
@@ -303,7 +298,7 @@ fn a_teacher_swapped_into_a_lockstep_run_without_feedback_takes_over() {
 
 #[test]
 fn a_corrupted_state_file_is_refused_and_fresh_starts_anew() {
-    let _g = serial();
+    let _g = isolated();
     let name = "corrupt";
     let dir = scratch(name);
     let run = |extra: &[&str]| {
@@ -336,7 +331,7 @@ fn a_corrupted_state_file_is_refused_and_fresh_starts_anew() {
 
 #[test]
 fn a_role_stopped_by_sigterm_mid_run_is_restarted_and_the_run_stays_bit_identical() {
-    let _g = serial();
+    let _g = isolated();
     let (name, steps, seed) = ("sigterm", 20_000u64, 7u64);
     let dir = scratch(name);
     let run = start_run(name, &dir, &["--mode", "lockstep", "--steps", "20000", "--seed", "7"]);
@@ -357,7 +352,7 @@ fn a_role_stopped_by_sigterm_mid_run_is_restarted_and_the_run_stays_bit_identica
 
 #[test]
 fn a_learner_and_a_teacher_killed_mid_run_with_every_feedback_option_resume_bit_identically() {
-    let _g = serial();
+    let _g = isolated();
     let (steps, seed) = (20_000u64, 6u64);
     let credits: [(&str, &[&str]); 2] = [
         ("fixed+human", &["learner.human_credit=window"]),
@@ -403,7 +398,7 @@ fn a_learner_and_a_teacher_killed_mid_run_with_every_feedback_option_resume_bit_
 
 #[test]
 fn swaps_of_the_reward_and_the_teacher_leave_every_feedback_option_one_reward_a_tick() {
-    let _g = serial();
+    let _g = isolated();
     for (i, (source, sets)) in common::FEEDBACK_OPTIONS.iter().enumerate() {
         let name = format!("options-swap-{i}");
         let dir = scratch(&name);

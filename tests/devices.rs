@@ -11,7 +11,7 @@ mod common;
 use acrl::record::read_topics;
 use acrl_shared::Config;
 use acrl_shared::joints::JointSpec;
-use common::{acrl, leftovers, repo, serial};
+use common::{acrl, isolated, leftovers, repo, scratch, stderr, summary};
 use serde_json::Value;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -22,21 +22,9 @@ use std::time::{Duration, Instant};
 /// How long anything in these tests may take at most.
 const LIMIT: Duration = Duration::from_secs(60);
 
-fn scratch(name: &str) -> PathBuf {
-    common::scratch("devices", name)
-}
-
-fn summary(dir: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
-}
-
 fn results(dir: &Path, role: &str) -> Value {
     let path = dir.join("results").join(format!("{role}.json"));
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).to_string()
 }
 
 fn run_args<'a>(name: &'a str, out: &'a Path, args: &[&'a str]) -> Vec<&'a str> {
@@ -147,7 +135,7 @@ fn tick_of(theta: f64) -> f64 {
 
 #[test]
 fn the_arm_role_drives_a_simulated_servo_through_a_realtime_run() {
-    let _g = serial();
+    let _g = isolated();
     let link = scratch("servo-link").join("ttyDXL");
     let device = SimDevice::start("dynamixel", &link);
     let arm = format!("dynamixel:{}", link.display());
@@ -205,7 +193,7 @@ fn the_arm_role_drives_a_simulated_servo_through_a_realtime_run() {
 
 #[test]
 fn the_emg_role_streams_a_simulated_myo_through_its_dongle() {
-    let _g = serial();
+    let _g = isolated();
     let link = scratch("myo-link").join("ttyBLED");
     let device = SimDevice::start("myo", &link);
     let emg = format!("myo:{}", link.display());
@@ -244,7 +232,7 @@ fn the_emg_role_streams_a_simulated_myo_through_its_dongle() {
 
 #[test]
 fn the_emg_role_conditions_each_joints_channel_group_of_a_simulated_myo() {
-    let _g = serial();
+    let _g = isolated();
     let link = scratch("myo-joints-link").join("ttyBLED");
     // The simulated person moves the five joints of the chain, each with its own pods.
     let config = chain_config();
@@ -302,7 +290,7 @@ fn assert_replayed(dir: &Path, original: &[(u64, [f64; 8])]) -> Vec<u64> {
 
 #[test]
 fn an_earlier_recording_and_a_csv_are_replayed_in_lockstep_and_realtime() {
-    let _g = serial();
+    let _g = isolated();
     let common = ["--steps", "300", "--seed", "5"];
     let (o, source) = run("replay-source", &[&common[..], &["--mode", "lockstep"]].concat());
     assert!(o.status.success(), "{}", stderr(&o));
@@ -387,7 +375,7 @@ fn status_tick(name: &str) -> Option<u64> {
 
 #[test]
 fn a_servo_unplugged_mid_run_is_held_reported_and_the_run_ends_cleanly() {
-    let _g = serial();
+    let _g = isolated();
     let link = scratch("unplug-link").join("ttyDXL");
     let device = SimDevice::start("dynamixel", &link);
     let arm = format!("dynamixel:{}", link.display());
@@ -469,7 +457,7 @@ fn goal_range(j: &JointSpec) -> (f64, f64) {
 
 #[test]
 fn a_five_servo_chain_moves_every_joint_with_one_sync_write_a_tick() {
-    let _g = serial();
+    let _g = isolated();
     let link = scratch("chain-link").join("ttyDXL");
     let device = SimDevice::start_with("dynamixel", &link, &["--ids", "1,2,3,4,5"]);
     let arm = format!("dynamixel:{}", link.display());
@@ -545,7 +533,7 @@ fn a_five_servo_chain_moves_every_joint_with_one_sync_write_a_tick() {
 
 #[test]
 fn a_servo_of_the_chain_unplugged_mid_run_is_named_by_its_id() {
-    let _g = serial();
+    let _g = isolated();
     let link = scratch("chain-unplug-link").join("ttyDXL");
     let unplug = ["--ids", "1,2,3,4,5", "--unplug-id", "3", "--unplug-after", "3"];
     let device = SimDevice::start_with("dynamixel", &link, &unplug);
@@ -587,7 +575,7 @@ fn a_servo_of_the_chain_unplugged_mid_run_is_named_by_its_id() {
 
 #[test]
 fn bad_or_missing_devices_are_refused_before_anything_starts() {
-    let _g = serial();
+    let _g = isolated();
     let (o, _) = run("bad-arm", &["--arm", "nao"]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("--arm") && stderr(&o).contains("nao"), "{}", stderr(&o));

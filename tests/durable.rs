@@ -10,18 +10,14 @@ use acrl::experiment::trial::Trial;
 use acrl_reward::RewardSource;
 use acrl_shared::Config;
 use common::{
-    Lcg, acrl, fail, kill9, leftovers, python, repo, role_processes, serial, start_run, status_tick, stderr,
-    summary, wait_for,
+    Lcg, acrl, fail, isolated, kill9, leftovers, python, repo, role_processes, scratch, start_run,
+    status_tick, stderr, summary, wait_for,
 };
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-fn scratch(name: &str) -> PathBuf {
-    common::scratch("durable", name)
-}
 
 /// The learner digest of an uninterrupted lockstep run of the default condition.
 fn uninterrupted_digest(seed: u64, steps: u64) -> String {
@@ -93,7 +89,7 @@ fn assert_every_tick_once(found: &Value, steps: u64) {
 #[test]
 fn a_recorder_killed_at_twenty_random_moments_leaves_every_tick_in_exactly_one_readable_segment() {
     let _venv = python();
-    let _g = serial();
+    let _g = isolated();
     let (name, steps, seed) = ("recorder-kills", 40_000u64, 11u64);
     let dir = scratch(name);
     let started = Instant::now();
@@ -199,7 +195,7 @@ fn messages_of(path: &Path) -> BTreeMap<String, u64> {
 #[test]
 fn acrl_recover_keeps_every_chunk_before_a_cut_at_fifty_random_offsets() {
     let _venv = python();
-    let _g = serial();
+    let _g = isolated();
     let dir = scratch("recover");
     let o =
         start_run("recover", &dir, &["--mode", "lockstep", "--steps", "3000"]).wait_with_output().unwrap();
@@ -248,7 +244,7 @@ fn acrl_recover_keeps_every_chunk_before_a_cut_at_fifty_random_offsets() {
 #[test]
 fn a_resumed_run_appends_a_segment_and_its_segments_hold_every_tick_once() {
     let _venv = python();
-    let _g = serial();
+    let _g = isolated();
     let (name, steps, seed) = ("resumed", 40_000u64, 5u64);
     let dir = scratch(name);
     let args = ["--mode", "lockstep", "--steps", "40000", "--seed", "5"];
@@ -383,7 +379,7 @@ fn fill(dir: &Path) -> PathBuf {
 
 #[test]
 fn a_run_on_a_full_disk_stops_with_one_message_and_keeps_its_state() {
-    let _g = serial();
+    let _g = isolated();
     let Some(disk) = SmallDisk::mount("small-disk", "size=12m") else { return };
     let out = disk.dir.join("run");
     // Too big a run for the disk is refused before anything starts.
@@ -443,7 +439,7 @@ fn a_run_on_a_full_disk_stops_with_one_message_and_keeps_its_state() {
 
 #[test]
 fn a_read_only_folder_is_refused_before_anything_starts() {
-    let _g = serial();
+    let _g = isolated();
     let Some(disk) = SmallDisk::mount("read-only", "ro,size=1m") else { return };
     let out = disk.dir.join("run");
     let o =
@@ -460,7 +456,7 @@ fn a_read_only_folder_is_refused_before_anything_starts() {
 
 #[test]
 fn a_role_that_fails_the_same_way_again_and_again_is_given_up_with_its_cause() {
-    let _g = serial();
+    let _g = isolated();
     let dir = scratch("same-failure");
     // A reward program that dies of SIGBUS each time it starts, as a role whose memory-mapped
     // file could not grow did.
@@ -478,7 +474,7 @@ fn a_role_that_fails_the_same_way_again_and_again_is_given_up_with_its_cause() {
 
 #[test]
 fn a_killed_acrl_run_leaves_no_partial_json() {
-    let _g = serial();
+    let _g = isolated();
     let mut rng = Lcg(9);
     let mut seen = 0;
     for i in 0..8 {

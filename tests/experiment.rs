@@ -5,14 +5,12 @@
 use std::path::PathBuf;
 use std::process::Command;
 
+mod common;
+
+use common::scratch;
+
 fn acrl() -> Command {
     Command::new(env!("CARGO_BIN_EXE_acrl"))
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
 }
 
 #[test]

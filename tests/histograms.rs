@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{acrl, python, serial};
+use common::{acrl, isolated, python};
 use serde_json::Value;
 use std::path::Path;
 use std::process::Command;
@@ -56,9 +56,9 @@ fn unix_s(t: SystemTime) -> f64 {
 fn python_hdrhistogram_reads_the_run_s_interval_logs_to_the_summary_s_figures() {
     // Make the virtual environment before the run, outside of its time.
     python();
-    let _g = serial();
+    let _g = isolated();
     let name = "hlog";
-    let dir = common::scratch("histograms", name);
+    let dir = common::scratch(name);
     let before = unix_s(SystemTime::now());
     // 3,000 ticks: 99% of the count is a whole number, where Python's rank (rounded) and
     // Rust's (rounded up) are the same sample.

@@ -8,7 +8,7 @@ use acrl::experiment::trial::run_trial;
 use acrl::record::read_topics;
 use acrl_reward::RewardSource;
 use acrl_shared::Config;
-use common::{acrl, leftovers, serial, succeeded};
+use common::{acrl, isolated, leftovers, succeeded};
 use serde_json::Value;
 use std::path::Path;
 
@@ -100,8 +100,8 @@ fn recorded_values(recording: &Path) -> Vec<(&'static str, usize, u64)> {
 
 #[test]
 fn the_default_run_records_what_it_recorded_before_the_joints() {
-    let _g = serial();
-    let dir = common::scratch("joints", "default");
+    let _g = isolated();
+    let dir = common::scratch("default");
     let out = acrl(&["run", "--steps", "3000", "--quiet", "--name", "default1", "--out"])
         .arg(&dir)
         .output()

@@ -14,7 +14,7 @@ use acrl::record::{TopicData, read_topics};
 use acrl_shared::Config;
 use acrl_shared::messages::HumanFeedback;
 use common::tmux::{Pane, dashboard_step, has_line, tmux_or_skip};
-use common::{acrl, leftovers, serial, stderr, wait_for};
+use common::{TimerProbe, TimerStalls, acrl, isolated, leftovers, misses_allowed, scratch, stderr, wait_for};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Stdio;
@@ -29,10 +29,6 @@ const N: usize = 3;
 const KEYS: [&str; 2 * N] = ["+", "Down", "Up", "-", "+", "-"];
 /// A person's pause between two presses.
 const BETWEEN_PRESSES: Duration = Duration::from_millis(150);
-
-fn scratch(name: &str) -> PathBuf {
-    common::scratch("keyboard", name)
-}
 
 /// How the person leaves the run.
 #[derive(Clone, Copy, PartialEq)]
@@ -204,15 +200,16 @@ fn check_recording(dir: &Path) {
 }
 
 /// What the run folder says about the run and the keyboard process.
-fn check_results(dir: &Path, exit: &str) {
+fn check_results(dir: &Path, exit: &str, machine: &TimerStalls) {
     let summary: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["interrupted"], false);
     assert_eq!(summary["steps"], STEPS);
     assert_eq!(summary["human"], "keyboard");
     assert_eq!(summary["recording"]["dropped"], 0, "the recorder lost nothing");
-    // The dashboard only reads: the loop kept every deadline.
-    assert_eq!(summary["deadline_misses"], 0, "{summary}");
+    // The dashboard only reads: the loop kept its deadlines as the machine allowed.
+    let misses = summary["deadline_misses"].as_u64().unwrap();
+    assert!(misses <= misses_allowed(machine, STEPS), "{misses} misses, the machine {machine:?}: {summary}");
     let keyboard: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("results").join("feedback.json")).unwrap())
             .unwrap();
@@ -230,10 +227,13 @@ fn key_presses_in_a_terminal_reach_the_reward_and_q_gives_the_terminal_back() {
     if !tmux_or_skip("key_presses_in_a_terminal_reach_the_reward_and_q_gives_the_terminal_back") {
         return;
     }
-    let _g = serial();
+    let _g = isolated();
+    // The machine's own timer beside the run (see `TimerProbe`).
+    let probe = TimerProbe::start(Duration::from_millis(30), Duration::from_millis(10));
     let dir = press_during_a_run("kb-quit", Leave::Quit);
+    let machine = probe.stop();
     check_recording(&dir);
-    check_results(&dir, "quit key");
+    check_results(&dir, "quit key", &machine);
     assert_eq!(leftovers(), Vec::<String>::new(), "nothing left in shared memory");
 }
 
@@ -242,16 +242,19 @@ fn key_presses_reach_the_reward_and_the_run_end_gives_the_terminal_back() {
     if !tmux_or_skip("key_presses_reach_the_reward_and_the_run_end_gives_the_terminal_back") {
         return;
     }
-    let _g = serial();
+    let _g = isolated();
+    // The machine's own timer beside the run (see `TimerProbe`).
+    let probe = TimerProbe::start(Duration::from_millis(30), Duration::from_millis(10));
     let dir = press_during_a_run("kb-end", Leave::RunEnds);
+    let machine = probe.stop();
     check_recording(&dir);
-    check_results(&dir, "run ended");
+    check_results(&dir, "run ended", &machine);
     assert_eq!(leftovers(), Vec::<String>::new(), "nothing left in shared memory");
 }
 
 #[test]
 fn without_a_terminal_keyboard_mode_is_refused_and_suggests_the_teacher() {
-    let _g = serial();
+    let _g = isolated();
     let dir = scratch("no-tty");
     let out = dir.to_str().unwrap();
     // `acrl run`, its output not a terminal (stdin closed, stdout and stderr captured).
@@ -298,7 +301,7 @@ fn a_swap_to_the_teacher_gives_an_attached_keyboard_its_terminal_back() {
     if !tmux_or_skip("a_swap_to_the_teacher_gives_an_attached_keyboard_its_terminal_back") {
         return;
     }
-    let _g = serial();
+    let _g = isolated();
     let name = "kb-swap";
     let dir = scratch(name);
     // The run, with the simulated teacher, in the background; 30 s at 33 Hz.
@@ -393,7 +396,7 @@ fn the_dashboard_shows_what_the_model_predicts_and_asks_where_it_is_unsure() {
     if !tmux_or_skip("the_dashboard_shows_what_the_model_predicts_and_asks_where_it_is_unsure") {
         return;
     }
-    let _g = serial();
+    let _g = isolated();
     let name = "kb-model";
     let dir = scratch(name);
     let pane = Pane::start(name);

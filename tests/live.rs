@@ -8,7 +8,7 @@
 
 mod common;
 
-use common::{acrl, leftovers, python, repo, scratch, serial, succeeded, wait_for};
+use common::{acrl, isolated, leftovers, python, repo, scratch, succeeded, summary, wait_for};
 use serde_json::Value;
 use std::path::Path;
 use std::process::Stdio;
@@ -16,10 +16,6 @@ use std::time::Duration;
 
 fn json(text: &str) -> Value {
     serde_json::from_str(text).unwrap_or_else(|e| panic!("not JSON ({e}): {text}"))
-}
-
-fn summary(dir: &Path) -> Value {
-    json(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
 }
 
 /// The recording as ROS 2 tools read it (tests/python/read_recording.py).
@@ -34,9 +30,9 @@ const ROLES: [&str; 7] = ["arm", "emg", "features", "reward", "learner", "feedba
 #[test]
 fn a_live_run_is_decoded_by_a_protocol_client_and_its_recording_by_ros2_tools() {
     let python = python();
-    let _g = serial();
+    let _g = isolated();
     let name = "live-realtime";
-    let dir = scratch("live", name);
+    let dir = scratch(name);
     let steps = 300u64;
     let run = acrl(&[
         "run",
@@ -164,9 +160,9 @@ fn a_live_run_is_decoded_by_a_protocol_client_and_its_recording_by_ros2_tools() 
 #[test]
 fn a_zstd_recording_holds_the_same_messages_in_less_space() {
     let _python = python();
-    let _g = serial();
+    let _g = isolated();
     let run = |label: &str, extra: &[&str]| {
-        let dir = scratch("live", label);
+        let dir = scratch(label);
         let mut args = vec!["run", "--quiet", "--mode", "lockstep", "--steps", "3000", "--name", label];
         let out = dir.display().to_string();
         args.extend(["--out", &out]);
@@ -202,10 +198,10 @@ fn a_zstd_recording_holds_the_same_messages_in_less_space() {
 
 #[test]
 fn a_taken_port_is_refused_before_the_run_starts() {
-    let _g = serial();
+    let _g = isolated();
     let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     let addr = taken.local_addr().unwrap().to_string();
-    let dir = scratch("live", "taken");
+    let dir = scratch("taken");
     let o = acrl(&["run", "--quiet", "--steps", "100", "--live", &addr, "--out", dir.to_str().unwrap()])
         .output()
         .unwrap();

@@ -10,11 +10,11 @@ mod common;
 use acrl::record::read_topics;
 use acrl_shared::Config;
 use acrl_shared::devices::nao_joint;
-use common::{acrl, leftovers, python, repo, serial, signal};
+use common::{acrl, isolated, leftovers, python, repo, signal, stderr, summary};
 use serde_json::Value;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Output, Stdio};
+use std::process::{Child, Stdio};
 
 /// A simulated Nao serving at a free port, logging every ALMotion call.
 struct SimNao {
@@ -89,14 +89,6 @@ fn run_with(nao: &SimNao, name: &str, dir: &Path, steps: &str, args: &[&str]) ->
         .unwrap()
 }
 
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).to_string()
-}
-
-fn summary(dir: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
-}
-
 fn held_ticks(dir: &Path) -> u64 {
     let arm: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("results").join("arm.json")).unwrap())
@@ -128,9 +120,9 @@ fn numbers(v: &Value) -> Vec<f64> {
 
 #[test]
 fn a_realtime_run_moves_the_nao_elbow_with_every_command_and_the_right_sign() {
-    let _g = serial();
+    let _g = isolated();
     let (name, steps) = ("nao", 300u64);
-    let dir = common::scratch("nao", name);
+    let dir = common::scratch(name);
     let nao = SimNao::start(&dir.join("sim"));
     let out = run_against(&nao, name, &dir, "300").wait_with_output().unwrap();
     assert!(out.status.success(), "{}", stderr(&out));
@@ -161,9 +153,9 @@ fn a_realtime_run_moves_the_nao_elbow_with_every_command_and_the_right_sign() {
 
 #[test]
 fn a_realtime_run_moves_five_joints_of_the_left_arm_with_one_call_a_tick() {
-    let _g = serial();
+    let _g = isolated();
     let (name, steps) = ("naoarm", 200u64);
-    let dir = common::scratch("nao", name);
+    let dir = common::scratch(name);
     let config = repo().join("config/nao_left_arm.toml");
     // The Nao stands at the run's start angles, as it is posed before a run.
     let nao = SimNao::start_with(&dir.join("sim"), &["--config", config.to_str().unwrap()]);
@@ -226,8 +218,8 @@ fn a_realtime_run_moves_five_joints_of_the_left_arm_with_one_call_a_tick() {
 
 #[test]
 fn an_unreachable_nao_is_an_error_naming_the_url_before_any_process_starts() {
-    let _g = serial();
-    let dir = common::scratch("nao", "nonao");
+    let _g = isolated();
+    let dir = common::scratch("nonao");
     let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
     let url = format!("nao:tcp://127.0.0.1:{port}");
     let out =
@@ -243,16 +235,14 @@ fn an_unreachable_nao_is_an_error_naming_the_url_before_any_process_starts() {
 
 #[test]
 fn a_nao_lost_mid_run_is_held_and_reported() {
-    let _g = serial();
+    let _g = isolated();
     let name = "naolost";
-    let dir = common::scratch("nao", name);
+    let dir = common::scratch(name);
     let mut nao = SimNao::start(&dir.join("sim"));
     let mut run = run_against(&nao, name, &dir, "600");
-    // Three seconds in (about 100 ticks at 33 Hz), the Nao goes.
-    let mut err = BufReader::new(run.stderr.take().unwrap());
-    let mut line = String::new();
-    while !line.contains("acrl run nao") && err.read_line(&mut line).unwrap() > 0 {}
-    std::thread::sleep(std::time::Duration::from_secs(3));
+    // Three seconds in (tick 100 at 33 Hz), the Nao goes.
+    let ticked = || common::status_tick(name).is_some_and(|k| k >= 100);
+    assert!(common::wait_for(std::time::Duration::from_secs(30), ticked), "the run ticked");
     signal(nao.child.id(), rustix::process::Signal::KILL);
     let _ = nao.child.wait();
     let status = run.wait().unwrap();

@@ -15,11 +15,12 @@ use acrl_reward::RewardSource;
 use acrl_shared::Config;
 use acrl_shared::messages::{Action, Reward};
 use common::{
-    acrl, leftovers, live_nodes, process_alive, python, repo, serial, signal, status_tick, wait_for,
+    acrl, isolated, leftovers, live_nodes, process_alive, python, repo, signal, status_tick, stderr, summary,
+    wait_for,
 };
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
 /// `exec:` with the tests' interpreter running `script` from the repository's examples.
@@ -39,14 +40,6 @@ fn start(name: &str, dir: &Path, args: &[&str]) -> Child {
     let mut all = vec!["run", "--quiet", "--name", name, "--out", dir.to_str().unwrap()];
     all.extend_from_slice(args);
     acrl_py(&all).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).to_string()
-}
-
-fn summary(dir: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
 }
 
 /// The in-process trial of `source`: what a lockstep run of `steps` ticks with `seed` gives.
@@ -119,9 +112,9 @@ fn the_python_payloads_and_service_settings_match_this_build() {
 
 #[test]
 fn a_python_relative_source_gives_the_built_in_relative_result_to_the_bit() {
-    let _g = serial();
+    let _g = isolated();
     let (name, steps, seed) = ("pyrelative", 4000u64, 3u64);
-    let dir = common::scratch("nodes", name);
+    let dir = common::scratch(name);
     let source = exec_source("relative_reward.py");
     let args = ["--mode", "lockstep", "--steps", "4000", "--seed", "3", "--reward", &source];
     let out = start(name, &dir, &args).wait_with_output().unwrap();
@@ -143,9 +136,9 @@ fn a_python_relative_source_gives_the_built_in_relative_result_to_the_bit() {
 
 #[test]
 fn a_python_relative_source_of_two_joints_gives_the_built_in_result_to_the_bit() {
-    let _g = serial();
+    let _g = isolated();
     let (name, steps, seed) = ("pyrelative2", 4000u64, 3u64);
-    let dir = common::scratch("nodes", name);
+    let dir = common::scratch(name);
     let source = exec_source("relative_reward.py");
     let config = repo().join("config").join("two_joints.toml");
     let args = ["--steps", "4000", "--seed", "3", "--reward", &source, "--config", config.to_str().unwrap()];
@@ -164,9 +157,9 @@ fn a_python_relative_source_of_two_joints_gives_the_built_in_result_to_the_bit()
 
 #[test]
 fn the_rust_example_node_gives_the_built_in_relative_result_to_the_bit() {
-    let _g = serial();
+    let _g = isolated();
     let (name, steps, seed) = ("rsrelative", 4000u64, 3u64);
-    let dir = common::scratch("nodes", name);
+    let dir = common::scratch(name);
     // `cargo test` builds the examples beside the binaries.
     let exe = PathBuf::from(env!("CARGO_BIN_EXE_acrl")).with_file_name("examples").join("reward_node");
     assert!(exe.exists(), "{} is built", exe.display());
@@ -181,9 +174,9 @@ fn the_rust_example_node_gives_the_built_in_relative_result_to_the_bit() {
 
 #[test]
 fn a_python_reward_swapped_in_and_killed_twice_leaves_every_tick_one_reward() {
-    let _g = serial();
+    let _g = isolated();
     let name = "pyswap";
-    let dir = common::scratch("nodes", name);
+    let dir = common::scratch(name);
     // Longer than the test needs, however slowly the Python processes start: the built-in source
     // goes on at full speed until the swap completes. The run is stopped with Ctrl-C below.
     let run = start(name, &dir, &["--mode", "lockstep", "--steps", "2000000", "--seed", "4"]);
@@ -254,9 +247,9 @@ fn a_python_reward_swapped_in_and_killed_twice_leaves_every_tick_one_reward() {
 
 #[test]
 fn a_python_reward_of_nan_skips_those_updates_and_is_named() {
-    let _g = serial();
+    let _g = isolated();
     let (name, steps) = ("pynan", 3000u64);
-    let dir = common::scratch("nodes", name);
+    let dir = common::scratch(name);
     std::fs::create_dir_all(&dir).unwrap();
     let script = dir.join("nan_reward.py");
     std::fs::write(
@@ -288,9 +281,9 @@ fn a_python_reward_of_nan_skips_those_updates_and_is_named() {
 
 #[test]
 fn a_killed_python_reward_gives_way_to_the_configured_built_in_source() {
-    let _g = serial();
+    let _g = isolated();
     let (name, steps) = ("pyfallback", 20_000u64);
-    let dir = common::scratch("nodes", name);
+    let dir = common::scratch(name);
     let source = exec_source("presses_reward.py");
     let args = ["--steps", "20000", "--reward", &source, "--set", "supervisor.fallback_reward=\"relative\""];
     let run = start(name, &dir, &args);
@@ -316,7 +309,7 @@ fn a_killed_python_reward_gives_way_to_the_configured_built_in_source() {
 
 #[test]
 fn a_python_teacher_killed_mid_run_gives_the_uninterrupted_result() {
-    let _g = serial();
+    let _g = isolated();
     let teacher = exec_source("teacher.py");
     // The paper's trace, then H by action biasing: the learner's options take a teacher of
     // the user's presses as they take the built-in one's.
@@ -325,7 +318,7 @@ fn a_python_teacher_killed_mid_run_gives_the_uninterrupted_result() {
         let steps = 20_000u64;
         let mut args = vec!["--mode", "lockstep", "--steps", "20000", "--seed", "6", "--human", &teacher];
         args.extend_from_slice(sets);
-        let dir = common::scratch("nodes", &format!("pyteacher-{i}"));
+        let dir = common::scratch(&format!("pyteacher-{i}"));
         let out = start(&format!("pyteacher-{i}"), &dir, &args).wait_with_output().unwrap();
         assert!(out.status.success(), "{}", stderr(&out));
         let whole = summary(&dir);
@@ -335,7 +328,7 @@ fn a_python_teacher_killed_mid_run_gives_the_uninterrupted_result() {
         assert!(presses["presses"].as_u64().unwrap() > 100, "the teacher pressed: {presses}");
 
         let name = format!("pyteacherkill-{i}");
-        let dir = common::scratch("nodes", &name);
+        let dir = common::scratch(&name);
         let run = start(&name, &dir, &args);
         let mut victim = None;
         let found = wait_for(Duration::from_secs(30), || {
@@ -372,8 +365,8 @@ fn script(dir: &Path, name: &str, text: &str) -> String {
 
 #[test]
 fn a_program_that_fails_at_start_stops_the_run_with_its_message() {
-    let _g = serial();
-    let dir = common::scratch("nodes", "badstart");
+    let _g = isolated();
+    let dir = common::scratch("badstart");
     let source = "exec:sh -c 'echo the reward model file is missing >&2; exit 3'";
     let out = start("badstart", &dir, &["--steps", "1000", "--reward", source]).wait_with_output().unwrap();
     assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
@@ -385,8 +378,8 @@ fn a_program_that_fails_at_start_stops_the_run_with_its_message() {
 
 #[test]
 fn a_program_with_another_payload_layout_is_refused_naming_the_service() {
-    let _g = serial();
-    let dir = common::scratch("nodes", "badlayout");
+    let _g = isolated();
+    let dir = common::scratch("badlayout");
     let source = script(
         &dir,
         "layout.py",
@@ -407,9 +400,9 @@ fn a_program_with_another_payload_layout_is_refused_naming_the_service() {
 
 #[test]
 fn a_swap_to_a_program_that_fails_is_given_up_and_the_old_source_goes_on() {
-    let _g = serial();
+    let _g = isolated();
     let (name, steps) = ("badswap", 20_000u64);
-    let dir = common::scratch("nodes", name);
+    let dir = common::scratch(name);
     let run = start(name, &dir, &["--steps", "20000"]);
     assert!(
         wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|t| t > 2000)),
@@ -435,9 +428,9 @@ fn a_swap_to_a_program_that_fails_is_given_up_and_the_old_source_goes_on() {
 
 #[test]
 fn a_program_that_stops_answering_is_named_and_a_kill_lets_the_run_finish() {
-    let _g = serial();
+    let _g = isolated();
     let (name, steps) = ("hang", 3000u64);
-    let dir = common::scratch("nodes", name);
+    let dir = common::scratch(name);
     let source = script(
         &dir,
         "hang.py",
@@ -483,9 +476,9 @@ fn a_program_that_stops_answering_is_named_and_a_kill_lets_the_run_finish() {
 
 #[test]
 fn a_sigterm_to_a_node_mid_run_restarts_it_and_the_result_stays() {
-    let _g = serial();
+    let _g = isolated();
     let (steps, seed) = (20_000u64, 3u64);
-    let (name, dir) = ("pyterm", common::scratch("nodes", "pyterm"));
+    let (name, dir) = ("pyterm", common::scratch("pyterm"));
     let source = exec_source("relative_reward.py");
     let run = start(name, &dir, &["--steps", "20000", "--seed", "3", "--reward", &source]);
     let mut victim = None;

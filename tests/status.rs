@@ -4,15 +4,11 @@
 mod common;
 
 use acrl::logging::{Level, parse_line};
-use common::{acrl, leftovers, role_processes, serial, signal, wait_for};
+use common::{acrl, isolated, leftovers, role_processes, signal, stderr, wait_for};
 use serde_json::Value;
 use std::collections::BTreeMap;
-use std::process::{Output, Stdio};
+use std::process::Stdio;
 use std::time::Duration;
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).to_string()
-}
 
 /// `acrl status --json` of run `name`, parsed, if it answers.
 fn status_json(name: &str) -> Option<Value> {
@@ -27,9 +23,9 @@ const ROLES: [&str; 7] = ["arm", "emg", "features", "reward", "learner", "feedba
 
 #[test]
 fn status_json_names_every_role_and_its_pid_and_refuses_a_stopped_run() {
-    let _g = serial();
+    let _g = isolated();
     let name = "status-json";
-    let dir = common::scratch("status", name);
+    let dir = common::scratch(name);
     // Realtime at 33 Hz: long enough to look at, light on the machine.
     let run = acrl(&[
         "run",
@@ -116,9 +112,9 @@ fn list_json() -> Value {
 
 #[test]
 fn a_run_is_listed_its_logs_read_and_stopped_from_another_terminal() {
-    let _g = serial();
+    let _g = isolated();
     let name = "list-stop";
-    let dir = common::scratch("status", name);
+    let dir = common::scratch(name);
     let out = dir.to_str().unwrap();
     let args = ["run", "--quiet", "--mode", "realtime", "--steps", "100000", "--name", name, "--out", out];
     let run = acrl(&args).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap();

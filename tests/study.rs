@@ -11,14 +11,12 @@ use acrl_shared::Config;
 use std::path::PathBuf;
 use std::process::Command;
 
+mod common;
+
+use common::scratch;
+
 fn acrl() -> Command {
     Command::new(env!("CARGO_BIN_EXE_acrl"))
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("study").join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
 }
 
 /// The verdicts of docs/study.md's study (three blocks, p < 0.01 in each) that a fourth block,

@@ -8,7 +8,7 @@
 mod common;
 
 use common::tmux::{Pane, dashboard_step, has_line, tmux_or_skip};
-use common::{acrl, leftovers, live_nodes, serial, status_tick, stderr, wait_for};
+use common::{acrl, isolated, leftovers, live_nodes, status_tick, stderr, wait_for};
 use serde_json::Value;
 use std::path::PathBuf;
 use std::process::{Child, Stdio};
@@ -17,7 +17,7 @@ use std::time::Duration;
 /// Starts a realtime run named `name` with the simulated teacher, long enough never to end by
 /// itself here, and waits until it ticks; the run and its folder.
 fn start_run(name: &str) -> (Child, PathBuf) {
-    let dir = common::scratch("watch", name);
+    let dir = common::scratch(name);
     let args = ["run", "--quiet", "--mode", "realtime", "--steps", "1000000", "--name", name, "--out"];
     let run = acrl(&args)
         .arg(&dir)
@@ -77,7 +77,7 @@ fn a_watcher_follows_the_tick_leaves_on_q_and_the_run_goes_on_to_its_stop() {
     if !tmux_or_skip("a_watcher_follows_the_tick_leaves_on_q_and_the_run_goes_on_to_its_stop") {
         return;
     }
-    let _g = serial();
+    let _g = isolated();
     let name = "watch-q";
     let (mut run, dir) = start_run(name);
 
@@ -139,7 +139,7 @@ fn a_watcher_follows_the_tick_leaves_on_q_and_the_run_goes_on_to_its_stop() {
 
 #[test]
 fn watching_a_run_that_is_not_running_names_it() {
-    let _g = serial();
+    let _g = isolated();
     let o = acrl(&["watch", "--run", "absent"]).output().unwrap();
     assert!(!o.status.success());
     assert!(stderr(&o).contains("no run named 'absent' is running (no run is running)"), "{}", stderr(&o));

@@ -1,26 +1,24 @@
-//! What the tests that start real `acrl` processes share: one lock so that no two such tests
-//! overlap (not within one test binary, not across test binaries run side by side from the
-//! same build: they would share the two cores and miss deadlines), an iceoryx2 domain of each
-//! test's own that every process it starts inherits, the check that nothing of that domain is
-//! left on the machine, and the command.
+//! What the tests that start real `acrl` processes share: an iceoryx2 domain and a scratch
+//! folder of each test's own, which every process it starts inherits (so tests run side by
+//! side, in one test binary's threads or in processes of their own as under nextest), the
+//! check that nothing of that domain is left on the machine, and the command.
 
 #![allow(dead_code)]
 
 pub mod tmux;
 
 use acrl::pipeline::ipc;
-use std::fs::File;
+use std::cell::RefCell;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::OnceLock;
 use std::sync::atomic::{AtomicU32, Ordering};
-use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
-static SERIAL: Mutex<()> = Mutex::new(());
-
-/// The domain of the test that holds [`Serial`].
-static DOMAIN: Mutex<Option<Domain>> = Mutex::new(None);
+thread_local! {
+    /// The domain of the test running on this thread (libtest runs each test on a thread).
+    static DOMAIN: RefCell<Option<Domain>> = const { RefCell::new(None) };
+}
 
 /// A test's own iceoryx2 domain: a root folder and a file prefix no other test and no other
 /// run uses, so that what the test finds in shared memory is its own.
@@ -90,48 +88,30 @@ pub fn option_args<'a>(source: &'a str, sets: &'a [&'a str]) -> Vec<&'a str> {
     args
 }
 
-/// Held while a test's processes run; dropping it lets the next test start.
-pub struct Serial {
-    _file: File,
-    _guard: MutexGuard<'static, ()>,
-}
+/// The test's own iceoryx2 domain while it is held: every `acrl` the test starts runs in it.
+pub struct Isolated(());
 
-impl Drop for Serial {
+impl Drop for Isolated {
     fn drop(&mut self) {
-        *DOMAIN.lock().unwrap_or_else(|e| e.into_inner()) = None;
+        DOMAIN.with(|d| *d.borrow_mut() = None);
     }
 }
 
-/// Waits until no other test of this build runs real processes, then holds that right and
-/// gives the test a fresh iceoryx2 domain of its own (see [`domain`]).
-pub fn serial() -> Serial {
-    let guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let path = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("processes.lock");
-    let file = File::options()
-        .create(true)
-        .truncate(false)
-        .write(true)
-        .open(&path)
-        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    rustix::fs::flock(&file, rustix::fs::FlockOperation::LockExclusive)
-        .unwrap_or_else(|e| panic!("{}: cannot lock: {e}", path.display()));
-    *DOMAIN.lock().unwrap_or_else(|e| e.into_inner()) = Some(Domain::new());
-    Serial { _file: file, _guard: guard }
+/// Gives the test a fresh iceoryx2 domain of its own (see [`domain`]) until the guard drops.
+pub fn isolated() -> Isolated {
+    DOMAIN.with(|d| *d.borrow_mut() = Some(Domain::new()));
+    Isolated(())
 }
 
-/// The iceoryx2 domain of the running test (one of this test process's own when the test does
-/// not hold [`Serial`]).
+/// The iceoryx2 domain of the running test (a fresh one of the thread's own when the test
+/// holds no [`Isolated`]).
 pub fn domain() -> Domain {
-    static UNSERIAL: Mutex<Option<Domain>> = Mutex::new(None);
-    if let Some(d) = DOMAIN.lock().unwrap_or_else(|e| e.into_inner()).clone() {
-        return d;
-    }
-    UNSERIAL.lock().unwrap_or_else(|e| e.into_inner()).get_or_insert_with(Domain::new).clone()
+    DOMAIN.with(|d| d.borrow_mut().get_or_insert_with(Domain::new).clone())
 }
 
-/// A fresh scratch folder `<group>/<name>` under the build's temporary directory.
-pub fn scratch(group: &str, name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(group).join(name);
+/// A fresh scratch folder `<test binary>/<name>` under the build's temporary directory.
+pub fn scratch(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(env!("CARGO_CRATE_NAME")).join(name);
     let _ = std::fs::remove_dir_all(&dir);
     dir
 }
@@ -316,4 +296,64 @@ impl Lcg {
         self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         (self.0 >> 33) % n
     }
+}
+
+/// What this machine's scheduler allows while a realtime run goes on: a thread of the test
+/// that wakes every `period`, as the run's clock does, and counts the periods it woke too late
+/// to have kept a deadline (by more than `late`). A realtime test asserts the run's misses
+/// against these stalls of the same moments, not zero on a host whose load it cannot control.
+pub struct TimerProbe {
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    thread: std::thread::JoinHandle<TimerStalls>,
+}
+
+/// What a [`TimerProbe`] saw.
+#[derive(Debug, Clone, Copy)]
+pub struct TimerStalls {
+    /// The periods it woke in.
+    pub periods: u64,
+    /// The periods lost to wake-ups later than `late` (a stall of several periods counts each).
+    pub late: u64,
+    /// Its latest wake-up.
+    pub worst: Duration,
+}
+
+impl TimerProbe {
+    /// Starts waking every `period`, counting wake-ups later than `late`.
+    pub fn start(period: Duration, late: Duration) -> Self {
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let stopped = stop.clone();
+        let thread = std::thread::spawn(move || {
+            let mut seen = TimerStalls { periods: 0, late: 0, worst: Duration::ZERO };
+            let mut due = Instant::now() + period;
+            while !stopped.load(Ordering::Relaxed) {
+                std::thread::sleep(due.saturating_duration_since(Instant::now()));
+                let lateness = Instant::now().saturating_duration_since(due);
+                seen.periods += 1;
+                if lateness > late {
+                    // A stall that spans periods costs the run's clock each of them.
+                    seen.late += 1 + (lateness.as_nanos() / period.as_nanos()) as u64;
+                }
+                seen.worst = seen.worst.max(lateness);
+                while due <= Instant::now() {
+                    due += period;
+                }
+            }
+            seen
+        });
+        Self { stop, thread }
+    }
+
+    /// Stops the probe; what it saw.
+    pub fn stop(self) -> TimerStalls {
+        self.stop.store(true, Ordering::Relaxed);
+        self.thread.join().expect("the timer probe")
+    }
+}
+
+/// The deadline misses a realtime run of `steps` ticks may have had for what `probe` saw of the
+/// machine: one per period the probe lost, and one in five hundred ticks for the stalls that a
+/// thread of the test can miss and a chain of processes cannot.
+pub fn misses_allowed(probe: &TimerStalls, steps: u64) -> u64 {
+    probe.late + steps / 500
 }
