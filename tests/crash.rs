@@ -36,16 +36,18 @@ fn uninterrupted_with(cfg: &Config, seed: u64, steps: u64) -> acrl::experiment::
     trial.outcome()
 }
 
-/// Kills one of the role processes of the run (supervisor `supervisor`) at random; the role
-/// killed, if there was one to kill.
-fn kill_a_role(supervisor: u32, rng: &mut Lcg) -> Option<String> {
+/// Kills one of the role processes of the run (supervisor `supervisor`) at random and waits
+/// until it is gone (a process being torn down could be picked again); the role killed and
+/// its process id, if there was one to kill.
+fn kill_a_role(supervisor: u32, rng: &mut Lcg) -> Option<(String, u32)> {
     let roles = role_processes(supervisor);
     if roles.is_empty() {
         return None;
     }
     let (role, pid) = roles[rng.next(roles.len() as u64) as usize].clone();
     kill9(pid);
-    Some(role)
+    assert!(wait_for(Duration::from_secs(10), || !process_alive(pid)), "{role} ({pid}) outlived kill -9");
+    Some((role, pid))
 }
 
 #[test]
@@ -81,6 +83,7 @@ fn twenty_kills(name: &str, config: Option<&str>) {
     let mut moments: Vec<u64> = (0..4).map(|_| rng.next(1000)).collect();
     moments.sort_unstable();
     let mut early = Vec::new();
+    let mut killed_pids = Vec::new();
     for at in moments {
         std::thread::sleep((started + Duration::from_millis(at)).saturating_duration_since(Instant::now()));
         // The first processes appear a few milliseconds after `acrl run` starts.
@@ -89,7 +92,8 @@ fn twenty_kills(name: &str, config: Option<&str>) {
             killed = kill_a_role(supervisor, &mut rng);
             killed.is_some()
         });
-        if let Some(role) = killed {
+        if let Some((role, pid)) = killed {
+            killed_pids.push((role.clone(), pid));
             let ticking = pid_of(name, "arm").is_some();
             early.push(format!(
                 "{role} at {} ms{}",
@@ -106,7 +110,8 @@ fn twenty_kills(name: &str, config: Option<&str>) {
         if run.try_wait().unwrap().is_some() {
             break;
         }
-        if kill_a_role(supervisor, &mut rng).is_some() {
+        if let Some(killed) = kill_a_role(supervisor, &mut rng) {
+            killed_pids.push(killed);
             kills += 1;
         }
     }
@@ -117,7 +122,7 @@ fn twenty_kills(name: &str, config: Option<&str>) {
     let s = summary(&dir);
     let restarts: u64 =
         s["processes"].as_array().unwrap().iter().map(|p| p["restarts"].as_u64().unwrap()).sum();
-    assert!(restarts >= 20, "{restarts} restarts for {kills} kills");
+    assert!(restarts >= 20, "{restarts} restarts for {kills} kills: {killed_pids:?}; {}", s["processes"]);
     assert_eq!(s["steps"], steps);
     // Bit-identical to an uninterrupted run: the in-process trial of the same seed.
     let o = uninterrupted_with(&cfg, seed, steps);
@@ -192,7 +197,10 @@ fn a_killed_learner_in_realtime_leaves_the_arm_holding_and_resumes() {
     let run = start_run(name, &dir, &["--mode", "realtime", "--rate", "33", "--steps", "330"]);
     assert!(wait_for(Duration::from_secs(30), || pid_of(name, "arm").is_some()), "the run started");
     // Two seconds in (tick 66 at 33 Hz), the learner dies.
-    assert!(wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|k| k >= 66)), "the run ticked");
+    assert!(
+        wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|k| k >= 66)),
+        "the run ticked"
+    );
     kill9(pid_of(name, "learner").expect("a learner"));
     let out = run.wait_with_output().unwrap();
     assert!(out.status.success(), "{}", stderr(&out));

@@ -12,7 +12,7 @@
 //!   (iceoryx2's default: `iox2_`).
 
 use acrl_shared::services::{Topic, WATCHED, node_name, service_name, watch_service_name};
-use iceoryx2::node::{NodeCleanupFailure, NodeView};
+use iceoryx2::node::{NodeCleanupFailure, NodeCreationFailure, NodeView};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -197,17 +197,37 @@ fn open_error(run: &str, service: &str, type_name: &str, e: PublishSubscribeOpen
     }
 }
 
+/// How often a node's creation is tried when iceoryx2 fails it with an internal error.
+const NODE_CREATION_TRIES: u32 = 10;
+/// The pause between two tries.
+const NODE_CREATION_PAUSE: Duration = Duration::from_millis(20);
+
 impl Ipc {
     /// Creates the node `acrl/<run>/<role>`.
     pub fn new(run: &str, role: &str) -> Result<Self, String> {
         let name = node_name(run, role);
         let node_name = NodeName::new(&name).map_err(|e| format!("invalid node name {name}: {e:?}"))?;
-        let node = NodeBuilder::new()
-            .config(config()?)
-            .name(&node_name)
-            .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
-            .create::<Svc>()
-            .map_err(|e| format!("cannot create iceoryx2 node {name}: {e:?}"))?;
+        let cfg = config()?;
+        let create = || {
+            NodeBuilder::new()
+                .config(cfg)
+                .name(&node_name)
+                .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+                .create::<Svc>()
+        };
+        // A node's files are made in folders of the domain that a process leaving it may be
+        // removing at that moment (the last one out cleans up); iceoryx2 then fails with an
+        // internal error, and the folders are there again on the next try.
+        let mut tries = 1;
+        let node = loop {
+            match create() {
+                Err(NodeCreationFailure::InternalError) if tries < NODE_CREATION_TRIES => {
+                    tries += 1;
+                    std::thread::sleep(NODE_CREATION_PAUSE);
+                }
+                r => break r.map_err(|e| format!("cannot create iceoryx2 node {name}: {e:?}"))?,
+            }
+        };
         Ok(Self { node, run: run.to_string() })
     }
 
