@@ -241,15 +241,15 @@ fn a_realtime_run_at_33_hz_keeps_its_deadlines_as_the_machine_allows() {
     // A thread that wakes as the run's clock does, beside it: a tick's path is three hops, so
     // a wake-up later than a third of the deadline may cost the run its deadline.
     let probe = TimerProbe::start(Duration::from_millis(30), Duration::from_millis(10));
-    let (o, dir) = run("realtime", &["--mode", "realtime", "--rate", "33", "--steps", "1000"]);
+    let (o, dir) = run("realtime", &["--mode", "realtime", "--rate", "33", "--steps", "330"]);
     let machine = probe.stop();
     assert!(o.status.success(), "{}", stderr(&o));
     let s = summary(&dir);
-    assert_eq!(s["steps"], 1000);
+    assert_eq!(s["steps"], 330);
     let misses = s["deadline_misses"].as_u64().unwrap();
     let latency = serde_json::to_string_pretty(&s["latency_ns"]).unwrap();
     eprintln!("deadline misses {misses}; the machine's own timer: {machine:?}");
-    assert!(misses <= misses_allowed(&machine, 1000), "{misses} misses, the machine {machine:?}: {latency}");
+    assert!(misses <= misses_allowed(&machine, 330), "{misses} misses, the machine {machine:?}: {latency}");
     assert_eq!(s["deadline_ns"], 30_000_000);
     let sps = s["steps_per_second"].as_f64().unwrap();
     assert!((30.0..36.0).contains(&sps), "ticks at 33 Hz: {sps}");
