@@ -1,6 +1,6 @@
 //! Processes of the user's own in a run (`exec:`): through the Python package
 //! `python/acrl_node` on iceoryx2's Python binding, whose payloads match this build's to the
-//! byte, and in Rust on the role runtime (`examples/reward_node.rs`). A source of the built-in
+//! byte, and in Rust on the role runtime (`node/examples/reward_node.rs`). A source of the built-in
 //! formula gives the built-in source's lockstep result to the bit, and a Python source swapped
 //! in mid-run and killed twice leaves every tick exactly one reward.
 //!

@@ -6,7 +6,7 @@
 //! `[realtime.default]` applies to every role; `[realtime.<role>]` (`arm`, `emg`, `features`,
 //! `reward`, `learner`, `feedback`, `record`) overrides any of its keys for one role. The
 //! settings are requests: the role process applies what the system grants and records what it
-//! obtained (`tools/acrl/pipeline/rt.rs`). The built-in settings are `config/realtime.toml`
+//! obtained (`node/src/rt.rs`). The built-in settings are `config/realtime.toml`
 //! (see [`crate::config`]); an empty section is the kernel's defaults.
 
 use crate::services::Role;

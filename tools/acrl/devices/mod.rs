@@ -22,7 +22,7 @@ pub mod myo;
 pub mod nao;
 pub mod pty;
 pub mod replay;
-pub mod report;
+pub use acrl_node::device_report as report;
 pub mod sim_dongle;
 pub mod sim_servo;
 

@@ -3,16 +3,13 @@
 //! supervisor (`acrl run`, [`supervisor`]).
 
 pub mod control;
-pub mod ipc;
 pub mod live;
 pub mod logtail;
 pub mod ops;
-pub mod orphan;
-pub mod pace;
-pub mod results;
 pub mod roles;
-pub mod rt;
-pub mod runtime;
 pub mod summary;
 pub mod supervisor;
 pub mod watch;
+
+// The role runtime and what it stands on are the node crate, which a user's node links too.
+pub use acrl_node::{ipc, orphan, pace, results, rt, runtime};

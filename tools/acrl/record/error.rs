@@ -89,3 +89,14 @@ impl From<RecordError> for String {
         e.to_string()
     }
 }
+
+/// A recorder stopped by its recording: a full disk stops the run (see
+/// [`acrl_node::runtime::RoleError::no_space`]), any other error is the recording's, with its source kept.
+impl From<RecordError> for acrl_node::runtime::RoleError {
+    fn from(e: RecordError) -> Self {
+        match e {
+            RecordError::NoSpace(full) => Self::NoSpace(full),
+            e => Self::Recording(Box::new(e)),
+        }
+    }
+}

@@ -146,7 +146,7 @@ mod tests {
         assert_eq!(window, 245);
         // The EMG of the window and of its lead, at the most a tick brings, is in the history.
         let lead = EMG_LEAD + ahead_every(&cfg);
-        assert!((window + lead) * 8 <= crate::pipeline::ipc::HISTORY as u64);
+        assert!((window + lead) * 8 <= crate::ipc::HISTORY as u64);
         assert!(window > 2 * RECORD_EVERY, "the recorder is woken twice within a window");
     }
 }

@@ -3,12 +3,12 @@
 //! itself on the status service, keeps its outboxes alive until it is let go, and writes its
 //! results.
 
-use super::super::ipc::{Inbox, Ipc, Outbox, Refresh, init_logging};
-use super::super::results::{RESULTS_SCHEMA, RoleReport, write_report};
-use super::super::rt::{self, RtObtained};
 use super::error::RoleError;
 use super::state::Persist;
 use super::wait::{STOP_REQUESTED, wait_attached, waitset};
+use crate::ipc::{Inbox, Ipc, Outbox, Refresh, init_logging};
+use crate::results::{RESULTS_SCHEMA, RoleReport, write_report};
+use crate::rt::{self, RtObtained};
 use acrl_shared::Config;
 use acrl_shared::clock::{now_ns, wall_time_of};
 use acrl_shared::latency::{Interval, LatencyHistogram};
@@ -121,9 +121,7 @@ impl Session {
 
     /// The run-wide refresh event: the supervisor fires it after a restarted role is ready,
     /// and every role then offers its recent samples again ([`Outbox::refresh`]).
-    pub fn refresh_listener(
-        &self,
-    ) -> Result<iceoryx2::port::listener::Listener<super::super::ipc::Svc>, String> {
+    pub fn refresh_listener(&self) -> Result<iceoryx2::port::listener::Listener<crate::ipc::Svc>, String> {
         self.ipc.event_listener(Topic::Refresh)
     }
 

@@ -16,7 +16,7 @@ use super::error::{RoleError, wait_error};
 use super::session::{Session, hop_histogram, record_hop};
 use super::state::{Persist, Sent, TICK_PATH_RESEND};
 use super::wait::{wait_attached, waitset};
-use crate::pipeline::ipc::{Inbox, LOOP_BUFFER, Outbox};
+use crate::ipc::{Inbox, LOOP_BUFFER, Outbox};
 use acrl_shared::Mode;
 use acrl_shared::clock::now_ns;
 use acrl_shared::latency::LatencyHistogram;

@@ -45,7 +45,7 @@ pub fn watch_supervisor() -> Result<(), String> {
 
 /// Installs iceoryx2's handler for SIGTERM and SIGINT, through a look for a request that cannot
 /// have come yet (the handler was not there to take it).
-pub(crate) fn take_termination_requests() -> Result<(), String> {
+pub fn take_termination_requests() -> Result<(), String> {
     let ws = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
         .create::<Svc>()

@@ -8,7 +8,7 @@ use super::session::Session;
 use super::state::Persist;
 use super::tick::Emit;
 use super::wait::{termination_requested, wait_attached, waitset};
-use crate::pipeline::ipc::LOOP_BUFFER;
+use crate::ipc::LOOP_BUFFER;
 use acrl_shared::messages::{JointState, RoleStatus, Stamped};
 use acrl_shared::services::Topic;
 use serde::Serialize;

@@ -1,6 +1,6 @@
 //! What stops a role process, each naming the run, file, service or tick at fault.
 
-use super::super::results::ResultsError;
+use crate::results::ResultsError;
 use acrl_shared::config::ConfigError;
 use acrl_shared::state_file::StateFileError;
 use acrl_shared::storage::NoSpace;
@@ -65,9 +65,10 @@ pub enum RoleError {
     /// A file of the run could not be written: the disk is full.
     #[error(transparent)]
     NoSpace(#[from] NoSpace),
-    /// The recording could not be written or finished.
+    /// The recording could not be written or finished (the recorder's own error, kept as
+    /// the source; a full disk is [`Self::NoSpace`]).
     #[error(transparent)]
-    Recording(#[from] crate::record::RecordError),
+    Recording(Box<dyn std::error::Error + Send + Sync + 'static>),
 }
 
 impl RoleError {
@@ -77,8 +78,7 @@ impl RoleError {
         match self {
             Self::NoSpace(e)
             | Self::State(StateFileError::NoSpace(e))
-            | Self::Results(ResultsError::NoSpace(e))
-            | Self::Recording(crate::record::RecordError::NoSpace(e)) => Some(e),
+            | Self::Results(ResultsError::NoSpace(e)) => Some(e),
             _ => None,
         }
     }

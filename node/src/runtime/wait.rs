@@ -1,8 +1,8 @@
 //! Waiting: WaitSets that hand termination signals (SIGTERM, SIGINT) back to the caller, and
 //! the one flag that remembers such a request (iceoryx2 hands a signal to one wait only).
 
-use super::super::ipc::{Ipc, Svc};
 use super::error::RoleError;
+use crate::ipc::{Ipc, Svc};
 use iceoryx2::prelude::*;
 use std::time::Duration;
 

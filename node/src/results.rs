@@ -2,7 +2,7 @@
 //! role, the fields every role has and those of its own, read back typed by the summary.
 
 use super::rt::RtObtained;
-pub use crate::devices::report::{DeviceFault, MyoReport, NaoReport, ReplayReport, ServoReport};
+pub use crate::device_report::{DeviceFault, MyoReport, NaoReport, ReplayReport, ServoReport};
 use acrl_shared::latency::LatencySummary;
 use acrl_shared::process::RssProbe;
 use acrl_shared::storage::{self, NoSpace};

@@ -3,13 +3,13 @@
 //! the node contract (docs/nodes.md). Build it and swap it into a run:
 //!
 //! ```sh
-//! cargo build --release --example reward_node
+//! cargo build --release -p acrl-node --example reward_node
 //! acrl run --reward exec:target/release/examples/reward_node
 //! ```
 //!
 //! In lockstep it gives the learner digest of `--reward relative`, to the bit.
 
-use acrl::pipeline::runtime::{Emit, RoleError, Tick, TickRole, Wiring, serve};
+use acrl_node::runtime::{Emit, RoleError, Tick, TickRole, Wiring, serve};
 use acrl_reward::RewardParams;
 use acrl_shared::messages::{HumanFeedback, JointState, MAX_JOINTS, Reward};
 use acrl_shared::services::{Role, Topic};

@@ -5,7 +5,7 @@
 
 use super::error::RoleError;
 use super::session::Session;
-use crate::pipeline::ipc::Outbox;
+use crate::ipc::Outbox;
 use acrl_shared::state_file::{StateFile, config_hash};
 use iceoryx2::prelude::ZeroCopySend;
 use serde::de::DeserializeOwned;
@@ -82,8 +82,7 @@ impl Persist {
             postcard::to_stdvec(initial).map_err(|e| codec(format!("cannot encode the state: {e}")))?.len();
         let capacity = 2 * size + HEADROOM;
         remove_half_made(&ctx.dir, role, ctx.generation);
-        let (file, restored) =
-            StateFile::open(&mine, ctx.role.code(), hash, capacity, crate::pipeline::rt::leave)?;
+        let (file, restored) = StateFile::open(&mine, ctx.role.code(), hash, capacity, crate::rt::leave)?;
         if let Some(r) = restored {
             let state: S = postcard::from_bytes(&r.payload).map_err(|e| {
                 codec(format!("refused: the state does not decode ({e}); delete it, or run with --fresh"))

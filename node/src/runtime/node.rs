@@ -3,12 +3,12 @@
 //! `acrl` binary does around a built-in role: it reads the run, role and generation the
 //! supervisor put in its environment, finishes as at the run's end if the supervisor dies,
 //! joins the run, runs the role's tick loop, says it finished and lingers until it is let go.
-//! `examples/reward_node.rs` is one; `docs/nodes.md` is the contract.
+//! `node/examples/reward_node.rs` is one; `docs/nodes.md` is the contract.
 
 use super::error::RoleError;
 use super::session::Session;
 use super::tick::{self, TickRole};
-use crate::pipeline::{orphan, rt};
+use crate::{orphan, rt};
 use acrl_shared::messages::RoleStatus;
 use acrl_shared::services::{GENERATION_VAR, RUN_VAR, Role};
 
