@@ -74,6 +74,17 @@ enum Command {
     /// hardware: prints the path it serves, runs until SIGINT/SIGTERM or --unplug-after.
     #[command(hide = true)]
     SimDevice(SimDeviceArgs),
+    /// Write the command line's reference from its definition: `cli.md` and the man pages
+    /// (`man/acrl.1`, `man/acrl-<command>.1`) into --out (the repository's docs/ by default).
+    #[command(hide = true)]
+    Reference(ReferenceArgs),
+}
+
+#[derive(Debug, Args)]
+struct ReferenceArgs {
+    /// The folder to write into.
+    #[arg(long, value_name = "DIR", default_value = "docs")]
+    out: PathBuf,
 }
 
 #[derive(Debug, Args)]
@@ -456,19 +467,7 @@ struct StudyArgs {
 
 /// Runs the command line and reports errors on stderr.
 pub fn main() -> ExitCode {
-    let cli = Cli::parse();
-    let outcome = match cli.command {
-        Command::Run(args) => run_pipeline(args),
-        // A role's error is the last line of its log.
-        Command::Emg(a) => Ok(run_role(Role::Emg, &a)),
-        Command::Features(a) => Ok(run_role(Role::Features, &a)),
-        Command::Reward(a) => Ok(run_role(Role::Reward, &a)),
-        Command::Learner(a) => Ok(run_role(Role::Learner, &a)),
-        Command::Arm(a) => Ok(run_role(Role::Arm, &a)),
-        Command::Feedback(a) => Ok(run_role(Role::Feedback, &a)),
-        Command::Record(a) => Ok(run_role(Role::Record, &a)),
-        command => run_command(command).map(|()| ExitCode::SUCCESS),
-    };
+    let outcome = run_command(Cli::parse().command);
     match outcome {
         Ok(code) => code,
         Err(e) => {
@@ -492,9 +491,19 @@ struct Layouts {
     services: crate::pipeline::ipc::ServiceSettings,
 }
 
-fn run_command(command: Command) -> Result<(), String> {
-    match command {
-        Command::Run(args) => run_pipeline(args).map(|_| ()),
+/// The one dispatch of the commands: each to its module.
+/// The run and the roles give their own exit code, every other command succeeds or fails.
+fn run_command(command: Command) -> Result<ExitCode, String> {
+    let done = match command {
+        Command::Run(args) => return run_pipeline(args),
+        // A role's error is the last line of its log.
+        Command::Emg(a) => return Ok(run_role(Role::Emg, &a)),
+        Command::Features(a) => return Ok(run_role(Role::Features, &a)),
+        Command::Reward(a) => return Ok(run_role(Role::Reward, &a)),
+        Command::Learner(a) => return Ok(run_role(Role::Learner, &a)),
+        Command::Arm(a) => return Ok(run_role(Role::Arm, &a)),
+        Command::Feedback(a) => return Ok(run_role(Role::Feedback, &a)),
+        Command::Record(a) => return Ok(run_role(Role::Record, &a)),
         Command::Status(a) => crate::pipeline::control::status(&a.run).map(|r| {
             use crate::pipeline::control::{StatusReport, format_status};
             if a.json {
@@ -532,13 +541,6 @@ fn run_command(command: Command) -> Result<(), String> {
             println!("{}", serde_json::to_string_pretty(&all).map_err(|e| e.to_string())?);
             Ok(())
         }
-        Command::Emg(_)
-        | Command::Features(_)
-        | Command::Reward(_)
-        | Command::Learner(_)
-        | Command::Arm(_)
-        | Command::Feedback(_)
-        | Command::Record(_) => unreachable!("`main` runs the roles (`run_role`)"),
         Command::BenchRing(a) => crate::bench::ring::Path::with_hops(a.hops)
             .and_then(|path| crate::bench::ring::member(&a.ring, path, a.index, a.rounds)),
         Command::SimDevice(a) => a.config.load(&[]).and_then(|cfg| match (a.kind.as_str(), &a.link) {
@@ -569,7 +571,13 @@ fn run_command(command: Command) -> Result<(), String> {
                 println!("{}", path.display());
             }
         }),
-    }
+        Command::Reference(args) => crate::reference::write(&args.out).map(|written| {
+            for path in written {
+                println!("{}", path.display());
+            }
+        }),
+    };
+    done.map(|()| ExitCode::SUCCESS)
 }
 
 /// Runs a role process. If its supervisor dies, it finishes as at the run's end, and the last

@@ -14,5 +14,6 @@ pub mod logging;
 pub mod pipeline;
 pub mod plots;
 pub mod record;
+pub mod reference;
 pub mod report;
 pub mod study;
