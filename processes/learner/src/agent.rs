@@ -16,23 +16,12 @@ use crate::credit::{CreditWindow, HumanCredit, WindowBaseline};
 use crate::critic::TdCritic;
 use crate::model::{Advice, HumanModel, ModelView};
 use crate::params::{LearnerParams, LearnerParamsError};
-use crate::policy::{self, SigmaBounds};
+use crate::policy::{self, JointAction, SigmaBounds};
 use acrl_features::ActiveFeatures;
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
-
-/// The action of one joint and the policy it was drawn from.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct JointAction {
-    /// The sampled action `a` (an angular increment, before the arm clips it).
-    pub a: f64,
-    /// The policy mean `mu`.
-    pub mu: f64,
-    /// The policy standard deviation `sigma`.
-    pub sigma: f64,
-}
 
 /// What a tick did to the weights.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

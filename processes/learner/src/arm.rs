@@ -5,9 +5,10 @@
 //! block of the state's features that is its joint's (`tiles.state = "per_joint"`) or the
 //! whole state's one block. One joint is the paper's learner, to the bit.
 
-use crate::agent::{ActorCritic, JointAction, UpdateOutcome, hex};
+use crate::agent::{ActorCritic, UpdateOutcome, hex};
 use crate::model::ModelView;
 use crate::params::{CriticLayout, LearnerParams, LearnerParamsError};
+use crate::policy::JointAction;
 use acrl_features::ActiveFeatures;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};

@@ -10,7 +10,7 @@
 //! each press to the actions of the ticks a person reacting within that delay had seen.
 
 use crate::actor::Actor;
-use crate::agent::JointAction;
+use crate::policy::JointAction;
 use acrl_features::ActiveFeatures;
 use serde::{Deserialize, Serialize};
 

@@ -20,8 +20,9 @@ pub mod params;
 pub mod policy;
 pub mod traces;
 
-pub use agent::{ActorCritic, JointAction, UpdateOutcome};
+pub use agent::{ActorCritic, UpdateOutcome};
 pub use arm::{ArmLearner, ArmLearnerError, CriticReward};
 pub use credit::{CreditWindow, HumanCredit, WindowBaseline};
 pub use model::{HumanModel, ModelView};
 pub use params::{CriticLayout, LearnerParams, LearnerParamsError};
+pub use policy::JointAction;

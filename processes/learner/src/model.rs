@@ -9,8 +9,8 @@
 //! increment, so the model is of that; with several joints each has its block of weights and
 //! the model is their sum.
 
-use crate::agent::JointAction;
 use crate::credit::CreditWindow;
+use crate::policy::JointAction;
 use crate::traces::TracedWeights;
 use acrl_features::ActiveFeatures;
 use serde::{Deserialize, Serialize};

@@ -6,6 +6,17 @@ use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
+/// The action of one joint and the policy it was drawn from.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct JointAction {
+    /// The sampled action `a` (an angular increment, before the arm clips it).
+    pub a: f64,
+    /// The policy mean `mu`.
+    pub mu: f64,
+    /// The policy standard deviation `sigma`.
+    pub sigma: f64,
+}
+
 /// The bounds of line 4's `sigma`: at least `sigma_min` (Section 4), and an exponent of at
 /// most `log_sigma_max`, so that `sigma` is always finite. `ln sigma_min` is taken once here,
 /// not on every tick.

@@ -2,8 +2,8 @@
 //! the threshold band, and the agent's `mu` and `sigma`, over every step; with several joints,
 //! the last three panels once per joint.
 
+use super::TickRecord;
 use super::{FONT, err, init_fonts, legend};
-use crate::experiment::trial::TickRecord;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;

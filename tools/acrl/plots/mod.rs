@@ -5,11 +5,13 @@ mod curves;
 mod figure2;
 mod figure3;
 mod sweep;
+mod tick;
 
 pub use curves::{Band, learning_curves};
 pub use figure2::figure2;
 pub use figure3::{Bars, figure3};
 pub use sweep::{Effect, SweepPanel, sweep_effects};
+pub use tick::TickRecord;
 
 use plotters::coord::CoordTranslate;
 use plotters::prelude::*;

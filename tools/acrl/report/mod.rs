@@ -18,7 +18,7 @@ pub mod plots;
 #[cfg(test)]
 mod tests;
 
-use crate::experiment::trial::TickRecord;
+use crate::plots::TickRecord;
 use crate::record::{RecordError, TopicData, read_segments, segments};
 use acrl_arm::JointVec;
 use acrl_shared::messages::Header;

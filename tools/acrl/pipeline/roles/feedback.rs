@@ -16,11 +16,12 @@
 
 use super::sequence::keyboard_sequence;
 use crate::pipeline::results::TeacherResults;
+use crate::pipeline::runtime::tick::Saved;
 use crate::pipeline::runtime::{Emit, Ready, RoleError, Session, Tick, TickRole, Wiring};
 use acrl_feedback::{ArmTeacher, Ask, SeenAction, Sight};
 use acrl_shared::clock::now_ns;
 use acrl_shared::messages::{ALL_JOINTS, Action, Header, HumanFeedback, JointState, MAX_JOINTS};
-use acrl_shared::services::Topic;
+use acrl_shared::services::{Role, Topic};
 use acrl_shared::{Config, Mode, world};
 use serde::{Deserialize, Serialize};
 
@@ -202,4 +203,28 @@ impl TickRole for TeacherRole {
     fn finish(&mut self, st: &FeedbackState) -> TeacherResults {
         TeacherResults { presses: st.presses, spared: st.teacher.spared() }
     }
+}
+
+/// The generation of the newest simulated teacher of the run that saved a state, and the
+/// sequence number it would have sent next: a keyboard process that follows it on the feedback
+/// topic takes that generation and continues from that number, so the reward process and the
+/// recorder, which skip a message whose `seq` they have seen, take its presses. `None` if no
+/// teacher has saved a state in this run (or none that this build reads).
+pub(super) fn teacher_sequence(session: &Session) -> Option<(u32, u64)> {
+    let role = Role::Feedback;
+    let dir = crate::pipeline::runtime::state::state_dir(&session.dir);
+    let prefix = format!("{}.g", role.name());
+    let mut generations: Vec<u32> = std::fs::read_dir(&dir)
+        .ok()?
+        .flatten()
+        .filter_map(|e| e.file_name().to_str()?.strip_prefix(&prefix)?.strip_suffix(".state")?.parse().ok())
+        .collect();
+    generations.sort_unstable_by(|a, b| b.cmp(a));
+    let hash = acrl_shared::state_file::config_hash(&session.cfg.to_toml());
+    generations.into_iter().find_map(|g| {
+        let path = dir.join(format!("{prefix}{g}.state"));
+        let restored = acrl_shared::state_file::StateFile::read(&path, role.code(), hash).ok()??;
+        let st: Saved<FeedbackState, HumanFeedback> = postcard::from_bytes(&restored.payload).ok()?;
+        Some((g, st.role.seq))
+    })
 }

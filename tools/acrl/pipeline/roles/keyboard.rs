@@ -9,7 +9,8 @@
 //! reward process and the recorder have taken its last presses (iceoryx2 hands nobody the
 //! samples of a publisher that has gone).
 
-use super::sequence::{Sequence, teacher_sequence};
+use super::feedback::teacher_sequence;
+use super::sequence::Sequence;
 use crate::dashboard::{
     Chrome, DashboardState, KeyAction, KeyBindings, TerminalGuard, is_tty, render, terminal,
 };

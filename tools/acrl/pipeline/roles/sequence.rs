@@ -3,11 +3,8 @@
 //! process and the recorder skip a message whose `seq` they have seen, so each source numbers
 //! its messages above the last one's.
 
-use super::feedback::FeedbackState;
 use crate::pipeline::runtime::Session;
 use crate::pipeline::runtime::state::state_dir;
-use crate::pipeline::runtime::tick::Saved;
-use acrl_shared::messages::HumanFeedback;
 use acrl_shared::services::Role;
 use acrl_shared::state_file::{StateFile, config_hash};
 
@@ -52,28 +49,4 @@ pub(super) fn keyboard_sequence(ctx: &Session) -> u64 {
     let path = state_dir(&ctx.dir).join(SEQUENCE_FILE);
     let hash = config_hash(&ctx.cfg.to_toml());
     StateFile::read(&path, Role::Feedback.code(), hash).ok().flatten().map_or(0, |r| r.tick)
-}
-
-/// The generation of the newest simulated teacher of the run that saved a state, and the
-/// sequence number it would have sent next: a keyboard process that follows it on the feedback
-/// topic takes that generation and continues from that number, so the reward process and the
-/// recorder, which skip a message whose `seq` they have seen, take its presses. `None` if no
-/// teacher has saved a state in this run (or none that this build reads).
-pub(super) fn teacher_sequence(session: &Session) -> Option<(u32, u64)> {
-    let role = Role::Feedback;
-    let dir = crate::pipeline::runtime::state::state_dir(&session.dir);
-    let prefix = format!("{}.g", role.name());
-    let mut generations: Vec<u32> = std::fs::read_dir(&dir)
-        .ok()?
-        .flatten()
-        .filter_map(|e| e.file_name().to_str()?.strip_prefix(&prefix)?.strip_suffix(".state")?.parse().ok())
-        .collect();
-    generations.sort_unstable_by(|a, b| b.cmp(a));
-    let hash = acrl_shared::state_file::config_hash(&session.cfg.to_toml());
-    generations.into_iter().find_map(|g| {
-        let path = dir.join(format!("{prefix}{g}.state"));
-        let restored = acrl_shared::state_file::StateFile::read(&path, role.code(), hash).ok()??;
-        let st: Saved<FeedbackState, HumanFeedback> = postcard::from_bytes(&restored.payload).ok()?;
-        Some((g, st.role.seq))
-    })
 }

@@ -36,6 +36,12 @@ use std::sync::atomic::{AtomicI32, Ordering};
 use std::time::{Duration, Instant};
 use tracing::{debug, info, warn};
 
+mod folder;
+mod restart;
+mod swap;
+
+use folder::{check_folder, prepare_folder};
+
 /// What `acrl run` was asked to do.
 pub struct RunPlan {
     /// The resolved configuration.
@@ -65,13 +71,6 @@ const FINISH_TIMEOUT: Duration = Duration::from_secs(10);
 const SILENCE_LIMIT: Duration = Duration::from_secs(10);
 /// The supervisor's own pace: reaping children, progress, control requests.
 const SUPERVISOR_PERIOD: Duration = Duration::from_millis(20);
-
-/// Files of an earlier run in the same folder that this run rewrites. (Its recording
-/// segments go too, unless this run resumes from its state: then it appends segments.)
-const OUTPUTS: [&str; 4] = ["results", "latency", "logs", "summary.json"];
-
-/// What the state files, logs, results and histograms of a run take at most, bytes.
-const FOLDER_BYTES: u64 = 4 << 20;
 
 /// One started role process.
 struct Proc {
@@ -183,33 +182,6 @@ pub fn run(plan: &RunPlan) -> Result<summary::RunSummary, String> {
     Ok(summary)
 }
 
-/// Refuses a run folder that cannot take the run before anything starts: one that cannot be
-/// written (a read-only filesystem, no permission), or whose filesystem has less free space
-/// than the run will write (its recording's estimate for `run.steps` ticks, see
-/// [`crate::record::size`], and [`FOLDER_BYTES`] for the rest).
-fn check_folder(out: &Path, cfg: &Config, record: bool) -> Result<(), String> {
-    let unwritable = |e: std::io::Error| {
-        format!("{}: the run folder cannot be written ({e}); choose another --out", out.display())
-    };
-    std::fs::create_dir_all(out).map_err(unwritable)?;
-    storage::check_writable(out).map_err(unwritable)?;
-    let recording = if record { crate::record::size::estimate(cfg) } else { 0 };
-    let needed = recording + FOLDER_BYTES;
-    match storage::free_bytes(out) {
-        Some(free) if free < needed => Err(format!(
-            "{}: {} free there, and this run needs about {} ({} for the recording of {} ticks, {} for \
-             its state, logs and results); free some space, or choose another --out, fewer --steps or --no-record",
-            out.display(),
-            storage::format_bytes(free),
-            storage::format_bytes(needed),
-            storage::format_bytes(recording),
-            cfg.run.steps,
-            storage::format_bytes(FOLDER_BYTES),
-        )),
-        _ => Ok(()),
-    }
-}
-
 /// The signal (SIGINT, SIGTERM) that asked this run to stop, once one has.
 static STOP_SIGNAL: AtomicI32 = AtomicI32::new(0);
 
@@ -232,41 +204,6 @@ fn record_stop_signal() -> Result<(), String> {
         .map_err(|e| format!("cannot watch for {sig:?}: {e}"))?;
     }
     Ok(())
-}
-
-fn prepare_folder(out: &Path, cfg: &Config, fresh: bool) -> Result<(), String> {
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: cannot create: {e}", out.display()))?;
-    for old in OUTPUTS {
-        let p = out.join(old);
-        let _ = if p.is_dir() { std::fs::remove_dir_all(&p) } else { std::fs::remove_file(&p) };
-    }
-    // What writers killed before their rename left.
-    for e in std::fs::read_dir(out).into_iter().flatten().flatten() {
-        if storage::is_temp_name(&e.file_name().to_string_lossy()) {
-            let _ = std::fs::remove_file(e.path());
-        }
-    }
-    let state = state_dir(out);
-    if fresh {
-        let _ = std::fs::remove_dir_all(&state);
-    }
-    let resuming = state.is_dir() && std::fs::read_dir(&state).is_ok_and(|mut d| d.next().is_some());
-    if resuming {
-        info!("resuming from the state files in {} (--fresh starts anew)", state.display());
-    } else {
-        // A run that starts anew records anew.
-        for path in segment::segments(out) {
-            let _ = std::fs::remove_file(path);
-        }
-    }
-    std::fs::create_dir_all(out.join("logs")).map_err(|e| format!("{}: {e}", out.display()))?;
-    let config = out.join("config.toml");
-    storage::write_atomic(&config, cfg.to_toml().as_bytes()).map_err(|e| {
-        match storage::no_space(&config, &e) {
-            Some(full) => full.to_string(),
-            None => format!("{}: {e}", config.display()),
-        }
-    })
 }
 
 /// The message of the last line of `role`'s log (without its stamp), or the line itself.
@@ -537,30 +474,6 @@ impl<'a> Supervisor<'a> {
         Ok(())
     }
 
-    /// A newer reward generation has delivered: the older ones go.
-    fn complete_reward_swap(&mut self, generation: u32) -> Result<(), String> {
-        if generation <= self.reward_generation && self.reward_generation != 0 {
-            return Ok(());
-        }
-        let mut changed = false;
-        for p in self.procs.iter_mut().filter(|p| p.role == Role::Reward && p.generation < generation) {
-            if !p.retiring && p.exit.is_none() {
-                p.retiring = true;
-                kill(p, rustix::process::Signal::TERM);
-                changed = true;
-            }
-        }
-        if changed || generation > self.reward_generation {
-            self.reward_generation = generation;
-            if let Some(p) = self.procs.iter().find(|p| p.role == Role::Reward && p.generation == generation)
-            {
-                self.reward_code = source_code(self.plan, p.source.as_deref());
-            }
-            self.announce_sources()?;
-        }
-        Ok(())
-    }
-
     /// Reports, once, each running program of the user's that has said nothing for
     /// [`SILENCE_LIMIT`]: the loop waits for it (lockstep) or goes on without it (realtime).
     fn report_silent(&mut self) {
@@ -588,341 +501,6 @@ impl<'a> Supervisor<'a> {
     /// Whether the arm, the clock, has ended the run.
     fn run_ended(&self) -> bool {
         self.procs.iter().any(|p| p.role == Role::Arm && p.finished)
-    }
-
-    /// Reaps exited processes and schedules restarts. An error ends the run.
-    fn reap(&mut self) -> Result<(), String> {
-        let crashed = self.collect_exits();
-        self.schedule_restarts(crashed)
-    }
-
-    /// Reaps the processes that exited; returns those that ended before their work was done
-    /// (not retiring, not finished), with how they ended.
-    fn collect_exits(&mut self) -> Vec<(Role, ExitStatus, bool)> {
-        let mut crashed = Vec::new();
-        let (ended, steps) = (self.run_ended(), self.plan.cfg.run.steps);
-        // A person leaves the keyboard whenever they like.
-        let keyboard = self.human == HumanSource::Keyboard;
-        for i in 0..self.procs.len() {
-            let p = &mut self.procs[i];
-            if p.exit.is_some() {
-                continue;
-            }
-            if let Ok(Some(status)) = p.child.try_wait() {
-                p.exit = Some(status);
-                // A process that finished before the run's last tick while the run goes on
-                // was stopped from outside (a stray SIGTERM): it did not do its work.
-                let person = keyboard && p.role == Role::Feedback;
-                let cut_short = p.finished && p.finished_at < steps && !ended && !person;
-                if !p.retiring && (!p.finished || cut_short) && !self.abandon_swap(i, status) {
-                    crashed.push((self.procs[i].role, status, cut_short));
-                }
-            }
-        }
-        crashed
-    }
-
-    /// A reward process swapped in for a program of the user's that exited with an error
-    /// before its swap was complete, while the process it was to replace still delivers: the
-    /// swap is given up and the older source goes on. Whether it was. (Killed by a signal, it
-    /// is restarted by its policy, as any role.)
-    fn abandon_swap(&mut self, i: usize, status: ExitStatus) -> bool {
-        let p = &self.procs[i];
-        if p.role != Role::Reward || !p.users() || status.signal().is_some() {
-            return false;
-        }
-        let (generation, source) = (p.generation, p.source.clone().unwrap_or_default());
-        let older = self
-            .procs
-            .iter()
-            .find(|o| o.role == Role::Reward && o.generation < generation && o.exit.is_none() && !o.retiring);
-        let Some(older) = older else { return false };
-        let kept = older.source.clone();
-        let name = kept.clone().unwrap_or_else(|| self.plan.cfg.run.reward.name().to_string());
-        warn!(
-            "the reward process swapped in ({source}) exited ({status}) before it delivered; \
-             the swap is given up and the {name} source goes on:\n{}",
-            log_tail(self.dir, Role::Reward)
-        );
-        self.slots.get_mut(&Role::Reward).expect("the reward role").source = kept;
-        true
-    }
-
-    /// Schedules the restart of each crashed role by its policy, with backoff. An error ends
-    /// the run.
-    fn schedule_restarts(&mut self, crashed: Vec<(Role, ExitStatus, bool)>) -> Result<(), String> {
-        for (role, status, cut_short) in crashed {
-            // A full disk: restarting would fail the same way; the run stops with the cause.
-            if status.code() == Some(NO_SPACE_EXIT.into()) {
-                return Err(self.no_space_message(role));
-            }
-            // The dead process's ports must leave the services before its successor joins.
-            ipc::cleanup_dead_nodes();
-            self.same_failure(role, status, cut_short)?;
-            let policy = self.plan.cfg.supervisor.policy(role.name());
-            let slot = self.slots.get_mut(&role).expect("a started role");
-            let users = slot.source.as_deref().is_some_and(|s| s.starts_with(EXEC_PREFIX));
-            if let (Role::Reward, true, Some(fallback)) =
-                (role, users, self.plan.cfg.supervisor.fallback_reward)
-            {
-                warn!(
-                    "the reward process of the user's exited ({status}); \
-                     the built-in {fallback} source takes over (supervisor.fallback_reward)"
-                );
-                slot.source = Some(fallback.name().to_string());
-                slot.restart_at = Some(Instant::now());
-                continue;
-            }
-            let allowed = match policy {
-                RestartPolicy::Always => true,
-                RestartPolicy::OnFailure => !status.success() || cut_short,
-                RestartPolicy::Never => false,
-            };
-            if !allowed {
-                if role == Role::Record {
-                    warn!("the recorder exited ({status}); the run goes on without a recording");
-                    slot.stopped = true;
-                    // The arm no longer waits for it.
-                    let now = now_ns();
-                    self.recorded_out
-                        .send(Recorded { header: Header::new(Recorded::UNRECORDED, now, now) })?;
-                    continue;
-                }
-                return Err(format!(
-                    "the {} process exited ({status}) and its restart policy is {policy:?}:\n{}",
-                    role.name(),
-                    log_tail(self.dir, role)
-                ));
-            }
-            if slot.restarts >= self.plan.cfg.supervisor.max_restarts {
-                return Err(format!(
-                    "the {} process exited ({status}) after {} restarts, the limit:\n{}",
-                    role.name(),
-                    slot.restarts,
-                    log_tail(self.dir, role)
-                ));
-            }
-            let sv = &self.plan.cfg.supervisor;
-            let delay = (sv.backoff_ms * 2f64.powi(slot.failing.min(16) as i32)).min(sv.max_backoff_ms);
-            slot.failing += 1;
-            slot.restarts += 1;
-            slot.restart_at = Some(Instant::now() + Duration::from_secs_f64(delay / 1e3));
-            info!(
-                "the {} process exited ({status}); restart {} of at most {} in {delay:.0} ms",
-                role.name(),
-                slot.restarts,
-                self.plan.cfg.supervisor.max_restarts
-            );
-        }
-        self.procs.retain(|p| p.exit.is_none() || !p.retiring);
-        Ok(())
-    }
-
-    /// Counts a failure of `role` that ended its process with `status`; an error once the role
-    /// has failed the same way (exit status and last log line) `supervisor.max_same_failures`
-    /// times in a row without progress between. A process killed from outside (SIGKILL, or a
-    /// stray SIGTERM) did not fail: it ends the row.
-    fn same_failure(&mut self, role: Role, status: ExitStatus, cut_short: bool) -> Result<(), String> {
-        let killed = cut_short || status.signal() == Some(Signal::KILL.as_raw());
-        let failure = (!killed).then(|| format!("{status}: {}", last_message(self.dir, role)));
-        let tick = self.procs.iter().filter(|p| p.role == role).map(|p| p.tick).max().unwrap_or(0);
-        let limit = self.plan.cfg.supervisor.max_same_failures;
-        let slot = self.slots.get_mut(&role).expect("a started role");
-        let Some(failure) = failure else {
-            slot.same_failures = 0;
-            return Ok(());
-        };
-        if slot.last_failure.as_ref() == Some(&failure) && slot.same_failures > 0 {
-            slot.same_failures += 1;
-        } else {
-            slot.same_failures = 1;
-            slot.last_failure = Some(failure);
-        }
-        slot.failed_at_tick = tick;
-        if slot.same_failures >= limit {
-            let tail = log_tail(self.dir, role);
-            let said = if tail.is_empty() { String::new() } else { format!(":\n{tail}") };
-            return Err(format!(
-                "the {} process failed the same way {limit} times in a row ({status}), and is not \
-                 restarted again (supervisor.max_same_failures){said}",
-                role.name(),
-            ));
-        }
-        Ok(())
-    }
-
-    /// The one message of a run stopped by a full disk: the role's own (its log's last line
-    /// names the file and the free space), or, if the disk was too full for that line, the run
-    /// folder and its free space.
-    fn no_space_message(&self, role: Role) -> String {
-        let said = last_message(self.dir, role);
-        let cause =
-            if said.contains("no space left") { said } else { storage::NoSpace::at(self.dir).to_string() };
-        format!(
-            "the {} process could not write: {cause}; the run stops (the state files and the finished \
-             recording segments are kept: free some space and run again with the same --name and --out to resume)",
-            role.name()
-        )
-    }
-
-    /// Starts the restarts whose time has come; returns how many.
-    fn restart_due(&mut self) -> Result<usize, String> {
-        let now = Instant::now();
-        let due: Vec<Role> = self
-            .slots
-            .iter()
-            .filter(|(_, s)| s.restart_at.is_some_and(|t| t <= now))
-            .map(|(r, _)| *r)
-            .collect();
-        for &role in &due {
-            self.slots.get_mut(&role).expect("a slot").restart_at = None;
-            self.spawn(role)?;
-        }
-        Ok(due.len())
-    }
-
-    /// Answers `acrl status` and carries out `acrl swap`.
-    fn serve_control(&mut self) -> Result<(), String> {
-        while let Some(request) = self.server.receive().map_err(|e| format!("control service: {e:?}"))? {
-            let req = *request;
-            let message = match req.kind {
-                ControlRequest::STATUS => Ok(String::new()),
-                ControlRequest::SWAP_REWARD => self.swap_reward(req.arg, req.command()),
-                ControlRequest::SWAP_FEEDBACK => self.swap_feedback(req.arg, req.command()),
-                k => Err(format!("unknown request {k}")),
-            };
-            let mut resp = self.status();
-            match message {
-                Ok(m) => {
-                    resp.ok = 1;
-                    resp.set_message(&m);
-                }
-                Err(m) => resp.set_message(&m),
-            }
-            let _ = request.send_copy(resp);
-        }
-        Ok(())
-    }
-
-    fn swap_reward(&mut self, code: u32, command: Option<&str>) -> Result<String, String> {
-        let source = match (code, command) {
-            (EXTERNAL_SOURCE, Some(c)) => format!("{EXEC_PREFIX}{c}"),
-            (EXTERNAL_SOURCE, None) => {
-                return Err("no command given for an exec: reward source".into());
-            }
-            _ => u8::try_from(code)
-                .ok()
-                .and_then(RewardSource::from_code)
-                .ok_or_else(|| format!("unknown reward source {code}"))?
-                .name()
-                .to_string(),
-        };
-        if self
-            .procs
-            .iter()
-            .any(|p| p.role == Role::Reward && p.exit.is_none() && p.generation > self.reward_generation)
-        {
-            return Err("a reward swap is already under way".into());
-        }
-        self.slots.get_mut(&Role::Reward).expect("the reward role").source = Some(source.clone());
-        self.spawn(Role::Reward)?;
-        Ok(format!("starting a {source} reward process; the current one stops once it delivers"))
-    }
-
-    fn swap_feedback(&mut self, code: u32, command: Option<&str>) -> Result<String, String> {
-        // A teacher of the user's takes the simulated teacher's place in the protocol.
-        let users = match (code, command) {
-            (EXTERNAL_SOURCE, Some(c)) => Some(format!("{EXEC_PREFIX}{c}")),
-            (EXTERNAL_SOURCE, None) => return Err("no command given for an exec: feedback source".into()),
-            _ => None,
-        };
-        let human = match users {
-            Some(_) => HumanSource::Teacher,
-            None => HumanSource::from_code(code).ok_or_else(|| format!("unknown feedback source {code}"))?,
-        };
-        let name = self.plan.name.clone();
-        // Whatever feedback process runs now goes; a new teacher takes over its state.
-        for p in self.procs.iter_mut().filter(|p| p.role == Role::Feedback && p.exit.is_none()) {
-            p.retiring = true;
-            kill(p, rustix::process::Signal::TERM);
-        }
-        let slot = self
-            .slots
-            .entry(Role::Feedback)
-            .or_insert_with(|| Slot::after_earlier_runs(self.dir, Role::Feedback));
-        slot.restart_at = None;
-        self.human = human;
-        let message = match human {
-            HumanSource::Teacher => {
-                slot.stopped = false;
-                let message = match &users {
-                    Some(s) => format!("a {s} teacher takes over"),
-                    None => "the simulated teacher takes over".to_string(),
-                };
-                slot.source = Some(users.unwrap_or_else(|| "teacher".into()));
-                self.feedback_generation = slot.next_generation;
-                self.spawn(Role::Feedback)?;
-                message
-            }
-            HumanSource::Keyboard => {
-                slot.stopped = true;
-                self.feedback_generation = slot.next_generation;
-                format!("waiting for a person: run `acrl feedback --run {name} --keyboard` in a terminal")
-            }
-            HumanSource::None => {
-                slot.stopped = true;
-                "no more human feedback".to_string()
-            }
-        };
-        self.announce_sources()?;
-        Ok(message)
-    }
-
-    fn status(&self) -> ControlResponse {
-        let mut resp = ControlResponse {
-            tick: self.tick,
-            steps: self.plan.cfg.run.steps,
-            reward_source: self.reward_code,
-            human_source: self.human.code(),
-            mode: u32::from(self.plan.cfg.run.mode == Mode::Realtime),
-            ..ControlResponse::default()
-        };
-        let mut n = 0;
-        for p in self.procs.iter().filter(|p| p.exit.is_none() || p.finished).take(MAX_PROCESSES) {
-            let state = if p.retiring {
-                ProcessRow::RETIRING
-            } else if p.finished {
-                ProcessRow::FINISHED
-            } else if p.ready {
-                ProcessRow::RUNNING
-            } else {
-                ProcessRow::STARTING
-            };
-            let restarts = self.slots.get(&p.role).map_or(0, |s| s.restarts);
-            resp.rows[n] = ProcessRow {
-                tick: p.tick,
-                role: p.role.code(),
-                pid: p.child.id(),
-                generation: p.generation,
-                restarts,
-                state,
-                reserved: 0,
-            };
-            n += 1;
-        }
-        for (role, slot) in &self.slots {
-            if n < MAX_PROCESSES && slot.restart_at.is_some() {
-                resp.rows[n] = ProcessRow {
-                    role: role.code(),
-                    restarts: slot.restarts,
-                    state: ProcessRow::DOWN,
-                    ..Default::default()
-                };
-                n += 1;
-            }
-        }
-        resp.n = n as u32;
-        resp
     }
 
     /// Every role has finished its work: the recorder has written its file, the others wait.

@@ -1,0 +1,303 @@
+//! What crashed processes leave in a domain's shared memory and folders, found and removed:
+//! dead nodes and their ports, half-created nodes and services, stray monitor files, and the
+//! idle files of a finished run; and the live nodes of a run, found by name.
+
+use super::{Svc, config};
+use iceoryx2::node::{NodeCleanupFailure, NodeView};
+use iceoryx2::prelude::*;
+use std::path::{Path as FsPath, PathBuf};
+/// Removes what dead iceoryx2 nodes of this process's domain left behind; see
+/// [`cleanup_dead_nodes_in`].
+pub fn cleanup_dead_nodes() -> usize {
+    config().map_or(0, cleanup_dead_nodes_in)
+}
+
+/// Removes what dead iceoryx2 nodes of the domain `cfg` left behind (their shared memory, their
+/// ports in the services). iceoryx2 does not notice dead processes by itself: somebody must
+/// call this. Returns how many dead nodes were cleaned.
+pub fn cleanup_dead_nodes_in(cfg: &Config) -> usize {
+    let mut dead = Vec::new();
+    let _ = Node::<Svc>::list(cfg, |state| {
+        if let NodeState::Dead(view) = state {
+            dead.push(view);
+        }
+        CallbackProgression::Continue
+    });
+    let cleaned = dead
+        .into_iter()
+        .filter(|view| {
+            let id = view.id().value();
+            // Without its details file iceoryx2 looks for the node in its default domain.
+            if view.details().is_none() {
+                return remove_node_files(cfg, id);
+            }
+            match view.clone().try_remove_stale_resources() {
+                Ok(()) | Err(NodeCleanupFailure::ResourcesAlreadyCleanedUp) => true,
+                // Another process cleans it right now: its files are not ours to remove.
+                Err(NodeCleanupFailure::AnotherInstanceIsCleaningUpTheNode) => false,
+                Err(_) => remove_node_files(cfg, id),
+            }
+        })
+        .count();
+    cleaned + remove_half_created_nodes(cfg)
+}
+
+/// The `nodes` folder of the domain `cfg`.
+fn nodes_dir(cfg: &Config) -> PathBuf {
+    PathBuf::from(cfg.global.node_dir().to_string())
+}
+
+/// Removes the files of the dead node `id` that iceoryx2 itself could not remove. A node
+/// killed while it was being dropped has lost its details file, which holds the domain it
+/// lives in: iceoryx2's cleanup then looks for it in its default domain and fails. iceoryx2 has
+/// found its monitor dead (no process holds it), so nobody else uses these files.
+fn remove_node_files(cfg: &Config, id: u128) -> bool {
+    let prefix = cfg.global.prefix.to_string();
+    let nodes = nodes_dir(cfg);
+    let id = id.to_string();
+    remove_files_of_node(&nodes, &prefix, &id);
+    !nodes.join(&id).exists() && !nodes.join(format!("{prefix}{id}.node_monitor")).exists()
+}
+
+/// Removes node `id`'s folder and monitor files from the iceoryx2 `nodes` folder.
+fn remove_files_of_node(nodes: &FsPath, prefix: &str, id: &str) {
+    let _ = std::fs::remove_dir_all(nodes.join(id));
+    for suffix in ["node_monitor", "node_monitor_context", "node_monitor_owner_lock"] {
+        let _ = std::fs::remove_file(nodes.join(format!("{prefix}{id}.{suffix}")));
+    }
+}
+
+/// Removes the files of nodes whose process died while iceoryx2 was still creating the node,
+/// or while it was removing it (killed during start-up or at its end): iceoryx2 does not list
+/// such a node at all, so neither its own dead-node cleanup nor any other of its functions
+/// removes it; this scan of its `nodes` folder does. Only nodes whose process is gone are
+/// touched, and files that tell no process only once they are older than any creation takes.
+fn remove_half_created_nodes(cfg: &Config) -> usize {
+    let prefix = cfg.global.prefix.to_string();
+    let nodes = nodes_dir(cfg);
+    let Ok(entries) = std::fs::read_dir(&nodes) else { return 0 };
+    let mut removed = remove_stray_monitor_files(cfg, &nodes, &prefix);
+    for entry in entries.flatten() {
+        let dir = entry.path();
+        if !dir.is_dir() {
+            continue;
+        }
+        let id = entry.file_name().to_string_lossy().to_string();
+        let gone = match node_details(&dir.join(format!("{prefix}node.details"))) {
+            Some((_, pid)) => !process_alive(pid),
+            None => older_than_creation(cfg, &dir),
+        };
+        if !gone {
+            continue;
+        }
+        let monitor = nodes.join(format!("{prefix}{id}.node_monitor"));
+        // A listed (fully created) node is left to iceoryx2's own cleanup.
+        let half_created = std::fs::metadata(&monitor)
+            .map(|m| std::os::unix::fs::PermissionsExt::mode(&m.permissions()) & 0o400 == 0)
+            .unwrap_or(true);
+        if !half_created {
+            continue;
+        }
+        remove_files_of_node(&nodes, &prefix, &id);
+        removed += 1;
+    }
+    removed
+}
+
+/// Removes the companions of a node's monitor (`<prefix><id>.node_monitor_context` and
+/// `_owner_lock`) whose monitor itself is gone and whose node has no folder: iceoryx2 removes
+/// the monitor first and its context last, so these are the remains of a process killed while
+/// its node was being removed, or while it was being created (then only once they are older
+/// than any creation takes). Returns how many nodes' remains were removed.
+fn remove_stray_monitor_files(cfg: &Config, nodes: &FsPath, prefix: &str) -> usize {
+    let Ok(entries) = std::fs::read_dir(nodes) else { return 0 };
+    let mut removed = 0;
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().to_string();
+        let Some(id) = name.strip_prefix(prefix).and_then(|n| n.strip_suffix(".node_monitor_context")) else {
+            continue;
+        };
+        let monitor = nodes.join(format!("{prefix}{id}.node_monitor"));
+        let owner_lock = nodes.join(format!("{prefix}{id}.node_monitor_owner_lock"));
+        let stray = !monitor.exists()
+            && !nodes.join(id).exists()
+            && (owner_lock.exists() || older_than_creation(cfg, &entry.path()));
+        if stray {
+            remove_files_of_node(nodes, prefix, id);
+            removed += 1;
+        }
+    }
+    removed
+}
+
+/// Removes the static descriptions of services (and of their payload types) that a process
+/// killed while creating them left unfinished. iceoryx2 writes such a file with the owner's
+/// read and write permission and makes it read-only once it is complete; until an unfinished
+/// one goes, nobody can open or create the service, and iceoryx2 has no call that removes it.
+/// It is called once iceoryx2 has waited its creation timeout for such a service in vain, so
+/// only files unchanged for half that long are touched (the last write of a process killed
+/// while its opener waited can be younger than the whole timeout). Returns how many were
+/// removed.
+pub(super) fn remove_half_created_services(cfg: &Config) -> usize {
+    let min_age = cfg.global.creation_timeout / 2;
+    let prefix = cfg.global.prefix.to_string();
+    let Ok(entries) = std::fs::read_dir(cfg.global.service_dir().to_string()) else { return 0 };
+    let unfinished =
+        |m: &std::fs::Metadata| std::os::unix::fs::PermissionsExt::mode(&m.permissions()) & 0o777 == 0o600;
+    entries
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
+        .filter(|e| {
+            e.metadata().is_ok_and(|m| {
+                m.is_file()
+                    && unfinished(&m)
+                    && m.modified().is_ok_and(|t| t.elapsed().is_ok_and(|age| age > min_age))
+            })
+        })
+        .filter(|e| std::fs::remove_file(e.path()).is_ok())
+        .count()
+}
+
+/// Whether `path` was last changed longer ago than iceoryx2 gives any creation.
+fn older_than_creation(cfg: &Config, path: &FsPath) -> bool {
+    let limit = cfg.global.creation_timeout;
+    std::fs::metadata(path).and_then(|m| m.modified()).is_ok_and(|t| t.elapsed().is_ok_and(|age| age > limit))
+}
+
+/// Whether process `pid` exists.
+fn process_alive(pid: i32) -> bool {
+    rustix::process::Pid::from_raw(pid).is_some_and(|p| rustix::process::test_kill_process(p).is_ok())
+}
+
+/// The node name and process id in an iceoryx2 node details file.
+fn node_details(path: &FsPath) -> Option<(String, i32)> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let table: toml::Table = text.parse().ok()?;
+    let name = table.get("name")?.as_str()?.to_string();
+    let pid = i32::try_from(table.get("process")?.as_integer()?).ok()?;
+    Some((name, pid))
+}
+
+/// The names and process ids of the live nodes of this process's domain whose name starts
+/// with `prefix`.
+pub fn live_nodes(prefix: &str) -> Vec<(String, u32)> {
+    config().map(|cfg| live_nodes_in(cfg, prefix)).unwrap_or_default()
+}
+
+/// The names and process ids of the live nodes of the domain `cfg` whose name starts with
+/// `prefix`.
+pub fn live_nodes_in(cfg: &Config, prefix: &str) -> Vec<(String, u32)> {
+    let mut found = Vec::new();
+    let _ = Node::<Svc>::list(cfg, |state| {
+        if let NodeState::Alive(view) = state
+            && let Some(details) = view.details()
+        {
+            let name = details.name().to_string();
+            if name.starts_with(prefix) {
+                found.push((name, details.process_id().value() as u32));
+            }
+        }
+        CallbackProgression::Continue
+    });
+    found
+}
+
+/// What is left of the nodes of a domain.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Nodes {
+    /// No node at all, not even a half-created one's files.
+    None,
+    /// Some node's process is alive (of any program using the domain).
+    Alive,
+    /// Only nodes that are dead, being cleaned up or being created: not yet settled.
+    Unsettled,
+}
+
+/// What is left of the nodes of the domain `cfg`.
+pub fn nodes_in(cfg: &Config) -> Nodes {
+    let (mut alive, mut other) = (false, false);
+    let listed = Node::<Svc>::list(cfg, |state| {
+        match state {
+            NodeState::Alive(_) => alive = true,
+            _ => other = true,
+        }
+        CallbackProgression::Continue
+    });
+    if alive {
+        return Nodes::Alive;
+    }
+    // A node being created or removed right now can make the listing fail; a node folder
+    // without a listed node is one being created, or the remains of one killed meanwhile.
+    if other || listed.is_err() || has_node_files(cfg) { Nodes::Unsettled } else { Nodes::None }
+}
+
+/// Whether the domain's `nodes` folder holds any file of the domain (its prefix), directly or
+/// in a node's folder.
+fn has_node_files(cfg: &Config) -> bool {
+    let prefix = cfg.global.prefix.to_string();
+    let ours = |dir: &FsPath| {
+        std::fs::read_dir(dir)
+            .is_ok_and(|d| d.flatten().any(|e| e.file_name().to_string_lossy().starts_with(&prefix)))
+    };
+    let nodes = nodes_dir(cfg);
+    ours(&nodes)
+        || std::fs::read_dir(&nodes)
+            .is_ok_and(|d| d.flatten().any(|e| e.file_type().is_ok_and(|t| t.is_dir()) && ours(&e.path())))
+}
+
+/// [`remove_idle_iceoryx2_files_in`] for this process's domain.
+pub fn remove_idle_iceoryx2_files() {
+    if let Ok(cfg) = config() {
+        remove_idle_iceoryx2_files_in(cfg);
+    }
+}
+
+/// When no iceoryx2 node is left in the domain `cfg`, removes the files iceoryx2 keeps even
+/// after a clean exit (its global management segment in /dev/shm and its empty folders) and the
+/// orphans of killed processes, so a finished run leaves nothing behind. Does nothing while
+/// any node of the domain, of any program, is alive. Returns whether the domain was idle.
+pub fn remove_idle_iceoryx2_files_in(cfg: &Config) -> bool {
+    if nodes_in(cfg) != Nodes::None {
+        return false;
+    }
+    // iceoryx2's own removal of the segment every node opens; it must not be in use, which
+    // the check above makes sure of.
+    // SAFETY: no process uses the domain: it has no node, alive or dead.
+    let _ = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<Svc>(cfg) };
+    remove_orphan_files(cfg);
+    remove_empty_dirs(&PathBuf::from(cfg.global.root_path().to_string()));
+    true
+}
+
+/// Removes every file of the idle domain `cfg`: the connections or data segments a process
+/// killed while creating them left in /dev/shm, the static descriptions of services it was
+/// creating, and the sockets of its listeners (`<root>/<prefix>*.event`). No node's cleanup
+/// knows of these, and iceoryx2 has no function that removes them: a scan by the domain's
+/// prefix does, which is safe only because the domain has no node left.
+fn remove_orphan_files(cfg: &Config) {
+    let prefix = cfg.global.prefix.to_string();
+    let root = PathBuf::from(cfg.global.root_path().to_string());
+    let services = PathBuf::from(cfg.global.service_dir().to_string());
+    for dir in [PathBuf::from("/dev/shm"), services, root] {
+        let Ok(entries) = std::fs::read_dir(&dir) else { continue };
+        for entry in entries.flatten() {
+            let is_file = entry.file_type().is_ok_and(|t| !t.is_dir());
+            if entry.file_name().to_string_lossy().starts_with(&prefix) && is_file {
+                let _ = std::fs::remove_file(entry.path());
+            }
+        }
+    }
+}
+
+/// Removes `dir` and its subdirectories if they hold no files.
+fn remove_empty_dirs(dir: &FsPath) {
+    if let Ok(entries) = std::fs::read_dir(dir) {
+        for entry in entries.flatten() {
+            if entry.file_type().is_ok_and(|t| t.is_dir()) {
+                remove_empty_dirs(&entry.path());
+            }
+        }
+    }
+    // Fails, harmlessly, if anything is left inside.
+    let _ = std::fs::remove_dir(dir);
+}
