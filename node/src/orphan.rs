@@ -21,6 +21,24 @@ const SETTLE_LIMIT: Duration = Duration::from_secs(3);
 /// cleanup has ended.
 const SETTLE_PAUSE: Duration = Duration::from_millis(10);
 
+/// Why a process could not set up how it learns of a stop request or its supervisor's death.
+#[derive(Debug, thiserror::Error)]
+pub enum WatchError {
+    /// iceoryx2's handler of SIGTERM and SIGINT could not be installed.
+    #[error("cannot create a WaitSet: {0}")]
+    WaitSet(String),
+    /// Linux did not take the parent-death signal.
+    #[error("cannot ask to be told of the supervisor's death: {0}")]
+    DeathSignal(rustix::io::Errno),
+}
+
+/// For the callers that still report messages (the supervisor, the commands).
+impl From<WatchError> for String {
+    fn from(e: WatchError) -> Self {
+        e.to_string()
+    }
+}
+
 /// The supervisor that started this process, if one did.
 fn supervisor() -> Option<Pid> {
     let pid = std::env::var(SUPERVISOR_PID_VAR).ok()?.parse::<i32>().ok()?;
@@ -29,13 +47,12 @@ fn supervisor() -> Option<Pid> {
 
 /// Makes the supervisor's death a SIGTERM for this process, which ends a role as at the end of
 /// a run. To be called first thing in a role process, before anything can take a while.
-pub fn watch_supervisor() -> Result<(), String> {
+pub fn watch_supervisor() -> Result<(), WatchError> {
     let Some(parent) = supervisor() else { return Ok(()) };
     // iceoryx2 takes SIGTERM as a request to stop only once its handler is installed, which it
     // does on its first look for one: until then SIGTERM would kill the process outright.
     take_termination_requests()?;
-    rustix::process::set_parent_process_death_signal(Some(Signal::TERM))
-        .map_err(|e| format!("cannot ask to be told of the supervisor's death: {e}"))?;
+    rustix::process::set_parent_process_death_signal(Some(Signal::TERM)).map_err(WatchError::DeathSignal)?;
     // The supervisor may have died before the request: nobody will send the signal then.
     if rustix::process::getppid() != Some(parent) {
         let _ = rustix::process::kill_process(rustix::process::getpid(), Signal::TERM);
@@ -45,11 +62,11 @@ pub fn watch_supervisor() -> Result<(), String> {
 
 /// Installs iceoryx2's handler for SIGTERM and SIGINT, through a look for a request that cannot
 /// have come yet (the handler was not there to take it).
-pub fn take_termination_requests() -> Result<(), String> {
+pub fn take_termination_requests() -> Result<(), WatchError> {
     let ws = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
         .create::<Svc>()
-        .map_err(|e| format!("cannot create a WaitSet: {e:?}"))?;
+        .map_err(|e| WatchError::WaitSet(format!("{e:?}")))?;
     // An empty WaitSet looks for a request and then refuses to wait: the look is all it takes.
     let _ = ws.wait_and_process_once_with_timeout(|_| CallbackProgression::Stop, Duration::ZERO);
     Ok(())

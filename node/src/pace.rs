@@ -7,6 +7,7 @@
 //! the other one.
 
 use super::ipc::{Ipc, Svc};
+use crate::ipc::IpcError;
 use acrl_shared::services::Topic;
 use acrl_shared::{Config, HumanSource, Mode};
 use iceoryx2::port::notifier::Notifier;
@@ -83,7 +84,7 @@ pub struct OffPathWake {
 
 impl OffPathWake {
     /// The notifiers of [`Topic::Ticks`] and [`Topic::RecordTicks`].
-    pub fn open(ipc: &Ipc, cfg: &Config) -> Result<Self, String> {
+    pub fn open(ipc: &Ipc, cfg: &Config) -> Result<Self, IpcError> {
         Ok(Self {
             ahead: ipc.event_notifier(Topic::Ticks)?,
             record: ipc.event_notifier(Topic::RecordTicks)?,

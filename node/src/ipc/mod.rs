@@ -126,28 +126,36 @@ pub fn init_logging() {
 
 /// iceoryx2's configuration with the root folder `root` and the file prefix `prefix` laid over
 /// it, where given.
-pub fn domain_config(root: Option<&str>, prefix: Option<&str>) -> Result<Config, String> {
+pub fn domain_config(root: Option<&str>, prefix: Option<&str>) -> Result<Config, IpcError> {
     // Reading iceoryx2's configuration warns that there is no config file, as expected.
     init_logging();
     let mut cfg = Config::global_config().clone();
     if let Some(root) = root.filter(|r| !r.is_empty()) {
         // iceoryx2 joins file names to the root as they are: it must end in a separator.
         let dir = if root.ends_with('/') { root.to_string() } else { format!("{root}/") };
-        let path = Path::new(dir.as_bytes())
-            .map_err(|e| format!("{ROOT_VAR}={root}: not a path iceoryx2 accepts ({e:?})"))?;
+        let path = Path::new(dir.as_bytes()).map_err(|e| IpcError::Domain {
+            var: ROOT_VAR,
+            value: root.into(),
+            what: "path",
+            reason: format!("{e:?}"),
+        })?;
         cfg.global.set_root_path(&path);
     }
     if let Some(prefix) = prefix.filter(|p| !p.is_empty()) {
-        cfg.global.prefix = FileName::new(prefix.as_bytes())
-            .map_err(|e| format!("{PREFIX_VAR}={prefix}: not a file name iceoryx2 accepts ({e:?})"))?;
+        cfg.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| IpcError::Domain {
+            var: PREFIX_VAR,
+            value: prefix.into(),
+            what: "file name",
+            reason: format!("{e:?}"),
+        })?;
     }
     Ok(cfg)
 }
 
 /// This process's iceoryx2 configuration: iceoryx2's own, with [`ROOT_VAR`] and [`PREFIX_VAR`]
 /// laid over it. Every node and every scan of iceoryx2's files in the pipeline uses it.
-pub fn config() -> Result<&'static Config, String> {
-    static CONFIG: OnceLock<Result<Config, String>> = OnceLock::new();
+pub fn config() -> Result<&'static Config, IpcError> {
+    static CONFIG: OnceLock<Result<Config, IpcError>> = OnceLock::new();
     let var = |name| std::env::var(name).ok();
     CONFIG
         .get_or_init(|| domain_config(var(ROOT_VAR).as_deref(), var(PREFIX_VAR).as_deref()))
@@ -161,8 +169,12 @@ pub struct Ipc {
     run: String,
 }
 
-fn svc_name(name: &str) -> Result<ServiceName, String> {
-    ServiceName::new(name).map_err(|e| format!("invalid service name {name}: {e:?}"))
+fn svc_name(name: &str) -> Result<ServiceName, IpcError> {
+    ServiceName::new(name).map_err(|e| IpcError::Name {
+        what: "service",
+        name: name.into(),
+        reason: format!("{e:?}"),
+    })
 }
 
 /// How a publish-subscribe service is set up.
@@ -176,23 +188,25 @@ struct Qos {
     max_subscribers: usize,
 }
 
-/// Turns an open-or-create failure into a message a user can act on.
-fn open_error(run: &str, service: &str, type_name: &str, e: PublishSubscribeOpenOrCreateError) -> String {
+/// Turns an open-or-create failure into an error a user can act on.
+fn open_error(
+    run: &str,
+    service: &str,
+    type_name: &'static str,
+    e: PublishSubscribeOpenOrCreateError,
+) -> IpcError {
     match e {
         PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
             PublishSubscribeOpenError::IncompatibleTypes,
-        ) => format!(
-            "service {service} carries another payload layout than this build's {type_name}: \
-             a process of a different acrl build is using run '{run}'; stop it, or run under another --name"
-        ),
+        ) => IpcError::Layout { service: service.into(), type_name, run: run.into() },
         PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
             PublishSubscribeOpenError::IncompatibleOverflowBehavior,
         )
         | PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
             PublishSubscribeOpenError::DoesNotSupportRequestedMinBufferSize
             | PublishSubscribeOpenError::DoesNotSupportRequestedMinHistorySize,
-        ) => format!("service {service} was created with other settings by another acrl build ({e:?})"),
-        e => format!("cannot open service {service}: {e:?}"),
+        ) => IpcError::Settings { service: service.into(), reason: format!("{e:?}") },
+        e => IpcError::port("open service", service, e),
     }
 }
 
@@ -203,9 +217,13 @@ const NODE_CREATION_PAUSE: Duration = Duration::from_millis(20);
 
 impl Ipc {
     /// Creates the node `acrl/<run>/<role>`.
-    pub fn new(run: &str, role: &str) -> Result<Self, String> {
+    pub fn new(run: &str, role: &str) -> Result<Self, IpcError> {
         let name = node_name(run, role);
-        let node_name = NodeName::new(&name).map_err(|e| format!("invalid node name {name}: {e:?}"))?;
+        let node_name = NodeName::new(&name).map_err(|e| IpcError::Name {
+            what: "node",
+            name: name.clone(),
+            reason: format!("{e:?}"),
+        })?;
         let cfg = config()?;
         let create = || {
             NodeBuilder::new()
@@ -224,7 +242,7 @@ impl Ipc {
                     tries += 1;
                     std::thread::sleep(NODE_CREATION_PAUSE);
                 }
-                r => break r.map_err(|e| format!("cannot create iceoryx2 node {name}: {e:?}"))?,
+                r => break r.map_err(|e| IpcError::Node { node: name, reason: format!("{e:?}") })?,
             }
         };
         Ok(Self { node, run: run.to_string() })
@@ -243,7 +261,7 @@ impl Ipc {
     fn pubsub<T: Debug + ZeroCopySend + Copy + 'static>(
         &self,
         topic: Topic,
-    ) -> Result<PubSubFactory<Svc, T, ()>, String> {
+    ) -> Result<PubSubFactory<Svc, T, ()>, IpcError> {
         // Every process opens a topic with the same settings; the lossy ones (status, info,
         // sources) may overwrite old samples, the data topics never do. Of info and sources
         // only the newest sample matters, so that is all a late subscriber gets.
@@ -262,7 +280,7 @@ impl Ipc {
     fn watch_pubsub<T: Debug + ZeroCopySend + Copy + 'static>(
         &self,
         topic: Topic,
-    ) -> Result<PubSubFactory<Svc, T, ()>, String> {
+    ) -> Result<PubSubFactory<Svc, T, ()>, IpcError> {
         let qos = Qos { lossy: true, history: 0, max_buffer: WATCH_BUFFER, max_subscribers: MAX_WATCHERS };
         self.pubsub_named(&watch_service_name(&self.run, topic), qos)
     }
@@ -271,7 +289,7 @@ impl Ipc {
         &self,
         name: &str,
         qos: Qos,
-    ) -> Result<PubSubFactory<Svc, T, ()>, String> {
+    ) -> Result<PubSubFactory<Svc, T, ()>, IpcError> {
         let type_name = std::any::type_name::<T>();
         let service = svc_name(name)?;
         let opened = self
@@ -296,7 +314,7 @@ impl Ipc {
     fn event(
         &self,
         topic: Topic,
-    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<Svc>, String> {
+    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<Svc>, IpcError> {
         let opened = self
             .node
             .service_builder(&svc_name(&service_name(&self.run, topic))?)
@@ -313,9 +331,7 @@ impl Ipc {
             {
                 self.event(topic)
             }
-            r => {
-                r.map_err(|e| format!("cannot open event service {}: {e:?}", service_name(&self.run, topic)))
-            }
+            r => r.map_err(|e| IpcError::port("open event service", service_name(&self.run, topic), e)),
         }
     }
 
@@ -331,7 +347,7 @@ impl Ipc {
     pub fn outbox<T: Debug + ZeroCopySend + Copy + 'static>(
         &self,
         topic: Topic,
-    ) -> Result<Outbox<T>, String> {
+    ) -> Result<Outbox<T>, IpcError> {
         let publisher = self
             .pubsub::<T>(topic)?
             .publisher_builder()
@@ -343,12 +359,12 @@ impl Ipc {
                 }
             })
             .create()
-            .map_err(|e| format!("cannot publish on {}: {e:?}", service_name(&self.run, topic)))?;
+            .map_err(|e| IpcError::port("publish on", service_name(&self.run, topic), e))?;
         let notifier = self
             .event(topic)?
             .notifier_builder()
             .create()
-            .map_err(|e| format!("cannot notify on {}: {e:?}", service_name(&self.run, topic)))?;
+            .map_err(|e| IpcError::port("notify on", service_name(&self.run, topic), e))?;
         let copy = if WATCHED.contains(&topic) { self.watch_copy(topic) } else { None };
         Ok(Outbox { publisher, notifier, topic, copy })
     }
@@ -360,7 +376,7 @@ impl Ipc {
             let publisher = service
                 .publisher_builder()
                 .create()
-                .map_err(|e| format!("cannot publish on {}: {e:?}", watch_service_name(&self.run, topic)))?;
+                .map_err(|e| IpcError::port("publish on", watch_service_name(&self.run, topic), e))?;
             Ok(WatchCopy { publisher, service })
         });
         opened.map_err(|e| tracing::warn!("no copy of {} for acrl watch: {e}", topic.name())).ok()
@@ -372,20 +388,17 @@ impl Ipc {
     pub fn watch_reader<T: Debug + ZeroCopySend + Copy + 'static>(
         &self,
         topic: Topic,
-    ) -> Result<Reader<T>, String> {
+    ) -> Result<Reader<T>, IpcError> {
         let name = watch_service_name(&self.run, topic);
-        let subscriber = self
-            .watch_pubsub::<T>(topic)?
-            .subscriber_builder()
-            .buffer_size(WATCH_BUFFER)
-            .create()
-            .map_err(|e| match e {
-                iceoryx2::port::subscriber::SubscriberCreateError::ExceedsMaxSupportedSubscribers => format!(
-                    "run '{}' has as many watchers as it takes ({MAX_WATCHERS}): leave one first",
-                    self.run
-                ),
-                e => format!("cannot subscribe to {name}: {e:?}"),
-            })?;
+        let subscriber =
+            self.watch_pubsub::<T>(topic)?.subscriber_builder().buffer_size(WATCH_BUFFER).create().map_err(
+                |e| match e {
+                    iceoryx2::port::subscriber::SubscriberCreateError::ExceedsMaxSupportedSubscribers => {
+                        IpcError::Watchers { run: self.run.clone(), max: MAX_WATCHERS }
+                    }
+                    e => IpcError::port("subscribe to", name, e),
+                },
+            )?;
         Ok(Reader { subscriber, topic })
     }
 
@@ -394,7 +407,7 @@ impl Ipc {
         &self,
         topic: Topic,
         buffer: usize,
-    ) -> Result<Inbox<T>, String> {
+    ) -> Result<Inbox<T>, IpcError> {
         self.inbox_woken_by(topic, topic, buffer)
     }
 
@@ -406,7 +419,7 @@ impl Ipc {
         topic: Topic,
         wake: Topic,
         buffer: usize,
-    ) -> Result<Inbox<T>, String> {
+    ) -> Result<Inbox<T>, IpcError> {
         Ok(Inbox { reader: self.reader(topic, buffer)?, listener: self.event_listener(wake)? })
     }
 
@@ -417,7 +430,7 @@ impl Ipc {
         &self,
         topic: Topic,
         buffer: usize,
-    ) -> Result<Reader<T>, String> {
+    ) -> Result<Reader<T>, IpcError> {
         self.reader_with_history(topic, buffer, LOOP_HISTORY)
     }
 
@@ -426,7 +439,7 @@ impl Ipc {
     pub fn recorder_reader<T: Debug + ZeroCopySend + Copy + 'static>(
         &self,
         topic: Topic,
-    ) -> Result<Reader<T>, String> {
+    ) -> Result<Reader<T>, IpcError> {
         self.reader_with_history(topic, RECORDER_BUFFER, HISTORY)
     }
 
@@ -435,7 +448,7 @@ impl Ipc {
         topic: Topic,
         buffer: usize,
         history: usize,
-    ) -> Result<Reader<T>, String> {
+    ) -> Result<Reader<T>, IpcError> {
         let buffer = buffer.min(MAX_BUFFER);
         let history = if is_latest_only(topic) { 1 } else { history.min(buffer) };
         let subscriber = self
@@ -444,35 +457,35 @@ impl Ipc {
             .buffer_size(buffer)
             .history_request(history)
             .create()
-            .map_err(|e| format!("cannot subscribe to {}: {e:?}", service_name(&self.run, topic)))?;
+            .map_err(|e| IpcError::port("subscribe to", service_name(&self.run, topic), e))?;
         Ok(Reader { subscriber, topic })
     }
 
     /// A notifier on an event-only topic (no payload), such as [`Topic::Refresh`].
-    pub fn event_notifier(&self, topic: Topic) -> Result<Notifier<Svc>, String> {
+    pub fn event_notifier(&self, topic: Topic) -> Result<Notifier<Svc>, IpcError> {
         self.event(topic)?
             .notifier_builder()
             .create()
-            .map_err(|e| format!("cannot notify on {}: {e:?}", service_name(&self.run, topic)))
+            .map_err(|e| IpcError::port("notify on", service_name(&self.run, topic), e))
     }
 
     /// A listener on an event-only topic (no payload), such as [`Topic::Refresh`].
-    pub fn event_listener(&self, topic: Topic) -> Result<Listener<Svc>, String> {
+    pub fn event_listener(&self, topic: Topic) -> Result<Listener<Svc>, IpcError> {
         self.event(topic)?
             .listener_builder()
             .create()
-            .map_err(|e| format!("cannot listen on {}: {e:?}", service_name(&self.run, topic)))
+            .map_err(|e| IpcError::port("listen on", service_name(&self.run, topic), e))
     }
 
     /// Whether a run named `run` has its info service, i.e. whether it is running.
-    pub fn run_exists(&self, run: &str) -> Result<bool, String> {
+    pub fn run_exists(&self, run: &str) -> Result<bool, IpcError> {
         let name = svc_name(&service_name(run, Topic::Info))?;
         <Svc as iceoryx2::service::Service>::does_exist(
             &name,
             self.node.config(),
             MessagingPattern::PublishSubscribe,
         )
-        .map_err(|e| format!("cannot look up run {run}: {e:?}"))
+        .map_err(|e| IpcError::port("look up run", run, e))
     }
 }
 
@@ -526,7 +539,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Outbox<T> {
     }
 
     /// Publishes `sample` and notifies the listeners.
-    pub fn send(&self, sample: T) -> Result<(), String> {
+    pub fn send(&self, sample: T) -> Result<(), IpcError> {
         self.send_quietly(sample)?;
         self.wake();
         Ok(())
@@ -534,10 +547,8 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Outbox<T> {
 
     /// Publishes `sample` without waking anyone: for a batch of samples followed by one
     /// [`Outbox::wake`], so receivers wake once per batch instead of once per sample.
-    pub fn send_quietly(&self, sample: T) -> Result<(), String> {
-        self.publisher
-            .send_copy(sample)
-            .map_err(|e| format!("cannot send on {}: {e:?}", self.topic.name()))?;
+    pub fn send_quietly(&self, sample: T) -> Result<(), IpcError> {
+        self.publisher.send_copy(sample).map_err(|e| IpcError::port("send on", self.topic.name(), e))?;
         if let Some(copy) = &self.copy {
             copy.offer(sample);
         }
@@ -569,7 +580,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Inbox<T> {
     }
 
     /// The next sample, copied out of shared memory.
-    pub fn receive(&self) -> Result<Option<T>, String> {
+    pub fn receive(&self) -> Result<Option<T>, IpcError> {
         self.reader.receive()
     }
 
@@ -587,15 +598,17 @@ pub struct Reader<T: Debug + ZeroCopySend + Copy + 'static> {
 
 impl<T: Debug + ZeroCopySend + Copy + 'static> Reader<T> {
     /// The next sample, copied out of shared memory.
-    pub fn receive(&self) -> Result<Option<T>, String> {
+    pub fn receive(&self) -> Result<Option<T>, IpcError> {
         match self.subscriber.receive() {
             Ok(Some(sample)) => Ok(Some(*sample)),
             Ok(None) => Ok(None),
-            Err(e) => Err(format!("cannot receive on {}: {e:?}", self.topic.name())),
+            Err(e) => Err(IpcError::port("receive on", self.topic.name(), e)),
         }
     }
 }
 
 mod cleanup;
+mod error;
 
 pub use cleanup::*;
+pub use error::IpcError;

@@ -25,10 +25,12 @@ pub enum RoleError {
     /// The run's resolved configuration does not load.
     #[error(transparent)]
     Config(#[from] ConfigError),
-    /// A service of the run could not be opened, sent on or received from (the message names
-    /// the service).
-    #[error("{0}")]
-    Ipc(String),
+    /// A service of the run could not be opened, sent on or received from.
+    #[error(transparent)]
+    Ipc(#[from] crate::ipc::IpcError),
+    /// The process could not set up how it learns of a stop or its supervisor's death.
+    #[error(transparent)]
+    Watch(#[from] crate::orphan::WatchError),
     /// A WaitSet could not be made or waited on.
     #[error("{what}: {detail}")]
     Wait { what: &'static str, detail: String },
@@ -81,13 +83,6 @@ impl RoleError {
             | Self::Results(ResultsError::NoSpace(e)) => Some(e),
             _ => None,
         }
-    }
-}
-
-/// The ipc layer's errors are messages that name the service at fault.
-impl From<String> for RoleError {
-    fn from(message: String) -> Self {
-        Self::Ipc(message)
     }
 }
 

@@ -29,7 +29,7 @@ pub fn serve<R: TickRole>(
     let generation = var(GENERATION_VAR)?
         .parse::<u32>()
         .map_err(|e| RoleError::Usage(format!("{GENERATION_VAR}: {e}")))?;
-    orphan::watch_supervisor().map_err(RoleError::Usage)?;
+    orphan::watch_supervisor()?;
     let outcome = attach_and_run(role, &run, generation, make);
     rt::leave();
     if orphan::orphaned() {

@@ -6,6 +6,7 @@
 use super::error::RoleError;
 use super::state::Persist;
 use super::wait::{STOP_REQUESTED, wait_attached, waitset};
+use crate::ipc::IpcError;
 use crate::ipc::{Inbox, Ipc, Outbox, Refresh, init_logging};
 use crate::results::{RESULTS_SCHEMA, RoleReport, write_report};
 use crate::rt::{self, RtObtained};
@@ -121,7 +122,7 @@ impl Session {
 
     /// The run-wide refresh event: the supervisor fires it after a restarted role is ready,
     /// and every role then offers its recent samples again ([`Outbox::refresh`]).
-    pub fn refresh_listener(&self) -> Result<iceoryx2::port::listener::Listener<crate::ipc::Svc>, String> {
+    pub fn refresh_listener(&self) -> Result<iceoryx2::port::listener::Listener<crate::ipc::Svc>, IpcError> {
         self.ipc.event_listener(Topic::Refresh)
     }
 
@@ -131,7 +132,7 @@ impl Session {
     pub fn outbox<T: std::fmt::Debug + ZeroCopySend + Copy + 'static>(
         &self,
         topic: Topic,
-    ) -> Result<std::rc::Rc<Outbox<T>>, String> {
+    ) -> Result<std::rc::Rc<Outbox<T>>, IpcError> {
         let out = std::rc::Rc::new(self.ipc.outbox::<T>(topic)?);
         self.kept.borrow_mut().push(out.clone());
         Ok(out)

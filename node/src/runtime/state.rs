@@ -5,6 +5,7 @@
 
 use super::error::RoleError;
 use super::session::Session;
+use crate::ipc::IpcError;
 use crate::ipc::Outbox;
 use acrl_shared::state_file::{StateFile, config_hash};
 use iceoryx2::prelude::ZeroCopySend;
@@ -158,7 +159,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sent<T> {
     }
 
     /// Sends `sample` on `out` without waking anyone (see [`Outbox::send_quietly`]) and keeps it.
-    pub fn send_quietly(&mut self, out: &Outbox<T>, sample: T) -> Result<(), String> {
+    pub fn send_quietly(&mut self, out: &Outbox<T>, sample: T) -> Result<(), IpcError> {
         if self.samples.len() == self.keep {
             self.samples.pop_front();
         }
@@ -167,7 +168,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sent<T> {
     }
 
     /// Sends `sample` on `out`, wakes its receivers and keeps it.
-    pub fn send(&mut self, out: &Outbox<T>, sample: T) -> Result<(), String> {
+    pub fn send(&mut self, out: &Outbox<T>, sample: T) -> Result<(), IpcError> {
         self.send_quietly(out, sample)?;
         out.wake();
         Ok(())
@@ -178,7 +179,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sent<T> {
     /// its first samples to the window, where resending a group in part would be worse than
     /// not at all: with groups, the oldest is left out. `group` gives `None` for ungrouped
     /// samples: all are sent.
-    pub fn resend(&self, out: &Outbox<T>, group: impl Fn(&T) -> Option<u64>) -> Result<(), String> {
+    pub fn resend(&self, out: &Outbox<T>, group: impl Fn(&T) -> Option<u64>) -> Result<(), IpcError> {
         let first = self.samples.front().and_then(&group);
         let skip = match first {
             None => 0,
@@ -187,7 +188,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Sent<T> {
         self.resend_from(out, skip)
     }
 
-    fn resend_from(&self, out: &Outbox<T>, skip: usize) -> Result<(), String> {
+    fn resend_from(&self, out: &Outbox<T>, skip: usize) -> Result<(), IpcError> {
         for s in self.samples.iter().skip(skip) {
             out.send_quietly(*s)?;
         }

@@ -6,6 +6,7 @@
 //! when it is full), never in the recorder.
 
 use crate::pipeline::rt;
+use crate::pipeline::runtime::RoleError;
 use crate::record::Mirror;
 use foxglove::{ChannelBuilder, Context, PartialMetadata, RawChannel, Schema, WebSocketServer};
 use std::net::SocketAddr;
@@ -32,9 +33,27 @@ pub struct Live {
     addr: SocketAddr,
 }
 
+/// Why the live view could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum LiveError {
+    /// Its server's thread could not be started.
+    #[error("live view: cannot start its thread: {0}")]
+    Thread(std::io::Error),
+    /// Its server could not listen on the address.
+    #[error("live view: cannot listen on {addr}: {source}")]
+    Listen { addr: SocketAddr, source: Box<dyn std::error::Error + Send + Sync> },
+}
+
+/// The recorder stops with the live view's error as its own.
+impl From<LiveError> for RoleError {
+    fn from(e: LiveError) -> Self {
+        RoleError::Recording(Box::new(e))
+    }
+}
+
 impl Live {
     /// Starts serving on `addr` (port 0: any free port; [`Live::addr`] tells which).
-    pub fn start(addr: SocketAddr, run_name: &str) -> Result<Self, String> {
+    pub fn start(addr: SocketAddr, run_name: &str) -> Result<Self, LiveError> {
         // The recorder may be a SCHED_FIFO process; the server's thread must not be.
         let runtime = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(1)
@@ -42,7 +61,7 @@ impl Live {
             .on_thread_start(rt::leave)
             .enable_all()
             .build()
-            .map_err(|e| format!("live view: cannot start its thread: {e}"))?;
+            .map_err(LiveError::Thread)?;
         let context = Context::new();
         let server = WebSocketServer::new()
             .name(format!("acrl {run_name}"))
@@ -51,7 +70,7 @@ impl Live {
             .message_backlog_size(BACKLOG)
             .tokio_runtime(runtime.handle())
             .start_blocking()
-            .map_err(|e| format!("live view: cannot listen on {addr}: {e}"))?;
+            .map_err(|e| LiveError::Listen { addr, source: Box::new(e) })?;
         let addr = SocketAddr::new(addr.ip(), server.port());
         Ok(Self { context, channels: Vec::new(), server: Some(server), runtime: Some(runtime), addr })
     }

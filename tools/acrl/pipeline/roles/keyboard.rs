@@ -121,15 +121,17 @@ impl Presser<'_> {
     fn press(&mut self, value: f64, joint: u32, t_press_ns: u64) -> Result<(), String> {
         let header = Header::new(self.seq.take()?, t_press_ns, now_ns());
         self.last_sent_ns = Some(header.t_pub_ns);
-        self.out.send(HumanFeedback {
-            header,
-            due_tick: HumanFeedback::NEXT_TICK,
-            value,
-            kind: HumanFeedback::PRESS,
-            source: HumanFeedback::KEYBOARD,
-            generation: self.generation,
-            joint,
-        })
+        self.out
+            .send(HumanFeedback {
+                header,
+                due_tick: HumanFeedback::NEXT_TICK,
+                value,
+                kind: HumanFeedback::PRESS,
+                source: HumanFeedback::KEYBOARD,
+                generation: self.generation,
+                joint,
+            })
+            .map_err(String::from)
     }
 }
 
@@ -217,7 +219,7 @@ pub fn run(ctx: &mut Session) -> Result<u64, String> {
              needs a realtime run (acrl run --mode realtime)"
         ));
     }
-    if let Some(pid) = other_feedback_process(&ctx.ipc) {
+    if let Some(pid) = feedback_process_staying(&ctx.ipc)? {
         return Err(format!(
             "run {run} already has a feedback process (pid {pid}); to give its feedback from \
              this keyboard, hand it over first: acrl swap --run {run} feedback keyboard"
@@ -347,6 +349,28 @@ impl SwapWatch {
         }
         Ok(away)
     }
+}
+
+/// How long a keyboard that the run's feedback was swapped to waits for the process it
+/// replaces to leave: the swap's answer comes when the supervisor has asked it to go.
+const HANDOVER_WAIT: std::time::Duration = std::time::Duration::from_secs(5);
+
+/// Another feedback process of the run that stays (its process id): one that is still there
+/// after [`HANDOVER_WAIT`] where the run's feedback is already the keyboard's (a swap), and
+/// at once otherwise.
+fn feedback_process_staying(ipc: &Ipc) -> Result<Option<u32>, String> {
+    let Some(pid) = other_feedback_process(ipc) else { return Ok(None) };
+    let mut watch = SwapWatch::open(ipc)?;
+    watch.swapped_to()?;
+    if watch.human != Some(HumanSource::Keyboard) {
+        return Ok(Some(pid));
+    }
+    let until = std::time::Instant::now() + HANDOVER_WAIT;
+    while std::time::Instant::now() < until {
+        let Some(_) = other_feedback_process(ipc) else { return Ok(None) };
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    Ok(other_feedback_process(ipc))
 }
 
 /// Another live feedback process of the run (the simulated teacher, or a keyboard in another

@@ -351,7 +351,8 @@ impl<'a> Supervisor<'a> {
             reward_generation: self.reward_generation,
             human_source: self.human.code(),
             feedback_generation: self.feedback_generation,
-        })
+        })?;
+        Ok(())
     }
 
     /// Starts the next generation of `role`'s process.
