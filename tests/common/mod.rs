@@ -271,6 +271,12 @@ pub fn summary(dir: &Path) -> serde_json::Value {
 /// Stops `run` (a [`start_run`]) and fails the test with `what`, the run's own messages and
 /// the last lines of its roles' logs.
 pub fn fail(run: Child, dir: &Path, what: &str) -> ! {
+    // What `acrl status` says of the run at that moment, before it is stopped.
+    let name = dir.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+    let status = acrl(&["status", "--run", &name]).output().map_or_else(
+        |e| format!("acrl status: {e}"),
+        |o| format!("acrl status ({}): {}{}", o.status, String::from_utf8_lossy(&o.stdout), stderr(&o)),
+    );
     signal(run.id(), rustix::process::Signal::INT);
     let out = run.wait_with_output().unwrap();
     let mut logs = String::new();
@@ -279,7 +285,7 @@ pub fn fail(run: Child, dir: &Path, what: &str) -> ! {
         let tail: Vec<&str> = text.lines().rev().take(5).collect();
         logs += &format!("{}:\n  {}\n", entry.path().display(), tail.join("\n  "));
     }
-    panic!("{what}; the run said:\n{}\n{logs}", stderr(&out));
+    panic!("{what}; the run said:\n{}\n{status}\n{logs}", stderr(&out));
 }
 
 /// `kill -9 PID`.

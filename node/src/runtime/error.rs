@@ -61,9 +61,12 @@ pub enum RoleError {
     /// What the role was started with cannot be used.
     #[error("{0}")]
     Usage(String),
-    /// The person's terminal (the keyboard role) failed.
-    #[error("{0}")]
-    Terminal(String),
+    /// The person's terminal (the keyboard role) could not be read or drawn on.
+    #[error("{what}: {source}")]
+    Terminal { what: &'static str, source: std::io::Error },
+    /// The keyboard's dashboard stopped before the keyboard did.
+    #[error("the dashboard {0}")]
+    Dashboard(&'static str),
     /// A file of the run could not be written: the disk is full.
     #[error(transparent)]
     NoSpace(#[from] NoSpace),

@@ -42,9 +42,31 @@ pub struct TerminalGuard {
     terminal: Terminal<CrosstermBackend<Stdout>>,
 }
 
+/// The person's terminal could not be taken over (`what`: which step failed).
+#[derive(Debug, thiserror::Error)]
+#[error("{what}: {source}")]
+pub struct TerminalError {
+    pub what: &'static str,
+    pub source: std::io::Error,
+}
+
+/// A keyboard stops with its terminal's error.
+impl From<TerminalError> for crate::pipeline::runtime::RoleError {
+    fn from(e: TerminalError) -> Self {
+        Self::Terminal { what: e.what, source: e.source }
+    }
+}
+
+/// `acrl watch` reports it as a message.
+impl From<TerminalError> for String {
+    fn from(e: TerminalError) -> Self {
+        e.to_string()
+    }
+}
+
 impl TerminalGuard {
     /// Takes over the terminal; on failure it is left as it was.
-    pub fn enter() -> Result<Self, String> {
+    pub fn enter() -> Result<Self, TerminalError> {
         HOOK.call_once(|| {
             let previous = std::panic::take_hook();
             std::panic::set_hook(Box::new(move |info| {
@@ -52,18 +74,19 @@ impl TerminalGuard {
                 previous(info);
             }));
         });
-        enable_raw_mode().map_err(|e| format!("cannot put the terminal into raw mode: {e}"))?;
+        enable_raw_mode()
+            .map_err(|source| TerminalError { what: "cannot put the terminal into raw mode", source })?;
         TAKEN.store(true, Ordering::SeqCst);
         let mut out = std::io::stdout();
         if let Err(e) = crossterm::execute!(out, EnterAlternateScreen) {
             restore();
-            return Err(format!("cannot switch to the alternate screen: {e}"));
+            return Err(TerminalError { what: "cannot switch to the alternate screen", source: e });
         }
         match Terminal::new(CrosstermBackend::new(out)) {
             Ok(terminal) => Ok(Self { terminal }),
             Err(e) => {
                 restore();
-                Err(format!("cannot draw on the terminal: {e}"))
+                Err(TerminalError { what: "cannot draw on the terminal", source: e })
             }
         }
     }

@@ -16,8 +16,8 @@ use crate::dashboard::{
 };
 use crate::pipeline::ipc::{self, Inbox, Ipc, Outbox, Reader};
 use crate::pipeline::results::KeyboardResults;
-use crate::pipeline::runtime::Session;
 use crate::pipeline::runtime::wait::termination_requested;
+use crate::pipeline::runtime::{RoleError, Session};
 use acrl_shared::clock::now_ns;
 use acrl_shared::messages::{Action, Header, HumanFeedback, JointState, Reward, RoleStatus, Sources};
 use acrl_shared::services::{Role, Topic, node_name};
@@ -88,7 +88,7 @@ struct Watch {
 fn drain<T: Debug + Copy + iceoryx2::prelude::ZeroCopySend>(
     inbox: &Inbox<T>,
     mut take: impl FnMut(&T),
-) -> Result<(), String> {
+) -> Result<(), RoleError> {
     // Nobody waits on these listeners; consuming their wake-ups keeps them from piling up.
     inbox.drain_events();
     while let Some(sample) = inbox.receive()? {
@@ -98,7 +98,7 @@ fn drain<T: Debug + Copy + iceoryx2::prelude::ZeroCopySend>(
 }
 
 impl Watch {
-    fn drain(&self, state: &mut DashboardState) -> Result<(), String> {
+    fn drain(&self, state: &mut DashboardState) -> Result<(), RoleError> {
         drain(&self.joints, |s| state.on_joint_state(s))?;
         drain(&self.actions, |s| state.on_action(s))?;
         drain(&self.rewards, |s| state.on_reward(s))?;
@@ -118,20 +118,19 @@ struct Presser<'a> {
 impl Presser<'_> {
     /// Sends a live press of `value` for `joint` (or every joint) made at `t_press_ns`, and
     /// wakes the reward process.
-    fn press(&mut self, value: f64, joint: u32, t_press_ns: u64) -> Result<(), String> {
+    fn press(&mut self, value: f64, joint: u32, t_press_ns: u64) -> Result<(), RoleError> {
         let header = Header::new(self.seq.take()?, t_press_ns, now_ns());
         self.last_sent_ns = Some(header.t_pub_ns);
-        self.out
-            .send(HumanFeedback {
-                header,
-                due_tick: HumanFeedback::NEXT_TICK,
-                value,
-                kind: HumanFeedback::PRESS,
-                source: HumanFeedback::KEYBOARD,
-                generation: self.generation,
-                joint,
-            })
-            .map_err(String::from)
+        self.out.send(HumanFeedback {
+            header,
+            due_tick: HumanFeedback::NEXT_TICK,
+            value,
+            kind: HumanFeedback::PRESS,
+            source: HumanFeedback::KEYBOARD,
+            generation: self.generation,
+            joint,
+        })?;
+        Ok(())
     }
 }
 
@@ -140,7 +139,7 @@ impl Presser<'_> {
 /// the loop's publishers never wait for this process.
 struct Painter {
     frames: SyncSender<()>,
-    thread: JoinHandle<Result<u64, String>>,
+    thread: JoinHandle<Result<u64, RoleError>>,
     started: Instant,
 }
 
@@ -153,7 +152,7 @@ struct Drawn {
 
 impl Painter {
     /// Takes over the terminal and starts drawing `state` on every frame asked for.
-    fn start(state: Arc<Mutex<DashboardState>>, chrome: Chrome) -> Result<Self, String> {
+    fn start(state: Arc<Mutex<DashboardState>>, chrome: Chrome) -> Result<Self, RoleError> {
         let mut guard = TerminalGuard::enter()?;
         // One frame pending at most: while the last is still being drawn, a newer request
         // is dropped rather than queued.
@@ -167,35 +166,34 @@ impl Painter {
                     if !terminal::is_taken() {
                         break;
                     }
-                    guard
-                        .terminal()
-                        .draw(|frame| render(frame, &lock(&state), &chrome))
-                        .map_err(|e| format!("cannot draw the dashboard: {e}"))?;
+                    guard.terminal().draw(|frame| render(frame, &lock(&state), &chrome)).map_err(
+                        |source| RoleError::Terminal { what: "cannot draw the dashboard", source },
+                    )?;
                     drawn += 1;
                 }
                 // The guard drops here: the terminal is given back.
                 Ok(drawn)
             })
-            .map_err(|e| format!("cannot start the dashboard thread: {e}"))?;
+            .map_err(|source| RoleError::Terminal { what: "cannot start the dashboard thread", source })?;
         Ok(Self { frames, thread, started: Instant::now() })
     }
 
     /// Asks for a frame; an error if the drawing thread has stopped.
-    fn frame(&self) -> Result<(), String> {
+    fn frame(&self) -> Result<(), RoleError> {
         match self.frames.try_send(()) {
             Ok(()) | Err(TrySendError::Full(())) => Ok(()),
-            Err(TrySendError::Disconnected(())) => Err("the dashboard stopped drawing".into()),
+            Err(TrySendError::Disconnected(())) => Err(RoleError::Dashboard("stopped drawing")),
         }
     }
 
     /// Stops drawing and waits until the terminal is given back; the frames drawn, or the
     /// drawing thread's error.
-    fn stop(self) -> Result<Drawn, String> {
+    fn stop(self) -> Result<Drawn, RoleError> {
         drop(self.frames);
         let seconds = self.started.elapsed().as_secs_f64();
         match self.thread.join() {
             Ok(result) => result.map(|frames| Drawn { frames, seconds }),
-            Err(_) => Err("the dashboard thread panicked".into()),
+            Err(_) => Err(RoleError::Dashboard("thread panicked")),
         }
     }
 }
@@ -207,25 +205,27 @@ fn lock(state: &Mutex<DashboardState>) -> MutexGuard<'_, DashboardState> {
 
 /// Runs the keyboard feedback until the person leaves, the run ends or the process is asked
 /// to stop; returns the tick after the last one seen.
-pub fn run(ctx: &mut Session) -> Result<u64, String> {
+pub fn run(ctx: &mut Session) -> Result<u64, RoleError> {
     let run = ctx.ipc.run().to_string();
     if !is_tty() {
-        return Err(format!("{NO_TTY}; for a running pipeline: acrl swap --run {run} feedback teacher"));
+        return Err(RoleError::Usage(format!(
+            "{NO_TTY}; for a running pipeline: acrl swap --run {run} feedback teacher"
+        )));
     }
     let cfg = ctx.cfg.clone();
     if cfg.run.mode == Mode::Lockstep {
-        return Err(format!(
+        return Err(RoleError::Usage(format!(
             "run {run} is in lockstep, which a person cannot keep up with: keyboard feedback \
              needs a realtime run (acrl run --mode realtime)"
-        ));
+        )));
     }
     if let Some(pid) = feedback_process_staying(&ctx.ipc)? {
-        return Err(format!(
+        return Err(RoleError::Usage(format!(
             "run {run} already has a feedback process (pid {pid}); to give its feedback from \
              this keyboard, hand it over first: acrl swap --run {run} feedback keyboard"
-        ));
+        )));
     }
-    let bindings = KeyBindings::new(&cfg.feedback)?;
+    let bindings = KeyBindings::new(&cfg.feedback).map_err(RoleError::Usage)?;
     // After a simulated teacher: a generation above its (the reward process and the recorder
     // take the newest), so that no press is taken for one of its messages even where its last
     // state on disk is older than its last message; and the sequence above its messages.
@@ -246,7 +246,7 @@ pub fn run(ctx: &mut Session) -> Result<u64, String> {
     ctx.announce(RoleStatus::READY, 0);
 
     let painter = Painter::start(Arc::clone(&state), Chrome::keyboard(&bindings))?;
-    let outcome = (|| -> Result<Exit, String> {
+    let outcome = (|| -> Result<Exit, RoleError> {
         loop {
             {
                 let mut s = lock(&state);
@@ -268,11 +268,13 @@ pub fn run(ctx: &mut Session) -> Result<u64, String> {
             loop {
                 let left = next_frame.saturating_duration_since(Instant::now());
                 if left.is_zero()
-                    || !event::poll(left).map_err(|e| format!("cannot read the keyboard: {e}"))?
+                    || !event::poll(left)
+                        .map_err(|source| RoleError::Terminal { what: "cannot read the keyboard", source })?
                 {
                     break;
                 }
-                let Event::Key(key) = event::read().map_err(|e| format!("cannot read the keyboard: {e}"))?
+                let Event::Key(key) = event::read()
+                    .map_err(|source| RoleError::Terminal { what: "cannot read the keyboard", source })?
                 else {
                     // A resize or another event: the next frame redraws to the new size.
                     continue;
@@ -321,7 +323,7 @@ pub fn run(ctx: &mut Session) -> Result<u64, String> {
         Exit::Terminated => ask_to_stop_again(),
         Exit::Quit | Exit::RunEnded | Exit::SwappedOut(_) => {}
     }
-    written.map(|()| n.tick.map_or(0, |k| k + 1)).map_err(String::from)
+    written.map(|()| n.tick.map_or(0, |k| k + 1))
 }
 
 /// Watches the supervisor's announcements of the run's sources for a swap of the feedback
@@ -333,12 +335,12 @@ struct SwapWatch {
 }
 
 impl SwapWatch {
-    fn open(ipc: &Ipc) -> Result<Self, String> {
+    fn open(ipc: &Ipc) -> Result<Self, RoleError> {
         Ok(Self { sources: ipc.reader(Topic::Sources, 4)?, human: None })
     }
 
     /// The source the feedback was swapped to, if it was swapped away from the keyboard.
-    fn swapped_to(&mut self) -> Result<Option<HumanSource>, String> {
+    fn swapped_to(&mut self) -> Result<Option<HumanSource>, RoleError> {
         let mut away = None;
         while let Some(s) = self.sources.receive()? {
             let Some(now) = HumanSource::from_code(s.human_source) else { continue };
@@ -358,7 +360,7 @@ const HANDOVER_WAIT: std::time::Duration = std::time::Duration::from_secs(5);
 /// Another feedback process of the run that stays (its process id): one that is still there
 /// after [`HANDOVER_WAIT`] where the run's feedback is already the keyboard's (a swap), and
 /// at once otherwise.
-fn feedback_process_staying(ipc: &Ipc) -> Result<Option<u32>, String> {
+fn feedback_process_staying(ipc: &Ipc) -> Result<Option<u32>, RoleError> {
     let Some(pid) = other_feedback_process(ipc) else { return Ok(None) };
     let mut watch = SwapWatch::open(ipc)?;
     watch.swapped_to()?;
@@ -418,7 +420,7 @@ fn hand_over(
     state: &Mutex<DashboardState>,
     ipc: &Ipc,
     last_sent_ns: Option<u64>,
-) -> Result<(), String> {
+) -> Result<(), RoleError> {
     let until = Instant::now() + HAND_OVER_LIMIT;
     let recorder = node_name(ipc.run(), Role::Record.name());
     // The first rewarded tick seen that was sensed after the last press.

@@ -66,7 +66,7 @@ pub fn run(role: Role, run: &str, opts: &RoleOptions) -> Result<(), RoleError> {
             };
             keyboard = source == HumanSource::Keyboard;
             if keyboard {
-                keyboard::run(&mut session).map_err(RoleError::Terminal)
+                keyboard::run(&mut session)
             } else {
                 let teacher = feedback::TeacherRole::new(&session);
                 tick::run(&mut session, teacher)

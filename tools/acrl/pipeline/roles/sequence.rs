@@ -3,8 +3,8 @@
 //! process and the recorder skip a message whose `seq` they have seen, so each source numbers
 //! its messages above the last one's.
 
-use crate::pipeline::runtime::Session;
 use crate::pipeline::runtime::state::state_dir;
+use crate::pipeline::runtime::{RoleError, Session};
 use acrl_shared::services::Role;
 use acrl_shared::state_file::{StateFile, config_hash};
 
@@ -22,12 +22,11 @@ pub(super) struct Sequence {
 
 impl Sequence {
     /// The sequence of the run, going on at `at_least` or above.
-    pub(super) fn open(ctx: &Session, at_least: u64) -> Result<Self, String> {
+    pub(super) fn open(ctx: &Session, at_least: u64) -> Result<Self, RoleError> {
         let path = state_dir(&ctx.dir).join(SEQUENCE_FILE);
         let hash = config_hash(&ctx.cfg.to_toml());
         let (file, restored) =
-            StateFile::open(&path, Role::Feedback.code(), hash, 8, crate::pipeline::rt::leave)
-                .map_err(|e| e.to_string())?;
+            StateFile::open(&path, Role::Feedback.code(), hash, 8, crate::pipeline::rt::leave)?;
         // The slot's tick is the next number itself, which rises with every write.
         let next = restored.map_or(0, |r| r.tick).max(at_least);
         Ok(Self { file, next })
@@ -35,10 +34,10 @@ impl Sequence {
 
     /// Takes the next number. It is saved before the message goes out: a crash right after
     /// can leave a gap, never hand a number out twice.
-    pub(super) fn take(&mut self) -> Result<u64, String> {
+    pub(super) fn take(&mut self) -> Result<u64, RoleError> {
         let seq = self.next;
         self.next += 1;
-        self.file.write(self.next, &self.next.to_le_bytes()).map_err(|e| e.to_string())?;
+        self.file.write(self.next, &self.next.to_le_bytes())?;
         Ok(seq)
     }
 }
