@@ -9,8 +9,8 @@ use acrl::record::read_topics;
 use acrl_reward::RewardSource;
 use acrl_shared::Config;
 use common::{
-    Lcg, acrl, fail, isolated, kill9, leftovers, live_nodes, process_alive, role_processes, scratch,
-    start_run, status_tick, stderr, summary, wait_for,
+    Lcg, PROGRESS_LIMIT, acrl, fail, isolated, kill9, leftovers, live_nodes, process_alive, role_processes,
+    scratch, start_run, status_tick, stderr, summary, wait_for,
 };
 use serde_json::Value;
 
@@ -140,13 +140,9 @@ fn a_killed_supervisor_lets_every_role_finish_and_a_second_run_resumes_from_the_
     let dir = scratch(name);
     let args = ["--mode", "lockstep", "--steps", "60000", "--seed", "5"];
     let mut run = start_run(name, &dir, &args);
-    let ticking = wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|t| t > 5000));
+    let ticking = wait_for(PROGRESS_LIMIT, || status_tick(name).is_some_and(|t| t > 5000));
     if !ticking {
-        fail(
-            run,
-            &dir,
-            &format!("the run was not past tick 5000 after 30 s (status: {:?})", status_tick(name)),
-        );
+        fail(run, &dir, &format!("the run was not past tick 5000 in time (status: {:?})", status_tick(name)));
     }
     // A restart first: the newest state of the learner is then its second generation's.
     let first_learner =
@@ -159,7 +155,7 @@ fn a_killed_supervisor_lets_every_role_finish_and_a_second_run_resumes_from_the_
         fail(run, &dir, "the learner was not restarted");
     }
     let at = status_tick(name).unwrap_or(0);
-    let went_on = wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|t| t > at + 2000));
+    let went_on = wait_for(PROGRESS_LIMIT, || status_tick(name).is_some_and(|t| t > at + 2000));
     if !went_on {
         fail(run, &dir, "the run did not go on after the restart");
     }
@@ -197,10 +193,7 @@ fn a_killed_learner_in_realtime_leaves_the_arm_holding_and_resumes() {
     let run = start_run(name, &dir, &["--mode", "realtime", "--rate", "33", "--steps", "330"]);
     assert!(wait_for(Duration::from_secs(30), || pid_of(name, "arm").is_some()), "the run started");
     // Two seconds in (tick 66 at 33 Hz), the learner dies.
-    assert!(
-        wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|k| k >= 66)),
-        "the run ticked"
-    );
+    assert!(wait_for(PROGRESS_LIMIT, || status_tick(name).is_some_and(|k| k >= 66)), "the run ticked");
     kill9(pid_of(name, "learner").expect("a learner"));
     let out = run.wait_with_output().unwrap();
     assert!(out.status.success(), "{}", stderr(&out));
@@ -343,8 +336,8 @@ fn a_role_stopped_by_sigterm_mid_run_is_restarted_and_the_run_stays_bit_identica
     let (name, steps, seed) = ("sigterm", 20_000u64, 7u64);
     let dir = scratch(name);
     let run = start_run(name, &dir, &["--mode", "lockstep", "--steps", "20000", "--seed", "7"]);
-    if !wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|t| t > 3000)) {
-        fail(run, &dir, "the run was not past tick 3000 after 30 s");
+    if !wait_for(PROGRESS_LIMIT, || status_tick(name).is_some_and(|t| t > 3000)) {
+        fail(run, &dir, "the run was not past tick 3000 in time");
     }
     // A stray SIGTERM: the learner finishes as at a run's end and exits 0, before the end.
     let learner = pid_of(name, "learner").expect("a learner");
@@ -376,8 +369,8 @@ fn a_learner_and_a_teacher_killed_mid_run_with_every_feedback_option_resume_bit_
         // credit, H, or a potential that later ticks shape with; then the teacher, holding
         // the presses it has decided and the learner's actions it judges with.
         for (role, at) in [("learner", 3000), ("feedback", 8000)] {
-            if !wait_for(Duration::from_secs(30), || status_tick(&name).is_some_and(|t| t > at)) {
-                fail(run, &dir, &format!("{sets:?}: the run was not past tick {at} after 30 s"));
+            if !wait_for(PROGRESS_LIMIT, || status_tick(&name).is_some_and(|t| t > at)) {
+                fail(run, &dir, &format!("{sets:?}: the run was not past tick {at} in time"));
             }
             kill9(pid_of(&name, role).unwrap_or_else(|| panic!("{sets:?}: a {role}")));
         }
@@ -414,7 +407,7 @@ fn swaps_of_the_reward_and_the_teacher_leave_every_feedback_option_one_reward_a_
         let mut args = vec!["--mode", "lockstep", "--steps", "3000000", "--seed", "3"];
         args.extend(common::option_args(source, sets));
         let run = start_run(&name, &dir, &args);
-        if !wait_for(Duration::from_secs(30), || status_tick(&name).is_some_and(|t| t > 2000)) {
+        if !wait_for(PROGRESS_LIMIT, || status_tick(&name).is_some_and(|t| t > 2000)) {
             fail(run, &dir, &format!("{sets:?}: the run did not tick"));
         }
         // The reward away and back, the teacher out and in again: the learner keeps its
@@ -438,7 +431,7 @@ fn swaps_of_the_reward_and_the_teacher_leave_every_feedback_option_one_reward_a_
             }
         }
         let at = status_tick(&name).unwrap_or(0);
-        if !wait_for(Duration::from_secs(30), || status_tick(&name).is_some_and(|t| t > at + 2000)) {
+        if !wait_for(PROGRESS_LIMIT, || status_tick(&name).is_some_and(|t| t > at + 2000)) {
             fail(run, &dir, &format!("{sets:?}: the run did not go on after the swaps"));
         }
         let stop = acrl(&["stop", "--run", &name]).output().unwrap();

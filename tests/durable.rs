@@ -10,8 +10,8 @@ use acrl::experiment::trial::Trial;
 use acrl_reward::RewardSource;
 use acrl_shared::Config;
 use common::{
-    Lcg, acrl, fail, isolated, kill9, leftovers, python, repo, role_processes, scratch, start_run,
-    status_tick, stderr, summary, wait_for,
+    Lcg, PROGRESS_LIMIT, acrl, fail, isolated, kill9, leftovers, python, repo, role_processes, scratch,
+    start_run, status_tick, stderr, summary, wait_for,
 };
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -249,7 +249,7 @@ fn a_resumed_run_appends_a_segment_and_its_segments_hold_every_tick_once() {
     let dir = scratch(name);
     let args = ["--mode", "lockstep", "--steps", "40000", "--seed", "5"];
     let mut run = start_run(name, &dir, &args);
-    if !wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|t| t > 5000)) {
+    if !wait_for(PROGRESS_LIMIT, || status_tick(name).is_some_and(|t| t > 5000)) {
         fail(run, &dir, "the run did not tick");
     }
     let roles = role_processes(run.id());
@@ -303,7 +303,7 @@ fn a_resumed_run_appends_a_segment_and_its_segments_hold_every_tick_once() {
         all.extend_from_slice(&args);
         acrl(&all).process_group(0).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap()
     };
-    if !wait_for(Duration::from_secs(30), || status_tick("resumed-all").is_some_and(|t| t > 5000)) {
+    if !wait_for(PROGRESS_LIMIT, || status_tick("resumed-all").is_some_and(|t| t > 5000)) {
         fail(run, &dir, "the run did not tick");
     }
     let pgid = rustix::process::Pid::from_raw(run.id() as i32).unwrap();
@@ -400,9 +400,7 @@ fn a_run_on_a_full_disk_stops_with_one_message_and_keeps_its_state() {
     let args = ["--mode", "realtime", "--rate", "100", "--steps", "600"];
     let run = start_run(name, &out, &args);
     let mut before = 0;
-    if !wait_for(Duration::from_secs(30), || {
-        status_tick(name).inspect(|t| before = *t).is_some_and(|t| t > 50)
-    }) {
+    if !wait_for(PROGRESS_LIMIT, || status_tick(name).inspect(|t| before = *t).is_some_and(|t| t > 50)) {
         fail(run, &out, "the run did not tick");
     }
     let filler = fill(&disk.dir);

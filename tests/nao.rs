@@ -242,7 +242,7 @@ fn a_nao_lost_mid_run_is_held_and_reported() {
     let mut run = run_against(&nao, name, &dir, "600");
     // Three seconds in (tick 100 at 33 Hz), the Nao goes.
     let ticked = || common::status_tick(name).is_some_and(|k| k >= 100);
-    assert!(common::wait_for(std::time::Duration::from_secs(30), ticked), "the run ticked");
+    assert!(common::wait_for(common::PROGRESS_LIMIT, ticked), "the run ticked");
     signal(nao.child.id(), rustix::process::Signal::KILL);
     let _ = nao.child.wait();
     let status = run.wait().unwrap();

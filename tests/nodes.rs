@@ -15,8 +15,8 @@ use acrl_reward::RewardSource;
 use acrl_shared::Config;
 use acrl_shared::messages::{Action, Reward};
 use common::{
-    acrl, isolated, leftovers, live_nodes, process_alive, python, repo, signal, status_tick, stderr, summary,
-    wait_for,
+    PROGRESS_LIMIT, acrl, isolated, leftovers, live_nodes, process_alive, python, repo, signal, status_tick,
+    stderr, summary, wait_for,
 };
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -180,16 +180,13 @@ fn a_python_reward_swapped_in_and_killed_twice_leaves_every_tick_one_reward() {
     // Longer than the test needs, however slowly the Python processes start: the built-in source
     // goes on at full speed until the swap completes. The run is stopped with Ctrl-C below.
     let run = start(name, &dir, &["--mode", "lockstep", "--steps", "2000000", "--seed", "4"]);
-    assert!(
-        wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|t| t > 2000)),
-        "the run ticks"
-    );
+    assert!(wait_for(PROGRESS_LIMIT, || status_tick(name).is_some_and(|t| t > 2000)), "the run ticks");
     let swap =
         acrl_py(&["swap", "--run", name, "reward", &exec_source("presses_reward.py")]).output().unwrap();
     assert!(swap.status.success(), "{}", stderr(&swap));
     for kill in 0..2 {
         let mut victim = None;
-        let found = wait_for(Duration::from_secs(30), || {
+        let found = wait_for(PROGRESS_LIMIT, || {
             victim = python_rewards(name).first().copied();
             victim.is_some()
         });
@@ -204,7 +201,7 @@ fn a_python_reward_swapped_in_and_killed_twice_leaves_every_tick_one_reward() {
             });
             assert!(alone, "the swap completed");
             let at = status_tick(name).unwrap_or(0);
-            assert!(wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|t| t > at + 1000)));
+            assert!(wait_for(PROGRESS_LIMIT, || status_tick(name).is_some_and(|t| t > at + 1000)));
         }
         let pid = victim.unwrap();
         signal(pid, rustix::process::Signal::KILL);
@@ -212,7 +209,7 @@ fn a_python_reward_swapped_in_and_killed_twice_leaves_every_tick_one_reward() {
     }
     // The restarted Python process delivers and the run goes on; then Ctrl-C ends it.
     let at = status_tick(name).unwrap_or(0);
-    assert!(wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|t| t > at + 1000)));
+    assert!(wait_for(PROGRESS_LIMIT, || status_tick(name).is_some_and(|t| t > at + 1000)));
     signal(run.id(), rustix::process::Signal::INT);
     let out = run.wait_with_output().unwrap();
     assert_eq!(out.status.code(), Some(130), "{}", stderr(&out));
@@ -288,7 +285,7 @@ fn a_killed_python_reward_gives_way_to_the_configured_built_in_source() {
     let args = ["--steps", "20000", "--reward", &source, "--set", "supervisor.fallback_reward=\"relative\""];
     let run = start(name, &dir, &args);
     let mut victim = None;
-    let found = wait_for(Duration::from_secs(30), || {
+    let found = wait_for(PROGRESS_LIMIT, || {
         victim = python_rewards(name).first().copied();
         victim.is_some() && status_tick(name).is_some_and(|t| t > 2000)
     });
@@ -331,7 +328,7 @@ fn a_python_teacher_killed_mid_run_gives_the_uninterrupted_result() {
         let dir = common::scratch(&name);
         let run = start(&name, &dir, &args);
         let mut victim = None;
-        let found = wait_for(Duration::from_secs(30), || {
+        let found = wait_for(PROGRESS_LIMIT, || {
             victim = python_processes(&name, "feedback").first().copied();
             victim.is_some() && status_tick(&name).is_some_and(|t| t > 5000)
         });
@@ -404,10 +401,7 @@ fn a_swap_to_a_program_that_fails_is_given_up_and_the_old_source_goes_on() {
     let (name, steps) = ("badswap", 20_000u64);
     let dir = common::scratch(name);
     let run = start(name, &dir, &["--steps", "20000"]);
-    assert!(
-        wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|t| t > 2000)),
-        "the run ticks"
-    );
+    assert!(wait_for(PROGRESS_LIMIT, || status_tick(name).is_some_and(|t| t > 2000)), "the run ticks");
     let swap = acrl_py(&["swap", "--run", name, "reward", "exec:sh -c 'echo cannot load >&2; exit 2'"])
         .output()
         .unwrap();
@@ -482,7 +476,7 @@ fn a_sigterm_to_a_node_mid_run_restarts_it_and_the_result_stays() {
     let source = exec_source("relative_reward.py");
     let run = start(name, &dir, &["--steps", "20000", "--seed", "3", "--reward", &source]);
     let mut victim = None;
-    let found = wait_for(Duration::from_secs(30), || {
+    let found = wait_for(PROGRESS_LIMIT, || {
         victim = python_rewards(name).first().copied();
         victim.is_some() && status_tick(name).is_some_and(|t| t > 3000)
     });

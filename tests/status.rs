@@ -161,7 +161,20 @@ fn a_run_is_listed_its_logs_read_and_stopped_from_another_terminal() {
         own.iter().flatten().any(|l| l.level == Level::Info && l.message.starts_with("started: pid ")),
         "the learner says it started: {learner}"
     );
-    let follow = acrl(&["logs", "--run", name, "--follow"]).stdout(Stdio::piped()).spawn().unwrap();
+    let mut follow = acrl(&["logs", "--run", name, "--follow"]).stdout(Stdio::piped()).spawn().unwrap();
+    // Its lines as they come, read on a thread: the run is stopped only once it follows.
+    let (lines_in, lines) = std::sync::mpsc::channel::<String>();
+    let reader = std::io::BufReader::new(follow.stdout.take().unwrap());
+    let reading = std::thread::spawn(move || {
+        for line in std::io::BufRead::lines(reader).map_while(Result::ok) {
+            let _ = lines_in.send(line);
+        }
+    });
+    let mut followed = String::new();
+    while !followed.contains("learner: a learner line\n") {
+        let line = lines.recv_timeout(Duration::from_secs(30)).expect("acrl logs --follow printing the logs");
+        followed += &(line + "\n");
+    }
     append("arm", "an arm line");
     let bad = acrl(&["logs", "--run", name, "nope"]).output().unwrap();
     assert!(!bad.status.success() && stderr(&bad).contains("no role 'nope'"), "{}", stderr(&bad));
@@ -177,14 +190,14 @@ fn a_run_is_listed_its_logs_read_and_stopped_from_another_terminal() {
     assert!(steps > 0 && steps < 100_000, "{steps}");
     assert!(dir.join("recording.mcap").exists() && dir.join("latency/sense_to_act.hgrm").exists());
     // The follower has ended with the run, every line printed.
-    let mut follow = follow;
     let ended = wait_for(Duration::from_secs(10), || follow.try_wait().unwrap().is_some());
     if !ended {
         let _ = follow.kill();
     }
-    let followed = follow.wait_with_output().unwrap();
-    assert!(ended && followed.status.success(), "acrl logs --follow ended with the run");
-    let followed = String::from_utf8_lossy(&followed.stdout).to_string();
+    let status = follow.wait().unwrap();
+    reading.join().unwrap();
+    followed.extend(lines.try_iter().map(|l| l + "\n"));
+    assert!(ended && status.success(), "acrl logs --follow ended with the run ({status}): {followed}");
     assert!(
         followed.contains("learner: a learner line\n") && followed.contains("arm: an arm line\n"),
         "{followed}"

@@ -8,7 +8,7 @@
 mod common;
 
 use common::tmux::{Pane, dashboard_step, has_line, tmux_or_skip};
-use common::{acrl, isolated, leftovers, live_nodes, status_tick, stderr, wait_for};
+use common::{PROGRESS_LIMIT, acrl, isolated, leftovers, live_nodes, status_tick, stderr, wait_for};
 use serde_json::Value;
 use std::path::PathBuf;
 use std::process::{Child, Stdio};
@@ -27,7 +27,7 @@ fn start_run(name: &str) -> (Child, PathBuf) {
         .spawn()
         .unwrap();
     assert!(
-        wait_for(Duration::from_secs(30), || status_tick(name).is_some_and(|k| k > 0)),
+        wait_for(PROGRESS_LIMIT, || status_tick(name).is_some_and(|k| k > 0)),
         "run {name} does not tick"
     );
     (run, dir)

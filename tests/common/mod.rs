@@ -195,6 +195,12 @@ pub fn status_tick(name: &str) -> Option<u64> {
     tick.parse().ok()
 }
 
+/// How long a test waits for a run's tick, as `acrl status` reports it, to pass a mark. That
+/// tick is the newest state on the disk, and a state file's sync can wait behind what other
+/// processes wrote (ext4 commits every file's dirty data in one journal): under a parallel
+/// suite's recordings, seconds pass between two reported ticks of a run that goes on.
+pub const PROGRESS_LIMIT: Duration = Duration::from_secs(120);
+
 /// Polls `cond` until it holds, for at most `limit`; whether it came to hold.
 pub fn wait_for(limit: Duration, cond: impl FnMut() -> bool) -> bool {
     wait_every(Duration::from_millis(10), limit, cond)
