@@ -326,8 +326,13 @@ impl StateFile {
             self.map.copy_within(from..from + 16, to);
             self.next_checkpoint = 5 - self.next_checkpoint;
             self.checkpointed = Some(tick);
-            let sent = self.syncer.requests.as_ref().is_some_and(|r| r.try_send(tick).is_ok());
-            self.syncer.busy.store(sent, Ordering::Release);
+            // Busy before the request goes: the thread may sync it and clear the flag before
+            // this thread runs again (a SCHED_FIFO role held off by the kernel's throttling),
+            // and a flag set after that would stay set, with no sync ever asked for again.
+            self.syncer.busy.store(true, Ordering::Release);
+            if !self.syncer.requests.as_ref().is_some_and(|r| r.try_send(tick).is_ok()) {
+                self.syncer.busy.store(false, Ordering::Release);
+            }
         }
         self.syncer.synced()
     }
