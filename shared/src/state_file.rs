@@ -330,7 +330,7 @@ impl StateFile {
             // this thread runs again (a SCHED_FIFO role held off by the kernel's throttling),
             // and a flag set after that would stay set, with no sync ever asked for again.
             self.syncer.busy.store(true, Ordering::Release);
-            if !self.syncer.requests.as_ref().is_some_and(|r| r.try_send(tick).is_ok()) {
+            if self.syncer.requests.as_ref().is_none_or(|r| r.try_send(tick).is_err()) {
                 self.syncer.busy.store(false, Ordering::Release);
             }
         }
