@@ -70,8 +70,9 @@ pub enum RoleError {
     /// A file of the run could not be written: the disk is full.
     #[error(transparent)]
     NoSpace(#[from] NoSpace),
-    /// The recording could not be written or finished (the recorder's own error, kept as
-    /// the source; a full disk is [`Self::NoSpace`]).
+    /// The recorder's own work failed: its recording could not be written or finished, or
+    /// its live view not served (that error kept as the source; a full disk is
+    /// [`Self::NoSpace`]).
     #[error(transparent)]
     Recording(Box<dyn std::error::Error + Send + Sync + 'static>),
 }
