@@ -110,7 +110,8 @@ struct SimDeviceArgs {
     #[arg(long, value_name = "SECONDS")]
     unplug_after: Option<f64>,
     /// For `dynamixel`, with --unplug-after: only the servo of this id vanishes (it stops
-    /// answering), the rest of the chain and the line stay.
+    /// answering), the rest of the chain and the line stay; the seconds count from the
+    /// chain's first goals (the run's first tick), so that it vanishes mid-run.
     #[arg(long, value_name = "ID", requires = "unplug_after")]
     unplug_id: Option<u8>,
     /// The joints behind a `dynamixel` chain, the simulated person behind a `myo` (EMG

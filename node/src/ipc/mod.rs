@@ -45,6 +45,9 @@ const MAX_PORTS: usize = 32;
 const MAX_SUBSCRIBERS: usize = 16;
 /// The most nodes on one service.
 const MAX_NODES: usize = 32;
+/// How often a service found but gone before it could be opened is tried again (a crashed
+/// process's clean-up removed it meanwhile): each try either opens or creates it.
+const RACES_RETRIED: u32 = 3;
 /// How many samples a topic keeps for a subscriber that connects late: a restarted recorder
 /// gets again what its dead predecessor had not made durable (see `pace::record_window`).
 pub const HISTORY: usize = 4096;
@@ -290,6 +293,15 @@ impl Ipc {
         name: &str,
         qos: Qos,
     ) -> Result<PubSubFactory<Svc, T, ()>, IpcError> {
+        self.pubsub_attempt(name, qos, RACES_RETRIED)
+    }
+
+    fn pubsub_attempt<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        name: &str,
+        qos: Qos,
+        retries: u32,
+    ) -> Result<PubSubFactory<Svc, T, ()>, IpcError> {
         let type_name = std::any::type_name::<T>();
         let service = svc_name(name)?;
         let opened = self
@@ -307,6 +319,11 @@ impl Ipc {
             Err(PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
                 PublishSubscribeOpenError::HangsInCreation,
             )) if self.cleared_half_created_services() => self.pubsub_named(name, qos),
+            // Found, then gone before it was opened: the last process that held it died in
+            // between and its clean-up removed it. Creating it is then this process's part.
+            Err(PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+                PublishSubscribeOpenError::DoesNotExist,
+            )) if retries > 0 => self.pubsub_attempt(name, qos, retries - 1),
             r => r.map_err(|e| open_error(&self.run, name, type_name, e)),
         }
     }
@@ -314,6 +331,14 @@ impl Ipc {
     fn event(
         &self,
         topic: Topic,
+    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<Svc>, IpcError> {
+        self.event_attempt(topic, RACES_RETRIED)
+    }
+
+    fn event_attempt(
+        &self,
+        topic: Topic,
+        retries: u32,
     ) -> Result<iceoryx2::service::port_factory::event::PortFactory<Svc>, IpcError> {
         let opened = self
             .node
@@ -330,6 +355,10 @@ impl Ipc {
                 if self.cleared_half_created_services() =>
             {
                 self.event(topic)
+            }
+            // As for a publish-subscribe service: gone between finding and opening it.
+            Err(EventOpenOrCreateError::EventOpenError(EventOpenError::DoesNotExist)) if retries > 0 => {
+                self.event_attempt(topic, retries - 1)
             }
             r => r.map_err(|e| IpcError::port("open event service", service_name(&self.run, topic), e)),
         }

@@ -400,7 +400,8 @@ fn overlaps(a: &std::ops::Range<usize>, b: &std::ops::Range<usize>) -> bool {
 pub struct SimBusOptions {
     /// Its servos.
     pub servos: Vec<SimServoOptions>,
-    /// The servo of this id is unplugged after this long.
+    /// The servo of this id is unplugged this long after the chain's first goals (a Sync
+    /// Write: the run's first tick), mid-run however long the run took to start.
     pub unplug: Option<(u8, Duration)>,
 }
 
@@ -422,13 +423,19 @@ impl From<SimServoOptions> for SimBusOptions {
 struct Wire {
     parser: Parser,
     bus: SimBus,
-    unplug: Option<(u8, Instant)>,
+    /// The servo to unplug, how long after the first goals, and when (once they came).
+    unplug: Option<(u8, Duration, Option<Instant>)>,
 }
 
 impl SimDevice for Wire {
     fn receive(&mut self, bytes: &[u8], now: Instant, out: &mut Output) {
         self.poll(now, out);
         for parsed in self.parser.push(bytes) {
+            if let (Parsed::Packet(p), Some((_, after, at @ None))) = (&parsed, &mut self.unplug)
+                && p.instruction == instruction::SYNC_WRITE
+            {
+                *at = Some(now + *after);
+            }
             let reply = self.bus.handle(&parsed);
             if !reply.is_empty() {
                 out.reply(&reply);
@@ -437,7 +444,8 @@ impl SimDevice for Wire {
     }
 
     fn poll(&mut self, now: Instant, _out: &mut Output) -> Option<Instant> {
-        let (id, at) = self.unplug?;
+        let (id, _, at) = self.unplug?;
+        let at = at?;
         if now < at {
             return Some(at);
         }
@@ -480,7 +488,7 @@ pub fn serve_pty(
     control: &SimControl,
 ) -> Result<SimBusReport, String> {
     let options = options.into();
-    let unplug = options.unplug.map(|(id, after)| (id, Instant::now() + after));
+    let unplug = options.unplug.map(|(id, after)| (id, after, None));
     let mut wire = Wire { parser: Parser::new(), bus: SimBus::new(&options.servos), unplug };
     let ending = serve_device(&mut pty, &mut wire, control)?;
     drop(pty);

@@ -2,15 +2,16 @@
 //! processes: a role killed with SIGKILL is restarted from its state file and the run ends as
 //! if nothing had happened; the reward source is replaced while the learner learns.
 
-mod common;
+use crate::common;
 
 use acrl::experiment::trial::Trial;
 use acrl::record::read_topics;
 use acrl_reward::RewardSource;
 use acrl_shared::Config;
 use common::{
-    Lcg, PROGRESS_LIMIT, acrl, fail, isolated, kill9, leftovers, live_nodes, process_alive, role_processes,
-    scratch, start_run, status_tick, stderr, summary, wait_for,
+    Lcg, PROGRESS_LIMIT, Progress, acrl, fail, isolated, kill9, leftovers, live_nodes, process_alive,
+    role_processes, scratch, start_run, status_tick, stderr, summary, wait_every, wait_for, wait_past,
+    with_longer_runs,
 };
 use serde_json::Value;
 
@@ -34,6 +35,14 @@ fn uninterrupted_with(cfg: &Config, seed: u64, steps: u64) -> acrl::experiment::
         trial.step();
     }
     trial.outcome()
+}
+
+/// Whether `role` of the run in `dir` (summary `s`) was never restarted because it had
+/// finished its part of the run before the test's kill reached it.
+fn ended_before_its_kill(s: &Value, dir: &std::path::Path, role: &str) -> bool {
+    let p = s["processes"].as_array().unwrap().iter().find(|p| p["role"] == role).unwrap();
+    let log = std::fs::read_to_string(dir.join("logs").join(format!("{role}.log"))).unwrap_or_default();
+    p["restarts"] == 0 && log.contains("stopped after tick")
 }
 
 /// Kills one of the role processes of the run (supervisor `supervisor`) at random and waits
@@ -86,9 +95,10 @@ fn twenty_kills(name: &str, config: Option<&str>) {
     let mut killed_pids = Vec::new();
     for at in moments {
         std::thread::sleep((started + Duration::from_millis(at)).saturating_duration_since(Instant::now()));
-        // The first processes appear a few milliseconds after `acrl run` starts.
+        // The first processes appear a few milliseconds after `acrl run` starts (later on a
+        // loaded machine: the kill is then as soon as one is there).
         let mut killed = None;
-        wait_for(Duration::from_millis(500), || {
+        wait_for(Duration::from_secs(10), || {
             killed = kill_a_role(supervisor, &mut rng);
             killed.is_some()
         });
@@ -136,29 +146,36 @@ fn twenty_kills(name: &str, config: Option<&str>) {
 #[test]
 fn a_killed_supervisor_lets_every_role_finish_and_a_second_run_resumes_from_the_newest_state() {
     let _g = isolated();
-    let (name, steps, seed) = ("orphans", 60_000u64, 5u64);
+    let (name, seed) = ("orphans", 5u64);
     let dir = scratch(name);
-    let args = ["--mode", "lockstep", "--steps", "60000", "--seed", "5"];
-    let mut run = start_run(name, &dir, &args);
-    let ticking = wait_for(PROGRESS_LIMIT, || status_tick(name).is_some_and(|t| t > 5000));
-    if !ticking {
-        fail(run, &dir, &format!("the run was not past tick 5000 in time (status: {:?})", status_tick(name)));
-    }
-    // A restart first: the newest state of the learner is then its second generation's.
-    let first_learner =
-        role_processes(run.id()).into_iter().find(|(r, _)| r == "learner").expect("a learner");
-    kill9(first_learner.1);
-    let restarted = wait_for(Duration::from_secs(30), || {
-        role_processes(run.id()).iter().any(|(r, pid)| r == "learner" && *pid != first_learner.1)
+    let (mut run, steps) = with_longer_runs(60_000, |steps| {
+        let _ = std::fs::remove_dir_all(&dir);
+        let steps_arg = steps.to_string();
+        let mut run = start_run(name, &dir, &["--mode", "lockstep", "--steps", &steps_arg, "--seed", "5"]);
+        match wait_past(&mut run, name, 5000) {
+            Progress::Past => {}
+            Progress::Ended => return None,
+            Progress::Late => fail(run, &dir, "the run was not past tick 5000 in time"),
+        }
+        // A restart first: the newest state of the learner is then its second generation's.
+        let first_learner =
+            role_processes(run.id()).into_iter().find(|(r, _)| r == "learner").expect("a learner");
+        kill9(first_learner.1);
+        let restarted = wait_for(Duration::from_secs(30), || {
+            role_processes(run.id()).iter().any(|(r, pid)| r == "learner" && *pid != first_learner.1)
+        });
+        if !restarted {
+            fail(run, &dir, "the learner was not restarted");
+        }
+        let at = status_tick(name).unwrap_or(0);
+        match wait_past(&mut run, name, at + 2000) {
+            Progress::Past => Some((run, steps)),
+            Progress::Ended => None,
+            Progress::Late => fail(run, &dir, "the run did not go on after the restart"),
+        }
     });
-    if !restarted {
-        fail(run, &dir, "the learner was not restarted");
-    }
-    let at = status_tick(name).unwrap_or(0);
-    let went_on = wait_for(PROGRESS_LIMIT, || status_tick(name).is_some_and(|t| t > at + 2000));
-    if !went_on {
-        fail(run, &dir, "the run did not go on after the restart");
-    }
+    let steps_arg = steps.to_string();
+    let args = ["--mode", "lockstep", "--steps", &steps_arg, "--seed", "5"];
     let roles = role_processes(run.id());
     assert_eq!(roles.len(), 7, "every role runs: {roles:?}");
     // kill -9 of `acrl run` alone: its roles are left without a supervisor.
@@ -236,10 +253,8 @@ fn ten_reward_swaps_give_every_tick_exactly_one_reward() {
     let _g = isolated();
     let name = "swaps";
     let dir = scratch(name);
-    // Long enough that ten swaps, each a process start, happen while it runs at full speed.
-    let steps = 160_000u64;
-    let mut run =
-        start_run(name, &dir, &["--mode", "lockstep", "--steps", &steps.to_string(), "--seed", "2"]);
+    // Longer than ten swaps take, each a process start, at full speed; stopped after them.
+    let mut run = start_run(name, &dir, &["--mode", "lockstep", "--steps", "3000000", "--seed", "2"]);
     assert!(wait_for(Duration::from_secs(30), || pid_of(name, "arm").is_some()), "the run started");
     let sources = ["relative", "fixed", "human", "fixed+human"];
     for i in 0..10 {
@@ -247,20 +262,30 @@ fn ten_reward_swaps_give_every_tick_exactly_one_reward() {
         let out = acrl(&["swap", "--run", name, "reward", source]).output().unwrap();
         assert!(out.status.success(), "swap {i}: {}", stderr(&out));
         // The swap is done when the status names the new source.
-        let done = wait_for(Duration::from_secs(10), || {
+        let done = wait_every(Duration::from_millis(50), PROGRESS_LIMIT, || {
             let o = acrl(&["status", "--run", name]).output().unwrap();
             String::from_utf8_lossy(&o.stdout).contains(&format!("reward {source},"))
         });
-        assert!(done, "swap {i} to {source} completed");
+        if !done {
+            fail(run, &dir, &format!("swap {i} to {source} did not complete"));
+        }
         assert!(run.try_wait().unwrap().is_none(), "swap {i} happened while the run went on");
     }
+    // The last source delivers for a while before the run is stopped.
+    let at = status_tick(name).unwrap_or(0);
+    if wait_past(&mut run, name, at + 2000) != Progress::Past {
+        fail(run, &dir, "the run did not go on after the swaps");
+    }
+    let stop = acrl(&["stop", "--run", name]).output().unwrap();
+    assert!(stop.status.success(), "{}", stderr(&stop));
     let out = run.wait_with_output().unwrap();
-    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(out.status.code(), Some(130), "{}", stderr(&out));
     let rec = read_topics(&dir.join("recording.mcap"), &["action"]).unwrap();
     let seq = rec["action"].column_u64("seq").unwrap();
     let update = rec["action"].column_u64("update").unwrap();
     let generation = rec["action"].column_u64("reward_generation").unwrap();
-    assert_eq!(seq, (0..steps).collect::<Vec<_>>(), "one action per tick");
+    assert_eq!(seq.len() as u64, summary(&dir)["steps"].as_u64().unwrap(), "every tick's action recorded");
+    assert_eq!(seq, (0..seq.len() as u64).collect::<Vec<_>>(), "one action per tick");
     assert_eq!(update[0], 0, "nothing to learn on the first tick");
     assert!(update[1..].iter().all(|u| *u == 1), "every later tick learned from a reward");
     // The generation of the reward used changes at the swaps, never back.
@@ -274,27 +299,34 @@ fn a_teacher_swapped_into_a_lockstep_run_without_feedback_takes_over() {
     let _g = isolated();
     let name = "teach-in";
     let dir = scratch(name);
-    let steps = 160_000u64;
-    let mut run =
-        start_run(name, &dir, &["--mode", "lockstep", "--human", "none", "--steps", &steps.to_string()]);
+    let mut run = start_run(name, &dir, &["--mode", "lockstep", "--human", "none", "--steps", "3000000"]);
     assert!(wait_for(Duration::from_secs(30), || pid_of(name, "arm").is_some()), "the run started");
     let out = acrl(&["swap", "--run", name, "feedback", "teacher"]).output().unwrap();
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(run.try_wait().unwrap().is_none(), "the swap happened while the run went on");
     // From the swap on the reward of every tick waits for the teacher's marks: the teacher,
     // new to the run, must see the ticks it joined at, or the loop waits for it forever.
-    let ended = wait_for(Duration::from_secs(60), || run.try_wait().unwrap().is_some());
-    if !ended {
-        let pid = rustix::process::Pid::from_raw(run.id() as i32).unwrap();
-        let _ = rustix::process::kill_process(pid, rustix::process::Signal::INT);
+    let taken_over = wait_every(Duration::from_millis(50), Duration::from_secs(30), || {
+        let o = acrl(&["status", "--run", name]).output().unwrap();
+        String::from_utf8_lossy(&o.stdout).contains("human feedback teacher")
+    });
+    if !taken_over {
+        fail(run, &dir, "the teacher did not take over");
     }
+    let at = status_tick(name).unwrap_or(0);
+    if wait_past(&mut run, name, at + 5000) != Progress::Past {
+        fail(run, &dir, "the run stopped ticking after the swap");
+    }
+    let stop = acrl(&["stop", "--run", name]).output().unwrap();
+    assert!(stop.status.success(), "{}", stderr(&stop));
     let out = run.wait_with_output().unwrap();
-    assert!(ended, "the run stopped ticking after the swap");
-    assert!(out.status.success(), "{}", stderr(&out));
-    assert_eq!(summary(&dir)["steps"], steps);
-    let rec = read_topics(&dir.join("recording.mcap"), &["reward"]).unwrap();
+    assert_eq!(out.status.code(), Some(130), "{}", stderr(&out));
+    let rec = read_topics(&dir.join("recording.mcap"), &["reward", "feedback"]).unwrap();
     let presses: u64 = rec["reward"].column_u64("presses").unwrap().iter().sum();
     assert!(presses > 0, "the teacher's presses reached the reward");
+    // The teacher marks every tick it has seen: the loop went on with it.
+    let marks = rec["feedback"].column_u64("seq").unwrap().len();
+    assert!(marks > 5000, "{marks} ticks marked by the teacher");
 }
 
 #[test]
@@ -333,16 +365,23 @@ fn a_corrupted_state_file_is_refused_and_fresh_starts_anew() {
 #[test]
 fn a_role_stopped_by_sigterm_mid_run_is_restarted_and_the_run_stays_bit_identical() {
     let _g = isolated();
-    let (name, steps, seed) = ("sigterm", 20_000u64, 7u64);
-    let dir = scratch(name);
-    let run = start_run(name, &dir, &["--mode", "lockstep", "--steps", "20000", "--seed", "7"]);
-    if !wait_for(PROGRESS_LIMIT, || status_tick(name).is_some_and(|t| t > 3000)) {
-        fail(run, &dir, "the run was not past tick 3000 in time");
-    }
-    // A stray SIGTERM: the learner finishes as at a run's end and exits 0, before the end.
-    let learner = pid_of(name, "learner").expect("a learner");
-    common::signal(learner, rustix::process::Signal::TERM);
-    let out = run.wait_with_output().unwrap();
+    let (name, seed) = ("sigterm", 7u64);
+    let (out, dir, steps) = with_longer_runs(20_000, |steps| {
+        let dir = scratch(name);
+        let steps_arg = steps.to_string();
+        let mut run = start_run(name, &dir, &["--mode", "lockstep", "--steps", &steps_arg, "--seed", "7"]);
+        match wait_past(&mut run, name, 3000) {
+            Progress::Past => {}
+            Progress::Ended => return None,
+            Progress::Late => fail(run, &dir, "the run was not past tick 3000 in time"),
+        }
+        // A stray SIGTERM: the learner finishes as at a run's end and exits 0, before the end.
+        let learner = pid_of(name, "learner").expect("a learner");
+        common::signal(learner, rustix::process::Signal::TERM);
+        let out = run.wait_with_output().unwrap();
+        let late = out.status.success() && ended_before_its_kill(&summary(&dir), &dir, "learner");
+        (!late).then_some((out, dir, steps))
+    });
     assert!(out.status.success(), "{}", stderr(&out));
     let s = summary(&dir);
     let p = s["processes"].as_array().unwrap().iter().find(|p| p["role"] == "learner").unwrap().clone();
@@ -351,105 +390,121 @@ fn a_role_stopped_by_sigterm_mid_run_is_restarted_and_the_run_stays_bit_identica
     assert_eq!(leftovers(), Vec::<String>::new());
 }
 
-#[test]
-fn a_learner_and_a_teacher_killed_mid_run_with_every_feedback_option_resume_bit_identically() {
+/// A learner and a teacher killed mid-run, under each credit and feedback option: the learner
+/// dies holding a full window of states and actions that later presses credit, H, or a
+/// potential that later ticks shape with; then the teacher, holding the presses it has
+/// decided and the learner's actions it judges with. The run ends as the in-process trial.
+mod a_learner_and_a_teacher_killed_mid_run_resume_bit_identically {
+    #[test]
+    fn window_credit() {
+        super::kill_learner_and_teacher("fixed+human", &["learner.human_credit=window"], "window");
+    }
+
+    #[test]
+    fn shaping_credit() {
+        super::kill_learner_and_teacher("fixed+human", &["learner.human_credit=shaping"], "shaping");
+    }
+
+    crate::common::each_feedback_option!(super::kill_learner_and_teacher);
+}
+
+fn kill_learner_and_teacher(source: &str, sets: &[&str], label: &str) {
     let _g = isolated();
-    let (steps, seed) = (20_000u64, 6u64);
-    let credits: [(&str, &[&str]); 2] = [
-        ("fixed+human", &["learner.human_credit=window"]),
-        ("fixed+human", &["learner.human_credit=shaping"]),
-    ];
-    for (i, (source, sets)) in credits.iter().chain(common::FEEDBACK_OPTIONS.iter()).enumerate() {
-        let name = format!("options-kill-{i}");
+    let seed = 6u64;
+    let name = format!("options-kill-{label}");
+    let (s, steps) = with_longer_runs(10_000, |steps| {
         let dir = scratch(&name);
-        let mut args = vec!["--mode", "lockstep", "--steps", "20000", "--seed", "6"];
+        let steps_arg = steps.to_string();
+        let mut args = vec!["--mode", "lockstep", "--steps", &steps_arg, "--seed", "6"];
         args.extend(common::option_args(source, sets));
-        let run = start_run(&name, &dir, &args);
-        // The learner dies holding a full window of states and actions that later presses
-        // credit, H, or a potential that later ticks shape with; then the teacher, holding
-        // the presses it has decided and the learner's actions it judges with.
-        for (role, at) in [("learner", 3000), ("feedback", 8000)] {
-            if !wait_for(PROGRESS_LIMIT, || status_tick(&name).is_some_and(|t| t > at)) {
-                fail(run, &dir, &format!("{sets:?}: the run was not past tick {at} in time"));
+        let mut run = start_run(&name, &dir, &args);
+        for (role, at) in [("learner", 2000), ("feedback", 5000)] {
+            match wait_past(&mut run, &name, at) {
+                Progress::Past => kill9(pid_of(&name, role).unwrap_or_else(|| panic!("{sets:?}: a {role}"))),
+                Progress::Ended => return None,
+                Progress::Late => {
+                    fail(run, &dir, &format!("{sets:?}: the run was not past tick {at} in time"))
+                }
             }
-            kill9(pid_of(&name, role).unwrap_or_else(|| panic!("{sets:?}: a {role}")));
         }
         let out = run.wait_with_output().unwrap();
         assert!(out.status.success(), "{sets:?}: {}", stderr(&out));
         let s = summary(&dir);
-        for role in ["learner", "feedback"] {
-            let p = s["processes"].as_array().unwrap().iter().find(|p| p["role"] == role).unwrap().clone();
-            assert_eq!(p["restarts"], 1, "{sets:?}: {p}");
-        }
-        let overrides: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-        let cfg = Config::load(None, &overrides).unwrap();
-        let mut trial = Trial::new(&cfg, source.parse().unwrap(), seed, steps);
-        for _ in 0..steps {
-            trial.step();
-        }
-        assert_eq!(s["learner_digest"], trial.outcome().learner_digest, "{sets:?}");
-        assert_eq!(
-            s["mae_all"].as_f64().unwrap().to_bits(),
-            trial.outcome().mae.mae_all.to_bits(),
-            "{sets:?}"
-        );
+        (!["learner", "feedback"].iter().any(|role| ended_before_its_kill(&s, &dir, role)))
+            .then_some((s, steps))
+    });
+    for role in ["learner", "feedback"] {
+        let p = s["processes"].as_array().unwrap().iter().find(|p| p["role"] == role).unwrap().clone();
+        assert_eq!(p["restarts"], 1, "{sets:?}: {p}");
     }
+    let overrides: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let cfg = Config::load(None, &overrides).unwrap();
+    let mut trial = Trial::new(&cfg, source.parse().unwrap(), seed, steps);
+    for _ in 0..steps {
+        trial.step();
+    }
+    assert_eq!(s["learner_digest"], trial.outcome().learner_digest, "{sets:?}");
+    assert_eq!(s["mae_all"].as_f64().unwrap().to_bits(), trial.outcome().mae.mae_all.to_bits(), "{sets:?}");
     assert_eq!(leftovers(), Vec::<String>::new());
 }
 
-#[test]
-fn swaps_of_the_reward_and_the_teacher_leave_every_feedback_option_one_reward_a_tick() {
+/// The reward away and back, the teacher out and in again, under each feedback option: the
+/// learner keeps its options (window, H, potentials) through every swap, and every tick has
+/// exactly one reward.
+mod swaps_of_the_reward_and_the_teacher_leave_one_reward_a_tick {
+    crate::common::each_feedback_option!(super::swap_reward_and_teacher);
+}
+
+fn swap_reward_and_teacher(source: &str, sets: &[&str], label: &str) {
     let _g = isolated();
-    for (i, (source, sets)) in common::FEEDBACK_OPTIONS.iter().enumerate() {
-        let name = format!("options-swap-{i}");
-        let dir = scratch(&name);
-        // Longer than the swaps take, however slowly the new processes start; stopped below.
-        let mut args = vec!["--mode", "lockstep", "--steps", "3000000", "--seed", "3"];
-        args.extend(common::option_args(source, sets));
-        let run = start_run(&name, &dir, &args);
-        if !wait_for(PROGRESS_LIMIT, || status_tick(&name).is_some_and(|t| t > 2000)) {
-            fail(run, &dir, &format!("{sets:?}: the run did not tick"));
-        }
-        // The reward away and back, the teacher out and in again: the learner keeps its
-        // options (window, H, potentials) through every swap.
-        let swaps = [
-            ("reward", "relative", "reward relative,"),
-            ("feedback", "none", "feedback none"),
-            ("reward", source, ""),
-            ("feedback", "teacher", "feedback teacher"),
-        ];
-        for (role, to, shown) in swaps {
-            let out = acrl(&["swap", "--run", &name, role, to]).output().unwrap();
-            assert!(out.status.success(), "{sets:?}: swap {role} {to}: {}", stderr(&out));
-            let shown = if shown.is_empty() { format!("reward {to},") } else { shown.to_string() };
-            let done = wait_for(Duration::from_secs(20), || {
-                let o = acrl(&["status", "--run", &name]).output().unwrap();
-                String::from_utf8_lossy(&o.stdout).contains(&shown)
-            });
-            if !done {
-                fail(run, &dir, &format!("{sets:?}: the swap of {role} to {to} did not complete"));
-            }
-        }
-        let at = status_tick(&name).unwrap_or(0);
-        if !wait_for(PROGRESS_LIMIT, || status_tick(&name).is_some_and(|t| t > at + 2000)) {
-            fail(run, &dir, &format!("{sets:?}: the run did not go on after the swaps"));
-        }
-        let stop = acrl(&["stop", "--run", &name]).output().unwrap();
-        assert!(stop.status.success(), "{}", stderr(&stop));
-        let out = run.wait_with_output().unwrap();
-        assert_eq!(out.status.code(), Some(130), "{sets:?}: {}", stderr(&out));
-        let rec = read_topics(&dir.join("recording.mcap"), &["action", "feedback"]).unwrap();
-        let seq = rec["action"].column_u64("seq").unwrap();
-        let update = rec["action"].column_u64("update").unwrap();
-        let generation = rec["action"].column_u64("reward_generation").unwrap();
-        assert!(seq.len() as u64 > at, "{sets:?}: {} actions", seq.len());
-        assert!(seq.iter().enumerate().all(|(k, &q)| q == k as u64), "{sets:?}: one action per tick");
-        assert!(update[1..].iter().all(|u| *u == 1), "{sets:?}: every later tick learned from a reward");
-        assert!(generation.windows(2).all(|w| w[1] >= w[0]), "{sets:?}: generations never go back");
-        assert_eq!(generation.windows(2).filter(|w| w[1] != w[0]).count(), 2, "{sets:?}: two reward swaps");
-        let teachers: std::collections::BTreeSet<u64> =
-            rec["feedback"].column_u64("generation").unwrap().into_iter().collect();
-        assert_eq!(teachers.len(), 2, "{sets:?}: the teacher before and after its swap: {teachers:?}");
+    let name = format!("options-swap-{label}");
+    let dir = scratch(&name);
+    // Longer than the swaps take, however slowly the new processes start; stopped below.
+    let mut args = vec!["--mode", "lockstep", "--steps", "3000000", "--seed", "3"];
+    args.extend(common::option_args(source, sets));
+    let run = start_run(&name, &dir, &args);
+    if !wait_for(PROGRESS_LIMIT, || status_tick(&name).is_some_and(|t| t > 2000)) {
+        fail(run, &dir, &format!("{sets:?}: the run did not tick"));
     }
+    // The reward away and back, the teacher out and in again: the learner keeps its
+    // options (window, H, potentials) through every swap.
+    let swaps = [
+        ("reward", "relative", "reward relative,"),
+        ("feedback", "none", "feedback none"),
+        ("reward", source, ""),
+        ("feedback", "teacher", "feedback teacher"),
+    ];
+    for (role, to, shown) in swaps {
+        let out = acrl(&["swap", "--run", &name, role, to]).output().unwrap();
+        assert!(out.status.success(), "{sets:?}: swap {role} {to}: {}", stderr(&out));
+        let shown = if shown.is_empty() { format!("reward {to},") } else { shown.to_string() };
+        let done = wait_every(Duration::from_millis(50), PROGRESS_LIMIT, || {
+            let o = acrl(&["status", "--run", &name]).output().unwrap();
+            String::from_utf8_lossy(&o.stdout).contains(&shown)
+        });
+        if !done {
+            fail(run, &dir, &format!("{sets:?}: the swap of {role} to {to} did not complete"));
+        }
+    }
+    let at = status_tick(&name).unwrap_or(0);
+    if !wait_for(PROGRESS_LIMIT, || status_tick(&name).is_some_and(|t| t > at + 2000)) {
+        fail(run, &dir, &format!("{sets:?}: the run did not go on after the swaps"));
+    }
+    let stop = acrl(&["stop", "--run", &name]).output().unwrap();
+    assert!(stop.status.success(), "{}", stderr(&stop));
+    let out = run.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(130), "{sets:?}: {}", stderr(&out));
+    let rec = read_topics(&dir.join("recording.mcap"), &["action", "feedback"]).unwrap();
+    let seq = rec["action"].column_u64("seq").unwrap();
+    let update = rec["action"].column_u64("update").unwrap();
+    let generation = rec["action"].column_u64("reward_generation").unwrap();
+    assert!(seq.len() as u64 > at, "{sets:?}: {} actions", seq.len());
+    assert!(seq.iter().enumerate().all(|(k, &q)| q == k as u64), "{sets:?}: one action per tick");
+    assert!(update[1..].iter().all(|u| *u == 1), "{sets:?}: every later tick learned from a reward");
+    assert!(generation.windows(2).all(|w| w[1] >= w[0]), "{sets:?}: generations never go back");
+    assert_eq!(generation.windows(2).filter(|w| w[1] != w[0]).count(), 2, "{sets:?}: two reward swaps");
+    let teachers: std::collections::BTreeSet<u64> =
+        rec["feedback"].column_u64("generation").unwrap().into_iter().collect();
+    assert_eq!(teachers.len(), 2, "{sets:?}: the teacher before and after its swap: {teachers:?}");
     assert_eq!(leftovers(), Vec::<String>::new());
 }

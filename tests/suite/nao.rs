@@ -5,7 +5,7 @@
 //! follows with its sign within its limits, the stiffness goes on at the start and off at the
 //! end, and a Nao that vanishes mid-run is held and reported.
 
-mod common;
+use crate::common;
 
 use acrl::record::read_topics;
 use acrl_shared::Config;

@@ -2,7 +2,7 @@
 //! reproducing the in-process experiment to the bit in lockstep, on time in realtime, and
 //! well-behaved on bad input, leaving nothing in shared memory.
 
-mod common;
+use crate::common;
 
 use acrl::experiment::trial::Trial;
 use acrl::record::read_topics;
@@ -213,25 +213,26 @@ fn window_credit_and_shaping_in_lockstep_are_the_in_process_experiment_to_the_bi
     assert_eq!(leftovers(), Vec::<String>::new());
 }
 
-#[test]
-fn every_feedback_option_in_lockstep_is_the_in_process_experiment_to_the_bit() {
+/// Each feedback option in lockstep gives the in-process experiment to the bit.
+mod every_feedback_option_in_lockstep_is_the_in_process_experiment_to_the_bit {
+    crate::common::each_feedback_option!(super::lockstep_is_in_process);
+}
+
+fn lockstep_is_in_process(source: &str, sets: &[&str], label: &str) {
     let _g = isolated();
     let (steps, seed) = (4000u64, 11u64);
-    for (i, (source, sets)) in common::FEEDBACK_OPTIONS.iter().enumerate() {
-        let mut args = vec!["--mode", "lockstep", "--steps", "4000", "--seed", "11"];
-        args.extend(common::option_args(source, sets));
-        let (o, dir) = run(&format!("options-{i}"), &args);
-        assert!(o.status.success(), "{sets:?}: {}", stderr(&o));
-        let s = summary(&dir);
-        let overrides: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-        let cfg = Config::load(None, &overrides).unwrap();
-        let source: RewardSource = source.parse().unwrap();
-        assert_same_as_experiment_with(&cfg, &dir, &s, source, seed, steps);
-        // H's prediction is published where it is learned.
-        let h =
-            read_topics(&dir.join("recording.mcap"), &["action"]).unwrap()["action"].column("h[0]").unwrap();
-        assert_eq!(h.iter().any(|&v| v != 0.0), cfg.learner.learns_model(), "{sets:?}");
-    }
+    let mut args = vec!["--mode", "lockstep", "--steps", "4000", "--seed", "11"];
+    args.extend(common::option_args(source, sets));
+    let (o, dir) = run(&format!("options-{label}"), &args);
+    assert!(o.status.success(), "{sets:?}: {}", stderr(&o));
+    let s = summary(&dir);
+    let overrides: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let cfg = Config::load(None, &overrides).unwrap();
+    let source: RewardSource = source.parse().unwrap();
+    assert_same_as_experiment_with(&cfg, &dir, &s, source, seed, steps);
+    // H's prediction is published where it is learned.
+    let h = read_topics(&dir.join("recording.mcap"), &["action"]).unwrap()["action"].column("h[0]").unwrap();
+    assert_eq!(h.iter().any(|&v| v != 0.0), cfg.learner.learns_model(), "{sets:?}");
     assert_eq!(leftovers(), Vec::<String>::new());
 }
 

@@ -6,7 +6,7 @@
 //! zstd recording holds the same messages in less space; a port that is taken is refused
 //! before the run starts.
 
-mod common;
+use crate::common;
 
 use common::{acrl, isolated, leftovers, python, repo, scratch, succeeded, summary, wait_for};
 use serde_json::Value;

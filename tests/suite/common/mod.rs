@@ -79,6 +79,25 @@ pub const FEEDBACK_OPTIONS: [(&str, &[&str]); 8] = [
     ("fixed", &["reward.fixed_scale=1.25"]),
 ];
 
+/// One test for each set of [`FEEDBACK_OPTIONS`], `option_0` to `option_7`, each calling
+/// `$check(source, sets, label)`: the sets run side by side, and a failure names its set.
+macro_rules! each_feedback_option {
+    ($check:path) => {
+        $crate::common::each_feedback_option!(@ $check; option_0 0, option_1 1, option_2 2, option_3 3,
+            option_4 4, option_5 5, option_6 6, option_7 7);
+    };
+    (@ $check:path; $($test:ident $i:literal),*) => {
+        $(
+            #[test]
+            fn $test() {
+                let (source, sets) = $crate::common::FEEDBACK_OPTIONS[$i];
+                $check(source, sets, concat!("option-", $i));
+            }
+        )*
+    };
+}
+pub(crate) use each_feedback_option;
+
 /// The `acrl run` arguments of an option set: `--reward SOURCE --set KEY=VALUE ...`.
 pub fn option_args<'a>(source: &'a str, sets: &'a [&'a str]) -> Vec<&'a str> {
     let mut args = vec!["--reward", source];
@@ -109,9 +128,12 @@ pub fn domain() -> Domain {
     DOMAIN.with(|d| d.borrow_mut().get_or_insert_with(Domain::new).clone())
 }
 
-/// A fresh scratch folder `<test binary>/<name>` under the build's temporary directory.
+/// A fresh scratch folder `<test file>/<name>` under the build's temporary directory (the file
+/// of the caller: each file names its tests' folders).
+#[track_caller]
 pub fn scratch(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(env!("CARGO_CRATE_NAME")).join(name);
+    let file = Path::new(std::panic::Location::caller().file()).file_stem().unwrap_or_default();
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(file).join(name);
     let _ = std::fs::remove_dir_all(&dir);
     dir
 }
@@ -200,6 +222,49 @@ pub fn status_tick(name: &str) -> Option<u64> {
 /// processes wrote (ext4 commits every file's dirty data in one journal): under a parallel
 /// suite's recordings, seconds pass between two reported ticks of a run that goes on.
 pub const PROGRESS_LIMIT: Duration = Duration::from_secs(120);
+
+/// What became of a wait for a run's progress.
+#[derive(Debug, PartialEq, Eq)]
+pub enum Progress {
+    /// `acrl status` reported the run past the mark.
+    Past,
+    /// The run ended first.
+    Ended,
+    /// [`PROGRESS_LIMIT`] passed first.
+    Late,
+}
+
+/// Waits until `acrl status` reports run `name` (process `run`) past tick `mark`, looking
+/// every 50 ms (a status request costs a process), and no longer than the run lasts.
+pub fn wait_past(run: &mut Child, name: &str, mark: u64) -> Progress {
+    let until = Instant::now() + PROGRESS_LIMIT;
+    loop {
+        if status_tick(name).is_some_and(|t| t > mark) {
+            return Progress::Past;
+        }
+        if run.try_wait().ok().flatten().is_some() {
+            return Progress::Ended;
+        }
+        if Instant::now() >= until {
+            return Progress::Late;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// Calls `attempt` with `steps`, then with four and sixteen times as many while it gives
+/// `None`: on a loaded machine a run can end before its progress is reported past the tick a
+/// test acts at (a state file's sync waits behind the other tests' writes), and the test is
+/// then made again with a longer run rather than failed or passed without acting.
+pub fn with_longer_runs<T>(steps: u64, mut attempt: impl FnMut(u64) -> Option<T>) -> T {
+    for steps in [steps, 4 * steps, 16 * steps] {
+        if let Some(done) = attempt(steps) {
+            return done;
+        }
+        eprintln!("the run of {steps} steps ended before the test could act: once more, longer");
+    }
+    panic!("three runs, the last of {} steps, each ended before the test could act", 16 * steps);
+}
 
 /// Polls `cond` until it holds, for at most `limit`; whether it came to hold.
 pub fn wait_for(limit: Duration, cond: impl FnMut() -> bool) -> bool {

@@ -4,14 +4,14 @@
 //! segment; a full disk stops the run with one message; a killed `acrl run` leaves no partial
 //! JSON; a role that fails the same way is given up.
 
-mod common;
+use crate::common;
 
 use acrl::experiment::trial::Trial;
 use acrl_reward::RewardSource;
 use acrl_shared::Config;
 use common::{
-    Lcg, PROGRESS_LIMIT, acrl, fail, isolated, kill9, leftovers, python, repo, role_processes, scratch,
-    start_run, status_tick, stderr, summary, wait_for,
+    Lcg, PROGRESS_LIMIT, Progress, acrl, fail, isolated, kill9, leftovers, python, repo, role_processes,
+    scratch, start_run, status_tick, stderr, summary, wait_for, wait_past, with_longer_runs,
 };
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -245,17 +245,25 @@ fn acrl_recover_keeps_every_chunk_before_a_cut_at_fifty_random_offsets() {
 fn a_resumed_run_appends_a_segment_and_its_segments_hold_every_tick_once() {
     let _venv = python();
     let _g = isolated();
-    let (name, steps, seed) = ("resumed", 40_000u64, 5u64);
+    let (name, seed) = ("resumed", 5u64);
     let dir = scratch(name);
-    let args = ["--mode", "lockstep", "--steps", "40000", "--seed", "5"];
-    let mut run = start_run(name, &dir, &args);
-    if !wait_for(PROGRESS_LIMIT, || status_tick(name).is_some_and(|t| t > 5000)) {
-        fail(run, &dir, "the run did not tick");
-    }
-    let roles = role_processes(run.id());
-    // `acrl run` alone is killed: its roles finish as at the run's end.
-    kill9(run.id());
-    let _ = run.wait();
+    let (roles, steps) = with_longer_runs(40_000, |steps| {
+        let _ = std::fs::remove_dir_all(&dir);
+        let steps_arg = steps.to_string();
+        let mut run = start_run(name, &dir, &["--mode", "lockstep", "--steps", &steps_arg, "--seed", "5"]);
+        match wait_past(&mut run, name, 5000) {
+            Progress::Past => {}
+            Progress::Ended => return None,
+            Progress::Late => fail(run, &dir, "the run did not tick"),
+        }
+        let roles = role_processes(run.id());
+        // `acrl run` alone is killed: its roles finish as at the run's end.
+        kill9(run.id());
+        let _ = run.wait();
+        Some((roles, steps))
+    });
+    let steps_arg = steps.to_string();
+    let args = ["--mode", "lockstep", "--steps", &steps_arg, "--seed", "5"];
     assert!(wait_for(Duration::from_secs(10), || roles.iter().all(|(_, p)| !common::process_alive(*p))));
     let first = acrl::record::read_segment(&dir.join("recording.mcap")).unwrap();
     let stopped_at = first.ticks().unwrap().1;
@@ -293,22 +301,41 @@ fn a_resumed_run_appends_a_segment_and_its_segments_hold_every_tick_once() {
         .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(summary(&replayed)["learner_digest"], uninterrupted_digest(seed, steps), "the replayed run");
+    assert_eq!(leftovers(), Vec::<String>::new());
+}
 
-    // Every process killed at once: the resumed run finishes the segment nobody finished, and
-    // what no process lived to make durable is counted as missing, not recorded twice.
+#[test]
+fn every_process_killed_at_once_leaves_segments_a_resumed_run_finishes_without_a_tick_twice() {
+    let _venv = python();
+    let _g = isolated();
+    let seed = 5u64;
+    // The resumed run finishes the segment nobody finished, and what no process lived to make
+    // durable is counted as missing, not recorded twice.
     let dir = scratch("resumed-all");
-    let mut run = {
+    let steps = with_longer_runs(40_000, |steps| {
         use std::os::unix::process::CommandExt;
+        let _ = std::fs::remove_dir_all(&dir);
+        let steps_arg = steps.to_string();
         let mut all = vec!["run", "--quiet", "--name", "resumed-all", "--out", dir.to_str().unwrap()];
-        all.extend_from_slice(&args);
-        acrl(&all).process_group(0).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap()
-    };
-    if !wait_for(PROGRESS_LIMIT, || status_tick("resumed-all").is_some_and(|t| t > 5000)) {
-        fail(run, &dir, "the run did not tick");
-    }
-    let pgid = rustix::process::Pid::from_raw(run.id() as i32).unwrap();
-    rustix::process::kill_process_group(pgid, rustix::process::Signal::KILL).unwrap();
-    let _ = run.wait();
+        all.extend_from_slice(&["--mode", "lockstep", "--steps", &steps_arg, "--seed", "5"]);
+        let mut run =
+            acrl(&all).process_group(0).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap();
+        match wait_past(&mut run, "resumed-all", 5000) {
+            Progress::Past => {}
+            Progress::Ended => return None,
+            Progress::Late => fail(run, &dir, "the run did not tick"),
+        }
+        let roles = role_processes(run.id());
+        let pgid = rustix::process::Pid::from_raw(run.id() as i32).unwrap();
+        rustix::process::kill_process_group(pgid, rustix::process::Signal::KILL).unwrap();
+        let _ = run.wait();
+        let gone =
+            wait_for(Duration::from_secs(10), || roles.iter().all(|(_, p)| !common::process_alive(*p)));
+        assert!(gone, "roles outlived kill -9: {roles:?}");
+        Some(steps)
+    });
+    let steps_arg = steps.to_string();
+    let args = ["--mode", "lockstep", "--steps", &steps_arg, "--seed", "5"];
     assert!(acrl::record::read_segment(&dir.join("recording.mcap")).is_err(), "left unfinished");
     let o = start_run("resumed-all", &dir, &args).wait_with_output().unwrap();
     assert!(o.status.success(), "{}", stderr(&o));

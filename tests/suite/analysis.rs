@@ -3,7 +3,7 @@
 //! figures it prints from the recording are the run's own (every topic's count, the ticks,
 //! the MAEs the arm computed).
 
-mod common;
+use crate::common;
 
 use common::{acrl, isolated, leftovers, python, repo, scratch, succeeded};
 use serde_json::Value;

@@ -11,7 +11,7 @@ use acrl_shared::Config;
 use std::path::PathBuf;
 use std::process::Command;
 
-mod common;
+use crate::common;
 
 use common::scratch;
 

@@ -5,7 +5,7 @@
 //!
 //! Every wait polls for a condition (the pane's content, the run's status) under a deadline.
 
-mod common;
+use crate::common;
 
 use common::tmux::{Pane, dashboard_step, has_line, tmux_or_skip};
 use common::{PROGRESS_LIMIT, acrl, isolated, leftovers, live_nodes, status_tick, stderr, wait_for};

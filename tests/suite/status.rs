@@ -1,7 +1,7 @@
 //! `acrl status`, `acrl list`, `acrl logs` and `acrl stop` of a running pipeline, from another
 //! terminal: as tables, and as JSON for scripts.
 
-mod common;
+use crate::common;
 
 use acrl::logging::{Level, parse_line};
 use common::{acrl, isolated, leftovers, role_processes, signal, stderr, wait_for};

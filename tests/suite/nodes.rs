@@ -7,7 +7,7 @@
 //! The tests make their own Python environment (a virtual environment under the target
 //! folder, from `python/requirements.txt`) and run the package from the repository.
 
-mod common;
+use crate::common;
 
 use acrl::experiment::trial::Trial;
 use acrl::record::read_topics;
@@ -15,8 +15,8 @@ use acrl_reward::RewardSource;
 use acrl_shared::Config;
 use acrl_shared::messages::{Action, Reward};
 use common::{
-    PROGRESS_LIMIT, acrl, isolated, leftovers, live_nodes, process_alive, python, repo, signal, status_tick,
-    stderr, summary, wait_for,
+    PROGRESS_LIMIT, Progress, acrl, isolated, leftovers, live_nodes, process_alive, python, repo, signal,
+    status_tick, stderr, summary, wait_for, wait_past, with_longer_runs,
 };
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -71,6 +71,21 @@ fn python_processes(name: &str, role: &str) -> Vec<u32> {
                 .is_ok_and(|c| String::from_utf8_lossy(&c).contains("python"))
         })
         .collect()
+}
+
+/// Once run `name` (process `run`) is past tick `mark` with a Python process as its `role`,
+/// that process; `None` if the run ended first.
+fn python_node_past(run: &mut Child, name: &str, role: &str, mark: u64) -> Option<u32> {
+    let started = wait_for(PROGRESS_LIMIT, || {
+        !python_processes(name, role).is_empty() || run.try_wait().ok().flatten().is_some()
+    });
+    assert!(started, "a Python {role} process runs");
+    match wait_past(run, name, mark) {
+        Progress::Past => {}
+        Progress::Ended => return None,
+        Progress::Late => panic!("the run was not past tick {mark} in time"),
+    }
+    Some(*python_processes(name, role).first().unwrap_or_else(|| panic!("a Python {role} process")))
 }
 
 /// The pids of the run's reward processes that run Python.
@@ -279,19 +294,17 @@ fn a_python_reward_of_nan_skips_those_updates_and_is_named() {
 #[test]
 fn a_killed_python_reward_gives_way_to_the_configured_built_in_source() {
     let _g = isolated();
-    let (name, steps) = ("pyfallback", 20_000u64);
+    let name = "pyfallback";
     let dir = common::scratch(name);
     let source = exec_source("presses_reward.py");
-    let args = ["--steps", "20000", "--reward", &source, "--set", "supervisor.fallback_reward=\"relative\""];
-    let run = start(name, &dir, &args);
-    let mut victim = None;
-    let found = wait_for(PROGRESS_LIMIT, || {
-        victim = python_rewards(name).first().copied();
-        victim.is_some() && status_tick(name).is_some_and(|t| t > 2000)
+    let (out, steps) = with_longer_runs(20_000, |steps| {
+        let steps_arg = steps.to_string();
+        let fallback = "supervisor.fallback_reward=\"relative\"";
+        let mut run = start(name, &dir, &["--steps", &steps_arg, "--reward", &source, "--set", fallback]);
+        let victim = python_node_past(&mut run, name, "reward", 2000)?;
+        signal(victim, rustix::process::Signal::KILL);
+        Some((run.wait_with_output().unwrap(), steps))
     });
-    assert!(found, "a Python reward process delivers");
-    signal(victim.unwrap(), rustix::process::Signal::KILL);
-    let out = run.wait_with_output().unwrap();
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(stderr(&out).contains("the built-in relative source takes over"), "{}", stderr(&out));
     let rec = read_topics(&dir.join("recording.mcap"), &["action"]).unwrap();
@@ -312,35 +325,40 @@ fn a_python_teacher_killed_mid_run_gives_the_uninterrupted_result() {
     // the user's presses as they take the built-in one's.
     let mut digests = Vec::new();
     for (i, sets) in [&[][..], &["--set", "learner.human_credit=model-bias"][..]].into_iter().enumerate() {
-        let steps = 20_000u64;
-        let mut args = vec!["--mode", "lockstep", "--steps", "20000", "--seed", "6", "--human", &teacher];
-        args.extend_from_slice(sets);
-        let dir = common::scratch(&format!("pyteacher-{i}"));
-        let out = start(&format!("pyteacher-{i}"), &dir, &args).wait_with_output().unwrap();
-        assert!(out.status.success(), "{}", stderr(&out));
-        let whole = summary(&dir);
-        let presses: Value =
-            serde_json::from_str(&std::fs::read_to_string(dir.join("results").join("reward.json")).unwrap())
-                .unwrap();
-        assert!(presses["presses"].as_u64().unwrap() > 100, "the teacher pressed: {presses}");
-
+        let args = |steps: u64| {
+            let mut args =
+                ["--mode", "lockstep", "--steps", &steps.to_string(), "--seed", "6", "--human", &teacher]
+                    .map(String::from)
+                    .to_vec();
+            args.extend(sets.iter().map(|s| s.to_string()));
+            args
+        };
         let name = format!("pyteacherkill-{i}");
         let dir = common::scratch(&name);
-        let run = start(&name, &dir, &args);
-        let mut victim = None;
-        let found = wait_for(PROGRESS_LIMIT, || {
-            victim = python_processes(&name, "feedback").first().copied();
-            victim.is_some() && status_tick(&name).is_some_and(|t| t > 5000)
+        let (out, steps) = with_longer_runs(20_000, |steps| {
+            let mut run = start(&name, &dir, &args(steps).iter().map(String::as_str).collect::<Vec<_>>());
+            let victim = python_node_past(&mut run, &name, "feedback", 5000)?;
+            signal(victim, rustix::process::Signal::KILL);
+            Some((run.wait_with_output().unwrap(), steps))
         });
-        assert!(found, "a Python teacher runs");
-        signal(victim.unwrap(), rustix::process::Signal::KILL);
-        let out = run.wait_with_output().unwrap();
         assert!(out.status.success(), "{}", stderr(&out));
         let s = summary(&dir);
         let feedback =
             s["processes"].as_array().unwrap().iter().find(|p| p["role"] == "feedback").unwrap().clone();
         assert_eq!(feedback["restarts"], 1, "{feedback}");
         assert_eq!(s["steps"], steps);
+
+        // The same run without the kill.
+        let dir = common::scratch(&format!("pyteacher-{i}"));
+        let whole_args = args(steps);
+        let whole_args: Vec<&str> = whole_args.iter().map(String::as_str).collect();
+        let out = start(&format!("pyteacher-{i}"), &dir, &whole_args).wait_with_output().unwrap();
+        assert!(out.status.success(), "{}", stderr(&out));
+        let whole = summary(&dir);
+        let presses: Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("results").join("reward.json")).unwrap())
+                .unwrap();
+        assert!(presses["presses"].as_u64().unwrap() > 100, "the teacher pressed: {presses}");
         assert_eq!(
             s["learner_digest"], whole["learner_digest"],
             "{sets:?}: the kill changed what was learned"
@@ -398,15 +416,24 @@ fn a_program_with_another_payload_layout_is_refused_naming_the_service() {
 #[test]
 fn a_swap_to_a_program_that_fails_is_given_up_and_the_old_source_goes_on() {
     let _g = isolated();
-    let (name, steps) = ("badswap", 20_000u64);
+    let name = "badswap";
     let dir = common::scratch(name);
-    let run = start(name, &dir, &["--steps", "20000"]);
-    assert!(wait_for(PROGRESS_LIMIT, || status_tick(name).is_some_and(|t| t > 2000)), "the run ticks");
-    let swap = acrl_py(&["swap", "--run", name, "reward", "exec:sh -c 'echo cannot load >&2; exit 2'"])
-        .output()
-        .unwrap();
-    assert!(swap.status.success(), "{}", stderr(&swap));
-    let out = run.wait_with_output().unwrap();
+    let (out, steps) = with_longer_runs(20_000, |steps| {
+        let mut run = start(name, &dir, &["--steps", &steps.to_string()]);
+        match wait_past(&mut run, name, 2000) {
+            Progress::Past => {}
+            Progress::Ended => return None,
+            Progress::Late => panic!("the run did not tick"),
+        }
+        let swap = acrl_py(&["swap", "--run", name, "reward", "exec:sh -c 'echo cannot load >&2; exit 2'"])
+            .output()
+            .unwrap();
+        if !swap.status.success() && run.try_wait().ok().flatten().is_some() {
+            return None;
+        }
+        assert!(swap.status.success(), "{}", stderr(&swap));
+        Some((run.wait_with_output().unwrap(), steps))
+    });
     assert!(out.status.success(), "{}", stderr(&out));
     let text = stderr(&out);
     assert!(text.contains("the swap is given up and the fixed+human source goes on"), "{text}");
@@ -471,19 +498,16 @@ fn a_program_that_stops_answering_is_named_and_a_kill_lets_the_run_finish() {
 #[test]
 fn a_sigterm_to_a_node_mid_run_restarts_it_and_the_result_stays() {
     let _g = isolated();
-    let (steps, seed) = (20_000u64, 3u64);
+    let seed = 3u64;
     let (name, dir) = ("pyterm", common::scratch("pyterm"));
     let source = exec_source("relative_reward.py");
-    let run = start(name, &dir, &["--steps", "20000", "--seed", "3", "--reward", &source]);
-    let mut victim = None;
-    let found = wait_for(PROGRESS_LIMIT, || {
-        victim = python_rewards(name).first().copied();
-        victim.is_some() && status_tick(name).is_some_and(|t| t > 3000)
+    let (out, steps) = with_longer_runs(20_000, |steps| {
+        let mut run = start(name, &dir, &["--steps", &steps.to_string(), "--seed", "3", "--reward", &source]);
+        let victim = python_node_past(&mut run, name, "reward", 3000)?;
+        // Stopped from outside, it finishes cleanly and exits 0; the run is not over: a restart.
+        signal(victim, rustix::process::Signal::TERM);
+        Some((run.wait_with_output().unwrap(), steps))
     });
-    assert!(found, "a Python reward process delivers");
-    // Stopped from outside, it finishes cleanly and exits 0; the run is not over: a restart.
-    signal(victim.unwrap(), rustix::process::Signal::TERM);
-    let out = run.wait_with_output().unwrap();
     assert!(out.status.success(), "{}", stderr(&out));
     let s = summary(&dir);
     let reward = s["processes"].as_array().unwrap().iter().find(|p| p["role"] == "reward").unwrap().clone();

@@ -6,7 +6,7 @@
 //! a safe hold, a clear message naming it and a summary that reports it. Nothing is left in
 //! shared memory.
 
-mod common;
+use crate::common;
 
 use acrl::record::read_topics;
 use acrl_shared::Config;
@@ -127,6 +127,11 @@ fn field<'a>(line: &'a str, key: &str) -> &'a str {
         .unwrap_or_else(|| panic!("no {key}= in `{line}`"))
 }
 
+/// The simulated servos answer from a process that shares the machine with the whole suite:
+/// a transfer is given longer than real servos take (50 ms, the configuration's), so that a
+/// servo is found lost only when it is.
+const LOADED_BUS: &str = "devices.dynamixel.timeout_ms=500.0";
+
 /// The servo tick of an angle under the paper's configuration (zero_tick 2048, 4096 per turn).
 fn tick_of(theta: f64) -> f64 {
     let d = Config::paper().devices.dynamixel;
@@ -140,7 +145,8 @@ fn the_arm_role_drives_a_simulated_servo_through_a_realtime_run() {
     let device = SimDevice::start("dynamixel", &link);
     let arm = format!("dynamixel:{}", link.display());
     let steps = 100;
-    let (o, dir) = run("servo", &["--mode", "realtime", "--steps", "100", "--arm", &arm]);
+    let (o, dir) =
+        run("servo", &["--mode", "realtime", "--steps", "100", "--arm", &arm, "--set", LOADED_BUS]);
     let end = device.stop();
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains(&format!("arm {arm}, emg sim")), "{}", stderr(&o));
@@ -380,11 +386,15 @@ fn a_servo_unplugged_mid_run_is_held_reported_and_the_run_ends_cleanly() {
     let device = SimDevice::start("dynamixel", &link);
     let arm = format!("dynamixel:{}", link.display());
     let (name, dir) = ("unplug", scratch("unplug"));
-    let mut pipeline = acrl(&run_args(name, &dir, &["--mode", "realtime", "--steps", "1000", "--arm", &arm]))
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut pipeline = acrl(&run_args(
+        name,
+        &dir,
+        &["--mode", "realtime", "--steps", "1000", "--arm", &arm, "--set", LOADED_BUS],
+    ))
+    .stdout(Stdio::null())
+    .stderr(Stdio::piped())
+    .spawn()
+    .unwrap();
     // Pull the plug once the run is well under way.
     let until = Instant::now() + LIMIT;
     while status_tick(name).is_none_or(|t| t < 30) {
@@ -463,7 +473,9 @@ fn a_five_servo_chain_moves_every_joint_with_one_sync_write_a_tick() {
     let arm = format!("dynamixel:{}", link.display());
     let steps = 100;
     let config = chain_config();
-    let args = ["--mode", "realtime", "--steps", "100", "--arm", &arm, "--config", config.to_str().unwrap()];
+    let config = config.to_str().unwrap();
+    let args =
+        ["--mode", "realtime", "--steps", "100", "--arm", &arm, "--config", config, "--set", LOADED_BUS];
     let (o, dir) = run("chain", &args);
     let end = device.stop();
     assert!(o.status.success(), "{}", stderr(&o));
@@ -539,7 +551,9 @@ fn a_servo_of_the_chain_unplugged_mid_run_is_named_by_its_id() {
     let device = SimDevice::start_with("dynamixel", &link, &unplug);
     let arm = format!("dynamixel:{}", link.display());
     let config = chain_config();
-    let args = ["--mode", "realtime", "--steps", "1000", "--arm", &arm, "--config", config.to_str().unwrap()];
+    let config = config.to_str().unwrap();
+    let args =
+        ["--mode", "realtime", "--steps", "1000", "--arm", &arm, "--config", config, "--set", LOADED_BUS];
     let (o, dir) = run("chain-unplug", &args);
     let end = device.stop();
     let err = stderr(&o);

@@ -3,7 +3,7 @@
 //! Python `hdrhistogram` package (pinned in `python/requirements.txt`) reads back to the
 //! figures of `summary.json`.
 
-mod common;
+use crate::common;
 
 use common::{acrl, isolated, python};
 use serde_json::Value;

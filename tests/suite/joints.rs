@@ -2,7 +2,7 @@
 //! digests, MAEs and recorded values it gave before the joints were added; runs of two and
 //! three joints are their in-process experiment to the bit, through restarts.
 
-mod common;
+use crate::common;
 
 use acrl::experiment::trial::run_trial;
 use acrl::record::read_topics;

@@ -8,7 +8,7 @@
 //! Every wait polls for a condition (the pane's content, a file) under a deadline; the only
 //! pauses are a person's between two key presses.
 
-mod common;
+use crate::common;
 
 use acrl::record::{TopicData, read_topics};
 use acrl_shared::Config;
