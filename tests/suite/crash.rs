@@ -73,65 +73,72 @@ fn twenty_kills_at_random_leave_a_two_joint_lockstep_run_bit_identical() {
 /// of the shipped configuration `config`): the run ends as the uninterrupted in-process trial.
 fn twenty_kills(name: &str, config: Option<&str>) {
     let _g = isolated();
-    // Long enough for twenty kills 30-150 ms apart at full lockstep speed.
-    let (steps, seed) = (100_000u64, 4u64);
+    let seed = 4u64;
     let dir = scratch(name);
-    let started = Instant::now();
     let file = config.map(|f| common::repo().join("config").join(f));
     let cfg = Config::load(file.as_deref(), &[]).unwrap();
-    let mut args = vec!["--mode", "lockstep", "--steps", "100000", "--seed", "4"];
-    if let Some(f) = &file {
-        args.extend(["--config", f.to_str().unwrap()]);
-    }
-    let mut run = start_run(name, &dir, &args);
-    let supervisor = run.id();
-    let mut rng = Lcg(2026);
-    let mut kills = 0;
-    // Start-up: four kills at random moments of the first second, while the roles are still
-    // starting (opening their nodes, their ports, their state files) or just ready.
-    let mut moments: Vec<u64> = (0..4).map(|_| rng.next(1000)).collect();
-    moments.sort_unstable();
-    let mut early = Vec::new();
-    let mut killed_pids = Vec::new();
-    for at in moments {
-        std::thread::sleep((started + Duration::from_millis(at)).saturating_duration_since(Instant::now()));
-        // The first processes appear a few milliseconds after `acrl run` starts (later on a
-        // loaded machine: the kill is then as soon as one is there).
-        let mut killed = None;
-        wait_for(Duration::from_secs(10), || {
-            killed = kill_a_role(supervisor, &mut rng);
-            killed.is_some()
-        });
-        if let Some((role, pid)) = killed {
-            killed_pids.push((role.clone(), pid));
-            let ticking = pid_of(name, "arm").is_some();
-            early.push(format!(
-                "{role} at {} ms{}",
-                started.elapsed().as_millis(),
-                if ticking { "" } else { " (arm not up)" }
-            ));
-            kills += 1;
+    // Long enough, as a rule, for twenty kills 30-150 ms apart at full lockstep speed.
+    let (killed_pids, steps) = with_longer_runs(50_000, |steps| {
+        let _ = std::fs::remove_dir_all(&dir);
+        let started = Instant::now();
+        let steps_arg = steps.to_string();
+        let mut args = vec!["--mode", "lockstep", "--steps", &steps_arg, "--seed", "4"];
+        if let Some(f) = &file {
+            args.extend(["--config", f.to_str().unwrap()]);
         }
-    }
-    eprintln!("start-up kills: {}", early.join(", "));
-    while kills < 20 {
-        // A random moment: the run goes on for 30 to 150 ms between kills.
-        std::thread::sleep(Duration::from_millis(30 + rng.next(120)));
-        if run.try_wait().unwrap().is_some() {
-            break;
+        let mut run = start_run(name, &dir, &args);
+        let supervisor = run.id();
+        let mut rng = Lcg(2026);
+        let mut kills = 0;
+        // Start-up: four kills at random moments of the first second, while the roles are still
+        // starting (opening their nodes, their ports, their state files) or just ready.
+        let mut moments: Vec<u64> = (0..4).map(|_| rng.next(1000)).collect();
+        moments.sort_unstable();
+        let mut early = Vec::new();
+        let mut killed_pids = Vec::new();
+        for at in moments {
+            std::thread::sleep(
+                (started + Duration::from_millis(at)).saturating_duration_since(Instant::now()),
+            );
+            // The first processes appear a few milliseconds after `acrl run` starts (later on a
+            // loaded machine: the kill is then as soon as one is there).
+            let mut killed = None;
+            wait_for(Duration::from_secs(10), || {
+                killed = kill_a_role(supervisor, &mut rng);
+                killed.is_some()
+            });
+            if let Some((role, pid)) = killed {
+                killed_pids.push((role.clone(), pid));
+                let ticking = pid_of(name, "arm").is_some();
+                early.push(format!(
+                    "{role} at {} ms{}",
+                    started.elapsed().as_millis(),
+                    if ticking { "" } else { " (arm not up)" }
+                ));
+                kills += 1;
+            }
         }
-        if let Some(killed) = kill_a_role(supervisor, &mut rng) {
-            killed_pids.push(killed);
-            kills += 1;
+        eprintln!("start-up kills: {}", early.join(", "));
+        while kills < 20 {
+            // A random moment: the run goes on for 30 to 150 ms between kills.
+            std::thread::sleep(Duration::from_millis(30 + rng.next(120)));
+            if run.try_wait().unwrap().is_some() {
+                break;
+            }
+            if let Some(killed) = kill_a_role(supervisor, &mut rng) {
+                killed_pids.push(killed);
+                kills += 1;
+            }
         }
-    }
-    let out = run.wait_with_output().unwrap();
-    assert!(out.status.success(), "{}", stderr(&out));
-    assert!(kills >= 20, "only {kills} kills before the run ended");
-    assert!(early.len() >= 4, "four kills in the first second: {early:?}");
+        let out = run.wait_with_output().unwrap();
+        assert!(out.status.success(), "{}", stderr(&out));
+        assert!(early.len() >= 4, "four kills in the first second: {early:?}");
+        (kills >= 20).then_some((killed_pids, steps))
+    });
     let s = summary(&dir);
     let restarts: u64 =
         s["processes"].as_array().unwrap().iter().map(|p| p["restarts"].as_u64().unwrap()).sum();
+    let kills = killed_pids.len();
     assert!(restarts >= 20, "{restarts} restarts for {kills} kills: {killed_pids:?}; {}", s["processes"]);
     assert_eq!(s["steps"], steps);
     // Bit-identical to an uninterrupted run: the in-process trial of the same seed.
@@ -182,7 +189,7 @@ fn a_killed_supervisor_lets_every_role_finish_and_a_second_run_resumes_from_the_
     let killed = Instant::now();
     kill9(run.id());
     let _ = run.wait();
-    let finished = wait_for(Duration::from_secs(5), || roles.iter().all(|(_, pid)| !process_alive(*pid)));
+    let finished = wait_for(Duration::from_secs(5), || roles.iter().all(|(_, pid)| common::reaped(*pid)));
     let left: Vec<&(String, u32)> = roles.iter().filter(|(_, pid)| process_alive(*pid)).collect();
     assert!(finished, "roles still running 5 s after their supervisor died: {left:?}");
     eprintln!("every role ended {} ms after the supervisor's death", killed.elapsed().as_millis());

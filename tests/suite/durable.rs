@@ -90,53 +90,61 @@ fn assert_every_tick_once(found: &Value, steps: u64) {
 fn a_recorder_killed_at_twenty_random_moments_leaves_every_tick_in_exactly_one_readable_segment() {
     let _venv = python();
     let _g = isolated();
-    let (name, steps, seed) = ("recorder-kills", 40_000u64, 11u64);
+    let (name, seed) = ("recorder-kills", 11u64);
     let dir = scratch(name);
-    let started = Instant::now();
-    let mut run = start_run(name, &dir, &["--mode", "lockstep", "--steps", "40000", "--seed", "11"]);
-    let supervisor = run.id();
-    let recorder = || role_processes(supervisor).into_iter().find(|(r, _)| r == "record").map(|(_, p)| p);
-    let mut rng = Lcg(26);
-    let mut killed = std::collections::BTreeSet::new();
-    // Start-up: four kills at random moments of the first second (the recorder is the first
-    // role started: it may be opening its state, subscribing, creating its segment).
-    let mut moments: Vec<u64> = (0..4).map(|_| rng.next(1000)).collect();
-    moments.sort_unstable();
-    for at in moments {
-        std::thread::sleep((started + Duration::from_millis(at)).saturating_duration_since(Instant::now()));
-        let mut pid = None;
-        wait_for(Duration::from_millis(500), || {
-            pid = recorder().filter(|p| !killed.contains(p));
-            pid.is_some()
-        });
-        if let Some(pid) = pid {
+    // Long enough, as a rule, for twenty kills of the recorder, which the loop waits for.
+    let (kills, steps) = with_longer_runs(20_000, |steps| {
+        let _ = std::fs::remove_dir_all(&dir);
+        let started = Instant::now();
+        let steps_arg = steps.to_string();
+        let mut run = start_run(name, &dir, &["--mode", "lockstep", "--steps", &steps_arg, "--seed", "11"]);
+        let supervisor = run.id();
+        let recorder = || role_processes(supervisor).into_iter().find(|(r, _)| r == "record").map(|(_, p)| p);
+        let mut rng = Lcg(26);
+        let mut killed = std::collections::BTreeSet::new();
+        // Start-up: four kills at random moments of the first second (the recorder is the first
+        // role started: it may be opening its state, subscribing, creating its segment).
+        let mut moments: Vec<u64> = (0..4).map(|_| rng.next(1000)).collect();
+        moments.sort_unstable();
+        for at in moments {
+            std::thread::sleep(
+                (started + Duration::from_millis(at)).saturating_duration_since(Instant::now()),
+            );
+            let mut pid = None;
+            // (As soon as there is one on a loaded machine.)
+            wait_for(Duration::from_secs(10), || {
+                pid = recorder().filter(|p| !killed.contains(p));
+                pid.is_some()
+            });
+            if let Some(pid) = pid {
+                kill9(pid);
+                killed.insert(pid);
+            }
+        }
+        // Then one kill in four while a restarted recorder starts (finishing its predecessor's
+        // segment, subscribing), three while it records: at a random moment after its segment
+        // appears.
+        while killed.len() < 20 && run.try_wait().unwrap().is_none() {
+            let while_starting = rng.next(4) == 0;
+            let before = acrl::record::segments(&dir).len();
+            let mut pid = None;
+            let found = wait_for(Duration::from_secs(20), || {
+                pid = recorder().filter(|p| !killed.contains(p));
+                pid.is_some() && (while_starting || acrl::record::segments(&dir).len() > before)
+            });
+            if !found {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(rng.next(if while_starting { 20 } else { 80 })));
+            let pid = pid.expect("found above");
             kill9(pid);
             killed.insert(pid);
         }
-    }
-    // Then one kill in four while a restarted recorder starts (finishing its predecessor's
-    // segment, subscribing), three while it records: at a random moment after its segment
-    // appears.
-    while killed.len() < 20 && run.try_wait().unwrap().is_none() {
-        let while_starting = rng.next(4) == 0;
-        let before = acrl::record::segments(&dir).len();
-        let mut pid = None;
-        let found = wait_for(Duration::from_secs(20), || {
-            pid = recorder().filter(|p| !killed.contains(p));
-            pid.is_some() && (while_starting || acrl::record::segments(&dir).len() > before)
-        });
-        if !found {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(rng.next(if while_starting { 20 } else { 80 })));
-        let pid = pid.expect("found above");
-        kill9(pid);
-        killed.insert(pid);
-    }
-    let kills = killed.len();
-    let out = run.wait_with_output().unwrap();
-    assert!(out.status.success(), "{}", stderr(&out));
-    assert!(kills >= 20, "only {kills} kills before the run ended");
+        let kills = killed.len();
+        let out = run.wait_with_output().unwrap();
+        assert!(out.status.success(), "{}", stderr(&out));
+        (kills >= 20).then_some((kills, steps))
+    });
     let s = summary(&dir);
     let record = s["processes"].as_array().unwrap().iter().find(|p| p["role"] == "record").unwrap().clone();
     assert!(record["restarts"].as_u64().unwrap() >= kills as u64, "{kills} kills: {record}");
@@ -247,11 +255,11 @@ fn a_resumed_run_appends_a_segment_and_its_segments_hold_every_tick_once() {
     let _g = isolated();
     let (name, seed) = ("resumed", 5u64);
     let dir = scratch(name);
-    let (roles, steps) = with_longer_runs(40_000, |steps| {
+    let (roles, steps) = with_longer_runs(20_000, |steps| {
         let _ = std::fs::remove_dir_all(&dir);
         let steps_arg = steps.to_string();
         let mut run = start_run(name, &dir, &["--mode", "lockstep", "--steps", &steps_arg, "--seed", "5"]);
-        match wait_past(&mut run, name, 5000) {
+        match wait_past(&mut run, name, 3000) {
             Progress::Past => {}
             Progress::Ended => return None,
             Progress::Late => fail(run, &dir, "the run did not tick"),
@@ -264,7 +272,7 @@ fn a_resumed_run_appends_a_segment_and_its_segments_hold_every_tick_once() {
     });
     let steps_arg = steps.to_string();
     let args = ["--mode", "lockstep", "--steps", &steps_arg, "--seed", "5"];
-    assert!(wait_for(Duration::from_secs(10), || roles.iter().all(|(_, p)| !common::process_alive(*p))));
+    assert!(wait_for(Duration::from_secs(10), || roles.iter().all(|(_, p)| common::reaped(*p))));
     let first = acrl::record::read_segment(&dir.join("recording.mcap")).unwrap();
     let stopped_at = first.ticks().unwrap().1;
     assert!(stopped_at < steps - 1, "stopped at tick {stopped_at}");
@@ -312,7 +320,7 @@ fn every_process_killed_at_once_leaves_segments_a_resumed_run_finishes_without_a
     // The resumed run finishes the segment nobody finished, and what no process lived to make
     // durable is counted as missing, not recorded twice.
     let dir = scratch("resumed-all");
-    let steps = with_longer_runs(40_000, |steps| {
+    let steps = with_longer_runs(20_000, |steps| {
         use std::os::unix::process::CommandExt;
         let _ = std::fs::remove_dir_all(&dir);
         let steps_arg = steps.to_string();
@@ -320,18 +328,12 @@ fn every_process_killed_at_once_leaves_segments_a_resumed_run_finishes_without_a
         all.extend_from_slice(&["--mode", "lockstep", "--steps", &steps_arg, "--seed", "5"]);
         let mut run =
             acrl(&all).process_group(0).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap();
-        match wait_past(&mut run, "resumed-all", 5000) {
+        match wait_past(&mut run, "resumed-all", 3000) {
             Progress::Past => {}
             Progress::Ended => return None,
             Progress::Late => fail(run, &dir, "the run did not tick"),
         }
-        let roles = role_processes(run.id());
-        let pgid = rustix::process::Pid::from_raw(run.id() as i32).unwrap();
-        rustix::process::kill_process_group(pgid, rustix::process::Signal::KILL).unwrap();
-        let _ = run.wait();
-        let gone =
-            wait_for(Duration::from_secs(10), || roles.iter().all(|(_, p)| !common::process_alive(*p)));
-        assert!(gone, "roles outlived kill -9: {roles:?}");
+        common::kill_run_group(&mut run);
         Some(steps)
     });
     let steps_arg = steps.to_string();

@@ -335,9 +335,9 @@ fn a_python_teacher_killed_mid_run_gives_the_uninterrupted_result() {
         };
         let name = format!("pyteacherkill-{i}");
         let dir = common::scratch(&name);
-        let (out, steps) = with_longer_runs(20_000, |steps| {
+        let (out, steps) = with_longer_runs(10_000, |steps| {
             let mut run = start(&name, &dir, &args(steps).iter().map(String::as_str).collect::<Vec<_>>());
-            let victim = python_node_past(&mut run, &name, "feedback", 5000)?;
+            let victim = python_node_past(&mut run, &name, "feedback", 3000)?;
             signal(victim, rustix::process::Signal::KILL);
             Some((run.wait_with_output().unwrap(), steps))
         });

@@ -309,9 +309,7 @@ fn shared_memory_of_a_killed_run_is_cleaned_at_the_next_start() {
     let running = wait_for(Duration::from_secs(30), || live_nodes("acrl/killed/").len() == 8);
     assert!(running, "the run started");
     // kill -9 the whole run: supervisor and every role.
-    let pgid = rustix::process::Pid::from_raw(child.id() as i32).unwrap();
-    rustix::process::kill_process_group(pgid, rustix::process::Signal::KILL).unwrap();
-    let _ = child.wait();
+    common::kill_run_group(&mut child);
     assert!(!leftovers().is_empty(), "a killed run leaves shared memory behind");
     let (o, dir) = run("killed", &["--steps", "500"]);
     assert!(o.status.success(), "{}", stderr(&o));

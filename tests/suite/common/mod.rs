@@ -194,6 +194,12 @@ fn parent_of(pid: u32) -> Option<u32> {
     fields.next()?.parse().ok()
 }
 
+/// Whether process `pid` is gone, zombie and all: a zombie (an orphan its new parent has not
+/// reaped yet) still holds its iceoryx2 node's lock, and its run's name counts as taken.
+pub fn reaped(pid: u32) -> bool {
+    !Path::new(&format!("/proc/{pid}")).exists()
+}
+
 /// Whether process `pid` is still there (and not a zombie).
 pub fn process_alive(pid: u32) -> bool {
     std::fs::read_to_string(format!("/proc/{pid}/stat"))
@@ -357,6 +363,19 @@ pub fn fail(run: Child, dir: &Path, what: &str) -> ! {
         logs += &format!("{}:\n  {}\n", entry.path().display(), tail.join("\n  "));
     }
     panic!("{what}; the run said:\n{}\n{status}\n{logs}", stderr(&out));
+}
+
+/// `kill -9` of the process group that `run` leads (started with `process_group(0)`): the
+/// supervisor and every role at once; returns when none of them is left, not even as a
+/// zombie that its new parent has not reaped yet (a zombie still holds its iceoryx2 node's
+/// lock: the node counts as alive).
+pub fn kill_run_group(run: &mut Child) {
+    let roles = role_processes(run.id());
+    let pgid = rustix::process::Pid::from_raw(run.id() as i32).expect("a process id");
+    rustix::process::kill_process_group(pgid, rustix::process::Signal::KILL).unwrap();
+    let _ = run.wait();
+    let gone = wait_for(Duration::from_secs(10), || roles.iter().all(|(_, p)| reaped(*p)));
+    assert!(gone, "roles outlived kill -9 of their group: {roles:?}");
 }
 
 /// `kill -9 PID`.

@@ -37,7 +37,10 @@ pub struct ArmRole {
     cfg: Config,
     targets: Targets,
     joints: usize,
-    deadline_ns: u64,
+    /// The deadline of an action: in realtime only. A lockstep tick waits for its action, and
+    /// a slow one (a loaded machine) is no miss: the recording stays the same however long
+    /// the ticks took.
+    deadline_ns: Option<u64>,
     act: Actuator,
 }
 
@@ -47,7 +50,8 @@ impl ArmRole {
             cfg: cfg.clone(),
             targets: world::targets(cfg),
             joints: cfg.joint_count(),
-            deadline_ns: (cfg.run.deadline_ms * 1e6) as u64,
+            deadline_ns: (cfg.run.mode == acrl_shared::Mode::Realtime)
+                .then_some((cfg.run.deadline_ms * 1e6) as u64),
             act: Actuator::Sim,
         }
     }
@@ -99,7 +103,7 @@ impl ClockRole for ArmRole {
             Some(a) if a.hold == 0 => {
                 if self.act.apply(&mut st.arm, &JointVec::from(a.a), k) {
                     let latency = now_ns() - t_sense;
-                    if latency > self.deadline_ns {
+                    if self.deadline_ns.is_some_and(|deadline| latency > deadline) {
                         st.misses += 1;
                     }
                     return Some(latency);
