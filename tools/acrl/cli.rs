@@ -505,7 +505,7 @@ fn run_command(command: Command) -> Result<ExitCode, String> {
         Command::Arm(a) => return Ok(run_role(Role::Arm, &a)),
         Command::Feedback(a) => return Ok(run_role(Role::Feedback, &a)),
         Command::Record(a) => return Ok(run_role(Role::Record, &a)),
-        Command::Status(a) => crate::pipeline::control::status(&a.run).map(|r| {
+        Command::Status(a) => crate::pipeline::control::status(&a.run).map_err(|e| e.to_string()).map(|r| {
             use crate::pipeline::control::{StatusReport, format_status};
             if a.json {
                 print!("{}", StatusReport::new(&a.run, &r).to_json());
@@ -545,14 +545,16 @@ fn run_command(command: Command) -> Result<ExitCode, String> {
         Command::BenchRing(a) => crate::bench::ring::Path::with_hops(a.hops)
             .and_then(|path| crate::bench::ring::member(&a.ring, path, a.index, a.rounds)),
         Command::SimDevice(a) => a.config.load(&[]).and_then(|cfg| match (a.kind.as_str(), &a.link) {
-            ("nao", _) => crate::devices::run_sim_nao(&a.url, a.log.as_deref(), &cfg),
+            ("nao", _) => {
+                crate::devices::run_sim_nao(&a.url, a.log.as_deref(), &cfg).map_err(|e| e.to_string())
+            }
             (kind, Some(link)) => {
                 let options = crate::devices::SimDeviceOptions {
                     ids: a.ids.clone(),
                     unplug_after_s: a.unplug_after,
                     unplug_id: a.unplug_id,
                 };
-                crate::devices::run_sim_device_with(kind, link, &options, &cfg)
+                crate::devices::run_sim_device_with(kind, link, &options, &cfg).map_err(|e| e.to_string())
             }
             (kind, None) => Err(format!("sim-device {kind} needs --link PATH")),
         }),
@@ -649,15 +651,17 @@ fn run_swap(a: SwapArgs) -> Result<(), String> {
     use crate::pipeline::control;
     let resp = match a.what.as_str() {
         "reward" => match parse_reward(&a.source)? {
-            RewardArg::BuiltIn(source) => control::swap_reward(&a.run, source)?,
+            RewardArg::BuiltIn(source) => control::swap_reward(&a.run, source).map_err(|e| e.to_string())?,
             RewardArg::Exec(command) => {
-                control::swap_to_command(&a.run, ControlRequest::SWAP_REWARD, &command)?
+                control::swap_to_command(&a.run, ControlRequest::SWAP_REWARD, &command)
+                    .map_err(|e| e.to_string())?
             }
         },
         "feedback" => match parse_human(&a.source)? {
-            HumanArg::BuiltIn(h) => control::swap_feedback(&a.run, h)?,
+            HumanArg::BuiltIn(h) => control::swap_feedback(&a.run, h).map_err(|e| e.to_string())?,
             HumanArg::Exec(command) => {
-                control::swap_to_command(&a.run, ControlRequest::SWAP_FEEDBACK, &command)?
+                control::swap_to_command(&a.run, ControlRequest::SWAP_FEEDBACK, &command)
+                    .map_err(|e| e.to_string())?
             }
         },
         w => return Err(format!("cannot swap '{w}': expected reward or feedback")),
@@ -710,7 +714,7 @@ fn run_pipeline(args: RunArgs) -> Result<ExitCode, String> {
     }
     let cfg = args.config.load(&extra)?;
     // A missing device is an error now, not in a role's log once the run has started.
-    crate::devices::preflight(&cfg)?;
+    crate::devices::preflight(&cfg).map_err(|e| e.to_string())?;
     if let Some(addr) = cfg.record.live {
         if args.no_record {
             return Err("record.live: the live view is served by the recorder; drop --no-record".into());

@@ -44,13 +44,13 @@ impl Actuator {
     /// The joints of `cfg`: the servo of each joint opened, torqued and (on a first start,
     /// with `devices.dynamixel.home`) moved to its `theta_0`; a restarted arm takes the servos
     /// where they stand. A Nao's joints are made stiff where they stand.
-    pub fn open(cfg: &Config, resumed: bool) -> Result<Self, String> {
+    pub fn open(cfg: &Config, resumed: bool) -> Result<Self, DeviceError> {
         let joints = cfg.joints();
         let joint = match &cfg.devices.arm {
             ArmBackend::Sim | ArmBackend::ThreeLink => return Ok(Self::Sim),
             ArmBackend::Dynamixel { path } => {
                 let p = &cfg.devices.dynamixel;
-                let mut chain = DynamixelChain::open(path, p, &joints).map_err(|e| e.to_string())?;
+                let mut chain = DynamixelChain::open(path, p, &joints)?;
                 for info in chain.info() {
                     let (lo, hi) = info.tick_range;
                     tracing::info!(
@@ -68,15 +68,13 @@ impl Actuator {
                     for (t, j) in theta_0.iter_mut().zip(&joints) {
                         *t = j.arm.theta_0;
                     }
-                    let at = chain
-                        .home(&theta_0, HOME_TOLERANCE, seconds(p.home_timeout_s))
-                        .map_err(|e| e.to_string())?;
+                    let at = chain.home(&theta_0, HOME_TOLERANCE, seconds(p.home_timeout_s))?;
                     tracing::info!("homed to {} rad", angles(&at, joints.len()));
                 }
                 Joint::Dynamixel(chain)
             }
             ArmBackend::Nao { url } => {
-                let nao = NaoArm::open(url, &cfg.devices.nao, &joints).map_err(|e| e.to_string())?;
+                let nao = NaoArm::open(url, &cfg.devices.nao, &joints)?;
                 tracing::info!(
                     "Nao {} through NAOqi at {url}, stiff at theta {} rad",
                     nao.info().joints.join(", "),

@@ -242,6 +242,29 @@ pub fn attclient_attribute_write(connection: u8, handle: u16, data: &[u8]) -> Pa
 }
 
 /// A little cursor over a payload that says which field is missing.
+/// A BGAPI packet or an armband's notification that does not decode: which, and why.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum DecodeError {
+    /// A packet too short for one of its fields.
+    #[error("{what}: {missing} bytes too short for `{field}`")]
+    Short {
+        /// The packet.
+        what: &'static str,
+        /// The field it lacks.
+        field: &'static str,
+        /// How many bytes are missing.
+        missing: usize,
+    },
+    /// An EMG notification of another size than two samples of every channel.
+    #[error("an EMG notification of {len} bytes (expected {expected})")]
+    EmgSize {
+        /// Its size.
+        len: usize,
+        /// The size of two samples.
+        expected: usize,
+    },
+}
+
 struct Fields<'a> {
     what: &'static str,
     rest: &'a [u8],
@@ -252,32 +275,32 @@ impl<'a> Fields<'a> {
         Self { what, rest: payload }
     }
 
-    fn take(&mut self, n: usize, field: &str) -> Result<&'a [u8], String> {
+    fn take(&mut self, n: usize, field: &'static str) -> Result<&'a [u8], DecodeError> {
         if self.rest.len() < n {
-            return Err(format!("{}: {} bytes too short for `{field}`", self.what, n - self.rest.len()));
+            return Err(DecodeError::Short { what: self.what, field, missing: n - self.rest.len() });
         }
         let (a, b) = self.rest.split_at(n);
         self.rest = b;
         Ok(a)
     }
 
-    fn u8(&mut self, field: &str) -> Result<u8, String> {
+    fn u8(&mut self, field: &'static str) -> Result<u8, DecodeError> {
         Ok(self.take(1, field)?[0])
     }
 
-    fn u16(&mut self, field: &str) -> Result<u16, String> {
+    fn u16(&mut self, field: &'static str) -> Result<u16, DecodeError> {
         let b = self.take(2, field)?;
         Ok(u16::from_le_bytes([b[0], b[1]]))
     }
 
-    fn address(&mut self, field: &str) -> Result<Address, String> {
+    fn address(&mut self, field: &'static str) -> Result<Address, DecodeError> {
         let mut a = [0u8; 6];
         a.copy_from_slice(self.take(6, field)?);
         Ok(a)
     }
 
     /// A `uint8array`: a length byte and that many bytes.
-    fn array(&mut self, field: &str) -> Result<&'a [u8], String> {
+    fn array(&mut self, field: &'static str) -> Result<&'a [u8], DecodeError> {
         let n = usize::from(self.u8(field)?);
         self.take(n, field)
     }
@@ -325,7 +348,7 @@ pub enum Command {
 
 impl Command {
     /// Decodes a command packet; `None` for one this module does not know.
-    pub fn decode(p: &Packet) -> Option<Result<Self, String>> {
+    pub fn decode(p: &Packet) -> Option<Result<Self, DecodeError>> {
         if p.is_event() {
             return None;
         }
@@ -434,7 +457,7 @@ pub enum Message {
 
 impl Message {
     /// Decodes what the dongle sent.
-    pub fn decode(p: &Packet) -> Result<Self, String> {
+    pub fn decode(p: &Packet) -> Result<Self, DecodeError> {
         let mut f = Fields::new("BGAPI message", &p.payload);
         if !p.is_event() {
             return match p.id {
@@ -661,13 +684,14 @@ pub mod myo {
     }
 
     /// The two samples of an EMG notification, channel by channel.
-    pub fn decode_emg(value: &[u8]) -> Result<[[i8; CHANNELS]; SAMPLES_PER_NOTIFICATION], String> {
+    pub fn decode_emg(
+        value: &[u8],
+    ) -> Result<[[i8; CHANNELS]; SAMPLES_PER_NOTIFICATION], super::DecodeError> {
         if value.len() != CHANNELS * SAMPLES_PER_NOTIFICATION {
-            return Err(format!(
-                "an EMG notification of {} bytes (expected {})",
-                value.len(),
-                CHANNELS * SAMPLES_PER_NOTIFICATION
-            ));
+            return Err(super::DecodeError::EmgSize {
+                len: value.len(),
+                expected: CHANNELS * SAMPLES_PER_NOTIFICATION,
+            });
         }
         let mut out = [[0i8; CHANNELS]; SAMPLES_PER_NOTIFICATION];
         for (s, chunk) in out.iter_mut().zip(value.chunks_exact(CHANNELS)) {
@@ -728,7 +752,7 @@ mod tests {
             assert_eq!(Command::decode(&parsed[0]), Some(Ok(c)));
         }
         let short = Packet::command(cmd::ATTCLIENT_READ_BY_HANDLE, vec![0, 0x17]);
-        let e = Command::decode(&short).unwrap().unwrap_err();
+        let e = Command::decode(&short).unwrap().unwrap_err().to_string();
         assert!(e.contains("chrhandle"), "{e}");
     }
 
@@ -781,7 +805,7 @@ mod tests {
         assert_eq!(v[7], 0x80);
         assert_eq!(myo::decode_emg(&v).unwrap(), s);
         assert_eq!(myo::scale(&s[0])[7], -1.0);
-        assert!(myo::decode_emg(&v[..15]).unwrap_err().contains("15 bytes"));
+        assert_eq!(myo::decode_emg(&v[..15]).unwrap_err(), DecodeError::EmgSize { len: 15, expected: 16 });
         assert!(myo::advertises_myo(&myo::advertising_data()));
         assert!(!myo::advertises_myo(&[0x02, 0x01, 0x06]));
     }

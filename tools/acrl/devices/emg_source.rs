@@ -3,7 +3,7 @@
 //! to the armband, or reopens the recording and goes on from the sample it had got to.
 
 use super::report::{DeviceFault, MyoReport, ReplayReport};
-use super::{EmgDevice, myo_needs_realtime, open_emg};
+use super::{DeviceError, EmgDevice, FaultKind, myo_needs_realtime, open_emg};
 use acrl_emg::RawEmg;
 use acrl_shared::clock::now_ns;
 use acrl_shared::devices::{EmgBackend, ReplayPace};
@@ -40,13 +40,13 @@ pub struct EmgSource {
 impl EmgSource {
     /// The source `devices.emg` names, `None` for the simulated person; a replay skips the
     /// `taken` samples an earlier process of this run has sent.
-    pub fn open(cfg: &Config, taken: u64) -> Result<Option<Self>, String> {
+    pub fn open(cfg: &Config, taken: u64) -> Result<Option<Self>, DeviceError> {
         if let EmgBackend::Myo { path } = &cfg.devices.emg
             && cfg.run.mode == Mode::Lockstep
         {
-            return Err(myo_needs_realtime(path));
+            return Err(DeviceError::new(FaultKind::Unavailable, myo_needs_realtime(path)));
         }
-        let Some(mut source) = open_emg(cfg).map_err(|e| e.to_string())? else { return Ok(None) };
+        let Some(mut source) = open_emg(cfg)? else { return Ok(None) };
         match &mut source {
             EmgDevice::Myo(m) => {
                 tracing::info!("Myo {} (firmware {}) streaming raw EMG", m.address(), m.firmware_version());

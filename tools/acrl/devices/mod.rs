@@ -20,9 +20,11 @@ pub mod dynamixel_protocol;
 pub mod emg_source;
 pub mod myo;
 pub mod nao;
+pub mod preflight;
 pub mod pty;
 pub mod replay;
 pub use acrl_node::device_report as report;
+pub use preflight::{PreflightError, preflight};
 pub mod sim_dongle;
 pub mod sim_servo;
 
@@ -163,7 +165,7 @@ pub fn open_emg(cfg: &Config) -> Result<Option<EmgDevice>, DeviceError> {
         EmgBackend::Myo { path } => Ok(Some(EmgDevice::Myo(myo::MyoEmg::connect(path, &cfg.devices.myo)?))),
         EmgBackend::Replay { file } => replay::Replay::open(file, &cfg.devices.replay)
             .map(|r| Some(EmgDevice::Replay(r)))
-            .map_err(|e| DeviceError::lost(FaultKind::Unavailable, e)),
+            .map_err(|e| DeviceError::lost(FaultKind::Unavailable, e.to_string())),
     }
 }
 
@@ -175,75 +177,14 @@ pub fn myo_needs_realtime(path: &Path) -> String {
     )
 }
 
-/// Checks, before any process starts, that the devices the configuration names are there: the
-/// serial devices exist and a replay file loads (and, in lockstep without
-/// `devices.replay.repeat`, holds the EMG of every tick); an armband is not asked to keep up
-/// with lockstep. The errors say which key names what.
-pub fn preflight(cfg: &Config) -> Result<(), String> {
-    let exists = |key: &str, path: &Path, what: &str| {
-        if std::fs::metadata(path).is_ok() {
-            Ok(())
-        } else {
-            Err(format!("{key}: {}: no such {what} (is it plugged in?)", path.display()))
-        }
-    };
-    match &cfg.devices.arm {
-        ArmBackend::Dynamixel { path } => exists("devices.arm", path, "serial device")?,
-        ArmBackend::Nao { url } => reachable(url, seconds(cfg.devices.nao.connect_timeout_s))?,
-        ArmBackend::Sim | ArmBackend::ThreeLink => {}
-    }
-    let lockstep = cfg.run.mode == acrl_shared::Mode::Lockstep;
-    match &cfg.devices.emg {
-        EmgBackend::Sim => Ok(()),
-        EmgBackend::Myo { path } if lockstep => Err(myo_needs_realtime(path)),
-        EmgBackend::Myo { path } => exists("devices.emg", path, "serial device"),
-        EmgBackend::Replay { file } => {
-            let rec = replay::EmgRecording::load(file).map_err(|e| format!("devices.emg: {e}"))?;
-            // In lockstep the last tick, steps - 1, takes the samples through tick `steps`.
-            let needed =
-                acrl_emg::samples_through_tick(cfg.run.steps, cfg.emg.sample_rate_hz, cfg.run.rate_hz);
-            let held = rec.samples.len() as u64;
-            if lockstep && !cfg.devices.replay.repeat && held < needed {
-                return Err(format!(
-                    "devices.emg: {}: {held} samples, but {} lockstep ticks take {needed}: set \
-                     devices.replay.repeat = true, or run fewer steps",
-                    file.display(),
-                    cfg.run.steps
-                ));
-            }
-            Ok(())
-        }
-    }
-}
-
-/// Whether NAOqi's port at `url` takes a connection within `timeout`: an error naming the URL.
-fn reachable(url: &str, timeout: Duration) -> Result<(), String> {
-    use std::net::{TcpStream, ToSocketAddrs};
-    let (host, port) = ArmBackend::naoqi_address(url).map_err(|e| format!("devices.arm: {e}"))?;
-    let addrs = (host.as_str(), port)
-        .to_socket_addrs()
-        .map_err(|e| format!("devices.arm = nao:{url}: cannot resolve {host}: {e}"))?;
-    let mut last = None;
-    for addr in addrs {
-        match TcpStream::connect_timeout(&addr, timeout.max(Duration::from_millis(1))) {
-            Ok(_) => return Ok(()),
-            Err(e) => last = Some(e),
-        }
-    }
-    let why = last.map_or("no address".to_string(), |e| e.to_string());
-    Err(format!(
-        "devices.arm = nao:{url}: NAOqi is not reachable ({why}); is the Nao on, or `acrl sim-device nao` running?"
-    ))
-}
-
 /// Serves a simulated Nao: a libqi session listening at `url` with an `ALMotion` whose left-arm
 /// joints (all of [`acrl_shared::devices::NAO_LEFT_ARM`], within their ranges) move toward
 /// their commanded angles at a bounded speed while they are stiff
 /// (`python -m acrl_node.nao sim`, with `devices.nao.python`), replacing this process. The
 /// joints a run of `cfg` on a Nao moves stand at their `theta_0` at power-up.
-pub fn run_sim_nao(url: &str, log: Option<&Path>, cfg: &Config) -> Result<(), String> {
+pub fn run_sim_nao(url: &str, log: Option<&Path>, cfg: &Config) -> Result<(), SimDeviceError> {
     use std::os::unix::process::CommandExt;
-    ArmBackend::naoqi_address(url)?;
+    ArmBackend::naoqi_address(url).map_err(SimDeviceError::NaoUrl)?;
     let mut on_nao = cfg.clone();
     on_nao.devices.arm = ArmBackend::Nao { url: url.to_string() };
     let joints = nao::sim_joints_arg(&on_nao.joints());
@@ -253,8 +194,41 @@ pub fn run_sim_nao(url: &str, log: Option<&Path>, cfg: &Config) -> Result<(), St
     if let Some(log) = log {
         cmd.arg("--log").arg(log);
     }
-    let e = cmd.exec();
-    Err(format!("devices.nao.python = {python}: cannot start the simulated Nao: {e}"))
+    let source = cmd.exec();
+    Err(SimDeviceError::NaoPython { python: python.clone(), source })
+}
+
+/// Why `acrl sim-device` cannot serve the device asked for.
+#[derive(Debug, thiserror::Error)]
+pub enum SimDeviceError {
+    /// Options that do not go together or are out of range: what to change, in words.
+    #[error("{0}")]
+    Usage(String),
+    /// The pty the device is served on.
+    #[error(transparent)]
+    Pty(#[from] pty::PtyError),
+    /// The WaitSet that watches for termination signals.
+    #[error("simulated device: {what}: {detail}")]
+    Signals {
+        /// What failed.
+        what: &'static str,
+        /// iceoryx2's reason.
+        detail: String,
+    },
+    /// The thread serving the device panicked.
+    #[error("simulated device: the serving thread panicked")]
+    Panicked,
+    /// A NAOqi URL that does not parse.
+    #[error("{0}")]
+    NaoUrl(String),
+    /// The simulated Nao's Python could not be started.
+    #[error("devices.nao.python = {python}: cannot start the simulated Nao: {source}")]
+    NaoPython {
+        /// The interpreter configured.
+        python: String,
+        /// Why it did not start.
+        source: std::io::Error,
+    },
 }
 
 /// What `acrl sim-device` simulates beyond its kind.
@@ -270,25 +244,26 @@ pub struct SimDeviceOptions {
 
 /// The simulated chain `options` ask for: the servos of their ids (or of the joints of `cfg`),
 /// and when to unplug which.
-fn sim_chain(options: &SimDeviceOptions, cfg: &Config) -> Result<sim_servo::SimBusOptions, String> {
+fn sim_chain(options: &SimDeviceOptions, cfg: &Config) -> Result<sim_servo::SimBusOptions, SimDeviceError> {
+    let usage = |problem: String| Err(SimDeviceError::Usage(problem));
     let ids = if options.ids.is_empty() {
         cfg.joints().iter().map(|j| j.servo.id).collect()
     } else {
         options.ids.clone()
     };
     if let Some(id) = ids.iter().find(|&&id| !acrl_shared::devices::DYNAMIXEL_IDS.contains(&id)) {
-        return Err(format!("--ids: {id} is not a servo id (0..=252)"));
+        return usage(format!("--ids: {id} is not a servo id (0..=252)"));
     }
     if let Some((_, id)) = ids.iter().enumerate().find(|(i, id)| ids[..*i].contains(id)) {
-        return Err(format!("--ids: {id} is given twice"));
+        return usage(format!("--ids: {id} is given twice"));
     }
     let mut chain = sim_servo::SimBusOptions::chain(&ids, sim_servo::SimServoOptions::default());
     if let Some(id) = options.unplug_id {
         let Some(after) = options.unplug_after_s else {
-            return Err(format!("--unplug-id {id} needs --unplug-after SECONDS"));
+            return usage(format!("--unplug-id {id} needs --unplug-after SECONDS"));
         };
         if !ids.contains(&id) {
-            return Err(format!("--unplug-id {id}: no servo of the chain has that id"));
+            return usage(format!("--unplug-id {id}: no servo of the chain has that id"));
         }
         chain.unplug = Some((id, seconds(after)));
     }
@@ -303,7 +278,7 @@ fn sim_chain(options: &SimDeviceOptions, cfg: &Config) -> Result<sim_servo::SimB
 /// it serves when it starts and, at the end, the device's final state as `key=value` pairs: the
 /// sync instructions the bus received, then each servo's position, goal, torque, reads of
 /// Present Position and the goals it took; the dongle's notifications.
-pub fn run_sim_device(kind: &str, link: &Path, options: &SimDeviceOptions) -> Result<(), String> {
+pub fn run_sim_device(kind: &str, link: &Path, options: &SimDeviceOptions) -> Result<(), SimDeviceError> {
     run_sim_device_with(kind, link, options, &Config::paper())
 }
 
@@ -314,21 +289,25 @@ pub fn run_sim_device_with(
     link: &Path,
     options: &SimDeviceOptions,
     cfg: &Config,
-) -> Result<(), String> {
+) -> Result<(), SimDeviceError> {
     use iceoryx2::prelude::*;
     use iceoryx2::waitset::{WaitSetRunError, WaitSetRunResult};
     let unplug_after_s = options.unplug_after_s;
     if let Some(s) = unplug_after_s
         && !(s.is_finite() && s >= 0.0)
     {
-        return Err(format!("--unplug-after {s}: must be a number of seconds >= 0"));
+        return Err(SimDeviceError::Usage(format!("--unplug-after {s}: must be a number of seconds >= 0")));
     }
     if !matches!(kind, "dynamixel" | "myo") {
-        return Err(format!("`{kind}` is not a simulated device on a pty: expected dynamixel or myo"));
+        return Err(SimDeviceError::Usage(format!(
+            "`{kind}` is not a simulated device on a pty: expected dynamixel or myo"
+        )));
     }
     let chain = if kind == "dynamixel" { Some(sim_chain(options, cfg)?) } else { None };
     if chain.is_none() && (!options.ids.is_empty() || options.unplug_id.is_some()) {
-        return Err(format!("--ids and --unplug-id are for a dynamixel chain, not `{kind}`"));
+        return Err(SimDeviceError::Usage(format!(
+            "--ids and --unplug-id are for a dynamixel chain, not `{kind}`"
+        )));
     }
     let what = match &chain {
         Some(c) if c.servos.len() == 1 => format!("Dynamixel XM430-W350 (id {}, any baud)", c.servos[0].id),
@@ -345,11 +324,14 @@ pub fn run_sim_device_with(
     let ws = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
         .create::<ipc::Service>()
-        .map_err(|e| format!("simulated device: cannot create a WaitSet: {e:?}"))?;
+        .map_err(|e| SimDeviceError::Signals { what: "cannot create a WaitSet", detail: format!("{e:?}") })?;
     let stop = |r: &Result<WaitSetRunResult, WaitSetRunError>| {
         matches!(r, Ok(WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt))
     };
-    let _tick = ws.attach_interval(SLICE).map_err(|e| format!("simulated device: {e:?}"))?;
+    let _tick = ws.attach_interval(SLICE).map_err(|e| SimDeviceError::Signals {
+        what: "cannot attach an interval",
+        detail: format!("{e:?}"),
+    })?;
     let first = ws.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::ZERO);
     if stop(&first) {
         return Ok(());
@@ -415,8 +397,7 @@ pub fn run_sim_device_with(
             control.unplug();
         }
     }
-    let (ending, end) =
-        serving.join().map_err(|_| "simulated device: the serving thread panicked".to_string())??;
+    let (ending, end) = serving.join().map_err(|_| SimDeviceError::Panicked)??;
     if ending == pty::Ending::Unplugged {
         println!("unplugged {}", link.display());
     }
@@ -448,11 +429,16 @@ mod tests {
         assert!(std::fs::symlink_metadata(&link).is_err());
         let e = arm.sense().unwrap_err();
         assert_eq!(e.kind, FaultKind::Gone, "{e}");
-        let e = preflight(&cfg).unwrap_err();
+        let e = preflight(&cfg).unwrap_err().to_string();
         assert!(e.starts_with("devices.arm: "), "{e}");
         let none = SimDeviceOptions::default();
-        assert!(run_sim_device("nao", &link, &none).unwrap_err().contains("expected dynamixel or myo"));
-        let bad = |o: SimDeviceOptions| run_sim_device("dynamixel", &link, &o).unwrap_err();
+        assert!(
+            run_sim_device("nao", &link, &none)
+                .unwrap_err()
+                .to_string()
+                .contains("expected dynamixel or myo")
+        );
+        let bad = |o: SimDeviceOptions| run_sim_device("dynamixel", &link, &o).unwrap_err().to_string();
         let ids = |ids: &[u8]| SimDeviceOptions { ids: ids.to_vec(), ..Default::default() };
         assert!(bad(ids(&[1, 2, 1])).contains("--ids: 1 is given twice"));
         assert!(bad(ids(&[1, 254])).contains("--ids: 254 is not a servo id"));
@@ -460,7 +446,7 @@ mod tests {
         assert!(e.contains("--unplug-id 3 needs --unplug-after"), "{e}");
         let e = bad(SimDeviceOptions { unplug_id: Some(4), unplug_after_s: Some(1.0), ..ids(&[1, 2, 3]) });
         assert!(e.contains("--unplug-id 4: no servo of the chain has that id"), "{e}");
-        let e = run_sim_device("myo", &link, &ids(&[1])).unwrap_err();
+        let e = run_sim_device("myo", &link, &ids(&[1])).unwrap_err().to_string();
         assert!(e.contains("are for a dynamixel chain"), "{e}");
         assert!(std::fs::symlink_metadata(&link).is_err(), "nothing was served");
     }
@@ -513,7 +499,7 @@ mod tests {
         assert!(open_emg(&cfg).unwrap().is_none());
         preflight(&cfg).unwrap();
         let cfg = Config::load(None, &["devices.emg=replay:/nonexistent/emg.csv".into()]).unwrap();
-        let e = preflight(&cfg).unwrap_err();
+        let e = preflight(&cfg).unwrap_err().to_string();
         assert!(e.starts_with("devices.emg: /nonexistent/emg.csv: cannot read"), "{e}");
         assert_eq!(open_emg(&cfg).unwrap_err().kind, FaultKind::Unavailable);
     }

@@ -81,14 +81,24 @@ pub struct SimPty {
     dropped_bytes: u64,
 }
 
-fn os_err(what: &str, path: &Path, e: impl std::fmt::Display) -> String {
-    format!("simulated device: {what} {}: {e}", path.display())
+/// A step of setting up or serving a simulated device's pty that failed: what, on which file,
+/// and the system's reason.
+#[derive(Debug, thiserror::Error)]
+#[error("simulated device: {what} {}: {source}", path.display())]
+pub struct PtyError {
+    what: &'static str,
+    path: PathBuf,
+    source: std::io::Error,
+}
+
+fn os_err(what: &'static str, path: &Path, e: impl Into<std::io::Error>) -> PtyError {
+    PtyError { what, path: path.to_path_buf(), source: e.into() }
 }
 
 impl SimPty {
     /// Opens a pseudo-terminal, puts its line discipline in raw mode and links its slave device
     /// at `link` (a stale symlink there is replaced; anything else is refused).
-    pub fn create(link: &Path) -> Result<Self, String> {
+    pub fn create(link: &Path) -> Result<Self, PtyError> {
         use rustix::fs::OFlags;
         use rustix::pty::OpenptFlags;
         let ptmx = Path::new("/dev/ptmx");
@@ -119,7 +129,11 @@ impl SimPty {
             Ok(m) if m.file_type().is_symlink() => {
                 std::fs::remove_file(link).map_err(|e| os_err("cannot replace the stale link", link, e))?;
             }
-            Ok(_) => return Err(os_err("will not replace", link, "it exists and is not a symlink")),
+            Ok(_) => {
+                let e =
+                    std::io::Error::new(std::io::ErrorKind::AlreadyExists, "it exists and is not a symlink");
+                return Err(os_err("will not replace", link, e));
+            }
             Err(_) => {}
         }
         std::os::unix::fs::symlink(&slave_path, link)
@@ -147,7 +161,7 @@ impl SimPty {
     }
 
     /// Reads what the backend sent, waiting at most `timeout`; 0 bytes if nothing came.
-    fn read(&mut self, buf: &mut [u8], timeout: Duration) -> Result<usize, String> {
+    fn read(&mut self, buf: &mut [u8], timeout: Duration) -> Result<usize, PtyError> {
         self.master.set_read_timeout(timeout).map_err(|e| os_err("cannot configure", &self.slave_path, e))?;
         match self.master.read(buf) {
             Ok(n) => Ok(n),
@@ -177,7 +191,7 @@ impl SimPty {
     }
 
     /// Writes as much of the queue as the pty takes now.
-    fn flush(&mut self) -> Result<(), String> {
+    fn flush(&mut self) -> Result<(), PtyError> {
         while !self.out.is_empty() {
             match self.master.write(&self.out) {
                 Ok(0) => break,
@@ -249,7 +263,7 @@ pub fn serve_device<D: SimDevice>(
     pty: &mut SimPty,
     device: &mut D,
     control: &SimControl,
-) -> Result<Ending, String> {
+) -> Result<Ending, PtyError> {
     let mut buf = [0u8; 4096];
     let mut out = Output::default();
     loop {
@@ -270,7 +284,7 @@ pub fn serve_device<D: SimDevice>(
     }
 }
 
-fn send<D: SimDevice>(pty: &mut SimPty, device: &mut D, out: &mut Output) -> Result<(), String> {
+fn send<D: SimDevice>(pty: &mut SimPty, device: &mut D, out: &mut Output) -> Result<(), PtyError> {
     if !out.replies.is_empty() {
         pty.queue(&out.replies, false);
         out.replies.clear();
@@ -294,7 +308,7 @@ pub(crate) struct SimThread<R: Send + 'static> {
     /// The link the backend under test opens.
     pub link: PathBuf,
     control: SimControl,
-    thread: Option<std::thread::JoinHandle<Result<R, String>>>,
+    thread: Option<std::thread::JoinHandle<Result<R, PtyError>>>,
 }
 
 #[cfg(test)]
@@ -303,7 +317,7 @@ impl<R: Send + 'static> SimThread<R> {
     pub fn start(
         kind: &str,
         name: &str,
-        serve: impl FnOnce(SimPty, &SimControl) -> Result<R, String> + Send + 'static,
+        serve: impl FnOnce(SimPty, &SimControl) -> Result<R, PtyError> + Send + 'static,
     ) -> Self {
         let link = std::env::temp_dir().join(format!("acrl-{kind}-{}-{name}", std::process::id()));
         let pty = SimPty::create(&link).unwrap();
@@ -424,7 +438,7 @@ mod tests {
         drop(pty);
         assert!(std::fs::symlink_metadata(&link).is_err());
         std::fs::write(&link, "x").unwrap();
-        let e = SimPty::create(&link).unwrap_err();
+        let e = SimPty::create(&link).unwrap_err().to_string();
         assert!(e.contains("not a symlink"), "{e}");
         std::fs::remove_file(&link).unwrap();
     }

@@ -5,8 +5,59 @@
 //! recording's first sample; the role paces them at the recorded times or by the ticks
 //! (`devices.replay.pace`), optionally over and over (`devices.replay.repeat`).
 
+use crate::record::RecordError;
 use acrl_shared::devices::{ReplayPace, ReplayParams};
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// Why an EMG file cannot be replayed: each names the file, and for a CSV the line, at fault.
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    /// The file cannot be read.
+    #[error("{}: cannot read the EMG file: {source}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A CSV that the `csv` crate cannot parse (a quote left open, say).
+    #[error("{origin}{}: {source}", line.map_or_else(String::new, |l| format!(":{l}")))]
+    Csv {
+        /// The file.
+        origin: String,
+        /// Its line, if the parser knows it.
+        line: Option<u64>,
+        /// The parser's reason.
+        source: csv::Error,
+    },
+    /// A line of a CSV that is no sample: its problem, in words.
+    #[error("{origin}:{line}: {problem}")]
+    Line {
+        /// The file.
+        origin: String,
+        /// The line.
+        line: u64,
+        /// What is wrong with it.
+        problem: String,
+    },
+    /// A recording that cannot be read.
+    #[error(transparent)]
+    Recording(#[from] RecordError),
+    /// A recording whose `/emg` topic lacks a field.
+    #[error("{}: /emg: no `{field}` field", path.display())]
+    NoField {
+        /// The recording.
+        path: PathBuf,
+        /// The field.
+        field: String,
+    },
+    /// A file without a single sample.
+    #[error("{origin}: no EMG samples")]
+    Empty {
+        /// The file.
+        origin: String,
+    },
+}
 
 /// The channels of a sample.
 pub const CHANNELS: usize = acrl_emg::CHANNELS;
@@ -93,12 +144,12 @@ pub struct EmgRecording {
 
 impl EmgRecording {
     /// Loads `path`: an MCAP recording if it ends in `.mcap`, else a CSV.
-    pub fn load(path: &Path) -> Result<Self, String> {
+    pub fn load(path: &Path) -> Result<Self, ReplayError> {
         if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("mcap")) {
             Self::from_mcap(path)
         } else {
             let text = std::fs::read_to_string(path)
-                .map_err(|e| format!("{}: cannot read the EMG file: {e}", path.display()))?;
+                .map_err(|source| ReplayError::Read { path: path.to_path_buf(), source })?;
             Self::from_csv(&text, &path.display().to_string())
         }
     }
@@ -107,7 +158,7 @@ impl EmgRecording {
     /// may be quoted and are trimmed; the delimiter is the header line's (`,`, `;` or a tab);
     /// a UTF-8 byte-order mark at the start, blank lines and lines starting with `#` are
     /// skipped. Errors name `origin`, the line and the field.
-    pub fn from_csv(text: &str, origin: &str) -> Result<Self, String> {
+    pub fn from_csv(text: &str, origin: &str) -> Result<Self, ReplayError> {
         // Spreadsheet programs start their UTF-8 exports with a byte-order mark.
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let delimiter = header_delimiter(text);
@@ -119,14 +170,13 @@ impl EmgRecording {
             match reader.read_record(&mut record) {
                 Ok(true) => {}
                 Ok(false) => break,
-                Err(e) => {
-                    let line =
-                        e.position().map_or_else(String::new, |p| format!(":{}", record_line(text, p)));
-                    return Err(format!("{origin}{line}: {e}"));
+                Err(source) => {
+                    let line = source.position().map(|p| record_line(text, p));
+                    return Err(ReplayError::Csv { origin: origin.to_string(), line, source });
                 }
             }
             let line = record.position().map_or(0, |p| record_line(text, p));
-            let at = |what: String| format!("{origin}:{line}: {what}");
+            let at = |problem: String| ReplayError::Line { origin: origin.to_string(), line, problem };
             if is_skipped(&record) {
                 continue;
             }
@@ -171,17 +221,17 @@ impl EmgRecording {
     /// samples (taken in bursts, one per tick) are timed by their index at the recorded EMG rate.
     /// A run's first segment (`recording.mcap`) stands for the whole run: its segments are read
     /// as one recording.
-    pub fn from_mcap(path: &Path) -> Result<Self, String> {
+    pub fn from_mcap(path: &Path) -> Result<Self, ReplayError> {
         let segments = crate::record::run_segments(path);
         let mut data = crate::record::read_segments(&segments, &["emg"])?;
         let data = data.remove("emg").expect("read_segments returns every topic asked for");
-        let at = |what: &str| format!("{}: /emg: {what}", path.display());
-        let seqs = data.column_u64("seq").ok_or_else(|| at("no `seq` field"))?;
-        let origins = data.column_u64("t_origin_ns").ok_or_else(|| at("no `t_origin_ns` field"))?;
+        let no = |field: &str| ReplayError::NoField { path: path.to_path_buf(), field: field.to_string() };
+        let seqs = data.column_u64("seq").ok_or_else(|| no("seq"))?;
+        let origins = data.column_u64("t_origin_ns").ok_or_else(|| no("t_origin_ns"))?;
         let mut channels = Vec::with_capacity(CHANNELS);
         for c in 0..CHANNELS {
-            channels
-                .push(data.column(&format!("raw[{c}]")).ok_or_else(|| at(&format!("no `raw[{c}]` field")))?);
+            let field = format!("raw[{c}]");
+            channels.push(data.column(&field).ok_or_else(|| no(&field))?);
         }
         let lockstep_rate = lockstep_emg_rate(path);
         let mut samples = Vec::with_capacity(seqs.len());
@@ -208,9 +258,9 @@ impl EmgRecording {
         Self::new(&path.display().to_string(), samples)
     }
 
-    fn new(origin: &str, samples: Vec<TimedSample>) -> Result<Self, String> {
+    fn new(origin: &str, samples: Vec<TimedSample>) -> Result<Self, ReplayError> {
         let Some(&(t0, _)) = samples.first() else {
-            return Err(format!("{origin}: no EMG samples"));
+            return Err(ReplayError::Empty { origin: origin.to_string() });
         };
         let samples: Vec<TimedSample> = samples.into_iter().map(|(t, raw)| (t - t0, raw)).collect();
         let mut steps: Vec<f64> = samples.windows(2).map(|w| w[1].0 - w[0].0).filter(|d| *d > 0.0).collect();
@@ -255,7 +305,7 @@ impl Replay {
     }
 
     /// Loads `path` and replays it.
-    pub fn open(path: &Path, p: &ReplayParams) -> Result<Self, String> {
+    pub fn open(path: &Path, p: &ReplayParams) -> Result<Self, ReplayError> {
         Ok(Self::new(EmgRecording::load(path)?, p))
     }
 
@@ -347,10 +397,10 @@ time_s, ch0, ch1, ch2, ch3, ch4, ch5, ch6, ch7
             ("t,a,b,c,d,e,f,g,h\n", "emg.csv: no EMG samples"),
         ];
         for (text, want) in cases {
-            let e = EmgRecording::from_csv(text, "emg.csv").unwrap_err();
+            let e = EmgRecording::from_csv(text, "emg.csv").unwrap_err().to_string();
             assert!(e.contains(want), "{e} lacks {want}");
         }
-        let e = EmgRecording::load(Path::new("/nonexistent/emg.csv")).unwrap_err();
+        let e = EmgRecording::load(Path::new("/nonexistent/emg.csv")).unwrap_err().to_string();
         assert!(e.contains("/nonexistent/emg.csv: cannot read"), "{e}");
     }
 
@@ -369,9 +419,9 @@ time_s, ch0, ch1, ch2, ch3, ch4, ch5, ch6, ch7
 ";
         assert_eq!(EmgRecording::from_csv(text, "q.csv").unwrap().samples, csv_samples());
         // A quoted name is one column, its comma no delimiter; errors give it unquoted.
-        let e = EmgRecording::from_csv(&text.replace("\"0.5\"", "\"0,5\""), "q.csv").unwrap_err();
+        let e = EmgRecording::from_csv(&text.replace("\"0.5\"", "\"0,5\""), "q.csv").unwrap_err().to_string();
         assert_eq!(e, "q.csv:4: column 2 (`ch0`): `0,5` is not a finite number");
-        let e = EmgRecording::from_csv(&text.replace("\" 8 \"", "\"\""), "q.csv").unwrap_err();
+        let e = EmgRecording::from_csv(&text.replace("\" 8 \"", "\"\""), "q.csv").unwrap_err().to_string();
         assert_eq!(e, "q.csv:2: column 9 (`ch7`): `` is not a finite number");
     }
 
@@ -382,16 +432,21 @@ time_s, ch0, ch1, ch2, ch3, ch4, ch5, ch6, ch7
             let r = EmgRecording::from_csv(&text, name).unwrap();
             assert_eq!(r.samples, csv_samples(), "{name}");
             let e = EmgRecording::from_csv(&text.replace(&format!("{d}3{d}"), &format!("{d}x{d}")), name)
-                .unwrap_err();
+                .unwrap_err()
+                .to_string();
             assert_eq!(e, format!("{name}:3: column 4 (`ch2`): `x` is not a finite number"));
             // A line with commas in a file of another delimiter is one field short of nine.
-            let e = EmgRecording::from_csv(&format!("{text}10.015,0,0,0,0,0,0,0,0\n"), name).unwrap_err();
+            let e = EmgRecording::from_csv(&format!("{text}10.015,0,0,0,0,0,0,0,0\n"), name)
+                .unwrap_err()
+                .to_string();
             assert!(e.starts_with(&format!("{name}:7: 1 columns, expected 9")), "{e}");
             let shown = if d == ";" { "`;`" } else { "tabs" };
             assert!(e.contains(&format!("separated by {shown} as in the header line")), "{e}");
         }
         // Semicolons with decimal commas are not numbers: said so, with the field.
-        let e = EmgRecording::from_csv("t;a;b;c;d;e;f;g;h\n0,5;1;2;3;4;5;6;7;8\n", "eu.csv").unwrap_err();
+        let e = EmgRecording::from_csv("t;a;b;c;d;e;f;g;h\n0,5;1;2;3;4;5;6;7;8\n", "eu.csv")
+            .unwrap_err()
+            .to_string();
         assert_eq!(e, "eu.csv:2: column 1 (`t`): `0,5` is not a finite number");
     }
 
@@ -401,15 +456,16 @@ time_s, ch0, ch1, ch2, ch3, ch4, ch5, ch6, ch7
         // over two lines all count.
         let text = "# one\r\n\r\n\"time\ns\",a,b,c,d,e,f,g,h\r\n# four\r\n\r\n  \r\n  # seven\r\n\n0,1,2,3,4,5,6,7,8\r\n\
                     # ten\n\n1,1,2,3,4,5,6,7,x\n";
-        let e = EmgRecording::from_csv(text, "lines.csv").unwrap_err();
+        let e = EmgRecording::from_csv(text, "lines.csv").unwrap_err().to_string();
         assert_eq!(e, "lines.csv:13: column 9 (`h`): `x` is not a finite number");
         let r = EmgRecording::from_csv(&text.replace(",x", ",8"), "lines.csv").unwrap();
         assert_eq!(r.samples.len(), 2);
-        let e =
-            EmgRecording::from_csv(&text.replace("\n0,1,2,3,4,5,6,7,8", "\n0,1,2"), "lines.csv").unwrap_err();
+        let e = EmgRecording::from_csv(&text.replace("\n0,1,2,3,4,5,6,7,8", "\n0,1,2"), "lines.csv")
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("lines.csv:10: 3 columns, expected 9"), "{e}");
         // The same with semicolons: the header that tells the delimiter is the quoted record.
-        let e = EmgRecording::from_csv(&text.replace(',', ";"), "lines.csv").unwrap_err();
+        let e = EmgRecording::from_csv(&text.replace(',', ";"), "lines.csv").unwrap_err().to_string();
         assert_eq!(e, "lines.csv:13: column 9 (`h`): `x` is not a finite number");
     }
 
@@ -420,13 +476,16 @@ time_s, ch0, ch1, ch2, ch3, ch4, ch5, ch6, ch7
         let headed = CSV.replace("# exported from a logger\n", "");
         let text = format!("\u{feff}{}", headed.replace("10.005, -1", "10.005, -x"));
         // The first column's name is `time_s`, not the mark and `time_s`.
-        let e = EmgRecording::from_csv(&text, "bom.csv").unwrap_err();
+        let e = EmgRecording::from_csv(&text, "bom.csv").unwrap_err().to_string();
         assert_eq!(e, "bom.csv:4: column 2 (`ch0`): `-x` is not a finite number");
         let e = EmgRecording::from_csv(&format!("\u{feff}{}", headed.replace("10.000", "x")), "bom.csv")
-            .unwrap_err();
+            .unwrap_err()
+            .to_string();
         assert_eq!(e, "bom.csv:2: column 1 (`time_s`): `x` is not a finite number");
         // A mark anywhere else is part of a field.
-        let e = EmgRecording::from_csv(&CSV.replace("10.010", "\u{feff}10.010"), "bom.csv").unwrap_err();
+        let e = EmgRecording::from_csv(&CSV.replace("10.010", "\u{feff}10.010"), "bom.csv")
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("bom.csv:6: column 1 (`time_s`)"), "{e}");
     }
 
@@ -485,7 +544,7 @@ time_s, ch0, ch1, ch2, ch3, ch4, ch5, ch6, ch7
         let path = std::env::temp_dir().join(format!("acrl-replay-{}-none.mcap", std::process::id()));
         let rec = Recording::create(&path, "", &BTreeMap::new()).unwrap();
         rec.finish().unwrap();
-        let e = EmgRecording::load(&path).unwrap_err();
+        let e = EmgRecording::load(&path).unwrap_err().to_string();
         std::fs::remove_file(&path).unwrap();
         assert!(e.contains("no topic /emg"), "{e}");
     }

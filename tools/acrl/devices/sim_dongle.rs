@@ -10,7 +10,7 @@
 //! armband does.
 
 use super::bgapi::{self, Address, Command, Message, cmd, myo, result};
-use super::pty::{Ending, Output, SimControl, SimDevice, SimPty, serve_device};
+use super::pty::{Ending, Output, PtyError, SimControl, SimDevice, SimPty, serve_device};
 use acrl_arm::{JointVec, TrajectoryParams};
 use acrl_emg::{ChannelGroup, EmgParams, EmgSimulator, Intent};
 use std::path::Path;
@@ -364,7 +364,7 @@ pub fn serve(
     link: &Path,
     options: SimDongleOptions,
     control: &SimControl,
-) -> Result<SimDongleReport, String> {
+) -> Result<SimDongleReport, PtyError> {
     serve_pty(SimPty::create(link)?, options, control)
 }
 
@@ -373,7 +373,7 @@ pub fn serve_pty(
     mut pty: SimPty,
     options: SimDongleOptions,
     control: &SimControl,
-) -> Result<SimDongleReport, String> {
+) -> Result<SimDongleReport, PtyError> {
     let mut wire = Wire { parser: bgapi::Parser::new(), dongle: SimDongle::new(options) };
     let ending = serve_device(&mut pty, &mut wire, control)?;
     drop(pty);

@@ -16,7 +16,7 @@
 use super::dynamixel_protocol::{
     self as dxl, BROADCAST_ID, Field, Packet, Parsed, Parser, Sync, error, instruction, table,
 };
-use super::pty::{Ending, Output, SimControl, SimDevice, SimPty, serve_device};
+use super::pty::{Ending, Output, PtyError, SimControl, SimDevice, SimPty, serve_device};
 use std::path::Path;
 use std::time::{Duration, Instant};
 
@@ -476,7 +476,7 @@ pub fn serve(
     link: &Path,
     options: impl Into<SimBusOptions>,
     control: &SimControl,
-) -> Result<SimBusReport, String> {
+) -> Result<SimBusReport, PtyError> {
     serve_pty(SimPty::create(link)?, options, control)
 }
 
@@ -486,7 +486,7 @@ pub fn serve_pty(
     mut pty: SimPty,
     options: impl Into<SimBusOptions>,
     control: &SimControl,
-) -> Result<SimBusReport, String> {
+) -> Result<SimBusReport, PtyError> {
     let options = options.into();
     let unplug = options.unplug.map(|(id, after)| (id, after, None));
     let mut wire = Wire { parser: Parser::new(), bus: SimBus::new(&options.servos), unplug };

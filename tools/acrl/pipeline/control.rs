@@ -16,68 +16,128 @@ pub const CLI_NODE_PREFIX: &str = "cli-";
 /// How long the command line waits for the supervisor's answer.
 const ANSWER_TIMEOUT: Duration = Duration::from_secs(5);
 
+/// Why a question to a run's supervisor got no answer.
+#[derive(Debug, thiserror::Error)]
+pub enum ControlError {
+    /// A run name that no run can have.
+    #[error("{0}")]
+    BadName(String),
+    /// This process's own iceoryx2 node or the domain could not be opened.
+    #[error(transparent)]
+    Ipc(#[from] ipc::IpcError),
+    /// No run of that name.
+    #[error("no run named '{run}' is running")]
+    NoSuchRun {
+        /// The name asked for.
+        run: String,
+    },
+    /// The run is there but its control service cannot be opened.
+    #[error("cannot reach the supervisor of run '{run}' ({service}: {detail})")]
+    Unreachable {
+        /// The run.
+        run: String,
+        /// Its control service.
+        service: String,
+        /// iceoryx2's reason.
+        detail: String,
+    },
+    /// A step of the request that failed on the service.
+    #[error("{service}: {what}{detail}")]
+    Request {
+        /// The control service.
+        service: String,
+        /// What failed.
+        what: &'static str,
+        /// iceoryx2's reason.
+        detail: String,
+    },
+    /// The supervisor did not answer in time.
+    #[error("the supervisor of run '{run}' did not answer within {within:?}")]
+    NoAnswer {
+        /// The run.
+        run: String,
+        /// How long it was given.
+        within: Duration,
+    },
+    /// A signal ended the wait.
+    #[error("interrupted")]
+    Interrupted,
+    /// A program to swap in whose command does not fit the request.
+    #[error("the command is longer than {COMMAND_LEN} bytes")]
+    CommandTooLong,
+}
+
 /// Sends `req` to the supervisor of run `run` and returns its answer.
-pub fn request(run: &str, req: ControlRequest) -> Result<ControlResponse, String> {
+pub fn request(run: &str, req: ControlRequest) -> Result<ControlResponse, ControlError> {
     let answer = ask(run, req);
     // A question about a run that is not running leaves a domain without a node: its files go.
     ipc::remove_idle_iceoryx2_files();
     answer
 }
 
-fn ask(run: &str, req: ControlRequest) -> Result<ControlResponse, String> {
+fn ask(run: &str, req: ControlRequest) -> Result<ControlResponse, ControlError> {
     ipc::init_logging();
-    check_run_name(run)?;
+    check_run_name(run).map_err(ControlError::BadName)?;
     let me = Ipc::new(run, &format!("{CLI_NODE_PREFIX}{}", std::process::id()))?;
     if !me.run_exists(run)? {
-        return Err(format!("no run named '{run}' is running"));
+        return Err(ControlError::NoSuchRun { run: run.to_string() });
     }
-    let name = service_name(run, Topic::Control);
+    let service = service_name(run, Topic::Control);
+    let failed = |what: &'static str, e: &dyn std::fmt::Debug| ControlError::Request {
+        service: service.clone(),
+        what,
+        detail: format!("{e:?}"),
+    };
     let client = me
         .node()
-        .service_builder(&ServiceName::new(&name).map_err(|e| format!("{name}: {e:?}"))?)
+        .service_builder(&ServiceName::new(&service).map_err(|e| failed("", &e))?)
         .request_response::<ControlRequest, ControlResponse>()
         .open()
-        .map_err(|e| format!("cannot reach the supervisor of run '{run}' ({name}: {e:?})"))?
+        .map_err(|e| ControlError::Unreachable {
+            run: run.to_string(),
+            service: service.clone(),
+            detail: format!("{e:?}"),
+        })?
         .client_builder()
         .create()
-        .map_err(|e| format!("{name}: {e:?}"))?;
-    let pending = client.send_copy(req).map_err(|e| format!("{name}: cannot send: {e:?}"))?;
+        .map_err(|e| failed("", &e))?;
+    let pending = client.send_copy(req).map_err(|e| failed("cannot send: ", &e))?;
     let until = Instant::now() + ANSWER_TIMEOUT;
     loop {
-        if let Some(resp) = pending.receive().map_err(|e| format!("{name}: {e:?}"))? {
+        if let Some(resp) = pending.receive().map_err(|e| failed("", &e))? {
             return Ok(*resp);
         }
         if Instant::now() > until {
-            return Err(format!("the supervisor of run '{run}' did not answer within {ANSWER_TIMEOUT:?}"));
+            return Err(ControlError::NoAnswer { run: run.to_string(), within: ANSWER_TIMEOUT });
         }
         // A command-line client waiting for one answer: a short sleep between looks.
         if me.node().wait(Duration::from_millis(5)).is_err() {
-            return Err("interrupted".into());
+            return Err(ControlError::Interrupted);
         }
     }
 }
 
 /// Asks for the status of run `run`.
-pub fn status(run: &str) -> Result<ControlResponse, String> {
+pub fn status(run: &str) -> Result<ControlResponse, ControlError> {
     request(run, ControlRequest::new(ControlRequest::STATUS, 0))
 }
 
 /// Asks the supervisor of `run` to swap the reward source.
-pub fn swap_reward(run: &str, source: RewardSource) -> Result<ControlResponse, String> {
+pub fn swap_reward(run: &str, source: RewardSource) -> Result<ControlResponse, ControlError> {
     request(run, ControlRequest::new(ControlRequest::SWAP_REWARD, u32::from(source.code())))
 }
 
 /// Asks the supervisor of `run` to swap the reward source (`SWAP_REWARD`) or the feedback
 /// source (`SWAP_FEEDBACK`) to a process of the user's, `command` (run by `sh -c`).
-pub fn swap_to_command(run: &str, kind: u32, command: &str) -> Result<ControlResponse, String> {
+pub fn swap_to_command(run: &str, kind: u32, command: &str) -> Result<ControlResponse, ControlError> {
     let req = ControlRequest::new(kind, EXTERNAL_SOURCE)
         .with_command(command)
-        .ok_or_else(|| format!("the command is longer than {COMMAND_LEN} bytes"))?;
+        .ok_or(ControlError::CommandTooLong)?;
     request(run, req)
 }
 
 /// Asks the supervisor of `run` to swap the human feedback source.
-pub fn swap_feedback(run: &str, source: HumanSource) -> Result<ControlResponse, String> {
+pub fn swap_feedback(run: &str, source: HumanSource) -> Result<ControlResponse, ControlError> {
     request(run, ControlRequest::new(ControlRequest::SWAP_FEEDBACK, source.code()))
 }
 

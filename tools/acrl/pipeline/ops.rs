@@ -130,7 +130,7 @@ pub fn stop(run: &str, timeout: Duration) -> Result<u32, String> {
 /// The log file of each process of run `run` (where its standard error goes), by role, in the
 /// order of the status; the processes of a role in the middle of a swap share one.
 pub fn log_files(run: &str) -> Result<Vec<(String, PathBuf)>, String> {
-    let report = StatusReport::new(run, &control::status(run)?);
+    let report = StatusReport::new(run, &control::status(run).map_err(|e| e.to_string())?);
     let mut files: Vec<(String, PathBuf)> = Vec::new();
     for p in report.processes {
         let Some(pid) = p.pid else { continue };

@@ -73,7 +73,7 @@ impl ClockRole for ArmRole {
     }
 
     fn open(&mut self, _st: &ArmState, resumed: bool) -> Result<(), RoleError> {
-        self.act = Actuator::open(&self.cfg, resumed).map_err(RoleError::Device)?;
+        self.act = Actuator::open(&self.cfg, resumed).map_err(|e| RoleError::Device(e.to_string()))?;
         Ok(())
     }
 

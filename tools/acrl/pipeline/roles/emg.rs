@@ -167,7 +167,8 @@ impl TickRole for EmgRole {
     }
 
     fn open(&mut self, st: &EmgState) -> Result<(), RoleError> {
-        self.device = EmgSource::open(&self.cfg, st.acq.taken()).map_err(RoleError::Device)?;
+        self.device =
+            EmgSource::open(&self.cfg, st.acq.taken()).map_err(|e| RoleError::Device(e.to_string()))?;
         Ok(())
     }
 
