@@ -525,14 +525,17 @@ fn run_command(command: Command) -> Result<ExitCode, String> {
         Command::Stop(a) => {
             let timeout = std::time::Duration::try_from_secs_f64(a.timeout)
                 .map_err(|_| format!("--timeout {}: not a number of seconds", a.timeout))?;
-            let pid = crate::pipeline::ops::stop(&a.run, timeout)?;
+            let pid = crate::pipeline::ops::stop(&a.run, timeout).map_err(|e| e.to_string())?;
             eprintln!("stopped run '{}' (pid {pid})", a.run);
             Ok(())
         }
         Command::Logs(a) => {
             crate::pipeline::ops::logs(&a.run, a.role.as_deref(), a.follow, &mut std::io::stdout())
+                .map_err(|e| e.to_string())
         }
-        Command::Watch(a) => crate::pipeline::watch::watch(&a.run).map(|farewell| println!("{farewell}")),
+        Command::Watch(a) => crate::pipeline::watch::watch(&a.run)
+            .map(|farewell| println!("{farewell}"))
+            .map_err(|e| e.to_string()),
         Command::Swap(a) => run_swap(a),
         Command::Layouts => {
             let all = Layouts {

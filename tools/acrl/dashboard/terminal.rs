@@ -57,13 +57,6 @@ impl From<TerminalError> for crate::pipeline::runtime::RoleError {
     }
 }
 
-/// `acrl watch` reports it as a message.
-impl From<TerminalError> for String {
-    fn from(e: TerminalError) -> Self {
-        e.to_string()
-    }
-}
-
 impl TerminalGuard {
     /// Takes over the terminal; on failure it is left as it was.
     pub fn enter() -> Result<Self, TerminalError> {

@@ -12,6 +12,68 @@ use std::io::{Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+/// Why `acrl stop` or `acrl logs` could not do what it was asked; each names the run.
+#[derive(Debug, thiserror::Error)]
+pub enum RunOpError {
+    /// A run name that no run can have.
+    #[error("{0}")]
+    BadName(String),
+    /// No run of that name; the runs that are running.
+    #[error("no run named '{run}' is running ({present})")]
+    NotRunning {
+        /// The name asked for.
+        run: String,
+        /// "running: a, b", or "no run is running".
+        present: String,
+    },
+    /// A step on the run's supervisor process that the system refused.
+    #[error("run '{run}' (pid {pid}): {what}{source}")]
+    Process {
+        /// The run.
+        run: String,
+        /// Its supervisor.
+        pid: u32,
+        /// What was being done.
+        what: &'static str,
+        /// The system's reason.
+        source: std::io::Error,
+    },
+    /// The run did not stop in time.
+    #[error("run '{run}' (pid {pid}) did not stop within {within:?}")]
+    NoStop {
+        /// The run.
+        run: String,
+        /// Its supervisor.
+        pid: u32,
+        /// How long it was given.
+        within: Duration,
+    },
+    /// Its status could not be asked.
+    #[error(transparent)]
+    Status(#[from] control::ControlError),
+    /// A role with no log.
+    #[error("run '{run}' has no role '{role}' with a log (roles: {})", roles.join(", "))]
+    NoSuchRole {
+        /// The run.
+        run: String,
+        /// The role asked for.
+        role: String,
+        /// The roles with a log.
+        roles: Vec<String>,
+    },
+    /// A log that could not be read.
+    #[error("{}: {source}", path.display())]
+    Log {
+        /// The log.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// What was read could not be printed.
+    #[error("cannot print the logs: {0}")]
+    Print(std::io::Error),
+}
+
 /// The version of `acrl list --json`'s layout.
 pub const LIST_SCHEMA: u32 = 1;
 
@@ -53,7 +115,7 @@ pub fn supervisors() -> Vec<(String, u32)> {
 
 /// The process id of the supervisor (`acrl run`) of run `run`; if no such run is running, an
 /// error naming it and the runs that are.
-pub fn supervisor_of(run: &str) -> Result<u32, String> {
+pub fn supervisor_of(run: &str) -> Result<u32, RunOpError> {
     let runs = supervisors();
     if let Some((_, pid)) = runs.iter().find(|(name, _)| name == run) {
         return Ok(*pid);
@@ -64,7 +126,7 @@ pub fn supervisor_of(run: &str) -> Result<u32, String> {
         let names: Vec<&str> = runs.iter().map(|(name, _)| name.as_str()).collect();
         format!("running: {}", names.join(", "))
     };
-    Err(format!("no run named '{run}' is running ({present})"))
+    Err(RunOpError::NotRunning { run: run.to_string(), present })
 }
 
 /// Every running run with its status.
@@ -110,27 +172,33 @@ pub fn format_list(list: &RunList) -> String {
 
 /// Stops run `run` as Ctrl-C does (its summary, histograms and recording are written) and
 /// waits up to `timeout` for `acrl run` to exit; returns its pid.
-pub fn stop(run: &str, timeout: Duration) -> Result<u32, String> {
-    check_run_name(run)?;
+pub fn stop(run: &str, timeout: Duration) -> Result<u32, RunOpError> {
+    check_run_name(run).map_err(RunOpError::BadName)?;
     let pid = supervisor_of(run)?;
-    let raw = Pid::from_raw(pid as i32).ok_or_else(|| format!("run '{run}': bad pid {pid}"))?;
+    let refused = |what: &'static str, e: rustix::io::Errno| RunOpError::Process {
+        run: run.to_string(),
+        pid,
+        what,
+        source: e.into(),
+    };
+    let raw = Pid::from_raw(pid as i32).ok_or_else(|| refused("", rustix::io::Errno::SRCH))?;
     // A pidfd, opened before the signal, becomes readable when that very process exits, even
     // if its pid is reused.
-    let fd = pidfd_open(raw, PidfdFlags::empty()).map_err(|e| format!("run '{run}' (pid {pid}): {e}"))?;
-    rustix::process::kill_process(raw, Signal::INT).map_err(|e| format!("run '{run}' (pid {pid}): {e}"))?;
+    let fd = pidfd_open(raw, PidfdFlags::empty()).map_err(|e| refused("", e))?;
+    rustix::process::kill_process(raw, Signal::INT).map_err(|e| refused("", e))?;
     let wait = Timespec { tv_sec: timeout.as_secs() as i64, tv_nsec: i64::from(timeout.subsec_nanos()) };
     let mut fds = [PollFd::new(&fd, PollFlags::IN)];
     match poll(&mut fds, Some(&wait)) {
         Ok(n) if n > 0 => Ok(pid),
-        Ok(_) => Err(format!("run '{run}' (pid {pid}) did not stop within {timeout:?}")),
-        Err(e) => Err(format!("run '{run}' (pid {pid}): waiting for it to stop: {e}")),
+        Ok(_) => Err(RunOpError::NoStop { run: run.to_string(), pid, within: timeout }),
+        Err(e) => Err(refused("waiting for it to stop: ", e)),
     }
 }
 
 /// The log file of each process of run `run` (where its standard error goes), by role, in the
 /// order of the status; the processes of a role in the middle of a swap share one.
-pub fn log_files(run: &str) -> Result<Vec<(String, PathBuf)>, String> {
-    let report = StatusReport::new(run, &control::status(run).map_err(|e| e.to_string())?);
+pub fn log_files(run: &str) -> Result<Vec<(String, PathBuf)>, RunOpError> {
+    let report = StatusReport::new(run, &control::status(run)?);
     let mut files: Vec<(String, PathBuf)> = Vec::new();
     for p in report.processes {
         let Some(pid) = p.pid else { continue };
@@ -145,14 +213,14 @@ pub fn log_files(run: &str) -> Result<Vec<(String, PathBuf)>, String> {
 /// Prints the logs of run `run` (of `role` only, if given) to `out`, each line that does not
 /// name its role after its role's name when there are several; with `follow`, goes on
 /// printing what is added until the run ends.
-pub fn logs(run: &str, role: Option<&str>, follow: bool, out: &mut dyn Write) -> Result<(), String> {
-    check_run_name(run)?;
+pub fn logs(run: &str, role: Option<&str>, follow: bool, out: &mut dyn Write) -> Result<(), RunOpError> {
+    check_run_name(run).map_err(RunOpError::BadName)?;
     let mut files = log_files(run)?;
     if let Some(role) = role {
         let roles: Vec<String> = files.iter().map(|(r, _)| r.clone()).collect();
         files.retain(|(r, _)| r == role);
         if files.is_empty() {
-            return Err(format!("run '{run}' has no role '{role}' with a log (roles: {})", roles.join(", ")));
+            return Err(RunOpError::NoSuchRole { run: run.to_string(), role: role.to_string(), roles });
         }
     }
     let end = follow
@@ -161,17 +229,18 @@ pub fn logs(run: &str, role: Option<&str>, follow: bool, out: &mut dyn Write) ->
         .and_then(|pid| pidfd_open(Pid::from_raw(pid as i32)?, PidfdFlags::empty()).ok());
     let prefix = files.len() > 1;
     let mut read = vec![0u64; files.len()];
-    let mut drain = |read: &mut [u64]| -> Result<(), String> {
+    let mut drain = |read: &mut [u64]| -> Result<(), RunOpError> {
         for ((role, path), done) in files.iter().zip(read.iter_mut()) {
-            let text = new_lines(path, done).map_err(|e| format!("{}: {e}", path.display()))?;
+            let text =
+                new_lines(path, done).map_err(|source| RunOpError::Log { path: path.clone(), source })?;
             for line in text.lines() {
                 // A log line names its role already; a program of the user's prints as it likes.
                 let named = crate::logging::parse_line(line).is_some_and(|l| l.name == *role);
                 let line = if prefix && !named { format!("{role}: {line}\n") } else { format!("{line}\n") };
-                out.write_all(line.as_bytes()).map_err(|e| e.to_string())?;
+                out.write_all(line.as_bytes()).map_err(RunOpError::Print)?;
             }
         }
-        out.flush().map_err(|e| e.to_string())
+        out.flush().map_err(RunOpError::Print)
     };
     loop {
         drain(&mut read)?;

@@ -11,6 +11,7 @@ use super::ipc::{self, Ipc, Reader};
 use super::runtime::session::run_config;
 use super::runtime::wait::termination_requested;
 use super::{ops, orphan};
+use crate::dashboard::terminal::TerminalError;
 use crate::dashboard::{Chrome, DashboardState, TerminalGuard, is_tty, keys::leaves_watch, render};
 use acrl_shared::clock::now_ns;
 use acrl_shared::messages::{Action, JointState, Reward, RoleStatus};
@@ -39,6 +40,51 @@ enum End {
     Terminated,
 }
 
+/// Why `acrl watch` cannot show a run, or stopped showing it.
+#[derive(Debug, thiserror::Error)]
+pub enum ViewError {
+    /// A run name that no run can have.
+    #[error("{0}")]
+    BadName(String),
+    /// No such run.
+    #[error(transparent)]
+    Run(#[from] ops::RunOpError),
+    /// No terminal to draw in.
+    #[error(
+        "acrl watch draws a dashboard and needs a terminal (stdin and stdout are not both \
+         one); `acrl status --run {run}` prints the run's state once"
+    )]
+    NoTerminal {
+        /// The run.
+        run: String,
+    },
+    /// The run ended between finding it and watching it.
+    #[error("run '{run}' (pid {pid}) has just ended")]
+    JustEnded {
+        /// The run.
+        run: String,
+        /// Its supervisor.
+        pid: u32,
+    },
+    /// The run's services or its configuration could not be opened.
+    #[error(transparent)]
+    Ipc(#[from] ipc::IpcError),
+    /// The run's configuration could not be read.
+    #[error(transparent)]
+    Config(#[from] super::runtime::RoleError),
+    /// The terminal could not be taken over or given back.
+    #[error(transparent)]
+    Terminal(#[from] TerminalError),
+    /// A step of drawing or reading keys that failed.
+    #[error("{what}: {source}")]
+    Screen {
+        /// What failed.
+        what: &'static str,
+        /// Why.
+        source: std::io::Error,
+    },
+}
+
 /// What the watcher reads.
 struct Feed {
     joints: Reader<JointState>,
@@ -48,7 +94,10 @@ struct Feed {
 }
 
 /// Takes in everything pending on `reader`.
-fn drain<T: Debug + Copy + ZeroCopySend>(reader: &Reader<T>, mut take: impl FnMut(&T)) -> Result<(), String> {
+fn drain<T: Debug + Copy + ZeroCopySend>(
+    reader: &Reader<T>,
+    mut take: impl FnMut(&T),
+) -> Result<(), ViewError> {
     while let Some(sample) = reader.receive()? {
         take(&sample);
     }
@@ -56,7 +105,7 @@ fn drain<T: Debug + Copy + ZeroCopySend>(reader: &Reader<T>, mut take: impl FnMu
 }
 
 impl Feed {
-    fn open(ipc: &Ipc) -> Result<Self, String> {
+    fn open(ipc: &Ipc) -> Result<Self, ViewError> {
         Ok(Self {
             joints: ipc.watch_reader(Topic::JointState)?,
             actions: ipc.watch_reader(Topic::Action)?,
@@ -66,7 +115,7 @@ impl Feed {
         })
     }
 
-    fn drain(&self, state: &mut DashboardState) -> Result<(), String> {
+    fn drain(&self, state: &mut DashboardState) -> Result<(), ViewError> {
         drain(&self.joints, |s| state.on_joint_state(s))?;
         drain(&self.actions, |s| state.on_action(s))?;
         drain(&self.rewards, |s| state.on_reward(s))?;
@@ -82,20 +131,17 @@ fn exited(pidfd: &OwnedFd) -> bool {
 
 /// Watches run `run` in this terminal until the person leaves or the run ends; returns what
 /// to tell them once the terminal is theirs again.
-pub fn watch(run: &str) -> Result<String, String> {
+pub fn watch(run: &str) -> Result<String, ViewError> {
     ipc::init_logging();
-    check_run_name(run)?;
+    check_run_name(run).map_err(ViewError::BadName)?;
     let pid = ops::supervisor_of(run)?;
     if !is_tty() {
-        return Err(format!(
-            "acrl watch draws a dashboard and needs a terminal (stdin and stdout are not both \
-             one); `acrl status --run {run}` prints the run's state once"
-        ));
+        return Err(ViewError::NoTerminal { run: run.to_string() });
     }
     // Opened first: it tells of the end of that very process, even if its pid is reused.
     let supervisor = Pid::from_raw(pid as i32)
         .and_then(|p| pidfd_open(p, PidfdFlags::empty()).ok())
-        .ok_or_else(|| format!("run '{run}' (pid {pid}) has just ended"))?;
+        .ok_or_else(|| ViewError::JustEnded { run: run.to_string(), pid })?;
     // A command line's node: it is no process of the run (a new run may take the name).
     let ipc = Ipc::new(run, &format!("{CLI_NODE_PREFIX}watch-{}", std::process::id()))?;
     let outcome = watch_with(&ipc, run, &supervisor);
@@ -116,8 +162,8 @@ pub fn watch(run: &str) -> Result<String, String> {
 }
 
 /// The watching itself, on the node `ipc`: how it ended and the last tick seen.
-fn watch_with(ipc: &Ipc, run: &str, supervisor: &OwnedFd) -> Result<(End, Option<u64>), String> {
-    let (_, _, cfg) = run_config(ipc).map_err(String::from)?;
+fn watch_with(ipc: &Ipc, run: &str, supervisor: &OwnedFd) -> Result<(End, Option<u64>), ViewError> {
+    let (_, _, cfg) = run_config(ipc)?;
     let feed = Feed::open(ipc)?;
     let mut state = DashboardState::new(&cfg, run);
     let chrome = Chrome::watch();
@@ -138,7 +184,7 @@ fn watch_with(ipc: &Ipc, run: &str, supervisor: &OwnedFd) -> Result<(End, Option
         guard
             .terminal()
             .draw(|frame| render(frame, &state, &chrome))
-            .map_err(|e| format!("cannot draw the dashboard: {e}"))?;
+            .map_err(|source| ViewError::Screen { what: "cannot draw the dashboard", source })?;
         if leave_key_within(FRAME, &mut state)? {
             break End::Left;
         }
@@ -148,15 +194,16 @@ fn watch_with(ipc: &Ipc, run: &str, supervisor: &OwnedFd) -> Result<(End, Option
 }
 
 /// Reads keys for `span`; whether one of them leaves. Tab shows the next joint.
-fn leave_key_within(span: Duration, state: &mut DashboardState) -> Result<bool, String> {
+fn leave_key_within(span: Duration, state: &mut DashboardState) -> Result<bool, ViewError> {
+    let keyboard = |source| ViewError::Screen { what: "cannot read the keyboard", source };
     let until = Instant::now() + span;
     loop {
         let left = until.saturating_duration_since(Instant::now());
-        if left.is_zero() || !event::poll(left).map_err(|e| format!("cannot read the keyboard: {e}"))? {
+        if left.is_zero() || !event::poll(left).map_err(keyboard)? {
             return Ok(false);
         }
         // A resize or another event: the next frame draws to the new size.
-        if let Event::Key(key) = event::read().map_err(|e| format!("cannot read the keyboard: {e}"))? {
+        if let Event::Key(key) = event::read().map_err(keyboard)? {
             if leaves_watch(&key) {
                 return Ok(true);
             }
