@@ -205,7 +205,9 @@ fn a_python_reward_swapped_in_and_killed_twice_leaves_every_tick_one_reward() {
             victim = python_rewards(name).first().copied();
             victim.is_some()
         });
-        assert!(found, "a Python reward process runs (kill {kill})");
+        if !found {
+            common::fail(run, &dir, &format!("no Python reward process ran (kill {kill})"));
+        }
         // The first dies as soon as it is there, most likely before the swap completes; the
         // second once it delivers: the built-in process it replaces is gone, and the run,
         // which waits for its rewards, goes on.
@@ -214,9 +216,13 @@ fn a_python_reward_swapped_in_and_killed_twice_leaves_every_tick_one_reward() {
                 let python = python_rewards(name);
                 live_nodes(&format!("acrl/{name}/reward")).iter().all(|(_, pid)| python.contains(pid))
             });
-            assert!(alone, "the swap completed");
+            if !alone {
+                common::fail(run, &dir, "the swap did not complete");
+            }
             let at = status_tick(name).unwrap_or(0);
-            assert!(wait_for(PROGRESS_LIMIT, || status_tick(name).is_some_and(|t| t > at + 1000)));
+            if !wait_for(PROGRESS_LIMIT, || status_tick(name).is_some_and(|t| t > at + 1000)) {
+                common::fail(run, &dir, "the run did not go on with the Python reward");
+            }
         }
         let pid = victim.unwrap();
         signal(pid, rustix::process::Signal::KILL);

@@ -722,7 +722,7 @@ fn run_pipeline(args: RunArgs) -> Result<ExitCode, String> {
         if args.no_record {
             return Err("record.live: the live view is served by the recorder; drop --no-record".into());
         }
-        crate::pipeline::live::check_free(addr)?;
+        crate::pipeline::live::check_free(addr).map_err(|e| e.to_string())?;
     }
     let name = args.name.unwrap_or_else(|| {
         let secs =

@@ -17,10 +17,8 @@ const BACKLOG: usize = 4096;
 
 /// Refuses an address the live view could not listen on (taken, or not this machine's), before
 /// the run starts rather than in the recorder's log once it has.
-pub fn check_free(addr: SocketAddr) -> Result<(), String> {
-    std::net::TcpListener::bind(addr)
-        .map(drop)
-        .map_err(|e| format!("record.live: cannot listen on {addr}: {e}"))
+pub fn check_free(addr: SocketAddr) -> Result<(), LiveError> {
+    std::net::TcpListener::bind(addr).map(drop).map_err(|source| LiveError::Taken { addr, source })
 }
 
 /// A running live view.
@@ -39,6 +37,9 @@ pub enum LiveError {
     /// Its server's thread could not be started.
     #[error("live view: cannot start its thread: {0}")]
     Thread(std::io::Error),
+    /// The address configured cannot be listened on (taken, or not this machine's).
+    #[error("record.live: cannot listen on {addr}: {source}")]
+    Taken { addr: SocketAddr, source: std::io::Error },
     /// Its server could not listen on the address.
     #[error("live view: cannot listen on {addr}: {source}")]
     Listen { addr: SocketAddr, source: Box<dyn std::error::Error + Send + Sync> },

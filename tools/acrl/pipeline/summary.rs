@@ -199,7 +199,7 @@ pub fn compose(
 /// The recording of run folder `dir`, over every segment (`None` if it has none): a segment
 /// whose writer died (the recorder killed at the run's end, or given up) is finished first,
 /// its last complete chunk kept. An error names the segment.
-pub fn recording(dir: &Path) -> Result<Option<RecordingReport>, String> {
+pub fn recording(dir: &Path) -> Result<Option<RecordingReport>, crate::record::RecordError> {
     let paths = segment::segments(dir);
     if paths.is_empty() {
         return Ok(None);
@@ -207,7 +207,7 @@ pub fn recording(dir: &Path) -> Result<Option<RecordingReport>, String> {
     segment::remove_unfinished_recoveries(dir);
     let mut report = RecordingReport::default();
     for path in paths {
-        match segment::finish(&path).map_err(|e| e.to_string())? {
+        match segment::finish(&path)? {
             segment::Finished::Whole => {}
             segment::Finished::Recovered(r) => {
                 tracing::info!(
@@ -218,7 +218,7 @@ pub fn recording(dir: &Path) -> Result<Option<RecordingReport>, String> {
             }
             segment::Finished::Empty => continue,
         }
-        let s = segment::read_segment(&path).map_err(|e| e.to_string())?;
+        let s = segment::read_segment(&path)?;
         let ticks = s.ticks();
         for (topic, t) in &s.facts.topics {
             *report.messages.entry(topic.clone()).or_default() += t.messages;

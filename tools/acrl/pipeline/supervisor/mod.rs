@@ -166,8 +166,8 @@ pub fn run(plan: &RunPlan) -> Result<summary::RunSummary, String> {
             pids.join(", ")
         ));
     }
-    check_folder(&plan.out, &plan.cfg, plan.record)?;
-    prepare_folder(&plan.out, &plan.cfg, plan.fresh)?;
+    check_folder(&plan.out, &plan.cfg, plan.record).map_err(|e| e.to_string())?;
+    prepare_folder(&plan.out, &plan.cfg, plan.fresh).map_err(|e| e.to_string())?;
     let dir = std::fs::canonicalize(&plan.out).map_err(|e| format!("{}: {e}", plan.out.display()))?;
 
     let outcome = Supervisor::new(plan, &dir).and_then(|mut s| s.supervise());
@@ -175,7 +175,7 @@ pub fn run(plan: &RunPlan) -> Result<summary::RunSummary, String> {
     // last of a dead supervisor's roles does, which waits for what is still settling.
     super::orphan::clean_up_after_the_run();
     let (processes, interrupted) = outcome?;
-    let recording = summary::recording(&dir)?;
+    let recording = summary::recording(&dir).map_err(|e| e.to_string())?;
     let summary = summary::compose(&plan.cfg, name, &dir, &processes, interrupted, recording)?;
     let path = summary::summary_path(&dir);
     super::results::write_json(&path, &summary).map_err(|e| e.to_string())?;
