@@ -6,6 +6,7 @@ use super::{Svc, config};
 use iceoryx2::node::{NodeCleanupFailure, NodeView};
 use iceoryx2::prelude::*;
 use std::path::{Path as FsPath, PathBuf};
+use std::time::Duration;
 /// Removes what dead iceoryx2 nodes of this process's domain left behind; see
 /// [`cleanup_dead_nodes_in`].
 pub fn cleanup_dead_nodes() -> usize {
@@ -16,6 +17,7 @@ pub fn cleanup_dead_nodes() -> usize {
 /// ports in the services). iceoryx2 does not notice dead processes by itself: somebody must
 /// call this. Returns how many dead nodes were cleaned.
 pub fn cleanup_dead_nodes_in(cfg: &Config) -> usize {
+    remove_unsized_shared_memory(cfg);
     let mut dead = Vec::new();
     let _ = Node::<Svc>::list(cfg, |state| {
         if let NodeState::Dead(view) = state {
@@ -40,6 +42,36 @@ pub fn cleanup_dead_nodes_in(cfg: &Config) -> usize {
         })
         .count();
     cleaned + remove_half_created_nodes(cfg)
+}
+
+/// How long a shared memory segment of the domain may stay without a size before it counts as
+/// left by a process killed while creating it: a live creator sizes it right after opening.
+const UNSIZED_GRACE: Duration = Duration::from_millis(200);
+
+/// Removes the shared memory segments of the domain `cfg` that a process killed between
+/// creating and sizing them left empty. iceoryx2 0.10, cleaning a dead node's ports, waits
+/// forever for such a segment to get its size (the supervisor of a run hung there after a
+/// swapped-in process was killed while it connected). One found younger than
+/// [`UNSIZED_GRACE`] is waited for until it is that old. Returns how many were removed.
+fn remove_unsized_shared_memory(cfg: &Config) -> usize {
+    let prefix = cfg.global.prefix.to_string();
+    let empty_segments = || -> Vec<(PathBuf, Duration)> {
+        let Ok(entries) = std::fs::read_dir("/dev/shm") else { return Vec::new() };
+        entries
+            .flatten()
+            .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
+            .filter_map(|e| {
+                let m = e.metadata().ok().filter(|m| m.is_file() && m.len() == 0)?;
+                Some((e.path(), m.modified().ok()?.elapsed().unwrap_or_default()))
+            })
+            .collect()
+    };
+    let Some(youngest) = empty_segments().iter().map(|(_, age)| *age).min() else { return 0 };
+    std::thread::sleep(UNSIZED_GRACE.saturating_sub(youngest));
+    empty_segments()
+        .into_iter()
+        .filter(|(path, age)| *age >= UNSIZED_GRACE && std::fs::remove_file(path).is_ok())
+        .count()
 }
 
 /// The `nodes` folder of the domain `cfg`.
@@ -300,4 +332,31 @@ fn remove_empty_dirs(dir: &FsPath) {
     }
     // Fails, harmlessly, if anything is left inside.
     let _ = std::fs::remove_dir(dir);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn empty_segments_of_the_domain_go_and_sized_or_foreign_ones_stay() {
+        let prefix = format!("iox2_unsized{}_", std::process::id());
+        let cfg = crate::ipc::domain_config(None, Some(&prefix)).unwrap();
+        let shm = FsPath::new("/dev/shm");
+        let (empty, sized, foreign) = (
+            shm.join(format!("{prefix}a.data")),
+            shm.join(format!("{prefix}b.data")),
+            shm.join(format!("iox2_other{}_c.data", std::process::id())),
+        );
+        std::fs::write(&empty, b"").unwrap();
+        std::fs::write(&sized, b"x").unwrap();
+        std::fs::write(&foreign, b"").unwrap();
+        // Just created: waited for until it is old enough, then removed.
+        assert_eq!(remove_unsized_shared_memory(&cfg), 1);
+        assert!(!empty.exists() && sized.exists() && foreign.exists());
+        assert_eq!(remove_unsized_shared_memory(&cfg), 0, "nothing empty is left");
+        for f in [sized, foreign] {
+            std::fs::remove_file(f).unwrap();
+        }
+    }
 }
