@@ -4,7 +4,6 @@
 
 use crate::common;
 
-use acrl::experiment::trial::Trial;
 use acrl::record::read_topics;
 use acrl_reward::RewardSource;
 use acrl_shared::Config;
@@ -30,11 +29,7 @@ fn uninterrupted(seed: u64, steps: u64) -> acrl::experiment::trial::TrialOutcome
 
 /// The same under `cfg`.
 fn uninterrupted_with(cfg: &Config, seed: u64, steps: u64) -> acrl::experiment::trial::TrialOutcome {
-    let mut trial = Trial::new(cfg, RewardSource::FixedPlusHuman, seed, steps);
-    for _ in 0..steps {
-        trial.step();
-    }
-    trial.outcome()
+    common::in_process_outcome(cfg, RewardSource::FixedPlusHuman, seed, steps)
 }
 
 /// Whether `role` of the run in `dir` (summary `s`) was never restarted because it had
@@ -446,12 +441,9 @@ fn kill_learner_and_teacher(source: &str, sets: &[&str], label: &str) {
     }
     let overrides: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
     let cfg = Config::load(None, &overrides).unwrap();
-    let mut trial = Trial::new(&cfg, source.parse().unwrap(), seed, steps);
-    for _ in 0..steps {
-        trial.step();
-    }
-    assert_eq!(s["learner_digest"], trial.outcome().learner_digest, "{sets:?}");
-    assert_eq!(s["mae_all"].as_f64().unwrap().to_bits(), trial.outcome().mae.mae_all.to_bits(), "{sets:?}");
+    let o = common::in_process_outcome(&cfg, source.parse().unwrap(), seed, steps);
+    assert_eq!(s["learner_digest"], o.learner_digest, "{sets:?}");
+    assert_eq!(s["mae_all"].as_f64().unwrap().to_bits(), o.mae.mae_all.to_bits(), "{sets:?}");
     assert_eq!(leftovers(), Vec::<String>::new());
 }
 

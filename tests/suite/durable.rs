@@ -6,7 +6,6 @@
 
 use crate::common;
 
-use acrl::experiment::trial::Trial;
 use acrl_reward::RewardSource;
 use acrl_shared::Config;
 use common::{
@@ -21,12 +20,7 @@ use std::time::{Duration, Instant};
 
 /// The learner digest of an uninterrupted lockstep run of the default condition.
 fn uninterrupted_digest(seed: u64, steps: u64) -> String {
-    let cfg = Config::paper();
-    let mut trial = Trial::new(&cfg, RewardSource::FixedPlusHuman, seed, steps);
-    for _ in 0..steps {
-        trial.step();
-    }
-    trial.outcome().learner_digest
+    common::in_process_outcome(&Config::paper(), RewardSource::FixedPlusHuman, seed, steps).learner_digest
 }
 
 /// What the official Python reader finds in `segments` (see `tests/python/segments.py`).

@@ -9,7 +9,6 @@
 
 use crate::common;
 
-use acrl::experiment::trial::Trial;
 use acrl::record::read_topics;
 use acrl_reward::RewardSource;
 use acrl_shared::Config;
@@ -54,11 +53,7 @@ fn in_process_with(
     seed: u64,
     steps: u64,
 ) -> acrl::experiment::trial::TrialOutcome {
-    let mut trial = Trial::new(cfg, source, seed, steps);
-    for _ in 0..steps {
-        trial.step();
-    }
-    trial.outcome()
+    common::in_process_outcome(cfg, source, seed, steps)
 }
 
 /// The pids of the run's `role` processes that run Python.

@@ -229,6 +229,21 @@ pub fn status_tick(name: &str) -> Option<u64> {
 /// suite's recordings, seconds pass between two reported ticks of a run that goes on.
 pub const PROGRESS_LIMIT: Duration = Duration::from_secs(120);
 
+/// The in-process experiment's trial of `source` under `cfg`: what an uninterrupted lockstep
+/// run of `steps` ticks with `seed` gives.
+pub fn in_process_outcome(
+    cfg: &acrl_shared::Config,
+    source: acrl_reward::RewardSource,
+    seed: u64,
+    steps: u64,
+) -> acrl::experiment::trial::TrialOutcome {
+    let mut trial = acrl::experiment::trial::Trial::new(cfg, source, seed, steps);
+    for _ in 0..steps {
+        trial.step();
+    }
+    trial.outcome()
+}
+
 /// What became of a wait for a run's progress.
 #[derive(Debug, PartialEq, Eq)]
 pub enum Progress {
