@@ -506,13 +506,10 @@ fn a_killed_acrl_run_leaves_no_partial_json() {
         // Somewhere between the roles' start and the summary's writing.
         let at = Duration::from_millis(300 + rng.next(1200));
         let ended = wait_for(at, || run.try_wait().unwrap().is_some());
-        let roles = role_processes(run.id());
-        if !ended {
-            kill9(run.id());
-        }
+        let roles = if ended { Vec::new() } else { common::kill9_supervisor(run.id()) };
         let _ = run.wait();
         // The roles finish as at a run's end and write their results.
-        assert!(wait_for(Duration::from_secs(10), || roles.iter().all(|(_, p)| !common::process_alive(*p))));
+        assert!(wait_for(Duration::from_secs(10), || roles.iter().all(|(_, p)| common::reaped(*p))));
         for file in [dir.join("summary.json")]
             .into_iter()
             .chain(std::fs::read_dir(dir.join("results")).into_iter().flatten().flatten().map(|e| e.path()))

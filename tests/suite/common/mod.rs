@@ -182,6 +182,24 @@ pub fn role_processes(supervisor: u32) -> Vec<(String, u32)> {
         .collect()
 }
 
+/// Kills `acrl run` (process `supervisor`) with SIGKILL and returns the role processes it had
+/// started. The supervisor is stopped first, so that no role it starts between the look and
+/// the kill is missed (at start-up it starts them one after another).
+pub fn kill9_supervisor(supervisor: u32) -> Vec<(String, u32)> {
+    signal(supervisor, rustix::process::Signal::STOP);
+    let stopped = wait_for(Duration::from_secs(10), || process_state(supervisor).is_none_or(|s| s == "T"));
+    assert!(stopped, "acrl run ({supervisor}) did not stop");
+    let roles = role_processes(supervisor);
+    kill9(supervisor);
+    roles
+}
+
+/// The state letter of process `pid` (the third field of `/proc/<pid>/stat`), if it is there.
+fn process_state(pid: u32) -> Option<String> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    Some(stat[stat.rfind(')')? + 1..].split_whitespace().next()?.to_string())
+}
+
 /// The parent of process `pid` (the fourth field of `/proc/<pid>/stat`, after the command in
 /// parentheses), unless it is a zombie.
 fn parent_of(pid: u32) -> Option<u32> {
