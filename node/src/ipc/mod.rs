@@ -603,6 +603,12 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Inbox<T> {
         &self.listener
     }
 
+    /// Waits for the publisher's next wake-up, for at most `timeout` (a process that waits on
+    /// this inbox alone, without a WaitSet).
+    pub fn wait_for_wakeup(&self, timeout: std::time::Duration) {
+        let _ = self.listener.timed_wait(|_| {}, timeout);
+    }
+
     /// Consumes the pending wake-ups, so the WaitSet does not wake again for them.
     pub fn drain_events(&self) {
         let _ = self.listener.try_wait(|_| {});

@@ -7,16 +7,17 @@
 //! lockstep it also waits for the recorder, as for any role: it runs no further ahead of the
 //! recording's durable tick than `pace::record_window`.
 
-use super::error::{RoleError, wait_error};
+use super::error::RoleError;
+use super::lifecycle::Lifecycle;
 use super::session::{Session, hop_histogram, record_hop};
-use super::state::{Persist, Sent};
-use super::wait::{wait_attached, waitset};
+use super::state::Sent;
+use super::wait::{Wakeups, waitset};
 use crate::ipc::LOOP_BUFFER;
 use crate::pace::{self, OffPathWake};
 use acrl_shared::Mode;
 use acrl_shared::clock::{now_ns, sleep_until_ns};
 use acrl_shared::latency::LatencyHistogram;
-use acrl_shared::messages::{Action, Header, JointState, Recorded, RoleStatus, Stamped};
+use acrl_shared::messages::{Action, Header, JointState, Recorded, Stamped};
 use acrl_shared::services::Topic;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -92,31 +93,22 @@ pub fn run<R: ClockRole>(session: &mut Session, mut role: R) -> Result<u64, Role
     let actions = session.ipc.inbox::<Action>(Topic::Action, LOOP_BUFFER)?;
     let refresh = session.refresh_listener()?;
     let ws = waitset()?;
-    let g_action =
-        ws.attach_notification(actions.listener()).map_err(wait_error("cannot attach to a WaitSet"))?;
-    let g_refresh = ws.attach_notification(&refresh).map_err(wait_error("cannot attach to a WaitSet"))?;
-    let attached = [(&g_action, actions.listener()), (&g_refresh, &refresh)];
+    let on_action = Wakeups::attach(&ws, &[actions.listener(), &refresh])?;
     // How far the recording is durable, and the wait for it (lockstep only).
     let recorded = session.ipc.inbox::<Recorded>(Topic::Recorded, 4)?;
     let ws_recorded = waitset()?;
-    let g_recorded = ws_recorded
-        .attach_notification(recorded.listener())
-        .map_err(wait_error("cannot attach to a WaitSet"))?;
-    let g_refresh2 =
-        ws_recorded.attach_notification(&refresh).map_err(wait_error("cannot attach to a WaitSet"))?;
-    let on_recorded = [(&g_recorded, recorded.listener()), (&g_refresh2, &refresh)];
+    let on_recorded = Wakeups::attach(&ws_recorded, &[recorded.listener(), &refresh])?;
     let window = pace::record_window(&cfg);
     let mut durable = 0u64;
 
     let fresh =
         Saved { next_tick: 0, epoch_ns: 0, sent: Sent::new(pace::arm_resend(&cfg)), role: role.fresh() };
-    let (mut persist, restored) = Persist::open(session, &fresh)?;
-    let resumed = restored.is_some();
-    let mut st = restored.map_or(fresh, |(_, s)| s);
-    role.open(&st.role, resumed)?;
+    let mut life = Lifecycle::open(session, fresh)?;
+    let resumed = life.resumed;
+    role.open(&life.st.role, resumed)?;
     let mut sense_to_act = LatencyHistogram::new("sense_to_act");
     let mut hop = hop_histogram(Topic::Action, session.role);
-    session.announce(RoleStatus::READY, st.next_tick);
+    life.ready(session, life.st.next_tick);
 
     // Waits for `seq`'s action until `due` (if given); `Err(true)` if asked to stop.
     let await_action = |seq: u64,
@@ -143,7 +135,7 @@ pub fn run<R: ClockRole>(session: &mut Session, mut role: R) -> Result<u64, Role
                 },
                 None => None,
             };
-            let woken = wait_attached(&ws, &attached, timeout)?;
+            let woken = on_action.wait(timeout)?;
             if woken.fired(1) {
                 // A restarted role asks everybody to offer their recent samples again.
                 joint_out.refresh();
@@ -168,17 +160,17 @@ pub fn run<R: ClockRole>(session: &mut Session, mut role: R) -> Result<u64, Role
             }
             Err(_) => return Err(RoleError::Interrupted("the warm-up round")),
         }
-        st.epoch_ns = now_ns();
+        life.st.epoch_ns = now_ns();
     } else {
         if realtime {
             // Time went on while the arm was down: the ticks it missed are gone (the joint held).
-            let now_tick = (now_ns().saturating_sub(st.epoch_ns) / period_ns).min(steps);
-            if now_tick > st.next_tick {
-                role.missed(&mut st.role, now_tick - st.next_tick);
-                st.next_tick = now_tick;
+            let now_tick = (now_ns().saturating_sub(life.st.epoch_ns) / period_ns).min(steps);
+            if now_tick > life.st.next_tick {
+                role.missed(&mut life.st.role, now_tick - life.st.next_tick);
+                life.st.next_tick = now_tick;
             }
         }
-        st.sent.resend(&joint_out, |_| None)?;
+        life.st.sent.resend(&joint_out, |_| None)?;
         off_path.now();
     }
 
@@ -198,7 +190,7 @@ pub fn run<R: ClockRole>(session: &mut Session, mut role: R) -> Result<u64, Role
                 off_path.now();
                 woke = true;
             }
-            let woken = wait_attached(&ws_recorded, &on_recorded, None)?;
+            let woken = on_recorded.wait(None)?;
             if woken.fired(1) {
                 joint_out.refresh();
                 off_path.now();
@@ -211,20 +203,20 @@ pub fn run<R: ClockRole>(session: &mut Session, mut role: R) -> Result<u64, Role
     };
 
     let started = now_ns();
-    let first = st.next_tick;
+    let first = life.st.next_tick;
     let mut interrupted = false;
-    while st.next_tick < steps {
-        let k = st.next_tick;
+    while life.st.next_tick < steps {
+        let k = life.st.next_tick;
         if realtime {
-            sleep_until_ns(st.epoch_ns + k * period_ns);
+            sleep_until_ns(life.st.epoch_ns + k * period_ns);
         } else if await_recording(k)? {
             interrupted = true;
             break;
         }
         let t_sense = now_ns();
-        let Some(mut js) = role.sense(&mut st.role, k) else { break };
+        let Some(mut js) = role.sense(&mut life.st.role, k) else { break };
         js.header = Header::new(k, t_sense, now_ns());
-        st.sent.send(&joint_out, js)?;
+        life.st.sent.send(&joint_out, js)?;
         off_path.tick(k);
         // A restarted learner sends this tick's action, or has sent it already: then it comes
         // as history once the supervisor asks everybody to refresh.
@@ -235,25 +227,24 @@ pub fn run<R: ClockRole>(session: &mut Session, mut role: R) -> Result<u64, Role
                 break;
             }
         };
-        if let Some(latency) = role.act(&mut st.role, k, action, t_sense) {
+        if let Some(latency) = role.act(&mut life.st.role, k, action, t_sense) {
             sense_to_act.record(latency);
         }
-        st.next_tick = k + 1;
-        persist.save(k, &st)?;
+        life.st.next_tick = k + 1;
+        life.save(k)?;
         if role.lost() {
             break;
         }
-        session.progress(&mut persist);
+        life.progress(session);
     }
     let elapsed_s = (now_ns() - started) as f64 / 1e9;
-    let mut last = role.last(&st.role);
-    last.header = Header::new(st.next_tick, now_ns(), now_ns()).with_flags(Header::END);
+    let mut last = role.last(&life.st.role);
+    last.header = Header::new(life.st.next_tick, now_ns(), now_ns()).with_flags(Header::END);
     joint_out.send(last)?;
     off_path.now();
 
-    persist.sync()?;
-    let run = ClockRun { elapsed_s, stepped: st.next_tick - first, interrupted, deadline_ns };
-    let results = role.finish(&st.role, run);
-    session.write_results(st.next_tick, &[sense_to_act, hop], results)?;
-    Ok(st.next_tick)
+    let next_tick = life.st.next_tick;
+    let run = ClockRun { elapsed_s, stepped: next_tick - first, interrupted, deadline_ns };
+    life.finish(session, next_tick, &[sense_to_act, hop], |st| role.finish(&st.role, run))?;
+    Ok(next_tick)
 }

@@ -3,13 +3,13 @@
 //! first one and to stop at the end mark; between its samples the runtime offers its history
 //! on a refresh, saves its state and reports progress.
 
-use super::error::{RoleError, wait_error};
+use super::error::RoleError;
+use super::lifecycle::Lifecycle;
 use super::session::Session;
-use super::state::Persist;
 use super::tick::Emit;
-use super::wait::{termination_requested, wait_attached, waitset};
+use super::wait::{Wakeups, termination_requested, waitset};
 use crate::ipc::LOOP_BUFFER;
-use acrl_shared::messages::{JointState, RoleStatus, Stamped};
+use acrl_shared::messages::{JointState, Stamped};
 use acrl_shared::services::Topic;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
@@ -57,14 +57,10 @@ pub fn run<R: FreeRole>(session: &mut Session, mut role: R) -> Result<u64, RoleE
     let joints = session.ipc.inbox_woken_by::<JointState>(Topic::JointState, Topic::Ticks, LOOP_BUFFER)?;
     let refresh = session.refresh_listener()?;
     let ws = waitset()?;
-    let g_joint =
-        ws.attach_notification(joints.listener()).map_err(wait_error("cannot attach to a WaitSet"))?;
-    let g_refresh = ws.attach_notification(&refresh).map_err(wait_error("cannot attach to a WaitSet"))?;
-    let attached = [(&g_joint, joints.listener()), (&g_refresh, &refresh)];
-    let (mut persist, restored) = Persist::open(session, &role.fresh())?;
-    let mut st = restored.map_or_else(|| role.fresh(), |(_, s)| s);
-    role.open(&st)?;
-    session.announce(RoleStatus::READY, 0);
+    let wakeups = Wakeups::attach(&ws, &[joints.listener(), &refresh])?;
+    let mut life = Lifecycle::open(session, role.fresh())?;
+    role.open(&life.st)?;
+    life.ready(session, 0);
     let period_ns = 1e9 / session.cfg.run.rate_hz;
     let mut ticks = 0;
 
@@ -74,29 +70,29 @@ pub fn run<R: FreeRole>(session: &mut Session, mut role: R) -> Result<u64, RoleE
             && !js.header.is_warmup()
         {
             if js.header.is_end() {
-                return finish(session, &mut persist, &mut role, &st, ticks);
+                return finish(session, &mut life, &mut role, ticks);
             }
             break js.header.t_origin_ns.saturating_sub((js.header.seq as f64 * period_ns) as u64);
         }
-        if wait_attached(&ws, &attached, role.idle_every())?.stop {
-            return finish(session, &mut persist, &mut role, &st, ticks);
+        if wakeups.wait(role.idle_every())?.stop {
+            return finish(session, &mut life, &mut role, ticks);
         }
         role.idle();
     };
-    role.start(&mut st, epoch);
+    role.start(&mut life.st, epoch);
     'run: loop {
         let mut emit = Emit::new(&out, None);
-        let sent = role.next(&mut st, &mut emit)?;
+        let sent = role.next(&mut life.st, &mut emit)?;
         emit.done();
         match sent {
             Some(tick) => {
-                persist.save(tick, &st)?;
-                session.progress(&mut persist);
+                life.save(tick)?;
+                life.progress(session);
                 ticks = ticks.max(tick + 1);
             }
             None => {
                 // Nothing more to send for now: wait for the end of the run.
-                let woken = wait_attached(&ws, &attached, None)?;
+                let woken = wakeups.wait(None)?;
                 if woken.fired(1) {
                     out.refresh();
                 }
@@ -118,18 +114,15 @@ pub fn run<R: FreeRole>(session: &mut Session, mut role: R) -> Result<u64, RoleE
             break;
         }
     }
-    finish(session, &mut persist, &mut role, &st, ticks)
+    finish(session, &mut life, &mut role, ticks)
 }
 
 fn finish<R: FreeRole>(
     session: &Session,
-    persist: &mut Persist,
+    life: &mut Lifecycle<R::State>,
     role: &mut R,
-    st: &R::State,
     ticks: u64,
 ) -> Result<u64, RoleError> {
-    persist.sync()?;
-    let results = role.finish(st);
-    session.write_results(ticks, &[], results)?;
+    life.finish(session, ticks, &[], |st| role.finish(st))?;
     Ok(ticks)
 }

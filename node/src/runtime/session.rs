@@ -5,7 +5,7 @@
 
 use super::error::RoleError;
 use super::state::Persist;
-use super::wait::{STOP_REQUESTED, wait_attached, waitset};
+use super::wait::{STOP_REQUESTED, Wakeups, waitset};
 use crate::ipc::IpcError;
 use crate::ipc::{Inbox, Ipc, Outbox, Refresh, init_logging};
 use crate::results::{RESULTS_SCHEMA, RoleReport, write_report};
@@ -138,6 +138,13 @@ impl Session {
         Ok(out)
     }
 
+    /// Offers the last samples of every kept outbox again (on a refresh event).
+    pub fn refresh_outboxes(&self) {
+        for out in self.kept.borrow().iter() {
+            out.refresh();
+        }
+    }
+
     /// Waits, after the role's work is done, until the process is asked to stop (the
     /// supervisor's SIGTERM), for at most [`LINGER_LIMIT`]. Meanwhile, on each refresh event
     /// (the supervisor fires them while the run finishes), it offers its samples again: a
@@ -153,15 +160,12 @@ impl Session {
             let _ = self.ipc.node().wait(LINGER_LIMIT);
             return;
         };
-        let Ok(guard) = ws.attach_notification(&refresh) else { return };
-        let attached = [(&guard, &refresh)];
+        let Ok(wakeups) = Wakeups::attach(&ws, &[&refresh]) else { return };
         let until = std::time::Instant::now() + LINGER_LIMIT;
         loop {
-            for out in self.kept.borrow().iter() {
-                out.refresh();
-            }
+            self.refresh_outboxes();
             let left = until.saturating_duration_since(std::time::Instant::now());
-            match wait_attached(&ws, &attached, Some(left)) {
+            match wakeups.wait(Some(left)) {
                 Ok(w) if !w.stop && !left.is_zero() => {}
                 _ => return,
             }

@@ -68,6 +68,18 @@ pub fn generations(dir: &Path, role: &str) -> Vec<u32> {
     gens
 }
 
+/// The newest state that a process of this session's role saved in the run and that decodes
+/// as `S`, with its generation: what another program on the same role (the simulated teacher
+/// before a keyboard) left. `None` if there is none, or none that this build reads.
+pub fn newest_saved<S: DeserializeOwned>(session: &Session) -> Option<(u32, S)> {
+    let role = session.role;
+    let hash = config_hash(&session.cfg.to_toml());
+    generations(&session.dir, role.name()).into_iter().find_map(|g| {
+        let restored = StateFile::read(&file_of(&session.dir, role.name(), g), role.code(), hash).ok()??;
+        Some((g, postcard::from_bytes(&restored.payload).ok()?))
+    })
+}
+
 impl Persist {
     /// Opens this process's state file and restores the newest state of this generation or,
     /// for a new generation, of the newest earlier one. `initial` sizes the file.

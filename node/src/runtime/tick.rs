@@ -12,15 +12,16 @@
 //!    up), step it, wake the receivers once, save the state, report progress;
 //! 4. at the end mark or a stop request: write the role's results and latency histograms.
 
-use super::error::{RoleError, wait_error};
+use super::error::RoleError;
+use super::lifecycle::Lifecycle;
 use super::session::{Session, hop_histogram, record_hop};
-use super::state::{Persist, Sent, TICK_PATH_RESEND};
-use super::wait::{wait_attached, waitset};
+use super::state::{Sent, TICK_PATH_RESEND};
+use super::wait::{Wakeups, waitset};
 use crate::ipc::{Inbox, LOOP_BUFFER, Outbox};
 use acrl_shared::Mode;
 use acrl_shared::clock::now_ns;
 use acrl_shared::latency::LatencyHistogram;
-use acrl_shared::messages::{Header, RoleStatus, Sources, Stamped};
+use acrl_shared::messages::{Header, Sources, Stamped};
 use acrl_shared::services::Topic;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -264,50 +265,37 @@ pub fn run<R: TickRole>(session: &mut Session, mut role: R) -> Result<u64, RoleE
     let refresh = session.refresh_listener()?;
     // Woken by the ticks; the read-only topic is waited for only while a tick is not ready.
     let ws = waitset()?;
-    let g_ticks =
-        ws.attach_notification(inputs.ticks.listener()).map_err(wait_error("cannot attach to a WaitSet"))?;
-    let g_refresh = ws.attach_notification(&refresh).map_err(wait_error("cannot attach to a WaitSet"))?;
-    let on_tick = [(&g_ticks, inputs.ticks.listener()), (&g_refresh, &refresh)];
+    let on_tick = Wakeups::attach(&ws, &[inputs.ticks.listener(), &refresh])?;
     let ws_reads = waitset()?;
-    let g_reads = match &inputs.reads {
-        Some(r) => Some(
-            ws_reads.attach_notification(r.listener()).map_err(wait_error("cannot attach to a WaitSet"))?,
-        ),
-        None => None,
-    };
-    let g_refresh2 =
-        ws_reads.attach_notification(&refresh).map_err(wait_error("cannot attach to a WaitSet"))?;
-    let mut on_reads = vec![(&g_refresh2, &refresh)];
-    if let (Some(g), Some(r)) = (&g_reads, &inputs.reads) {
-        on_reads.insert(0, (g, r.listener()));
-    }
-    let refresh_bit = on_reads.len() - 1;
+    let mut reads_listeners: Vec<_> = inputs.reads.iter().map(|r| r.listener()).collect();
+    reads_listeners.push(&refresh);
+    let refresh_bit = reads_listeners.len() - 1;
+    let on_reads = Wakeups::attach(&ws_reads, &reads_listeners)?;
 
     let fresh = Saved { next_tick: 0, sent: Sent::new(w.resend), role: role.fresh() };
-    let (mut persist, restored) = Persist::open(session, &fresh)?;
-    let resumed = restored.is_some();
-    let mut st = restored.map_or(fresh, |(_, s)| s);
-    role.open(&st.role)?;
-    session.announce(RoleStatus::READY, st.next_tick);
-    if resumed {
-        st.sent.resend(&out, R::resend_group)?;
+    let mut life = Lifecycle::open(session, fresh)?;
+    role.open(&life.st.role)?;
+    life.ready(session, life.st.next_tick);
+    if life.resumed {
+        life.st.sent.resend(&out, R::resend_group)?;
     } else {
+        let st = &mut life.st;
         let mut emit = Emit::new(&out, Some(&mut st.sent));
         role.prime(&mut st.role, &mut emit)?;
         emit.done();
-        persist.save(0, &st)?;
+        life.save(0)?;
     }
 
     let mut pending: VecDeque<(R::Ticks, u64)> = VecDeque::with_capacity(LOOP_BUFFER);
     let mut delivered = false;
     let mut stop = false;
     while !stop {
-        let woken = wait_attached(&ws, &on_tick, None)?;
+        let woken = on_tick.wait(None)?;
         stop = woken.stop;
         if woken.fired(1) {
             out.refresh();
         }
-        inputs.drain_reads(&mut role, &mut st, &mut hops)?;
+        inputs.drain_reads(&mut role, &mut life.st, &mut hops)?;
         while let Some(s) = inputs.ticks.receive()? {
             let h = *s.header();
             if h.is_warmup() {
@@ -318,7 +306,7 @@ pub fn run<R: TickRole>(session: &mut Session, mut role: R) -> Result<u64, RoleE
             }
             let now = now_ns();
             record_hop(&mut hops.ticks, &h, now);
-            if h.is_end() || h.seq >= st.next_tick {
+            if h.is_end() || h.seq >= life.st.next_tick {
                 pending.push_back((s, now));
             }
         }
@@ -333,14 +321,14 @@ pub fn run<R: TickRole>(session: &mut Session, mut role: R) -> Result<u64, RoleE
                         Header::new(h.seq, h.t_origin_ns, now_ns()).with_flags(Header::END),
                     ))?;
                 }
-                return finish(session, &mut persist, &mut role, &st, hops);
+                return finish(session, &mut life, &mut role, hops);
             }
-            if h.seq < st.next_tick {
+            if h.seq < life.st.next_tick {
                 continue;
             }
-            let tick = Tick { k: h.seq, sample: s, arrived_ns, after_gap: h.seq > st.next_tick };
+            let tick = Tick { k: h.seq, sample: s, arrived_ns, after_gap: h.seq > life.st.next_tick };
             // The role's inputs for this tick, for as long as it says.
-            while let Ready::Wait(until) = role.ready(&st.role, &tick) {
+            while let Ready::Wait(until) = role.ready(&life.st.role, &tick) {
                 let timeout = match until {
                     Some(t) => match t.saturating_sub(now_ns()) {
                         0 => break,
@@ -348,12 +336,12 @@ pub fn run<R: TickRole>(session: &mut Session, mut role: R) -> Result<u64, RoleE
                     },
                     None => None,
                 };
-                let woken = wait_attached(&ws_reads, &on_reads, timeout)?;
+                let woken = on_reads.wait(timeout)?;
                 stop = woken.stop;
                 if woken.fired(refresh_bit) {
                     out.refresh();
                 }
-                inputs.drain_reads(&mut role, &mut st, &mut hops)?;
+                inputs.drain_reads(&mut role, &mut life.st, &mut hops)?;
                 if stop {
                     break;
                 }
@@ -361,21 +349,22 @@ pub fn run<R: TickRole>(session: &mut Session, mut role: R) -> Result<u64, RoleE
             if stop {
                 break;
             }
+            let st = &mut life.st;
             let mut emit = Emit::new(&out, Some(&mut st.sent));
             role.step(&mut st.role, &tick, &mut emit)?;
             emit.done();
             st.next_tick = tick.k + 1;
-            persist.save(tick.k, &st)?;
+            life.save(tick.k)?;
             if delivered {
-                session.progress(&mut persist);
+                life.progress(session);
             } else {
                 // A swapped-in process says at once that it delivers, so the old one can go.
-                session.report(&mut persist, RoleStatus::RUNNING);
+                life.running(session);
                 delivered = true;
             }
         }
     }
-    finish(session, &mut persist, &mut role, &st, hops)
+    finish(session, &mut life, &mut role, hops)
 }
 
 /// Drops every pending tick but the newest (and an end mark after it).
@@ -394,15 +383,13 @@ fn keep_newest<T: Stamped>(pending: &mut VecDeque<(T, u64)>) {
 
 fn finish<R: TickRole>(
     session: &Session,
-    persist: &mut Persist,
+    life: &mut Lifecycle<Saved<R::State, R::Out>>,
     role: &mut R,
-    st: &Saved<R::State, R::Out>,
     hops: Hops,
 ) -> Result<u64, RoleError> {
-    persist.sync()?;
-    let results = role.finish(&st.role);
     let mut all = vec![hops.ticks];
     all.extend(hops.reads);
-    session.write_results(st.next_tick, &all, results)?;
-    Ok(st.next_tick)
+    let next_tick = life.st.next_tick;
+    life.finish(session, next_tick, &all, |st| role.finish(&st.role))?;
+    Ok(next_tick)
 }

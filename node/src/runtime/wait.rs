@@ -1,7 +1,7 @@
 //! Waiting: WaitSets that hand termination signals (SIGTERM, SIGINT) back to the caller, and
 //! the one flag that remembers such a request (iceoryx2 hands a signal to one wait only).
 
-use super::error::RoleError;
+use super::error::{RoleError, wait_error};
 use crate::ipc::{Ipc, Svc};
 use iceoryx2::prelude::*;
 use std::time::Duration;
@@ -81,9 +81,9 @@ pub fn wait_once(
 
 /// Waits once on `ws` (at most `timeout`, if given) and consumes the wake-ups of the
 /// attachments that fired, saying which.
-pub fn wait_attached(
+fn wait_attached(
     ws: &WaitSet<Svc>,
-    attached: &[(&WaitSetGuard<'_, '_, Svc>, &iceoryx2::port::listener::Listener<Svc>)],
+    attached: &[(WaitSetGuard<'_, '_, Svc>, &iceoryx2::port::listener::Listener<Svc>)],
     timeout: Option<Duration>,
 ) -> Result<Woken, RoleError> {
     let mut fired = 0u32;
@@ -105,4 +105,32 @@ pub fn wait_attached(
     }
     r.map(|_| Woken { stop: false, fired })
         .map_err(|e| RoleError::Wait { what: "waiting for samples", detail: format!("{e:?}") })
+}
+
+/// The listeners a loop waits on, attached to its WaitSet: [`Wakeups::wait`] says which fired
+/// (bit i for the i-th listener given) and consumes their wake-ups.
+pub struct Wakeups<'ws, 'l> {
+    attached: Vec<(WaitSetGuard<'ws, 'l, Svc>, &'l iceoryx2::port::listener::Listener<Svc>)>,
+    ws: &'ws WaitSet<Svc>,
+}
+
+impl<'ws, 'l> Wakeups<'ws, 'l> {
+    /// Attaches `listeners` to `ws`.
+    pub fn attach(
+        ws: &'ws WaitSet<Svc>,
+        listeners: &[&'l iceoryx2::port::listener::Listener<Svc>],
+    ) -> Result<Self, RoleError> {
+        let attached = listeners
+            .iter()
+            .map(|l| {
+                ws.attach_notification(*l).map(|g| (g, *l)).map_err(wait_error("cannot attach to a WaitSet"))
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(Self { attached, ws })
+    }
+
+    /// Waits once (at most `timeout`, if given).
+    pub fn wait(&self, timeout: Option<Duration>) -> Result<Woken, RoleError> {
+        wait_attached(self.ws, &self.attached, timeout)
+    }
 }

@@ -14,14 +14,16 @@
 //! there and was sent before the arm sensed tick `k`. In lockstep it waits for that action, so
 //! it sees what the in-process teacher sees; in realtime it waits at most a tick's period.
 
-use super::sequence::keyboard_sequence;
+use super::keyboard::SEQUENCE;
 use crate::pipeline::results::TeacherResults;
+use crate::pipeline::runtime::sequence::Sequence;
+use crate::pipeline::runtime::state::newest_saved;
 use crate::pipeline::runtime::tick::Saved;
 use crate::pipeline::runtime::{Emit, Ready, RoleError, Session, Tick, TickRole, Wiring};
 use acrl_feedback::{ArmTeacher, Ask, SeenAction, Sight};
 use acrl_shared::clock::now_ns;
 use acrl_shared::messages::{ALL_JOINTS, Action, Header, HumanFeedback, JointState, MAX_JOINTS};
-use acrl_shared::services::{Role, Topic};
+use acrl_shared::services::Topic;
 use acrl_shared::{Config, Mode, world};
 use serde::{Deserialize, Serialize};
 
@@ -79,7 +81,7 @@ impl TeacherRole {
         Self {
             cfg,
             generation: session.generation,
-            seq_floor: keyboard_sequence(session),
+            seq_floor: Sequence::saved(session, SEQUENCE),
             lead,
             reads_actions,
             action_grace_ns,
@@ -211,20 +213,6 @@ impl TickRole for TeacherRole {
 /// recorder, which skip a message whose `seq` they have seen, take its presses. `None` if no
 /// teacher has saved a state in this run (or none that this build reads).
 pub(super) fn teacher_sequence(session: &Session) -> Option<(u32, u64)> {
-    let role = Role::Feedback;
-    let dir = crate::pipeline::runtime::state::state_dir(&session.dir);
-    let prefix = format!("{}.g", role.name());
-    let mut generations: Vec<u32> = std::fs::read_dir(&dir)
-        .ok()?
-        .flatten()
-        .filter_map(|e| e.file_name().to_str()?.strip_prefix(&prefix)?.strip_suffix(".state")?.parse().ok())
-        .collect();
-    generations.sort_unstable_by(|a, b| b.cmp(a));
-    let hash = acrl_shared::state_file::config_hash(&session.cfg.to_toml());
-    generations.into_iter().find_map(|g| {
-        let path = dir.join(format!("{prefix}{g}.state"));
-        let restored = acrl_shared::state_file::StateFile::read(&path, role.code(), hash).ok()??;
-        let st: Saved<FeedbackState, HumanFeedback> = postcard::from_bytes(&restored.payload).ok()?;
-        Some((g, st.role.seq))
-    })
+    let (g, st) = newest_saved::<Saved<FeedbackState, HumanFeedback>>(session)?;
+    Some((g, st.role.seq))
 }

@@ -10,12 +10,12 @@
 //! samples of a publisher that has gone).
 
 use super::feedback::teacher_sequence;
-use super::sequence::Sequence;
 use crate::dashboard::{
     Chrome, DashboardState, KeyAction, KeyBindings, TerminalGuard, is_tty, render, terminal,
 };
 use crate::pipeline::ipc::{self, Inbox, Ipc, Outbox, Reader};
 use crate::pipeline::results::KeyboardResults;
+use crate::pipeline::runtime::sequence::Sequence;
 use crate::pipeline::runtime::wait::termination_requested;
 use crate::pipeline::runtime::{RoleError, Session};
 use acrl_shared::clock::now_ns;
@@ -29,6 +29,12 @@ use std::sync::mpsc::{SyncSender, TrySendError, sync_channel};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
+
+/// The name of the feedback topic's message sequence as the keyboard processes keep it
+/// (`state/keyboard.state`), above what the simulated teacher sent before them and what an
+/// earlier keyboard process of the run sent: the reward process and the recorder take every
+/// press of a person who left and came back.
+pub(super) const SEQUENCE: &str = "keyboard";
 
 /// The refusal without a terminal.
 pub const NO_TTY: &str = "keyboard feedback needs a terminal; use --human teacher for the simulated teacher";
@@ -231,7 +237,7 @@ pub fn run(ctx: &mut Session) -> Result<u64, RoleError> {
     // state on disk is older than its last message; and the sequence above its messages.
     let teacher = teacher_sequence(ctx);
     ctx.generation = ctx.generation.max(teacher.map_or(0, |(g, _)| g + 1));
-    let seq = Sequence::open(ctx, teacher.map_or(0, |(_, next)| next))?;
+    let seq = Sequence::open(ctx, SEQUENCE, teacher.map_or(0, |(_, next)| next))?;
     let out = ctx.ipc.outbox::<HumanFeedback>(Topic::Feedback)?;
     let watch = Watch {
         joints: ctx.ipc.inbox(Topic::JointState, BUFFER)?,
@@ -454,7 +460,7 @@ fn hand_over(
             return Ok(());
         }
         // Woken by the next reward (about a tick), or by the time a frame takes.
-        let _ = watch.rewards.listener().timed_wait(|_| {}, FRAME);
+        watch.rewards.wait_for_wakeup(FRAME);
     }
 }
 

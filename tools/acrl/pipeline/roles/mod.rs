@@ -9,9 +9,8 @@ pub mod keyboard;
 mod learner;
 mod record;
 mod reward;
-mod sequence;
 
-use super::runtime::{RoleError, Session, clock, free, tick};
+use super::runtime::{RoleError, Session, clock, free, reader, tick};
 use acrl_reward::RewardSource;
 use acrl_shared::HumanSource;
 use acrl_shared::messages::RoleStatus;
@@ -72,7 +71,7 @@ pub fn run(role: Role, run: &str, opts: &RoleOptions) -> Result<(), RoleError> {
                 tick::run(&mut session, teacher)
             }
         }
-        Role::Record => record::run(&mut session),
+        Role::Record => reader::run(&mut session, record::Recorder::open),
     };
     match &outcome {
         Ok(tick) => {

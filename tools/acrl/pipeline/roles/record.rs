@@ -22,8 +22,7 @@ use crate::pipeline::live::Live;
 use crate::pipeline::logtail::LogTail;
 use crate::pipeline::pace;
 use crate::pipeline::results::{RecordResults, SegmentReport};
-use crate::pipeline::runtime::state::Persist;
-use crate::pipeline::runtime::wait::{wait_attached, waitset};
+use crate::pipeline::runtime::reader::{Ending, Next, ReaderRole, Turn};
 use crate::pipeline::runtime::{RoleError, Session};
 use crate::record::health::Health;
 use crate::record::segment::{self, Finished, Segment};
@@ -70,7 +69,7 @@ const END_MARK_GRACE: std::time::Duration = std::time::Duration::from_secs(2);
 /// copied to `/rosout`, as of the last chunk closed (a kill before the next save copies a few
 /// lines twice, never loses one).
 #[derive(Default, Serialize, Deserialize)]
-struct RecordState {
+pub(super) struct RecordState {
     log_offsets: BTreeMap<String, u64>,
 }
 
@@ -387,142 +386,180 @@ fn segment_report(rec: &Recording, joints: TopicId) -> SegmentReport {
     }
 }
 
-pub fn run(ctx: &mut Session) -> Result<u64, RoleError> {
-    let (mut persist, restored) = Persist::open(ctx, &RecordState::default())?;
-    let mut st = restored.map_or_else(RecordState::default, |(_, s)| s);
-    let earlier = Earlier::finish_and_read(&ctx.dir)?;
-    let path = segment::segment_path(&ctx.dir, ctx.generation);
-    let mut parts = 0;
-    let mut finished = Vec::new();
-    let mut run = BTreeMap::new();
-    run.insert("mode".to_string(), ctx.cfg.run.mode.name().to_string());
-    run.insert("reward".to_string(), ctx.cfg.run.reward.name().to_string());
-    run.insert("human".to_string(), ctx.cfg.run.human.name().to_string());
-    run.insert("seed".to_string(), ctx.cfg.run.seed.to_string());
-    run.insert("steps".to_string(), ctx.cfg.run.steps.to_string());
-    run.insert("generation".to_string(), ctx.generation.to_string());
-    let mut rec = Recording::create_with(&path, &ctx.cfg.to_toml(), &run, ctx.cfg.record.compression)?;
-    if let Some(addr) = ctx.cfg.record.live {
-        let live = Live::start(addr, ctx.ipc.run())?;
-        // The address actually served (port 0 asks for any free one), for the viewer to read.
-        let url = ctx.dir.join(LIVE_URL_FILE);
-        acrl_shared::storage::write_atomic(&url, format!("{}\n", live.url()).as_bytes())
-            .map_err(|e| RecordError::io(&url, "cannot write", e))?;
-        rec.mirror_to(Box::new(live));
-    }
-    let taps = Taps {
-        joints: Tap::open(ctx, &mut rec, Topic::JointState, &earlier)?,
-        emg: Tap::open(ctx, &mut rec, Topic::Emg, &earlier)?,
-        features: Tap::open(ctx, &mut rec, Topic::Features, &earlier)?,
-        rewards: Tap::open(ctx, &mut rec, Topic::Reward, &earlier)?,
-        actions: Tap::open(ctx, &mut rec, Topic::Action, &earlier)?,
-        feedback: Tap::open(ctx, &mut rec, Topic::Feedback, &earlier)?,
-        // Status messages come from many processes, each counting on its own: no gap counting.
-        status: ctx.ipc.reader::<RoleStatus>(Topic::Status, 256)?,
-        status_topic: rec.add_topic::<RoleStatus>(Topic::Status.name())?,
-        joint_states: rec.add_schema_topic(JOINT_STATES_TOPIC, JOINT_STATE_SCHEMA, JOINT_STATE_ROS2MSG)?,
-        joint_names: ctx.cfg.joints().iter().map(|j| j.name.clone()).collect(),
-        diagnostics: rec.add_schema_topic(
-            DIAGNOSTICS_TOPIC,
-            DIAGNOSTIC_ARRAY_SCHEMA,
-            DIAGNOSTIC_ARRAY_ROS2MSG,
-        )?,
-    };
-    let mut health = Health::default();
-    let mut rosout = Rosout::open(ctx, &mut rec, &st)?;
-    let lockstep = ctx.cfg.run.mode == acrl_shared::Mode::Lockstep;
-    let mut durability = Durability {
-        out: ctx.outbox::<Recorded>(Topic::Recorded)?,
-        flushed_ns: now_ns(),
-        flushed_tick: taps.last_tick(),
-        window: lockstep.then(|| pace::record_window(&ctx.cfg)),
-        told: 0,
-    };
-    // What the earlier segments hold is durable: a restarted arm reads it from the history.
-    // (Of their last tick, the dead writer may not have closed every sample: those are still
-    // in the publishers' history, half of which is a margin.)
-    durability.tell(earlier.durable())?;
-    // Woken by the arm every many ticks (see `pace`), it takes everything pending on every
-    // topic; it listens to no other topic, so their publishers have no wake-up to send it. It
-    // also wakes every [`FLUSH_EVERY_NS`], to close its chunk and to take what publishers hand
-    // a new recorder as history while the loop waits for it.
-    // (It must also receive while the publishers are still sending: iceoryx2 0.10 does not
-    // hand a subscriber the samples of a publisher that stopped sending before the
-    // subscriber's first receive.)
-    let refresh = ctx.refresh_listener()?;
-    let ws = waitset()?;
-    let tick = ctx.ipc.event_listener(Topic::RecordTicks)?;
-    let attach_error = |e| RoleError::Wait { what: "cannot attach to a WaitSet", detail: format!("{e:?}") };
-    let g_joint = ws.attach_notification(&tick).map_err(attach_error)?;
-    let g_refresh = ws.attach_notification(&refresh).map_err(attach_error)?;
-    let attached = [(&g_joint, &tick), (&g_refresh, &refresh)];
-    ctx.announce(RoleStatus::READY, 0);
+/// The recorder at work: its open segment and everything it reads.
+pub(super) struct Recorder {
+    rec: Recording,
+    taps: Taps,
+    health: Health,
+    rosout: Rosout,
+    durability: Durability,
+    /// The open segment's path, and the parts rolled over from it so far.
+    path: std::path::PathBuf,
+    generation: u32,
+    parts: u32,
+    finished: Vec<SegmentReport>,
+    /// The arm's end mark is written.
+    ended: bool,
+    /// The messages written.
+    written: u64,
+    /// Once the disk is full: since when. The recorder takes what the loop still sends, into
+    /// the room its recording allocated ahead, finishes its segment and stops the run.
+    full_since: Option<u64>,
+}
 
-    let mut ended = false;
-    let mut written = 0u64;
-    let every = std::time::Duration::from_nanos(FLUSH_EVERY_NS);
-    // Once the disk is full: since when. The recorder takes what the loop still sends, into
-    // the room its recording allocated ahead, finishes its segment and stops the run.
-    let mut full_since = None;
-    loop {
-        let woken = wait_attached(&ws, &attached, Some(every))?;
-        if woken.fired(1) {
-            // A restarted arm reads how far the recording is from the history.
-            durability.out.refresh();
+impl Recorder {
+    /// Finishes the segments of the recorders before it, opens its own and subscribes to
+    /// every topic, going on from what the earlier segments hold.
+    pub(super) fn open(ctx: &Session, st: &RecordState) -> Result<Self, RoleError> {
+        let earlier = Earlier::finish_and_read(&ctx.dir)?;
+        let path = segment::segment_path(&ctx.dir, ctx.generation);
+        let mut run = BTreeMap::new();
+        run.insert("mode".to_string(), ctx.cfg.run.mode.name().to_string());
+        run.insert("reward".to_string(), ctx.cfg.run.reward.name().to_string());
+        run.insert("human".to_string(), ctx.cfg.run.human.name().to_string());
+        run.insert("seed".to_string(), ctx.cfg.run.seed.to_string());
+        run.insert("steps".to_string(), ctx.cfg.run.steps.to_string());
+        run.insert("generation".to_string(), ctx.generation.to_string());
+        let mut rec = Recording::create_with(&path, &ctx.cfg.to_toml(), &run, ctx.cfg.record.compression)?;
+        if let Some(addr) = ctx.cfg.record.live {
+            let live = Live::start(addr, ctx.ipc.run())?;
+            // The address actually served (port 0 asks for any free one), for the viewer to read.
+            let url = ctx.dir.join(LIVE_URL_FILE);
+            acrl_shared::storage::write_atomic(&url, format!("{}\n", live.url()).as_bytes())
+                .map_err(|e| RecordError::io(&url, "cannot write", e))?;
+            rec.mirror_to(Box::new(live));
         }
-        let n = taps.drain_all(&mut rec, &mut health, &mut ended)?;
-        rosout.copy(&mut rec, false)?;
-        written += n;
+        let taps = Taps {
+            joints: Tap::open(ctx, &mut rec, Topic::JointState, &earlier)?,
+            emg: Tap::open(ctx, &mut rec, Topic::Emg, &earlier)?,
+            features: Tap::open(ctx, &mut rec, Topic::Features, &earlier)?,
+            rewards: Tap::open(ctx, &mut rec, Topic::Reward, &earlier)?,
+            actions: Tap::open(ctx, &mut rec, Topic::Action, &earlier)?,
+            feedback: Tap::open(ctx, &mut rec, Topic::Feedback, &earlier)?,
+            // Status messages come from many processes, each counting on its own: no gap counting.
+            status: ctx.ipc.reader::<RoleStatus>(Topic::Status, 256)?,
+            status_topic: rec.add_topic::<RoleStatus>(Topic::Status.name())?,
+            joint_states: rec.add_schema_topic(
+                JOINT_STATES_TOPIC,
+                JOINT_STATE_SCHEMA,
+                JOINT_STATE_ROS2MSG,
+            )?,
+            joint_names: ctx.cfg.joints().iter().map(|j| j.name.clone()).collect(),
+            diagnostics: rec.add_schema_topic(
+                DIAGNOSTICS_TOPIC,
+                DIAGNOSTIC_ARRAY_SCHEMA,
+                DIAGNOSTIC_ARRAY_ROS2MSG,
+            )?,
+        };
+        let rosout = Rosout::open(ctx, &mut rec, st)?;
+        let lockstep = ctx.cfg.run.mode == acrl_shared::Mode::Lockstep;
+        let mut durability = Durability {
+            out: ctx.outbox::<Recorded>(Topic::Recorded)?,
+            flushed_ns: now_ns(),
+            flushed_tick: taps.last_tick(),
+            window: lockstep.then(|| pace::record_window(&ctx.cfg)),
+            told: 0,
+        };
+        // What the earlier segments hold is durable: a restarted arm reads it from the history.
+        // (Of their last tick, the dead writer may not have closed every sample: those are
+        // still in the publishers' history, half of which is a margin.)
+        durability.tell(earlier.durable())?;
+        Ok(Self {
+            rec,
+            taps,
+            health: Health::default(),
+            rosout,
+            durability,
+            path,
+            generation: ctx.generation,
+            parts: 0,
+            finished: Vec::new(),
+            ended: false,
+            written: 0,
+            full_since: None,
+        })
+    }
+
+    fn drain_all(&mut self) -> Result<u64, RoleError> {
+        self.taps.drain_all(&mut self.rec, &mut self.health, &mut self.ended)
+    }
+}
+
+/// Woken by the arm every many ticks (see `pace`), it takes everything pending on every topic;
+/// it listens to no other topic, so their publishers have no wake-up to send it. It also wakes
+/// every [`FLUSH_EVERY_NS`], to close its chunk and to take what publishers hand a new recorder
+/// as history while the loop waits for it. (It must also receive while the publishers are still
+/// sending: iceoryx2 0.10 does not hand a subscriber the samples of a publisher that stopped
+/// sending before the subscriber's first receive.)
+impl ReaderRole for Recorder {
+    type State = RecordState;
+    type Results = RecordResults;
+
+    const WOKEN_BY: Topic = Topic::RecordTicks;
+    const EVERY: std::time::Duration = std::time::Duration::from_nanos(FLUSH_EVERY_NS);
+
+    fn woken(&mut self, st: &mut RecordState, stop: bool) -> Result<Turn, RoleError> {
+        let mut turn = Turn::default();
+        let n = self.drain_all()?;
+        self.rosout.copy(&mut self.rec, false)?;
+        self.written += n;
         let now = now_ns();
-        if durability.due(&rec, taps.last_tick(), now) {
-            durability.flush(&mut rec, taps.last_tick(), now)?;
+        let last_tick = self.taps.last_tick();
+        if self.durability.due(&self.rec, last_tick, now) {
+            self.durability.flush(&mut self.rec, last_tick, now)?;
             // The offsets as of the chunk just closed: a kill before the next copies a few
             // lines again rather than losing them.
-            st.log_offsets = rosout.tail.offsets();
-            persist.save(taps.last_tick().unwrap_or(0), &st)?;
-            if rec.chunks() >= SEGMENT_CHUNKS && rec.out_of_room().is_none() {
-                parts += 1;
-                let report = segment_report(&rec, taps.joints.topic);
-                rec.roll(&segment::part_path(&path, ctx.generation, parts))?;
-                finished.push(report);
+            st.log_offsets = self.rosout.tail.offsets();
+            turn.save = Some(last_tick.unwrap_or(0));
+            if self.rec.chunks() >= SEGMENT_CHUNKS && self.rec.out_of_room().is_none() {
+                self.parts += 1;
+                let report = segment_report(&self.rec, self.taps.joints.topic);
+                self.rec.roll(&segment::part_path(&self.path, self.generation, self.parts))?;
+                self.finished.push(report);
             }
         }
-        if let Some(full) = rec.out_of_room() {
-            let since = *full_since.get_or_insert(now);
-            if durability.caught_up(taps.last_tick()) || now.saturating_sub(since) >= FULL_DISK_GRACE_NS {
+        if let Some(full) = self.rec.out_of_room() {
+            let since = *self.full_since.get_or_insert(now);
+            if self.durability.caught_up(last_tick) || now.saturating_sub(since) >= FULL_DISK_GRACE_NS {
                 tracing::error!("{full}: finishing the recording, then the run stops");
-                break;
+                turn.next = Next::Stop;
+                return Ok(turn);
             }
         }
-        if n > 0 {
-            ctx.progress(&mut persist);
+        turn.progressed = n > 0;
+        if self.ended || stop {
+            turn.next = Next::Close;
         }
-        if ended || woken.stop {
-            // Whatever was published before the end is in the queues: take it all.
-            written += taps.drain_all(&mut rec, &mut health, &mut ended)?;
-            // The stop request is sticky (the WaitSet returns at once from now on): the arm's
-            // end mark is waited for on its wake-up alone.
-            let asked = std::time::Instant::now();
-            while !ended && asked.elapsed() < END_MARK_GRACE {
-                let _ = tick.timed_wait(|_| {}, every / 10);
-                written += taps.drain_all(&mut rec, &mut health, &mut ended)?;
-            }
-            rosout.copy(&mut rec, true)?;
-            break;
+        Ok(turn)
+    }
+
+    fn closing(
+        &mut self,
+        _st: &mut RecordState,
+        wait: &mut dyn FnMut(std::time::Duration),
+    ) -> Result<(), RoleError> {
+        // Whatever was published before the end is in the queues: take it all.
+        self.written += self.drain_all()?;
+        let asked = std::time::Instant::now();
+        while !self.ended && asked.elapsed() < END_MARK_GRACE {
+            wait(Self::EVERY / 10);
+            self.written += self.drain_all()?;
         }
+        self.rosout.copy(&mut self.rec, true)?;
+        Ok(())
     }
-    finished.push(segment_report(&rec, taps.joints.topic));
-    let full = rec.out_of_room().cloned();
-    rec.finish()?;
-    st.log_offsets = rosout.tail.offsets();
-    persist.save(taps.last_tick().unwrap_or(0), &st)?;
-    persist.sync()?;
-    let results = RecordResults { segments: finished };
-    if let Some(full) = full {
-        // The segment is finished; the run must stop (the results may not fit any more).
-        let _ = ctx.write_results(written, &[], results);
-        return Err(RoleError::NoSpace(full));
+
+    fn finish(mut self, st: &mut RecordState) -> Result<Ending<RecordResults>, RoleError> {
+        self.finished.push(segment_report(&self.rec, self.taps.joints.topic));
+        let full = self.rec.out_of_room().cloned();
+        self.rec.finish()?;
+        st.log_offsets = self.rosout.tail.offsets();
+        Ok(Ending {
+            count: self.written,
+            save: self.taps.last_tick().unwrap_or(0),
+            results: RecordResults { segments: self.finished },
+            // The segment is finished; the run must stop (the results may not fit any more).
+            then: full.map(RoleError::NoSpace),
+        })
     }
-    ctx.write_results(written, &[], results)?;
-    Ok(written)
 }
