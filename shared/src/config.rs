@@ -202,6 +202,9 @@ pub struct Config {
     /// The joints, in order; none: the paper's one joint of `[arm]`, `[target]` and `[emg]`.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub joints: Vec<JointEntry>,
+    /// The bridge to Zenoh.
+    #[serde(default, skip_serializing_if = "crate::bridge::BridgeParams::is_default")]
+    pub bridge: crate::bridge::BridgeParams,
 }
 
 /// A configuration that cannot be used: where it came from, the key and what is wrong.

@@ -3,6 +3,7 @@
 //! of the world that more than one component needs ([`world`]), the pipeline's [`messages`]
 //! and [`services`], the [`clock`] they are stamped with, and the [`storage`] that survives faults.
 
+pub mod bridge;
 pub mod clock;
 pub mod config;
 pub mod devices;
@@ -13,6 +14,7 @@ pub mod messages;
 pub mod process;
 pub mod realtime;
 pub mod recording;
+pub mod ros2;
 pub mod seeds;
 pub mod services;
 pub mod state_file;

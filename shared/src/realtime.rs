@@ -221,6 +221,9 @@ pub struct RealtimeParams {
     /// Overrides of the recorder.
     #[serde(default, skip_serializing_if = "RoleOverride::is_empty")]
     pub record: RoleOverride,
+    /// Overrides of the bridge to Zenoh.
+    #[serde(default, skip_serializing_if = "RoleOverride::is_empty")]
+    pub bridge: RoleOverride,
 }
 
 /// A setting at fault: its key below `realtime` (e.g. `arm.priority`) and what is wrong.
@@ -254,6 +257,7 @@ impl RealtimeParams {
             Role::Learner => &self.learner,
             Role::Feedback => &self.feedback,
             Role::Record => &self.record,
+            Role::Bridge => &self.bridge,
         }
     }
 
@@ -266,7 +270,7 @@ impl RealtimeParams {
     /// change: the role's own if it set it, else the default's.
     pub fn validate(&self) -> Result<(), RealtimeError> {
         check("default", &self.default, &RoleOverride::default())?;
-        for role in Role::ALL {
+        for role in Role::EVERY {
             let o = self.overrides(role);
             check(role.name(), &o.over(&self.default), o)?;
         }

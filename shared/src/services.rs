@@ -28,12 +28,28 @@ pub enum Role {
     Feedback,
     /// The MCAP recorder.
     Record,
+    /// The bridge to Zenoh (`acrl run --zenoh`): the run's topics for other hosts and ROS 2.
+    Bridge,
 }
 
 impl Role {
-    /// Every role, in start order: consumers before producers, the arm (the clock) last.
+    /// Every role of the loop, in start order: consumers before producers, the arm (the clock)
+    /// last.
     pub const ALL: [Role; 7] =
         [Role::Record, Role::Emg, Role::Feedback, Role::Reward, Role::Features, Role::Learner, Role::Arm];
+
+    /// Every role a run can have: those of the loop and the bridge, which a run has only when
+    /// asked for and which starts before the loop's roles, a reader as the recorder is.
+    pub const EVERY: [Role; 8] = [
+        Role::Bridge,
+        Role::Record,
+        Role::Emg,
+        Role::Feedback,
+        Role::Reward,
+        Role::Features,
+        Role::Learner,
+        Role::Arm,
+    ];
 
     /// The name on the command line and in files.
     pub fn name(self) -> &'static str {
@@ -45,6 +61,7 @@ impl Role {
             Role::Arm => "arm",
             Role::Feedback => "feedback",
             Role::Record => "record",
+            Role::Bridge => "bridge",
         }
     }
 
@@ -58,17 +75,18 @@ impl Role {
             Role::Arm => 4,
             Role::Feedback => 5,
             Role::Record => 6,
+            Role::Bridge => 7,
         }
     }
 
     /// The inverse of [`Role::code`].
     pub fn from_code(code: u32) -> Option<Role> {
-        Role::ALL.into_iter().find(|r| r.code() == code)
+        Role::EVERY.into_iter().find(|r| r.code() == code)
     }
 
     /// The inverse of [`Role::name`].
     pub fn from_name(name: &str) -> Option<Role> {
-        Role::ALL.into_iter().find(|r| r.name() == name)
+        Role::EVERY.into_iter().find(|r| r.name() == name)
     }
 }
 
@@ -178,7 +196,7 @@ mod tests {
 
     #[test]
     fn names_round_trip_and_are_namespaced() {
-        for r in Role::ALL {
+        for r in Role::EVERY {
             assert_eq!(Role::from_name(r.name()), Some(r));
             assert_eq!(Role::from_code(r.code()), Some(r));
         }

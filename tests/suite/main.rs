@@ -5,6 +5,7 @@
 mod common;
 
 mod analysis;
+mod bridge;
 mod crash;
 mod devices;
 mod durable;

@@ -64,6 +64,8 @@ enum Command {
     Feedback(RoleArgs),
     /// Role: the MCAP recorder.
     Record(RoleArgs),
+    /// Role: the bridge to Zenoh (acrl run --zenoh).
+    Bridge(RoleArgs),
     /// Print the payload layouts and service settings of this build as JSON, for a node
     /// written in another language (see docs/nodes.md).
     Layouts,
@@ -185,6 +187,12 @@ struct RunArgs {
     /// Forget the state files of an earlier run in the same folder instead of resuming.
     #[arg(long)]
     fresh: bool,
+    /// Carry the run to Zenoh with a `bridge` role: `/joint_states` in rmw_zenoh's
+    /// conventions, for ROS 2 on other hosts. Without FILE it listens on bridge.listen
+    /// (loopback only by default); FILE is a Zenoh configuration (JSON5), for TLS, access
+    /// control or other endpoints [default: bridge.enabled, false].
+    #[arg(long, value_name = "FILE")]
+    zenoh: Option<Option<PathBuf>>,
 }
 
 /// A reward source on the command line: a built-in one or a program of the user's.
@@ -505,6 +513,7 @@ fn run_command(command: Command) -> Result<ExitCode, String> {
         Command::Arm(a) => return Ok(run_role(Role::Arm, &a)),
         Command::Feedback(a) => return Ok(run_role(Role::Feedback, &a)),
         Command::Record(a) => return Ok(run_role(Role::Record, &a)),
+        Command::Bridge(a) => return Ok(run_role(Role::Bridge, &a)),
         Command::Status(a) => crate::pipeline::control::status(&a.run).map_err(|e| e.to_string()).map(|r| {
             use crate::pipeline::control::{StatusReport, format_status};
             if a.json {
@@ -714,6 +723,12 @@ fn run_pipeline(args: RunArgs) -> Result<ExitCode, String> {
     }
     if let Some(addr) = args.live {
         extra.push(format!("record.live=\"{addr}\""));
+    }
+    if let Some(file) = &args.zenoh {
+        extra.push("bridge.enabled=true".to_string());
+        if let Some(file) = file {
+            extra.push(format!("bridge.zenoh_config={}", toml::Value::String(file.display().to_string())));
+        }
     }
     let cfg = args.config.load(&extra)?;
     // A missing device is an error now, not in a role's log once the run has started.

@@ -49,6 +49,9 @@ pub enum RoleError {
     /// A device failed (the message names it).
     #[error("{0}")]
     Device(String),
+    /// A role built outside this crate failed (the bridge to Zenoh): its own error, kept.
+    #[error(transparent)]
+    Other(Box<dyn std::error::Error + Send + Sync>),
     /// A sample that the role cannot take.
     #[error("{topic} sample of tick {tick}: {detail}")]
     BadSample { topic: &'static str, tick: u64, detail: String },

@@ -72,7 +72,10 @@ where
 {
     // Each event is formatted whole and then written at once, so that the lines of processes
     // sharing a log file (the two sides of a swap) do not interleave.
-    tracing_subscriber::fmt::layer().event_format(RoleFormat { name: name.to_string() }).with_writer(writer)
+    tracing_subscriber::fmt::layer()
+        .with_ansi(false)
+        .event_format(RoleFormat { name: name.to_string() })
+        .with_writer(writer)
 }
 
 /// The line format: [`line::write_head`], then the event's message and fields.

@@ -127,7 +127,7 @@ pub fn compose(
 ) -> Result<RunSummary, String> {
     let mut own = Own::default();
     let mut common: Vec<(Role, RoleReport<()>)> = Vec::new();
-    for role in Role::ALL {
+    for role in Role::EVERY {
         let report = match role {
             Role::Arm => read_split(dir, role, &mut own.arm),
             Role::Emg => read_split(dir, role, &mut own.emg),

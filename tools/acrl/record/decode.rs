@@ -241,7 +241,7 @@ impl MessageDefinition {
     /// they are fewer than 8 zeros (end padding some encoders add).
     pub fn decode(&self, data: &[u8]) -> Result<Decoded, DecodeError> {
         let header: [u8; 4] = le(data.get(..4).ok_or(DecodeError::NoHeader(data.len()))?);
-        if header[..2] != super::schema::CDR_LE_HEADER[..2] {
+        if header[..2] != acrl_shared::ros2::cdr::CDR_LE_HEADER[..2] {
             return Err(DecodeError::NotLittleEndian(header));
         }
         let body = &data[4..];

@@ -22,7 +22,7 @@ pub mod read;
 pub mod schema;
 pub mod segment;
 pub mod size;
-pub mod standard;
+pub use acrl_shared::ros2::standard;
 pub mod writer;
 
 #[cfg(test)]

@@ -11,6 +11,7 @@
 use acrl_shared::messages::{
     Action, EmgSample, Features, Header, HumanFeedback, JointState, Reward, RoleStatus,
 };
+use acrl_shared::ros2::cdr::CdrWriter;
 
 /// A fixed-size payload that a recording can store as a ROS 2 message.
 pub trait Recordable: Copy {
@@ -24,73 +25,6 @@ pub trait Recordable: Copy {
     fn encode_cdr(&self, out: &mut Vec<u8>);
     /// The sample's header (sequence number, origin and publish time).
     fn header(&self) -> &Header;
-}
-
-/// The encapsulation header of little-endian plain CDR (`CDR_LE`, no options).
-pub(crate) const CDR_LE_HEADER: [u8; 4] = [0x00, 0x01, 0x00, 0x00];
-
-/// Appends one CDR message to a buffer: the encapsulation header, then primitives aligned to
-/// their size relative to the end of the header. The method names are the ros2msg type names,
-/// so the generated encoders read like the definitions.
-pub(crate) struct CdrWriter<'a> {
-    out: &'a mut Vec<u8>,
-    /// Where the body starts in `out` (alignment is relative to it).
-    origin: usize,
-}
-
-impl<'a> CdrWriter<'a> {
-    /// Writes the encapsulation header at the end of `out` and starts the body after it.
-    pub(crate) fn begin(out: &'a mut Vec<u8>) -> Self {
-        out.extend_from_slice(&CDR_LE_HEADER);
-        let origin = out.len();
-        Self { out, origin }
-    }
-
-    fn align(&mut self, size: usize) {
-        let pad = (size - (self.out.len() - self.origin) % size) % size;
-        self.out.resize(self.out.len() + pad, 0);
-    }
-
-    /// An `uint32`.
-    pub(crate) fn uint32(&mut self, v: u32) {
-        self.align(4);
-        self.out.extend_from_slice(&v.to_le_bytes());
-    }
-
-    /// An `int32`.
-    pub(crate) fn int32(&mut self, v: i32) {
-        self.align(4);
-        self.out.extend_from_slice(&v.to_le_bytes());
-    }
-
-    /// An `uint8` (or `byte`).
-    pub(crate) fn uint8(&mut self, v: u8) {
-        self.out.push(v);
-    }
-
-    /// The length of a sequence (`T[]`), before its elements.
-    pub(crate) fn sequence_len(&mut self, n: usize) {
-        self.uint32(n as u32);
-    }
-
-    /// An `uint64`.
-    pub(crate) fn uint64(&mut self, v: u64) {
-        self.align(8);
-        self.out.extend_from_slice(&v.to_le_bytes());
-    }
-
-    /// A `float64`.
-    pub(crate) fn float64(&mut self, v: f64) {
-        self.align(8);
-        self.out.extend_from_slice(&v.to_le_bytes());
-    }
-
-    /// A `string`: its length including the terminating NUL as an `uint32`, the bytes, the NUL.
-    pub(crate) fn string(&mut self, v: &str) {
-        self.uint32(v.len() as u32 + 1);
-        self.out.extend_from_slice(v.as_bytes());
-        self.out.push(0);
-    }
 }
 
 /// The definition lines of the flattened [`Header`], which start every payload's definition.

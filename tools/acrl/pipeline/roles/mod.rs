@@ -72,6 +72,7 @@ pub fn run(role: Role, run: &str, opts: &RoleOptions) -> Result<(), RoleError> {
             }
         }
         Role::Record => reader::run(&mut session, record::Recorder::open),
+        Role::Bridge => reader::run(&mut session, acrl_bridge::Bridge::open),
     };
     match &outcome {
         Ok(tick) => {

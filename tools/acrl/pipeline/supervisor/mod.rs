@@ -304,10 +304,11 @@ impl<'a> Supervisor<'a> {
             .create()
             .map_err(|e| format!("cannot serve {control}: {e:?}"))?;
         let mut slots = BTreeMap::new();
-        for role in Role::ALL {
+        for role in Role::EVERY {
             let wanted = match role {
                 Role::Feedback => plan.cfg.run.human != HumanSource::None,
                 Role::Record => plan.record,
+                Role::Bridge => plan.cfg.bridge.enabled,
                 _ => true,
             };
             if wanted {
@@ -597,7 +598,7 @@ impl<'a> Supervisor<'a> {
         let result = (|| -> Result<bool, String> {
             // Consumers first, then the arm, which starts the clock.
             let others: Vec<Role> =
-                Role::ALL.into_iter().filter(|r| *r != Role::Arm && roles.contains(r)).collect();
+                Role::EVERY.into_iter().filter(|r| *r != Role::Arm && roles.contains(r)).collect();
             for &role in &others {
                 self.spawn(role)?;
             }

@@ -5,7 +5,7 @@
 //! `rcl_interfaces/msg/Log` on `/rosout`. Each definition is the message's full `ros2msg` text
 //! with its dependencies, as ROS 2 writes it into an MCAP file.
 
-use super::schema::CdrWriter;
+use super::cdr::CdrWriter;
 
 /// The separator between a definition and each of its dependencies.
 macro_rules! dependency {

@@ -1,0 +1,232 @@
+//! The `bridge` role: carries the run's joint states to Zenoh as ROS 2's `/joint_states`
+//! (`sensor_msgs/msg/JointState`, CDR), announced in the ROS 2 graph by rmw_zenoh's liveliness
+//! tokens, so that `ros2 topic echo /joint_states` on another host shows the run.
+//!
+//! It reads the lossy copy of the joint states that `acrl watch` reads: the arm overwrites
+//! what the bridge has not taken, so a slow or absent network never holds the loop up. Zenoh
+//! drops what its link cannot carry (congestion control `drop`) rather than block the bridge.
+//! Woken by each joint state, it publishes at once; a sample it missed is counted.
+
+use crate::ros2::{self, JOINT_STATE, NodeTokenParts};
+use acrl_node::ipc::Reader;
+use acrl_node::runtime::reader::{Ending, Next, ReaderRole, Turn};
+use acrl_node::runtime::{RoleError, Session};
+use acrl_shared::bridge::BridgeParams;
+use acrl_shared::clock::wall_time_of;
+use acrl_shared::messages::JointState;
+use acrl_shared::ros2::standard::encode_joint_state;
+use acrl_shared::services::Topic;
+use serde::{Deserialize, Serialize};
+use std::time::{Duration, UNIX_EPOCH};
+use zenoh::Wait;
+use zenoh::liveliness::LivelinessToken;
+use zenoh::pubsub::Publisher;
+use zenoh::qos::CongestionControl;
+
+/// The ROS 2 topic of the joints.
+pub const JOINT_STATES: &str = "/joint_states";
+/// The ROS 2 node the bridge announces: its name, in the root namespace.
+pub const NODE_NAME: &str = "acrl_bridge";
+
+/// What a restarted bridge goes on from: how many samples it published and missed before.
+#[derive(Debug, Default, Serialize, Deserialize)]
+pub struct BridgeState {
+    /// Joint states published on Zenoh.
+    pub published: u64,
+    /// Joint states overwritten before the bridge took them.
+    pub missed: u64,
+}
+
+/// What the bridge reports at the end.
+#[derive(Debug, Serialize)]
+pub struct BridgeResults {
+    /// The topic's key expression.
+    pub joint_states_key: String,
+    /// Joint states published on Zenoh.
+    pub published: u64,
+    /// Joint states overwritten before the bridge took them (counted by their ticks).
+    pub missed: u64,
+    /// The Zenoh session's id, as `ros2` tools show it.
+    pub zid: String,
+}
+
+/// Why the bridge could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum BridgeError {
+    /// The Zenoh configuration file does not load.
+    #[error("bridge.zenoh_config {}: {detail}", path.display())]
+    ConfigFile { path: std::path::PathBuf, detail: String },
+    /// A setting Zenoh does not take.
+    #[error("bridge.{key} = {value}: {detail}")]
+    Setting { key: &'static str, value: String, detail: String },
+    /// The Zenoh session did not open (an endpoint in use, an unreachable peer).
+    #[error("cannot open the Zenoh session: {0}")]
+    Open(String),
+    /// A publisher or a liveliness token could not be declared.
+    #[error("cannot declare {what} {key}: {detail}")]
+    Declare { what: &'static str, key: String, detail: String },
+    /// A sample could not be handed to Zenoh: the session is closed.
+    #[error("Zenoh: cannot publish on {key}: {detail}")]
+    Publish { key: String, detail: String },
+}
+
+impl From<BridgeError> for RoleError {
+    fn from(e: BridgeError) -> Self {
+        RoleError::Other(Box::new(e))
+    }
+}
+
+/// The bridge at work.
+pub struct Bridge {
+    joints: Reader<JointState>,
+    publisher: Publisher<'static>,
+    /// Kept for the bridge's life: dropping a token takes its entity out of the ROS 2 graph.
+    _tokens: Vec<LivelinessToken>,
+    session: zenoh::Session,
+    key: String,
+    names: Vec<String>,
+    gid: [u8; 16],
+    /// The tick of the last joint state published.
+    last_tick: Option<u64>,
+    ended: bool,
+    buf: Vec<u8>,
+}
+
+/// The Zenoh configuration of the run's `[bridge]` section: a file of the user's as it is,
+/// or a peer on the endpoints given, without multicast scouting (peers are named, not found).
+pub fn zenoh_config(p: &BridgeParams) -> Result<zenoh::Config, BridgeError> {
+    if let Some(path) = &p.zenoh_config {
+        return zenoh::Config::from_file(path)
+            .map_err(|e| BridgeError::ConfigFile { path: path.clone(), detail: e.to_string() });
+    }
+    let mut c = zenoh::Config::default();
+    let set = |c: &mut zenoh::Config, key: &'static str, path: &str, value: String| {
+        c.insert_json5(path, &value).map_err(|e| BridgeError::Setting { key, value, detail: e.to_string() })
+    };
+    set(&mut c, "mode", "mode", "\"peer\"".into())?;
+    set(&mut c, "listen", "listen/endpoints", json_list(&p.listen))?;
+    set(&mut c, "connect", "connect/endpoints", json_list(&p.connect))?;
+    set(&mut c, "listen", "scouting/multicast/enabled", "false".into())?;
+    Ok(c)
+}
+
+fn json_list(items: &[String]) -> String {
+    let quoted: Vec<String> = items.iter().map(|s| format!("{s:?}")).collect();
+    format!("[{}]", quoted.join(","))
+}
+
+impl Bridge {
+    /// Opens the Zenoh session of the run's `[bridge]` section and announces the node and its
+    /// publisher of `/joint_states`.
+    pub fn open(session: &Session, _st: &BridgeState) -> Result<Self, RoleError> {
+        let p = &session.cfg.bridge;
+        let z = zenoh::open(zenoh_config(p)?).wait().map_err(|e| BridgeError::Open(e.to_string()))?;
+        let zid = z.zid();
+        let node = NodeTokenParts {
+            domain: p.domain_id,
+            zid: zid.to_string(),
+            nid: 0,
+            namespace: "/".into(),
+            name: NODE_NAME.into(),
+        };
+        let key = ros2::topic_keyexpr(p.domain_id, JOINT_STATES, &JOINT_STATE);
+        let publisher =
+            z.declare_publisher(key.clone()).congestion_control(CongestionControl::Drop).wait().map_err(
+                |e| BridgeError::Declare { what: "the publisher", key: key.clone(), detail: e.to_string() },
+            )?;
+        let mut tokens = Vec::new();
+        for token in [node.node_token(), node.publisher_token(1, JOINT_STATES, &JOINT_STATE)] {
+            let declared = z.liveliness().declare_token(token.clone()).wait();
+            tokens.push(declared.map_err(|e| BridgeError::Declare {
+                what: "the liveliness token",
+                key: token.clone(),
+                detail: e.to_string(),
+            })?);
+        }
+        tracing::info!("on Zenoh as {zid}: {key}");
+        Ok(Self {
+            joints: session.ipc.watch_reader(Topic::JointState)?,
+            publisher,
+            _tokens: tokens,
+            session: z,
+            key,
+            names: session.cfg.joints().iter().map(|j| j.name.clone()).collect(),
+            gid: ros2::gid_of(zid.to_le_bytes(), 1),
+            last_tick: None,
+            ended: false,
+            buf: Vec::with_capacity(512),
+        })
+    }
+
+    /// Publishes every joint state pending; returns how many.
+    fn publish_pending(&mut self, st: &mut BridgeState) -> Result<u64, RoleError> {
+        let mut n = 0;
+        while let Some(js) = self.joints.receive()? {
+            let h = js.header;
+            if h.is_warmup() {
+                continue;
+            }
+            if h.is_end() {
+                self.ended = true;
+                continue;
+            }
+            if self.last_tick.is_some_and(|t| h.seq <= t) {
+                continue;
+            }
+            st.missed += self.last_tick.map_or(0, |t| h.seq - t - 1);
+            self.last_tick = Some(h.seq);
+            let wall_ns =
+                wall_time_of(h.t_origin_ns).duration_since(UNIX_EPOCH).unwrap_or_default().as_nanos();
+            let joints = (js.joints as usize).min(self.names.len());
+            self.buf.clear();
+            encode_joint_state(
+                &mut self.buf,
+                wall_ns as u64,
+                &self.names[..joints],
+                &js.theta[..joints],
+                &js.velocity[..joints],
+            );
+            let attachment = ros2::attachment(st.published as i64 + 1, wall_ns as i64, &self.gid);
+            // With congestion control `drop` a put never waits for the network; an error is a
+            // closed session, which ends the bridge.
+            self.publisher
+                .put(self.buf.as_slice())
+                .attachment(attachment)
+                .wait()
+                .map_err(|e| BridgeError::Publish { key: self.key.clone(), detail: e.to_string() })?;
+            st.published += 1;
+            n += 1;
+        }
+        Ok(n)
+    }
+}
+
+impl ReaderRole for Bridge {
+    type State = BridgeState;
+    type Results = BridgeResults;
+
+    const WOKEN_BY: Topic = Topic::JointState;
+    const EVERY: Duration = Duration::from_millis(100);
+
+    fn woken(&mut self, st: &mut BridgeState, stop: bool) -> Result<Turn, RoleError> {
+        let n = self.publish_pending(st)?;
+        let next = if self.ended || stop { Next::Close } else { Next::Wait };
+        Ok(Turn { save: (n > 0).then(|| self.last_tick.unwrap_or(0)), progressed: n > 0, next })
+    }
+
+    fn closing(&mut self, st: &mut BridgeState, _wait: &mut dyn FnMut(Duration)) -> Result<(), RoleError> {
+        self.publish_pending(st).map(|_| ())
+    }
+
+    fn finish(self, st: &mut BridgeState) -> Result<Ending<BridgeResults>, RoleError> {
+        let zid = self.session.zid().to_string();
+        let results = BridgeResults {
+            joint_states_key: self.key.clone(),
+            published: st.published,
+            missed: st.missed,
+            zid,
+        };
+        let _ = self.session.close().wait();
+        Ok(Ending { count: st.published, save: self.last_tick.unwrap_or(0), results, then: None })
+    }
+}

@@ -1,0 +1,143 @@
+//! rmw_zenoh's conventions, so that ROS 2 on another host (`RMW_IMPLEMENTATION=rmw_zenoh_cpp`)
+//! sees what the bridge publishes: a topic's key expression, the liveliness tokens that put its
+//! node and publishers in the ROS 2 graph, and the attachment every sample carries. The formats
+//! are those of rmw_zenoh for ROS 2 Jazzy and later (its design document and liveliness code).
+
+use zenoh::bytes::ZBytes;
+
+/// A ROS 2 message type as rmw_zenoh names it: its DDS name and its type hash (REP 2011).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MessageType {
+    /// The DDS type name, e.g. `sensor_msgs::msg::dds_::JointState_`.
+    pub dds_name: &'static str,
+    /// The type description hash, `RIHS01_<sha256 hex>`, the same on every distribution that
+    /// has type hashes (Jazzy and later) for an unchanged message.
+    pub hash: &'static str,
+}
+
+/// `sensor_msgs/msg/JointState`.
+pub const JOINT_STATE: MessageType = MessageType {
+    dds_name: "sensor_msgs::msg::dds_::JointState_",
+    hash: "RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e",
+};
+
+/// The publisher QoS in a liveliness token: reliable, volatile, keep last 10, as ROS 2's
+/// default publisher (each field empty where it is rmw_zenoh's default).
+pub const DEFAULT_QOS: &str = "::,10:,:,:,,";
+
+/// A name with each `/` written as `%`: a part of a liveliness token holds no `/`.
+pub fn mangle(name: &str) -> String {
+    name.replace('/', "%")
+}
+
+/// The key expression of topic `topic` (`/joint_states`) of type `ty` in domain `domain`:
+/// `<domain>/<topic without its slashes>/<type>/<hash>`.
+pub fn topic_keyexpr(domain: u32, topic: &str, ty: &MessageType) -> String {
+    format!("{domain}/{}/{}/{}", topic.trim_matches('/'), ty.dds_name, ty.hash)
+}
+
+/// Who is announcing: the Zenoh session, the node's id within it, and the node.
+#[derive(Debug, Clone)]
+pub struct NodeTokenParts {
+    /// The ROS 2 domain.
+    pub domain: u32,
+    /// The Zenoh session's id, as Zenoh prints it.
+    pub zid: String,
+    /// The node's number within the session.
+    pub nid: u32,
+    /// The node's namespace (`/` for none).
+    pub namespace: String,
+    /// The node's name.
+    pub name: String,
+}
+
+impl NodeTokenParts {
+    /// The part every token of the node starts with, up to its entity number and kind.
+    fn prefix(&self, entity: u32, kind: &str) -> String {
+        format!(
+            "@ros2_lv/{}/{}/{}/{entity}/{kind}/%/{}/{}",
+            self.domain,
+            self.zid,
+            self.nid,
+            mangle(&self.namespace),
+            mangle(&self.name)
+        )
+    }
+
+    /// The token of the node itself (`NN`); a node's own entity number is its node number.
+    pub fn node_token(&self) -> String {
+        self.prefix(self.nid, "NN")
+    }
+
+    /// The token of the node's publisher number `entity` on `topic`, of type `ty` (`MP`).
+    pub fn publisher_token(&self, entity: u32, topic: &str, ty: &MessageType) -> String {
+        format!(
+            "{}/{}/{}/{}/{DEFAULT_QOS}",
+            self.prefix(entity, "MP"),
+            mangle(topic),
+            mangle(ty.dds_name),
+            mangle(ty.hash)
+        )
+    }
+}
+
+/// The attachment of a sample, as rmw_zenoh reads it: the publisher's sequence number, the
+/// source time (ns since the epoch) and the publisher's 16-byte id, in Zenoh's serialization.
+pub fn attachment(seq: i64, source_ns: i64, gid: &[u8; 16]) -> ZBytes {
+    zenoh_ext::z_serialize(&(seq, source_ns, *gid))
+}
+
+/// A publisher's 16-byte id: its session's id (16 bytes, of which Zenoh's random ids use the
+/// first ones) with the publisher's number in the last four, unique per publisher and stable
+/// for its life, which is all a subscriber relies on.
+pub fn gid_of(zid: [u8; 16], entity: u32) -> [u8; 16] {
+    let mut gid = zid;
+    gid[12..].copy_from_slice(&entity.to_le_bytes());
+    gid
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn joint_states_has_rmw_zenohs_key_expression() {
+        assert_eq!(
+            topic_keyexpr(0, "/joint_states", &JOINT_STATE),
+            "0/joint_states/sensor_msgs::msg::dds_::JointState_/\
+             RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e"
+        );
+        assert_eq!(
+            topic_keyexpr(3, "/arm/joint_states", &JOINT_STATE).split('/').nth(2),
+            Some("joint_states")
+        );
+    }
+
+    #[test]
+    fn tokens_have_every_part_and_no_empty_one() {
+        let node = NodeTokenParts {
+            domain: 0,
+            zid: "a1b2".into(),
+            nid: 0,
+            namespace: "/".into(),
+            name: "acrl_bridge".into(),
+        };
+        assert_eq!(node.node_token(), "@ros2_lv/0/a1b2/0/0/NN/%/%/acrl_bridge");
+        let token = node.publisher_token(1, "/joint_states", &JOINT_STATE);
+        let parts: Vec<&str> = token.split('/').collect();
+        // Admin space, domain, zid, nid, id, kind, enclave, namespace, node, topic, type, hash, QoS.
+        assert_eq!(parts.len(), 13, "{token}");
+        assert!(parts.iter().all(|p| !p.is_empty()), "{token}");
+        assert_eq!((parts[5], parts[9], parts[12]), ("MP", "%joint_states", DEFAULT_QOS));
+    }
+
+    #[test]
+    fn the_attachment_is_two_integers_and_a_sized_id() {
+        let bytes = attachment(7, -1, &[9; 16]).to_bytes().to_vec();
+        assert_eq!(&bytes[..8], &7i64.to_le_bytes());
+        assert_eq!(&bytes[8..16], &(-1i64).to_le_bytes());
+        // The id as a sequence: its length (16, one byte in LEB128), then the bytes.
+        assert_eq!(bytes[16], 16);
+        assert_eq!(&bytes[17..], &[9; 16]);
+    }
+}

@@ -1,0 +1,133 @@
+//! `acrl run --zenoh`: the run on Zenoh for ROS 2 and other hosts. A ROS 2 peer on a Zenoh
+//! session of its own, in another process (`tests/python/ros2_peer.py`, written apart from the
+//! bridge), finds the run's `/joint_states` through the liveliness tokens of the ROS 2 graph
+//! and decodes it as `sensor_msgs/msg/JointState`.
+
+use crate::common::{
+    Progress, acrl, fail, isolated, kill9, leftovers, python, repo, role_processes, scratch, start_run,
+    summary, wait_for, wait_past,
+};
+use serde_json::Value;
+use std::path::Path;
+use std::process::{Child, Command, Output};
+use std::time::Duration;
+
+/// A TCP port free on the loopback interface now.
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+}
+
+/// Starts a realtime run `name` whose bridge listens on a free loopback port, and waits until
+/// it ticks; the run and the bridge's endpoint.
+fn start_bridged_run(name: &str, dir: &Path) -> (Child, String) {
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let listen = format!("bridge.listen=[\"{endpoint}\"]");
+    let mut run = start_run(
+        name,
+        dir,
+        &["--mode", "realtime", "--steps", "100000", "--human", "none", "--zenoh", "--set", &listen],
+    );
+    if wait_past(&mut run, name, 10) != Progress::Past {
+        fail(run, dir, "the run did not tick");
+    }
+    (run, endpoint)
+}
+
+/// What `tests/python/ros2_peer.py` found on `endpoint` once it had `count` joint states.
+fn ros2_peer(endpoint: &str, count: usize) -> (Value, Output) {
+    let peer = Command::new(python())
+        .arg(repo().join("tests").join("python").join("ros2_peer.py"))
+        .args(["--connect", endpoint, "--count", &count.to_string()])
+        .output()
+        .unwrap();
+    let printed = String::from_utf8_lossy(&peer.stdout).to_string();
+    let found = serde_json::from_str(&printed)
+        .unwrap_or_else(|e| panic!("{e}: {printed}\n{}", String::from_utf8_lossy(&peer.stderr)));
+    (found, peer)
+}
+
+/// Stops run `name` (`acrl stop`) and waits for `acrl run` to end as stopped.
+fn stop(name: &str, run: Child) {
+    let stopped = acrl(&["stop", "--run", name]).output().unwrap();
+    assert!(stopped.status.success(), "{}", String::from_utf8_lossy(&stopped.stderr));
+    let ended = run.wait_with_output().unwrap();
+    assert_eq!(ended.status.code(), Some(130), "stopped: {}", String::from_utf8_lossy(&ended.stderr));
+}
+
+/// The bridge's entry in the summary of run folder `dir`.
+fn bridge_process(dir: &Path) -> Value {
+    let s = summary(dir);
+    let found = s["processes"].as_array().unwrap().iter().find(|p| p["role"] == "bridge").cloned();
+    found.unwrap_or_else(|| panic!("no bridge in {}", s["processes"]))
+}
+
+#[test]
+fn a_ros2_peer_finds_the_runs_joint_states_by_its_tokens_and_decodes_them() {
+    let _g = isolated();
+    let name = "zenoh";
+    let dir = scratch(name);
+    let (run, endpoint) = start_bridged_run(name, &dir);
+    let (found, peer) = ros2_peer(&endpoint, 20);
+    stop(name, run);
+    assert!(peer.status.success(), "{found}\n{}", String::from_utf8_lossy(&peer.stderr));
+
+    // Found through the graph: the node and its publisher, rmw_zenoh's key expression.
+    let token = found["token"].as_str().unwrap();
+    assert!(
+        token.starts_with("@ros2_lv/0/") && token.contains("/MP/%/%/acrl_bridge/%joint_states/"),
+        "{token}"
+    );
+    let nodes = found["node_tokens"].as_array().unwrap();
+    assert!(nodes.iter().any(|t| t.as_str().unwrap().ends_with("/NN/%/%/acrl_bridge")), "{nodes:?}");
+    assert_eq!(
+        found["key"],
+        "0/joint_states/sensor_msgs::msg::dds_::JointState_/\
+         RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e"
+    );
+    // Decoded: the paper's joint by name, angles within a turn, stamps in wall-clock time.
+    let samples = found["samples"].as_array().unwrap();
+    assert_eq!(samples.len(), 20);
+    let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos() as f64;
+    for s in samples {
+        assert_eq!(s["name"], serde_json::json!(["elbow"]), "{s}");
+        let theta = s["position"][0].as_f64().unwrap();
+        assert!((-std::f64::consts::PI..=std::f64::consts::PI).contains(&theta), "{s}");
+        let age_s = (now - s["stamp_ns"].as_f64().unwrap()) / 1e9;
+        assert!((0.0..600.0).contains(&age_s), "stamped {age_s} s ago: {s}");
+    }
+    // Each sample carries rmw_zenoh's attachment, its sequence numbers rising one by one.
+    let attachments = found["attachments"].as_array().unwrap();
+    let seqs: Vec<i64> = attachments.iter().map(|a| a["seq"].as_i64().unwrap()).collect();
+    assert_eq!(seqs.len(), 20);
+    assert!(seqs.windows(2).all(|w| w[1] == w[0] + 1), "{seqs:?}");
+    assert!(attachments.iter().all(|a| a["gid_len"] == 16), "{attachments:?}");
+
+    // The bridge ran as a role, and counted what it published: at most every tick sensed.
+    assert_eq!(bridge_process(&dir)["restarts"], 0);
+    let results: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("results").join("bridge.json")).unwrap())
+            .unwrap();
+    let published = results["published"].as_u64().unwrap();
+    let sensed = summary(&dir)["steps"].as_u64().unwrap() + 1;
+    assert!(published >= 20 && published <= sensed, "{results}, {sensed} ticks sensed");
+    assert_eq!(leftovers(), Vec::<String>::new());
+}
+
+#[test]
+fn a_killed_bridge_is_restarted_and_publishes_again() {
+    let _g = isolated();
+    let name = "zenoh-kill";
+    let dir = scratch(name);
+    let (run, endpoint) = start_bridged_run(name, &dir);
+    let bridge = || role_processes(run.id()).into_iter().find(|(r, _)| r == "bridge").map(|(_, p)| p);
+    let first = bridge().expect("a bridge process");
+    kill9(first);
+    if !wait_for(Duration::from_secs(10), || bridge().is_some_and(|p| p != first)) {
+        fail(run, &dir, "the bridge was not restarted");
+    }
+    let (found, peer) = ros2_peer(&endpoint, 5);
+    stop(name, run);
+    assert!(peer.status.success(), "{found}\n{}", String::from_utf8_lossy(&peer.stderr));
+    assert_eq!(bridge_process(&dir)["restarts"], 1);
+    assert_eq!(leftovers(), Vec::<String>::new());
+}
