@@ -546,7 +546,8 @@ fn run_command(command: Command) -> Result<ExitCode, String> {
             Ok(())
         }
         Command::BenchRing(a) => crate::bench::ring::Path::with_hops(a.hops)
-            .and_then(|path| crate::bench::ring::member(&a.ring, path, a.index, a.rounds)),
+            .and_then(|path| crate::bench::ring::member(&a.ring, path, a.index, a.rounds))
+            .map_err(|e| e.to_string()),
         Command::SimDevice(a) => a.config.load(&[]).and_then(|cfg| match (a.kind.as_str(), &a.link) {
             ("nao", _) => {
                 crate::devices::run_sim_nao(&a.url, a.log.as_deref(), &cfg).map_err(|e| e.to_string())
@@ -570,18 +571,21 @@ fn run_command(command: Command) -> Result<ExitCode, String> {
                 full: args.full,
                 parts: args.only.unwrap_or_default(),
             },
-        ),
+        )
+        .map_err(|e| e.to_string()),
         Command::Recover(args) => recover(&args),
         Command::Report(args) => crate::report::run(&args.dir).map_err(|e| e.to_string()).map(|written| {
             for path in written {
                 println!("{}", path.display());
             }
         }),
-        Command::Reference(args) => crate::reference::write(&args.out).map(|written| {
-            for path in written {
-                println!("{}", path.display());
-            }
-        }),
+        Command::Reference(args) => {
+            crate::reference::write(&args.out).map_err(|e| e.to_string()).map(|written| {
+                for path in written {
+                    println!("{}", path.display());
+                }
+            })
+        }
     };
     done.map(|()| ExitCode::SUCCESS)
 }
@@ -789,7 +793,8 @@ fn run_study(args: StudyArgs) -> Result<(), String> {
     let base = steps_and_seed(args.steps, args.seed);
     let layout = if args.each { sweep::Layout::Each } else { sweep::Layout::Grid };
     // Every point's configuration is loaded, and so checked, before anything runs.
-    let points = sweep::points(&args.sweep, layout)?
+    let points = sweep::points(&args.sweep, layout)
+        .map_err(|e| e.to_string())?
         .into_iter()
         .map(|p| {
             let overrides = [base.clone(), p.overrides()].concat();
@@ -801,7 +806,11 @@ fn run_study(args: StudyArgs) -> Result<(), String> {
     let conditions = if args.conditions.is_empty() {
         args.design.conditions()
     } else {
-        args.conditions.iter().map(|n| study::design::variant(n)).collect::<Result<_, _>>()?
+        args.conditions
+            .iter()
+            .map(|n| study::design::variant(n))
+            .collect::<Result<_, _>>()
+            .map_err(|e| e.to_string())?
     };
     let plan = StudyPlan {
         design: args.design,
@@ -813,11 +822,11 @@ fn run_study(args: StudyArgs) -> Result<(), String> {
         jobs: args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
         progress: !args.quiet,
     };
-    plan.validate()?;
-    study::check(&points, &plan)?;
+    plan.validate().map_err(|e| e.to_string())?;
+    study::check(&points, &plan).map_err(|e| e.to_string())?;
     eprintln!("{}", output::describe(&plan, points.len()));
     let started = std::time::Instant::now();
-    let trials = study::run(&points, &plan)?;
+    let trials = study::run(&points, &plan).map_err(|e| e.to_string())?;
     let report = StudyReport::new(&plan, &trials);
     let elapsed = started.elapsed();
     let written = output::write(&args.out, &report, &trials).map_err(|e| e.to_string())?;

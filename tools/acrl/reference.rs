@@ -7,6 +7,17 @@ use crate::cli::Cli;
 use clap::CommandFactory;
 use std::path::{Path, PathBuf};
 
+/// Why the reference could not be written; names the folder or file.
+#[derive(Debug, thiserror::Error)]
+pub enum ReferenceError {
+    /// A folder of the reference could not be created.
+    #[error("{path}: {source}")]
+    CreateDir { path: PathBuf, source: std::io::Error },
+    /// A file of the reference could not be written.
+    #[error("{path}: {source}")]
+    Write { path: PathBuf, source: std::io::Error },
+}
+
 /// Each file of the reference, as its path under the docs folder and its content.
 pub fn files() -> Vec<(PathBuf, Vec<u8>)> {
     let options = clap_markdown::MarkdownOptions::new().show_footer(false);
@@ -26,14 +37,16 @@ pub fn files() -> Vec<(PathBuf, Vec<u8>)> {
 }
 
 /// Writes the reference into `docs`; the paths written.
-pub fn write(docs: &Path) -> Result<Vec<PathBuf>, String> {
+pub fn write(docs: &Path) -> Result<Vec<PathBuf>, ReferenceError> {
     let mut written = Vec::new();
     for (path, content) in files() {
         let path = docs.join(path);
         if let Some(folder) = path.parent() {
-            std::fs::create_dir_all(folder).map_err(|e| format!("{}: {e}", folder.display()))?;
+            std::fs::create_dir_all(folder)
+                .map_err(|source| ReferenceError::CreateDir { path: folder.to_path_buf(), source })?;
         }
-        std::fs::write(&path, content).map_err(|e| format!("{}: {e}", path.display()))?;
+        std::fs::write(&path, content)
+            .map_err(|source| ReferenceError::Write { path: path.clone(), source })?;
         written.push(path);
     }
     Ok(written)

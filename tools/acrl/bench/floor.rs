@@ -43,6 +43,17 @@ impl FloorFigures {
     }
 }
 
+/// Why a timer loop could not run to its end.
+#[derive(Debug, thiserror::Error)]
+pub enum FloorError {
+    /// The system refused the loop's thread.
+    #[error("cannot start the timer loop's thread: {0}")]
+    Thread(#[source] std::io::Error),
+    /// The loop's thread died before it returned its figures.
+    #[error("the timer loop's thread panicked")]
+    Panicked,
+}
+
 /// A timer loop running in its own thread.
 pub struct Floor {
     stop: Arc<AtomicBool>,
@@ -51,26 +62,31 @@ pub struct Floor {
 
 /// Starts a timer loop called `name` (the histogram's name) at `rate_hz` for at most `limit`,
 /// in a new thread with `settings` (less `mlockall`) applied to it.
-pub fn start(name: &str, rate_hz: f64, limit: Duration, settings: &RoleRealtime) -> Result<Floor, String> {
+pub fn start(
+    name: &str,
+    rate_hz: f64,
+    limit: Duration,
+    settings: &RoleRealtime,
+) -> Result<Floor, FloorError> {
     let stop = Arc::new(AtomicBool::new(false));
     let (flag, settings, name) = (stop.clone(), settings.clone(), name.to_string());
     let handle = std::thread::Builder::new()
         .name("bench-floor".into())
         .spawn(move || timer_loop(&name, rate_hz, limit, &settings, &flag))
-        .map_err(|e| format!("cannot start the timer loop's thread: {e}"))?;
+        .map_err(FloorError::Thread)?;
     Ok(Floor { stop, handle })
 }
 
 impl Floor {
     /// Stops the loop (after its current sleep) and returns what it measured.
-    pub fn finish(self) -> Result<FloorFigures, String> {
+    pub fn finish(self) -> Result<FloorFigures, FloorError> {
         self.stop.store(true, Ordering::Relaxed);
-        self.handle.join().map_err(|_| "the timer loop's thread panicked".to_string())
+        self.handle.join().map_err(|_| FloorError::Panicked)
     }
 
     /// Waits for the loop to reach its time limit and returns what it measured.
-    pub fn join(self) -> Result<FloorFigures, String> {
-        self.handle.join().map_err(|_| "the timer loop's thread panicked".to_string())
+    pub fn join(self) -> Result<FloorFigures, FloorError> {
+        self.handle.join().map_err(|_| FloorError::Panicked)
     }
 }
 
@@ -80,7 +96,7 @@ pub fn run(
     rate_hz: f64,
     duration: Duration,
     settings: &RoleRealtime,
-) -> Result<FloorFigures, String> {
+) -> Result<FloorFigures, FloorError> {
     start(name, rate_hz, duration, settings)?.join()
 }
 

@@ -6,11 +6,12 @@
 //! the features per joint).
 
 use super::BenchPlan;
-use super::pipeline::run_acrl;
+use super::pipeline::{PipelineError, run_acrl};
 use super::stats::{SampleStats, Samples, human_ns};
 use crate::experiment::trial::Trial;
 use acrl_reward::RewardSource;
 use acrl_shared::Config;
+use acrl_shared::config::ConfigError;
 use serde::{Deserialize, Serialize};
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
@@ -40,6 +41,23 @@ fn arm_toml(n: usize) -> Option<String> {
     })
 }
 
+/// Why the joints part could not measure an arm.
+#[derive(Debug, thiserror::Error)]
+pub enum JointsError {
+    /// An arm's configuration file could not be written.
+    #[error("{path}: {source}")]
+    Write { path: PathBuf, source: std::io::Error },
+    /// An arm's configuration does not load.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// An arm's lockstep run failed.
+    #[error(transparent)]
+    Run(#[from] PipelineError),
+    /// An arm's run has no throughput in its summary.
+    #[error("{dir}: no steps_per_second")]
+    NoThroughput { dir: PathBuf },
+}
+
 /// One arm's figures.
 pub struct ArmCost {
     joints: usize,
@@ -53,7 +71,7 @@ pub struct JointsCost {
 }
 
 /// Writes each arm's configuration into `out` and measures it.
-pub fn run(out: &Path, plan: &BenchPlan) -> Result<JointsCost, String> {
+pub fn run(out: &Path, plan: &BenchPlan) -> Result<JointsCost, JointsError> {
     let (trial_steps, runs, run_steps) = if plan.quick { (10_000, 1, 5_000) } else { (40_000, 3, 20_000) };
     let mut arms = Vec::new();
     for n in JOINTS {
@@ -61,11 +79,12 @@ pub fn run(out: &Path, plan: &BenchPlan) -> Result<JointsCost, String> {
             None => None,
             Some(text) => {
                 let path = out.join(format!("joints-{n}.toml"));
-                std::fs::write(&path, text).map_err(|e| format!("{}: {e}", path.display()))?;
+                std::fs::write(&path, text)
+                    .map_err(|source| JointsError::Write { path: path.clone(), source })?;
                 Some(path)
             }
         };
-        let cfg = Config::load(file.as_deref(), &[]).map_err(|e| e.to_string())?;
+        let cfg = Config::load(file.as_deref(), &[])?;
         let mut step_ns = Vec::new();
         let mut trial = Trial::new(&cfg, RewardSource::FixedPlusHuman, 1, trial_steps);
         for _ in 0..trial_steps / BATCH {
@@ -82,7 +101,7 @@ pub fn run(out: &Path, plan: &BenchPlan) -> Result<JointsCost, String> {
                 args.extend(["--config".to_string(), f.display().to_string()]);
             }
             let (dir, s) = run_acrl(out, &format!("joints-{n}-{r}"), &args)?;
-            let v = s.steps_per_second.ok_or_else(|| format!("{}: no steps_per_second", dir.display()))?;
+            let v = s.steps_per_second.ok_or(JointsError::NoThroughput { dir })?;
             sps.push(v);
         }
         eprintln!(

@@ -6,7 +6,7 @@
 //! and, failing all else, ends by its own `--timeout`.
 
 use std::os::unix::process::CommandExt;
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
@@ -14,6 +14,20 @@ use std::time::{Duration, Instant};
 
 /// How long a stopped `stress-ng` gets to end its workers after SIGTERM before SIGKILL.
 const STOP_GRACE: Duration = Duration::from_secs(3);
+
+/// Why `stress-ng` could not be the load (the fallback then is).
+#[derive(Debug, thiserror::Error)]
+pub enum LoadError {
+    /// `stress-ng` is not on the `PATH`.
+    #[error("stress-ng is not installed")]
+    NotInstalled(#[source] std::io::Error),
+    /// The system refused to start `stress-ng`.
+    #[error("cannot start stress-ng: {0}")]
+    Start(#[source] std::io::Error),
+    /// `stress-ng` ended at once (a bad option, no permission), so it loads nothing.
+    #[error("stress-ng exited at once ({0})")]
+    ExitedAtOnce(ExitStatus),
+}
 
 /// A running CPU load; stopped on drop.
 pub struct Load {
@@ -41,7 +55,7 @@ impl Load {
     }
 
     /// `stress-ng --cpu N --timeout T`; an error says why it could not be started.
-    pub fn start_stress_ng(limit: Duration) -> Result<Load, String> {
+    pub fn start_stress_ng(limit: Duration) -> Result<Load, LoadError> {
         let n = cores();
         let timeout = format!("{}s", limit.as_secs().max(1) + 30);
         let mut cmd = Command::new("stress-ng");
@@ -58,13 +72,13 @@ impl Load {
             });
         }
         let mut child = cmd.spawn().map_err(|e| match e.kind() {
-            std::io::ErrorKind::NotFound => "stress-ng is not installed".to_string(),
-            _ => format!("cannot start stress-ng: {e}"),
+            std::io::ErrorKind::NotFound => LoadError::NotInstalled(e),
+            _ => LoadError::Start(e),
         })?;
         // A stress-ng that exits at once (a bad option, no permission) is no load.
         std::thread::sleep(Duration::from_millis(200));
         if let Ok(Some(status)) = child.try_wait() {
-            return Err(format!("stress-ng exited at once ({status})"));
+            return Err(LoadError::ExitedAtOnce(status));
         }
         Ok(Load {
             what: format!("stress-ng --cpu {n} (pid {})", child.id()),

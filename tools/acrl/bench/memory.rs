@@ -6,6 +6,7 @@
 //! goes, and says so.
 
 use super::BenchOptions;
+use super::pipeline::PipelineError;
 use crate::pipeline::ipc;
 use crate::pipeline::results::read_report;
 use acrl_shared::process::{RssProbe, field_kib};
@@ -74,11 +75,11 @@ struct Samples {
 
 /// Runs the lockstep pipeline for 1M steps (100k with `quick`) and collects every role's
 /// memory figures.
-pub fn run(out: &Path, opts: &BenchOptions) -> Result<Memory, String> {
+pub fn run(out: &Path, opts: &BenchOptions) -> Result<Memory, PipelineError> {
     let steps: u64 = if opts.quick { 100_000 } else { 1_000_000 };
     let name = "bench-memory";
     let dir = out.join(name);
-    let exe = std::env::current_exe().map_err(|e| format!("cannot find the acrl executable: {e}"))?;
+    let exe = std::env::current_exe().map_err(PipelineError::Exe)?;
     let mut child = Command::new(exe)
         .args([
             "run",
@@ -96,12 +97,14 @@ pub fn run(out: &Path, opts: &BenchOptions) -> Result<Memory, String> {
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
-        .map_err(|e| format!("cannot start `acrl run` for {name}: {e}"))?;
+        .map_err(|source| PipelineError::Start { name: name.to_string(), source })?;
     let prefix = format!("acrl/{name}/");
     let mut pids: BTreeMap<String, u32> = BTreeMap::new();
     let mut seen: BTreeMap<String, Samples> = BTreeMap::new();
     let status = loop {
-        if let Some(status) = child.try_wait().map_err(|e| format!("{name}: {e}"))? {
+        if let Some(status) =
+            child.try_wait().map_err(|source| PipelineError::Wait { name: name.to_string(), source })?
+        {
             break status;
         }
         if pids.len() < Role::ALL.len() {
@@ -137,7 +140,7 @@ pub fn run(out: &Path, opts: &BenchOptions) -> Result<Memory, String> {
         if let Some(mut e) = child.stderr.take() {
             let _ = std::io::Read::read_to_string(&mut e, &mut err);
         }
-        return Err(format!("{name}: `acrl run` failed ({status}): {}", err.trim()));
+        return Err(PipelineError::Failed { name: name.to_string(), status, stderr: err.trim().to_string() });
     }
     // The recording of a long run is large and not needed here.
     for segment in crate::record::segments(&dir) {
@@ -168,8 +171,8 @@ pub fn run(out: &Path, opts: &BenchOptions) -> Result<Memory, String> {
 }
 
 /// A role's own `rss_kib` figures from `results/<role>.json`, if it reports them.
-fn read_probe(dir: &Path, role: Role) -> Result<Option<RssProbe>, String> {
-    let report = read_report::<()>(dir, role.name()).map_err(|e| e.to_string())?;
+fn read_probe(dir: &Path, role: Role) -> Result<Option<RssProbe>, PipelineError> {
+    let report = read_report::<()>(dir, role.name())?;
     Ok(report.and_then(|r| r.rss_kib))
 }
 

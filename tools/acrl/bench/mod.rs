@@ -23,10 +23,40 @@ pub mod realtime;
 pub mod ring;
 pub mod stats;
 
+use crate::pipeline::results::ResultsError;
 use acrl_shared::Config;
 use acrl_shared::services::Role;
+use joints::JointsError;
 use json::{BENCH_SCHEMA, BenchJson, Machine};
-use std::path::Path;
+use pipeline::PipelineError;
+use realtime::RealtimeError;
+use std::path::{Path, PathBuf};
+
+/// Why `acrl bench` stopped: a part it was asked for that does not exist, or one that failed.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    /// An `--only` name that is no part.
+    #[error("unknown bench part '{name}' (expected {})", Parts::NAMES.join(", "))]
+    UnknownPart { name: String },
+    /// An `--only` that names no part, which would run nothing.
+    #[error("--only needs at least one of {}", Parts::NAMES.join(", "))]
+    NoPart,
+    /// The output folder could not be created.
+    #[error("{path}: cannot create: {source}")]
+    CreateDir { path: PathBuf, source: std::io::Error },
+    /// The lockstep or the memory part failed.
+    #[error(transparent)]
+    Pipeline(#[from] PipelineError),
+    /// The realtime part failed.
+    #[error(transparent)]
+    Realtime(#[from] RealtimeError),
+    /// The joints part failed.
+    #[error(transparent)]
+    Joints(#[from] JointsError),
+    /// `bench.json` could not be written.
+    #[error(transparent)]
+    Write(#[from] ResultsError),
+}
 
 /// What to measure, as the command line gives it today.
 pub struct BenchPlan {
@@ -76,7 +106,7 @@ impl Parts {
     pub const NAMES: [&str; 5] = ["inprocess", "lockstep", "realtime", "memory", "joints"];
 
     /// Parses a comma-separated list of [`Parts::NAMES`].
-    pub fn parse(list: &str) -> Result<Self, String> {
+    pub fn parse(list: &str) -> Result<Self, BenchError> {
         let mut parts = Self::NONE;
         for name in list.split(',').map(str::trim).filter(|n| !n.is_empty()) {
             let flag = match name {
@@ -85,17 +115,12 @@ impl Parts {
                 "realtime" => &mut parts.realtime,
                 "memory" => &mut parts.memory,
                 "joints" => &mut parts.joints,
-                other => {
-                    return Err(format!(
-                        "unknown bench part '{other}' (expected {})",
-                        Self::NAMES.join(", ")
-                    ));
-                }
+                other => return Err(BenchError::UnknownPart { name: other.to_string() }),
             };
             *flag = true;
         }
         if parts == Self::NONE {
-            return Err(format!("--only needs at least one of {}", Self::NAMES.join(", ")));
+            return Err(BenchError::NoPart);
         }
         Ok(parts)
     }
@@ -108,14 +133,15 @@ impl Parts {
 }
 
 /// Runs every benchmark of `plan` (see [`run_with`]).
-pub fn run(out: &Path, plan: &BenchPlan) -> Result<(), String> {
+pub fn run(out: &Path, plan: &BenchPlan) -> Result<(), BenchError> {
     run_with(out, &BenchOptions { quick: plan.quick, full: false, parts: Parts::default() })
 }
 
 /// Runs every benchmark, prints the tables, writes `bench.json`, the histograms (`.hgrm` and
 /// `.hlog`) and the plots into `out`.
-pub fn run_with(out: &Path, opts: &BenchOptions) -> Result<(), String> {
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: cannot create: {e}", out.display()))?;
+pub fn run_with(out: &Path, opts: &BenchOptions) -> Result<(), BenchError> {
+    std::fs::create_dir_all(out)
+        .map_err(|source| BenchError::CreateDir { path: out.to_path_buf(), source })?;
     let plan = BenchPlan { quick: opts.quick };
     let started = std::time::Instant::now();
     let mode = if opts.full {
@@ -184,7 +210,7 @@ pub fn run_with(out: &Path, opts: &BenchOptions) -> Result<(), String> {
 
     report.seconds = started.elapsed().as_secs_f64();
     let path = out.join("bench.json");
-    crate::pipeline::results::write_json(&path, &report).map_err(|e| e.to_string())?;
+    crate::pipeline::results::write_json(&path, &report)?;
     for p in &written {
         eprintln!("wrote {}", p.display());
     }
@@ -201,8 +227,8 @@ mod tests {
         let p = Parts::parse("lockstep, inprocess").unwrap();
         assert_eq!(p.names(), ["inprocess", "lockstep"]);
         assert_eq!(Parts::default().names(), Parts::NAMES);
-        let e = Parts::parse("inprocess,latency").unwrap_err();
+        let e = Parts::parse("inprocess,latency").unwrap_err().to_string();
         assert!(e.contains("'latency'") && e.contains("realtime"), "{e}");
-        assert!(Parts::parse(" , ").unwrap_err().contains("at least one"));
+        assert!(Parts::parse(" , ").unwrap_err().to_string().contains("at least one"));
     }
 }

@@ -10,15 +10,46 @@
 //! executable, whose `summary.json` it reads.
 
 use super::BenchPlan;
-use super::ring;
+use super::ring::{self, RingError};
 use super::stats::{SampleStats, Samples};
+use crate::pipeline::results::ResultsError;
 use crate::pipeline::summary::{self, RunSummary};
 use acrl_shared::Config;
 use acrl_shared::realtime::{Policy, RealtimeParams, RoleRealtime};
 use acrl_shared::services::Role;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::{Command, ExitStatus, Stdio};
+
+/// Why a pipeline benchmark failed: its `acrl run`, what the run wrote, or the ring beside it.
+/// Each names the run or the file.
+#[derive(Debug, thiserror::Error)]
+pub enum PipelineError {
+    /// This executable, which the benchmark runs as `acrl run`, cannot be found.
+    #[error("cannot find the acrl executable: {0}")]
+    Exe(#[source] std::io::Error),
+    /// The run's process could not be started.
+    #[error("cannot start `acrl run` for {name}: {source}")]
+    Start { name: String, source: std::io::Error },
+    /// The run's process could not be waited for.
+    #[error("{name}: {source}")]
+    Wait { name: String, source: std::io::Error },
+    /// The run failed; its own error output says why.
+    #[error("{name}: `acrl run` failed ({status}): {stderr}")]
+    Failed { name: String, status: ExitStatus, stderr: String },
+    /// The run's `summary.json` or a role's results could not be read.
+    #[error(transparent)]
+    Results(#[from] ResultsError),
+    /// The run ended without writing its `summary.json`.
+    #[error("{path}: the run wrote no summary")]
+    NoSummary { path: PathBuf },
+    /// The summary has no throughput, as the arm reported none.
+    #[error("{path}: no steps_per_second (the arm reported none)")]
+    NoThroughput { path: PathBuf },
+    /// The bare ring measured beside the pipeline failed.
+    #[error(transparent)]
+    Ring(#[from] RingError),
+}
 
 /// The priority of the SCHED_FIFO variants: the middle of the range, as `chrt -f 50`.
 pub const FIFO_PRIORITY: i32 = 50;
@@ -50,8 +81,8 @@ pub fn fifo_anywhere() -> RealtimeParams {
 
 /// Runs `acrl run --quiet --name NAME --out OUT/NAME ARGS...` and returns the run folder and
 /// its summary. The error carries the run's own error output.
-pub fn run_acrl(out: &Path, name: &str, args: &[String]) -> Result<(PathBuf, RunSummary), String> {
-    let exe = std::env::current_exe().map_err(|e| format!("cannot find the acrl executable: {e}"))?;
+pub fn run_acrl(out: &Path, name: &str, args: &[String]) -> Result<(PathBuf, RunSummary), PipelineError> {
+    let exe = std::env::current_exe().map_err(PipelineError::Exe)?;
     let dir = out.join(name);
     let o = Command::new(exe)
         // Fresh: a folder left by an earlier bench holds a finished run, which would resume.
@@ -60,23 +91,21 @@ pub fn run_acrl(out: &Path, name: &str, args: &[String]) -> Result<(PathBuf, Run
         .args(args)
         .stdin(Stdio::null())
         .output()
-        .map_err(|e| format!("cannot start `acrl run` for {name}: {e}"))?;
+        .map_err(|source| PipelineError::Start { name: name.to_string(), source })?;
     if !o.status.success() {
-        return Err(format!(
-            "{name}: `acrl run` failed ({}): {}",
-            o.status,
-            String::from_utf8_lossy(&o.stderr).trim()
-        ));
+        return Err(PipelineError::Failed {
+            name: name.to_string(),
+            status: o.status,
+            stderr: String::from_utf8_lossy(&o.stderr).trim().to_string(),
+        });
     }
     let summary = read_summary(&dir)?;
     Ok((dir, summary))
 }
 
 /// A run folder's `summary.json`.
-pub fn read_summary(dir: &Path) -> Result<RunSummary, String> {
-    summary::read(dir)
-        .map_err(|e| e.to_string())?
-        .ok_or_else(|| format!("{}: the run wrote no summary", summary::summary_path(dir).display()))
+pub fn read_summary(dir: &Path) -> Result<RunSummary, PipelineError> {
+    summary::read(dir)?.ok_or_else(|| PipelineError::NoSummary { path: summary::summary_path(dir) })
 }
 
 /// Whether the roles of a run applied its `[realtime]` settings (they then report what they
@@ -91,7 +120,7 @@ fn lockstep(
     steps: u64,
     record: bool,
     extra: &[String],
-) -> Result<(f64, bool), String> {
+) -> Result<(f64, bool), PipelineError> {
     let mut args: Vec<String> = vec!["--mode".into(), "lockstep".into(), "--steps".into(), steps.to_string()];
     if !record {
         args.push("--no-record".into());
@@ -100,9 +129,9 @@ fn lockstep(
         args.extend(["--set".to_string(), set.clone()]);
     }
     let (dir, s) = run_acrl(out, name, &args)?;
-    let sps = s.steps_per_second.ok_or_else(|| {
-        format!("{}: no steps_per_second (the arm reported none)", summary::summary_path(&dir).display())
-    })?;
+    let sps = s
+        .steps_per_second
+        .ok_or_else(|| PipelineError::NoThroughput { path: summary::summary_path(&dir) })?;
     Ok((sps, applied_realtime(&s)))
 }
 
@@ -151,7 +180,7 @@ impl RingSamples {
 /// Runs `repeats` rounds of (the rings under the kernel's defaults, under SCHED_FIFO, under the
 /// configured settings; the pipeline with the recorder, without it, with it under the kernel's
 /// defaults) in turn, so that slow phases of a shared machine hit all alike.
-pub fn run(out: &Path, plan: &BenchPlan) -> Result<Throughput, String> {
+pub fn run(out: &Path, plan: &BenchPlan) -> Result<Throughput, PipelineError> {
     let (repeats, steps) = if plan.quick { (3, 10_000) } else { (7, 40_000) };
     let configured = Config::paper().realtime;
     let fifo = fifo_anywhere();

@@ -8,21 +8,51 @@
 //! what SCHED_FIFO does to the wake-ups of this machine, idle and loaded.
 
 use super::BenchOptions;
-use super::floor::{self, FloorFigures};
+use super::floor::{self, FloorError, FloorFigures};
 use super::load::Load;
-use super::pipeline::{applied_realtime, run_acrl};
+use super::pipeline::{PipelineError, applied_realtime, run_acrl};
 use super::stats::human_ns;
 use crate::pipeline::rt::RtObtained;
 use crate::pipeline::summary::summary_path;
+use crate::report::ReportError;
 use crate::report::curve_as;
 use crate::report::hgrm::{Hgrm, HgrmError};
 use crate::report::plots::{self, Curve, Level};
-use acrl_shared::latency::{Interval, LatencySummary};
+use acrl_shared::latency::{Interval, LatencySummary, WriteError};
 use acrl_shared::realtime::{Policy, RoleRealtime, WakeupLatency};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, SystemTime};
+
+/// Why the realtime part could not measure a case, or keep or draw what it measured.
+#[derive(Debug, thiserror::Error)]
+pub enum RealtimeError {
+    /// The folder of the histograms could not be created.
+    #[error("{path}: cannot create: {source}")]
+    CreateDir { path: PathBuf, source: std::io::Error },
+    /// A timer loop could not run.
+    #[error(transparent)]
+    Floor(#[from] FloorError),
+    /// A pipeline run failed.
+    #[error(transparent)]
+    Run(#[from] PipelineError),
+    /// A run's summary has no sense-to-act latency, which the part is about.
+    #[error("{path}: no latency_ns.sense_to_act")]
+    NoSenseToAct { path: PathBuf },
+    /// A timer loop's histogram could not be written.
+    #[error(transparent)]
+    Histogram(#[from] WriteError),
+    /// A run's sense-to-act histogram could not be copied out of its run folder.
+    #[error("{from} to {to}: {source}")]
+    Copy { from: PathBuf, to: PathBuf, source: std::io::Error },
+    /// A timer loop's histogram could not be read as a distribution.
+    #[error(transparent)]
+    Distribution(#[from] HgrmError),
+    /// A percentile-distribution plot could not be drawn.
+    #[error(transparent)]
+    Plot(#[from] ReportError),
+}
 
 /// One realtime configuration to run.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -150,11 +180,12 @@ const FLOOR_PRIORITY: i32 = 99;
 
 /// Runs every case and the lone timer loops; `arm` is the arm's real-time settings: the timer
 /// loop beside a configured run runs on the arm's CPUs, at [`FLOOR_PRIORITY`].
-pub fn run(out: &Path, opts: &BenchOptions, arm: &RoleRealtime) -> Result<Realtime, String> {
+pub fn run(out: &Path, opts: &BenchOptions, arm: &RoleRealtime) -> Result<Realtime, RealtimeError> {
     // Every timer loop's interval log counts from here, so that the logs line up.
     let started = SystemTime::now();
     let latency = out.join("latency");
-    std::fs::create_dir_all(&latency).map_err(|e| format!("{}: cannot create: {e}", latency.display()))?;
+    std::fs::create_dir_all(&latency)
+        .map_err(|source| RealtimeError::CreateDir { path: latency.clone(), source })?;
     let mut written = Vec::new();
     let mut load_kind = String::new();
 
@@ -245,7 +276,7 @@ pub fn run(out: &Path, opts: &BenchOptions, arm: &RoleRealtime) -> Result<Realti
         let sense_to_act = *summary
             .latency_ns
             .get("sense_to_act")
-            .ok_or_else(|| format!("{}: no latency_ns.sense_to_act", summary_path(&dir).display()))?;
+            .ok_or_else(|| RealtimeError::NoSenseToAct { path: summary_path(&dir) })?;
         let distribution = Hgrm::read(&dir.join("latency").join("sense_to_act.hgrm")).ok();
         written.extend(keep_sense_to_act(&dir, &latency, &case.key())?);
         written.extend(write_floor(&latency, &floor, started)?);
@@ -275,21 +306,25 @@ pub fn run(out: &Path, opts: &BenchOptions, arm: &RoleRealtime) -> Result<Realti
 
 /// Writes a timer loop's histogram into `dir` as `<name>.hgrm` and `<name>.hlog`, the log
 /// counting from `started` (the realtime part's start); returns the two paths.
-fn write_floor(dir: &Path, f: &FloorFigures, started: SystemTime) -> Result<[PathBuf; 2], String> {
+fn write_floor(dir: &Path, f: &FloorFigures, started: SystemTime) -> Result<[PathBuf; 2], RealtimeError> {
     let interval = Interval { start: started, from: f.from, to: f.to };
-    f.latency.write_files(dir, &interval).map_err(|e| e.to_string())
+    f.latency.write_files(dir, &interval).map_err(RealtimeError::Histogram)
 }
 
 /// Copies a pipeline run's sense-to-act histogram, both files the arm wrote, from the run
 /// folder `run` into `dir` as `realtime-<key>.sense_to_act.hgrm` and `.hlog`; returns what it
 /// copied (nothing of a run whose arm wrote none).
-fn keep_sense_to_act(run: &Path, dir: &Path, key: &str) -> Result<Vec<PathBuf>, String> {
+fn keep_sense_to_act(run: &Path, dir: &Path, key: &str) -> Result<Vec<PathBuf>, RealtimeError> {
     let mut copied = Vec::new();
     for ext in ["hgrm", "hlog"] {
         let from = run.join("latency").join(format!("sense_to_act.{ext}"));
         if from.exists() {
             let to = dir.join(format!("realtime-{key}.sense_to_act.{ext}"));
-            std::fs::copy(&from, &to).map_err(|e| format!("{} to {}: {e}", from.display(), to.display()))?;
+            std::fs::copy(&from, &to).map_err(|source| RealtimeError::Copy {
+                from: from.clone(),
+                to: to.clone(),
+                source,
+            })?;
             copied.push(to);
         }
     }
@@ -298,7 +333,7 @@ fn keep_sense_to_act(run: &Path, dir: &Path, key: &str) -> Result<Vec<PathBuf>, 
 
 /// The percentile-distribution plots: one per rate (the runs and their timer loops, with the
 /// deadline), one of the lone timer loops (with the 1 ms period).
-fn draw(out: &Path, runs: &[RtRun], alone: &[AloneFloor]) -> Result<Vec<PathBuf>, String> {
+fn draw(out: &Path, runs: &[RtRun], alone: &[AloneFloor]) -> Result<Vec<PathBuf>, RealtimeError> {
     let mut written = Vec::new();
     let mut rates: Vec<f64> = runs.iter().map(|r| r.case.rate_hz).collect();
     rates.dedup();
@@ -309,7 +344,7 @@ fn draw(out: &Path, runs: &[RtRun], alone: &[AloneFloor]) -> Result<Vec<PathBuf>
             if let Some(h) = &r.distribution {
                 curves.push(curve_as(h, &format!("pipeline sense-to-act, {}", r.case.label())));
             }
-            let floor = Hgrm::of(&r.floor.latency).map_err(|e| e.to_string())?;
+            let floor = Hgrm::of(&r.floor.latency)?;
             curves.push(curve_as(&floor, &format!("timer loop wake-up beside it, {}", r.case.label())));
         }
         let deadline_us = mine[0].case.deadline_ms * 1e3;
@@ -318,19 +353,17 @@ fn draw(out: &Path, runs: &[RtRun], alone: &[AloneFloor]) -> Result<Vec<PathBuf>
         let path = out.join(format!("realtime_{}hz.png", rate.round()));
         let title =
             format!("Realtime at {} Hz: sense-to-act and the machine's wake-up latency", rate.round());
-        plots::latency_distribution(&path, &title, &curves, &levels).map_err(|e| e.to_string())?;
+        plots::latency_distribution(&path, &title, &curves, &levels)?;
         written.push(path);
     }
     if !alone.is_empty() {
         let curves = alone
             .iter()
             .map(|a| Ok(curve_as(&Hgrm::of(&a.figures.latency)?, &format!("timer loop alone, {}", a.label))))
-            .collect::<Result<Vec<Curve>, HgrmError>>()
-            .map_err(|e| e.to_string())?;
+            .collect::<Result<Vec<Curve>, HgrmError>>()?;
         let levels = [Level { label: "one period (1 ms)".into(), value_us: 1000.0 }];
         let path = out.join("floor_1000hz.png");
-        plots::latency_distribution(&path, "Timer loop alone at 1 kHz: wake-up latency", &curves, &levels)
-            .map_err(|e| e.to_string())?;
+        plots::latency_distribution(&path, "Timer loop alone at 1 kHz: wake-up latency", &curves, &levels)?;
         written.push(path);
     }
     Ok(written)

@@ -13,7 +13,8 @@
 //! as the hidden `bench-ring` command has no flag for them), so that what SCHED_FIFO and CPU
 //! pinning do to this machine's wake-ups is measured beside the default in the same run.
 
-use crate::pipeline::ipc::{self, Ipc, LOOP_BUFFER};
+use crate::pipeline::ipc::{self, Ipc, IpcError, LOOP_BUFFER};
+use crate::pipeline::runtime::RoleError;
 use crate::pipeline::runtime::wait::{wait_once, waitset};
 use acrl_shared::clock::now_ns;
 use acrl_shared::latency::LatencyHistogram;
@@ -21,7 +22,52 @@ use acrl_shared::messages::{Action, Features, Header, JointState, Reward};
 use acrl_shared::realtime::RealtimeParams;
 use acrl_shared::services::Role;
 use acrl_shared::services::Topic;
-use std::process::{Command, Stdio};
+use iceoryx2::waitset::WaitSetAttachmentError;
+use std::process::{Command, ExitStatus, Stdio};
+
+/// Why a ring member, or the ring's measurement, failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RingError {
+    /// A hop count that none of the tick's paths has.
+    #[error("a ring has 3 or 4 hops, not {0}")]
+    Hops(usize),
+    /// A member index past the path's members.
+    #[error("ring index out of range")]
+    Index(usize),
+    /// The real-time settings in [`RT_ENV`] do not parse.
+    #[error("{}={text}: {source}", RT_ENV)]
+    Settings { text: String, source: serde_json::Error },
+    /// A service of the ring could not be opened, sent on or received from.
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+    /// The member's WaitSet could not be made or waited on.
+    #[error(transparent)]
+    Wait(#[from] RoleError),
+    /// The member's inbox could not be attached to its WaitSet.
+    #[error("{0:?}")]
+    Attach(#[source] WaitSetAttachmentError),
+    /// A stop request came before the last round.
+    #[error("interrupted")]
+    Interrupted,
+    /// Two neighbours on the path between which the pipeline sends nothing.
+    #[error("no ring hop from {} to {}", from.name(), to.name())]
+    NoHop { from: Topic, to: Topic },
+    /// The real-time settings could not be encoded for the members.
+    #[error("cannot pass the ring's settings: {0}")]
+    PassSettings(#[source] serde_json::Error),
+    /// This executable, which the members run, cannot be found.
+    #[error("{0}")]
+    Exe(#[source] std::io::Error),
+    /// A member process could not be started.
+    #[error("cannot start a ring member: {0}")]
+    Start(#[source] std::io::Error),
+    /// Member 0's output could not be read.
+    #[error("{0}")]
+    Output(#[source] std::io::Error),
+    /// Member 0 ended without printing its figures.
+    #[error("the ring reported nothing ({0})")]
+    NoFigures(ExitStatus),
+}
 
 /// Which of the tick's paths a ring follows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -47,11 +93,8 @@ impl Path {
     }
 
     /// The path with `hops` hops.
-    pub fn with_hops(hops: usize) -> Result<Self, String> {
-        [Path::Tick, Path::Longest]
-            .into_iter()
-            .find(|p| p.hops() == hops)
-            .ok_or_else(|| format!("a ring has 3 or 4 hops, not {hops}"))
+    pub fn with_hops(hops: usize) -> Result<Self, RingError> {
+        [Path::Tick, Path::Longest].into_iter().find(|p| p.hops() == hops).ok_or(RingError::Hops(hops))
     }
 }
 
@@ -71,13 +114,13 @@ pub const RT_ENV: &str = "ACRL_BENCH_RING_RT";
 
 /// Runs member `index` of ring `ring` for `rounds` round trips. Member 0 starts each round and
 /// measures it; it prints `rounds_per_second p50_ns p99_ns` when done.
-pub fn member(ring: &str, path: Path, index: usize, rounds: u64) -> Result<(), String> {
+pub fn member(ring: &str, path: Path, index: usize, rounds: u64) -> Result<(), RingError> {
     ipc::init_logging();
     let members = path.members();
-    let role = *members.get(index).ok_or("ring index out of range")?;
+    let role = *members.get(index).ok_or(RingError::Index(index))?;
     if let Ok(text) = std::env::var(RT_ENV) {
         let params: RealtimeParams =
-            serde_json::from_str(&text).map_err(|e| format!("{RT_ENV}={text}: {e}"))?;
+            serde_json::from_str(&text).map_err(|source| RingError::Settings { text, source })?;
         crate::pipeline::rt::apply(&format!("bench-ring-{index}"), &params.for_role(role));
     }
     let ipc = Ipc::new(ring, role.name())?;
@@ -86,7 +129,7 @@ pub fn member(ring: &str, path: Path, index: usize, rounds: u64) -> Result<(), S
         0 => {
             let out = ipc.outbox::<JointState>(Topic::JointState)?;
             let inbox = ipc.inbox::<Action>(Topic::Action, LOOP_BUFFER)?;
-            let _g = ws.attach_notification(inbox.listener()).map_err(|e| format!("{e:?}"))?;
+            let _g = ws.attach_notification(inbox.listener()).map_err(RingError::Attach)?;
             // Round 0 waits for the other members to connect: its sample is offered again
             // until it comes back. Then `rounds` timed round trips.
             let mut rtt = LatencyHistogram::new("ring_round_trip");
@@ -107,7 +150,7 @@ pub fn member(ring: &str, path: Path, index: usize, rounds: u64) -> Result<(), S
                     }
                     let timeout = (k == 0).then_some(std::time::Duration::from_millis(20));
                     if wait_once(&ws, &[inbox.listener()], timeout)? {
-                        return Err("interrupted".into());
+                        return Err(RingError::Interrupted);
                     }
                     if k == 0 {
                         out.send(JointState {
@@ -133,7 +176,7 @@ pub fn member(ring: &str, path: Path, index: usize, rounds: u64) -> Result<(), S
                 (Topic::Features, Topic::Reward) => forward::<Features, Reward>(&ipc, &ws, from, to, rounds)?,
                 (Topic::Features, Topic::Action) => forward::<Features, Action>(&ipc, &ws, from, to, rounds)?,
                 (Topic::Reward, Topic::Action) => forward::<Reward, Action>(&ipc, &ws, from, to, rounds)?,
-                _ => return Err(format!("no ring hop from {} to {}", from.name(), to.name())),
+                _ => return Err(RingError::NoHop { from, to }),
             }
         }
     }
@@ -147,20 +190,20 @@ fn forward<I, O>(
     from: Topic,
     to: Topic,
     rounds: u64,
-) -> Result<(), String>
+) -> Result<(), RingError>
 where
     I: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + Copy + HasHeader + 'static,
     O: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + Copy + Default + HasHeader + 'static,
 {
     let inbox = ipc.inbox::<I>(from, LOOP_BUFFER)?;
     let out = ipc.outbox::<O>(to)?;
-    let _g = ws.attach_notification(inbox.listener()).map_err(|e| format!("{e:?}"))?;
+    let _g = ws.attach_notification(inbox.listener()).map_err(RingError::Attach)?;
     loop {
         // Round 0 may come more than once (it is offered until everybody is connected), and
         // the next member may connect late: offer what was sent again while waiting for it.
         let timeout = Some(std::time::Duration::from_millis(20));
         if wait_once(ws, &[inbox.listener()], timeout)? {
-            return Err("interrupted".into());
+            return Err(RingError::Interrupted);
         }
         while let Some(sample) = inbox.receive()? {
             let mut o = O::default();
@@ -204,14 +247,15 @@ pub struct RingFigures {
 
 /// Starts the ring processes of `path` from this executable, each under its role's settings of
 /// `params` if given, and returns member 0's figures.
-pub fn measure_with(path: Path, rounds: u64, params: Option<&RealtimeParams>) -> Result<RingFigures, String> {
-    let env = params
-        .map(serde_json::to_string)
-        .transpose()
-        .map_err(|e| format!("cannot pass the ring's settings: {e}"))?;
+pub fn measure_with(
+    path: Path,
+    rounds: u64,
+    params: Option<&RealtimeParams>,
+) -> Result<RingFigures, RingError> {
+    let env = params.map(serde_json::to_string).transpose().map_err(RingError::PassSettings)?;
     static RINGS: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
     ipc::init_logging();
-    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let exe = std::env::current_exe().map_err(RingError::Exe)?;
     let n = RINGS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let ring = format!("bench-ring-{}-{n}", std::process::id());
     let spawn = |i: usize| {
@@ -226,10 +270,10 @@ pub fn measure_with(path: Path, rounds: u64, params: Option<&RealtimeParams>) ->
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
             .spawn()
-            .map_err(|e| format!("cannot start a ring member: {e}"))
+            .map_err(RingError::Start)
     };
     let mut others = (1..path.hops()).rev().map(spawn).collect::<Result<Vec<_>, _>>()?;
-    let first = spawn(0)?.wait_with_output().map_err(|e| e.to_string())?;
+    let first = spawn(0)?.wait_with_output().map_err(RingError::Output)?;
     for o in &mut others {
         let _ = o.wait();
     }
@@ -239,6 +283,6 @@ pub fn measure_with(path: Path, rounds: u64, params: Option<&RealtimeParams>) ->
     let v: Vec<f64> = text.split_whitespace().filter_map(|x| x.parse().ok()).collect();
     match v[..] {
         [rps, p50, p99] => Ok(RingFigures { rounds_per_second: rps, p50_ns: p50 as u64, p99_ns: p99 as u64 }),
-        _ => Err(format!("the ring reported nothing ({})", first.status)),
+        _ => Err(RingError::NoFigures(first.status)),
     }
 }

@@ -1,5 +1,6 @@
 //! What can go wrong writing the experiment's outputs; every error names the file.
 
+use crate::plots::PlotError;
 use std::path::PathBuf;
 
 /// An error of [`super::write`].
@@ -8,7 +9,7 @@ pub enum ExperimentError {
     /// The output folder or a file could not be created or written.
     #[error("{path}: {what}: {source}")]
     Io { path: PathBuf, what: &'static str, source: std::io::Error },
-    /// The plotting library could not draw or write a figure.
-    #[error("{path}: {message}")]
-    Plot { path: PathBuf, message: String },
+    /// The plotting library could not draw or write a figure (the error names it).
+    #[error(transparent)]
+    Plot(#[from] PlotError),
 }

@@ -121,14 +121,12 @@ pub fn write(
             }
         })
         .collect();
-    plots::figure3(&fig3, &title, &bars, "one standard deviation")
-        .map_err(|message| ExperimentError::Plot { path: fig3.clone(), message })?;
+    plots::figure3(&fig3, &title, &bars, "one standard deviation")?;
     let mut written = vec![json, fig3];
     if !figure2.is_empty() {
         let fig2 = out.join("figure2.png");
         let names: Vec<String> = cfg.joints().iter().map(|j| j.name.clone()).collect();
-        plots::figure2(&fig2, figure2, cfg.reward.threshold, &names)
-            .map_err(|message| ExperimentError::Plot { path: fig2.clone(), message })?;
+        plots::figure2(&fig2, figure2, cfg.reward.threshold, &names)?;
         written.push(fig2);
     }
     Ok(written)

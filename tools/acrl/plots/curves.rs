@@ -1,7 +1,7 @@
 //! The study's learning curves: per condition the MAE of each window of steps, its mean over
 //! the trials as a line and its 95% confidence interval as a shaded band; floors dashed.
 
-use super::{FONT, err, init_fonts, legend};
+use super::{FONT, PlotError, init_fonts, legend};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -29,8 +29,9 @@ pub struct Band {
 }
 
 /// Draws the curves of `bands` into `path` under `title`.
-pub fn learning_curves(path: &Path, title: &str, bands: &[Band]) -> Result<(), String> {
+pub fn learning_curves(path: &Path, title: &str, bands: &[Band]) -> Result<(), PlotError> {
     init_fonts();
+    let err = PlotError::at(path);
     let root = BitMapBackend::new(path, (1100, 650)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let x_max = bands.iter().flat_map(|b| b.x.last().copied()).fold(1.0, f64::max);
@@ -71,7 +72,7 @@ pub fn learning_curves(path: &Path, title: &str, bands: &[Band]) -> Result<(), S
             .label(&b.label)
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
     }
-    legend(&mut chart, 16)?;
+    legend(&mut chart, 16).map_err(err)?;
     root.present().map_err(err)?;
     Ok(())
 }

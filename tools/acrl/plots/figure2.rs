@@ -3,7 +3,7 @@
 //! the last three panels once per joint.
 
 use super::TickRecord;
-use super::{FONT, err, init_fonts, legend};
+use super::{DrawError, FONT, PlotError, init_fonts, legend};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -12,8 +12,14 @@ const TARGET: RGBColor = RGBColor(170, 170, 170);
 const ACTUAL: RGBColor = RGBColor(40, 40, 40);
 
 /// Draws Figure 2 into `path` from one trial's ticks, the joints named `joints`.
-pub fn figure2(path: &Path, ticks: &[TickRecord], threshold: f64, joints: &[String]) -> Result<(), String> {
+pub fn figure2(
+    path: &Path,
+    ticks: &[TickRecord],
+    threshold: f64,
+    joints: &[String],
+) -> Result<(), PlotError> {
     init_fonts();
+    let err = PlotError::at(path);
     let unnamed = [String::new()];
     let names = if joints.is_empty() { &unnamed[..] } else { joints };
     let n = names.len();
@@ -29,17 +35,17 @@ pub fn figure2(path: &Path, ticks: &[TickRecord], threshold: f64, joints: &[Stri
             acc
         })
         .collect();
-    line_panel(&panels[0], "Total accumulated reward", "reward", &[(&accumulated, BLUE, "")])?;
+    line_panel(&panels[0], "Total accumulated reward", "reward", &[(&accumulated, BLUE, "")]).map_err(err)?;
     for (j, name) in names.iter().enumerate() {
         // One joint's panels are titled as the paper's; several say whose they are.
         let title = |what: &str| if n == 1 { what.to_string() } else { format!("{name}: {what}") };
         let at = 1 + 3 * j;
-        angle_panel(&panels[at], &title("Actual and follow angle"), ticks, j, threshold)?;
+        angle_panel(&panels[at], &title("Actual and follow angle"), ticks, j, threshold).map_err(err)?;
         let mu: Vec<f64> = ticks.iter().map(|t| t.mu[j]).collect();
         let sigma: Vec<f64> = ticks.iter().map(|t| t.sigma[j]).collect();
-        line_panel(&panels[at + 1], &title("Agent mean (mu)"), "mu (rad)", &[(&mu, RED, "")])?;
+        line_panel(&panels[at + 1], &title("Agent mean (mu)"), "mu (rad)", &[(&mu, RED, "")]).map_err(err)?;
         let sd = title("Agent standard deviation (sigma)");
-        line_panel(&panels[at + 2], &sd, "sigma (rad)", &[(&sigma, GREEN, "")])?;
+        line_panel(&panels[at + 2], &sd, "sigma (rad)", &[(&sigma, GREEN, "")]).map_err(err)?;
     }
     root.present().map_err(err)?;
     Ok(())
@@ -62,7 +68,7 @@ fn line_panel(
     title: &str,
     y_desc: &str,
     series: &[(&[f64], RGBColor, &str)],
-) -> Result<(), String> {
+) -> Result<(), DrawError> {
     let n = series.iter().map(|s| s.0.len()).max().unwrap_or(0).max(1);
     let (lo, hi) = range(&series.iter().map(|s| s.0).collect::<Vec<_>>());
     let mut chart = ChartBuilder::on(area)
@@ -70,13 +76,10 @@ fn line_panel(
         .margin(12)
         .x_label_area_size(35)
         .y_label_area_size(70)
-        .build_cartesian_2d(0..n, lo..hi)
-        .map_err(err)?;
-    chart.configure_mesh().x_desc("time step").y_desc(y_desc).label_style((FONT, 14)).draw().map_err(err)?;
+        .build_cartesian_2d(0..n, lo..hi)?;
+    chart.configure_mesh().x_desc("time step").y_desc(y_desc).label_style((FONT, 14)).draw()?;
     for (s, color, _) in series {
-        chart
-            .draw_series(LineSeries::new(s.iter().enumerate().map(|(i, &v)| (i, v)), *color))
-            .map_err(err)?;
+        chart.draw_series(LineSeries::new(s.iter().enumerate().map(|(i, &v)| (i, v)), *color))?;
     }
     Ok(())
 }
@@ -87,7 +90,7 @@ fn angle_panel(
     ticks: &[TickRecord],
     joint: usize,
     threshold: f64,
-) -> Result<(), String> {
+) -> Result<(), DrawError> {
     let target: Vec<f64> = ticks.iter().map(|t| t.target[joint]).collect();
     let theta: Vec<f64> = ticks.iter().map(|t| t.theta[joint]).collect();
     let upper: Vec<f64> = target.iter().map(|t| t + threshold).collect();
@@ -99,24 +102,15 @@ fn angle_panel(
         .margin(12)
         .x_label_area_size(35)
         .y_label_area_size(70)
-        .build_cartesian_2d(0..n, lo..hi)
-        .map_err(err)?;
-    chart
-        .configure_mesh()
-        .x_desc("time step")
-        .y_desc("angle (rad)")
-        .label_style((FONT, 14))
-        .draw()
-        .map_err(err)?;
+        .build_cartesian_2d(0..n, lo..hi)?;
+    chart.configure_mesh().x_desc("time step").y_desc("angle (rad)").label_style((FONT, 14)).draw()?;
     let line = |v: &[f64]| v.iter().enumerate().map(|(i, &y)| (i, y)).collect::<Vec<_>>();
     chart
-        .draw_series(LineSeries::new(line(&target), TARGET.stroke_width(2)))
-        .map_err(err)?
+        .draw_series(LineSeries::new(line(&target), TARGET.stroke_width(2)))?
         .label("target angle")
         .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], TARGET.stroke_width(2)));
     chart
-        .draw_series(LineSeries::new(line(&theta), ACTUAL))
-        .map_err(err)?
+        .draw_series(LineSeries::new(line(&theta), ACTUAL))?
         .label("learning agent angle")
         .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], ACTUAL));
     for (i, band) in [&upper, &lower].into_iter().enumerate() {
@@ -126,7 +120,7 @@ fn angle_panel(
             .enumerate()
             .filter(|(k, _)| (k / 25) % 2 == 0)
             .map(|(k, &y)| Circle::new((k, y), 1, TARGET.filled()));
-        let s = chart.draw_series(dots).map_err(err)?;
+        let s = chart.draw_series(dots)?;
         if i == 0 {
             s.label(format!("threshold ±{threshold} rad"))
                 .legend(|(x, y)| Circle::new((x + 10, y), 2, TARGET.filled()));

@@ -2,7 +2,7 @@
 //! last 5k, with error bars (one standard deviation in the experiment, as the paper draws them;
 //! the 95% confidence interval in the study).
 
-use super::{FONT, err, init_fonts, legend};
+use super::{FONT, PlotError, init_fonts, legend};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
@@ -28,8 +28,9 @@ pub struct Bars {
 
 /// Draws Figure 3 into `path`: one group of bars per entry of `groups`, under `title`, with
 /// error bars described by `whiskers` in the legend.
-pub fn figure3(path: &Path, title: &str, groups: &[Bars], whiskers: &str) -> Result<(), String> {
+pub fn figure3(path: &Path, title: &str, groups: &[Bars], whiskers: &str) -> Result<(), PlotError> {
     init_fonts();
+    let err = PlotError::at(path);
     let n = groups.len().max(1);
     // Room for each group's label under it.
     let pixels = (200 * n as u32).max(1000);
@@ -92,7 +93,7 @@ pub fn figure3(path: &Path, title: &str, groups: &[Bars], whiskers: &str) -> Res
         .map_err(err)?
         .label(format!("error bars: {whiskers}"))
         .legend(|(x, y)| PathElement::new(vec![(x + 7, y - 7), (x + 7, y + 7)], BLACK.stroke_width(2)));
-    legend(&mut chart, 16)?;
+    legend(&mut chart, 16).map_err(err)?;
     root.present().map_err(err)?;
     Ok(())
 }

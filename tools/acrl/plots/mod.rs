@@ -16,7 +16,26 @@ pub use tick::TickRecord;
 use plotters::coord::CoordTranslate;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
+use std::path::{Path, PathBuf};
 use std::sync::Once;
+
+/// What the plotting library reports when it cannot draw on a figure or write its file.
+pub type DrawError = DrawingAreaErrorKind<<BitMapBackend<'static> as DrawingBackend>::ErrorType>;
+
+/// Why a figure could not be drawn; names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// The plotting library could not draw the figure or write its file.
+    #[error("{path}: {source}")]
+    Draw { path: PathBuf, source: DrawError },
+}
+
+impl PlotError {
+    /// The error of drawing the figure `path`, for `map_err`.
+    pub fn at(path: &Path) -> impl Fn(DrawError) -> Self + Copy + '_ {
+        move |source| Self::Draw { path: path.to_path_buf(), source }
+    }
+}
 
 /// The font family name the figures use.
 pub const FONT: &str = "sans-serif";
@@ -36,7 +55,7 @@ pub fn init_fonts() {
 pub fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
     chart: &mut ChartContext<'a, DB, CT>,
     font_size: u32,
-) -> Result<(), String> {
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     chart
         .configure_series_labels()
         .position(SeriesLabelPosition::UpperRight)
@@ -44,10 +63,4 @@ pub fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
         .background_style(WHITE.mix(0.9))
         .border_style(BLACK)
         .draw()
-        .map_err(err)
-}
-
-/// A plotters error as text.
-pub fn err<E: std::fmt::Display>(e: E) -> String {
-    e.to_string()
 }

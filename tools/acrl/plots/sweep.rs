@@ -3,7 +3,7 @@
 //! one column per effect, with zero marked: a bar clear of zero is a difference the study shows.
 
 use super::curves::PALETTE;
-use super::{FONT, err, init_fonts, legend};
+use super::{FONT, PlotError, init_fonts, legend};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -27,8 +27,9 @@ pub struct SweepPanel {
 }
 
 /// Draws `panels` into `path`, `cols` to a row.
-pub fn sweep_effects(path: &Path, title: &str, panels: &[SweepPanel], cols: usize) -> Result<(), String> {
+pub fn sweep_effects(path: &Path, title: &str, panels: &[SweepPanel], cols: usize) -> Result<(), PlotError> {
     init_fonts();
+    let err = PlotError::at(path);
     let cols = cols.max(1);
     let rows = panels.len().div_ceil(cols).max(1);
     let root = BitMapBackend::new(path, (520 * cols as u32 + 40, 300 * rows as u32 + 60)).into_drawing_area();
@@ -102,7 +103,7 @@ pub fn sweep_effects(path: &Path, title: &str, panels: &[SweepPanel], cols: usiz
             }
         }
         if series.iter().any(|s| !s.is_empty()) {
-            legend(&mut chart, 11)?;
+            legend(&mut chart, 11).map_err(err)?;
         }
     }
     root.present().map_err(err)?;

@@ -94,8 +94,7 @@ pub fn run(dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
             Some(c) => c.joints().iter().map(|j| j.name.clone()).collect(),
             None => (0..ticks.first().map_or(1, |t| t.joints)).map(|j| format!("joint {j}")).collect(),
         };
-        crate::plots::figure2(&path, &learning(&ticks), threshold, &names)
-            .map_err(|message| ReportError::Plot { path: path.clone(), message })?;
+        crate::plots::figure2(&path, &learning(&ticks), threshold, &names)?;
         written.push(path);
     } else {
         eprintln!("acrl report: {}: no recording, so no per-tick or learning plots", dir.display());

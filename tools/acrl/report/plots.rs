@@ -4,7 +4,7 @@
 //! values of one run span from microseconds to tens of milliseconds.
 
 use super::error::ReportError;
-use crate::plots::{FONT, err, init_fonts, legend};
+use crate::plots::{DrawError, FONT, PlotError, init_fonts, legend};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -86,9 +86,9 @@ pub fn latency_distribution(
     levels: &[Level],
 ) -> Result<(), ReportError> {
     init_fonts();
-    let at = |message: String| ReportError::Plot { path: path.to_path_buf(), message };
+    let err = PlotError::at(path);
     let root = BitMapBackend::new(path, (1200, 800)).into_drawing_area();
-    root.fill(&WHITE).map_err(err).map_err(at)?;
+    root.fill(&WHITE).map_err(err)?;
     let x_max = curves.iter().flat_map(|c| c.points.iter().map(|p| p.0)).fold(10.0f64, f64::max);
     let x_max = 10f64.powf(x_max.log10().ceil());
     let (y_lo, y_hi) = log_range(
@@ -100,8 +100,7 @@ pub fn latency_distribution(
         .x_label_area_size(50)
         .y_label_area_size(90)
         .build_cartesian_2d((1.0..x_max).log_scale(), (y_lo..y_hi).log_scale())
-        .map_err(err)
-        .map_err(at)?;
+        .map_err(err)?;
     chart
         .configure_mesh()
         .x_desc("percentile (axis: 1/(1-percentile), log)")
@@ -110,15 +109,13 @@ pub fn latency_distribution(
         .y_label_formatter(&|y| us_label(*y))
         .label_style((FONT, 15))
         .draw()
-        .map_err(err)
-        .map_err(at)?;
+        .map_err(err)?;
     for (i, c) in curves.iter().enumerate() {
         // Palette99 starts with red, the deadline's colour.
         let (color, width) = if i == 0 { (BLACK.to_rgba(), 3) } else { (Palette99::pick(i).to_rgba(), 2) };
         chart
             .draw_series(LineSeries::new(c.points.iter().copied(), color.stroke_width(width)))
-            .map_err(err)
-            .map_err(at)?
+            .map_err(err)?
             .label(c.label.clone())
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(width)));
     }
@@ -126,8 +123,7 @@ pub fn latency_distribution(
         let line = [(1.0, level.value_us), (x_max, level.value_us)];
         chart
             .draw_series(DashedLineSeries::new(line, 10, 6, RED.stroke_width(2)))
-            .map_err(err)
-            .map_err(at)?
+            .map_err(err)?
             .label(level.label.clone())
             .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RED.stroke_width(2)));
     }
@@ -139,10 +135,9 @@ pub fn latency_distribution(
             .background_style(WHITE.mix(0.9))
             .border_style(BLACK)
             .draw()
-            .map_err(err)
-            .map_err(at)?;
+            .map_err(err)?;
     }
-    root.present().map_err(err).map_err(at)?;
+    root.present().map_err(err)?;
     Ok(())
 }
 
@@ -161,19 +156,19 @@ pub struct Panel {
 /// the tick; points above the panel's first level (the deadline) are marked in red.
 pub fn timeseries(path: &Path, title: &str, panels: &[Panel]) -> Result<(), ReportError> {
     init_fonts();
-    let at = |message: String| ReportError::Plot { path: path.to_path_buf(), message };
+    let err = PlotError::at(path);
     let n = panels.len().max(1);
     let root = BitMapBackend::new(path, (1400, 420 * n as u32 + 60)).into_drawing_area();
-    root.fill(&WHITE).map_err(err).map_err(at)?;
-    let root = root.titled(title, (FONT, 24)).map_err(err).map_err(at)?;
+    root.fill(&WHITE).map_err(err)?;
+    let root = root.titled(title, (FONT, 24)).map_err(err)?;
     for (panel, area) in panels.iter().zip(root.split_evenly((n, 1))) {
-        draw_panel(&area, panel).map_err(at)?;
+        draw_panel(&area, panel).map_err(err)?;
     }
-    root.present().map_err(err).map_err(at)?;
+    root.present().map_err(err)?;
     Ok(())
 }
 
-fn draw_panel(area: &DrawingArea<BitMapBackend<'_>, Shift>, panel: &Panel) -> Result<(), String> {
+fn draw_panel(area: &DrawingArea<BitMapBackend<'_>, Shift>, panel: &Panel) -> Result<(), DrawError> {
     let ticks = panel.points.iter().map(|p| p.0).max().unwrap_or(0) + 1;
     let (y_lo, y_hi) =
         log_range(panel.points.iter().map(|p| p.1).chain(panel.levels.iter().map(|l| l.value_us)));
@@ -182,29 +177,24 @@ fn draw_panel(area: &DrawingArea<BitMapBackend<'_>, Shift>, panel: &Panel) -> Re
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(90)
-        .build_cartesian_2d(0..ticks, (y_lo..y_hi).log_scale())
-        .map_err(err)?;
+        .build_cartesian_2d(0..ticks, (y_lo..y_hi).log_scale())?;
     chart
         .configure_mesh()
         .x_desc("tick")
         .y_desc("latency (log)")
         .y_label_formatter(&|y| us_label(*y))
         .label_style((FONT, 14))
-        .draw()
-        .map_err(err)?;
+        .draw()?;
     let clamp = |v: f64| v.max(y_lo);
-    chart
-        .draw_series(LineSeries::new(panel.points.iter().map(|&(k, v)| (k, clamp(v))), BLUE.mix(0.7)))
-        .map_err(err)?;
+    chart.draw_series(LineSeries::new(panel.points.iter().map(|&(k, v)| (k, clamp(v))), BLUE.mix(0.7)))?;
     if let Some(deadline) = panel.levels.first() {
         let late = panel.points.iter().filter(|p| p.1 > deadline.value_us);
-        chart.draw_series(late.map(|&(k, v)| Circle::new((k, v), 3, RED.filled()))).map_err(err)?;
+        chart.draw_series(late.map(|&(k, v)| Circle::new((k, v), 3, RED.filled())))?;
     }
     for level in &panel.levels {
         let line = [(0, level.value_us), (ticks, level.value_us)];
         chart
-            .draw_series(DashedLineSeries::new(line, 10, 6, RED.stroke_width(2)))
-            .map_err(err)?
+            .draw_series(DashedLineSeries::new(line, 10, 6, RED.stroke_width(2)))?
             .label(level.label.clone())
             .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RED.stroke_width(2)));
     }

@@ -3,6 +3,7 @@
 //! information"), each a reward source with configuration overrides laid over the study's
 //! configuration; and the two designs, which say which conditions run by default.
 
+use super::StudyError;
 use acrl_reward::RewardSource;
 
 /// A learner condition: a reward source and the `key=value` overrides it runs with.
@@ -137,11 +138,11 @@ pub static ALL: [&Variant; 20] = [
 ];
 
 /// The condition named `name`.
-pub fn variant(name: &str) -> Result<&'static Variant, String> {
-    ALL.iter().copied().find(|v| v.name == name).ok_or_else(|| {
-        let names: Vec<&str> = ALL.iter().map(|v| v.name).collect();
-        format!("unknown condition '{name}' (expected one of: {})", names.join(", "))
-    })
+pub fn variant(name: &str) -> Result<&'static Variant, StudyError> {
+    ALL.iter()
+        .copied()
+        .find(|v| v.name == name)
+        .ok_or_else(|| StudyError::UnknownCondition { name: name.to_string() })
 }
 
 /// Which conditions a study runs by default, and so which claims it tests.
@@ -208,6 +209,6 @@ mod tests {
                 assert_eq!(variant(v.name), Ok(v));
             }
         }
-        assert!(variant("fixed+humane").unwrap_err().contains("fh-direction"));
+        assert!(variant("fixed+humane").unwrap_err().to_string().contains("fh-direction"));
     }
 }

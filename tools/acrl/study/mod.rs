@@ -9,6 +9,7 @@ pub mod analysis;
 pub mod claims;
 pub mod curve;
 pub mod design;
+pub mod error;
 pub mod floors;
 pub mod output;
 pub mod stats;
@@ -21,6 +22,7 @@ use acrl_arm::{Mae, TrackingError};
 use acrl_shared::Config;
 use curve::{LearningCurve, convergence_step};
 use design::{Design, Variant};
+pub use error::StudyError;
 use floors::{Floor, run_floor};
 use sweep::Point;
 
@@ -93,24 +95,18 @@ impl StudyPlan {
     }
 
     /// Refuses plans whose blocks would share seeds, or that run nothing.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), StudyError> {
         if self.trials == 0 || self.blocks == 0 || self.steps == 0 {
-            return Err("--trials, --blocks and --steps must each be at least 1".into());
+            return Err(StudyError::NothingToRun);
         }
         if self.trials > BLOCK_STRIDE {
-            return Err(format!(
-                "--trials {} is more than {BLOCK_STRIDE}: blocks would share seeds",
-                self.trials
-            ));
+            return Err(StudyError::TooManyTrials { trials: self.trials });
         }
         if self.blocks > CALIBRATION_BLOCK {
-            return Err(format!(
-                "--blocks {} is more than {CALIBRATION_BLOCK}: block {CALIBRATION_BLOCK} calibrates the matched controls",
-                self.blocks
-            ));
+            return Err(StudyError::TooManyBlocks { blocks: self.blocks });
         }
         if self.conditions.is_empty() {
-            return Err("--conditions names no condition".into());
+            return Err(StudyError::NoCondition);
         }
         Ok(())
     }
@@ -188,7 +184,7 @@ pub struct PointTrials {
 }
 
 /// The configuration each learner condition runs with at a point.
-fn configure(cfg: &Config, condition: Condition, scales: &[Scale]) -> Result<Config, String> {
+fn configure(cfg: &Config, condition: Condition, scales: &[Scale]) -> Result<Config, StudyError> {
     let cfg = match condition {
         Condition::Learner(v) => cfg.with(&v.overrides()),
         Condition::Matched(v) => {
@@ -197,15 +193,16 @@ fn configure(cfg: &Config, condition: Condition, scales: &[Scale]) -> Result<Con
         }
         Condition::Floor(_) => Ok(cfg.clone()),
     };
-    cfg.map_err(|e| format!("condition {condition}: {e}"))
+    cfg.map_err(|source| StudyError::Condition { condition, source })
 }
 
 /// Checks that every condition of `plan` can be configured at every point, before anything
 /// runs.
-pub fn check(points: &[(Point, Config)], plan: &StudyPlan) -> Result<(), String> {
+pub fn check(points: &[(Point, Config)], plan: &StudyPlan) -> Result<(), StudyError> {
     for (point, cfg) in points {
         for c in plan.all_conditions() {
-            configure(cfg, c, &[]).map_err(|e| format!("sweep point {}: {e}", point.label()))?;
+            configure(cfg, c, &[])
+                .map_err(|e| StudyError::Point { point: point.clone(), source: Box::new(e) })?;
         }
     }
     Ok(())
@@ -213,7 +210,7 @@ pub fn check(points: &[(Point, Config)], plan: &StudyPlan) -> Result<(), String>
 
 /// Runs every condition of `plan` at each point (with its configuration) and returns the
 /// trials: first the calibration block of the matched controls, then the blocks.
-pub fn run(points: &[(Point, Config)], plan: &StudyPlan) -> Result<Vec<PointTrials>, String> {
+pub fn run(points: &[(Point, Config)], plan: &StudyPlan) -> Result<Vec<PointTrials>, StudyError> {
     let scales = calibrate(points, plan)?;
     let conditions = plan.all_conditions();
     let configs: Vec<Vec<Config>> = points
@@ -256,7 +253,7 @@ pub fn run(points: &[(Point, Config)], plan: &StudyPlan) -> Result<Vec<PointTria
 
 /// The scales of the matched controls at each point, from the calibration block's trials of
 /// their conditions and of the fixed reward.
-fn calibrate(points: &[(Point, Config)], plan: &StudyPlan) -> Result<Vec<Vec<Scale>>, String> {
+fn calibrate(points: &[(Point, Config)], plan: &StudyPlan) -> Result<Vec<Vec<Scale>>, StudyError> {
     let matched = plan.matched();
     if matched.is_empty() {
         return Ok(vec![Vec::new(); points.len()]);

@@ -47,9 +47,7 @@ pub fn write(
     let md = out.join("study.md");
     std::fs::write(&md, markdown(report)).map_err(io(&md, "cannot write"))?;
     written.push(md);
-    let plot = |path: PathBuf, r: Result<(), String>| {
-        r.map(|()| path.clone()).map_err(|message| ExperimentError::Plot { path, message })
-    };
+    let plot = |path: PathBuf, r: Result<(), plots::PlotError>| r.map(|()| path);
     if let Some(first) = report.points.first() {
         let path = out.join("figure3.png");
         let title = format!("Mean absolute angle error, {} steps per trial ({})", report.steps, first.label);

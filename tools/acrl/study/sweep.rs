@@ -2,6 +2,8 @@
 //! values; several keys give their grid, or, with `--each`, each key varied alone from the
 //! configuration. A point is a list of `key=value` overrides laid over the configuration.
 
+use super::StudyError;
+
 /// One swept key and its values, as written (TOML values: numbers, booleans, quoted strings or
 /// bare words).
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -11,15 +13,13 @@ pub struct Axis {
 }
 
 impl std::str::FromStr for Axis {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        let (key, values) = s.split_once('=').ok_or_else(|| {
-            format!("--sweep '{s}': expected KEY=V1,V2,... (for instance reward.human_decay=0.01,0.99)")
-        })?;
+    type Err = StudyError;
+    fn from_str(s: &str) -> Result<Self, StudyError> {
+        let (key, values) = s.split_once('=').ok_or_else(|| StudyError::SweepForm { arg: s.to_string() })?;
         let key = key.trim().to_string();
         let values: Vec<String> = values.split(',').map(|v| v.trim().to_string()).collect();
         if key.is_empty() || values.iter().any(String::is_empty) {
-            return Err(format!("--sweep '{s}': a key and values separated by commas, none empty"));
+            return Err(StudyError::SweepEmpty { arg: s.to_string() });
         }
         Ok(Self { key, values })
     }
@@ -58,10 +58,10 @@ impl Point {
 }
 
 /// The points of `axes` laid out as `layout`; no axis gives the one configured point.
-pub fn points(axes: &[Axis], layout: Layout) -> Result<Vec<Point>, String> {
+pub fn points(axes: &[Axis], layout: Layout) -> Result<Vec<Point>, StudyError> {
     for (i, a) in axes.iter().enumerate() {
         if axes[..i].iter().any(|b| b.key == a.key) {
-            return Err(format!("--sweep names {} twice", a.key));
+            return Err(StudyError::SweptTwice { key: a.key.clone() });
         }
     }
     let mut points = vec![Point::default()];
@@ -116,9 +116,11 @@ mod tests {
 
     #[test]
     fn bad_sweeps_are_refused_with_the_form_expected() {
-        assert!("rate".parse::<Axis>().unwrap_err().contains("KEY=V1,V2"));
+        assert!("rate".parse::<Axis>().unwrap_err().to_string().contains("KEY=V1,V2"));
         assert!("a=1,,2".parse::<Axis>().is_err());
         assert!("=1".parse::<Axis>().is_err());
-        assert!(points(&[axis("a=1"), axis("a=2")], Layout::Grid).unwrap_err().contains("a twice"));
+        assert!(
+            points(&[axis("a=1"), axis("a=2")], Layout::Grid).unwrap_err().to_string().contains("a twice")
+        );
     }
 }
