@@ -8,7 +8,8 @@ from that token, subscribes to the key expression rmw_zenoh gives that topic and
 `--count` samples as the type the token names, and prints one JSON object:
 
     {"token": TOKEN, "node_tokens": [...], "key": KEY, "received": n,
-     "samples": [{"name": [...], "position": [...], "velocity": [...], "stamp_ns": t}],
+     "samples": [{"name": [...], "position": [...], "velocity": [...], "stamp_ns": t,
+                  "received_ns": t}],
      "attachments": [{"seq": s, "source_ns": t, "gid_len": 16}]}
 """
 
@@ -78,6 +79,7 @@ def main():
     lock = threading.Lock()
 
     def on_sample(sample):
+        received_ns = time.time_ns()
         raw = bytes(sample.payload.to_bytes())
         msg = store.deserialize_cdr(raw, msgtype)
         att = sample.attachment
@@ -91,6 +93,7 @@ def main():
                     "position": [float(x) for x in msg.position],
                     "velocity": [float(x) for x in msg.velocity],
                     "stamp_ns": msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec,
+                    "received_ns": received_ns,
                 }
             )
             if att is not None:

@@ -171,7 +171,7 @@ impl Expected for Features {
             // Blocks of different lengths: 16, 15, 14 valid indices.
             f.n_active[b] = 16 - b as u32;
             for (i, a) in f.active[b].iter_mut().enumerate() {
-                *a = (seq as u32) * 100 + (b * MAX_ACTIVE + i) as u32;
+                *a = (seq as u32).wrapping_mul(100).wrapping_add((b * MAX_ACTIVE + i) as u32);
             }
         }
         f
