@@ -56,9 +56,10 @@ pub enum BridgeError {
     /// The Zenoh configuration file does not load.
     #[error("bridge.zenoh_config {}: {detail}", path.display())]
     ConfigFile { path: std::path::PathBuf, detail: String },
-    /// A setting Zenoh does not take.
-    #[error("bridge.{key} = {value}: {detail}")]
-    Setting { key: &'static str, value: String, detail: String },
+    /// A setting Zenoh does not take (`path` is Zenoh's key; `listen` and `connect` come
+    /// from the `[bridge]` keys of the same names).
+    #[error("Zenoh's {path} = {value}: {detail}")]
+    Setting { path: &'static str, value: String, detail: String },
     /// The Zenoh session did not open (an endpoint in use, an unreachable peer).
     #[error("cannot open the Zenoh session: {0}")]
     Open(String),
@@ -100,13 +101,13 @@ pub fn zenoh_config(p: &BridgeParams) -> Result<zenoh::Config, BridgeError> {
             .map_err(|e| BridgeError::ConfigFile { path: path.clone(), detail: e.to_string() });
     }
     let mut c = zenoh::Config::default();
-    let set = |c: &mut zenoh::Config, key: &'static str, path: &str, value: String| {
-        c.insert_json5(path, &value).map_err(|e| BridgeError::Setting { key, value, detail: e.to_string() })
+    let set = |c: &mut zenoh::Config, path: &'static str, value: String| {
+        c.insert_json5(path, &value).map_err(|e| BridgeError::Setting { path, value, detail: e.to_string() })
     };
-    set(&mut c, "mode", "mode", "\"peer\"".into())?;
-    set(&mut c, "listen", "listen/endpoints", json_list(&p.listen))?;
-    set(&mut c, "connect", "connect/endpoints", json_list(&p.connect))?;
-    set(&mut c, "listen", "scouting/multicast/enabled", "false".into())?;
+    set(&mut c, "mode", "\"peer\"".into())?;
+    set(&mut c, "listen/endpoints", json_list(&p.listen))?;
+    set(&mut c, "connect/endpoints", json_list(&p.connect))?;
+    set(&mut c, "scouting/multicast/enabled", "false".into())?;
     Ok(c)
 }
 
@@ -228,5 +229,29 @@ impl ReaderRole for Bridge {
         };
         let _ = self.session.close().wait();
         Ok(Ending { count: st.published, save: self.last_tick.unwrap_or(0), results, then: None })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_default_bridge_is_a_peer_on_loopback_without_scouting() {
+        let c = zenoh_config(&BridgeParams::default()).unwrap();
+        assert_eq!(c.get_json("mode").unwrap(), "\"peer\"");
+        assert_eq!(c.get_json("listen/endpoints").unwrap().replace(' ', ""), "[\"tcp/127.0.0.1:7447\"]");
+        assert_eq!(c.get_json("scouting/multicast/enabled").unwrap(), "false");
+    }
+
+    #[test]
+    fn an_endpoint_zenoh_cannot_read_is_refused_naming_it() {
+        let p = BridgeParams { listen: vec!["nowhere".into()], ..BridgeParams::default() };
+        let e = zenoh_config(&p).unwrap_err().to_string();
+        assert!(e.contains("listen/endpoints") && e.contains("nowhere"), "{e}");
+        let missing =
+            BridgeParams { zenoh_config: Some("/no/such/zenoh.json5".into()), ..BridgeParams::default() };
+        let e = zenoh_config(&missing).unwrap_err().to_string();
+        assert!(e.starts_with("bridge.zenoh_config /no/such/zenoh.json5"), "{e}");
     }
 }
