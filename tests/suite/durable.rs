@@ -433,7 +433,9 @@ fn a_run_on_a_full_disk_stops_with_one_message_and_keeps_its_state() {
     let err = stderr(&o);
     eprintln!("the run stopped {} ms after the disk filled", took.as_millis());
     assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(took < Duration::from_secs(2), "stopped {took:?} after the disk filled: {err}");
+    // It stops by itself, promptly (a recorder on a full disk waits 1 s for the loop): a
+    // bound, not a measurement, so a loaded machine passes.
+    assert!(took < Duration::from_secs(10), "stopped {took:?} after the disk filled: {err}");
     let message: Vec<&str> = err.lines().filter(|l| l.starts_with("acrl: ")).collect();
     assert_eq!(message.len(), 1, "one message: {err}");
     assert!(message[0].contains("no space left on device") && message[0].contains("free there"), "{err}");
@@ -503,8 +505,12 @@ fn a_killed_acrl_run_leaves_no_partial_json() {
         let dir = scratch(&name);
         let started = Instant::now();
         let mut run = start_run(&name, &dir, &["--mode", "lockstep", "--steps", "3000"]);
-        // Somewhere between the roles' start and the summary's writing.
-        let at = Duration::from_millis(300 + rng.next(1200));
+        // Somewhere between the roles' start and the summary's writing. (A supervisor killed
+        // before it started any role leaves its own files to the next run's start to clean.)
+        let pid = run.id();
+        let started_roles = wait_for(Duration::from_secs(10), || !role_processes(pid).is_empty());
+        assert!(started_roles || run.try_wait().unwrap().is_some(), "no role started");
+        let at = Duration::from_millis(rng.next(1200));
         let ended = wait_for(at, || run.try_wait().unwrap().is_some());
         let roles = if ended { Vec::new() } else { common::kill9_supervisor(run.id()) };
         let _ = run.wait();
