@@ -774,7 +774,7 @@ fn run_pipeline(args: RunArgs) -> Result<ExitCode, String> {
         reward_command,
         feedback_command,
     };
-    let s = supervisor::run(&plan)?;
+    let s = supervisor::run(&plan).map_err(|e| e.to_string())?;
     print!("{}", summary::table(&s));
     let f = |v: Option<f64>| v.unwrap_or(f64::NAN);
     println!(

@@ -2,7 +2,7 @@
 //! (`[feedback.keys]`) resolved to terminal keys, and the mapping of a terminal key event to
 //! a positive press, a negative press, leaving, or nothing. Pure: no terminal is touched.
 
-use acrl_feedback::{FeedbackParams, KeyName};
+use acrl_feedback::{FeedbackParams, FeedbackParamsError, KeyName};
 use crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
 
 /// What a key event asks for.
@@ -24,6 +24,14 @@ pub enum KeyAction {
     Ignored,
 }
 
+/// Why the bindings of `[feedback.keys]` cannot be used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum KeysError {
+    /// A key name that is no key, bound twice, or a list with none: the parser names the key.
+    #[error("feedback.{0}")]
+    Binding(#[source] FeedbackParamsError),
+}
+
 /// The keys of the keyboard feedback and the values they give.
 #[derive(Debug, Clone, PartialEq)]
 pub struct KeyBindings {
@@ -37,8 +45,8 @@ pub struct KeyBindings {
 impl KeyBindings {
     /// The bindings of `[feedback.keys]`; the error names the key at fault, e.g.
     /// `feedback.keys.positive: 'Upp' is not a key: ...`.
-    pub fn new(p: &FeedbackParams) -> Result<Self, String> {
-        let [positive, negative, quit] = p.keys.parse().map_err(|e| format!("feedback.{e}"))?;
+    pub fn new(p: &FeedbackParams) -> Result<Self, KeysError> {
+        let [positive, negative, quit] = p.keys.parse().map_err(KeysError::Binding)?;
         Ok(Self { positive, negative, quit, positive_value: p.positive, negative_value: p.negative })
     }
 
@@ -213,7 +221,7 @@ mod tests {
     fn a_bad_binding_is_refused_naming_the_key() {
         let mut p = Config::paper().feedback;
         p.keys.negative = vec!["Dwn".into()];
-        let e = KeyBindings::new(&p).unwrap_err();
+        let e = KeyBindings::new(&p).unwrap_err().to_string();
         assert!(e.starts_with("feedback.keys.negative: 'Dwn' is not a key"), "{e}");
     }
 

@@ -7,7 +7,7 @@
 
 use crate::pipeline::rt;
 use crate::pipeline::runtime::RoleError;
-use crate::record::Mirror;
+use crate::record::{Mirror, MirrorError};
 use foxglove::{ChannelBuilder, Context, PartialMetadata, RawChannel, Schema, WebSocketServer};
 use std::net::SocketAddr;
 use std::sync::Arc;
@@ -88,14 +88,18 @@ impl Live {
 }
 
 impl Mirror for Live {
-    fn add_channel(&mut self, topic: &str, schema_name: &str, definition: &str) -> Result<(), String> {
+    fn add_channel(&mut self, topic: &str, schema_name: &str, definition: &str) -> Result<(), MirrorError> {
         let schema = Schema::new(schema_name, "ros2msg", definition.as_bytes().to_vec());
         let channel = ChannelBuilder::new(topic)
             .message_encoding("cdr")
             .schema(schema)
             .context(&self.context)
             .build_raw()
-            .map_err(|e| format!("live view: cannot offer {topic}: {e}"))?;
+            .map_err(|e| MirrorError::Channel {
+                mirror: "live view",
+                topic: topic.into(),
+                source: Box::new(e),
+            })?;
         self.channels.push(channel);
         Ok(())
     }

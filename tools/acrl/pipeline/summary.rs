@@ -107,6 +107,20 @@ pub fn read(dir: &Path) -> Result<Option<RunSummary>, ResultsError> {
     read_versioned(&summary_path(dir), SUMMARY_SCHEMA)
 }
 
+/// Why a run's summary could not be composed; each names the file or folder at fault.
+#[derive(Debug, thiserror::Error)]
+pub enum SummaryError {
+    /// A role's results file could not be read.
+    #[error(transparent)]
+    Results(#[from] ResultsError),
+    /// The arm, which always reports unless the run was interrupted first, wrote no results.
+    #[error("{}: the arm wrote no results (see logs/arm.log)", results.display())]
+    NoArmResults {
+        /// The run's results folder.
+        results: PathBuf,
+    },
+}
+
 /// What the roles whose own figures the summary carries reported of their own.
 #[derive(Default)]
 struct Own {
@@ -124,7 +138,7 @@ pub fn compose(
     processes: &[Process],
     interrupted: bool,
     recording: Option<RecordingReport>,
-) -> Result<RunSummary, String> {
+) -> Result<RunSummary, SummaryError> {
     let mut own = Own::default();
     let mut common: Vec<(Role, RoleReport<()>)> = Vec::new();
     for role in Role::EVERY {
@@ -133,8 +147,7 @@ pub fn compose(
             Role::Emg => read_split(dir, role, &mut own.emg),
             Role::Learner => read_split(dir, role, &mut own.learner),
             _ => read_split::<()>(dir, role, &mut None),
-        }
-        .map_err(|e| e.to_string())?;
+        }?;
         common.extend(report.map(|r| (role, r)));
     }
     // Interrupted before the arm started, a run did no step; otherwise the arm always reports.
@@ -142,10 +155,7 @@ pub fn compose(
         Some((_, arm)) => arm.ticks,
         None if interrupted => 0,
         None => {
-            return Err(format!(
-                "{}: the arm wrote no results (see logs/arm.log)",
-                dir.join("results").display()
-            ));
+            return Err(SummaryError::NoArmResults { results: dir.join("results") });
         }
     };
     let latency_ns = common.iter().flat_map(|(_, r)| r.latency_ns.clone()).collect();

@@ -16,6 +16,9 @@ pub enum RecordError {
     /// A topic name that cannot be registered, or one registered with another payload type.
     #[error("{path}: cannot add topic `{topic}`: {why}")]
     Topic { path: PathBuf, topic: String, why: String },
+    /// A topic that the recording's mirror (the live view) refused to offer.
+    #[error("{path}: cannot add topic `{topic}`: {source}")]
+    Mirror { path: PathBuf, topic: String, source: super::MirrorError },
     /// A [`super::TopicId`] of another recording.
     #[error("{path}: unknown topic id {id}")]
     UnknownTopic { path: PathBuf, id: usize },

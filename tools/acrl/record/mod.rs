@@ -36,6 +36,6 @@ pub use segment::{
     FIRST_SEGMENT, Recovery, Segment, read_segment, read_segments, recover, run_segments, segments,
 };
 pub use writer::{
-    CONFIG_METADATA, GAPS_TOPIC, Mirror, PROFILE, RECORDING_METADATA, RUN_METADATA, Recording,
+    CONFIG_METADATA, GAPS_TOPIC, Mirror, MirrorError, PROFILE, RECORDING_METADATA, RUN_METADATA, Recording,
     RecordingSummary, SegmentFacts, TopicFacts, TopicId,
 };

@@ -66,9 +66,24 @@ pub const MESSAGE_OVERHEAD: u64 = 1 + 8 + 2 + 4 + 8 + 8 + 16;
 /// is told of each channel once, then handed each message's CDR bytes. It must not block.
 pub trait Mirror {
     /// A channel of the recording: topic with the slash, schema name, `ros2msg` definition.
-    fn add_channel(&mut self, topic: &str, schema_name: &str, definition: &str) -> Result<(), String>;
+    fn add_channel(&mut self, topic: &str, schema_name: &str, definition: &str) -> Result<(), MirrorError>;
     /// A message on the `index`-th channel added, with its log time.
     fn log(&mut self, index: usize, cdr: &[u8], log_time_ns: u64);
+}
+
+/// Why a mirror could not offer a channel of the recording; the recording stops with it.
+#[derive(Debug, thiserror::Error)]
+pub enum MirrorError {
+    /// The mirror refused the topic's channel (the mirror's own error kept as the source).
+    #[error("{mirror}: cannot offer {topic}: {source}")]
+    Channel {
+        /// Which mirror, as its messages name it (`live view`).
+        mirror: &'static str,
+        /// The topic, with the slash.
+        topic: String,
+        /// The mirror's reason.
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
 }
 
 /// A recording's mirror and the mirror's index of each MCAP channel id.
@@ -306,10 +321,10 @@ impl Recording {
             .add_channel(schema, topic, "cdr", &BTreeMap::new())
             .map_err(|e| self.error(format!("cannot add topic {topic}"), e))?;
         if let Some((mirror, index)) = &mut self.mirror {
-            mirror.add_channel(topic, schema_name, definition).map_err(|why| RecordError::Topic {
+            mirror.add_channel(topic, schema_name, definition).map_err(|source| RecordError::Mirror {
                 path: self.path.clone(),
                 topic: topic.into(),
-                why,
+                source,
             })?;
             index.insert(channel, index.len());
         }

@@ -231,7 +231,7 @@ pub fn run(ctx: &mut Session) -> Result<u64, RoleError> {
              this keyboard, hand it over first: acrl swap --run {run} feedback keyboard"
         )));
     }
-    let bindings = KeyBindings::new(&cfg.feedback).map_err(RoleError::Usage)?;
+    let bindings = KeyBindings::new(&cfg.feedback).map_err(|e| RoleError::Usage(e.to_string()))?;
     // After a simulated teacher: a generation above its (the reward process and the recorder
     // take the newest), so that no press is taken for one of its messages even where its last
     // state on disk is older than its last message; and the sequence above its messages.

@@ -36,9 +36,12 @@ use std::sync::atomic::{AtomicI32, Ordering};
 use std::time::{Duration, Instant};
 use tracing::{debug, info, warn};
 
+mod error;
 mod folder;
 mod restart;
 mod swap;
+
+pub use error::SupervisorError;
 
 use folder::{check_folder, prepare_folder};
 
@@ -133,21 +136,19 @@ impl Slot {
 }
 
 /// Runs the whole pipeline and returns the summary it wrote.
-pub fn run(plan: &RunPlan) -> Result<summary::RunSummary, String> {
+pub fn run(plan: &RunPlan) -> Result<summary::RunSummary, SupervisorError> {
     crate::logging::init("supervisor");
     ipc::init_logging();
     ipc::config()?;
     record_stop_signal()?;
     let name = plan.name.as_str();
-    check_run_name(name)?;
+    check_run_name(name).map_err(SupervisorError::BadName)?;
     if plan.cfg.run.human == HumanSource::Keyboard {
         if plan.cfg.run.mode == Mode::Lockstep {
-            return Err(
-                "--human keyboard needs --mode realtime: a person cannot keep up with lockstep".into()
-            );
+            return Err(SupervisorError::KeyboardLockstep);
         }
         if !crate::dashboard::is_tty() {
-            return Err(super::roles::keyboard::NO_TTY.into());
+            return Err(SupervisorError::NoTty);
         }
     }
     // Leftovers of a killed earlier run are removed before anything else.
@@ -160,25 +161,23 @@ pub fn run(plan: &RunPlan) -> Result<summary::RunSummary, String> {
     let mut live = ipc::live_nodes(&format!("acrl/{name}/"));
     live.retain(|(node, _)| !node.starts_with(&format!("acrl/{name}/{CLI_NODE_PREFIX}")));
     if !live.is_empty() {
-        let pids: Vec<String> = live.iter().map(|(n, p)| format!("{n} (pid {p})")).collect();
-        return Err(format!(
-            "a run named '{name}' is already running: {}; choose another --name",
-            pids.join(", ")
-        ));
+        let nodes = live.iter().map(|(n, p)| format!("{n} (pid {p})")).collect();
+        return Err(SupervisorError::AlreadyRunning { run: name.to_string(), nodes });
     }
-    check_folder(&plan.out, &plan.cfg, plan.record).map_err(|e| e.to_string())?;
-    prepare_folder(&plan.out, &plan.cfg, plan.fresh).map_err(|e| e.to_string())?;
-    let dir = std::fs::canonicalize(&plan.out).map_err(|e| format!("{}: {e}", plan.out.display()))?;
+    check_folder(&plan.out, &plan.cfg, plan.record)?;
+    prepare_folder(&plan.out, &plan.cfg, plan.fresh)?;
+    let dir = std::fs::canonicalize(&plan.out)
+        .map_err(|source| SupervisorError::RunFolder { path: plan.out.clone(), source })?;
 
     let outcome = Supervisor::new(plan, &dir).and_then(|mut s| s.supervise());
     // Whatever happened, nothing of this run stays in shared memory: the same cleanup as the
     // last of a dead supervisor's roles does, which waits for what is still settling.
     super::orphan::clean_up_after_the_run();
     let (processes, interrupted) = outcome?;
-    let recording = summary::recording(&dir).map_err(|e| e.to_string())?;
+    let recording = summary::recording(&dir)?;
     let summary = summary::compose(&plan.cfg, name, &dir, &processes, interrupted, recording)?;
     let path = summary::summary_path(&dir);
-    super::results::write_json(&path, &summary).map_err(|e| e.to_string())?;
+    super::results::write_json(&path, &summary)?;
     Ok(summary)
 }
 
@@ -193,7 +192,7 @@ pub fn stop_signal() -> Option<i32> {
 
 /// Notes which of SIGINT and SIGTERM arrives; iceoryx2's handler, which stops the run, tells
 /// only that one did. Installed after iceoryx2's, which it then calls.
-fn record_stop_signal() -> Result<(), String> {
+fn record_stop_signal() -> Result<(), SupervisorError> {
     super::orphan::take_termination_requests()?;
     for sig in [Signal::INT, Signal::TERM] {
         let number = sig.as_raw();
@@ -201,7 +200,7 @@ fn record_stop_signal() -> Result<(), String> {
         unsafe {
             signal_hook_registry::register(number, move || STOP_SIGNAL.store(number, Ordering::Relaxed))
         }
-        .map_err(|e| format!("cannot watch for {sig:?}: {e}"))?;
+        .map_err(|source| SupervisorError::StopSignal { signal: sig, source })?;
     }
     Ok(())
 }
@@ -279,11 +278,11 @@ struct Supervisor<'a> {
 }
 
 impl<'a> Supervisor<'a> {
-    fn new(plan: &'a RunPlan, dir: &'a Path) -> Result<Self, String> {
+    fn new(plan: &'a RunPlan, dir: &'a Path) -> Result<Self, SupervisorError> {
         let name = plan.name.as_str();
         let ipc = Ipc::new(name, "supervisor")?;
         let info = RunInfo::new(dir, now_ns(), std::process::id())
-            .ok_or_else(|| format!("the run folder path {} is too long", dir.display()))?;
+            .ok_or_else(|| SupervisorError::PathTooLong { path: dir.to_path_buf() })?;
         let info_out = ipc.outbox::<RunInfo>(Topic::Info)?;
         info_out.send(info)?;
         let sources_out = ipc.outbox::<Sources>(Topic::Sources)?;
@@ -296,13 +295,22 @@ impl<'a> Supervisor<'a> {
         let control = service_name(name, Topic::Control);
         let server = ipc
             .node()
-            .service_builder(&ServiceName::new(&control).map_err(|e| format!("{control}: {e:?}"))?)
+            .service_builder(&ServiceName::new(&control).map_err(|e| SupervisorError::ControlName {
+                service: control.clone(),
+                detail: format!("{e:?}"),
+            })?)
             .request_response::<ControlRequest, ControlResponse>()
             .open_or_create()
-            .map_err(|e| format!("cannot create the control service {control}: {e:?}"))?
+            .map_err(|e| SupervisorError::ControlCreate {
+                service: control.clone(),
+                detail: format!("{e:?}"),
+            })?
             .server_builder()
             .create()
-            .map_err(|e| format!("cannot serve {control}: {e:?}"))?;
+            .map_err(|e| SupervisorError::ControlServe {
+                service: control.clone(),
+                detail: format!("{e:?}"),
+            })?;
         let mut slots = BTreeMap::new();
         for role in Role::EVERY {
             let wanted = match role {
@@ -343,7 +351,7 @@ impl<'a> Supervisor<'a> {
         Ok(me)
     }
 
-    fn announce_sources(&mut self) -> Result<(), String> {
+    fn announce_sources(&mut self) -> Result<(), SupervisorError> {
         let now = now_ns();
         self.sources_seq += 1;
         self.sources_out.send(Sources {
@@ -357,7 +365,7 @@ impl<'a> Supervisor<'a> {
     }
 
     /// Starts the next generation of `role`'s process.
-    fn spawn(&mut self, role: Role) -> Result<(), String> {
+    fn spawn(&mut self, role: Role) -> Result<(), SupervisorError> {
         let slot = self.slots.get_mut(&role).expect("a wanted role");
         let generation = slot.next_generation;
         slot.next_generation += 1;
@@ -367,13 +375,13 @@ impl<'a> Supervisor<'a> {
             .create(true)
             .append(true)
             .open(&log_path)
-            .map_err(|e| format!("{}: {e}", log_path.display()))?;
-        let err = log.try_clone().map_err(|e| format!("{}: {e}", log_path.display()))?;
+            .map_err(|source| SupervisorError::Log { path: log_path.clone(), source })?;
+        let err =
+            log.try_clone().map_err(|source| SupervisorError::Log { path: log_path.clone(), source })?;
         let mut cmd = match source.as_deref().and_then(|s| s.strip_prefix(EXEC_PREFIX)) {
             Some(command) => users_process(command, role, &self.plan.name, generation),
             None => {
-                let exe =
-                    std::env::current_exe().map_err(|e| format!("cannot find the acrl executable: {e}"))?;
+                let exe = std::env::current_exe().map_err(SupervisorError::NoExecutable)?;
                 let mut cmd = Command::new(exe);
                 cmd.args([role.name(), "--run", &self.plan.name, "--generation", &generation.to_string()]);
                 if let Some(s) = &source {
@@ -391,8 +399,7 @@ impl<'a> Supervisor<'a> {
         } else {
             cmd.stdin(Stdio::null()).stdout(log);
         }
-        let child =
-            cmd.stderr(err).spawn().map_err(|e| format!("cannot start the {} process: {e}", role.name()))?;
+        let child = cmd.stderr(err).spawn().map_err(|source| SupervisorError::Start { role, source })?;
         slot.last_pid = child.id();
         debug!(
             "started the {} process: pid {}, generation {generation}{}",
@@ -423,7 +430,11 @@ impl<'a> Supervisor<'a> {
     }
 
     /// Takes the roles' announcements.
-    fn take_status(&mut self, status_in: &ipc::Inbox<RoleStatus>, bar: &ProgressBar) -> Result<(), String> {
+    fn take_status(
+        &mut self,
+        status_in: &ipc::Inbox<RoleStatus>,
+        bar: &ProgressBar,
+    ) -> Result<(), SupervisorError> {
         while let Some(st) = status_in.receive()? {
             let Some(role) = Role::from_code(st.role) else { continue };
             let Some(p) = self.procs.iter_mut().find(|p| p.role == role && p.generation == st.generation)
@@ -525,11 +536,11 @@ impl<'a> Supervisor<'a> {
         status_in: &ipc::Inbox<RoleStatus>,
         ws: &WaitSet<Svc>,
         bar: &ProgressBar,
-    ) -> Result<bool, String> {
+    ) -> Result<bool, SupervisorError> {
         // Each restart gives the roles the whole time again.
         let mut until = Instant::now() + READY_TIMEOUT;
         loop {
-            let pending: Vec<&str> = roles
+            let pending: Vec<&'static str> = roles
                 .iter()
                 .filter(|r| !self.current(**r).is_some_and(|p| p.ready))
                 .map(|r| r.name())
@@ -538,7 +549,7 @@ impl<'a> Supervisor<'a> {
                 return Ok(false);
             }
             if Instant::now() > until {
-                return Err(format!("roles did not become ready: {}", pending.join(", ")));
+                return Err(SupervisorError::NotReady { roles: pending });
             }
             self.info_out.refresh();
             self.recorded_out.refresh();
@@ -562,11 +573,11 @@ impl<'a> Supervisor<'a> {
                 return Err(self.no_space_message(*role));
             }
             if let Some((role, status, _)) = crashed.iter().find(|(_, status, _)| status.signal().is_none()) {
-                return Err(format!(
-                    "the {} process exited during start-up ({status}):\n{}",
-                    role.name(),
-                    log_tail(self.dir, *role)
-                ));
+                return Err(SupervisorError::StartupExit {
+                    role: *role,
+                    status: *status,
+                    log: log_tail(self.dir, *role),
+                });
             }
             self.schedule_restarts(crashed)?;
             if self.restart_due()? > 0 {
@@ -576,11 +587,15 @@ impl<'a> Supervisor<'a> {
     }
 
     /// Runs the pipeline to its end; returns the processes and whether it was interrupted.
-    fn supervise(&mut self) -> Result<(Vec<Process>, bool), String> {
+    fn supervise(&mut self) -> Result<(Vec<Process>, bool), SupervisorError> {
         let status_in = self.ipc.inbox::<RoleStatus>(Topic::Status, 1024)?;
         let ws = waitset()?;
-        let _status_guard = ws.attach_notification(status_in.listener()).map_err(|e| format!("{e:?}"))?;
-        let _tick = ws.attach_interval(SUPERVISOR_PERIOD).map_err(|e| format!("{e:?}"))?;
+        let _status_guard = ws
+            .attach_notification(status_in.listener())
+            .map_err(|e| SupervisorError::Attach { detail: format!("{e:?}") })?;
+        let _tick = ws
+            .attach_interval(SUPERVISOR_PERIOD)
+            .map_err(|e| SupervisorError::Attach { detail: format!("{e:?}") })?;
         let cfg = &self.plan.cfg;
         // The keyboard's dashboard has the terminal: no progress bar over it.
         let bar = if self.plan.progress && self.human != HumanSource::Keyboard {
@@ -595,7 +610,7 @@ impl<'a> Supervisor<'a> {
             ProgressBar::hidden()
         };
         let roles: Vec<Role> = self.slots.keys().copied().collect();
-        let result = (|| -> Result<bool, String> {
+        let result = (|| -> Result<bool, SupervisorError> {
             // Consumers first, then the arm, which starts the clock.
             let others: Vec<Role> =
                 Role::EVERY.into_iter().filter(|r| *r != Role::Arm && roles.contains(r)).collect();

@@ -6,7 +6,7 @@ use super::*;
 
 impl Supervisor<'_> {
     /// Reaps exited processes and schedules restarts. An error ends the run.
-    pub(super) fn reap(&mut self) -> Result<(), String> {
+    pub(super) fn reap(&mut self) -> Result<(), SupervisorError> {
         let crashed = self.collect_exits();
         self.schedule_restarts(crashed)
     }
@@ -65,7 +65,10 @@ impl Supervisor<'_> {
 
     /// Schedules the restart of each crashed role by its policy, with backoff. An error ends
     /// the run.
-    pub(super) fn schedule_restarts(&mut self, crashed: Vec<(Role, ExitStatus, bool)>) -> Result<(), String> {
+    pub(super) fn schedule_restarts(
+        &mut self,
+        crashed: Vec<(Role, ExitStatus, bool)>,
+    ) -> Result<(), SupervisorError> {
         for (role, status, cut_short) in crashed {
             // A full disk: restarting would fail the same way; the run stops with the cause.
             if status.code() == Some(NO_SPACE_EXIT.into()) {
@@ -103,19 +106,20 @@ impl Supervisor<'_> {
                         .send(Recorded { header: Header::new(Recorded::UNRECORDED, now, now) })?;
                     continue;
                 }
-                return Err(format!(
-                    "the {} process exited ({status}) and its restart policy is {policy:?}:\n{}",
-                    role.name(),
-                    log_tail(self.dir, role)
-                ));
+                return Err(SupervisorError::NotRestarted {
+                    role,
+                    status,
+                    policy,
+                    log: log_tail(self.dir, role),
+                });
             }
             if slot.restarts >= self.plan.cfg.supervisor.max_restarts {
-                return Err(format!(
-                    "the {} process exited ({status}) after {} restarts, the limit:\n{}",
-                    role.name(),
-                    slot.restarts,
-                    log_tail(self.dir, role)
-                ));
+                return Err(SupervisorError::RestartLimit {
+                    role,
+                    status,
+                    restarts: slot.restarts,
+                    log: log_tail(self.dir, role),
+                });
             }
             let sv = &self.plan.cfg.supervisor;
             let delay = (sv.backoff_ms * 2f64.powi(slot.failing.min(16) as i32)).min(sv.max_backoff_ms);
@@ -142,7 +146,7 @@ impl Supervisor<'_> {
         role: Role,
         status: ExitStatus,
         cut_short: bool,
-    ) -> Result<(), String> {
+    ) -> Result<(), SupervisorError> {
         let killed = cut_short || status.signal() == Some(Signal::KILL.as_raw());
         let failure = (!killed).then(|| format!("{status}: {}", last_message(self.dir, role)));
         let tick = self.procs.iter().filter(|p| p.role == role).map(|p| p.tick).max().unwrap_or(0);
@@ -162,31 +166,23 @@ impl Supervisor<'_> {
         if slot.same_failures >= limit {
             let tail = log_tail(self.dir, role);
             let said = if tail.is_empty() { String::new() } else { format!(":\n{tail}") };
-            return Err(format!(
-                "the {} process failed the same way {limit} times in a row ({status}), and is not \
-                 restarted again (supervisor.max_same_failures){said}",
-                role.name(),
-            ));
+            return Err(SupervisorError::SameFailure { role, limit, status, said });
         }
         Ok(())
     }
 
-    /// The one message of a run stopped by a full disk: the role's own (its log's last line
-    /// names the file and the free space), or, if the disk was too full for that line, the run
-    /// folder and its free space.
-    pub(super) fn no_space_message(&self, role: Role) -> String {
+    /// The one error of a run stopped by a full disk; its cause is the role's own message (its
+    /// log's last line names the file and the free space), or, if the disk was too full for
+    /// that line, the run folder and its free space.
+    pub(super) fn no_space_message(&self, role: Role) -> SupervisorError {
         let said = last_message(self.dir, role);
         let cause =
             if said.contains("no space left") { said } else { storage::NoSpace::at(self.dir).to_string() };
-        format!(
-            "the {} process could not write: {cause}; the run stops (the state files and the finished \
-             recording segments are kept: free some space and run again with the same --name and --out to resume)",
-            role.name()
-        )
+        SupervisorError::NoSpace { role, cause }
     }
 
     /// Starts the restarts whose time has come; returns how many.
-    pub(super) fn restart_due(&mut self) -> Result<usize, String> {
+    pub(super) fn restart_due(&mut self) -> Result<usize, SupervisorError> {
         let now = Instant::now();
         let due: Vec<Role> = self
             .slots

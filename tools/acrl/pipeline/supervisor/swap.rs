@@ -6,7 +6,7 @@ use super::*;
 
 impl Supervisor<'_> {
     /// A newer reward generation has delivered: the older ones go.
-    pub(super) fn complete_reward_swap(&mut self, generation: u32) -> Result<(), String> {
+    pub(super) fn complete_reward_swap(&mut self, generation: u32) -> Result<(), SupervisorError> {
         if generation <= self.reward_generation && self.reward_generation != 0 {
             return Ok(());
         }
@@ -30,14 +30,16 @@ impl Supervisor<'_> {
     }
 
     /// Answers `acrl status` and carries out `acrl swap`.
-    pub(super) fn serve_control(&mut self) -> Result<(), String> {
-        while let Some(request) = self.server.receive().map_err(|e| format!("control service: {e:?}"))? {
+    pub(super) fn serve_control(&mut self) -> Result<(), SupervisorError> {
+        while let Some(request) =
+            self.server.receive().map_err(|e| SupervisorError::ControlReceive { detail: format!("{e:?}") })?
+        {
             let req = *request;
             let message = match req.kind {
                 ControlRequest::STATUS => Ok(String::new()),
                 ControlRequest::SWAP_REWARD => self.swap_reward(req.arg, req.command()),
                 ControlRequest::SWAP_FEEDBACK => self.swap_feedback(req.arg, req.command()),
-                k => Err(format!("unknown request {k}")),
+                kind => Err(SupervisorError::UnknownRequest { kind }),
             };
             let mut resp = self.status();
             match message {
@@ -45,23 +47,27 @@ impl Supervisor<'_> {
                     resp.ok = 1;
                     resp.set_message(&m);
                 }
-                Err(m) => resp.set_message(&m),
+                Err(e) => resp.set_message(&e.to_string()),
             }
             let _ = request.send_copy(resp);
         }
         Ok(())
     }
 
-    pub(super) fn swap_reward(&mut self, code: u32, command: Option<&str>) -> Result<String, String> {
+    pub(super) fn swap_reward(
+        &mut self,
+        code: u32,
+        command: Option<&str>,
+    ) -> Result<String, SupervisorError> {
         let source = match (code, command) {
             (EXTERNAL_SOURCE, Some(c)) => format!("{EXEC_PREFIX}{c}"),
             (EXTERNAL_SOURCE, None) => {
-                return Err("no command given for an exec: reward source".into());
+                return Err(SupervisorError::NoCommand { what: "reward" });
             }
             _ => u8::try_from(code)
                 .ok()
                 .and_then(RewardSource::from_code)
-                .ok_or_else(|| format!("unknown reward source {code}"))?
+                .ok_or(SupervisorError::UnknownReward { code })?
                 .name()
                 .to_string(),
         };
@@ -70,23 +76,27 @@ impl Supervisor<'_> {
             .iter()
             .any(|p| p.role == Role::Reward && p.exit.is_none() && p.generation > self.reward_generation)
         {
-            return Err("a reward swap is already under way".into());
+            return Err(SupervisorError::SwapUnderWay);
         }
         self.slots.get_mut(&Role::Reward).expect("the reward role").source = Some(source.clone());
         self.spawn(Role::Reward)?;
         Ok(format!("starting a {source} reward process; the current one stops once it delivers"))
     }
 
-    pub(super) fn swap_feedback(&mut self, code: u32, command: Option<&str>) -> Result<String, String> {
+    pub(super) fn swap_feedback(
+        &mut self,
+        code: u32,
+        command: Option<&str>,
+    ) -> Result<String, SupervisorError> {
         // A teacher of the user's takes the simulated teacher's place in the protocol.
         let users = match (code, command) {
             (EXTERNAL_SOURCE, Some(c)) => Some(format!("{EXEC_PREFIX}{c}")),
-            (EXTERNAL_SOURCE, None) => return Err("no command given for an exec: feedback source".into()),
+            (EXTERNAL_SOURCE, None) => return Err(SupervisorError::NoCommand { what: "feedback" }),
             _ => None,
         };
         let human = match users {
             Some(_) => HumanSource::Teacher,
-            None => HumanSource::from_code(code).ok_or_else(|| format!("unknown feedback source {code}"))?,
+            None => HumanSource::from_code(code).ok_or(SupervisorError::UnknownFeedback { code })?,
         };
         let name = self.plan.name.clone();
         // Whatever feedback process runs now goes; a new teacher takes over its state.
