@@ -1,8 +1,11 @@
 //! The bridge between a run and Zenoh: what a run's `bridge` role publishes for other hosts,
-//! in rmw_zenoh's conventions so that ROS 2 (Jazzy and later, `rmw_zenoh_cpp`) sees it. It
+//! and the teacher's presses it takes from them, in rmw_zenoh's conventions so that ROS 2
+//! (Jazzy and later, `rmw_zenoh_cpp`) sees and drives it. It
 //! links the node crate and Zenoh, nothing of the supervisor or the analysis.
 
+pub mod inbound;
 pub mod role;
 pub mod ros2;
+pub mod teacher;
 
 pub use role::Bridge;

@@ -6,8 +6,13 @@
 //! what the bridge has not taken, so a slow or absent network never holds the loop up. Zenoh
 //! drops what its link cannot carry (congestion control `drop`) rather than block the bridge.
 //! Woken by each joint state, it publishes at once; a sample it missed is counted.
+//!
+//! With `bridge.feedback` it also takes a teacher's presses from ROS 2's `/feedback`
+//! ([`crate::teacher`]), judged and counted on each turn.
 
+use crate::inbound::TopicCounts;
 use crate::ros2::{self, JOINT_STATE, NodeTokenParts};
+use crate::teacher::RemoteTeacher;
 use acrl_node::ipc::Reader;
 use acrl_node::runtime::reader::{Ending, Next, ReaderRole, Turn};
 use acrl_node::runtime::{RoleError, Session};
@@ -35,6 +40,8 @@ pub struct BridgeState {
     pub published: u64,
     /// Joint states overwritten before the bridge took them.
     pub missed: u64,
+    /// What became of the samples received on `/feedback`.
+    pub feedback: TopicCounts,
 }
 
 /// What the bridge reports at the end.
@@ -48,6 +55,11 @@ pub struct BridgeResults {
     pub missed: u64,
     /// The Zenoh session's id, as `ros2` tools show it.
     pub zid: String,
+    /// With `bridge.feedback`: the key expression of `/feedback` and what became of its samples.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub feedback_key: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub feedback: Option<TopicCounts>,
 }
 
 /// Why the bridge could not start.
@@ -83,6 +95,8 @@ pub struct Bridge {
     publisher: Publisher<'static>,
     /// Kept for the bridge's life: dropping a token takes its entity out of the ROS 2 graph.
     _tokens: Vec<LivelinessToken>,
+    /// With `bridge.feedback`, the teacher on ROS 2 (declared after the session it uses).
+    teacher: Option<RemoteTeacher>,
     session: zenoh::Session,
     key: String,
     names: Vec<String>,
@@ -135,8 +149,17 @@ impl Bridge {
             z.declare_publisher(key.clone()).congestion_control(CongestionControl::Drop).wait().map_err(
                 |e| BridgeError::Declare { what: "the publisher", key: key.clone(), detail: e.to_string() },
             )?;
+        let mut announced = vec![node.node_token(), node.publisher_token(1, JOINT_STATES, &JOINT_STATE)];
+        let teacher = if p.feedback {
+            let (teacher, token) = RemoteTeacher::open(session, &z, &node)?;
+            announced.push(token);
+            tracing::info!("presses from {}", teacher.key);
+            Some(teacher)
+        } else {
+            None
+        };
         let mut tokens = Vec::new();
-        for token in [node.node_token(), node.publisher_token(1, JOINT_STATES, &JOINT_STATE)] {
+        for token in announced {
             let declared = z.liveliness().declare_token(token.clone()).wait();
             tokens.push(declared.map_err(|e| BridgeError::Declare {
                 what: "the liveliness token",
@@ -149,6 +172,7 @@ impl Bridge {
             joints: session.ipc.watch_reader(Topic::JointState)?,
             publisher,
             _tokens: tokens,
+            teacher,
             session: z,
             key,
             names: session.cfg.joints().iter().map(|j| j.name.clone()).collect(),
@@ -211,8 +235,13 @@ impl ReaderRole for Bridge {
 
     fn woken(&mut self, st: &mut BridgeState, stop: bool) -> Result<Turn, RoleError> {
         let n = self.publish_pending(st)?;
+        let before = st.feedback;
+        if let Some(teacher) = &mut self.teacher {
+            teacher.take(&mut st.feedback)?;
+        }
+        let changed = n > 0 || st.feedback != before;
         let next = if self.ended || stop { Next::Close } else { Next::Wait };
-        Ok(Turn { save: (n > 0).then(|| self.last_tick.unwrap_or(0)), progressed: n > 0, next })
+        Ok(Turn { save: changed.then(|| self.last_tick.unwrap_or(0)), progressed: n > 0, next })
     }
 
     fn closing(&mut self, st: &mut BridgeState, _wait: &mut dyn FnMut(Duration)) -> Result<(), RoleError> {
@@ -226,7 +255,10 @@ impl ReaderRole for Bridge {
             published: st.published,
             missed: st.missed,
             zid,
+            feedback_key: self.teacher.as_ref().map(|t| t.key.clone()),
+            feedback: self.teacher.as_ref().map(|_| st.feedback),
         };
+        drop(self.teacher);
         let _ = self.session.close().wait();
         Ok(Ending { count: st.published, save: self.last_tick.unwrap_or(0), results, then: None })
     }

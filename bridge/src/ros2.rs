@@ -21,6 +21,12 @@ pub const JOINT_STATE: MessageType = MessageType {
     hash: "RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e",
 };
 
+/// `std_msgs/msg/Float64`: a teacher's press on `/feedback`, its value `r_h`.
+pub const FLOAT64: MessageType = MessageType {
+    dds_name: "std_msgs::msg::dds_::Float64_",
+    hash: "RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a",
+};
+
 /// The publisher QoS in a liveliness token: reliable, volatile, keep last 10, as ROS 2's
 /// default publisher (each field empty where it is rmw_zenoh's default).
 pub const DEFAULT_QOS: &str = "::,10:,:,:,,";
@@ -79,6 +85,18 @@ impl NodeTokenParts {
             mangle(ty.hash)
         )
     }
+
+    /// The token of the node's subscription number `entity` to `topic`, of type `ty` (`MS`),
+    /// with the QoS of ROS 2's default subscription.
+    pub fn subscriber_token(&self, entity: u32, topic: &str, ty: &MessageType) -> String {
+        format!(
+            "{}/{}/{}/{}/{DEFAULT_QOS}",
+            self.prefix(entity, "MS"),
+            mangle(topic),
+            mangle(ty.dds_name),
+            mangle(ty.hash)
+        )
+    }
 }
 
 /// The attachment of a sample, as rmw_zenoh reads it: the publisher's sequence number, the
@@ -99,6 +117,9 @@ pub fn gid_of(zid: [u8; 16], entity: u32) -> [u8; 16] {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use hiroz_schema::{
+        FieldDescription, FieldTypeDescription, TypeDescription, TypeDescriptionMsg, calculate_hash,
+    };
 
     #[test]
     fn joint_states_has_rmw_zenohs_key_expression() {
@@ -110,6 +131,54 @@ mod tests {
         assert_eq!(
             topic_keyexpr(3, "/arm/joint_states", &JOINT_STATE).split('/').nth(2),
             Some("joint_states")
+        );
+    }
+
+    /// A field of a type description: its name, REP 2011's type id, a nested type's name.
+    fn field(name: &str, type_id: u8, nested: &str) -> FieldDescription {
+        FieldDescription {
+            name: name.into(),
+            field_type: FieldTypeDescription::nested(type_id, nested),
+            default_value: String::new(),
+        }
+    }
+
+    fn rihs01(name: &str, fields: Vec<FieldDescription>, refs: Vec<TypeDescription>) -> String {
+        let type_description = TypeDescription { type_name: name.into(), fields };
+        calculate_hash(&TypeDescriptionMsg { type_description, referenced_type_descriptions: refs })
+            .to_rihs_string()
+    }
+
+    #[test]
+    fn the_type_hashes_are_rep_2011s_of_the_message_definitions() {
+        use hiroz_schema::TypeId;
+        let time = TypeDescription {
+            type_name: "builtin_interfaces/msg/Time".into(),
+            fields: vec![field("sec", TypeId::INT32, ""), field("nanosec", TypeId::UINT32, "")],
+        };
+        let header = TypeDescription {
+            type_name: "std_msgs/msg/Header".into(),
+            fields: vec![
+                field("stamp", TypeId::NESTED_TYPE, "builtin_interfaces/msg/Time"),
+                field("frame_id", TypeId::STRING, ""),
+            ],
+        };
+        // Referenced types in the order of their names, as REP 2011 has them.
+        let joint_state = rihs01(
+            "sensor_msgs/msg/JointState",
+            vec![
+                field("header", TypeId::NESTED_TYPE, "std_msgs/msg/Header"),
+                field("name", TypeId::STRING_UNBOUNDED_SEQUENCE, ""),
+                field("position", TypeId::FLOAT64_UNBOUNDED_SEQUENCE, ""),
+                field("velocity", TypeId::FLOAT64_UNBOUNDED_SEQUENCE, ""),
+                field("effort", TypeId::FLOAT64_UNBOUNDED_SEQUENCE, ""),
+            ],
+            vec![time, header],
+        );
+        assert_eq!(joint_state, JOINT_STATE.hash);
+        assert_eq!(
+            rihs01("std_msgs/msg/Float64", vec![field("data", TypeId::FLOAT64, "")], vec![]),
+            FLOAT64.hash
         );
     }
 
@@ -129,6 +198,9 @@ mod tests {
         assert_eq!(parts.len(), 13, "{token}");
         assert!(parts.iter().all(|p| !p.is_empty()), "{token}");
         assert_eq!((parts[5], parts[9], parts[12]), ("MP", "%joint_states", DEFAULT_QOS));
+        let sub = node.subscriber_token(2, "/feedback", &FLOAT64);
+        assert_eq!(sub.split('/').nth(5), Some("MS"), "{sub}");
+        assert!(sub.contains("/%feedback/std_msgs::msg::dds_::Float64_/RIHS01_705b"), "{sub}");
     }
 
     #[test]

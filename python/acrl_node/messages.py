@@ -144,6 +144,7 @@ class HumanFeedback(ctypes.Structure):
     CLOSED = 1
     TEACHER = 0
     KEYBOARD = 1
+    REMOTE = 2
     #: ``due_tick`` of a live press: the first tick after it arrives.
     NEXT_TICK = 2**64 - 1
     _fields_ = [

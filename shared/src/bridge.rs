@@ -1,6 +1,8 @@
 //! The `[bridge]` section: whether a run carries its topics to Zenoh (`acrl run --zenoh`), on
-//! which endpoints, and under which ROS 2 domain.
+//! which endpoints, under which ROS 2 domain, and whether it takes a teacher's presses from
+//! ROS 2's `/feedback`.
 
+use crate::Mode;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
@@ -28,6 +30,18 @@ pub struct BridgeParams {
     /// access control or any other setting of Zenoh's.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub zenoh_config: Option<PathBuf>,
+    /// Whether a person's presses come from ROS 2 (`std_msgs/msg/Float64` on `/feedback`, the
+    /// value `r_h`), taken as the keyboard's are while the run's feedback is a person's.
+    #[serde(default)]
+    pub feedback: bool,
+    /// A press older than this by its source time is dropped: it was meant for a moment that
+    /// has passed (a link that came back after an outage delivers such presses late).
+    #[serde(default = "default_max_age_ms")]
+    pub feedback_max_age_ms: u64,
+}
+
+fn default_max_age_ms() -> u64 {
+    2000
 }
 
 fn default_listen() -> Vec<String> {
@@ -42,6 +56,8 @@ impl Default for BridgeParams {
             connect: Vec::new(),
             domain_id: 0,
             zenoh_config: None,
+            feedback: false,
+            feedback_max_age_ms: default_max_age_ms(),
         }
     }
 }
@@ -51,5 +67,45 @@ impl BridgeParams {
     /// configuration, which stays as it was before the bridge existed).
     pub fn is_default(&self) -> bool {
         *self == Self::default()
+    }
+
+    /// Whether a person's presses come from ROS 2 through the bridge (no keyboard process then).
+    pub fn takes_presses(&self) -> bool {
+        self.enabled && self.feedback
+    }
+
+    /// Checks the section for a run in `mode`; the error names the key.
+    pub fn validate(&self, mode: Mode) -> Result<(), (&'static str, String)> {
+        if self.feedback && !self.enabled {
+            return Err((
+                "feedback",
+                "the presses come through the bridge: add --zenoh (bridge.enabled = true)".into(),
+            ));
+        }
+        if self.feedback && mode == Mode::Lockstep {
+            return Err((
+                "feedback",
+                "presses from ROS 2 are a person's, live, which a lockstep run cannot wait for: \
+                 use --mode realtime"
+                    .into(),
+            ));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presses_from_ros2_need_the_bridge_and_a_realtime_run() {
+        let p = BridgeParams { feedback: true, ..BridgeParams::default() };
+        let (key, problem) = p.validate(Mode::Realtime).unwrap_err();
+        assert!(key == "feedback" && problem.contains("--zenoh"), "{problem}");
+        let p = BridgeParams { enabled: true, ..p };
+        assert!(p.validate(Mode::Lockstep).unwrap_err().1.contains("--mode realtime"));
+        assert!(p.validate(Mode::Realtime).is_ok() && p.takes_presses());
+        assert!(!BridgeParams { enabled: true, ..BridgeParams::default() }.takes_presses());
     }
 }

@@ -369,6 +369,7 @@ impl Config {
         }
         self.devices.validate().map_err(|e| (at("devices", e.key), e.problem))?;
         self.realtime.validate().map_err(|e| (at("realtime", &e.key), e.problem))?;
+        self.bridge.validate(self.run.mode).map_err(|(key, problem)| (at("bridge", key), problem))?;
         self.validate_joints()
     }
 

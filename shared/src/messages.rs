@@ -262,7 +262,7 @@ pub struct HumanFeedback {
     pub value: f64,
     /// [`HumanFeedback::PRESS`] or [`HumanFeedback::CLOSED`].
     pub kind: u32,
-    /// [`HumanFeedback::TEACHER`] or [`HumanFeedback::KEYBOARD`].
+    /// [`HumanFeedback::TEACHER`], [`HumanFeedback::KEYBOARD`] or [`HumanFeedback::REMOTE`].
     pub source: u32,
     /// The generation of the feedback process (hot swap).
     pub generation: u32,
@@ -279,6 +279,8 @@ impl HumanFeedback {
     pub const TEACHER: u32 = 0;
     /// A person at the keyboard.
     pub const KEYBOARD: u32 = 1;
+    /// A teacher on ROS 2 (or another host), through the bridge.
+    pub const REMOTE: u32 = 2;
     /// `due_tick` of a live press: the first tick after it arrives.
     pub const NEXT_TICK: u64 = u64::MAX;
 }

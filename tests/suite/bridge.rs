@@ -1,12 +1,15 @@
 //! `acrl run --zenoh`: the run on Zenoh for ROS 2 and other hosts. A ROS 2 peer on a Zenoh
 //! session of its own, in another process (`tests/python/ros2_peer.py`, written apart from the
 //! bridge), finds the run's `/joint_states` through the liveliness tokens of the ROS 2 graph
-//! and decodes it as `sensor_msgs/msg/JointState`.
+//! and decodes it as `sensor_msgs/msg/JointState`; a ROS 2 teacher
+//! (`tests/python/ros2_teacher.py`) finds the bridge's subscription to `/feedback` and presses.
 
 use crate::common::{
     Progress, acrl, fail, isolated, kill9, leftovers, python, repo, role_processes, scratch, start_run,
     summary, wait_for, wait_past,
 };
+use acrl::record::read_topics;
+use acrl_shared::messages::HumanFeedback;
 use serde_json::Value;
 use std::path::Path;
 use std::process::{Child, Command, Output};
@@ -20,13 +23,16 @@ fn free_port() -> u16 {
 /// Starts a realtime run `name` whose bridge listens on a free loopback port, and waits until
 /// it ticks; the run and the bridge's endpoint.
 fn start_bridged_run(name: &str, dir: &Path) -> (Child, String) {
+    start_bridged_run_with(name, dir, &["--human", "none"])
+}
+
+/// As [`start_bridged_run`], with `args` added to `acrl run`'s.
+fn start_bridged_run_with(name: &str, dir: &Path, args: &[&str]) -> (Child, String) {
     let endpoint = format!("tcp/127.0.0.1:{}", free_port());
     let listen = format!("bridge.listen=[\"{endpoint}\"]");
-    let mut run = start_run(
-        name,
-        dir,
-        &["--mode", "realtime", "--steps", "100000", "--human", "none", "--zenoh", "--set", &listen],
-    );
+    let mut all = vec!["--mode", "realtime", "--steps", "100000", "--zenoh", "--set", &listen];
+    all.extend_from_slice(args);
+    let mut run = start_run(name, dir, &all);
     if wait_past(&mut run, name, 10) != Progress::Past {
         fail(run, dir, "the run did not tick");
     }
@@ -129,5 +135,65 @@ fn a_killed_bridge_is_restarted_and_publishes_again() {
     stop(name, run);
     assert!(peer.status.success(), "{found}\n{}", String::from_utf8_lossy(&peer.stderr));
     assert_eq!(bridge_process(&dir)["restarts"], 1);
+    assert_eq!(leftovers(), Vec::<String>::new());
+}
+
+#[test]
+fn a_ros2_teachers_presses_reach_the_reward_and_the_rest_is_dropped_and_counted() {
+    let _g = isolated();
+    let name = "zenoh-teacher";
+    let dir = scratch(name);
+    let args = ["--rate", "100", "--human", "keyboard", "--reward", "human", "--set", "bridge.feedback=true"];
+    let (run, endpoint) = start_bridged_run_with(name, &dir, &args);
+    let teacher = Command::new(python())
+        .arg(repo().join("tests").join("python").join("ros2_teacher.py"))
+        .args(["--connect", &endpoint, "--presses", "4"])
+        .output()
+        .unwrap();
+    let printed = String::from_utf8_lossy(&teacher.stdout).to_string();
+    let sent: Value = serde_json::from_str(&printed)
+        .unwrap_or_else(|e| panic!("{e}: {printed}\n{}", String::from_utf8_lossy(&teacher.stderr)));
+    assert!(teacher.status.success(), "{sent}\n{}", String::from_utf8_lossy(&teacher.stderr));
+    // The teacher found the bridge's subscription in the ROS 2 graph, with Float64's type hash.
+    assert!(sent["token"].as_str().unwrap().contains("/MS/%/%/acrl_bridge/%feedback/"), "{sent}");
+    assert_eq!(
+        sent["key"],
+        "0/feedback/std_msgs::msg::dds_::Float64_/\
+         RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a"
+    );
+    // The bridge logs each press it sends on: the run is stopped once all four are in.
+    let log = dir.join("logs").join("bridge.log");
+    let pressed = |n: usize| {
+        std::fs::read_to_string(&log).is_ok_and(|t| t.matches("from /feedback (press").count() >= n)
+    };
+    if !wait_for(Duration::from_secs(20), || pressed(4)) {
+        fail(run, &dir, "the bridge did not send the four presses on");
+    }
+    stop(name, run);
+
+    // Every sample counted by what became of it.
+    let results: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("results").join("bridge.json")).unwrap())
+            .unwrap();
+    let f = &results["feedback"];
+    let counted = ["taken", "duplicate", "malformed", "old", "refused", "not_taken", "overflow"]
+        .map(|k| f[k].as_u64().unwrap_or_else(|| panic!("no {k} in {results}")));
+    assert_eq!(
+        counted,
+        [4, 1, 2, 1, 1, 0, 0],
+        "taken, duplicate, malformed, old, refused, not taken, overflow"
+    );
+    // The presses went into the run as a remote person's, live, with the values sent.
+    let rec = read_topics(&dir.join("recording.mcap"), &["feedback", "reward"]).unwrap();
+    let source = rec["feedback"].column_u64("source").unwrap();
+    assert_eq!(source, vec![u64::from(HumanFeedback::REMOTE); 4]);
+    let due = rec["feedback"].column_u64("due_tick").unwrap();
+    assert!(due.iter().all(|&d| d == HumanFeedback::NEXT_TICK), "{due:?}");
+    let values = rec["feedback"].column("value").unwrap();
+    let expected: Vec<f64> = sent["values"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    assert_eq!(values, expected);
+    // And the human reward carried each of them.
+    let carried: u64 = rec["reward"].column_u64("presses").unwrap().iter().sum();
+    assert_eq!(carried, 4);
     assert_eq!(leftovers(), Vec::<String>::new());
 }

@@ -16,6 +16,7 @@ pub mod error;
 pub mod free;
 pub mod lifecycle;
 pub mod node;
+pub mod presses;
 pub mod reader;
 pub mod sequence;
 pub mod session;

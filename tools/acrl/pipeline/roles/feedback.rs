@@ -14,8 +14,8 @@
 //! there and was sent before the arm sensed tick `k`. In lockstep it waits for that action, so
 //! it sees what the in-process teacher sees; in realtime it waits at most a tick's period.
 
-use super::keyboard::SEQUENCE;
 use crate::pipeline::results::TeacherResults;
+use crate::pipeline::runtime::presses::SEQUENCE;
 use crate::pipeline::runtime::sequence::Sequence;
 use crate::pipeline::runtime::state::newest_saved;
 use crate::pipeline::runtime::tick::Saved;

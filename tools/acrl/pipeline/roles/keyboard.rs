@@ -13,13 +13,13 @@ use super::feedback::teacher_sequence;
 use crate::dashboard::{
     Chrome, DashboardState, KeyAction, KeyBindings, TerminalGuard, is_tty, render, terminal,
 };
-use crate::pipeline::ipc::{self, Inbox, Ipc, Outbox, Reader};
+use crate::pipeline::ipc::{self, Inbox, Ipc, Reader};
 use crate::pipeline::results::KeyboardResults;
-use crate::pipeline::runtime::sequence::Sequence;
+use crate::pipeline::runtime::presses::Presses;
 use crate::pipeline::runtime::wait::termination_requested;
 use crate::pipeline::runtime::{RoleError, Session};
 use acrl_shared::clock::now_ns;
-use acrl_shared::messages::{Action, Header, HumanFeedback, JointState, Reward, RoleStatus, Sources};
+use acrl_shared::messages::{Action, HumanFeedback, JointState, Reward, RoleStatus, Sources};
 use acrl_shared::services::{Role, Topic, node_name};
 
 use acrl_shared::{HumanSource, Mode};
@@ -29,12 +29,6 @@ use std::sync::mpsc::{SyncSender, TrySendError, sync_channel};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
-
-/// The name of the feedback topic's message sequence as the keyboard processes keep it
-/// (`state/keyboard.state`), above what the simulated teacher sent before them and what an
-/// earlier keyboard process of the run sent: the reward process and the recorder take every
-/// press of a person who left and came back.
-pub(super) const SEQUENCE: &str = "keyboard";
 
 /// The refusal without a terminal.
 pub const NO_TTY: &str = "keyboard feedback needs a terminal; use --human teacher for the simulated teacher";
@@ -109,34 +103,6 @@ impl Watch {
         drain(&self.actions, |s| state.on_action(s))?;
         drain(&self.rewards, |s| state.on_reward(s))?;
         drain(&self.status, |s| state.on_status(s))
-    }
-}
-
-/// Sends presses.
-struct Presser<'a> {
-    out: &'a Outbox<HumanFeedback>,
-    seq: Sequence,
-    generation: u32,
-    /// When the last press was published.
-    last_sent_ns: Option<u64>,
-}
-
-impl Presser<'_> {
-    /// Sends a live press of `value` for `joint` (or every joint) made at `t_press_ns`, and
-    /// wakes the reward process.
-    fn press(&mut self, value: f64, joint: u32, t_press_ns: u64) -> Result<(), RoleError> {
-        let header = Header::new(self.seq.take()?, t_press_ns, now_ns());
-        self.last_sent_ns = Some(header.t_pub_ns);
-        self.out.send(HumanFeedback {
-            header,
-            due_tick: HumanFeedback::NEXT_TICK,
-            value,
-            kind: HumanFeedback::PRESS,
-            source: HumanFeedback::KEYBOARD,
-            generation: self.generation,
-            joint,
-        })?;
-        Ok(())
     }
 }
 
@@ -225,6 +191,12 @@ pub fn run(ctx: &mut Session) -> Result<u64, RoleError> {
              needs a realtime run (acrl run --mode realtime)"
         )));
     }
+    if cfg.bridge.takes_presses() {
+        return Err(RoleError::Usage(format!(
+            "run {run} takes its presses from ROS 2 (bridge.feedback): a keyboard's would mix \
+             with them"
+        )));
+    }
     if let Some(pid) = feedback_process_staying(&ctx.ipc)? {
         return Err(RoleError::Usage(format!(
             "run {run} already has a feedback process (pid {pid}); to give its feedback from \
@@ -237,8 +209,8 @@ pub fn run(ctx: &mut Session) -> Result<u64, RoleError> {
     // state on disk is older than its last message; and the sequence above its messages.
     let teacher = teacher_sequence(ctx);
     ctx.generation = ctx.generation.max(teacher.map_or(0, |(g, _)| g + 1));
-    let seq = Sequence::open(ctx, SEQUENCE, teacher.map_or(0, |(_, next)| next))?;
-    let out = ctx.ipc.outbox::<HumanFeedback>(Topic::Feedback)?;
+    let mut presser =
+        Presses::open(ctx, ctx.generation, teacher.map_or(0, |(_, next)| next), HumanFeedback::KEYBOARD)?;
     let watch = Watch {
         joints: ctx.ipc.inbox(Topic::JointState, BUFFER)?,
         actions: ctx.ipc.inbox(Topic::Action, BUFFER)?,
@@ -246,7 +218,6 @@ pub fn run(ctx: &mut Session) -> Result<u64, RoleError> {
         status: ctx.ipc.inbox(Topic::Status, BUFFER)?,
     };
     let state = Arc::new(Mutex::new(DashboardState::new(&cfg, ctx.ipc.run())));
-    let mut presser = Presser { out: &out, seq, generation: ctx.generation, last_sent_ns: None };
     let mut swaps = SwapWatch::open(&ctx.ipc)?;
     swaps.swapped_to()?;
     ctx.announce(RoleStatus::READY, 0);
@@ -307,7 +278,7 @@ pub fn run(ctx: &mut Session) -> Result<u64, RoleError> {
     let exit = outcome?;
     if matches!(exit, Exit::Quit | Exit::RunEnded | Exit::SwappedOut(_)) {
         farewell(exit, &run, &lock(&state).numbers());
-        hand_over(&watch, &state, &ctx.ipc, presser.last_sent_ns)?;
+        hand_over(&watch, &state, &ctx.ipc, presser.last_sent_ns())?;
     }
     drop(watch);
     let s = lock(&state);

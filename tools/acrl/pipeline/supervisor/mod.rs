@@ -143,7 +143,8 @@ pub fn run(plan: &RunPlan) -> Result<summary::RunSummary, SupervisorError> {
     record_stop_signal()?;
     let name = plan.name.as_str();
     check_run_name(name).map_err(SupervisorError::BadName)?;
-    if plan.cfg.run.human == HumanSource::Keyboard {
+    // A person at this terminal, unless the presses come from ROS 2.
+    if plan.cfg.run.human == HumanSource::Keyboard && !plan.cfg.bridge.takes_presses() {
         if plan.cfg.run.mode == Mode::Lockstep {
             return Err(SupervisorError::KeyboardLockstep);
         }
@@ -314,7 +315,11 @@ impl<'a> Supervisor<'a> {
         let mut slots = BTreeMap::new();
         for role in Role::EVERY {
             let wanted = match role {
-                Role::Feedback => plan.cfg.run.human != HumanSource::None,
+                Role::Feedback => {
+                    let from_ros2 =
+                        plan.cfg.run.human == HumanSource::Keyboard && plan.cfg.bridge.takes_presses();
+                    plan.cfg.run.human != HumanSource::None && !from_ros2
+                }
                 Role::Record => plan.record,
                 Role::Bridge => plan.cfg.bridge.enabled,
                 _ => true,
@@ -598,7 +603,8 @@ impl<'a> Supervisor<'a> {
             .map_err(|e| SupervisorError::Attach { detail: format!("{e:?}") })?;
         let cfg = &self.plan.cfg;
         // The keyboard's dashboard has the terminal: no progress bar over it.
-        let bar = if self.plan.progress && self.human != HumanSource::Keyboard {
+        let person_here = self.human == HumanSource::Keyboard && !cfg.bridge.takes_presses();
+        let bar = if self.plan.progress && !person_here {
             let bar = ProgressBar::new(cfg.run.steps);
             bar.set_style(
                 ProgressStyle::with_template("{msg:>10} {bar:40} {pos}/{len} ticks  {per_sec}  eta {eta}")
