@@ -7,11 +7,13 @@
 //! drops what its link cannot carry (congestion control `drop`) rather than block the bridge.
 //! Woken by each joint state, it publishes at once; a sample it missed is counted.
 //!
-//! With `bridge.feedback` it also takes a teacher's presses from ROS 2's `/feedback`
+//! It publishes each role's health on `/diagnostics` too ([`crate::diagnostics`]). With
+//! `bridge.feedback` it also takes a teacher's presses from ROS 2's `/feedback`
 //! ([`crate::teacher`]), judged and counted on each turn.
 
+use crate::diagnostics::{self, DIAGNOSTICS, Diagnostics};
 use crate::inbound::TopicCounts;
-use crate::ros2::{self, JOINT_STATE, NodeTokenParts};
+use crate::ros2::{self, DIAGNOSTIC_ARRAY, JOINT_STATE, NodeTokenParts};
 use crate::teacher::RemoteTeacher;
 use acrl_node::ipc::Reader;
 use acrl_node::runtime::reader::{Ending, Next, ReaderRole, Turn};
@@ -49,6 +51,8 @@ pub struct BridgeState {
 pub struct BridgeResults {
     /// The topic's key expression.
     pub joint_states_key: String,
+    /// The key expression of `/diagnostics`.
+    pub diagnostics_key: String,
     /// Joint states published on Zenoh.
     pub published: u64,
     /// Joint states overwritten before the bridge took them (counted by their ticks).
@@ -95,7 +99,8 @@ pub struct Bridge {
     publisher: Publisher<'static>,
     /// Kept for the bridge's life: dropping a token takes its entity out of the ROS 2 graph.
     _tokens: Vec<LivelinessToken>,
-    /// With `bridge.feedback`, the teacher on ROS 2 (declared after the session it uses).
+    diagnostics: Diagnostics,
+    /// With `bridge.feedback`, the teacher on ROS 2.
     teacher: Option<RemoteTeacher>,
     session: zenoh::Session,
     key: String,
@@ -149,7 +154,12 @@ impl Bridge {
             z.declare_publisher(key.clone()).congestion_control(CongestionControl::Drop).wait().map_err(
                 |e| BridgeError::Declare { what: "the publisher", key: key.clone(), detail: e.to_string() },
             )?;
-        let mut announced = vec![node.node_token(), node.publisher_token(1, JOINT_STATES, &JOINT_STATE)];
+        let diagnostics = Diagnostics::open(session, &z)?;
+        let mut announced = vec![
+            node.node_token(),
+            node.publisher_token(1, JOINT_STATES, &JOINT_STATE),
+            node.publisher_token(diagnostics::ENTITY, DIAGNOSTICS, &DIAGNOSTIC_ARRAY),
+        ];
         let teacher = if p.feedback {
             let (teacher, token) = RemoteTeacher::open(session, &z, &node)?;
             announced.push(token);
@@ -172,6 +182,7 @@ impl Bridge {
             joints: session.ipc.watch_reader(Topic::JointState)?,
             publisher,
             _tokens: tokens,
+            diagnostics,
             teacher,
             session: z,
             key,
@@ -235,6 +246,7 @@ impl ReaderRole for Bridge {
 
     fn woken(&mut self, st: &mut BridgeState, stop: bool) -> Result<Turn, RoleError> {
         let n = self.publish_pending(st)?;
+        self.diagnostics.publish()?;
         let before = st.feedback;
         if let Some(teacher) = &mut self.teacher {
             teacher.take(&mut st.feedback)?;
@@ -252,6 +264,7 @@ impl ReaderRole for Bridge {
         let zid = self.session.zid().to_string();
         let results = BridgeResults {
             joint_states_key: self.key.clone(),
+            diagnostics_key: self.diagnostics.key.clone(),
             published: st.published,
             missed: st.missed,
             zid,

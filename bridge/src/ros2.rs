@@ -21,6 +21,12 @@ pub const JOINT_STATE: MessageType = MessageType {
     hash: "RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e",
 };
 
+/// `diagnostic_msgs/msg/DiagnosticArray`: each role's health on `/diagnostics`.
+pub const DIAGNOSTIC_ARRAY: MessageType = MessageType {
+    dds_name: "diagnostic_msgs::msg::dds_::DiagnosticArray_",
+    hash: "RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e",
+};
+
 /// `std_msgs/msg/Float64`: a teacher's press on `/feedback`, its value `r_h`.
 pub const FLOAT64: MessageType = MessageType {
     dds_name: "std_msgs::msg::dds_::Float64_",
@@ -173,9 +179,36 @@ mod tests {
                 field("velocity", TypeId::FLOAT64_UNBOUNDED_SEQUENCE, ""),
                 field("effort", TypeId::FLOAT64_UNBOUNDED_SEQUENCE, ""),
             ],
-            vec![time, header],
+            vec![time.clone(), header.clone()],
         );
         assert_eq!(joint_state, JOINT_STATE.hash);
+        let key_value = TypeDescription {
+            type_name: "diagnostic_msgs/msg/KeyValue".into(),
+            fields: vec![field("key", TypeId::STRING, ""), field("value", TypeId::STRING, "")],
+        };
+        let status = TypeDescription {
+            type_name: "diagnostic_msgs/msg/DiagnosticStatus".into(),
+            fields: vec![
+                field("level", TypeId::BYTE, ""),
+                field("name", TypeId::STRING, ""),
+                field("message", TypeId::STRING, ""),
+                field("hardware_id", TypeId::STRING, ""),
+                field("values", TypeId::NESTED_TYPE_UNBOUNDED_SEQUENCE, "diagnostic_msgs/msg/KeyValue"),
+            ],
+        };
+        let diagnostics = rihs01(
+            "diagnostic_msgs/msg/DiagnosticArray",
+            vec![
+                field("header", TypeId::NESTED_TYPE, "std_msgs/msg/Header"),
+                field(
+                    "status",
+                    TypeId::NESTED_TYPE_UNBOUNDED_SEQUENCE,
+                    "diagnostic_msgs/msg/DiagnosticStatus",
+                ),
+            ],
+            vec![time.clone(), status, key_value, header.clone()],
+        );
+        assert_eq!(diagnostics, DIAGNOSTIC_ARRAY.hash);
         assert_eq!(
             rihs01("std_msgs/msg/Float64", vec![field("data", TypeId::FLOAT64, "")], vec![]),
             FLOAT64.hash

@@ -5,11 +5,13 @@ it does what a ROS 2 node with rmw_zenoh does to find and read a topic, with the
 It connects to the bridge's endpoint, asks Zenoh's liveliness tokens of the ROS 2 graph
 (`@ros2_lv/<domain>/**`) until a publisher of the topic shows, takes the type and type hash
 from that token, subscribes to the key expression rmw_zenoh gives that topic and type, decodes
-`--count` samples as the type the token names, and prints one JSON object:
+`--count` samples as the type the token names (a JointState or a DiagnosticArray), and prints
+one JSON object:
 
     {"token": TOKEN, "node_tokens": [...], "key": KEY, "received": n,
      "samples": [{"name": [...], "position": [...], "velocity": [...], "stamp_ns": t,
-                  "received_ns": t}],
+                  "received_ns": t}],       (a DiagnosticArray: "status": [{"name", "level",
+                                             "message", "values": {key: value}}])
      "attachments": [{"seq": s, "source_ns": t, "gid_len": 16}]}
 """
 
@@ -87,15 +89,21 @@ def main():
             if out["received"] >= args.count:
                 return
             out["received"] += 1
-            out["samples"].append(
-                {
-                    "name": list(msg.name),
-                    "position": [float(x) for x in msg.position],
-                    "velocity": [float(x) for x in msg.velocity],
-                    "stamp_ns": msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec,
-                    "received_ns": received_ns,
-                }
-            )
+            decoded = {
+                "stamp_ns": msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec,
+                "received_ns": received_ns,
+            }
+            if msgtype == "diagnostic_msgs/msg/DiagnosticArray":
+                decoded["status"] = [
+                    {"name": st.name, "level": int(st.level), "message": st.message,
+                     "values": {kv.key: kv.value for kv in st.values}}
+                    for st in msg.status
+                ]
+            else:
+                decoded["name"] = list(msg.name)
+                decoded["position"] = [float(x) for x in msg.position]
+                decoded["velocity"] = [float(x) for x in msg.velocity]
+            out["samples"].append(decoded)
             if att is not None:
                 out["attachments"].append(read_attachment(bytes(att.to_bytes())))
             if out["received"] >= args.count:

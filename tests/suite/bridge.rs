@@ -41,9 +41,14 @@ fn start_bridged_run_with(name: &str, dir: &Path, args: &[&str]) -> (Child, Stri
 
 /// What `tests/python/ros2_peer.py` found on `endpoint` once it had `count` joint states.
 fn ros2_peer(endpoint: &str, count: usize) -> (Value, Output) {
+    ros2_peer_of(endpoint, "/joint_states", count)
+}
+
+/// What `tests/python/ros2_peer.py` found on `endpoint` once it had `count` samples of `topic`.
+fn ros2_peer_of(endpoint: &str, topic: &str, count: usize) -> (Value, Output) {
     let peer = Command::new(python())
         .arg(repo().join("tests").join("python").join("ros2_peer.py"))
-        .args(["--connect", endpoint, "--count", &count.to_string()])
+        .args(["--connect", endpoint, "--topic", topic, "--count", &count.to_string()])
         .output()
         .unwrap();
     let printed = String::from_utf8_lossy(&peer.stdout).to_string();
@@ -74,8 +79,10 @@ fn a_ros2_peer_finds_the_runs_joint_states_by_its_tokens_and_decodes_them() {
     let dir = scratch(name);
     let (run, endpoint) = start_bridged_run(name, &dir);
     let (found, peer) = ros2_peer(&endpoint, 20);
+    let (health, health_peer) = ros2_peer_of(&endpoint, "/diagnostics", 2);
     stop(name, run);
     assert!(peer.status.success(), "{found}\n{}", String::from_utf8_lossy(&peer.stderr));
+    assert!(health_peer.status.success(), "{health}\n{}", String::from_utf8_lossy(&health_peer.stderr));
 
     // Found through the graph: the node and its publisher, rmw_zenoh's key expression.
     let token = found["token"].as_str().unwrap();
@@ -108,6 +115,23 @@ fn a_ros2_peer_finds_the_runs_joint_states_by_its_tokens_and_decodes_them() {
     assert!(seqs.windows(2).all(|w| w[1] == w[0] + 1), "{seqs:?}");
     assert!(attachments.iter().all(|a| a["gid_len"] == 16), "{attachments:?}");
 
+    // Each role's health on /diagnostics, as ROS 2's DiagnosticArray: the loop's roles all
+    // running, none restarted.
+    assert_eq!(
+        health["key"],
+        "0/diagnostics/diagnostic_msgs::msg::dds_::DiagnosticArray_/\
+         RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e"
+    );
+    let last = &health["samples"][1]["status"];
+    for role in ["arm", "emg", "features", "reward", "learner", "record", "bridge"] {
+        let status = last.as_array().unwrap().iter().find(|s| s["name"] == format!("acrl: {role}"));
+        let status = status.unwrap_or_else(|| panic!("no status of the {role} in {last}"));
+        assert_eq!(
+            (status["level"].as_u64(), &status["values"]["state"]),
+            (Some(0), &Value::from("running")),
+            "{status}"
+        );
+    }
     // The bridge ran as a role, and counted what it published: at most every tick sensed.
     assert_eq!(bridge_process(&dir)["restarts"], 0);
     let results: Value =

@@ -16,13 +16,12 @@
 
 pub mod decode;
 pub mod error;
-pub mod health;
 pub mod interfaces;
 pub mod read;
 pub mod schema;
 pub mod segment;
 pub mod size;
-pub use acrl_shared::ros2::standard;
+pub use acrl_shared::ros2::{health, standard};
 pub mod writer;
 
 #[cfg(test)]

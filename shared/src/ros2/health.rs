@@ -1,9 +1,9 @@
-//! Each role's health as the recording's `/diagnostics` shows it: the newest status each role
+//! Each role's health as `/diagnostics` shows it (in the recording and on Zenoh): the newest status each role
 //! announced, turned into one `diagnostic_msgs/DiagnosticStatus` per role. A role that failed
 //! is an error; one that was restarted (a generation above its first) is a warning.
 
-use acrl_shared::messages::RoleStatus;
-use acrl_shared::services::Role;
+use crate::messages::RoleStatus;
+use crate::services::Role;
 
 use super::standard::{DiagnosticLevel, DiagnosticStatus};
 

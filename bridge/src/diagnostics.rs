@@ -1,0 +1,83 @@
+//! Each role's health on ROS 2's `/diagnostics` (`diagnostic_msgs/msg/DiagnosticArray`), as the
+//! recording has it: one status per role from the roles' announcements, published when a
+//! role's state or process changes and once a second otherwise, as ROS 2's diagnostic
+//! aggregators expect.
+
+use crate::role::BridgeError;
+use crate::ros2::{self, DIAGNOSTIC_ARRAY};
+use acrl_node::ipc::Reader;
+use acrl_node::runtime::{RoleError, Session};
+use acrl_shared::clock::{now_ns, wall_time_of};
+use acrl_shared::messages::RoleStatus;
+use acrl_shared::ros2::health::Health;
+use acrl_shared::ros2::standard::encode_diagnostics;
+use acrl_shared::services::Topic;
+use std::time::UNIX_EPOCH;
+use zenoh::Wait;
+use zenoh::pubsub::Publisher;
+use zenoh::qos::CongestionControl;
+
+/// The ROS 2 topic of the roles' health.
+pub const DIAGNOSTICS: &str = "/diagnostics";
+/// The publisher's entity number within the bridge's node.
+pub const ENTITY: u32 = 3;
+/// How often the statuses are published when nothing changes.
+const EVERY_NS: u64 = 1_000_000_000;
+/// The roles' announcements held between two turns (the status topic is lossy: more are
+/// overwritten, never waited for).
+const BUFFER: usize = 256;
+
+/// The bridge's publisher of `/diagnostics`.
+pub struct Diagnostics {
+    statuses: Reader<RoleStatus>,
+    health: Health,
+    publisher: Publisher<'static>,
+    pub key: String,
+    gid: [u8; 16],
+    buf: Vec<u8>,
+}
+
+impl Diagnostics {
+    /// Declares the publisher; the caller announces it with [`Diagnostics::token`].
+    pub fn open(session: &Session, z: &zenoh::Session) -> Result<Self, RoleError> {
+        let key = ros2::topic_keyexpr(session.cfg.bridge.domain_id, DIAGNOSTICS, &DIAGNOSTIC_ARRAY);
+        let publisher =
+            z.declare_publisher(key.clone()).congestion_control(CongestionControl::Drop).wait().map_err(
+                |e| BridgeError::Declare { what: "the publisher", key: key.clone(), detail: e.to_string() },
+            )?;
+        Ok(Self {
+            statuses: session.ipc.reader(Topic::Status, BUFFER)?,
+            health: Health::default(),
+            publisher,
+            key,
+            gid: ros2::gid_of(z.zid().to_le_bytes(), ENTITY),
+            buf: Vec::with_capacity(1024),
+        })
+    }
+
+    /// Takes the announcements since the last turn and publishes the statuses if a role changed
+    /// or a second has passed; returns whether it published.
+    pub fn publish(&mut self) -> Result<bool, RoleError> {
+        let mut changed = false;
+        while let Some(s) = self.statuses.receive()? {
+            changed |= self.health.update(&s);
+        }
+        let now = now_ns();
+        let due = now.saturating_sub(self.health.published_ns) >= EVERY_NS;
+        if !(changed || due) || self.health.statuses().is_empty() {
+            return Ok(false);
+        }
+        self.health.published_ns = now;
+        self.health.published += 1;
+        let wall_ns = wall_time_of(now).duration_since(UNIX_EPOCH).unwrap_or_default().as_nanos() as u64;
+        self.buf.clear();
+        encode_diagnostics(&mut self.buf, wall_ns, &self.health.statuses());
+        let attachment = ros2::attachment(i64::from(self.health.published), wall_ns as i64, &self.gid);
+        self.publisher
+            .put(self.buf.as_slice())
+            .attachment(attachment)
+            .wait()
+            .map_err(|e| BridgeError::Publish { key: self.key.clone(), detail: e.to_string() })?;
+        Ok(true)
+    }
+}
