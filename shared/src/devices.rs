@@ -32,14 +32,18 @@ pub enum ArmBackend {
 
 impl ArmBackend {
     /// The host and port of a NAOqi URL `tcp://HOST:PORT`.
-    pub fn naoqi_address(url: &str) -> Result<(String, u16), String> {
-        let rest =
-            url.strip_prefix("tcp://").ok_or_else(|| format!("`{url}`: a NAOqi URL is tcp://HOST:PORT"))?;
+    pub fn naoqi_address(url: &str) -> Result<(String, u16), DeviceTextError> {
+        let given = || url.to_string();
+        let rest = url.strip_prefix("tcp://").ok_or_else(|| DeviceTextError::NaoScheme { url: given() })?;
         let (host, port) =
-            rest.rsplit_once(':').ok_or_else(|| format!("`{url}`: no port (NAOqi listens on 9559)"))?;
-        let port = port.parse::<u16>().map_err(|_| format!("`{url}`: `{port}` is not a port"))?;
+            rest.rsplit_once(':').ok_or_else(|| DeviceTextError::NaoNoPort { url: given() })?;
+        let port = port.parse::<u16>().map_err(|source| DeviceTextError::NaoPort {
+            url: given(),
+            port: port.to_string(),
+            source,
+        })?;
         if host.is_empty() {
-            return Err(format!("`{url}`: no host"));
+            return Err(DeviceTextError::NaoNoHost { url: given() });
         }
         Ok((host.to_string(), port))
     }
@@ -63,10 +67,78 @@ pub enum EmgBackend {
     },
 }
 
+/// Why a device's text does not parse: a backend (`devices.arm`, `devices.emg`, `--arm`,
+/// `--emg`), a NAOqi URL or a Bluetooth address. Each names the text at fault.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum DeviceTextError {
+    /// A backend that is none of the arm's.
+    #[error(
+        "`{text}` is not an arm backend: expected sim, sim:three_link, dynamixel:PATH or nao:tcp://HOST:PORT"
+    )]
+    UnknownArm {
+        /// The text given.
+        text: String,
+    },
+    /// A backend that is none of the EMG's.
+    #[error("`{text}` is not an EMG backend: expected sim, myo:PATH or replay:FILE")]
+    UnknownEmg {
+        /// The text given.
+        text: String,
+    },
+    /// A backend `kind:` with nothing after the colon.
+    #[error("`{text}`: {kind}: needs {what}, e.g. {kind}:{}", example(.kind))]
+    NoPath {
+        /// The text given.
+        text: String,
+        /// The backend, e.g. `dynamixel`.
+        kind: &'static str,
+        /// What must follow the colon, e.g. `a serial device`.
+        what: &'static str,
+    },
+    /// A NAOqi URL that does not start with `tcp://`.
+    #[error("`{url}`: a NAOqi URL is tcp://HOST:PORT")]
+    NaoScheme {
+        /// The URL given.
+        url: String,
+    },
+    /// A NAOqi URL without a port.
+    #[error("`{url}`: no port (NAOqi listens on 9559)")]
+    NaoNoPort {
+        /// The URL given.
+        url: String,
+    },
+    /// A NAOqi URL whose port is no number of 0 to 65535.
+    #[error("`{url}`: `{port}` is not a port")]
+    NaoPort {
+        /// The URL given.
+        url: String,
+        /// Its port part.
+        port: String,
+        /// Why the port does not parse.
+        source: std::num::ParseIntError,
+    },
+    /// A NAOqi URL without a host.
+    #[error("`{url}`: no host")]
+    NaoNoHost {
+        /// The URL given.
+        url: String,
+    },
+    /// A Bluetooth address not of six two-digit hexadecimal bytes.
+    #[error("`{text}` is not a Bluetooth address like d4:f5:13:7a:2b:01")]
+    BluetoothAddress {
+        /// The text given.
+        text: String,
+    },
+}
+
 /// Splits `kind:rest` and refuses an empty `rest`.
-fn with_path<'a>(text: &'a str, kind: &str, what: &str) -> Result<Option<&'a str>, String> {
+fn with_path<'a>(
+    text: &'a str,
+    kind: &'static str,
+    what: &'static str,
+) -> Result<Option<&'a str>, DeviceTextError> {
     match text.strip_prefix(kind).and_then(|r| r.strip_prefix(':')) {
-        Some("") => Err(format!("`{text}`: {kind}: needs {what}, e.g. {kind}:{}", example(kind))),
+        Some("") => Err(DeviceTextError::NoPath { text: text.to_string(), kind, what }),
         Some(rest) => Ok(Some(rest)),
         None => Ok(None),
     }
@@ -82,10 +154,10 @@ fn example(kind: &str) -> &'static str {
 }
 
 impl FromStr for ArmBackend {
-    type Err = String;
+    type Err = DeviceTextError;
 
     /// `sim`, `sim:three_link`, `dynamixel:PATH` or `nao:tcp://HOST:PORT`.
-    fn from_str(text: &str) -> Result<Self, String> {
+    fn from_str(text: &str) -> Result<Self, DeviceTextError> {
         if text == "sim" {
             return Ok(Self::Sim);
         }
@@ -99,17 +171,15 @@ impl FromStr for ArmBackend {
             Self::naoqi_address(url)?;
             return Ok(Self::Nao { url: url.to_string() });
         }
-        Err(format!(
-            "`{text}` is not an arm backend: expected sim, sim:three_link, dynamixel:PATH or nao:tcp://HOST:PORT"
-        ))
+        Err(DeviceTextError::UnknownArm { text: text.to_string() })
     }
 }
 
 impl FromStr for EmgBackend {
-    type Err = String;
+    type Err = DeviceTextError;
 
     /// `sim`, `myo:PATH` or `replay:FILE`.
-    fn from_str(text: &str) -> Result<Self, String> {
+    fn from_str(text: &str) -> Result<Self, DeviceTextError> {
         if text == "sim" {
             return Ok(Self::Sim);
         }
@@ -119,7 +189,7 @@ impl FromStr for EmgBackend {
         if let Some(file) = with_path(text, "replay", "a recording.mcap or a CSV file")? {
             return Ok(Self::Replay { file: file.into() });
         }
-        Err(format!("`{text}` is not an EMG backend: expected sim, myo:PATH or replay:FILE"))
+        Err(DeviceTextError::UnknownEmg { text: text.to_string() })
     }
 }
 
@@ -145,15 +215,15 @@ impl fmt::Display for EmgBackend {
 }
 
 impl TryFrom<String> for ArmBackend {
-    type Error = String;
-    fn try_from(text: String) -> Result<Self, String> {
+    type Error = DeviceTextError;
+    fn try_from(text: String) -> Result<Self, DeviceTextError> {
         text.parse()
     }
 }
 
 impl TryFrom<String> for EmgBackend {
-    type Error = String;
-    fn try_from(text: String) -> Result<Self, String> {
+    type Error = DeviceTextError;
+    fn try_from(text: String) -> Result<Self, DeviceTextError> {
         text.parse()
     }
 }
@@ -335,9 +405,9 @@ pub const DYNAMIXEL_PROFILE_MAX: u32 = 32767;
 
 /// Parses a Bluetooth address `aa:bb:cc:dd:ee:ff` (most significant byte first, as printed)
 /// into its six bytes in the same order.
-pub fn parse_bluetooth_address(text: &str) -> Result<[u8; 6], String> {
+pub fn parse_bluetooth_address(text: &str) -> Result<[u8; 6], DeviceTextError> {
     let parts: Vec<&str> = text.split(':').collect();
-    let bad = || format!("`{text}` is not a Bluetooth address like d4:f5:13:7a:2b:01");
+    let bad = || DeviceTextError::BluetoothAddress { text: text.to_string() };
     if parts.len() != 6 {
         return Err(bad());
     }
@@ -395,7 +465,7 @@ impl DeviceParams {
         check(m.baud > 0, "myo.baud", || format!("{} must be > 0", m.baud))?;
         if let Some(a) = &m.address {
             parse_bluetooth_address(a)
-                .map_err(|problem| DeviceParamsError { key: "myo.address", problem })?;
+                .map_err(|e| DeviceParamsError { key: "myo.address", problem: e.to_string() })?;
         }
         positive(m.scan_timeout_s, "myo.scan_timeout_s")?;
         positive(m.connect_timeout_s, "myo.connect_timeout_s")?;
@@ -528,7 +598,7 @@ mod tests {
             assert_eq!(text.parse::<ArmBackend>().unwrap().to_string(), text);
         }
         for bad in ["nao:nao.local:9559", "nao:tcp://nao.local", "nao:tcp://:9559", "nao:tcp://h:port"] {
-            let e = bad.parse::<ArmBackend>().unwrap_err();
+            let e = bad.parse::<ArmBackend>().unwrap_err().to_string();
             assert!(e.contains(bad.strip_prefix("nao:").unwrap()), "{bad}: {e}");
         }
         for text in ["sim", "myo:/dev/ttyACM0", "replay:runs/a/recording.mcap", "replay:emg.csv"] {
@@ -538,13 +608,40 @@ mod tests {
             "dynamixel:/tmp/x".parse::<ArmBackend>().unwrap(),
             ArmBackend::Dynamixel { path: "/tmp/x".into() }
         );
-        let e = "dynamixel:".parse::<ArmBackend>().unwrap_err();
+        let e = "dynamixel:".parse::<ArmBackend>().unwrap_err().to_string();
         assert!(e.contains("needs a serial device"), "{e}");
-        let e = "nao".parse::<ArmBackend>().unwrap_err();
+        let e = "nao".parse::<ArmBackend>().unwrap_err().to_string();
         assert!(e.contains("sim, sim:three_link, dynamixel:PATH or nao:tcp://HOST:PORT"), "{e}");
         assert_eq!("sim:three_link".parse::<ArmBackend>().unwrap(), ArmBackend::ThreeLink);
-        let e = "myo".parse::<EmgBackend>().unwrap_err();
+        let e = "myo".parse::<EmgBackend>().unwrap_err().to_string();
         assert!(e.contains("myo:PATH"), "{e}");
+    }
+
+    #[test]
+    fn refusals_say_what_to_write() {
+        let arm = |text: &str| text.parse::<ArmBackend>().unwrap_err().to_string();
+        assert_eq!(
+            arm("dynamixel:"),
+            "`dynamixel:`: dynamixel: needs a serial device, e.g. dynamixel:/dev/ttyUSB0"
+        );
+        assert_eq!(arm("nao:nao.local:9559"), "`nao.local:9559`: a NAOqi URL is tcp://HOST:PORT");
+        assert_eq!(arm("nao:tcp://nao.local"), "`tcp://nao.local`: no port (NAOqi listens on 9559)");
+        assert_eq!(arm("nao:tcp://h:port"), "`tcp://h:port`: `port` is not a port");
+        assert_eq!(arm("nao:tcp://:9559"), "`tcp://:9559`: no host");
+        assert_eq!(
+            arm("servo"),
+            "`servo` is not an arm backend: expected sim, sim:three_link, dynamixel:PATH or nao:tcp://HOST:PORT"
+        );
+        let emg = |text: &str| text.parse::<EmgBackend>().unwrap_err().to_string();
+        assert_eq!(
+            emg("replay:"),
+            "`replay:`: replay: needs a recording.mcap or a CSV file, e.g. replay:runs/a/recording.mcap"
+        );
+        assert_eq!(emg("myo"), "`myo` is not an EMG backend: expected sim, myo:PATH or replay:FILE");
+        assert_eq!(
+            parse_bluetooth_address("d4:f5").unwrap_err().to_string(),
+            "`d4:f5` is not a Bluetooth address like d4:f5:13:7a:2b:01"
+        );
     }
 
     #[test]

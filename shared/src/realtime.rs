@@ -318,8 +318,8 @@ fn check(section: &str, s: &RoleRealtime, own: &RoleOverride) -> Result<(), Real
 mod tests {
     use super::*;
 
-    fn parse(text: &str) -> Result<RealtimeParams, String> {
-        toml::from_str(text).map_err(|e| e.to_string())
+    fn parse(text: &str) -> Result<RealtimeParams, toml::de::Error> {
+        toml::from_str(text)
     }
 
     #[test]
@@ -355,7 +355,7 @@ mod tests {
         let again: RealtimeParams = toml::from_str(&toml::to_string(&p).unwrap()).unwrap();
         assert_eq!(again, p, "written as read");
         for bad in ["-1", "\"fast\"", "1.5", "4294967296"] {
-            let e = parse(&format!("{base}[arm]\nwakeup_latency_us = {bad}\n")).unwrap_err();
+            let e = parse(&format!("{base}[arm]\nwakeup_latency_us = {bad}\n")).unwrap_err().to_string();
             assert!(e.contains("wakeup_latency_us") && e.contains("kernel"), "{bad}: {e}");
         }
     }
@@ -416,8 +416,8 @@ mod tests {
         );
         assert_eq!(e.key, "default.cpus");
         // Unknown keys and roles are refused by the parser, naming them.
-        assert!(parse("[arm]\nprio = 3\n").unwrap_err().contains("prio"));
-        assert!(parse("[supervisor]\npolicy = \"fifo\"\n").unwrap_err().contains("supervisor"));
-        assert!(parse("[arm]\npolicy = \"deadline\"\n").unwrap_err().contains("deadline"));
+        assert!(parse("[arm]\nprio = 3\n").unwrap_err().to_string().contains("prio"));
+        assert!(parse("[supervisor]\npolicy = \"fifo\"\n").unwrap_err().to_string().contains("supervisor"));
+        assert!(parse("[arm]\npolicy = \"deadline\"\n").unwrap_err().to_string().contains("deadline"));
     }
 }

@@ -157,16 +157,23 @@ impl Topic {
 /// The longest run name accepted.
 pub const MAX_RUN_NAME: usize = 48;
 
+/// Why a run name cannot be used: it would not make a service name of its own.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum RunNameError {
+    /// Empty, too long, or with a character other than a letter, a digit, `-` or `_`.
+    #[error("run name '{name}' must be 1 to {max} letters, digits, '-' or '_'", max = MAX_RUN_NAME)]
+    Invalid {
+        /// The name given.
+        name: String,
+    },
+}
+
 /// Checks a run name: 1 to 48 letters, digits, `-` or `_`.
-pub fn check_run_name(name: &str) -> Result<(), String> {
+pub fn check_run_name(name: &str) -> Result<(), RunNameError> {
     let ok = !name.is_empty()
         && name.len() <= MAX_RUN_NAME
         && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
-    if ok {
-        Ok(())
-    } else {
-        Err(format!("run name '{name}' must be 1 to {MAX_RUN_NAME} letters, digits, '-' or '_'"))
-    }
+    if ok { Ok(()) } else { Err(RunNameError::Invalid { name: name.to_string() }) }
 }
 
 /// The service name of `topic` in run `run`: `acrl/<run>/<topic>`.
@@ -213,5 +220,7 @@ mod tests {
         for bad in ["", "a/b", "a b", "x".repeat(49).as_str(), "ä"] {
             assert!(check_run_name(bad).is_err(), "{bad}");
         }
+        let e = check_run_name("a/b").unwrap_err();
+        assert_eq!(e.to_string(), "run name 'a/b' must be 1 to 48 letters, digits, '-' or '_'");
     }
 }

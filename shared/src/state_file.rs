@@ -35,10 +35,11 @@ const HEADER_LEN: usize = 8 + 4 + 4 + 8 + 8;
 /// Per slot: tick, payload length, checksum.
 const SLOT_HEADER_LEN: usize = 8 + 8 + 8;
 
-/// Why a state file cannot be used.
-#[derive(Debug, Clone, PartialEq)]
+/// Why a state file cannot be used or written.
+#[derive(Debug, thiserror::Error)]
 pub enum StateFileError {
     /// The file could not be opened, sized or mapped.
+    #[error("{}: {message}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
@@ -46,6 +47,7 @@ pub enum StateFileError {
         message: String,
     },
     /// The file exists but is not a usable state file of this run: it names what.
+    #[error("{}: refused: {reason}; delete it, or run with --fresh, to start this role anew", path.display())]
     Refused {
         /// The file.
         path: PathBuf,
@@ -53,24 +55,27 @@ pub enum StateFileError {
         reason: String,
     },
     /// The file could not be allocated: its filesystem is full.
+    #[error(transparent)]
     NoSpace(NoSpace),
+    /// A state larger than the slots the file was made with.
+    #[error("{}: a state of {len} bytes exceeds the slot size {capacity}", path.display())]
+    TooLarge {
+        /// The file.
+        path: PathBuf,
+        /// The state's length, bytes.
+        len: usize,
+        /// The slot's, bytes.
+        capacity: usize,
+    },
+    /// The role's encoder could not write its state into the slot.
+    #[error("{}: cannot encode the state: {source}", path.display())]
+    Encode {
+        /// The file.
+        path: PathBuf,
+        /// The encoder's error.
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
 }
-
-impl std::fmt::Display for StateFileError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Self::Io { path, message } => write!(f, "{}: {message}", path.display()),
-            Self::Refused { path, reason } => write!(
-                f,
-                "{}: refused: {reason}; delete it, or run with --fresh, to start this role anew",
-                path.display()
-            ),
-            Self::NoSpace(e) => e.fmt(f),
-        }
-    }
-}
-
-impl std::error::Error for StateFileError {}
 
 /// An open state file.
 pub struct StateFile {
@@ -271,15 +276,15 @@ impl StateFile {
     }
 
     /// Writes `payload` as the state after tick `tick` into the older slot. Fails only if it
-    /// does not fit the capacity the file was created with.
+    /// does not fit the capacity the file was created with, and then writes nothing.
     pub fn write(&mut self, tick: u64, payload: &[u8]) -> Result<(), StateFileError> {
-        let capacity = self.capacity;
+        if payload.len() > self.capacity {
+            let (path, len, capacity) = (self.path.clone(), payload.len(), self.capacity);
+            return Err(StateFileError::TooLarge { path, len, capacity });
+        }
         self.write_with(tick, |slot| {
-            let area = slot.get_mut(..payload.len()).ok_or_else(|| {
-                format!("a state of {} bytes exceeds the slot size {capacity}", payload.len())
-            })?;
-            area.copy_from_slice(payload);
-            Ok(payload.len())
+            slot[..payload.len()].copy_from_slice(payload);
+            Ok::<_, std::convert::Infallible>(payload.len())
         })
     }
 
@@ -287,11 +292,14 @@ impl StateFile {
     /// payload straight into it (no copy through a buffer) and return its length. An error of
     /// `encode` (the payload does not fit, say) leaves that slot invalid and the newest one
     /// as it was.
-    pub fn write_with(
+    pub fn write_with<E>(
         &mut self,
         tick: u64,
-        encode: impl FnOnce(&mut [u8]) -> Result<usize, String>,
-    ) -> Result<(), StateFileError> {
+        encode: impl FnOnce(&mut [u8]) -> Result<usize, E>,
+    ) -> Result<(), StateFileError>
+    where
+        E: std::error::Error + Send + Sync + 'static,
+    {
         let slot = 1 - self.newest;
         let o = self.slot_offset(slot);
         // Invalidate the slot first, so a half-written payload is never taken for a whole one.
@@ -299,7 +307,7 @@ impl StateFile {
         std::sync::atomic::fence(std::sync::atomic::Ordering::Release);
         let area = o + SLOT_HEADER_LEN..o + SLOT_HEADER_LEN + self.capacity;
         let len = encode(&mut self.map[area.clone()])
-            .map_err(|message| StateFileError::Io { path: self.path.clone(), message })?
+            .map_err(|e| StateFileError::Encode { path: self.path.clone(), source: Box::new(e) })?
             .min(self.capacity);
         self.map[o..o + 8].copy_from_slice(&tick.to_le_bytes());
         self.map[o + 8..o + 16].copy_from_slice(&(len as u64).to_le_bytes());
@@ -579,9 +587,9 @@ mod tests {
         let (mut f, _) = StateFile::open(&p, 1, 7, 4, || {}).unwrap();
         f.write(1, b"one").unwrap();
         let e = f.write(2, b"too long").unwrap_err().to_string();
-        assert!(e.contains("exceeds") && e.contains(&p.display().to_string()), "{e}");
+        assert_eq!(e, format!("{}: a state of 8 bytes exceeds the slot size 4", p.display()));
         drop(f);
-        // The failed write touched only the older slot: the state of tick 1 is still there.
+        // The failed write left the slots alone: the state of tick 1 is still there.
         let (_, r) = StateFile::open(&p, 1, 7, 4, || {}).unwrap();
         assert_eq!(r, Some(Restored { tick: 1, payload: b"one".to_vec() }));
         let _ = std::fs::remove_file(&p);

@@ -2,6 +2,7 @@
 
 use crate::results::ResultsError;
 use acrl_shared::config::ConfigError;
+use acrl_shared::services::RunNameError;
 use acrl_shared::state_file::StateFileError;
 use acrl_shared::storage::NoSpace;
 use std::path::PathBuf;
@@ -64,6 +65,9 @@ pub enum RoleError {
     /// What the role was started with cannot be used.
     #[error("{0}")]
     Usage(String),
+    /// The run it was started for has a name no run can have.
+    #[error(transparent)]
+    RunName(#[from] RunNameError),
     /// The person's terminal (the keyboard role) could not be read or drawn on.
     #[error("{what}: {source}")]
     Terminal { what: &'static str, source: std::io::Error },

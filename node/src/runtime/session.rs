@@ -60,7 +60,7 @@ impl Session {
     pub fn attach(role: Role, run: &str, generation: u32) -> Result<Self, RoleError> {
         init_logging();
         let joined_ns = now_ns();
-        check_run_name(run).map_err(RoleError::Usage)?;
+        check_run_name(run)?;
         let ipc = Ipc::new(run, role.name())?;
         if !ipc.run_exists(run)? {
             return Err(RoleError::NoSuchRun { run: run.to_string() });

@@ -127,11 +127,7 @@ impl Persist {
     /// no allocation, no copy.
     pub fn save<S: Serialize>(&mut self, tick: u64, state: &S) -> Result<(), RoleError> {
         self.file
-            .write_with(tick, |slot| {
-                postcard::to_slice(state, slot)
-                    .map(|used| used.len())
-                    .map_err(|e| format!("cannot encode the state: {e}"))
-            })
+            .write_with(tick, |slot| postcard::to_slice(state, slot).map(|used| used.len()))
             .map_err(RoleError::from)
     }
 

@@ -11,6 +11,7 @@ mod whole;
 
 pub use normalize::{Normalizer, RangeError};
 pub use tiles::{
-    ActiveFeatures, DEFAULT_MAX_FEATURES, MAX_ACTIVE, StateLayout, TileCoder, TileParams, TileParamsError,
+    ActiveFeatures, ActiveFeaturesError, DEFAULT_MAX_FEATURES, MAX_ACTIVE, StateLayout, TileCoder,
+    TileParams, TileParamsError,
 };
 pub use whole::{StateCoder, WholeTiles};

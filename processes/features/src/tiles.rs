@@ -197,12 +197,22 @@ impl From<ActiveFeatures> for Vec<u32> {
     }
 }
 
-impl TryFrom<Vec<u32>> for ActiveFeatures {
-    type Error = String;
+/// Why indices carried in a message or a state file make no [`ActiveFeatures`].
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ActiveFeaturesError {
+    /// More indices than the set has room for.
+    #[error("{count} active features exceed the limit of {max}", max = MAX_ACTIVE)]
+    TooMany {
+        /// The indices given.
+        count: usize,
+    },
+}
 
-    fn try_from(indices: Vec<u32>) -> Result<Self, String> {
-        Self::from_slice(&indices)
-            .ok_or_else(|| format!("{} active features exceed the limit of {MAX_ACTIVE}", indices.len()))
+impl TryFrom<Vec<u32>> for ActiveFeatures {
+    type Error = ActiveFeaturesError;
+
+    fn try_from(indices: Vec<u32>) -> Result<Self, ActiveFeaturesError> {
+        Self::from_slice(&indices).ok_or(ActiveFeaturesError::TooMany { count: indices.len() })
     }
 }
 
@@ -469,6 +479,8 @@ mod tests {
         assert!(
             serde_json::from_str::<ActiveFeatures>(&too_many).unwrap_err().to_string().contains("exceed")
         );
+        let e = ActiveFeatures::try_from(vec![0; MAX_ACTIVE + 1]).unwrap_err();
+        assert_eq!(e.to_string(), "33 active features exceed the limit of 32");
     }
 
     #[test]

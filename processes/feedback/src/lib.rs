@@ -9,5 +9,7 @@ mod params;
 mod teacher;
 
 pub use arm::{ArmTeacher, JointPress};
-pub use params::{Ask, FeedbackParams, FeedbackParamsError, Judge, KeyName, KeyParams, Scope, TeacherParams};
+pub use params::{
+    Ask, FeedbackParams, FeedbackParamsError, Judge, KeyName, KeyNameError, KeyParams, Scope, TeacherParams,
+};
 pub use teacher::{Press, SeenAction, Sight, Teacher};

@@ -166,11 +166,11 @@ impl KeyName {
     pub const MAX_F: u8 = 12;
 
     /// Parses a key name; the error says what names exist.
-    pub fn parse(name: &str) -> Result<Self, String> {
+    pub fn parse(name: &str) -> Result<Self, KeyNameError> {
         let mut chars = name.chars();
         if let (Some(c), None) = (chars.next(), chars.next()) {
             return if c.is_control() {
-                Err(format!("'{}' is a control character, not a key name", c.escape_default()))
+                Err(KeyNameError::Control { character: c })
             } else {
                 Ok(Self::Char(c))
             };
@@ -182,15 +182,34 @@ impl KeyName {
             .strip_prefix(['F', 'f'])
             .and_then(|n| n.parse::<u8>().ok())
             .filter(|n| (1..=Self::MAX_F).contains(n));
-        function.map(Self::F).ok_or_else(|| {
-            let names: Vec<&str> = NAMED_KEYS.iter().map(|(n, _)| *n).collect();
-            format!(
-                "'{name}' is not a key: use a single character or one of {}, F1 to F{}",
-                names.join(", "),
-                Self::MAX_F
-            )
-        })
+        function.map(Self::F).ok_or_else(|| KeyNameError::Unknown { name: name.to_string() })
     }
+}
+
+/// Why a name in `[feedback.keys]` is no key.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum KeyNameError {
+    /// A single character that no key types, such as a tab.
+    #[error("'{}' is a control character, not a key name", .character.escape_default())]
+    Control {
+        /// The character.
+        character: char,
+    },
+    /// Neither a single character nor a named key.
+    #[error(
+        "'{name}' is not a key: use a single character or one of {}, F1 to F{}",
+        key_names(),
+        KeyName::MAX_F
+    )]
+    Unknown {
+        /// The name given.
+        name: String,
+    },
+}
+
+/// The names of [`NAMED_KEYS`], for a message.
+fn key_names() -> String {
+    NAMED_KEYS.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ")
 }
 
 impl std::fmt::Display for KeyName {
@@ -223,7 +242,8 @@ impl KeyParams {
                 return Err(FeedbackParamsError { key, problem: "no key bound: name at least one".into() });
             }
             for name in names {
-                let k = KeyName::parse(name).map_err(|problem| FeedbackParamsError { key, problem })?;
+                let k =
+                    KeyName::parse(name).map_err(|e| FeedbackParamsError { key, problem: e.to_string() })?;
                 if let Some((_, first)) = seen.iter().find(|(s, _)| *s == k) {
                     let problem = if *first == key {
                         format!("'{name}' is bound twice in {key}")
@@ -355,10 +375,18 @@ mod tests {
         assert_eq!(KeyName::Char(' ').to_string(), "Space");
         assert_eq!(KeyName::Down.to_string(), "Down");
         for bad in ["", "Upp", "F0", "F13", "Ctrl-C", "\t", "++"] {
-            let e = KeyName::parse(bad).unwrap_err();
+            let e = KeyName::parse(bad).unwrap_err().to_string();
             assert!(e.contains("not a key") || e.contains("control character"), "{bad}: {e}");
         }
-        assert!(KeyName::parse("Upp").unwrap_err().contains("'Upp'"));
+        assert_eq!(
+            KeyName::parse("Upp").unwrap_err().to_string(),
+            "'Upp' is not a key: use a single character or one of Up, Down, Left, Right, Enter, Space, Tab, \
+             Backspace, Esc, Home, End, PageUp, PageDown, Insert, Delete, F1 to F12"
+        );
+        assert_eq!(
+            KeyName::parse("\t").unwrap_err().to_string(),
+            "'\\t' is a control character, not a key name"
+        );
     }
 
     #[test]

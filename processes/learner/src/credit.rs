@@ -196,26 +196,58 @@ struct StoredWindow {
     pushed: u64,
 }
 
-impl TryFrom<StoredWindow> for CreditWindow {
-    type Error = String;
+/// Why a stored credit window is refused: its sizes do not agree with what it holds.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum CreditWindowError {
+    /// `max_ticks + span` is past `usize`.
+    #[error("the window's length overflows")]
+    Overflow {
+        /// The longest delay, ticks.
+        max_ticks: usize,
+        /// The actions a press judges.
+        span: usize,
+    },
+    /// Delays, span or joints that no window has, or that do not match the states and
+    /// actions held.
+    #[error(
+        "a credit window of {min_ticks}..={max_ticks} ticks and a span of {span} for {joints} joints cannot hold {states} states and {actions} actions"
+    )]
+    Inconsistent {
+        /// The shortest delay, ticks.
+        min_ticks: usize,
+        /// The longest delay, ticks.
+        max_ticks: usize,
+        /// The actions a press judges.
+        span: usize,
+        /// The joints.
+        joints: usize,
+        /// The states held.
+        states: usize,
+        /// The actions held.
+        actions: usize,
+    },
+}
 
-    fn try_from(s: StoredWindow) -> Result<Self, String> {
-        let len = s.max_ticks.checked_add(s.span).ok_or("the window's length overflows")?;
+impl TryFrom<StoredWindow> for CreditWindow {
+    type Error = CreditWindowError;
+
+    fn try_from(s: StoredWindow) -> Result<Self, CreditWindowError> {
+        let (max_ticks, span) = (s.max_ticks, s.span);
+        let len = max_ticks.checked_add(span).ok_or(CreditWindowError::Overflow { max_ticks, span })?;
         if s.min_ticks > s.max_ticks
             || s.span == 0
             || s.joints == 0
             || s.x.len() != len
             || s.actions.len() != len * s.joints
         {
-            return Err(format!(
-                "a credit window of {}..={} ticks and a span of {} for {} joints cannot hold {} states and {} actions",
-                s.min_ticks,
-                s.max_ticks,
-                s.span,
-                s.joints,
-                s.x.len(),
-                s.actions.len()
-            ));
+            return Err(CreditWindowError::Inconsistent {
+                min_ticks: s.min_ticks,
+                max_ticks: s.max_ticks,
+                span: s.span,
+                joints: s.joints,
+                states: s.x.len(),
+                actions: s.actions.len(),
+            });
         }
         let StoredWindow { min_ticks, max_ticks, span, joints, x, actions, pushed } = s;
         Ok(Self { min_ticks, max_ticks, span, joints, x, actions, pushed })
@@ -456,7 +488,9 @@ mod tests {
         assert_eq!(serde_json::from_str::<CreditWindow>(&text).unwrap(), w);
         let bad = text.replace("\"max_ticks\":3", "\"max_ticks\":5");
         let e = serde_json::from_str::<CreditWindow>(&bad).unwrap_err();
-        assert!(e.to_string().contains("cannot hold"), "{e}");
+        let says =
+            "a credit window of 1..=5 ticks and a span of 1 for 1 joints cannot hold 4 states and 4 actions";
+        assert!(e.to_string().contains(says), "{e}");
     }
 
     #[test]

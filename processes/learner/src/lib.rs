@@ -22,7 +22,7 @@ pub mod traces;
 
 pub use agent::{ActorCritic, UpdateOutcome};
 pub use arm::{ArmLearner, ArmLearnerError, CriticReward};
-pub use credit::{CreditWindow, HumanCredit, WindowBaseline};
+pub use credit::{CreditWindow, CreditWindowError, HumanCredit, WindowBaseline};
 pub use model::{HumanModel, ModelView};
 pub use params::{CriticLayout, LearnerParams, LearnerParamsError};
 pub use policy::JointAction;

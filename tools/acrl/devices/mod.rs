@@ -29,7 +29,7 @@ pub mod sim_dongle;
 pub mod sim_servo;
 
 use acrl_shared::Config;
-use acrl_shared::devices::{ArmBackend, EmgBackend};
+use acrl_shared::devices::{ArmBackend, DeviceTextError, EmgBackend};
 use acrl_shared::joints::JointTable;
 use std::fmt;
 use std::path::Path;
@@ -219,8 +219,8 @@ pub enum SimDeviceError {
     #[error("simulated device: the serving thread panicked")]
     Panicked,
     /// A NAOqi URL that does not parse.
-    #[error("{0}")]
-    NaoUrl(String),
+    #[error(transparent)]
+    NaoUrl(DeviceTextError),
     /// The simulated Nao's Python could not be started.
     #[error("devices.nao.python = {python}: cannot start the simulated Nao: {source}")]
     NaoPython {

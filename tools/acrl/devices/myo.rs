@@ -101,7 +101,7 @@ impl MyoEmg {
         let (address, address_type) = match &p.address {
             Some(text) => {
                 let printed = parse_bluetooth_address(text)
-                    .map_err(|e| DeviceError::lost(FaultKind::Unavailable, e))?;
+                    .map_err(|e| DeviceError::lost(FaultKind::Unavailable, e.to_string()))?;
                 (bgapi::address_from_printed(printed), bgapi::ADDRESS_PUBLIC)
             }
             None => self.scan(seconds(p.scan_timeout_s))?,

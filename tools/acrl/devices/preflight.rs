@@ -5,7 +5,7 @@
 use super::replay::{EmgRecording, ReplayError};
 use super::{myo_needs_realtime, seconds};
 use acrl_shared::Config;
-use acrl_shared::devices::{ArmBackend, EmgBackend};
+use acrl_shared::devices::{ArmBackend, DeviceTextError, EmgBackend};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -22,7 +22,7 @@ pub enum PreflightError {
     },
     /// A NAOqi URL that does not parse.
     #[error("devices.arm: {0}")]
-    NaoUrl(String),
+    NaoUrl(#[source] DeviceTextError),
     /// A NAOqi host name that does not resolve.
     #[error("devices.arm = nao:{url}: cannot resolve {host}: {source}")]
     Unresolved {

@@ -5,7 +5,7 @@ use super::ipc::{self, Ipc, Svc};
 use acrl_reward::RewardSource;
 use acrl_shared::HumanSource;
 use acrl_shared::messages::{COMMAND_LEN, ControlRequest, ControlResponse, EXTERNAL_SOURCE, ProcessRow};
-use acrl_shared::services::{Role, Topic, check_run_name, service_name};
+use acrl_shared::services::{Role, RunNameError, Topic, check_run_name, service_name};
 use iceoryx2::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::time::{Duration, Instant};
@@ -20,8 +20,8 @@ const ANSWER_TIMEOUT: Duration = Duration::from_secs(5);
 #[derive(Debug, thiserror::Error)]
 pub enum ControlError {
     /// A run name that no run can have.
-    #[error("{0}")]
-    BadName(String),
+    #[error(transparent)]
+    BadName(#[from] RunNameError),
     /// This process's own iceoryx2 node or the domain could not be opened.
     #[error(transparent)]
     Ipc(#[from] ipc::IpcError),
@@ -77,7 +77,7 @@ pub fn request(run: &str, req: ControlRequest) -> Result<ControlResponse, Contro
 
 fn ask(run: &str, req: ControlRequest) -> Result<ControlResponse, ControlError> {
     ipc::init_logging();
-    check_run_name(run).map_err(ControlError::BadName)?;
+    check_run_name(run)?;
     let me = Ipc::new(run, &format!("{CLI_NODE_PREFIX}{}", std::process::id()))?;
     if !me.run_exists(run)? {
         return Err(ControlError::NoSuchRun { run: run.to_string() });

@@ -4,7 +4,7 @@
 
 use super::control::{self, StatusReport};
 use super::ipc;
-use acrl_shared::services::{check_run_name, node_name};
+use acrl_shared::services::{RunNameError, check_run_name, node_name};
 use rustix::event::{PollFd, PollFlags, Timespec, poll};
 use rustix::process::{Pid, PidfdFlags, Signal, pidfd_open};
 use serde::Serialize;
@@ -16,8 +16,8 @@ use std::time::Duration;
 #[derive(Debug, thiserror::Error)]
 pub enum RunOpError {
     /// A run name that no run can have.
-    #[error("{0}")]
-    BadName(String),
+    #[error(transparent)]
+    BadName(#[from] RunNameError),
     /// No run of that name; the runs that are running.
     #[error("no run named '{run}' is running ({present})")]
     NotRunning {
@@ -173,7 +173,7 @@ pub fn format_list(list: &RunList) -> String {
 /// Stops run `run` as Ctrl-C does (its summary, histograms and recording are written) and
 /// waits up to `timeout` for `acrl run` to exit; returns its pid.
 pub fn stop(run: &str, timeout: Duration) -> Result<u32, RunOpError> {
-    check_run_name(run).map_err(RunOpError::BadName)?;
+    check_run_name(run)?;
     let pid = supervisor_of(run)?;
     let refused = |what: &'static str, e: rustix::io::Errno| RunOpError::Process {
         run: run.to_string(),
@@ -214,7 +214,7 @@ pub fn log_files(run: &str) -> Result<Vec<(String, PathBuf)>, RunOpError> {
 /// name its role after its role's name when there are several; with `follow`, goes on
 /// printing what is added until the run ends.
 pub fn logs(run: &str, role: Option<&str>, follow: bool, out: &mut dyn Write) -> Result<(), RunOpError> {
-    check_run_name(run).map_err(RunOpError::BadName)?;
+    check_run_name(run)?;
     let mut files = log_files(run)?;
     if let Some(role) = role {
         let roles: Vec<String> = files.iter().map(|(r, _)| r.clone()).collect();

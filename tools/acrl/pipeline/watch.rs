@@ -15,7 +15,7 @@ use crate::dashboard::terminal::TerminalError;
 use crate::dashboard::{Chrome, DashboardState, TerminalGuard, is_tty, keys::leaves_watch, render};
 use acrl_shared::clock::now_ns;
 use acrl_shared::messages::{Action, JointState, Reward, RoleStatus};
-use acrl_shared::services::{Topic, check_run_name};
+use acrl_shared::services::{RunNameError, Topic, check_run_name};
 use crossterm::event::{self, Event, KeyCode, KeyEventKind};
 use iceoryx2::prelude::ZeroCopySend;
 use rustix::event::{PollFd, PollFlags, Timespec, poll};
@@ -44,8 +44,8 @@ enum End {
 #[derive(Debug, thiserror::Error)]
 pub enum ViewError {
     /// A run name that no run can have.
-    #[error("{0}")]
-    BadName(String),
+    #[error(transparent)]
+    BadName(#[from] RunNameError),
     /// No such run.
     #[error(transparent)]
     Run(#[from] ops::RunOpError),
@@ -133,7 +133,7 @@ fn exited(pidfd: &OwnedFd) -> bool {
 /// to tell them once the terminal is theirs again.
 pub fn watch(run: &str) -> Result<String, ViewError> {
     ipc::init_logging();
-    check_run_name(run).map_err(ViewError::BadName)?;
+    check_run_name(run)?;
     let pid = ops::supervisor_of(run)?;
     if !is_tty() {
         return Err(ViewError::NoTerminal { run: run.to_string() });

@@ -9,7 +9,7 @@ use crate::pipeline::runtime::RoleError;
 use crate::pipeline::summary::SummaryError;
 use crate::record::RecordError;
 use acrl_shared::config::RestartPolicy;
-use acrl_shared::services::Role;
+use acrl_shared::services::{Role, RunNameError};
 use rustix::process::Signal;
 use std::path::PathBuf;
 use std::process::ExitStatus;
@@ -26,9 +26,9 @@ pub enum SupervisorError {
     /// A WaitSet could not be made.
     #[error(transparent)]
     Role(#[from] RoleError),
-    /// A run name that no run can have (the message says why).
-    #[error("{0}")]
-    BadName(String),
+    /// A run name that no run can have.
+    #[error(transparent)]
+    BadName(#[from] RunNameError),
     /// The keyboard feedback asked for a lockstep run, whose pace no person can follow.
     #[error("--human keyboard needs --mode realtime: a person cannot keep up with lockstep")]
     KeyboardLockstep,

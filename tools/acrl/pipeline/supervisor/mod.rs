@@ -142,7 +142,7 @@ pub fn run(plan: &RunPlan) -> Result<summary::RunSummary, SupervisorError> {
     ipc::config()?;
     record_stop_signal()?;
     let name = plan.name.as_str();
-    check_run_name(name).map_err(SupervisorError::BadName)?;
+    check_run_name(name)?;
     if plan.cfg.run.human == HumanSource::Keyboard {
         if plan.cfg.run.mode == Mode::Lockstep {
             return Err(SupervisorError::KeyboardLockstep);
