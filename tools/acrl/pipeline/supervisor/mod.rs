@@ -142,7 +142,7 @@ pub fn run(plan: &RunPlan) -> Result<summary::RunSummary, SupervisorError> {
     ipc::config()?;
     record_stop_signal()?;
     let name = plan.name.as_str();
-    check_run_name(name).map_err(SupervisorError::BadName)?;
+    check_run_name(name)?;
     // A person at this terminal, unless the presses come from ROS 2.
     if plan.cfg.run.human == HumanSource::Keyboard && !plan.cfg.bridge.takes_presses() {
         if plan.cfg.run.mode == Mode::Lockstep {
