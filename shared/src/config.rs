@@ -3,7 +3,8 @@
 //! `config/paper.toml` holds every parameter of the paper and `config/realtime.toml` the
 //! scheduling of the role processes (`[realtime]`, tuned for a 2-core machine); both are built
 //! into the binary, the second laid over the first. A user's file is laid over them (only the
-//! keys it names change), then `--set key=value` overrides. `realtime = "kernel"`, in the
+//! keys it names change), then `--set key=value` overrides, then the command line's typed
+//! flags ([`crate::flags`], `--mode`, `--rate`, ...). `realtime = "kernel"`, in the
 //! user's file or as `--set realtime=kernel`, drops `config/realtime.toml`: every role then
 //! runs with the kernel's scheduling. Unknown keys, wrong types and out-of-range values are
 //! refused with the file, the key and the value at fault, before anything runs.
@@ -18,6 +19,7 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 use crate::devices::ArmBackend;
+use crate::flags::Flags;
 use crate::joints::{JointEntry, JointSpec, MAX_JOINTS, PAPER_JOINT};
 
 /// The paper's parameters, as shipped in `config/paper.toml`.
@@ -247,6 +249,13 @@ impl Config {
     /// given, then the `key=value` overrides, and validates the result. A `realtime = "kernel"`
     /// in either drops the built-in `[realtime]` settings ([`REALTIME_KERNEL`]).
     pub fn load(file: Option<&Path>, overrides: &[String]) -> Result<Self, ConfigError> {
+        Self::load_with(file, overrides, &Flags::default())
+    }
+
+    /// [`Config::load`] with the command line's typed `flags` laid over the overrides: they win
+    /// over the file and `--set`, and a key they set is reported as set by `--set`.
+    pub fn load_with(file: Option<&Path>, overrides: &[String], flags: &Flags) -> Result<Self, ConfigError> {
+        let flagged = flags.keys();
         let mut table = parse(PAPER_TOML, BUILT_IN)?;
         merge(&mut table, parse(REALTIME_TOML, REALTIME_BUILT_IN)?);
         let mut user = toml::Table::new();
@@ -267,6 +276,7 @@ impl Config {
                     None => reset_realtime(&mut table),
                 }
             }
+            mask(&mut user, &flagged);
             merge(&mut table, user.clone());
         }
         let mut set = toml::Table::new();
@@ -282,8 +292,9 @@ impl Config {
             }
             insert_dotted(&mut set, &key, value);
         }
+        mask(&mut set, &flagged);
         merge(&mut table, set.clone());
-        with_three_link_joints(&mut table)?;
+        with_three_link_joints(&mut table, flags.arm.as_ref())?;
         // The origin of a bad key: whoever set it, or else whoever set something beside it
         // (reversed limits are reported on one key of the pair).
         let whose = |key: &str| -> String {
@@ -291,7 +302,7 @@ impl Config {
             let key = key.split('[').next().unwrap_or(key);
             let mut prefix = key;
             loop {
-                if has_dotted(&set, prefix) {
+                if has_dotted(&set, prefix) || flagged.iter().any(|k| within(k, prefix)) {
                     return COMMAND_LINE.into();
                 }
                 if has_dotted(&user, prefix) {
@@ -304,11 +315,12 @@ impl Config {
                 }
             }
         };
-        let cfg: Config = serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
+        let mut cfg: Config = serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
             let key = e.path().to_string();
             let key = if key == "." { String::new() } else { key };
             ConfigError { origin: whose(&key), key, message: e.inner().to_string() }
         })?;
+        flags.apply(&mut cfg);
         cfg.validate().map_err(|(key, message)| ConfigError { origin: whose(&key), key, message })?;
         Ok(cfg)
     }
@@ -325,6 +337,12 @@ impl Config {
         for (key, v) in positive {
             if !(v.is_finite() && v > 0.0) {
                 return Err((key.into(), format!("{v} must be > 0")));
+            }
+        }
+        // A configuration is laid over as a TOML table ([`Config::with`]), whose integers are i64.
+        for (key, v) in [("run.steps", r.steps), ("run.seed", r.seed)] {
+            if i64::try_from(v).is_err() {
+                return Err((key.into(), format!("{v} is more than a TOML integer holds ({})", i64::MAX)));
             }
         }
         let at = |section: &str, key: &str| format!("{section}.{key}");
@@ -507,10 +525,16 @@ impl Config {
 }
 
 /// Gives a run on the three-link arm that names no joints the arm's own
-/// ([`THREE_LINK_TOML`]).
-fn with_three_link_joints(table: &mut toml::Table) -> Result<(), ConfigError> {
-    let arm = table.get("devices").and_then(|d| d.get("arm")).and_then(|a| a.as_str());
-    if arm != Some(ArmBackend::ThreeLink.to_string().as_str()) || table.contains_key("joints") {
+/// ([`THREE_LINK_TOML`]); the arm is `flag`'s (`--arm`) if given, else the table's.
+fn with_three_link_joints(table: &mut toml::Table, flag: Option<&ArmBackend>) -> Result<(), ConfigError> {
+    let three_link = match flag {
+        Some(arm) => *arm == ArmBackend::ThreeLink,
+        None => {
+            let arm = table.get("devices").and_then(|d| d.get("arm")).and_then(|a| a.as_str());
+            arm == Some(ArmBackend::ThreeLink.to_string().as_str())
+        }
+    };
+    if !three_link || table.contains_key("joints") {
         return Ok(());
     }
     let mut built_in = parse(THREE_LINK_TOML, "config/three_link.toml (built in)")?;
@@ -579,6 +603,32 @@ fn insert_dotted(table: &mut toml::Table, key: &str, value: toml::Value) {
             insert_dotted(entry.as_table_mut().expect("a table"), rest, value);
         }
     }
+}
+
+/// Leaves the flags' keys out of a layer: the built-in value stays under a flag until it is
+/// laid over the loaded configuration, so a bad value in the layer is overridden, not refused,
+/// as when the flags were the last `--set`.
+fn mask(layer: &mut toml::Table, flagged: &[&str]) {
+    fn remove_dotted(table: &mut toml::Table, key: &str) {
+        match key.split_once('.') {
+            None => {
+                table.remove(key);
+            }
+            Some((head, rest)) => {
+                if let Some(toml::Value::Table(t)) = table.get_mut(head) {
+                    remove_dotted(t, rest);
+                }
+            }
+        }
+    }
+    for key in flagged {
+        remove_dotted(layer, key);
+    }
+}
+
+/// Whether the dotted `key` is `prefix` or lies under it (`run.seed` within `run`).
+fn within(key: &str, prefix: &str) -> bool {
+    key.strip_prefix(prefix).is_some_and(|rest| rest.is_empty() || rest.starts_with('.'))
 }
 
 fn has_dotted(table: &toml::Table, key: &str) -> bool {
@@ -807,6 +857,55 @@ mod tests {
         let e = Config::load(None, &["realtime=fast".into()]).unwrap_err();
         assert_eq!((e.origin.as_str(), e.key.as_str()), ("--set", "realtime"));
         assert!(e.message.contains("kernel"), "{e}");
+    }
+
+    #[test]
+    fn the_flags_resolve_as_the_same_keys_given_last_as_set_would() {
+        use crate::devices::EmgBackend;
+        let sets: Vec<String> =
+            ["run.mode=lockstep", "run.rate_hz=0", "devices.arm=nonsense"].map(String::from).to_vec();
+        for rate in [33.0, 0.1 + 0.2, 1e-7, 123456.789] {
+            let flags = Flags {
+                mode: Some(Mode::Realtime),
+                rate_hz: Some(rate),
+                steps: Some(77),
+                seed: Some(9),
+                reward: Some(RewardSource::Relative),
+                human: Some(HumanSource::None),
+                arm: Some(ArmBackend::ThreeLink),
+                emg: Some(EmgBackend::Replay { file: "runs/a/recording.mcap".into() }),
+                live: Some("[::1]:8765".parse().unwrap()),
+                bridge: true,
+                zenoh_config: Some("zenoh.json5".into()),
+            };
+            let as_sets = [
+                "run.mode=\"realtime\"".to_string(),
+                format!("run.rate_hz={rate:?}"),
+                "run.steps=77".into(),
+                "run.seed=9".into(),
+                "run.reward=\"relative\"".into(),
+                "run.human=\"none\"".into(),
+                "devices.arm=\"sim:three_link\"".into(),
+                "devices.emg=\"replay:runs/a/recording.mcap\"".into(),
+                "record.live=\"[::1]:8765\"".into(),
+                "bridge.enabled=true".into(),
+                "bridge.zenoh_config=\"zenoh.json5\"".into(),
+            ];
+            let typed = Config::load_with(None, &sets, &flags).unwrap();
+            let strings = Config::load(None, &[sets.clone(), as_sets.to_vec()].concat()).unwrap();
+            assert_eq!(typed.to_toml(), strings.to_toml(), "rate {rate:?}");
+            assert_eq!(typed.joint_count(), 3, "--arm sim:three_link brings its joints");
+        }
+        // A flag's bad value is refused naming its key, as `--set` gave it.
+        let e = Config::load_with(None, &[], &Flags { rate_hz: Some(0.0), ..Flags::default() }).unwrap_err();
+        assert_eq!(e.to_string(), "--set: run.rate_hz: 0 must be > 0");
+        let e =
+            Config::load_with(None, &[], &Flags { seed: Some(u64::MAX), ..Flags::default() }).unwrap_err();
+        assert_eq!((e.origin.as_str(), e.key.as_str()), ("--set", "run.seed"), "{e}");
+        // A file's three-link arm gives way to the flag's, joints and all.
+        let f = file("[devices]\narm = \"sim:three_link\"\n");
+        let c = Config::load_with(Some(&f.0), &[], &Flags { arm: Some(ArmBackend::Sim), ..Flags::default() });
+        assert_eq!(c.unwrap().joint_count(), 1);
     }
 
     #[test]

@@ -7,6 +7,7 @@ pub mod bridge;
 pub mod clock;
 pub mod config;
 pub mod devices;
+pub mod flags;
 pub mod joints;
 pub mod latency;
 pub mod layout;

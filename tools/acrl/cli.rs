@@ -1,12 +1,17 @@
 //! The command line: `acrl <command>`, parsed with clap.
 
+mod error;
+
+use error::{ArgError, CliError};
+
 use crate::experiment::{self, ExperimentPlan};
 use crate::pipeline::{orphan, roles, summary, supervisor};
 use acrl_reward::RewardSource;
 use acrl_shared::devices::{ArmBackend, EmgBackend};
+use acrl_shared::flags::Flags;
 use acrl_shared::messages::ControlRequest;
 use acrl_shared::services::Role;
-use acrl_shared::{Config, HumanSource, Mode};
+use acrl_shared::{Config, ConfigError, HumanSource, Mode};
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -202,24 +207,19 @@ enum RewardArg {
     Exec(String),
 }
 
-fn parse_reward(s: &str) -> Result<RewardArg, String> {
+fn parse_reward(s: &str) -> Result<RewardArg, ArgError> {
     match s.strip_prefix(acrl_shared::services::EXEC_PREFIX) {
-        Some(c) if c.trim().is_empty() => {
-            Err("exec: needs a command, e.g. exec:'python3 my_reward.py'".into())
-        }
+        Some(c) if c.trim().is_empty() => Err(ArgError::NoCommand { example: "python3 my_reward.py" }),
         Some(c) => Ok(RewardArg::Exec(c.to_string())),
-        None => s
-            .parse()
-            .map(RewardArg::BuiltIn)
-            .map_err(|e: acrl_reward::UnknownSource| format!("{e}, or exec:COMMAND")),
+        None => s.parse().map(RewardArg::BuiltIn).map_err(ArgError::UnknownReward),
     }
 }
 
-fn parse_mode(s: &str) -> Result<Mode, String> {
+fn parse_mode(s: &str) -> Result<Mode, ArgError> {
     match s {
         "lockstep" => Ok(Mode::Lockstep),
         "realtime" => Ok(Mode::Realtime),
-        _ => Err(format!("unknown mode '{s}' (expected lockstep or realtime)")),
+        _ => Err(ArgError::UnknownMode(s.to_string())),
     }
 }
 
@@ -230,15 +230,13 @@ enum HumanArg {
     Exec(String),
 }
 
-fn parse_human(s: &str) -> Result<HumanArg, String> {
+fn parse_human(s: &str) -> Result<HumanArg, ArgError> {
     match s.strip_prefix(acrl_shared::services::EXEC_PREFIX) {
-        Some(c) if c.trim().is_empty() => {
-            Err("exec: needs a command, e.g. exec:'python3 my_teacher.py'".into())
-        }
+        Some(c) if c.trim().is_empty() => Err(ArgError::NoCommand { example: "python3 my_teacher.py" }),
         Some(c) => Ok(HumanArg::Exec(c.to_string())),
-        None => HumanSource::from_name(s).map(HumanArg::BuiltIn).ok_or_else(|| {
-            format!("unknown human feedback source '{s}' (expected teacher, keyboard, none or exec:COMMAND)")
-        }),
+        None => HumanSource::from_name(s)
+            .map(HumanArg::BuiltIn)
+            .ok_or_else(|| ArgError::UnknownHuman(s.to_string())),
     }
 }
 
@@ -395,11 +393,12 @@ pub struct ConfigArgs {
 }
 
 impl ConfigArgs {
-    /// Loads the configuration with `extra` overrides after the user's.
-    pub fn load(&self, extra: &[String]) -> Result<Config, String> {
+    /// Loads the configuration with `extra` overrides after the user's, then the typed `flags`
+    /// over both.
+    pub fn load(&self, extra: &[String], flags: &Flags) -> Result<Config, ConfigError> {
         let mut all = self.set.clone();
         all.extend_from_slice(extra);
-        Config::load(self.config.as_deref(), &all).map_err(|e| format!("invalid configuration: {e}"))
+        Config::load_with(self.config.as_deref(), &all, flags)
     }
 }
 
@@ -480,6 +479,7 @@ pub fn main() -> ExitCode {
     match outcome {
         Ok(code) => code,
         Err(e) => {
+            // Each message already holds its sources': walking the chain would repeat them.
             eprintln!("acrl: {e}");
             ExitCode::FAILURE
         }
@@ -502,8 +502,8 @@ struct Layouts {
 
 /// The one dispatch of the commands: each to its module.
 /// The run and the roles give their own exit code, every other command succeeds or fails.
-fn run_command(command: Command) -> Result<ExitCode, String> {
-    let done = match command {
+fn run_command(command: Command) -> Result<ExitCode, CliError> {
+    match command {
         Command::Run(args) => return run_pipeline(args),
         // A role's error is the last line of its log.
         Command::Emg(a) => return Ok(run_role(Role::Emg, &a)),
@@ -514,65 +514,62 @@ fn run_command(command: Command) -> Result<ExitCode, String> {
         Command::Feedback(a) => return Ok(run_role(Role::Feedback, &a)),
         Command::Record(a) => return Ok(run_role(Role::Record, &a)),
         Command::Bridge(a) => return Ok(run_role(Role::Bridge, &a)),
-        Command::Status(a) => crate::pipeline::control::status(&a.run).map_err(|e| e.to_string()).map(|r| {
+        Command::Status(a) => {
             use crate::pipeline::control::{StatusReport, format_status};
+            let r = crate::pipeline::control::status(&a.run)?;
             if a.json {
                 print!("{}", StatusReport::new(&a.run, &r).to_json());
             } else {
                 print!("{}", format_status(&a.run, &r));
             }
-        }),
+        }
         Command::List(a) => {
             let list = crate::pipeline::ops::list();
             if a.json {
-                println!("{}", serde_json::to_string_pretty(&list).map_err(|e| e.to_string())?);
+                println!("{}", serde_json::to_string_pretty(&list)?);
             } else {
                 print!("{}", crate::pipeline::ops::format_list(&list));
             }
-            Ok(())
         }
         Command::Stop(a) => {
             let timeout = std::time::Duration::try_from_secs_f64(a.timeout)
-                .map_err(|_| format!("--timeout {}: not a number of seconds", a.timeout))?;
-            let pid = crate::pipeline::ops::stop(&a.run, timeout).map_err(|e| e.to_string())?;
+                .map_err(|source| CliError::Timeout { seconds: a.timeout, source })?;
+            let pid = crate::pipeline::ops::stop(&a.run, timeout)?;
             eprintln!("stopped run '{}' (pid {pid})", a.run);
-            Ok(())
         }
         Command::Logs(a) => {
-            crate::pipeline::ops::logs(&a.run, a.role.as_deref(), a.follow, &mut std::io::stdout())
-                .map_err(|e| e.to_string())
+            crate::pipeline::ops::logs(&a.run, a.role.as_deref(), a.follow, &mut std::io::stdout())?;
         }
-        Command::Watch(a) => crate::pipeline::watch::watch(&a.run)
-            .map(|farewell| println!("{farewell}"))
-            .map_err(|e| e.to_string()),
-        Command::Swap(a) => run_swap(a),
+        Command::Watch(a) => println!("{}", crate::pipeline::watch::watch(&a.run)?),
+        Command::Swap(a) => run_swap(a)?,
         Command::Layouts => {
             let all = Layouts {
                 payloads: acrl_shared::layout::payloads(),
                 services: crate::pipeline::ipc::service_settings(),
             };
-            println!("{}", serde_json::to_string_pretty(&all).map_err(|e| e.to_string())?);
-            Ok(())
+            println!("{}", serde_json::to_string_pretty(&all)?);
         }
-        Command::BenchRing(a) => crate::bench::ring::Path::with_hops(a.hops)
-            .and_then(|path| crate::bench::ring::member(&a.ring, path, a.index, a.rounds))
-            .map_err(|e| e.to_string()),
-        Command::SimDevice(a) => a.config.load(&[]).and_then(|cfg| match (a.kind.as_str(), &a.link) {
-            ("nao", _) => {
-                crate::devices::run_sim_nao(&a.url, a.log.as_deref(), &cfg).map_err(|e| e.to_string())
+        Command::BenchRing(a) => {
+            let path = crate::bench::ring::Path::with_hops(a.hops)?;
+            crate::bench::ring::member(&a.ring, path, a.index, a.rounds)?;
+        }
+        Command::SimDevice(a) => {
+            let cfg = a.config.load(&[], &Flags::default())?;
+            match (a.kind.as_str(), &a.link) {
+                ("nao", _) => crate::devices::run_sim_nao(&a.url, a.log.as_deref(), &cfg)?,
+                (kind, Some(link)) => {
+                    let options = crate::devices::SimDeviceOptions {
+                        ids: a.ids.clone(),
+                        unplug_after_s: a.unplug_after,
+                        unplug_id: a.unplug_id,
+                    };
+                    crate::devices::run_sim_device_with(kind, link, &options, &cfg)?;
+                }
+                (kind, None) => return Err(CliError::NoLink { kind: kind.to_string() }),
             }
-            (kind, Some(link)) => {
-                let options = crate::devices::SimDeviceOptions {
-                    ids: a.ids.clone(),
-                    unplug_after_s: a.unplug_after,
-                    unplug_id: a.unplug_id,
-                };
-                crate::devices::run_sim_device_with(kind, link, &options, &cfg).map_err(|e| e.to_string())
-            }
-            (kind, None) => Err(format!("sim-device {kind} needs --link PATH")),
-        }),
-        Command::Experiment(args) => run_experiment(args),
-        Command::Study(args) => run_study(args),
+        }
+        Command::Experiment(args) => run_experiment(args)?,
+        Command::Study(args) => run_study(args)?,
         Command::Bench(args) => crate::bench::run_with(
             &args.out,
             &crate::bench::BenchOptions {
@@ -580,23 +577,20 @@ fn run_command(command: Command) -> Result<ExitCode, String> {
                 full: args.full,
                 parts: args.only.unwrap_or_default(),
             },
-        )
-        .map_err(|e| e.to_string()),
-        Command::Recover(args) => recover(&args),
-        Command::Report(args) => crate::report::run(&args.dir).map_err(|e| e.to_string()).map(|written| {
-            for path in written {
+        )?,
+        Command::Recover(args) => recover(&args)?,
+        Command::Report(args) => {
+            for path in crate::report::run(&args.dir)? {
                 println!("{}", path.display());
             }
-        }),
-        Command::Reference(args) => {
-            crate::reference::write(&args.out).map_err(|e| e.to_string()).map(|written| {
-                for path in written {
-                    println!("{}", path.display());
-                }
-            })
         }
-    };
-    done.map(|()| ExitCode::SUCCESS)
+        Command::Reference(args) => {
+            for path in crate::reference::write(&args.out)? {
+                println!("{}", path.display());
+            }
+        }
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 /// Runs a role process. If its supervisor dies, it finishes as at the run's end, and the last
@@ -634,15 +628,18 @@ fn join_and_run(role: Role, a: &RoleArgs) -> Result<(), crate::pipeline::runtime
 }
 
 /// `acrl recover FILE [--out OUT]`: says what it kept and what it left out.
-fn recover(a: &RecoverArgs) -> Result<(), String> {
+fn recover(a: &RecoverArgs) -> Result<(), CliError> {
     use crate::record::segment;
     use acrl_shared::storage::format_bytes;
     let file = &a.file;
-    if segment::summary(file).map_err(|e| e.to_string())?.is_some() {
+    if segment::summary(file)?.is_some() {
         match &a.out {
             Some(out) => {
-                std::fs::copy(file, out)
-                    .map_err(|e| format!("{}: cannot copy to {}: {e}", file.display(), out.display()))?;
+                std::fs::copy(file, out).map_err(|source| CliError::Copy {
+                    from: file.clone(),
+                    to: out.clone(),
+                    source,
+                })?;
                 println!("{}: already finished; copied to {}", file.display(), out.display());
             }
             None => println!("{}: already finished; nothing to do", file.display()),
@@ -650,7 +647,7 @@ fn recover(a: &RecoverArgs) -> Result<(), String> {
         return Ok(());
     }
     let out = a.out.as_deref().unwrap_or(file);
-    let r = segment::recover(file, out).map_err(|e| e.to_string())?;
+    let r = segment::recover(file, out)?;
     let why = r.stopped.as_deref().map_or(String::new(), |w| format!(" ({w})"));
     println!(
         "{}: kept {} messages in {} complete chunks ({}); left out the last {}{why}",
@@ -663,85 +660,78 @@ fn recover(a: &RecoverArgs) -> Result<(), String> {
     Ok(())
 }
 
-fn run_swap(a: SwapArgs) -> Result<(), String> {
+fn run_swap(a: SwapArgs) -> Result<(), CliError> {
     use crate::pipeline::control;
     let resp = match a.what.as_str() {
         "reward" => match parse_reward(&a.source)? {
-            RewardArg::BuiltIn(source) => control::swap_reward(&a.run, source).map_err(|e| e.to_string())?,
+            RewardArg::BuiltIn(source) => control::swap_reward(&a.run, source)?,
             RewardArg::Exec(command) => {
-                control::swap_to_command(&a.run, ControlRequest::SWAP_REWARD, &command)
-                    .map_err(|e| e.to_string())?
+                control::swap_to_command(&a.run, ControlRequest::SWAP_REWARD, &command)?
             }
         },
         "feedback" => match parse_human(&a.source)? {
-            HumanArg::BuiltIn(h) => control::swap_feedback(&a.run, h).map_err(|e| e.to_string())?,
+            HumanArg::BuiltIn(h) => control::swap_feedback(&a.run, h)?,
             HumanArg::Exec(command) => {
-                control::swap_to_command(&a.run, ControlRequest::SWAP_FEEDBACK, &command)
-                    .map_err(|e| e.to_string())?
+                control::swap_to_command(&a.run, ControlRequest::SWAP_FEEDBACK, &command)?
             }
         },
-        w => return Err(format!("cannot swap '{w}': expected reward or feedback")),
+        w => return Err(CliError::SwapWhat { what: w.to_string() }),
     };
     if resp.ok == 0 {
-        return Err(format!("swap refused: {}", resp.message()));
+        return Err(CliError::SwapRefused { message: resp.message().to_string() });
     }
     println!("{}", resp.message());
     Ok(())
 }
 
-fn run_pipeline(args: RunArgs) -> Result<ExitCode, String> {
-    let mut extra = Vec::new();
-    if let Some(m) = args.mode {
-        extra.push(format!("run.mode=\"{}\"", m.name()));
-    }
-    if let Some(r) = args.rate {
-        extra.push(format!("run.rate_hz={r:?}"));
-    }
-    if let Some(s) = args.steps {
-        extra.push(format!("run.steps={s}"));
-    }
-    if let Some(s) = args.seed {
-        extra.push(format!("run.seed={s}"));
-    }
-    let mut reward_command = None;
-    match args.reward {
-        Some(RewardArg::BuiltIn(r)) => extra.push(format!("run.reward=\"{}\"", r.name())),
-        Some(RewardArg::Exec(c)) => reward_command = Some(c),
-        None => {}
-    }
-    let mut feedback_command = None;
-    match args.human {
-        Some(HumanArg::BuiltIn(h)) => extra.push(format!("run.human=\"{}\"", h.name())),
-        Some(HumanArg::Exec(c)) => {
+impl RunArgs {
+    /// The flags' values for the configuration, and the commands of an `exec:` reward source
+    /// and teacher, which the configuration does not hold.
+    fn flags(&self) -> (Flags, Option<String>, Option<String>) {
+        let (reward, reward_command) = match &self.reward {
+            Some(RewardArg::BuiltIn(r)) => (Some(*r), None),
+            Some(RewardArg::Exec(c)) => (None, Some(c.clone())),
+            None => (None, None),
+        };
+        let (human, feedback_command) = match &self.human {
+            Some(HumanArg::BuiltIn(h)) => (Some(*h), None),
             // A teacher of the user's takes the simulated teacher's place in the protocol.
-            extra.push(format!("run.human=\"{}\"", HumanSource::Teacher.name()));
-            feedback_command = Some(c);
-        }
-        None => {}
+            Some(HumanArg::Exec(c)) => (Some(HumanSource::Teacher), Some(c.clone())),
+            None => (None, None),
+        };
+        let flags = Flags {
+            mode: self.mode,
+            rate_hz: self.rate,
+            steps: self.steps,
+            seed: self.seed,
+            reward,
+            human,
+            arm: self.arm.clone(),
+            emg: self.emg.clone(),
+            live: self.live,
+            bridge: self.zenoh.is_some(),
+            // The configuration holds the path as text, as config.toml writes it; a name that
+            // is not UTF-8 is taken as shown rather than left unwritable.
+            zenoh_config: self
+                .zenoh
+                .as_ref()
+                .and_then(|file| file.as_ref())
+                .map(|f| f.display().to_string().into()),
+        };
+        (flags, reward_command, feedback_command)
     }
-    if let Some(b) = &args.arm {
-        extra.push(format!("devices.arm={}", toml::Value::String(b.to_string())));
-    }
-    if let Some(b) = &args.emg {
-        extra.push(format!("devices.emg={}", toml::Value::String(b.to_string())));
-    }
-    if let Some(addr) = args.live {
-        extra.push(format!("record.live=\"{addr}\""));
-    }
-    if let Some(file) = &args.zenoh {
-        extra.push("bridge.enabled=true".to_string());
-        if let Some(file) = file {
-            extra.push(format!("bridge.zenoh_config={}", toml::Value::String(file.display().to_string())));
-        }
-    }
-    let cfg = args.config.load(&extra)?;
+}
+
+fn run_pipeline(args: RunArgs) -> Result<ExitCode, CliError> {
+    let (flags, reward_command, feedback_command) = args.flags();
+    let cfg = args.config.load(&[], &flags)?;
     // A missing device is an error now, not in a role's log once the run has started.
-    crate::devices::preflight(&cfg).map_err(|e| e.to_string())?;
+    crate::devices::preflight(&cfg)?;
     if let Some(addr) = cfg.record.live {
         if args.no_record {
-            return Err("record.live: the live view is served by the recorder; drop --no-record".into());
+            return Err(CliError::LiveWithoutRecord);
         }
-        crate::pipeline::live::check_free(addr).map_err(|e| e.to_string())?;
+        crate::pipeline::live::check_free(addr)?;
     }
     let name = args.name.unwrap_or_else(|| {
         let secs =
@@ -774,7 +764,7 @@ fn run_pipeline(args: RunArgs) -> Result<ExitCode, String> {
         reward_command,
         feedback_command,
     };
-    let s = supervisor::run(&plan).map_err(|e| e.to_string())?;
+    let s = supervisor::run(&plan)?;
     print!("{}", summary::table(&s));
     let f = |v: Option<f64>| v.unwrap_or(f64::NAN);
     println!(
@@ -790,42 +780,40 @@ fn run_pipeline(args: RunArgs) -> Result<ExitCode, String> {
         eprintln!("acrl run: interrupted; partial results");
     }
     eprintln!("wrote {}", summary::summary_path(&out).display());
-    if let Some(fault) = &s.device_fault {
-        let at = s.device_lost_at_tick.map_or(String::new(), |t| format!(" at tick {t}"));
-        return Err(format!("device lost{at}, the arm held from then on: {fault}"));
+    if let Some(fault) = s.device_fault {
+        return Err(CliError::DeviceLost { tick: s.device_lost_at_tick, fault });
     }
     Ok(if interrupted { interrupted_code() } else { ExitCode::SUCCESS })
 }
 
-/// The overrides of `--steps` and `--seed`, where given.
-fn steps_and_seed(steps: Option<u64>, seed: Option<u64>) -> Vec<String> {
-    let steps = steps.map(|n| format!("run.steps={n}"));
-    steps.into_iter().chain(seed.map(|s| format!("run.seed={s}"))).collect()
+/// The flags of `--steps` and `--seed`, where given.
+fn steps_and_seed(steps: Option<u64>, seed: Option<u64>) -> Flags {
+    Flags { steps, seed, ..Flags::default() }
 }
 
-fn run_study(args: StudyArgs) -> Result<(), String> {
+fn run_study(args: StudyArgs) -> Result<(), CliError> {
     use crate::study::{self, StudyPlan, analysis::StudyReport, output, sweep};
-    let base = steps_and_seed(args.steps, args.seed);
     let layout = if args.each { sweep::Layout::Each } else { sweep::Layout::Grid };
     // Every point's configuration is loaded, and so checked, before anything runs.
-    let points = sweep::points(&args.sweep, layout)
-        .map_err(|e| e.to_string())?
+    let points = sweep::points(&args.sweep, layout)?
         .into_iter()
         .map(|p| {
-            let overrides = [base.clone(), p.overrides()].concat();
-            let cfg = args.config.load(&overrides).map_err(|e| format!("sweep point {}: {e}", p.label()))?;
-            Ok((p, cfg))
+            // A point that sweeps run.steps or run.seed sets its own: it wins over the flag.
+            let flags = steps_and_seed(
+                args.steps.filter(|_| p.value("run.steps").is_none()),
+                args.seed.filter(|_| p.value("run.seed").is_none()),
+            );
+            match args.config.load(&p.overrides(), &flags) {
+                Ok(cfg) => Ok((p, cfg)),
+                Err(source) => Err(CliError::SweepPoint { point: p, source }),
+            }
         })
-        .collect::<Result<Vec<_>, String>>()?;
+        .collect::<Result<Vec<_>, _>>()?;
     let cfg = &points[0].1;
     let conditions = if args.conditions.is_empty() {
         args.design.conditions()
     } else {
-        args.conditions
-            .iter()
-            .map(|n| study::design::variant(n))
-            .collect::<Result<_, _>>()
-            .map_err(|e| e.to_string())?
+        args.conditions.iter().map(|n| study::design::variant(n)).collect::<Result<_, _>>()?
     };
     let plan = StudyPlan {
         design: args.design,
@@ -837,14 +825,14 @@ fn run_study(args: StudyArgs) -> Result<(), String> {
         jobs: args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
         progress: !args.quiet,
     };
-    plan.validate().map_err(|e| e.to_string())?;
-    study::check(&points, &plan).map_err(|e| e.to_string())?;
+    plan.validate()?;
+    study::check(&points, &plan)?;
     eprintln!("{}", output::describe(&plan, points.len()));
     let started = std::time::Instant::now();
-    let trials = study::run(&points, &plan).map_err(|e| e.to_string())?;
+    let trials = study::run(&points, &plan)?;
     let report = StudyReport::new(&plan, &trials);
     let elapsed = started.elapsed();
-    let written = output::write(&args.out, &report, &trials).map_err(|e| e.to_string())?;
+    let written = output::write(&args.out, &report, &trials)?;
     print!("{}", output::markdown(&report));
     let runs = trials.iter().map(|p| p.trials.len()).sum::<usize>();
     eprintln!("{runs} trials in {:.2} s", elapsed.as_secs_f64());
@@ -854,13 +842,13 @@ fn run_study(args: StudyArgs) -> Result<(), String> {
     Ok(())
 }
 
-fn run_experiment(args: ExperimentArgs) -> Result<(), String> {
-    let cfg = args.config.load(&steps_and_seed(args.steps, args.seed))?;
+fn run_experiment(args: ExperimentArgs) -> Result<(), CliError> {
+    let cfg = args.config.load(&[], &steps_and_seed(args.steps, args.seed))?;
     if args.trials == 0 {
-        return Err("--trials must be at least 1".into());
+        return Err(CliError::NoTrials);
     }
     if args.conditions.is_empty() {
-        return Err("--conditions names no condition".into());
+        return Err(CliError::NoConditions);
     }
     let jobs = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let plan = ExperimentPlan {
@@ -883,7 +871,7 @@ fn run_experiment(args: ExperimentArgs) -> Result<(), String> {
     let started = std::time::Instant::now();
     let (results, figure2) = experiment::run(&cfg, &plan);
     let elapsed = started.elapsed();
-    let written = experiment::write(&args.out, &results, &figure2, &cfg).map_err(|e| e.to_string())?;
+    let written = experiment::write(&args.out, &results, &figure2, &cfg)?;
     print!("{}", results.table());
     let total = plan.conditions.len() as u64 * plan.trials * plan.steps;
     eprintln!(
@@ -896,4 +884,52 @@ fn run_experiment(args: ExperimentArgs) -> Result<(), String> {
         eprintln!("wrote {}", path.display());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run_args(argv: &[&str]) -> RunArgs {
+        let argv = ["acrl", "run"].iter().chain(argv);
+        let Command::Run(args) = Cli::try_parse_from(argv).unwrap().command else { panic!("not a run") };
+        args
+    }
+
+    fn load(argv: &[&str]) -> Result<Config, CliError> {
+        let args = run_args(argv);
+        Ok(args.config.load(&[], &args.flags().0)?)
+    }
+
+    #[test]
+    fn a_flag_wins_over_set_and_a_bad_one_is_refused_naming_its_key() {
+        let cfg = load(&["--set", "run.steps=5", "--steps", "7", "--rate", "100"]).unwrap();
+        assert_eq!((cfg.run.steps, cfg.run.rate_hz), (7, 100.0));
+        let e = load(&["--rate", "0"]).unwrap_err();
+        assert_eq!(e.to_string(), "invalid configuration: --set: run.rate_hz: 0 must be > 0");
+        let e = load(&["--set", "run.seed=1", "--steps", "0"]).unwrap_err();
+        assert_eq!(e.to_string(), "invalid configuration: --set: run.steps: 0 must be > 0");
+    }
+
+    #[test]
+    fn an_exec_source_keeps_its_command_out_of_the_configuration() {
+        let (flags, reward, feedback) =
+            run_args(&["--reward", "exec:./r", "--human", "exec:./t", "--zenoh"]).flags();
+        assert_eq!((reward.as_deref(), feedback.as_deref()), (Some("./r"), Some("./t")));
+        assert_eq!((flags.reward, flags.human), (None, Some(HumanSource::Teacher)));
+        assert!(flags.bridge && flags.zenoh_config.is_none());
+        let e = parse_human("exec: ").unwrap_err();
+        assert_eq!(e.to_string(), "exec: needs a command, e.g. exec:'python3 my_teacher.py'");
+        let e = parse_reward("fixd").unwrap_err();
+        assert!(e.to_string().ends_with("fixed+human), or exec:COMMAND"), "{e}");
+    }
+
+    #[test]
+    fn the_messages_read_as_before() {
+        let lost = CliError::DeviceLost { tick: Some(40), fault: "servo id 1 gone".into() };
+        assert_eq!(lost.to_string(), "device lost at tick 40, the arm held from then on: servo id 1 gone");
+        let lost = CliError::DeviceLost { tick: None, fault: "gone".into() };
+        assert_eq!(lost.to_string(), "device lost, the arm held from then on: gone");
+        assert!(CliError::LiveWithoutRecord.to_string().ends_with("drop --no-record"));
+    }
 }
