@@ -19,7 +19,8 @@ use acrl_node::ipc::Reader;
 use acrl_node::runtime::reader::{Ending, Next, ReaderRole, Turn};
 use acrl_node::runtime::{RoleError, Session};
 use acrl_shared::bridge::BridgeParams;
-use acrl_shared::clock::wall_time_of;
+use acrl_shared::clock::{now_ns, wall_time_of};
+use acrl_shared::latency::LatencyHistogram;
 use acrl_shared::messages::JointState;
 use acrl_shared::ros2::standard::encode_joint_state;
 use acrl_shared::services::Topic;
@@ -108,6 +109,8 @@ pub struct Bridge {
     gid: [u8; 16],
     /// The tick of the last joint state published.
     last_tick: Option<u64>,
+    /// From the arm's sending a joint state to the bridge's taking it (`joint_state-bridge`).
+    hop: LatencyHistogram,
     ended: bool,
     buf: Vec<u8>,
 }
@@ -189,6 +192,7 @@ impl Bridge {
             names: session.cfg.joints().iter().map(|j| j.name.clone()).collect(),
             gid: ros2::gid_of(zid.to_le_bytes(), 1),
             last_tick: None,
+            hop: LatencyHistogram::new(&format!("{}-bridge", Topic::JointState.name())),
             ended: false,
             buf: Vec::with_capacity(512),
         })
@@ -209,6 +213,7 @@ impl Bridge {
             if self.last_tick.is_some_and(|t| h.seq <= t) {
                 continue;
             }
+            self.hop.record(now_ns().saturating_sub(h.t_pub_ns));
             st.missed += self.last_tick.map_or(0, |t| h.seq - t - 1);
             self.last_tick = Some(h.seq);
             let wall_ns =
@@ -273,7 +278,13 @@ impl ReaderRole for Bridge {
         };
         drop(self.teacher);
         let _ = self.session.close().wait();
-        Ok(Ending { count: st.published, save: self.last_tick.unwrap_or(0), results, then: None })
+        Ok(Ending {
+            count: st.published,
+            save: self.last_tick.unwrap_or(0),
+            results,
+            hops: vec![self.hop],
+            then: None,
+        })
     }
 }
 

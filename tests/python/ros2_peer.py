@@ -22,23 +22,9 @@ import sys
 import threading
 import time
 
-import zenoh
 from rosbags.typesys import Stores, get_typestore
 
-
-def find_publisher(session, domain, topic, limit):
-    """The liveliness token of a publisher of `topic`, and every node token seen."""
-    mangled = topic.replace("/", "%")
-    until = time.monotonic() + limit
-    while time.monotonic() < until:
-        tokens = [str(r.ok.key_expr) for r in session.liveliness().get(f"@ros2_lv/{domain}/**", timeout=1.0) if r.ok]
-        nodes = [t for t in tokens if t.split("/")[5] == "NN"]
-        for t in tokens:
-            parts = t.split("/")
-            if len(parts) == 13 and parts[5] == "MP" and parts[9] == mangled:
-                return t, nodes
-        time.sleep(0.1)
-    return None, []
+from ros2_graph import find_entity, open_peer, topic_of
 
 
 def read_attachment(raw):
@@ -56,25 +42,14 @@ def main():
     ap.add_argument("--timeout", type=float, default=20.0)
     args = ap.parse_args()
 
-    conf = zenoh.Config()
-    conf.insert_json5("mode", '"peer"')
-    conf.insert_json5("connect/endpoints", json.dumps([args.connect]))
-    conf.insert_json5("listen/endpoints", "[]")
-    conf.insert_json5("scouting/multicast/enabled", "false")
-    session = zenoh.open(conf)
-
-    token, nodes = find_publisher(session, args.domain, args.topic, args.timeout)
+    session = open_peer(args.connect)
+    token, nodes = find_entity(session, args.domain, "MP", args.topic, args.timeout)
     out = {"token": token, "node_tokens": nodes, "key": None, "received": 0, "samples": [], "attachments": []}
     if token is None:
         print(json.dumps(out))
         return 1
-    parts = token.split("/")
-    type_dds, type_hash = parts[10].replace("%", "/"), parts[11].replace("%", "/")
-    key = f"{args.domain}/{args.topic.strip('/')}/{type_dds}/{type_hash}"
+    key, msgtype = topic_of(token, args.domain, args.topic)
     out["key"] = key
-    # sensor_msgs::msg::dds_::JointState_ -> sensor_msgs/msg/JointState
-    pkg, kind, _, name = type_dds.split("::")
-    msgtype = f"{pkg}/{kind}/{name.rstrip('_')}"
     store = get_typestore(Stores.ROS2_JAZZY)
 
     done = threading.Event()

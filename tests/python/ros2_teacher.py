@@ -19,22 +19,9 @@ import struct
 import sys
 import time
 
-import zenoh
 from rosbags.typesys import Stores, get_typestore
 
-
-def find_subscription(session, domain, topic, limit):
-    """The liveliness token of a subscription to `topic`."""
-    mangled = topic.replace("/", "%")
-    until = time.monotonic() + limit
-    while time.monotonic() < until:
-        for r in session.liveliness().get(f"@ros2_lv/{domain}/**", timeout=1.0):
-            if r.ok:
-                parts = str(r.ok.key_expr).split("/")
-                if len(parts) == 13 and parts[5] == "MS" and parts[9] == mangled:
-                    return str(r.ok.key_expr)
-        time.sleep(0.1)
-    return None
+from ros2_graph import find_entity, open_peer, topic_of
 
 
 def attachment(seq, source_ns, gid):
@@ -51,27 +38,19 @@ def main():
     ap.add_argument("--timeout", type=float, default=20.0)
     args = ap.parse_args()
 
-    conf = zenoh.Config()
-    conf.insert_json5("mode", '"peer"')
-    conf.insert_json5("connect/endpoints", json.dumps([args.connect]))
-    conf.insert_json5("listen/endpoints", "[]")
-    conf.insert_json5("scouting/multicast/enabled", "false")
-    session = zenoh.open(conf)
-
+    session = open_peer(args.connect)
     out = {"token": None, "key": None, "sent": {k: 0 for k in ("press", "duplicate", "malformed", "old", "refused")},
            "values": []}
-    token = find_subscription(session, args.domain, "/feedback", args.timeout)
+    token, _ = find_entity(session, args.domain, "MS", "/feedback", args.timeout)
     out["token"] = token
     if token is None:
         print(json.dumps(out))
         return 1
-    parts = token.split("/")
-    type_dds, type_hash = parts[10].replace("%", "/"), parts[11].replace("%", "/")
-    key = f"{args.domain}/feedback/{type_dds}/{type_hash}"
+    key, msgtype = topic_of(token, args.domain, "/feedback")
     out["key"] = key
-    pkg, kind, _, name = type_dds.split("::")
     store = get_typestore(Stores.ROS2_JAZZY)
-    Float64 = store.types[f"{pkg}/{kind}/{name.rstrip('_')}"]
+    Float64 = store.types[msgtype]
+    type_dds = key.split("/")[2]
 
     def cdr(value):
         return bytes(store.serialize_cdr(Float64(data=value), Float64.__msgtype__))

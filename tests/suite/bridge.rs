@@ -140,6 +140,9 @@ fn a_ros2_peer_finds_the_runs_joint_states_by_its_tokens_and_decodes_them() {
     let published = results["published"].as_u64().unwrap();
     let sensed = summary(&dir)["steps"].as_u64().unwrap() + 1;
     assert!(published >= 20 && published <= sensed, "{results}, {sensed} ticks sensed");
+    // Its hop has a histogram like every hop: one value per joint state it published.
+    assert_eq!(results["latency_ns"]["joint_state-bridge"]["count"].as_u64(), Some(published), "{results}");
+    assert!(dir.join("latency").join("joint_state-bridge.hgrm").is_file());
     assert_eq!(leftovers(), Vec::<String>::new());
 }
 

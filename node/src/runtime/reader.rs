@@ -9,6 +9,7 @@ use super::error::RoleError;
 use super::lifecycle::Lifecycle;
 use super::session::Session;
 use super::wait::{Wakeups, waitset};
+use acrl_shared::latency::LatencyHistogram;
 use acrl_shared::services::Topic;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
@@ -45,6 +46,8 @@ pub struct Ending<T> {
     pub save: u64,
     /// Its results.
     pub results: T,
+    /// The latency of the hops it measured, written beside every other role's.
+    pub hops: Vec<LatencyHistogram>,
     /// The error it stops with once its results are written (the results may not fit).
     pub then: Option<RoleError>,
 }
@@ -110,7 +113,7 @@ pub fn run<R: ReaderRole>(
     }
     let ending = role.finish(&mut life.st)?;
     life.save(ending.save)?;
-    let written = life.finish(session, ending.count, &[], |_| ending.results);
+    let written = life.finish(session, ending.count, &ending.hops, |_| ending.results);
     match ending.then {
         // The role's own error comes first, whether or not the results could be written.
         Some(e) => Err(e),

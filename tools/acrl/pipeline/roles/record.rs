@@ -558,6 +558,7 @@ impl ReaderRole for Recorder {
             count: self.written,
             save: self.taps.last_tick().unwrap_or(0),
             results: RecordResults { segments: self.finished },
+            hops: Vec::new(),
             // The segment is finished; the run must stop (the results may not fit any more).
             then: full.map(RoleError::NoSpace),
         })
