@@ -120,12 +120,9 @@ def _loop(session, node: TickNode) -> int:
                 hops[f"{tick_topic}-{session.role}"].append(c.now_ns() - h.t_pub_ns)
                 if h.is_end() or h.seq >= next_tick:
                     pending.append(s)
-            sent = False
             while pending:
                 s = pending[0]
                 if s.header.is_end():
-                    if sent:
-                        out.wake()
                     return _finish(session, node, next_tick, hops, refresh, out)
                 if s.header.seq < next_tick:
                     pending.pop(0)
@@ -138,7 +135,9 @@ def _loop(session, node: TickNode) -> int:
                     seq = s.header.seq if node.seq_is_tick else sample.header.seq
                     sample.header = Header(seq=seq, t_origin_ns=s.header.t_origin_ns, t_pub_ns=c.now_ns())
                     out.send(sample)
-                    sent = True
+                # Woken after every tick, as the Rust runtime does: a publisher waits for a full
+                # receiver, and a receiver not woken since it last drained would never drain it.
+                out.wake()
                 next_tick = s.header.seq + 1
                 if delivered:
                     session.progress(s.header.seq)
@@ -146,8 +145,6 @@ def _loop(session, node: TickNode) -> int:
                     # A swapped-in node says at once that it delivers, so the old one can go.
                     session.announce(RoleStatus.RUNNING, s.header.seq)
                     delivered = True
-            if sent:
-                out.wake()
         return _finish(session, node, next_tick, hops, None, out)
     finally:
         for g in guards:

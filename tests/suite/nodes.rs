@@ -183,8 +183,6 @@ fn the_rust_example_node_gives_the_built_in_relative_result_to_the_bit() {
 }
 
 #[test]
-#[ignore = "open defect: a Python reward restarted after a swap can stall the lockstep loop \
-            (about 1 run in 3 to 5, also before the role lifecycle); run with --ignored"]
 fn a_python_reward_swapped_in_and_killed_twice_leaves_every_tick_one_reward() {
     let _g = isolated();
     let name = "pyswap";
