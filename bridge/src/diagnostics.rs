@@ -38,7 +38,7 @@ pub struct Diagnostics {
 }
 
 impl Diagnostics {
-    /// Declares the publisher; the caller announces it with [`Diagnostics::token`].
+    /// Declares the publisher (the caller announces it in the graph, entity [`ENTITY`]).
     pub fn open(session: &Session, z: &zenoh::Session) -> Result<Self, RoleError> {
         let key = ros2::topic_keyexpr(session.cfg.bridge.domain_id, DIAGNOSTICS, &DIAGNOSTIC_ARRAY);
         let publisher =
@@ -64,14 +64,18 @@ impl Diagnostics {
         }
         let now = now_ns();
         let due = now.saturating_sub(self.health.published_ns) >= EVERY_NS;
-        if !(changed || due) || self.health.statuses().is_empty() {
+        if !(changed || due) {
+            return Ok(false);
+        }
+        let statuses = self.health.statuses();
+        if statuses.is_empty() {
             return Ok(false);
         }
         self.health.published_ns = now;
         self.health.published += 1;
         let wall_ns = wall_time_of(now).duration_since(UNIX_EPOCH).unwrap_or_default().as_nanos() as u64;
         self.buf.clear();
-        encode_diagnostics(&mut self.buf, wall_ns, &self.health.statuses());
+        encode_diagnostics(&mut self.buf, wall_ns, &statuses);
         let attachment = ros2::attachment(i64::from(self.health.published), wall_ns as i64, &self.gid);
         self.publisher
             .put(self.buf.as_slice())

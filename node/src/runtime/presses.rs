@@ -59,11 +59,6 @@ impl Presses {
         self.last_sent_ns
     }
 
-    /// The generation the presses go out in.
-    pub fn generation(&self) -> u32 {
-        self.generation
-    }
-
     /// Sends the next presses in `generation`: the one the supervisor announces for the run's
     /// feedback after a swap.
     pub fn set_generation(&mut self, generation: u32) {

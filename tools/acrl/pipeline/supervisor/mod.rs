@@ -143,8 +143,7 @@ pub fn run(plan: &RunPlan) -> Result<summary::RunSummary, SupervisorError> {
     record_stop_signal()?;
     let name = plan.name.as_str();
     check_run_name(name)?;
-    // A person at this terminal, unless the presses come from ROS 2.
-    if plan.cfg.run.human == HumanSource::Keyboard && !plan.cfg.bridge.takes_presses() {
+    if person_at_terminal(plan.cfg.run.human, &plan.cfg) {
         if plan.cfg.run.mode == Mode::Lockstep {
             return Err(SupervisorError::KeyboardLockstep);
         }
@@ -193,6 +192,12 @@ pub fn stop_signal() -> Option<i32> {
 
 /// Notes which of SIGINT and SIGTERM arrives; iceoryx2's handler, which stops the run, tells
 /// only that one did. Installed after iceoryx2's, which it then calls.
+/// Whether the human feedback `human` is a person at this terminal: the keyboard's process
+/// gets it, unless the run takes a person's presses from ROS 2 (`bridge.feedback`).
+fn person_at_terminal(human: HumanSource, cfg: &Config) -> bool {
+    human == HumanSource::Keyboard && !cfg.bridge.takes_presses()
+}
+
 fn record_stop_signal() -> Result<(), SupervisorError> {
     super::orphan::take_termination_requests()?;
     for sig in [Signal::INT, Signal::TERM] {
@@ -315,11 +320,11 @@ impl<'a> Supervisor<'a> {
         let mut slots = BTreeMap::new();
         for role in Role::EVERY {
             let wanted = match role {
-                Role::Feedback => {
-                    let from_ros2 =
-                        plan.cfg.run.human == HumanSource::Keyboard && plan.cfg.bridge.takes_presses();
-                    plan.cfg.run.human != HumanSource::None && !from_ros2
-                }
+                Role::Feedback => match plan.cfg.run.human {
+                    HumanSource::None => false,
+                    HumanSource::Keyboard => person_at_terminal(HumanSource::Keyboard, &plan.cfg),
+                    HumanSource::Teacher => true,
+                },
                 Role::Record => plan.record,
                 Role::Bridge => plan.cfg.bridge.enabled,
                 _ => true,
@@ -603,8 +608,7 @@ impl<'a> Supervisor<'a> {
             .map_err(|e| SupervisorError::Attach { detail: format!("{e:?}") })?;
         let cfg = &self.plan.cfg;
         // The keyboard's dashboard has the terminal: no progress bar over it.
-        let person_here = self.human == HumanSource::Keyboard && !cfg.bridge.takes_presses();
-        let bar = if self.plan.progress && !person_here {
+        let bar = if self.plan.progress && !person_at_terminal(self.human, cfg) {
             let bar = ProgressBar::new(cfg.run.steps);
             bar.set_style(
                 ProgressStyle::with_template("{msg:>10} {bar:40} {pos}/{len} ticks  {per_sec}  eta {eta}")
