@@ -56,12 +56,34 @@ pub enum Verdict {
     },
 }
 
+/// The type and type hash a key expression `<domain>/<topic>/<type>/<hash>` names.
+pub fn type_of_key(key: &str) -> (&str, &str) {
+    let mut parts = key.rsplitn(3, '/');
+    let hash = parts.next().unwrap_or("");
+    (parts.next().unwrap_or(""), hash)
+}
+
+/// The last sequence number taken from each publisher (by its 16-byte id), so that a sample
+/// delivered twice is taken once.
+#[derive(Debug, Default)]
+pub struct Seen(HashMap<[u8; 16], i64>);
+
+impl Seen {
+    /// Whether `seq` is newer than every number taken from publisher `gid`; it is then taken.
+    pub fn fresh(&mut self, gid: [u8; 16], seq: i64) -> bool {
+        if self.0.get(&gid).is_some_and(|&last| seq <= last) {
+            return false;
+        }
+        self.0.insert(gid, seq);
+        true
+    }
+}
+
 /// Judges the samples of the feedback topic: `std_msgs/msg/Float64`, the press's value `r_h`.
 pub struct Judge {
     expected: MessageType,
     max_age_ns: i64,
-    /// The last sequence number taken from each publisher (by its 16-byte id).
-    last_seq: HashMap<[u8; 16], i64>,
+    seen: Seen,
 }
 
 impl Judge {
@@ -70,7 +92,7 @@ impl Judge {
         Self {
             expected: FLOAT64,
             max_age_ns: (max_age_ms as i64).saturating_mul(1_000_000),
-            last_seq: HashMap::new(),
+            seen: Seen::default(),
         }
     }
 
@@ -89,8 +111,7 @@ impl Judge {
     }
 
     fn verdict(&mut self, r: &Received) -> Verdict {
-        let mut parts = r.key.rsplitn(3, '/');
-        let (hash, dds_name) = (parts.next().unwrap_or(""), parts.next().unwrap_or(""));
+        let (dds_name, hash) = type_of_key(&r.key);
         if dds_name != self.expected.dds_name || hash != self.expected.hash {
             return Verdict::Foreign { dds_name: dds_name.into(), hash: hash.into() };
         }
@@ -103,10 +124,9 @@ impl Judge {
         let Some((seq, source_ns, gid)) = r.attachment.as_deref().and_then(attachment_of) else {
             return Verdict::Malformed("no rmw_zenoh attachment (sequence number, source time, id)");
         };
-        if self.last_seq.get(&gid).is_some_and(|&last| seq <= last) {
+        if !self.seen.fresh(gid, seq) {
             return Verdict::Duplicate;
         }
-        self.last_seq.insert(gid, seq);
         let age_ns = r.wall_ns.saturating_sub(source_ns);
         if age_ns > self.max_age_ns {
             return Verdict::Old { age_ms: age_ns / 1_000_000 };

@@ -3,6 +3,7 @@
 //! (Jazzy and later, `rmw_zenoh_cpp`) sees and drives it. It
 //! links the node crate and Zenoh, nothing of the supervisor or the analysis.
 
+pub mod arm;
 pub mod diagnostics;
 pub mod inbound;
 pub mod role;

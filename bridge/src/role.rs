@@ -33,6 +33,17 @@ use zenoh::qos::CongestionControl;
 
 /// The ROS 2 topic of the joints.
 pub const JOINT_STATES: &str = "/joint_states";
+/// The topic of the run's joints where a ROS 2 controller's `joint_state_broadcaster` has
+/// `/joint_states` already (`--arm ros2:`): the run's own angles must not mix with it.
+pub const RUN_JOINT_STATES: &str = "/acrl/joint_states";
+
+/// The topic the bridge publishes the run's joint states on.
+pub fn joint_states_topic(cfg: &acrl_shared::Config) -> &'static str {
+    match cfg.devices.arm {
+        acrl_shared::devices::ArmBackend::Ros2 { .. } => RUN_JOINT_STATES,
+        _ => JOINT_STATES,
+    }
+}
 /// The ROS 2 node the bridge announces: its name, in the root namespace.
 pub const NODE_NAME: &str = "acrl_bridge";
 
@@ -70,9 +81,9 @@ pub struct BridgeResults {
 /// Why the bridge could not start.
 #[derive(Debug, thiserror::Error)]
 pub enum BridgeError {
-    /// The Zenoh configuration file does not load.
-    #[error("bridge.zenoh_config {}: {detail}", path.display())]
-    ConfigFile { path: std::path::PathBuf, detail: String },
+    /// The Zenoh configuration file does not load (`section` is the `[...]` that names it).
+    #[error("{section}.zenoh_config {}: {detail}", path.display())]
+    ConfigFile { section: &'static str, path: std::path::PathBuf, detail: String },
     /// A setting Zenoh does not take (`path` is Zenoh's key; `listen` and `connect` come
     /// from the `[bridge]` keys of the same names).
     #[error("Zenoh's {path} = {value}: {detail}")]
@@ -115,20 +126,34 @@ pub struct Bridge {
     buf: Vec<u8>,
 }
 
-/// The Zenoh configuration of the run's `[bridge]` section: a file of the user's as it is,
-/// or a peer on the endpoints given, without multicast scouting (peers are named, not found).
+/// The Zenoh configuration of the run's `[bridge]` section.
 pub fn zenoh_config(p: &BridgeParams) -> Result<zenoh::Config, BridgeError> {
-    if let Some(path) = &p.zenoh_config {
-        return zenoh::Config::from_file(path)
-            .map_err(|e| BridgeError::ConfigFile { path: path.clone(), detail: e.to_string() });
+    peer_config("bridge", &p.listen, &p.connect, p.zenoh_config.as_deref())
+}
+
+/// The Zenoh configuration of a section (`section`) of the run's: a file of the user's as it
+/// is, or a peer on the endpoints given, without multicast scouting (peers are named, not
+/// found).
+pub fn peer_config(
+    section: &'static str,
+    listen: &[String],
+    connect: &[String],
+    file: Option<&std::path::Path>,
+) -> Result<zenoh::Config, BridgeError> {
+    if let Some(path) = file {
+        return zenoh::Config::from_file(path).map_err(|e| BridgeError::ConfigFile {
+            section,
+            path: path.to_path_buf(),
+            detail: e.to_string(),
+        });
     }
     let mut c = zenoh::Config::default();
     let set = |c: &mut zenoh::Config, path: &'static str, value: String| {
         c.insert_json5(path, &value).map_err(|e| BridgeError::Setting { path, value, detail: e.to_string() })
     };
     set(&mut c, "mode", "\"peer\"".into())?;
-    set(&mut c, "listen/endpoints", json_list(&p.listen))?;
-    set(&mut c, "connect/endpoints", json_list(&p.connect))?;
+    set(&mut c, "listen/endpoints", json_list(listen))?;
+    set(&mut c, "connect/endpoints", json_list(connect))?;
     set(&mut c, "scouting/multicast/enabled", "false".into())?;
     Ok(c)
 }
@@ -152,7 +177,8 @@ impl Bridge {
             namespace: "/".into(),
             name: NODE_NAME.into(),
         };
-        let key = ros2::topic_keyexpr(p.domain_id, JOINT_STATES, &JOINT_STATE);
+        let topic = joint_states_topic(&session.cfg);
+        let key = ros2::topic_keyexpr(p.domain_id, topic, &JOINT_STATE);
         let publisher =
             z.declare_publisher(key.clone()).congestion_control(CongestionControl::Drop).wait().map_err(
                 |e| BridgeError::Declare { what: "the publisher", key: key.clone(), detail: e.to_string() },
@@ -160,7 +186,7 @@ impl Bridge {
         let diagnostics = Diagnostics::open(session, &z)?;
         let mut announced = vec![
             node.node_token(),
-            node.publisher_token(1, JOINT_STATES, &JOINT_STATE),
+            node.publisher_token(1, topic, &JOINT_STATE),
             node.publisher_token(diagnostics::ENTITY, DIAGNOSTICS, &DIAGNOSTIC_ARRAY),
         ];
         let teacher = if p.feedback {

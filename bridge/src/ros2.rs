@@ -33,6 +33,12 @@ pub const FLOAT64: MessageType = MessageType {
     hash: "RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a",
 };
 
+/// `std_msgs/msg/Float64MultiArray`: the goals of a forward position controller.
+pub const FLOAT64_MULTI_ARRAY: MessageType = MessageType {
+    dds_name: "std_msgs::msg::dds_::Float64MultiArray_",
+    hash: "RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f",
+};
+
 /// The publisher QoS in a liveliness token: reliable, volatile, keep last 10, as ROS 2's
 /// default publisher (each field empty where it is rmw_zenoh's default).
 pub const DEFAULT_QOS: &str = "::,10:,:,:,,";
@@ -213,6 +219,30 @@ mod tests {
             rihs01("std_msgs/msg/Float64", vec![field("data", TypeId::FLOAT64, "")], vec![]),
             FLOAT64.hash
         );
+        let dimension = TypeDescription {
+            type_name: "std_msgs/msg/MultiArrayDimension".into(),
+            fields: vec![
+                field("label", TypeId::STRING, ""),
+                field("size", TypeId::UINT32, ""),
+                field("stride", TypeId::UINT32, ""),
+            ],
+        };
+        let layout = TypeDescription {
+            type_name: "std_msgs/msg/MultiArrayLayout".into(),
+            fields: vec![
+                field("dim", TypeId::NESTED_TYPE_UNBOUNDED_SEQUENCE, "std_msgs/msg/MultiArrayDimension"),
+                field("data_offset", TypeId::UINT32, ""),
+            ],
+        };
+        let multi_array = rihs01(
+            "std_msgs/msg/Float64MultiArray",
+            vec![
+                field("layout", TypeId::NESTED_TYPE, "std_msgs/msg/MultiArrayLayout"),
+                field("data", TypeId::FLOAT64_UNBOUNDED_SEQUENCE, ""),
+            ],
+            vec![dimension, layout],
+        );
+        assert_eq!(multi_array, FLOAT64_MULTI_ARRAY.hash);
     }
 
     #[test]

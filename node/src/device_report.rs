@@ -44,6 +44,29 @@ pub struct NaoReport {
     pub stiffness_off: bool,
 }
 
+/// What became of an arm that ROS 2 drives: the goals sent to its controller and the joint
+/// states received from it.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Ros2ArmReport {
+    /// The forward position controller's name.
+    pub controller: String,
+    /// The key expressions of its goals and of `/joint_states`.
+    pub commands_key: String,
+    pub joint_states_key: String,
+    /// Goals sent (one an applied tick).
+    pub commands: u64,
+    /// Joint states taken.
+    pub joint_states: u64,
+    /// Joint states dropped: of another type or type hash, malformed, delivered twice, or
+    /// naming none of the run's joints.
+    pub refused: u64,
+    pub malformed: u64,
+    pub duplicate: u64,
+    pub without_joints: u64,
+    /// Ticks held because the newest angle was too old (a lost link) or a goal could not go.
+    pub errors: u64,
+}
+
 /// A device given up during the run: its message (naming it) and the tick it was lost at.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct DeviceFault {

@@ -2,7 +2,7 @@
 //! role, the fields every role has and those of its own, read back typed by the summary.
 
 use super::rt::RtObtained;
-pub use crate::device_report::{DeviceFault, MyoReport, NaoReport, ReplayReport, ServoReport};
+pub use crate::device_report::{DeviceFault, MyoReport, NaoReport, ReplayReport, Ros2ArmReport, ServoReport};
 use acrl_shared::latency::LatencySummary;
 use acrl_shared::process::RssProbe;
 use acrl_shared::storage::{self, NoSpace};
@@ -102,6 +102,8 @@ pub struct ArmResults {
     pub servo: Option<ServoReport>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub nao: Option<NaoReport>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ros2: Option<Ros2ArmReport>,
     #[serde(default, flatten)]
     pub fault: DeviceFault,
 }

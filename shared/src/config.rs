@@ -386,6 +386,16 @@ impl Config {
             ));
         }
         self.devices.validate().map_err(|e| (at("devices", e.key), e.problem))?;
+        if matches!(self.devices.arm, ArmBackend::Ros2 { .. }) && self.run.mode == Mode::Lockstep {
+            return Err((
+                "devices.arm".into(),
+                format!(
+                    "{}: a ROS 2 arm moves in real time, which a lockstep tick cannot wait for: use \
+                     --mode realtime",
+                    self.devices.arm
+                ),
+            ));
+        }
         self.realtime.validate().map_err(|e| (at("realtime", &e.key), e.problem))?;
         self.bridge.validate(self.run.mode).map_err(|(key, problem)| (at("bridge", key), problem))?;
         self.validate_joints()

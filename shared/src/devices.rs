@@ -28,6 +28,12 @@ pub enum ArmBackend {
         /// NAOqi's address, `tcp://HOST:PORT`.
         url: String,
     },
+    /// A ros2_control arm on Zenoh (rmw_zenoh): goals to the forward position controller
+    /// `controller`, angles from `/joint_states`.
+    Ros2 {
+        /// The controller's ROS 2 name, e.g. `/forward_position_controller`.
+        controller: String,
+    },
 }
 
 impl ArmBackend {
@@ -73,7 +79,7 @@ pub enum EmgBackend {
 pub enum DeviceTextError {
     /// A backend that is none of the arm's.
     #[error(
-        "`{text}` is not an arm backend: expected sim, sim:three_link, dynamixel:PATH or nao:tcp://HOST:PORT"
+        "`{text}` is not an arm backend: expected sim, sim:three_link, dynamixel:PATH, nao:tcp://HOST:PORT or ros2:CONTROLLER"
     )]
     UnknownArm {
         /// The text given.
@@ -94,6 +100,15 @@ pub enum DeviceTextError {
         kind: &'static str,
         /// What must follow the colon, e.g. `a serial device`.
         what: &'static str,
+    },
+    /// A controller's name that is not a ROS 2 name.
+    #[error(
+        "`{name}` is not a ROS 2 name: letters, digits and `_` in parts separated by `/`, \
+         e.g. /forward_position_controller"
+    )]
+    Ros2Name {
+        /// The name given.
+        name: String,
     },
     /// A NAOqi URL that does not start with `tcp://`.
     #[error("`{url}`: a NAOqi URL is tcp://HOST:PORT")]
@@ -132,6 +147,21 @@ pub enum DeviceTextError {
 }
 
 /// Splits `kind:rest` and refuses an empty `rest`.
+/// `name` as a fully qualified ROS 2 name (a leading `/` added where it has none), or the
+/// error naming it: parts of letters, digits and `_`, none starting with a digit.
+pub fn ros2_name(name: &str) -> Result<String, DeviceTextError> {
+    let bad = || DeviceTextError::Ros2Name { name: name.to_string() };
+    let rest = name.strip_prefix('/').unwrap_or(name);
+    for part in rest.split('/') {
+        let ok = part.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+            && part.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+        if !ok {
+            return Err(bad());
+        }
+    }
+    Ok(format!("/{rest}"))
+}
+
 fn with_path<'a>(
     text: &'a str,
     kind: &'static str,
@@ -148,6 +178,7 @@ fn example(kind: &str) -> &'static str {
     match kind {
         "dynamixel" => "/dev/ttyUSB0",
         "nao" => "tcp://nao.local:9559",
+        "ros2" => "/forward_position_controller",
         "myo" => "/dev/ttyACM0",
         _ => "runs/a/recording.mcap",
     }
@@ -156,7 +187,7 @@ fn example(kind: &str) -> &'static str {
 impl FromStr for ArmBackend {
     type Err = DeviceTextError;
 
-    /// `sim`, `sim:three_link`, `dynamixel:PATH` or `nao:tcp://HOST:PORT`.
+    /// `sim`, `sim:three_link`, `dynamixel:PATH`, `nao:tcp://HOST:PORT` or `ros2:CONTROLLER`.
     fn from_str(text: &str) -> Result<Self, DeviceTextError> {
         if text == "sim" {
             return Ok(Self::Sim);
@@ -170,6 +201,9 @@ impl FromStr for ArmBackend {
         if let Some(url) = with_path(text, "nao", "NAOqi's URL")? {
             Self::naoqi_address(url)?;
             return Ok(Self::Nao { url: url.to_string() });
+        }
+        if let Some(name) = with_path(text, "ros2", "the controller's name")? {
+            return Ok(Self::Ros2 { controller: ros2_name(name)? });
         }
         Err(DeviceTextError::UnknownArm { text: text.to_string() })
     }
@@ -200,6 +234,7 @@ impl fmt::Display for ArmBackend {
             Self::ThreeLink => write!(f, "sim:three_link"),
             Self::Dynamixel { path } => write!(f, "dynamixel:{}", path.display()),
             Self::Nao { url } => write!(f, "nao:{url}"),
+            Self::Ros2 { controller } => write!(f, "ros2:{controller}"),
         }
     }
 }
@@ -252,6 +287,10 @@ pub struct DeviceParams {
     pub dynamixel: DynamixelParams,
     /// The Nao, used when `arm` is `nao:tcp://HOST:PORT`.
     pub nao: NaoParams,
+    /// The ros2_control arm, used when `arm` is `ros2:CONTROLLER` (left out of a resolved
+    /// configuration while it has its defaults).
+    #[serde(default, skip_serializing_if = "Ros2ArmParams::is_default")]
+    pub ros2: Ros2ArmParams,
     /// The Myo armband, used when `emg` is `myo:PATH`.
     pub myo: MyoParams,
     /// The replay, used when `emg` is `replay:FILE`.
@@ -303,6 +342,65 @@ pub struct NaoParams {
     pub timeout_ms: f64,
     /// How long connecting may take, seconds.
     pub connect_timeout_s: f64,
+}
+
+/// An arm that ROS 2 drives (ros2_control), reached on Zenoh as rmw_zenoh reaches it: the
+/// goals of every joint, in the joints' order, as one `std_msgs/msg/Float64MultiArray` on
+/// `CONTROLLER/commands` (a forward position controller), the angles from
+/// `sensor_msgs/msg/JointState` on `/joint_states` by the joints' names.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Ros2ArmParams {
+    /// The Zenoh endpoints the arm connects to: by default rmw_zenoh's router on this host.
+    #[serde(default = "default_ros2_connect")]
+    pub connect: Vec<String>,
+    /// The Zenoh endpoints it listens on (none by default: it connects).
+    #[serde(default)]
+    pub listen: Vec<String>,
+    /// The ROS 2 domain (`ROS_DOMAIN_ID`).
+    #[serde(default)]
+    pub domain_id: u32,
+    /// A Zenoh configuration file (JSON5) to use instead of `listen` and `connect`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub zenoh_config: Option<PathBuf>,
+    /// A sensed angle older than this holds the tick (a lost link): no goal is sent from it.
+    #[serde(default = "default_state_timeout_ms")]
+    pub state_timeout_ms: f64,
+    /// How long the first joint state may take to come, seconds.
+    #[serde(default = "default_ros2_connect_timeout_s")]
+    pub connect_timeout_s: f64,
+}
+
+fn default_ros2_connect() -> Vec<String> {
+    vec!["tcp/127.0.0.1:7447".to_string()]
+}
+
+fn default_state_timeout_ms() -> f64 {
+    100.0
+}
+
+fn default_ros2_connect_timeout_s() -> f64 {
+    10.0
+}
+
+impl Default for Ros2ArmParams {
+    fn default() -> Self {
+        Self {
+            connect: default_ros2_connect(),
+            listen: Vec::new(),
+            domain_id: 0,
+            zenoh_config: None,
+            state_timeout_ms: default_state_timeout_ms(),
+            connect_timeout_s: default_ros2_connect_timeout_s(),
+        }
+    }
+}
+
+impl Ros2ArmParams {
+    /// Whether every setting is the default.
+    pub fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
 }
 
 /// A Myo armband through a BLED112 dongle (BGAPI over its USB serial port).
@@ -447,6 +545,8 @@ impl DeviceParams {
         check(!n.python.is_empty(), "nao.python", || "must name a Python interpreter".into())?;
         positive(n.timeout_ms, "nao.timeout_ms")?;
         positive(n.connect_timeout_s, "nao.connect_timeout_s")?;
+        positive(self.ros2.state_timeout_ms, "ros2.state_timeout_ms")?;
+        positive(self.ros2.connect_timeout_s, "ros2.connect_timeout_s")?;
         let d = &self.dynamixel;
         check(d.baud > 0, "dynamixel.baud", || format!("{} must be > 0", d.baud))?;
         check(d.ticks_per_rev >= 2, "dynamixel.ticks_per_rev", || {
@@ -594,7 +694,7 @@ mod tests {
 
     #[test]
     fn backends_parse_and_print_back() {
-        for text in ["sim", "dynamixel:/dev/ttyUSB0", "nao:tcp://nao.local:9559"] {
+        for text in ["sim", "dynamixel:/dev/ttyUSB0", "nao:tcp://nao.local:9559", "ros2:/arm/fpc"] {
             assert_eq!(text.parse::<ArmBackend>().unwrap().to_string(), text);
         }
         for bad in ["nao:nao.local:9559", "nao:tcp://nao.local", "nao:tcp://:9559", "nao:tcp://h:port"] {
@@ -611,7 +711,10 @@ mod tests {
         let e = "dynamixel:".parse::<ArmBackend>().unwrap_err().to_string();
         assert!(e.contains("needs a serial device"), "{e}");
         let e = "nao".parse::<ArmBackend>().unwrap_err().to_string();
-        assert!(e.contains("sim, sim:three_link, dynamixel:PATH or nao:tcp://HOST:PORT"), "{e}");
+        assert!(
+            e.contains("sim, sim:three_link, dynamixel:PATH, nao:tcp://HOST:PORT or ros2:CONTROLLER"),
+            "{e}"
+        );
         assert_eq!("sim:three_link".parse::<ArmBackend>().unwrap(), ArmBackend::ThreeLink);
         let e = "myo".parse::<EmgBackend>().unwrap_err().to_string();
         assert!(e.contains("myo:PATH"), "{e}");
@@ -629,8 +732,15 @@ mod tests {
         assert_eq!(arm("nao:tcp://h:port"), "`tcp://h:port`: `port` is not a port");
         assert_eq!(arm("nao:tcp://:9559"), "`tcp://:9559`: no host");
         assert_eq!(
+            "ros2:forward_position_controller".parse::<ArmBackend>().unwrap(),
+            ArmBackend::Ros2 { controller: "/forward_position_controller".into() }
+        );
+        for bad in ["ros2:/arm//fpc", "ros2:/arm/", "ros2:2fpc", "ros2:f-p-c"] {
+            assert!(arm(bad).contains("is not a ROS 2 name"), "{bad}: {}", arm(bad));
+        }
+        assert_eq!(
             arm("servo"),
-            "`servo` is not an arm backend: expected sim, sim:three_link, dynamixel:PATH or nao:tcp://HOST:PORT"
+            "`servo` is not an arm backend: expected sim, sim:three_link, dynamixel:PATH, nao:tcp://HOST:PORT or ros2:CONTROLLER"
         );
         let emg = |text: &str| text.parse::<EmgBackend>().unwrap_err().to_string();
         assert_eq!(

@@ -18,6 +18,7 @@ mod nao;
 mod nodes;
 mod pipeline;
 mod reference;
+mod ros2_arm;
 mod status;
 mod study;
 mod watch;

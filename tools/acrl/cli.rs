@@ -164,7 +164,8 @@ struct RunArgs {
     /// own on the node contract (docs/nodes.md) [default: run.human, teacher].
     #[arg(long, value_name = "SOURCE", value_parser = parse_human)]
     human: Option<HumanArg>,
-    /// What moves the joint: sim or dynamixel:PATH (a serial device) [default: devices.arm, sim].
+    /// What moves the joints: sim, sim:three_link, dynamixel:PATH (a serial device),
+    /// nao:tcp://HOST:PORT or ros2:CONTROLLER (a ros2_control arm on Zenoh) [default: devices.arm, sim].
     #[arg(long, value_name = "BACKEND", value_parser = |s: &str| s.parse::<ArmBackend>())]
     arm: Option<ArmBackend>,
     /// Where the EMG comes from: sim, myo:PATH (the BLED112 dongle) or replay:FILE (a

@@ -1,10 +1,11 @@
 //! What moves the arm's joints: the simulated arm (its model kept in the arm's saved state), a
-//! chain of Dynamixel servos or a Nao's arm, behind one interface the arm role drives the same
+//! chain of Dynamixel servos, a Nao's arm or a ros2_control arm, behind one interface the arm role drives the same
 //! way, every joint at once.
 
 use super::dynamixel::DynamixelChain;
 use super::nao::NaoArm;
-use super::report::{ChainServoReport, DeviceFault, NaoReport, ServoReport};
+use super::report::{ChainServoReport, DeviceFault, NaoReport, Ros2ArmReport, ServoReport};
+use super::ros2::Ros2Joints;
 use super::{DeviceError, HOME_TOLERANCE, seconds};
 use acrl_arm::{JointVec, SimArm};
 use acrl_shared::Config;
@@ -22,6 +23,7 @@ pub enum Actuator {
 enum Joint {
     Dynamixel(DynamixelChain),
     Nao(NaoArm),
+    Ros2(Box<Ros2Joints>),
 }
 
 /// The hardware and what went wrong with it.
@@ -31,6 +33,10 @@ pub struct Device {
     errors: u64,
     /// Why and at which tick the device was given up.
     lost: Option<(String, u64)>,
+    /// Transfers failed in a row: the first of a streak is said, and its end.
+    streak: u64,
+    /// The tick whose angles could not be read.
+    stale_at: Option<u64>,
 }
 
 /// What the arm reports of its device.
@@ -38,6 +44,7 @@ pub struct Device {
 pub struct ActuatorReport {
     pub servo: Option<ServoReport>,
     pub nao: Option<NaoReport>,
+    pub ros2: Option<Ros2ArmReport>,
 }
 
 impl Actuator {
@@ -82,8 +89,16 @@ impl Actuator {
                 );
                 Joint::Nao(nao)
             }
+            ArmBackend::Ros2 { controller } => {
+                let arm = Ros2Joints::open(controller, &cfg.devices.ros2, &joints)?;
+                tracing::info!(
+                    "ROS 2 controller {controller} on Zenoh, its joints at theta {} rad",
+                    angles(&arm.theta(), joints.len())
+                );
+                Joint::Ros2(Box::new(arm))
+            }
         };
-        Ok(Self::Device(Box::new(Device { joint, errors: 0, lost: None })))
+        Ok(Self::Device(Box::new(Device { joint, errors: 0, lost: None, streak: 0, stale_at: None })))
     }
 
     /// The angles of tick `k`: the simulated arm's, or the device's sensed ones (its last ones
@@ -92,9 +107,13 @@ impl Actuator {
         match self {
             Self::Sim => sim.theta(),
             Self::Device(d) => match d.joint.sense() {
-                Ok(theta) => theta,
+                Ok(theta) => {
+                    d.answered(k);
+                    theta
+                }
                 Err(e) => {
                     d.trouble(&e, k);
+                    d.stale_at = Some(k);
                     d.joint.theta()
                 }
             },
@@ -109,6 +128,8 @@ impl Actuator {
                 sim.apply(a);
                 true
             }
+            // A goal from an angle too old would move a joint from where it no longer is.
+            Self::Device(d) if d.stale_at == Some(k) && matches!(d.joint, Joint::Ros2(_)) => false,
             Self::Device(d) => d.joint.apply(a).map_err(|e| d.trouble(&e, k)).is_ok(),
         }
     }
@@ -141,7 +162,7 @@ impl Actuator {
     /// Lets the device go (torque or stiffness off) and says what became of it.
     pub fn close(self) -> (ActuatorReport, DeviceFault) {
         let Self::Device(d) = self else { return (ActuatorReport::default(), DeviceFault::default()) };
-        let Device { joint, errors, lost } = *d;
+        let Device { joint, errors, lost, .. } = *d;
         let released = |outcome: Result<(), DeviceError>, what: &str| match outcome {
             Ok(()) => true,
             Err(_) if lost.is_some() => {
@@ -171,14 +192,15 @@ impl Actuator {
                     .collect();
                 let torque_off = servos.iter().all(|s| s.torque_off);
                 let servo = ServoReport { servos, errors, torque_off, sync_writes, sync_reads };
-                ActuatorReport { servo: Some(servo), nao: None }
+                ActuatorReport { servo: Some(servo), ..ActuatorReport::default() }
             }
             Joint::Nao(nao) => {
                 let info = nao.info().clone();
                 let stiffness_off = released(nao.close(), "its stiffness");
                 let nao = NaoReport { url: info.url, joints: info.joints, errors, stiffness_off };
-                ActuatorReport { servo: None, nao: Some(nao) }
+                ActuatorReport { nao: Some(nao), ..ActuatorReport::default() }
             }
+            Joint::Ros2(arm) => ActuatorReport { ros2: Some(arm.close(errors)), ..ActuatorReport::default() },
         };
         let fault = match lost {
             Some((message, tick)) => {
@@ -200,6 +222,7 @@ impl Joint {
         match self {
             Self::Dynamixel(chain) => chain.sense(),
             Self::Nao(nao) => nao.sense(),
+            Self::Ros2(arm) => arm.sense(),
         }
     }
 
@@ -207,6 +230,7 @@ impl Joint {
         match self {
             Self::Dynamixel(chain) => chain.apply(a),
             Self::Nao(nao) => nao.apply(a),
+            Self::Ros2(arm) => arm.apply(a),
         }
     }
 
@@ -214,16 +238,29 @@ impl Joint {
         match self {
             Self::Dynamixel(chain) => chain.theta(),
             Self::Nao(nao) => nao.theta(),
+            Self::Ros2(arm) => arm.theta(),
         }
     }
 }
 
 impl Device {
-    /// Counts a failed transfer at tick `k`; the first one that gives the device up is said once.
+    /// A transfer at tick `k` went through: the end of a streak of failures is said.
+    fn answered(&mut self, k: u64) {
+        if self.streak > 0 && self.lost.is_none() {
+            tracing::info!("tick {k}: the device answers again after {} failed transfers", self.streak);
+        }
+        self.streak = 0;
+    }
+
+    /// Counts a failed transfer at tick `k`; the first of a streak is said (a lost link fails
+    /// every tick until it is back), and the first one that gives the device up, once.
     fn trouble(&mut self, e: &DeviceError, k: u64) {
         self.errors += 1;
+        self.streak += 1;
         if !e.is_lost() {
-            tracing::warn!("tick {k}: {e} (holding)");
+            if self.streak == 1 {
+                tracing::warn!("tick {k}: {e} (holding)");
+            }
         } else if self.lost.is_none() {
             tracing::error!("{e}: holding, the run ends at tick {k}");
             self.lost = Some((e.message.clone(), k));

@@ -23,6 +23,7 @@ pub mod nao;
 pub mod preflight;
 pub mod pty;
 pub mod replay;
+pub mod ros2;
 pub use acrl_node::device_report as report;
 pub use preflight::{PreflightError, preflight};
 pub mod sim_dongle;

@@ -81,7 +81,8 @@ pub fn preflight(cfg: &Config) -> Result<(), PreflightError> {
     match &cfg.devices.arm {
         ArmBackend::Dynamixel { path } => exists("devices.arm", path)?,
         ArmBackend::Nao { url } => reachable(url, seconds(cfg.devices.nao.connect_timeout_s))?,
-        ArmBackend::Sim | ArmBackend::ThreeLink => {}
+        // A ROS 2 arm is found through Zenoh when the arm opens its session.
+        ArmBackend::Sim | ArmBackend::ThreeLink | ArmBackend::Ros2 { .. } => {}
     }
     let lockstep = cfg.run.mode == acrl_shared::Mode::Lockstep;
     match &cfg.devices.emg {

@@ -3,7 +3,7 @@
 
 use super::results::{
     ArmResults, EmgResults, JointMae, LearnerResults, MyoReport, NaoReport, RecordingReport, ReplayReport,
-    ResultsError, RoleReport, SegmentReport, ServoReport, read_report, read_versioned,
+    ResultsError, RoleReport, Ros2ArmReport, SegmentReport, ServoReport, read_report, read_versioned,
 };
 use super::rt::RtObtained;
 use crate::record::segment;
@@ -91,6 +91,8 @@ pub struct DevicesSummary {
     pub servo: Option<ServoReport>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub nao: Option<NaoReport>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ros2: Option<Ros2ArmReport>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub myo: Option<MyoReport>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -197,6 +199,7 @@ pub fn compose(
             emg: cfg.devices.emg.to_string(),
             servo: arm.and_then(|a| a.servo.clone()),
             nao: arm.and_then(|a| a.nao.clone()),
+            ros2: arm.and_then(|a| a.ros2.clone()),
             myo: own.emg.as_ref().and_then(|e| e.myo.clone()),
             replay: own.emg.as_ref().and_then(|e| e.replay.clone()),
         },

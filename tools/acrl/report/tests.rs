@@ -69,6 +69,7 @@ fn write_latency(dir: &Path) {
             emg: cfg.devices.emg.to_string(),
             servo: None,
             nao: None,
+            ros2: None,
             myo: None,
             replay: None,
         },

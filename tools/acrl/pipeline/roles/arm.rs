@@ -160,6 +160,7 @@ impl ClockRole for ArmRole {
             device: self.cfg.devices.arm.to_string(),
             servo: report.servo,
             nao: report.nao,
+            ros2: report.ros2,
             fault,
         }
     }

@@ -1,0 +1,167 @@
+//! `acrl run --arm ros2:CONTROLLER`: the arm of a run is a ros2_control arm on Zenoh. A
+//! simulated forward position controller and joint_state_broadcaster in a process of their own
+//! (`tests/python/ros2_controller.py`, written apart from acrl) stand for ROS 2 on another
+//! host, reached through a TCP link the test cuts and restores (`tests/python/tcp_link.py`).
+
+use crate::common::{
+    Progress, acrl, fail, isolated, leftovers, python, repo, scratch, start_run, summary, wait_past,
+};
+use acrl::record::read_topics;
+use serde_json::Value;
+use std::io::{BufRead, BufReader, Write};
+use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::mpsc::{Receiver, channel};
+use std::time::{Duration, Instant};
+
+/// How long any one step of the test may take.
+const LIMIT: Duration = Duration::from_secs(30);
+
+/// A TCP port free on the loopback interface now.
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+}
+
+/// A helper script of `tests/python` at work: its stdin, and its stdout's lines as they come.
+struct Script {
+    child: Child,
+    stdin: Option<ChildStdin>,
+    lines: Receiver<String>,
+}
+
+impl Script {
+    fn start(script: &str, args: &[&str]) -> Self {
+        let mut child = Command::new(python())
+            .arg(repo().join("tests").join("python").join(script))
+            .args(args)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let (tx, lines) = channel();
+        let out = BufReader::new(child.stdout.take().unwrap());
+        std::thread::spawn(move || {
+            for line in out.lines().map_while(Result::ok) {
+                if tx.send(line).is_err() {
+                    break;
+                }
+            }
+        });
+        Self { stdin: child.stdin.take(), child, lines }
+    }
+
+    /// The first line for which `take` gives something, within [`LIMIT`].
+    fn until<T>(&self, what: &str, mut take: impl FnMut(&str) -> Option<T>) -> T {
+        let until = Instant::now() + LIMIT;
+        while let Ok(line) = self.lines.recv_timeout(until.saturating_duration_since(Instant::now())) {
+            if let Some(found) = take(&line) {
+                return found;
+            }
+        }
+        panic!("{what}: not within {LIMIT:?}");
+    }
+
+    fn say(&mut self, command: &str) {
+        writeln!(self.stdin.as_mut().unwrap(), "{command}").unwrap();
+    }
+
+    /// Ends the script (its stdin closed) and returns its last line.
+    fn end(mut self) -> String {
+        drop(self.stdin.take());
+        let last = self.lines.iter().last().unwrap_or_default();
+        let _ = self.child.wait();
+        last
+    }
+}
+
+/// The commands the controller had taken, by one of its report lines.
+fn commands(line: &str) -> Option<u64> {
+    serde_json::from_str::<Value>(line).ok()?["commands"].as_u64()
+}
+
+#[test]
+fn a_ros2_arm_moves_the_controller_holds_through_a_cut_link_and_goes_on() {
+    let _g = isolated();
+    let name = "ros2arm";
+    let dir = scratch(name);
+    let (controller_port, link_port) = (free_port(), free_port());
+    let controller_at = format!("tcp/127.0.0.1:{controller_port}");
+    let controller = Script::start(
+        "ros2_controller.py",
+        &["--listen", &controller_at, "--joints", "elbow=0.5", "--report", "0.1"],
+    );
+    controller.until("the controller's first report", commands);
+    let link_to = format!("127.0.0.1:{controller_port}");
+    let mut link =
+        Script::start("tcp_link.py", &["--listen", &format!("127.0.0.1:{link_port}"), "--to", &link_to]);
+    link.until("the link listening", |l| (l == "listening").then_some(()));
+    let connect = format!("devices.ros2.connect=[\"tcp/127.0.0.1:{link_port}\"]");
+    let args = ["--mode", "realtime", "--rate", "33", "--steps", "100000", "--human", "none"];
+    let mut run = start_run(
+        name,
+        &dir,
+        &[&args[..], &["--arm", "ros2:/forward_position_controller", "--set", &connect]].concat(),
+    );
+    if wait_past(&mut run, name, 5) != Progress::Past {
+        fail(run, &dir, "the run did not tick");
+    }
+    // The arm's goals reach the controller, 33 a second.
+    controller.until("30 goals taken", |l| commands(l).filter(|&n| n >= 30));
+
+    link.say("cut");
+    link.until("the cut", |l| (l == "cut").then_some(()));
+    // The outage: the goals stop (the controller's count stays put for a few reports).
+    let at_cut = controller.until("the goals stopping", {
+        let mut last = (None, 0);
+        move |l| {
+            let n = commands(l)?;
+            last = if last.0 == Some(n) { (Some(n), last.1 + 1) } else { (Some(n), 0) };
+            (last.1 >= 5).then_some(n)
+        }
+    });
+    link.say("restore");
+    link.until("the link restored", |l| (l == "restored").then_some(()));
+    link.until("Zenoh connected again", |l| (l == "connected").then_some(()));
+    controller.until("the goals again", |l| commands(l).filter(|&n| n >= at_cut + 30));
+
+    let stopped = acrl(&["stop", "--run", name]).output().unwrap();
+    assert!(stopped.status.success(), "{}", String::from_utf8_lossy(&stopped.stderr));
+    let ended = run.wait_with_output().unwrap();
+    assert_eq!(ended.status.code(), Some(130), "stopped: {}", String::from_utf8_lossy(&ended.stderr));
+    let last: Value = serde_json::from_str(&controller.end()).unwrap();
+    link.end();
+
+    let s = summary(&dir);
+    let ros2 = &s["devices"]["ros2"];
+    let arm = s["processes"].as_array().unwrap().iter().find(|p| p["role"] == "arm").unwrap();
+    assert_eq!(arm["restarts"], 0, "the arm went on through the outage");
+    let held = ros2["errors"].as_u64().unwrap();
+    // Ticks are held from the state timeout (100 ms) after the cut until Zenoh reconnects.
+    assert!(held >= 10, "the cut held the arm: {ros2}");
+    let (sent, taken) = (ros2["commands"].as_u64().unwrap(), last["commands"].as_u64().unwrap());
+    // Only the goals sent into the dead link before its angles went stale are lost.
+    assert!(taken <= sent && sent - taken <= 10, "sent {sent}, the controller took {taken}");
+    assert!(
+        ros2["joint_states"].as_u64().unwrap() > 0 && ros2["malformed"] == 0 && ros2["refused"] == 0,
+        "{ros2}"
+    );
+    // Mock hardware stands where it was commanded: the first goal is one step from the start.
+    let first = last["first"][0].as_f64().unwrap();
+    assert!(first != 0.5 && (first - 0.5).abs() <= 0.05 + 1e-9, "first goal {first}");
+
+    // Nothing is lost from the recording: every tick up to the last is there, once.
+    let rec = read_topics(&dir.join("recording.mcap"), &["joint_state"]).unwrap();
+    let ticks = &rec["joint_state"];
+    let flags = ticks.column_u64("flags").unwrap();
+    // The last joint state is the arm's closing mark.
+    assert_eq!(flags.iter().filter(|&&f| f != 0).count(), 1, "one closing mark: {flags:?}");
+    let seq = &ticks.column_u64("seq").unwrap()[..flags.len() - 1];
+    assert!(seq.len() as u64 > sent, "{} joint states, {sent} goals", seq.len());
+    let gaps: Vec<(usize, u64)> =
+        seq.iter().copied().enumerate().filter(|&(i, k)| k != i as u64).take(5).collect();
+    assert!(gaps.is_empty(), "ticks in order, none missing: {gaps:?} of {}", seq.len());
+    // While the link was cut the angle stood still: the held ticks are in the recording.
+    let theta = ticks.column("theta[0]").unwrap();
+    let still = theta.windows(2).filter(|w| w[0] == w[1]).count() as u64;
+    assert!(still >= held, "{still} ticks without motion, {held} held");
+    assert_eq!(leftovers(), Vec::<String>::new());
+}
