@@ -224,3 +224,56 @@ fn a_ros2_teachers_presses_reach_the_reward_and_the_rest_is_dropped_and_counted(
     assert_eq!(carried, 4);
     assert_eq!(leftovers(), Vec::<String>::new());
 }
+
+#[test]
+fn a_keyboard_on_another_zenoh_session_rewards_the_arm() {
+    use crate::common::tmux::{Pane, tmux_or_skip};
+    if !tmux_or_skip("a_keyboard_on_another_zenoh_session_rewards_the_arm") {
+        return;
+    }
+    let _g = isolated();
+    let name = "remotekeys";
+    let dir = scratch(name);
+    let (run, endpoint) =
+        start_bridged_run_with(name, &dir, &["--human", "keyboard", "--set", "bridge.feedback=true"]);
+    // The person's terminal shares nothing with the run but the bridge's endpoint: no
+    // iceoryx2 domain, no run name, as on another host.
+    let pane = Pane::start(name);
+    let exe = env!("CARGO_BIN_EXE_acrl");
+    pane.type_line(&format!("'{exe}' feedback --keyboard --connect {endpoint}; echo acrl-exit-$?"));
+    let screen = pane.wait_until("the run found and its joints seen", Duration::from_secs(20), |s| {
+        s.contains("a run takes presses") && s.contains("joints: elbow ")
+    });
+    assert!(screen.contains("+ or Up: good (+1)   - or Down: bad (-0.5)"), "{screen}");
+    for key in ["+", "Down", "Up"] {
+        pane.key(key);
+    }
+    pane.wait_until("the presses sent", Duration::from_secs(5), |s| {
+        s.contains("presses sent: 2 positive, 1 negative")
+    });
+    // The run's bridge says each press it takes.
+    let log = dir.join("logs").join("bridge.log");
+    let taken = wait_for(Duration::from_secs(10), || {
+        std::fs::read_to_string(&log).is_ok_and(|l| l.contains("from /feedback (press 3)"))
+    });
+    assert!(
+        taken,
+        "the bridge did not take three presses: {}",
+        std::fs::read_to_string(&log).unwrap_or_default()
+    );
+    pane.key("q");
+    let screen = pane.wait_until("the farewell", Duration::from_secs(10), |s| {
+        s.lines().any(|l| l.trim_end() == "acrl-exit-0")
+    });
+    assert!(screen.contains("acrl feedback: left after 2 positive and 1 negative presses"), "{screen}");
+    pane.assert_terminal_restored();
+    stop(name, run);
+
+    let rec = read_topics(&dir.join("recording.mcap"), &["feedback", "reward"]).unwrap();
+    assert_eq!(rec["feedback"].column("value").unwrap(), vec![1.0, -0.5, 1.0]);
+    let source = rec["feedback"].column_u64("source").unwrap();
+    assert_eq!(source, vec![u64::from(HumanFeedback::REMOTE); 3]);
+    let carried: u64 = rec["reward"].column_u64("presses").unwrap().iter().sum();
+    assert_eq!(carried, 3, "each press is in a tick's reward");
+    assert_eq!(leftovers(), Vec::<String>::new());
+}

@@ -65,8 +65,9 @@ enum Command {
     Learner(RoleArgs),
     /// Role: arm actuation (the clock of the loop).
     Arm(RoleArgs),
-    /// Role: human feedback: the simulated teacher, or a person at this terminal (--keyboard).
-    Feedback(RoleArgs),
+    /// Role: human feedback: the simulated teacher, or a person at this terminal (--keyboard),
+    /// also from another host (--keyboard --connect ENDPOINT).
+    Feedback(FeedbackArgs),
     /// Role: the MCAP recorder.
     Record(RoleArgs),
     /// Role: the bridge to Zenoh (acrl run --zenoh).
@@ -330,6 +331,45 @@ struct RoleArgs {
     keyboard: bool,
 }
 
+/// `acrl feedback`: a role of a running pipeline on this host, or a keyboard on another one.
+#[derive(Debug, Args)]
+struct FeedbackArgs {
+    /// The name of the running pipeline to join, on this host.
+    #[arg(long, required_unless_present = "connect")]
+    run: Option<String>,
+    /// The process's generation (the supervisor counts restarts and swaps).
+    #[arg(long, default_value_t = 0, hide = true)]
+    generation: u32,
+    /// Teacher or keyboard [default: the run's].
+    #[arg(long, conflicts_with = "connect")]
+    source: Option<String>,
+    /// Read a person's key presses in this terminal (same as --source keyboard).
+    #[arg(long)]
+    keyboard: bool,
+    /// Give the presses to a run on another host, through its bridge's Zenoh endpoint, e.g.
+    /// tcp/HOST:7447 (the run has --zenoh --human keyboard --set bridge.feedback=true).
+    #[arg(long, value_name = "ENDPOINT", requires = "keyboard", conflicts_with = "run")]
+    connect: Option<String>,
+    /// With --connect: the run's ROS 2 domain (its bridge.domain_id).
+    #[arg(long, default_value_t = 0, requires = "connect")]
+    domain: u32,
+    /// With --connect: the keys and their values from this configuration's [feedback] section
+    /// [default: the paper's].
+    #[arg(long, value_name = "FILE", requires = "connect")]
+    config: Option<PathBuf>,
+}
+
+impl FeedbackArgs {
+    fn role_args(&self) -> RoleArgs {
+        RoleArgs {
+            run: self.run.clone().unwrap_or_default(),
+            generation: self.generation,
+            source: self.source.clone(),
+            keyboard: self.keyboard,
+        }
+    }
+}
+
 impl RoleArgs {
     fn options(&self) -> roles::RoleOptions {
         let source = if self.keyboard { Some("keyboard".to_string()) } else { self.source.clone() };
@@ -512,7 +552,14 @@ fn run_command(command: Command) -> Result<ExitCode, CliError> {
         Command::Reward(a) => return Ok(run_role(Role::Reward, &a)),
         Command::Learner(a) => return Ok(run_role(Role::Learner, &a)),
         Command::Arm(a) => return Ok(run_role(Role::Arm, &a)),
-        Command::Feedback(a) => return Ok(run_role(Role::Feedback, &a)),
+        Command::Feedback(a) => match &a.connect {
+            Some(endpoint) => {
+                let cfg = acrl_shared::Config::load(a.config.as_deref(), &[])?;
+                let bindings = crate::dashboard::KeyBindings::new(&cfg.feedback)?;
+                println!("{}", crate::dashboard::remote::run(endpoint, a.domain, &bindings)?);
+            }
+            None => return Ok(run_role(Role::Feedback, &a.role_args())),
+        },
         Command::Record(a) => return Ok(run_role(Role::Record, &a)),
         Command::Bridge(a) => return Ok(run_role(Role::Bridge, &a)),
         Command::Status(a) => {

@@ -131,6 +131,12 @@ pub enum CliError {
     /// A simulated device failed.
     #[error(transparent)]
     SimDevice(#[from] SimDeviceError),
+    /// The keyboard on another host failed.
+    #[error(transparent)]
+    RemoteKeyboard(#[from] crate::dashboard::remote::RemoteKeyboardError),
+    /// The keys of `[feedback.keys]` cannot be used.
+    #[error(transparent)]
+    Keys(#[from] crate::dashboard::keys::KeysError),
     /// A device of the configuration is missing or unusable.
     #[error(transparent)]
     Preflight(#[from] PreflightError),

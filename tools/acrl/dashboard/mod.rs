@@ -6,6 +6,7 @@
 //! `pipeline::roles::keyboard` (feedback) and `pipeline::watch` (read-only).
 
 pub mod keys;
+pub mod remote;
 pub mod render;
 pub mod state;
 pub mod terminal;
