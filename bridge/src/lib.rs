@@ -9,6 +9,7 @@ pub mod inbound;
 pub mod remote;
 pub mod role;
 pub mod ros2;
+pub mod rosout;
 pub mod teacher;
 
 pub use role::Bridge;

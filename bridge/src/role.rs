@@ -7,13 +7,15 @@
 //! drops what its link cannot carry (congestion control `drop`) rather than block the bridge.
 //! Woken by each joint state, it publishes at once; a sample it missed is counted.
 //!
-//! It publishes each role's health on `/diagnostics` too ([`crate::diagnostics`]). With
+//! It publishes each role's health on `/diagnostics` too ([`crate::diagnostics`]) and the
+//! run's log lines on `/rosout` ([`crate::rosout`]). With
 //! `bridge.feedback` it also takes a teacher's presses from ROS 2's `/feedback`
 //! ([`crate::teacher`]), judged and counted on each turn.
 
 use crate::diagnostics::{self, DIAGNOSTICS, Diagnostics};
 use crate::inbound::TopicCounts;
-use crate::ros2::{self, DIAGNOSTIC_ARRAY, JOINT_STATE, NodeTokenParts};
+use crate::ros2::{self, DIAGNOSTIC_ARRAY, JOINT_STATE, LOG, NodeTokenParts};
+use crate::rosout::{self, ROSOUT, RosOut};
 use crate::teacher::RemoteTeacher;
 use acrl_node::ipc::Reader;
 use acrl_node::runtime::reader::{Ending, Next, ReaderRole, Turn};
@@ -56,6 +58,9 @@ pub struct BridgeState {
     pub missed: u64,
     /// What became of the samples received on `/feedback`.
     pub feedback: TopicCounts,
+    /// Log lines published on `/rosout`, and how far each log file has been.
+    pub rosout: u64,
+    pub log_offsets: std::collections::BTreeMap<String, u64>,
 }
 
 /// What the bridge reports at the end.
@@ -65,6 +70,9 @@ pub struct BridgeResults {
     pub joint_states_key: String,
     /// The key expression of `/diagnostics`.
     pub diagnostics_key: String,
+    /// The key expression of `/rosout`, and the log lines published there.
+    pub rosout_key: String,
+    pub rosout: u64,
     /// Joint states published on Zenoh.
     pub published: u64,
     /// Joint states overwritten before the bridge took them (counted by their ticks).
@@ -112,6 +120,7 @@ pub struct Bridge {
     /// Kept for the bridge's life: dropping a token takes its entity out of the ROS 2 graph.
     _tokens: Vec<LivelinessToken>,
     diagnostics: Diagnostics,
+    rosout: RosOut,
     /// With `bridge.feedback`, the teacher on ROS 2.
     teacher: Option<RemoteTeacher>,
     session: zenoh::Session,
@@ -166,7 +175,7 @@ fn json_list(items: &[String]) -> String {
 impl Bridge {
     /// Opens the Zenoh session of the run's `[bridge]` section and announces the node and its
     /// publisher of `/joint_states`.
-    pub fn open(session: &Session, _st: &BridgeState) -> Result<Self, RoleError> {
+    pub fn open(session: &Session, st: &BridgeState) -> Result<Self, RoleError> {
         let p = &session.cfg.bridge;
         let z = zenoh::open(zenoh_config(p)?).wait().map_err(|e| BridgeError::Open(e.to_string()))?;
         let zid = z.zid();
@@ -184,10 +193,12 @@ impl Bridge {
                 |e| BridgeError::Declare { what: "the publisher", key: key.clone(), detail: e.to_string() },
             )?;
         let diagnostics = Diagnostics::open(session, &z)?;
+        let rosout = RosOut::open(&z, p.domain_id, &session.dir.join("logs"), &st.log_offsets)?;
         let mut announced = vec![
             node.node_token(),
             node.publisher_token(1, topic, &JOINT_STATE),
             node.publisher_token(diagnostics::ENTITY, DIAGNOSTICS, &DIAGNOSTIC_ARRAY),
+            node.publisher_token(rosout::ENTITY, ROSOUT, &LOG),
         ];
         let teacher = if p.feedback {
             let (teacher, token) = RemoteTeacher::open(session, &z, &node)?;
@@ -212,6 +223,7 @@ impl Bridge {
             publisher,
             _tokens: tokens,
             diagnostics,
+            rosout,
             teacher,
             session: z,
             key,
@@ -278,17 +290,20 @@ impl ReaderRole for Bridge {
     fn woken(&mut self, st: &mut BridgeState, stop: bool) -> Result<Turn, RoleError> {
         let n = self.publish_pending(st)?;
         self.diagnostics.publish()?;
+        let lines = st.rosout;
+        self.rosout.publish(&mut st.rosout, &mut st.log_offsets, false)?;
         let before = st.feedback;
         if let Some(teacher) = &mut self.teacher {
             teacher.take(&mut st.feedback)?;
         }
-        let changed = n > 0 || st.feedback != before;
+        let changed = n > 0 || st.feedback != before || st.rosout != lines;
         let next = if self.ended || stop { Next::Close } else { Next::Wait };
         Ok(Turn { save: changed.then(|| self.last_tick.unwrap_or(0)), progressed: n > 0, next })
     }
 
     fn closing(&mut self, st: &mut BridgeState, _wait: &mut dyn FnMut(Duration)) -> Result<(), RoleError> {
-        self.publish_pending(st).map(|_| ())
+        self.publish_pending(st)?;
+        Ok(self.rosout.publish(&mut st.rosout, &mut st.log_offsets, true)?)
     }
 
     fn finish(self, st: &mut BridgeState) -> Result<Ending<BridgeResults>, RoleError> {
@@ -296,6 +311,8 @@ impl ReaderRole for Bridge {
         let results = BridgeResults {
             joint_states_key: self.key.clone(),
             diagnostics_key: self.diagnostics.key.clone(),
+            rosout_key: self.rosout.key.clone(),
+            rosout: st.rosout,
             published: st.published,
             missed: st.missed,
             zid,

@@ -33,6 +33,12 @@ pub const FLOAT64: MessageType = MessageType {
     hash: "RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a",
 };
 
+/// `rcl_interfaces/msg/Log`: the run's log lines on `/rosout`.
+pub const LOG: MessageType = MessageType {
+    dds_name: "rcl_interfaces::msg::dds_::Log_",
+    hash: "RIHS01_e28ce254ca8abc06abf92773b74602cdbf116ed34fbaf294fb9f81da9f318eac",
+};
+
 /// `std_msgs/msg/Float64MultiArray`: the goals of a forward position controller.
 pub const FLOAT64_MULTI_ARRAY: MessageType = MessageType {
     dds_name: "std_msgs::msg::dds_::Float64MultiArray_",
@@ -243,6 +249,20 @@ mod tests {
             vec![dimension, layout],
         );
         assert_eq!(multi_array, FLOAT64_MULTI_ARRAY.hash);
+        let log = rihs01(
+            "rcl_interfaces/msg/Log",
+            vec![
+                field("stamp", TypeId::NESTED_TYPE, "builtin_interfaces/msg/Time"),
+                field("level", TypeId::UINT8, ""),
+                field("name", TypeId::STRING, ""),
+                field("msg", TypeId::STRING, ""),
+                field("file", TypeId::STRING, ""),
+                field("function", TypeId::STRING, ""),
+                field("line", TypeId::UINT32, ""),
+            ],
+            vec![time.clone()],
+        );
+        assert_eq!(log, LOG.hash);
     }
 
     #[test]

@@ -8,6 +8,8 @@
 
 pub mod device_report;
 pub mod ipc;
+pub mod log_line;
+pub mod logtail;
 pub mod orphan;
 pub mod pace;
 pub mod results;

@@ -11,7 +11,7 @@ standing for ROS 2.
 
 It listens on `--listen` (as rmw_zenoh's router does on 7447), announces both nodes in the
 ROS 2 graph by liveliness tokens, and prints a JSON line every `--report` seconds and when it
-ends (SIGTERM, SIGINT or a closed stdin):
+ends (SIGTERM, SIGINT, or with `--stdin` its stdin closing):
 
     {"commands": n, "rejected": n, "states": n, "positions": [...], "first": [...]}
 """
@@ -44,6 +44,7 @@ def main():
     ap.add_argument("--domain", type=int, default=0)
     ap.add_argument("--rate", type=float, default=100.0, help="joint states a second")
     ap.add_argument("--report", type=float, default=0.2, help="seconds between two JSON lines")
+    ap.add_argument("--stdin", action="store_true", help="end when stdin closes (for a parent process)")
     args = ap.parse_args()
 
     names, positions = [], []
@@ -108,7 +109,8 @@ def main():
     done = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: done.set())
     signal.signal(signal.SIGINT, lambda *_: done.set())
-    threading.Thread(target=lambda: (sys.stdin.read(), done.set()), daemon=True).start()
+    if args.stdin:
+        threading.Thread(target=lambda: (sys.stdin.read(), done.set()), daemon=True).start()
 
     def report():
         with lock:

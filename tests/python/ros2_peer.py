@@ -5,13 +5,14 @@ it does what a ROS 2 node with rmw_zenoh does to find and read a topic, with the
 It connects to the bridge's endpoint, asks Zenoh's liveliness tokens of the ROS 2 graph
 (`@ros2_lv/<domain>/**`) until a publisher of the topic shows, takes the type and type hash
 from that token, subscribes to the key expression rmw_zenoh gives that topic and type, decodes
-`--count` samples as the type the token names (a JointState or a DiagnosticArray), and prints
-one JSON object:
+`--count` samples as the type the token names (a JointState, a DiagnosticArray or a Log), says
+`subscribed KEY` on its standard error once it is subscribed, and prints one JSON object:
 
     {"token": TOKEN, "node_tokens": [...], "key": KEY, "received": n,
      "samples": [{"name": [...], "position": [...], "velocity": [...], "stamp_ns": t,
                   "received_ns": t}],       (a DiagnosticArray: "status": [{"name", "level",
-                                             "message", "values": {key: value}}])
+                                             "message", "values": {key: value}}]; a Log:
+                                             "level", "name", "msg")
      "attachments": [{"seq": s, "source_ns": t, "gid_len": 16}]}
 """
 
@@ -64,11 +65,11 @@ def main():
             if out["received"] >= args.count:
                 return
             out["received"] += 1
-            decoded = {
-                "stamp_ns": msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec,
-                "received_ns": received_ns,
-            }
-            if msgtype == "diagnostic_msgs/msg/DiagnosticArray":
+            stamp = msg.stamp if msgtype == "rcl_interfaces/msg/Log" else msg.header.stamp
+            decoded = {"stamp_ns": stamp.sec * 1_000_000_000 + stamp.nanosec, "received_ns": received_ns}
+            if msgtype == "rcl_interfaces/msg/Log":
+                decoded.update(level=int(msg.level), name=msg.name, msg=msg.msg)
+            elif msgtype == "diagnostic_msgs/msg/DiagnosticArray":
                 decoded["status"] = [
                     {"name": st.name, "level": int(st.level), "message": st.message,
                      "values": {kv.key: kv.value for kv in st.values}}
@@ -85,6 +86,7 @@ def main():
                 done.set()
 
     sub = session.declare_subscriber(key, on_sample)
+    print(f"subscribed {key}", file=sys.stderr, flush=True)
     done.wait(args.timeout)
     sub.undeclare()
     session.close()

@@ -57,6 +57,27 @@ fn ros2_peer_of(endpoint: &str, topic: &str, count: usize) -> (Value, Output) {
     (found, peer)
 }
 
+/// What a ROS 2 peer on `endpoint` reads on `/rosout` once it is subscribed and `acrl swap`
+/// replaces run `name`'s reward process (whose lines the old and the new process log).
+fn rosout_after_a_swap(endpoint: &str, name: &str) -> Value {
+    use std::io::BufRead;
+    let mut peer = Command::new(python())
+        .arg(repo().join("tests").join("python").join("ros2_peer.py"))
+        .args(["--connect", endpoint, "--topic", "/rosout", "--count", "2"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut said = std::io::BufReader::new(peer.stderr.take().unwrap()).lines();
+    let subscribed = said.by_ref().map_while(Result::ok).any(|l| l.starts_with("subscribed "));
+    assert!(subscribed, "the peer did not subscribe to /rosout");
+    let swapped = acrl(&["swap", "--run", name, "reward", "relative"]).output().unwrap();
+    assert!(swapped.status.success(), "{}", String::from_utf8_lossy(&swapped.stderr));
+    let out = peer.wait_with_output().unwrap();
+    let printed = String::from_utf8_lossy(&out.stdout).to_string();
+    serde_json::from_str(&printed).unwrap_or_else(|e| panic!("{e}: {printed}"))
+}
+
 /// Stops run `name` (`acrl stop`) and waits for `acrl run` to end as stopped.
 fn stop(name: &str, run: Child) {
     let stopped = acrl(&["stop", "--run", name]).output().unwrap();
@@ -80,6 +101,7 @@ fn a_ros2_peer_finds_the_runs_joint_states_by_its_tokens_and_decodes_them() {
     let (run, endpoint) = start_bridged_run(name, &dir);
     let (found, peer) = ros2_peer(&endpoint, 20);
     let (health, health_peer) = ros2_peer_of(&endpoint, "/diagnostics", 2);
+    let logs = rosout_after_a_swap(&endpoint, name);
     stop(name, run);
     assert!(peer.status.success(), "{found}\n{}", String::from_utf8_lossy(&peer.stderr));
     assert!(health_peer.status.success(), "{health}\n{}", String::from_utf8_lossy(&health_peer.stderr));
@@ -132,6 +154,22 @@ fn a_ros2_peer_finds_the_runs_joint_states_by_its_tokens_and_decodes_them() {
             "{status}"
         );
     }
+    // The run's log lines on /rosout, as ROS 2's Log: the swapped reward processes' lines,
+    // named by their role.
+    assert_eq!(
+        logs["key"],
+        "0/rosout/rcl_interfaces::msg::dds_::Log_/\
+         RIHS01_e28ce254ca8abc06abf92773b74602cdbf116ed34fbaf294fb9f81da9f318eac"
+    );
+    let lines = logs["samples"].as_array().unwrap();
+    assert!(
+        lines.iter().any(|l| l["name"] == "reward"
+            && l["level"] == 20
+            && ["started: pid ", "stopped after tick "]
+                .iter()
+                .any(|m| l["msg"].as_str().unwrap().starts_with(m))),
+        "{lines:?}"
+    );
     // The bridge ran as a role, and counted what it published: at most every tick sensed.
     assert_eq!(bridge_process(&dir)["restarts"], 0);
     let results: Value =

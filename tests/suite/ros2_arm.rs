@@ -87,7 +87,7 @@ fn a_ros2_arm_moves_the_controller_holds_through_a_cut_link_and_goes_on() {
     let controller_at = format!("tcp/127.0.0.1:{controller_port}");
     let controller = Script::start(
         "ros2_controller.py",
-        &["--listen", &controller_at, "--joints", "elbow=0.5", "--report", "0.1"],
+        &["--listen", &controller_at, "--joints", "elbow=0.5", "--report", "0.1", "--stdin"],
     );
     controller.until("the controller's first report", commands);
     let link_to = format!("127.0.0.1:{controller_port}");

@@ -8,8 +8,8 @@
 //! goes wrong, so a disabled or enabled filter costs the tick nothing it did not cost before.
 
 mod iceoryx;
-pub mod line;
 
+pub use acrl_node::log_line as line;
 pub use line::{Level, LogLine, parse_line, parse_log};
 
 use acrl_shared::storage::{NO_SPACE_EXIT, is_no_space};

@@ -4,7 +4,7 @@
 
 pub mod control;
 pub mod live;
-pub mod logtail;
+pub use acrl_node::logtail;
 pub mod ops;
 pub mod roles;
 pub mod summary;
