@@ -1,14 +1,18 @@
 //! Each role's health on ROS 2's `/diagnostics` (`diagnostic_msgs/msg/DiagnosticArray`), as the
 //! recording has it: one status per role from the roles' announcements, published when a
 //! role's state or process changes and once a second otherwise, as ROS 2's diagnostic
-//! aggregators expect.
+//! aggregators expect. The same, with the run's sources, answers `acrl status --connect`
+//! ([`crate::status`]).
 
 use crate::role::BridgeError;
 use crate::ros2::{self, DIAGNOSTIC_ARRAY};
+use crate::status::{RemoteRole, RemoteStatus, STATUS_SCHEMA, StatusServer};
 use acrl_node::ipc::Reader;
 use acrl_node::runtime::{RoleError, Session};
+use acrl_shared::HumanSource;
 use acrl_shared::clock::{now_ns, wall_time_of};
 use acrl_shared::messages::RoleStatus;
+use acrl_shared::messages::{Sources, reward_source_name};
 use acrl_shared::ros2::health::Health;
 use acrl_shared::ros2::standard::encode_diagnostics;
 use acrl_shared::services::Topic;
@@ -35,6 +39,10 @@ pub struct Diagnostics {
     pub key: String,
     gid: [u8; 16],
     buf: Vec<u8>,
+    status: StatusServer,
+    sources: Reader<Sources>,
+    /// The run's status without its roles: its name, mode, steps and sources.
+    run: RemoteStatus,
 }
 
 impl Diagnostics {
@@ -45,6 +53,16 @@ impl Diagnostics {
             z.declare_publisher(key.clone()).congestion_control(CongestionControl::Drop).wait().map_err(
                 |e| BridgeError::Declare { what: "the publisher", key: key.clone(), detail: e.to_string() },
             )?;
+        let cfg = &session.cfg;
+        let run = RemoteStatus {
+            schema_version: STATUS_SCHEMA,
+            run: session.ipc.run().to_string(),
+            mode: cfg.run.mode.name().to_string(),
+            steps: cfg.run.steps,
+            reward: cfg.run.reward.name().to_string(),
+            human_feedback: cfg.run.human.name().to_string(),
+            roles: Vec::new(),
+        };
         Ok(Self {
             statuses: session.ipc.reader(Topic::Status, BUFFER)?,
             health: Health::default(),
@@ -52,6 +70,9 @@ impl Diagnostics {
             key,
             gid: ros2::gid_of(z.zid().to_le_bytes(), ENTITY),
             buf: Vec::with_capacity(1024),
+            status: StatusServer::open(z, session.ipc.run())?,
+            sources: session.ipc.reader(Topic::Sources, 4)?,
+            run,
         })
     }
 
@@ -62,11 +83,31 @@ impl Diagnostics {
         while let Some(s) = self.statuses.receive()? {
             changed |= self.health.update(&s);
         }
+        while let Some(s) = self.sources.receive()? {
+            self.run.reward = reward_source_name(s.reward_source).to_string();
+            self.run.human_feedback =
+                HumanSource::from_code(s.human_source).map_or("?", HumanSource::name).into();
+            changed = true;
+        }
         let now = now_ns();
         let due = now.saturating_sub(self.health.published_ns) >= EVERY_NS;
         if !(changed || due) {
             return Ok(false);
         }
+        // The answer to `acrl status --connect`, as fresh as the statuses.
+        self.run.roles = self
+            .health
+            .roles()
+            .map(|(role, s, restarts)| RemoteRole {
+                role: role.name().to_string(),
+                pid: s.pid,
+                generation: s.generation,
+                restarts,
+                state: Health::state_name(s.state).to_string(),
+                tick: s.tick,
+            })
+            .collect();
+        self.status.set(&self.run);
         let statuses = self.health.statuses();
         if statuses.is_empty() {
             return Ok(false);

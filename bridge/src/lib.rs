@@ -10,6 +10,7 @@ pub mod remote;
 pub mod role;
 pub mod ros2;
 pub mod rosout;
+pub mod status;
 pub mod teacher;
 
 pub use role::Bridge;

@@ -204,6 +204,18 @@ impl Reward {
     pub const EXTERNAL_SOURCE: u32 = EXTERNAL_SOURCE;
 }
 
+/// The name of reward source `code` (of [`Sources::reward_source`]): a built-in source's, `exec`
+/// for a process of the user's, `?` for none known.
+pub fn reward_source_name(code: u32) -> &'static str {
+    if code == EXTERNAL_SOURCE {
+        return "exec";
+    }
+    u8::try_from(code)
+        .ok()
+        .and_then(acrl_reward::RewardSource::from_code)
+        .map_or("?", acrl_reward::RewardSource::name)
+}
+
 /// The learner's action for a tick: each joint's increment and the policy it was drawn from.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("acrl::Action.v4")]

@@ -102,6 +102,22 @@ fn a_ros2_peer_finds_the_runs_joint_states_by_its_tokens_and_decodes_them() {
     let (found, peer) = ros2_peer(&endpoint, 20);
     let (health, health_peer) = ros2_peer_of(&endpoint, "/diagnostics", 2);
     let logs = rosout_after_a_swap(&endpoint, name);
+    // Another host asks the run's status and lists it through the bridge: the swap shows.
+    let mut remote = String::new();
+    let swapped = wait_for(Duration::from_secs(10), || {
+        let o = acrl(&["status", "--run", name, "--connect", &endpoint]).output().unwrap();
+        remote = String::from_utf8_lossy(&o.stdout).to_string();
+        o.status.success() && remote.contains("reward relative")
+    });
+    assert!(swapped, "{remote}");
+    assert!(remote.starts_with(&format!("run {name} (via {endpoint}): realtime, tick ")), "{remote}");
+    assert!(remote.lines().any(|l| l.starts_with("arm ") && l.contains(" running ")), "{remote}");
+    let listed = acrl(&["list", "--connect", &endpoint, "--json"]).output().unwrap();
+    let runs: Value = serde_json::from_slice(&listed.stdout).unwrap();
+    assert_eq!(runs.as_array().map(|r| r.len()), Some(1), "{runs}");
+    assert_eq!((&runs[0]["run"], &runs[0]["mode"]), (&Value::from(name), &Value::from("realtime")));
+    let nobody = acrl(&["status", "--run", "elsewhere", "--connect", &endpoint]).output().unwrap();
+    assert!(String::from_utf8_lossy(&nobody.stderr).contains("no run elsewhere answered"), "{nobody:?}");
     stop(name, run);
     assert!(peer.status.success(), "{found}\n{}", String::from_utf8_lossy(&peer.stderr));
     assert!(health_peer.status.success(), "{health}\n{}", String::from_utf8_lossy(&health_peer.stderr));

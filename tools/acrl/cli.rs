@@ -250,6 +250,10 @@ struct StatusArgs {
     /// Print the status as a JSON object (with a `schema_version`), for scripts.
     #[arg(long)]
     json: bool,
+    /// Ask a run on another host, through its bridge's Zenoh endpoint (e.g. tcp/HOST:7447;
+    /// the run has --zenoh).
+    #[arg(long, value_name = "ENDPOINT")]
+    connect: Option<String>,
 }
 
 #[derive(Debug, Args)]
@@ -257,7 +261,14 @@ struct ListArgs {
     /// Print the runs as a JSON object (with a `schema_version`), for scripts.
     #[arg(long)]
     json: bool,
+    /// List the bridged runs that the Zenoh network at this endpoint reaches (e.g.
+    /// tcp/HOST:7447), instead of this host's.
+    #[arg(long, value_name = "ENDPOINT")]
+    connect: Option<String>,
 }
+
+/// How long `--connect` asks before it says no run answered.
+const REMOTE_PATIENCE: std::time::Duration = std::time::Duration::from_secs(5);
 
 #[derive(Debug, Args)]
 struct StopArgs {
@@ -562,6 +573,29 @@ fn run_command(command: Command) -> Result<ExitCode, CliError> {
         },
         Command::Record(a) => return Ok(run_role(Role::Record, &a)),
         Command::Bridge(a) => return Ok(run_role(Role::Bridge, &a)),
+        Command::Status(StatusArgs { run, json, connect: Some(endpoint) }) => {
+            let found = acrl_bridge::status::ask(&endpoint, Some(&run), REMOTE_PATIENCE)?;
+            let Some(status) = found.first() else {
+                return Err(CliError::NoRemoteRun { endpoint, run: Some(run) });
+            };
+            if json {
+                println!("{}", serde_json::to_string_pretty(status)?);
+            } else {
+                print!("{}", status.format(&endpoint));
+            }
+        }
+        Command::List(ListArgs { json, connect: Some(endpoint) }) => {
+            let found = acrl_bridge::status::ask(&endpoint, None, REMOTE_PATIENCE)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&found)?);
+            } else if found.is_empty() {
+                return Err(CliError::NoRemoteRun { endpoint, run: None });
+            } else {
+                for s in &found {
+                    println!("{:<20} {:<9} tick {}/{}  ({endpoint})", s.run, s.mode, s.tick(), s.steps);
+                }
+            }
+        }
         Command::Status(a) => {
             use crate::pipeline::control::{StatusReport, format_status};
             let r = crate::pipeline::control::status(&a.run)?;

@@ -44,6 +44,24 @@ impl Health {
         }
     }
 
+    /// Each role heard from, with its newest announcement and how many times it was restarted.
+    pub fn roles(&self) -> impl Iterator<Item = (Role, RoleStatus, u32)> + '_ {
+        self.roles.iter().map(|(role, seen)| {
+            (*role, seen.last, seen.last.generation.saturating_sub(seen.first_generation))
+        })
+    }
+
+    /// The word for a role's state, as the statuses say it.
+    pub fn state_name(state: u32) -> &'static str {
+        match state {
+            RoleStatus::READY => "ready",
+            RoleStatus::RUNNING => "running",
+            RoleStatus::FINISHED => "finished",
+            RoleStatus::FAILED => "failed",
+            _ => "unknown",
+        }
+    }
+
     /// One status per role heard from.
     pub fn statuses(&self) -> Vec<DiagnosticStatus> {
         self.roles.iter().map(|(role, seen)| diagnostic(*role, seen)).collect()
@@ -52,13 +70,7 @@ impl Health {
 
 fn diagnostic(role: Role, seen: &Seen) -> DiagnosticStatus {
     let s = &seen.last;
-    let state = match s.state {
-        RoleStatus::READY => "ready",
-        RoleStatus::RUNNING => "running",
-        RoleStatus::FINISHED => "finished",
-        RoleStatus::FAILED => "failed",
-        _ => "unknown",
-    };
+    let state = Health::state_name(s.state);
     let restarts = s.generation.saturating_sub(seen.first_generation);
     let (level, message) = if s.state == RoleStatus::FAILED {
         (DiagnosticLevel::Error, format!("failed at tick {}", s.tick))

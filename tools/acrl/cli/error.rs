@@ -131,6 +131,16 @@ pub enum CliError {
     /// A simulated device failed.
     #[error(transparent)]
     SimDevice(#[from] SimDeviceError),
+    /// No bridge reached through `--connect` answered for the run (or for any run).
+    #[error(
+        "no {} answered through {endpoint} within 5 s: is its bridge on (acrl run --zenoh), and \
+         its endpoint this one?",
+        run.as_ref().map_or("bridged run".to_string(), |r| format!("run {r}"))
+    )]
+    NoRemoteRun { endpoint: String, run: Option<String> },
+    /// The bridge's Zenoh session on the client's side failed.
+    #[error(transparent)]
+    Zenoh(#[from] acrl_bridge::role::BridgeError),
     /// The keyboard on another host failed.
     #[error(transparent)]
     RemoteKeyboard(#[from] crate::dashboard::remote::RemoteKeyboardError),

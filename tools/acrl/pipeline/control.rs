@@ -142,12 +142,7 @@ pub fn swap_feedback(run: &str, source: HumanSource) -> Result<ControlResponse, 
 }
 
 /// The name of a reward source code: a built-in source's, or `exec` for a user's process.
-pub fn reward_source_name(code: u32) -> &'static str {
-    if code == EXTERNAL_SOURCE {
-        return "exec";
-    }
-    u8::try_from(code).ok().and_then(RewardSource::from_code).map_or("?", RewardSource::name)
-}
+pub use acrl_shared::messages::reward_source_name;
 
 fn state_name(state: u32) -> &'static str {
     match state {
