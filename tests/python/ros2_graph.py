@@ -8,9 +8,12 @@ import time
 import zenoh
 
 
-def open_peer(endpoint):
-    """A Zenoh session in peer mode connected to `endpoint`, listening nowhere."""
+def open_peer(endpoint, root_ca=None):
+    """A Zenoh session in peer mode connected to `endpoint`, listening nowhere; with `root_ca`
+    (a PEM file), a `tls/...` endpoint's certificate is checked against that authority."""
     conf = zenoh.Config()
+    if root_ca is not None:
+        conf.insert_json5("transport/link/tls/root_ca_certificate", json.dumps(root_ca))
     conf.insert_json5("mode", '"peer"')
     conf.insert_json5("connect/endpoints", json.dumps([endpoint]))
     conf.insert_json5("listen/endpoints", "[]")

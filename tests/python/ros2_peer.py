@@ -41,9 +41,10 @@ def main():
     ap.add_argument("--topic", default="/joint_states")
     ap.add_argument("--count", type=int, default=20)
     ap.add_argument("--timeout", type=float, default=20.0)
+    ap.add_argument("--root-ca", help="for a tls/ endpoint: the certificate authority's PEM file")
     args = ap.parse_args()
 
-    session = open_peer(args.connect)
+    session = open_peer(args.connect, args.root_ca)
     token, nodes = find_entity(session, args.domain, "MP", args.topic, args.timeout)
     out = {"token": token, "node_tokens": nodes, "key": None, "received": 0, "samples": [], "attachments": []}
     if token is None:

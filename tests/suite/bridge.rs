@@ -331,3 +331,80 @@ fn a_keyboard_on_another_zenoh_session_rewards_the_arm() {
     assert_eq!(carried, 3, "each press is in a tick's reward");
     assert_eq!(leftovers(), Vec::<String>::new());
 }
+
+/// Whether `openssl` can be run here; if not, says that `test` is skipped.
+fn openssl_or_skip(test: &str) -> bool {
+    let here = Command::new("openssl").arg("version").output().is_ok_and(|o| o.status.success());
+    if !here {
+        eprintln!("SKIPPED {test}: openssl is not installed");
+    }
+    here
+}
+
+/// A certificate authority (`ca.pem`) and a certificate it signed for `localhost`
+/// (`server.pem`, `server.key`) in `dir`, made with `openssl`.
+fn make_certificates(dir: &Path) {
+    std::fs::create_dir_all(dir).unwrap();
+    std::fs::write(dir.join("san.ext"), "subjectAltName=DNS:localhost,IP:127.0.0.1\n").unwrap();
+    let steps = [
+        "req -x509 -newkey rsa:2048 -nodes -keyout ca.key -out ca.pem -days 1 -subj /CN=acrl-test-ca",
+        "req -newkey rsa:2048 -nodes -keyout server.key -out server.csr -subj /CN=localhost",
+        "x509 -req -in server.csr -CA ca.pem -CAkey ca.key -CAcreateserial -out server.pem -days 1 -extfile san.ext",
+    ];
+    for step in steps {
+        let o = Command::new("openssl").args(step.split(' ')).current_dir(dir).output().unwrap();
+        assert!(o.status.success(), "openssl {step:?}: {}", String::from_utf8_lossy(&o.stderr));
+    }
+}
+
+#[test]
+fn a_bridge_on_tls_is_read_with_the_authoritys_certificate_and_not_without_tls() {
+    if !openssl_or_skip("a_bridge_on_tls_is_read_with_the_authoritys_certificate_and_not_without_tls") {
+        return;
+    }
+    let _g = isolated();
+    let name = "tls";
+    let dir = scratch(name);
+    let certs = dir.with_file_name("tls-certificates");
+    make_certificates(&certs);
+    let port = free_port();
+    let config = certs.join("zenoh.json5");
+    let path = |f: &str| certs.join(f).display().to_string();
+    std::fs::write(
+        &config,
+        format!(
+            "{{ mode: \"peer\", listen: {{ endpoints: [\"tls/localhost:{port}\"] }},\n  \
+             scouting: {{ multicast: {{ enabled: false }} }},\n  transport: {{ link: {{ tls: {{ \
+             listen_private_key: {:?}, listen_certificate: {:?} }} }} }} }}\n",
+            path("server.key"),
+            path("server.pem")
+        ),
+    )
+    .unwrap();
+    let mut run = start_run(
+        name,
+        &dir,
+        &["--mode", "realtime", "--steps", "100000", "--human", "none", "--zenoh", config.to_str().unwrap()],
+    );
+    if wait_past(&mut run, name, 10) != Progress::Past {
+        fail(run, &dir, "the run did not tick");
+    }
+    let peer = |endpoint: &str, ca: Option<&str>, timeout: &str| {
+        let mut c = Command::new(python());
+        c.arg(repo().join("tests").join("python").join("ros2_peer.py"));
+        c.args(["--connect", endpoint, "--count", "5", "--timeout", timeout]);
+        if let Some(ca) = ca {
+            c.args(["--root-ca", ca]);
+        }
+        let o = c.output().unwrap();
+        serde_json::from_slice::<Value>(&o.stdout).unwrap_or_else(|e| panic!("{e}: {o:?}"))
+    };
+    let over_tls = peer(&format!("tls/localhost:{port}"), Some(&path("ca.pem")), "20");
+    // Plain TCP to the same port finds nothing: the bridge speaks TLS only.
+    let plain = peer(&format!("tcp/localhost:{port}"), None, "3");
+    stop(name, run);
+    assert_eq!(over_tls["received"], 5, "{over_tls}");
+    assert_eq!(over_tls["samples"][0]["name"], serde_json::json!(["elbow"]), "{over_tls}");
+    assert_eq!((&plain["token"], &plain["received"]), (&Value::Null, &Value::from(0)), "{plain}");
+    assert_eq!(leftovers(), Vec::<String>::new());
+}
