@@ -6,6 +6,7 @@
 pub mod arm;
 pub mod diagnostics;
 pub mod inbound;
+pub mod mirror;
 pub mod remote;
 pub mod role;
 pub mod ros2;

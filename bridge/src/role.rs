@@ -121,6 +121,7 @@ pub struct Bridge {
     _tokens: Vec<LivelinessToken>,
     diagnostics: Diagnostics,
     rosout: RosOut,
+    mirror: crate::mirror::Mirror,
     /// With `bridge.feedback`, the teacher on ROS 2.
     teacher: Option<RemoteTeacher>,
     session: zenoh::Session,
@@ -194,6 +195,7 @@ impl Bridge {
             )?;
         let diagnostics = Diagnostics::open(session, &z)?;
         let rosout = RosOut::open(&z, p.domain_id, &session.dir.join("logs"), &st.log_offsets)?;
+        let mirror = crate::mirror::Mirror::open(session, &z)?;
         let mut announced = vec![
             node.node_token(),
             node.publisher_token(1, topic, &JOINT_STATE),
@@ -224,6 +226,7 @@ impl Bridge {
             _tokens: tokens,
             diagnostics,
             rosout,
+            mirror,
             teacher,
             session: z,
             key,
@@ -240,6 +243,7 @@ impl Bridge {
     fn publish_pending(&mut self, st: &mut BridgeState) -> Result<u64, RoleError> {
         let mut n = 0;
         while let Some(js) = self.joints.receive()? {
+            self.mirror.joint_state(&js)?;
             let h = js.header;
             if h.is_warmup() {
                 continue;
@@ -290,6 +294,7 @@ impl ReaderRole for Bridge {
     fn woken(&mut self, st: &mut BridgeState, stop: bool) -> Result<Turn, RoleError> {
         let n = self.publish_pending(st)?;
         self.diagnostics.publish()?;
+        self.mirror.publish()?;
         let lines = st.rosout;
         self.rosout.publish(&mut st.rosout, &mut st.log_offsets, false)?;
         let before = st.feedback;

@@ -520,7 +520,7 @@ impl ControlResponse {
 }
 
 /// A role's announcement to the supervisor and to `acrl status`.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("acrl::RoleStatus.v2")]
 #[repr(C)]
 pub struct RoleStatus {

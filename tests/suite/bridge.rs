@@ -408,3 +408,37 @@ fn a_bridge_on_tls_is_read_with_the_authoritys_certificate_and_not_without_tls()
     assert_eq!((&plain["token"], &plain["received"]), (&Value::Null, &Value::from(0)), "{plain}");
     assert_eq!(leftovers(), Vec::<String>::new());
 }
+
+#[test]
+fn a_run_on_another_host_is_watched_through_its_bridge() {
+    use crate::common::tmux::{Pane, dashboard_step, tmux_or_skip};
+    if !tmux_or_skip("a_run_on_another_host_is_watched_through_its_bridge") {
+        return;
+    }
+    let _g = isolated();
+    let name = "remotewatch";
+    let dir = scratch(name);
+    let (run, endpoint) = start_bridged_run(name, &dir);
+    // The watcher shares nothing with the run but the bridge's endpoint.
+    let pane = Pane::start(name);
+    let exe = env!("CARGO_BIN_EXE_acrl");
+    pane.type_line(&format!("'{exe}' watch --run {name} --connect {endpoint}; echo acrl-exit-$?"));
+    let first = pane.wait_until("the run's dashboard", Duration::from_secs(20), |s| {
+        s.contains("acrl watch")
+            && s.contains(&format!("run {name} · realtime"))
+            && dashboard_step(s).is_some()
+    });
+    let at = dashboard_step(&first).unwrap();
+    // The loop goes on on the screen: the step moves.
+    pane.wait_until("the step to move", Duration::from_secs(10), |s| {
+        dashboard_step(s).is_some_and(|k| k > at + 10)
+    });
+    pane.key("q");
+    let screen = pane.wait_until("the farewell", Duration::from_secs(10), |s| {
+        s.lines().any(|l| l.trim_end() == "acrl-exit-0")
+    });
+    assert!(screen.contains(&format!("acrl watch: left run {name} on {endpoint} at tick ")), "{screen}");
+    pane.assert_terminal_restored();
+    stop(name, run);
+    assert_eq!(leftovers(), Vec::<String>::new());
+}

@@ -311,6 +311,10 @@ struct WatchArgs {
     /// The running pipeline (see `acrl list`).
     #[arg(long)]
     run: String,
+    /// Watch a run on another host, through its bridge's Zenoh endpoint (e.g. tcp/HOST:7447;
+    /// the run has --zenoh).
+    #[arg(long, value_name = "ENDPOINT")]
+    connect: Option<String>,
 }
 
 #[derive(Debug, Args)]
@@ -621,6 +625,9 @@ fn run_command(command: Command) -> Result<ExitCode, CliError> {
         }
         Command::Logs(a) => {
             crate::pipeline::ops::logs(&a.run, a.role.as_deref(), a.follow, &mut std::io::stdout())?;
+        }
+        Command::Watch(WatchArgs { run, connect: Some(endpoint) }) => {
+            println!("{}", crate::pipeline::watch_remote::watch_remote(&endpoint, &run)?)
         }
         Command::Watch(a) => println!("{}", crate::pipeline::watch::watch(&a.run)?),
         Command::Swap(a) => run_swap(a)?,

@@ -10,6 +10,7 @@ pub mod roles;
 pub mod summary;
 pub mod supervisor;
 pub mod watch;
+pub mod watch_remote;
 
 // The role runtime and what it stands on are the node crate, which a user's node links too.
 pub use acrl_node::{ipc, orphan, pace, results, rt, runtime};

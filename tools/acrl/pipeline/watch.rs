@@ -31,7 +31,7 @@ const STATUS_BUFFER: usize = 256;
 
 /// How the watching ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum End {
+pub(super) enum End {
     /// `q`, Esc or Ctrl-C.
     Left,
     /// The run ended: the arm's closing joint state, or `acrl run` exited.
@@ -75,6 +75,9 @@ pub enum ViewError {
     /// The terminal could not be taken over or given back.
     #[error(transparent)]
     Terminal(#[from] TerminalError),
+    /// A run on another host could not be watched.
+    #[error(transparent)]
+    Remote(#[from] acrl_bridge::mirror::WatchError),
     /// A step of drawing or reading keys that failed.
     #[error("{what}: {source}")]
     Screen {
@@ -194,7 +197,7 @@ fn watch_with(ipc: &Ipc, run: &str, supervisor: &OwnedFd) -> Result<(End, Option
 }
 
 /// Reads keys for `span`; whether one of them leaves. Tab shows the next joint.
-fn leave_key_within(span: Duration, state: &mut DashboardState) -> Result<bool, ViewError> {
+pub(super) fn leave_key_within(span: Duration, state: &mut DashboardState) -> Result<bool, ViewError> {
     let keyboard = |source| ViewError::Screen { what: "cannot read the keyboard", source };
     let until = Instant::now() + span;
     loop {
