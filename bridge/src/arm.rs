@@ -295,6 +295,22 @@ pub fn decode_joint_state(payload: &[u8]) -> Option<(Vec<String>, Vec<f64>)> {
     Some((names, positions))
 }
 
+/// The data of a CDR `std_msgs/msg/Float64MultiArray` (its layout read past), `None` unless
+/// well formed.
+pub fn decode_float64_multi_array(payload: &[u8]) -> Option<Vec<f64>> {
+    let mut r = CdrReader::begin(payload)?;
+    // The layout: each dimension's label, size and stride, then the data offset.
+    let dims = r.sequence_len(12)?;
+    for _ in 0..dims {
+        r.string()?;
+        r.uint32()?;
+        r.uint32()?;
+    }
+    r.uint32()?;
+    let n = r.sequence_len(8)?;
+    (0..n).map(|_| r.float64()).collect()
+}
+
 /// Appends a `std_msgs/msg/Float64MultiArray` of `data` with an empty layout, as a forward
 /// command controller takes it (its layout is not read).
 pub fn encode_float64_multi_array(out: &mut Vec<u8>, data: &[f64]) {

@@ -5,6 +5,7 @@
 
 pub mod arm;
 pub mod diagnostics;
+pub mod emg;
 pub mod inbound;
 pub mod mirror;
 pub mod remote;

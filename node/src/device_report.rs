@@ -67,6 +67,22 @@ pub struct Ros2ArmReport {
     pub errors: u64,
 }
 
+/// What became of the EMG taken from another host (`--emg zenoh:TOPIC`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct RemoteEmgReport {
+    /// The topic and its key expression.
+    pub topic: String,
+    pub key: String,
+    /// Samples (of the 8 channels) taken.
+    pub samples: u64,
+    /// Messages dropped: of another type or type hash, malformed (not 8 finite numbers a
+    /// sample, or no rmw_zenoh attachment), delivered twice, or lost to a full queue.
+    pub refused: u64,
+    pub malformed: u64,
+    pub duplicate: u64,
+    pub overflow: u64,
+}
+
 /// A device given up during the run: its message (naming it) and the tick it was lost at.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct DeviceFault {

@@ -2,7 +2,9 @@
 //! role, the fields every role has and those of its own, read back typed by the summary.
 
 use super::rt::RtObtained;
-pub use crate::device_report::{DeviceFault, MyoReport, NaoReport, ReplayReport, Ros2ArmReport, ServoReport};
+pub use crate::device_report::{
+    DeviceFault, MyoReport, NaoReport, RemoteEmgReport, ReplayReport, Ros2ArmReport, ServoReport,
+};
 use acrl_shared::latency::LatencySummary;
 use acrl_shared::process::RssProbe;
 use acrl_shared::storage::{self, NoSpace};
@@ -142,6 +144,8 @@ pub struct EmgResults {
     pub myo: Option<MyoReport>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub replay: Option<ReplayReport>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub remote: Option<RemoteEmgReport>,
     #[serde(default, flatten)]
     pub fault: DeviceFault,
 }

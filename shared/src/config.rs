@@ -386,6 +386,18 @@ impl Config {
             ));
         }
         self.devices.validate().map_err(|e| (at("devices", e.key), e.problem))?;
+        if matches!(self.devices.emg, crate::devices::EmgBackend::Zenoh { .. })
+            && self.run.mode == Mode::Lockstep
+        {
+            return Err((
+                "devices.emg".into(),
+                format!(
+                    "{}: EMG from another host comes in real time, which a lockstep tick cannot wait for: \
+                     use --mode realtime",
+                    self.devices.emg
+                ),
+            ));
+        }
         if matches!(self.devices.arm, ArmBackend::Ros2 { .. }) && self.run.mode == Mode::Lockstep {
             return Err((
                 "devices.arm".into(),

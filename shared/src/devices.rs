@@ -71,6 +71,13 @@ pub enum EmgBackend {
         /// The file.
         file: PathBuf,
     },
+    /// An acquisition process on another host, on Zenoh: raw samples of the 8 channels as
+    /// `std_msgs/msg/Float64MultiArray` on the ROS 2 topic `topic` (the session of
+    /// `[devices.ros2]`).
+    Zenoh {
+        /// The topic, e.g. `/emg`.
+        topic: String,
+    },
 }
 
 /// Why a device's text does not parse: a backend (`devices.arm`, `devices.emg`, `--arm`,
@@ -86,7 +93,7 @@ pub enum DeviceTextError {
         text: String,
     },
     /// A backend that is none of the EMG's.
-    #[error("`{text}` is not an EMG backend: expected sim, myo:PATH or replay:FILE")]
+    #[error("`{text}` is not an EMG backend: expected sim, myo:PATH, replay:FILE or zenoh:TOPIC")]
     UnknownEmg {
         /// The text given.
         text: String,
@@ -180,6 +187,7 @@ fn example(kind: &str) -> &'static str {
         "nao" => "tcp://nao.local:9559",
         "ros2" => "/forward_position_controller",
         "myo" => "/dev/ttyACM0",
+        "zenoh" => "/emg",
         _ => "runs/a/recording.mcap",
     }
 }
@@ -212,7 +220,7 @@ impl FromStr for ArmBackend {
 impl FromStr for EmgBackend {
     type Err = DeviceTextError;
 
-    /// `sim`, `myo:PATH` or `replay:FILE`.
+    /// `sim`, `myo:PATH`, `replay:FILE` or `zenoh:TOPIC`.
     fn from_str(text: &str) -> Result<Self, DeviceTextError> {
         if text == "sim" {
             return Ok(Self::Sim);
@@ -222,6 +230,9 @@ impl FromStr for EmgBackend {
         }
         if let Some(file) = with_path(text, "replay", "a recording.mcap or a CSV file")? {
             return Ok(Self::Replay { file: file.into() });
+        }
+        if let Some(topic) = with_path(text, "zenoh", "a ROS 2 topic")? {
+            return Ok(Self::Zenoh { topic: ros2_name(topic)? });
         }
         Err(DeviceTextError::UnknownEmg { text: text.to_string() })
     }
@@ -245,6 +256,7 @@ impl fmt::Display for EmgBackend {
             Self::Sim => write!(f, "sim"),
             Self::Myo { path } => write!(f, "myo:{}", path.display()),
             Self::Replay { file } => write!(f, "replay:{}", file.display()),
+            Self::Zenoh { topic } => write!(f, "zenoh:{topic}"),
         }
     }
 }
@@ -344,7 +356,8 @@ pub struct NaoParams {
     pub connect_timeout_s: f64,
 }
 
-/// An arm that ROS 2 drives (ros2_control), reached on Zenoh as rmw_zenoh reaches it: the
+/// The Zenoh session of the devices on ROS 2 (an arm that `--arm ros2:` drives, EMG that
+/// `--emg zenoh:` takes). An arm that ROS 2 drives (ros2_control), reached on Zenoh as rmw_zenoh reaches it: the
 /// goals of every joint, in the joints' order, as one `std_msgs/msg/Float64MultiArray` on
 /// `CONTROLLER/commands` (a forward position controller), the angles from
 /// `sensor_msgs/msg/JointState` on `/joint_states` by the joints' names.
@@ -747,7 +760,11 @@ mod tests {
             emg("replay:"),
             "`replay:`: replay: needs a recording.mcap or a CSV file, e.g. replay:runs/a/recording.mcap"
         );
-        assert_eq!(emg("myo"), "`myo` is not an EMG backend: expected sim, myo:PATH or replay:FILE");
+        assert_eq!(
+            emg("myo"),
+            "`myo` is not an EMG backend: expected sim, myo:PATH, replay:FILE or zenoh:TOPIC"
+        );
+        assert_eq!("zenoh:emg".parse::<EmgBackend>().unwrap(), EmgBackend::Zenoh { topic: "/emg".into() });
         assert_eq!(
             parse_bluetooth_address("d4:f5").unwrap_err().to_string(),
             "`d4:f5` is not a Bluetooth address like d4:f5:13:7a:2b:01"

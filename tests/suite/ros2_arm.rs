@@ -1,10 +1,13 @@
-//! `acrl run --arm ros2:CONTROLLER`: the arm of a run is a ros2_control arm on Zenoh. A
-//! simulated forward position controller and joint_state_broadcaster in a process of their own
-//! (`tests/python/ros2_controller.py`, written apart from acrl) stand for ROS 2 on another
-//! host, reached through a TCP link the test cuts and restores (`tests/python/tcp_link.py`).
+//! Devices on ROS 2 and Zenoh. `acrl run --arm ros2:CONTROLLER`: the arm of a run is a
+//! ros2_control arm; a simulated forward position controller and joint_state_broadcaster in a
+//! process of their own (`tests/python/ros2_controller.py`, written apart from acrl) stand for
+//! ROS 2 on another host. `--emg zenoh:TOPIC`: the EMG comes from an acquisition process on
+//! another host (`tests/python/emg_publisher.py`). Each is reached through a TCP link the test
+//! cuts and restores (`tests/python/tcp_link.py`).
 
 use crate::common::{
-    Progress, acrl, fail, isolated, leftovers, python, repo, scratch, start_run, summary, wait_past,
+    Progress, acrl, fail, isolated, leftovers, python, repo, scratch, start_run, summary, wait_every,
+    wait_for, wait_past,
 };
 use acrl::record::read_topics;
 use serde_json::Value;
@@ -163,5 +166,83 @@ fn a_ros2_arm_moves_the_controller_holds_through_a_cut_link_and_goes_on() {
     let theta = ticks.column("theta[0]").unwrap();
     let still = theta.windows(2).filter(|w| w[0] == w[1]).count() as u64;
     assert!(still >= held, "{still} ticks without motion, {held} held");
+    assert_eq!(leftovers(), Vec::<String>::new());
+}
+
+/// The tick role `role` of run `name` reports last (`acrl status --json`).
+fn role_tick(name: &str, role: &str) -> Option<u64> {
+    let o = acrl(&["status", "--run", name, "--json"]).output().ok()?;
+    let status: Value = serde_json::from_slice(&o.stdout).ok()?;
+    let processes = status["processes"].as_array()?;
+    processes.iter().find(|p| p["role"] == role)?["tick"].as_u64()
+}
+
+#[test]
+fn emg_from_another_host_drives_the_run_and_comes_back_after_a_cut_link() {
+    let _g = isolated();
+    let name = "remoteemg";
+    let dir = scratch(name);
+    let (publisher_port, link_port) = (free_port(), free_port());
+    let publisher_at = format!("tcp/127.0.0.1:{publisher_port}");
+    let publisher = Script::start("emg_publisher.py", &["--listen", &publisher_at, "--stdin"]);
+    let mut link = Script::start(
+        "tcp_link.py",
+        &["--listen", &format!("127.0.0.1:{link_port}"), "--to", &format!("127.0.0.1:{publisher_port}")],
+    );
+    link.until("the link listening", |l| (l == "listening").then_some(()));
+    let connect = format!("devices.ros2.connect=[\"tcp/127.0.0.1:{link_port}\"]");
+    let args =
+        ["--mode", "realtime", "--rate", "33", "--steps", "100000", "--human", "none", "--emg", "zenoh:/emg"];
+    let mut run = start_run(name, &dir, &[&args[..], &["--set", &connect]].concat());
+    if wait_past(&mut run, name, 30) != Progress::Past {
+        fail(run, &dir, "the run did not tick on the remote EMG");
+    }
+    link.say("cut");
+    link.until("the cut", |l| (l == "cut").then_some(()));
+    // The outage: the EMG stops coming, and the emg role's tick with it (the same in two
+    // looks a quarter of a second apart, eight ticks at 33 Hz).
+    let mut last = None;
+    let stalled = wait_every(Duration::from_millis(250), LIMIT, || {
+        let now = role_tick(name, "emg");
+        let same = now.is_some() && now == last;
+        last = now;
+        same
+    });
+    assert!(stalled, "the EMG went on through the cut");
+    let at_cut = last.unwrap();
+    link.say("restore");
+    link.until("the link restored", |l| (l == "restored").then_some(()));
+    let resumed = wait_for(LIMIT, || role_tick(name, "emg").is_some_and(|t| t > at_cut + 30));
+    assert!(resumed, "the EMG did not come back after the link");
+
+    let stopped = acrl(&["stop", "--run", name]).output().unwrap();
+    assert!(stopped.status.success(), "{}", String::from_utf8_lossy(&stopped.stderr));
+    let ended = run.wait_with_output().unwrap();
+    assert_eq!(ended.status.code(), Some(130), "stopped: {}", String::from_utf8_lossy(&ended.stderr));
+    let sent: Value = serde_json::from_str(&publisher.end()).unwrap();
+    link.end();
+
+    let s = summary(&dir);
+    let remote = &s["devices"]["remote_emg"];
+    let taken = remote["samples"].as_u64().unwrap();
+    assert!(taken > 0 && taken <= sent["sent"].as_u64().unwrap(), "{remote} of {sent}");
+    assert_eq!(
+        (&remote["malformed"], &remote["refused"], &remote["duplicate"]),
+        (&Value::from(0), &Value::from(0), &Value::from(0))
+    );
+    // While the EMG was stale the arm held.
+    let arm: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("results").join("arm.json")).unwrap())
+            .unwrap();
+    assert!(arm["held_ticks"].as_u64().unwrap() > 0, "{arm}");
+    // The recording has the publisher's samples as it sent them: channel c of each is c plus
+    // the sample's number in thousandths.
+    let rec = read_topics(&dir.join("recording.mcap"), &["emg"]).unwrap();
+    let raw0 = rec["emg"].column("raw[0]").unwrap();
+    let raw5 = rec["emg"].column("raw[5]").unwrap();
+    assert!(!raw0.is_empty());
+    for (a, b) in raw0.iter().zip(&raw5) {
+        assert!((0.0..1.0).contains(a) && (b - a - 5.0).abs() < 1e-9, "{a} {b}");
+    }
     assert_eq!(leftovers(), Vec::<String>::new());
 }

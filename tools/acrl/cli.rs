@@ -169,8 +169,8 @@ struct RunArgs {
     /// nao:tcp://HOST:PORT or ros2:CONTROLLER (a ros2_control arm on Zenoh) [default: devices.arm, sim].
     #[arg(long, value_name = "BACKEND", value_parser = |s: &str| s.parse::<ArmBackend>())]
     arm: Option<ArmBackend>,
-    /// Where the EMG comes from: sim, myo:PATH (the BLED112 dongle) or replay:FILE (a
-    /// recording.mcap or a CSV) [default: devices.emg, sim].
+    /// Where the EMG comes from: sim, myo:PATH (the BLED112 dongle), replay:FILE (a
+    /// recording.mcap or a CSV) or zenoh:TOPIC (another host's) [default: devices.emg, sim].
     #[arg(long, value_name = "BACKEND", value_parser = |s: &str| s.parse::<EmgBackend>())]
     emg: Option<EmgBackend>,
     /// The run's name; its services live under acrl/<name>/ [default: acrl-<unix time>].

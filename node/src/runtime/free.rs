@@ -91,8 +91,9 @@ pub fn run<R: FreeRole>(session: &mut Session, mut role: R) -> Result<u64, RoleE
                 ticks = ticks.max(tick + 1);
             }
             None => {
-                // Nothing more to send for now: wait for the end of the run.
-                let woken = wakeups.wait(None)?;
+                // Nothing to send for now: wait for the end of the run, looking again at the
+                // role's pace (a source on a quiet link sends again when the link is back).
+                let woken = wakeups.wait(role.idle_every())?;
                 if woken.fired(1) {
                     out.refresh();
                 }

@@ -2,7 +2,7 @@
 //! replayed recording, with what became of it. It is not saved: a restarted process reconnects
 //! to the armband, or reopens the recording and goes on from the sample it had got to.
 
-use super::report::{DeviceFault, MyoReport, ReplayReport};
+use super::report::{DeviceFault, MyoReport, RemoteEmgReport, ReplayReport};
 use super::{DeviceError, EmgDevice, FaultKind, myo_needs_realtime, open_emg};
 use acrl_emg::RawEmg;
 use acrl_shared::clock::now_ns;
@@ -20,11 +20,15 @@ enum Stopped {
     Ended,
 }
 
+/// How long a remote source's next sample is waited for before the role looks again later.
+const REMOTE_WAIT: std::time::Duration = std::time::Duration::from_millis(50);
+
 /// What a source reports at the end.
 #[derive(Debug, Clone, Default)]
 pub struct EmgSourceReport {
     pub myo: Option<MyoReport>,
     pub replay: Option<ReplayReport>,
+    pub remote: Option<RemoteEmgReport>,
     pub fault: DeviceFault,
 }
 
@@ -66,6 +70,7 @@ impl EmgSource {
                     }
                 }
             }
+            EmgDevice::Remote(_) => tracing::info!("raw EMG from {} on Zenoh", cfg.devices.emg),
         }
         Ok(Some(Self { source, ahead: None, stopped: None }))
     }
@@ -98,6 +103,8 @@ impl EmgSource {
                     self.stopped = Some((Stopped::Ended, tick));
                 }
             },
+            // A quiet link is no end: the samples come again when it does.
+            EmgDevice::Remote(r) => return r.next(REMOTE_WAIT).map(|raw| (None, raw)),
         }
         None
     }
@@ -119,7 +126,7 @@ impl EmgSource {
     /// returned.
     pub fn start_at(&mut self, epoch: u64) -> u64 {
         let elapsed_s = now_ns().saturating_sub(epoch) as f64 / 1e9;
-        if matches!(self.source, EmgDevice::Myo(_)) {
+        if matches!(self.source, EmgDevice::Myo(_) | EmgDevice::Remote(_)) {
             self.drain(0);
             return 0;
         }
@@ -134,8 +141,11 @@ impl EmgSource {
         skipped
     }
 
-    /// Takes in an armband's samples and throws them away.
+    /// Takes in an armband's (or a remote source's) samples and throws them away.
     pub fn drain(&mut self, tick: u64) {
+        if let EmgDevice::Remote(r) = &self.source {
+            r.discard_pending();
+        }
         if let EmgDevice::Myo(m) = &mut self.source
             && self.stopped.is_none()
             && let Err(e) = m.discard_pending()
@@ -170,6 +180,7 @@ impl EmgSource {
                     ended_at_tick,
                 });
             }
+            EmgDevice::Remote(r) => report.remote = Some(r.close()),
         }
         if let Some((Stopped::Fault(fault), tick)) = self.stopped {
             report.fault = DeviceFault { device_fault: Some(fault), device_lost_at_tick: Some(tick) };

@@ -157,6 +157,8 @@ pub enum EmgDevice {
     Myo(myo::MyoEmg),
     /// A recording.
     Replay(replay::Replay),
+    /// An acquisition process on another host, on Zenoh.
+    Remote(Box<acrl_bridge::emg::RemoteEmg>),
 }
 
 /// The EMG source `devices.emg` names, connected or loaded; `None` when the EMG is simulated.
@@ -167,6 +169,18 @@ pub fn open_emg(cfg: &Config) -> Result<Option<EmgDevice>, DeviceError> {
         EmgBackend::Replay { file } => replay::Replay::open(file, &cfg.devices.replay)
             .map(|r| Some(EmgDevice::Replay(r)))
             .map_err(|e| DeviceError::lost(FaultKind::Unavailable, e.to_string())),
+        EmgBackend::Zenoh { topic } => {
+            // Zenoh's threads take the scheduling of the thread that opens the session.
+            let (topic, p) = (topic.clone(), cfg.devices.ros2.clone());
+            let opened = std::thread::spawn(move || {
+                acrl_node::rt::leave();
+                acrl_bridge::emg::RemoteEmg::open(&topic, &p)
+            })
+            .join()
+            .map_err(|_| DeviceError::lost(FaultKind::Unavailable, "the Zenoh thread panicked"))?;
+            let remote = opened.map_err(|e| DeviceError::lost(FaultKind::Unavailable, e.to_string()))?;
+            Ok(Some(EmgDevice::Remote(Box::new(remote))))
+        }
     }
 }
 

@@ -89,6 +89,7 @@ pub fn preflight(cfg: &Config) -> Result<(), PreflightError> {
         EmgBackend::Sim => Ok(()),
         EmgBackend::Myo { path } if lockstep => Err(PreflightError::MyoInLockstep(path.clone())),
         EmgBackend::Myo { path } => exists("devices.emg", path),
+        EmgBackend::Zenoh { .. } => Ok(()),
         EmgBackend::Replay { file } => {
             let rec = EmgRecording::load(file)?;
             // In lockstep the last tick, steps - 1, takes the samples through tick `steps`.

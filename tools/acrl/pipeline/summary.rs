@@ -2,8 +2,9 @@
 //! segments of its recording, and the latency table printed at the end of a run.
 
 use super::results::{
-    ArmResults, EmgResults, JointMae, LearnerResults, MyoReport, NaoReport, RecordingReport, ReplayReport,
-    ResultsError, RoleReport, Ros2ArmReport, SegmentReport, ServoReport, read_report, read_versioned,
+    ArmResults, EmgResults, JointMae, LearnerResults, MyoReport, NaoReport, RecordingReport, RemoteEmgReport,
+    ReplayReport, ResultsError, RoleReport, Ros2ArmReport, SegmentReport, ServoReport, read_report,
+    read_versioned,
 };
 use super::rt::RtObtained;
 use crate::record::segment;
@@ -97,6 +98,8 @@ pub struct DevicesSummary {
     pub myo: Option<MyoReport>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub replay: Option<ReplayReport>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub remote_emg: Option<RemoteEmgReport>,
 }
 
 /// The summary file of run folder `dir`.
@@ -202,6 +205,7 @@ pub fn compose(
             ros2: arm.and_then(|a| a.ros2.clone()),
             myo: own.emg.as_ref().and_then(|e| e.myo.clone()),
             replay: own.emg.as_ref().and_then(|e| e.replay.clone()),
+            remote_emg: own.emg.as_ref().and_then(|e| e.remote.clone()),
         },
         device_fault,
         device_lost_at_tick,

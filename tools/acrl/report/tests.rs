@@ -72,6 +72,7 @@ fn write_latency(dir: &Path) {
             ros2: None,
             myo: None,
             replay: None,
+            remote_emg: None,
         },
         device_fault: None,
         device_lost_at_tick: None,

@@ -121,6 +121,7 @@ impl EmgRole {
             device: self.cfg.devices.emg.to_string(),
             myo: report.myo,
             replay: report.replay,
+            remote: report.remote,
             fault: report.fault,
         }
     }
