@@ -12,7 +12,7 @@ use crate::role::{BridgeError, peer_config};
 use crate::ros2::{self, FLOAT64_MULTI_ARRAY, NodeTokenParts};
 use acrl_node::device_report::RemoteEmgReport;
 use acrl_shared::devices::Ros2ArmParams;
-use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TrySendError, sync_channel};
+use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 use zenoh::Wait;
@@ -117,10 +117,7 @@ impl RemoteEmg {
 
     /// The next sample, waiting at most `wait`; `None` if none came (the link is quiet).
     pub fn next(&self, wait: Duration) -> Option<Sample> {
-        match self.samples.recv_timeout(wait) {
-            Ok(s) => Some(s),
-            Err(RecvTimeoutError::Timeout | RecvTimeoutError::Disconnected) => None,
-        }
+        self.samples.recv_timeout(wait).ok()
     }
 
     /// Throws away the samples queued (those from before the run's first tick).
