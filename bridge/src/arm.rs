@@ -116,22 +116,15 @@ impl Ros2Arm {
             })
             .wait()
             .map_err(|e| declare("the subscriber", &every_type, e))?;
-        let node = NodeTokenParts {
-            domain: p.domain_id,
-            zid: zid.to_string(),
-            nid: 0,
-            namespace: "/".into(),
-            name: NODE_NAME.into(),
-        };
-        let mut tokens = Vec::new();
-        for token in [
-            node.node_token(),
-            node.publisher_token(1, &commands_topic, &FLOAT64_MULTI_ARRAY),
-            node.subscriber_token(2, JOINT_STATES, &JOINT_STATE),
-        ] {
-            let declared = z.liveliness().declare_token(token.clone()).wait();
-            tokens.push(declared.map_err(|e| declare("the liveliness token", &token, e))?);
-        }
+        let node = NodeTokenParts::of_session(p.domain_id, &z, NODE_NAME);
+        let tokens = ros2::announce(
+            &z,
+            [
+                node.node_token(),
+                node.publisher_token(1, &commands_topic, &FLOAT64_MULTI_ARRAY),
+                node.subscriber_token(2, JOINT_STATES, &JOINT_STATE),
+            ],
+        )?;
         let arm = Self {
             session: z,
             commands,

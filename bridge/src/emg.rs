@@ -88,22 +88,9 @@ impl RemoteEmg {
                 key: every_type,
                 detail: e.to_string(),
             })?;
-        let node = NodeTokenParts {
-            domain: p.domain_id,
-            zid: z.zid().to_string(),
-            nid: 0,
-            namespace: "/".into(),
-            name: NODE_NAME.into(),
-        };
-        let mut tokens = Vec::new();
-        for token in [node.node_token(), node.subscriber_token(1, topic, &FLOAT64_MULTI_ARRAY)] {
-            let declared = z.liveliness().declare_token(token.clone()).wait();
-            tokens.push(declared.map_err(|e| BridgeError::Declare {
-                what: "the liveliness token",
-                key: token.clone(),
-                detail: e.to_string(),
-            })?);
-        }
+        let node = NodeTokenParts::of_session(p.domain_id, &z, NODE_NAME);
+        let tokens =
+            ros2::announce(&z, [node.node_token(), node.subscriber_token(1, topic, &FLOAT64_MULTI_ARRAY)])?;
         Ok(Self {
             session: z,
             _subscriber: subscriber,

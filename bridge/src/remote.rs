@@ -71,22 +71,15 @@ impl RemoteKeyboard {
             })
             .wait()
             .map_err(|e| declare("the subscriber", &states, e))?;
-        let node = NodeTokenParts {
-            domain,
-            zid: zid.to_string(),
-            nid: 0,
-            namespace: "/".into(),
-            name: NODE_NAME.into(),
-        };
-        let mut tokens = Vec::new();
-        for token in [
-            node.node_token(),
-            node.publisher_token(1, FEEDBACK, &FLOAT64),
-            node.subscriber_token(2, crate::arm::JOINT_STATES, &JOINT_STATE),
-        ] {
-            let declared = z.liveliness().declare_token(token.clone()).wait();
-            tokens.push(declared.map_err(|e| declare("the liveliness token", &token, e))?);
-        }
+        let node = NodeTokenParts::of_session(domain, &z, NODE_NAME);
+        let tokens = ros2::announce(
+            &z,
+            [
+                node.node_token(),
+                node.publisher_token(1, FEEDBACK, &FLOAT64),
+                node.subscriber_token(2, crate::arm::JOINT_STATES, &JOINT_STATE),
+            ],
+        )?;
         Ok(Self {
             session: z,
             publisher,

@@ -180,13 +180,7 @@ impl Bridge {
         let p = &session.cfg.bridge;
         let z = zenoh::open(zenoh_config(p)?).wait().map_err(|e| BridgeError::Open(e.to_string()))?;
         let zid = z.zid();
-        let node = NodeTokenParts {
-            domain: p.domain_id,
-            zid: zid.to_string(),
-            nid: 0,
-            namespace: "/".into(),
-            name: NODE_NAME.into(),
-        };
+        let node = NodeTokenParts::of_session(p.domain_id, &z, NODE_NAME);
         let topic = joint_states_topic(&session.cfg);
         let key = ros2::topic_keyexpr(p.domain_id, topic, &JOINT_STATE);
         let publisher =
@@ -210,15 +204,7 @@ impl Bridge {
         } else {
             None
         };
-        let mut tokens = Vec::new();
-        for token in announced {
-            let declared = z.liveliness().declare_token(token.clone()).wait();
-            tokens.push(declared.map_err(|e| BridgeError::Declare {
-                what: "the liveliness token",
-                key: token.clone(),
-                detail: e.to_string(),
-            })?);
-        }
+        let tokens = ros2::announce(&z, announced)?;
         tracing::info!("on Zenoh as {zid}: {key}");
         Ok(Self {
             joints: session.ipc.watch_reader(Topic::JointState)?,

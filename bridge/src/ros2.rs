@@ -3,7 +3,10 @@
 //! node and publishers in the ROS 2 graph, and the attachment every sample carries. The formats
 //! are those of rmw_zenoh for ROS 2 Jazzy and later (its design document and liveliness code).
 
+use crate::role::BridgeError;
+use zenoh::Wait;
 use zenoh::bytes::ZBytes;
+use zenoh::liveliness::LivelinessToken;
 
 /// A ROS 2 message type as rmw_zenoh names it: its DDS name and its type hash (REP 2011).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -76,6 +79,11 @@ pub struct NodeTokenParts {
 }
 
 impl NodeTokenParts {
+    /// Node `name` in the root namespace of domain `domain`, the only node of session `z`.
+    pub fn of_session(domain: u32, z: &zenoh::Session, name: &str) -> Self {
+        Self { domain, zid: z.zid().to_string(), nid: 0, namespace: "/".into(), name: name.into() }
+    }
+
     /// The part every token of the node starts with, up to its entity number and kind.
     fn prefix(&self, entity: u32, kind: &str) -> String {
         format!(
@@ -115,6 +123,23 @@ impl NodeTokenParts {
             mangle(ty.hash)
         )
     }
+}
+
+/// Declares each of `tokens` in the ROS 2 graph; each stays for as long as its handle.
+pub fn announce(
+    z: &zenoh::Session,
+    tokens: impl IntoIterator<Item = String>,
+) -> Result<Vec<LivelinessToken>, BridgeError> {
+    tokens
+        .into_iter()
+        .map(|token| {
+            z.liveliness().declare_token(token.clone()).wait().map_err(|e| BridgeError::Declare {
+                what: "the liveliness token",
+                key: token,
+                detail: e.to_string(),
+            })
+        })
+        .collect()
 }
 
 /// The attachment of a sample, as rmw_zenoh reads it: the publisher's sequence number, the
