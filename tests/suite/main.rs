@@ -18,7 +18,7 @@ mod nao;
 mod nodes;
 mod pipeline;
 mod reference;
-mod ros2_arm;
+mod ros2_devices;
 mod status;
 mod study;
 mod watch;
