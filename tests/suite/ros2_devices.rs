@@ -3,7 +3,8 @@
 //! process of their own (`tests/python/ros2_controller.py`, written apart from acrl) stand for
 //! ROS 2 on another host. `--emg zenoh:TOPIC`: the EMG comes from an acquisition process on
 //! another host (`tests/python/emg_publisher.py`). Each is reached through a TCP link the test
-//! cuts and restores (`tests/python/tcp_link.py`).
+//! cuts and restores (`tests/python/tcp_link.py`); the arm also across a network namespace,
+//! where the machine allows one, whose veth link goes down and up.
 
 use crate::common::{
     Progress, acrl, fail, isolated, leftovers, python, repo, scratch, start_run, summary, wait_every,
@@ -33,13 +34,12 @@ struct Script {
 
 impl Script {
     fn start(script: &str, args: &[&str]) -> Self {
-        let mut child = Command::new(python())
-            .arg(repo().join("tests").join("python").join(script))
-            .args(args)
-            .stdin(Stdio::piped())
-            .stdout(Stdio::piped())
-            .spawn()
-            .unwrap();
+        Self::from(Command::new(python()).arg(repo().join("tests").join("python").join(script)).args(args))
+    }
+
+    /// `command` started with its stdin and stdout piped.
+    fn from(command: &mut Command) -> Self {
+        let mut child = command.stdin(Stdio::piped()).stdout(Stdio::piped()).spawn().unwrap();
         let (tx, lines) = channel();
         let out = BufReader::new(child.stdout.take().unwrap());
         std::thread::spawn(move || {
@@ -84,20 +84,110 @@ fn commands(line: &str) -> Option<u64> {
 #[test]
 fn a_ros2_arm_moves_the_controller_holds_through_a_cut_link_and_goes_on() {
     let _g = isolated();
-    let name = "ros2arm";
-    let dir = scratch(name);
-    let (controller_port, link_port) = (free_port(), free_port());
-    let controller_at = format!("tcp/127.0.0.1:{controller_port}");
+    let controller_port = free_port();
     let controller = Script::start(
         "ros2_controller.py",
-        &["--listen", &controller_at, "--joints", "elbow=0.5", "--report", "0.1", "--stdin"],
+        &[
+            "--listen",
+            &format!("tcp/127.0.0.1:{controller_port}"),
+            "--joints",
+            "elbow=0.5",
+            "--report",
+            "0.1",
+            "--stdin",
+        ],
     );
-    controller.until("the controller's first report", commands);
+    let link_port = free_port();
     let link_to = format!("127.0.0.1:{controller_port}");
     let mut link =
         Script::start("tcp_link.py", &["--listen", &format!("127.0.0.1:{link_port}"), "--to", &link_to]);
     link.until("the link listening", |l| (l == "listening").then_some(()));
-    let connect = format!("devices.ros2.connect=[\"tcp/127.0.0.1:{link_port}\"]");
+    let mut set_link = |up: bool| {
+        if up {
+            link.say("restore");
+            link.until("the link restored", |l| (l == "restored").then_some(()));
+            link.until("Zenoh connected again", |l| (l == "connected").then_some(()));
+        } else {
+            link.say("cut");
+            link.until("the cut", |l| (l == "cut").then_some(()));
+        }
+    };
+    through_an_outage("ros2arm", controller, &format!("tcp/127.0.0.1:{link_port}"), &mut set_link);
+    link.end();
+}
+
+/// Whether this machine lets a test make network namespaces and a veth pair (root, with
+/// `unshare`, `nsenter` and `ip`); if not, says that `test` is skipped.
+fn namespaces_or_skip(test: &str) -> bool {
+    let can = Command::new("unshare")
+        .args(["-n", "ip", "link", "show", "lo"])
+        .output()
+        .is_ok_and(|o| o.status.success())
+        && Command::new("nsenter").arg("--version").output().is_ok_and(|o| o.status.success());
+    if !can {
+        eprintln!("SKIPPED {test}: no network namespaces here (needs root, unshare, nsenter and ip)");
+    }
+    can
+}
+
+/// Runs `ip ARGS` (in the network namespace of process `pid`, if given), asserting it worked.
+fn ip(pid: Option<&str>, args: &str) {
+    let mut c = match pid {
+        Some(pid) => {
+            let mut c = Command::new("nsenter");
+            c.args(["-t", pid, "-n", "ip"]);
+            c
+        }
+        None => Command::new("ip"),
+    };
+    let o = c.args(args.split(' ')).output().unwrap();
+    assert!(o.status.success(), "ip {args}: {}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn a_ros2_arm_on_another_network_holds_while_the_link_is_down_and_goes_on() {
+    if !namespaces_or_skip("a_ros2_arm_on_another_network_holds_while_the_link_is_down_and_goes_on") {
+        return;
+    }
+    let _g = isolated();
+    // The controller's "host": a network namespace of its own, joined to this one by a veth
+    // pair. Its interface is set up before it listens (it waits for a line on stdin).
+    let script = repo().join("tests").join("python").join("ros2_controller.py");
+    let (here, there) = ("10.200.77.1", "10.200.77.2");
+    let port = 7447;
+    let shell = format!(
+        "echo $$; read go; ip link set lo up; exec '{}' '{}' --listen tcp/{there}:{port} --joints elbow=0.5 \
+         --report 0.1 --stdin",
+        python().display(),
+        script.display()
+    );
+    let mut controller = Script::from(Command::new("unshare").args(["-n", "sh", "-c", &shell]));
+    let pid = controller.until("the namespace's shell", |l| Some(l.to_string()));
+    let (host_end, far_end) = (format!("acrl{}h", std::process::id() % 100_000), "acrl-far");
+    ip(None, &format!("link add {host_end} type veth peer name {far_end} netns {pid}"));
+    ip(None, &format!("addr add {here}/30 dev {host_end}"));
+    ip(None, &format!("link set {host_end} up"));
+    ip(Some(&pid), &format!("addr add {there}/30 dev {far_end}"));
+    ip(Some(&pid), &format!("link set {far_end} up"));
+    controller.say("go");
+    // A link pulled and put back: the TCP connection goes silent, then carries on.
+    let mut set_link =
+        |up: bool| ip(None, &format!("link set {host_end} {}", if up { "up" } else { "down" }));
+    through_an_outage("ros2netns", controller, &format!("tcp/{there}:{port}"), &mut set_link);
+    // The pair went with the namespace, when the controller ended.
+    let gone = wait_for(LIMIT, || {
+        !Command::new("ip").args(["link", "show", &host_end]).output().is_ok_and(|o| o.status.success())
+    });
+    assert!(gone, "{host_end} is left behind");
+}
+
+/// A realtime run `name` at 33 Hz whose arm is `controller`'s, reached at `endpoint`: the
+/// goals flow, `set_link(false)` takes the link down, the goals stop, `set_link(true)` brings
+/// it back, the goals flow again; then the run is stopped and what it did checked.
+fn through_an_outage(name: &str, controller: Script, endpoint: &str, set_link: &mut dyn FnMut(bool)) {
+    let dir = scratch(name);
+    controller.until("the controller's first report", commands);
+    let connect = format!("devices.ros2.connect=[\"{endpoint}\"]");
     let args = ["--mode", "realtime", "--rate", "33", "--steps", "100000", "--human", "none"];
     let mut run = start_run(
         name,
@@ -110,8 +200,7 @@ fn a_ros2_arm_moves_the_controller_holds_through_a_cut_link_and_goes_on() {
     // The arm's goals reach the controller, 33 a second.
     controller.until("30 goals taken", |l| commands(l).filter(|&n| n >= 30));
 
-    link.say("cut");
-    link.until("the cut", |l| (l == "cut").then_some(()));
+    set_link(false);
     // The outage: the goals stop (the controller's count stays put for a few reports).
     let at_cut = controller.until("the goals stopping", {
         let mut last = (None, 0);
@@ -121,17 +210,13 @@ fn a_ros2_arm_moves_the_controller_holds_through_a_cut_link_and_goes_on() {
             (last.1 >= 5).then_some(n)
         }
     });
-    link.say("restore");
-    link.until("the link restored", |l| (l == "restored").then_some(()));
-    link.until("Zenoh connected again", |l| (l == "connected").then_some(()));
+    set_link(true);
     controller.until("the goals again", |l| commands(l).filter(|&n| n >= at_cut + 30));
-
     let stopped = acrl(&["stop", "--run", name]).output().unwrap();
     assert!(stopped.status.success(), "{}", String::from_utf8_lossy(&stopped.stderr));
     let ended = run.wait_with_output().unwrap();
     assert_eq!(ended.status.code(), Some(130), "stopped: {}", String::from_utf8_lossy(&ended.stderr));
     let last: Value = serde_json::from_str(&controller.end()).unwrap();
-    link.end();
 
     let s = summary(&dir);
     let ros2 = &s["devices"]["ros2"];
