@@ -87,9 +87,14 @@ impl Ros2Arm {
     /// Call it from a thread of the kernel's ordinary scheduling: Zenoh's threads, started
     /// here, inherit the caller's.
     pub fn open(controller: &str, names: &[String], p: &Ros2ArmParams) -> Result<Self, Ros2ArmError> {
-        let z = zenoh::open(peer_config("devices.ros2", &p.listen, &p.connect, p.zenoh_config.as_deref())?)
-            .wait()
-            .map_err(|e| BridgeError::Open(e.to_string()))?;
+        let z = zenoh::open(peer_config(
+            "devices.ros2.zenoh_config",
+            &p.listen,
+            &p.connect,
+            p.zenoh_config.as_deref(),
+        )?)
+        .wait()
+        .map_err(|e| BridgeError::Open(e.to_string()))?;
         let zid = z.zid();
         let commands_topic = format!("{controller}/commands");
         let commands_key = ros2::topic_keyexpr(p.domain_id, &commands_topic, &FLOAT64_MULTI_ARRAY);

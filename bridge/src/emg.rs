@@ -61,9 +61,14 @@ impl RemoteEmg {
     /// Opens the session of `p` and subscribes to `topic`. Call it from a thread of the
     /// kernel's ordinary scheduling: Zenoh's threads, started here, inherit the caller's.
     pub fn open(topic: &str, p: &Ros2ArmParams) -> Result<Self, BridgeError> {
-        let z = zenoh::open(peer_config("devices.ros2", &p.listen, &p.connect, p.zenoh_config.as_deref())?)
-            .wait()
-            .map_err(|e| BridgeError::Open(e.to_string()))?;
+        let z = zenoh::open(peer_config(
+            "devices.ros2.zenoh_config",
+            &p.listen,
+            &p.connect,
+            p.zenoh_config.as_deref(),
+        )?)
+        .wait()
+        .map_err(|e| BridgeError::Open(e.to_string()))?;
         let key = ros2::topic_keyexpr(p.domain_id, topic, &FLOAT64_MULTI_ARRAY);
         let (tx, samples) = sync_channel(QUEUE);
         let counts = Arc::new(Mutex::new(Counts::default()));

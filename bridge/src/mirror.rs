@@ -5,7 +5,7 @@
 //! the key (`acrl::JointState.v3`) is the layout's: a watcher of another build refuses a topic
 //! whose type it does not have, naming both. acrl's own key space, beside ROS 2's.
 
-use crate::role::{BridgeError, peer_config};
+use crate::role::{BridgeError, client_config};
 use acrl_node::ipc::Reader;
 use acrl_node::runtime::{RoleError, Session};
 use acrl_shared::Config;
@@ -175,9 +175,7 @@ impl Watcher {
     /// Joins the Zenoh network at `endpoint`, asks run `run`'s configuration (for at most
     /// `patience`) and subscribes to its mirror.
     pub fn open(endpoint: &str, run: &str, patience: Duration) -> Result<Self, WatchError> {
-        let z = zenoh::open(peer_config("--connect", &[], &[endpoint.to_string()], None)?)
-            .wait()
-            .map_err(|e| BridgeError::Open(e.to_string()))?;
+        let z = zenoh::open(client_config(endpoint)?).wait().map_err(|e| BridgeError::Open(e.to_string()))?;
         let text = ask_config(&z, run, patience).ok_or_else(|| WatchError::NoRun {
             run: run.to_string(),
             endpoint: endpoint.to_string(),

@@ -5,7 +5,7 @@
 //! the newest `/joint_states` for the person to see. Nothing here touches a terminal.
 
 use crate::arm::decode_joint_state;
-use crate::role::{BridgeError, peer_config};
+use crate::role::{BridgeError, client_config};
 use crate::ros2::{self, FLOAT64, JOINT_STATE, NodeTokenParts};
 use crate::teacher::FEEDBACK;
 use std::sync::{Arc, Mutex, MutexGuard};
@@ -47,9 +47,7 @@ impl RemoteKeyboard {
     /// Joins the Zenoh network at `endpoint` (a peer, as the bridge is) in ROS 2 domain
     /// `domain`, and announces the node and its publisher of `/feedback`.
     pub fn open(endpoint: &str, domain: u32) -> Result<Self, BridgeError> {
-        let z = zenoh::open(peer_config("--connect", &[], &[endpoint.to_string()], None)?)
-            .wait()
-            .map_err(|e| BridgeError::Open(e.to_string()))?;
+        let z = zenoh::open(client_config(endpoint)?).wait().map_err(|e| BridgeError::Open(e.to_string()))?;
         let zid = z.zid();
         let declare = |what: &'static str, key: &str, e: zenoh::Error| BridgeError::Declare {
             what,

@@ -89,9 +89,9 @@ pub struct BridgeResults {
 /// Why the bridge could not start.
 #[derive(Debug, thiserror::Error)]
 pub enum BridgeError {
-    /// The Zenoh configuration file does not load (`section` is the `[...]` that names it).
-    #[error("{section}.zenoh_config {}: {detail}", path.display())]
-    ConfigFile { section: &'static str, path: std::path::PathBuf, detail: String },
+    /// The Zenoh configuration file does not load (`key` is the setting that names it).
+    #[error("{key} {}: {detail}", path.display())]
+    ConfigFile { key: &'static str, path: std::path::PathBuf, detail: String },
     /// A setting Zenoh does not take (`path` is Zenoh's key; `listen` and `connect` come
     /// from the `[bridge]` keys of the same names).
     #[error("Zenoh's {path} = {value}: {detail}")]
@@ -138,21 +138,20 @@ pub struct Bridge {
 
 /// The Zenoh configuration of the run's `[bridge]` section.
 pub fn zenoh_config(p: &BridgeParams) -> Result<zenoh::Config, BridgeError> {
-    peer_config("bridge", &p.listen, &p.connect, p.zenoh_config.as_deref())
+    peer_config("bridge.zenoh_config", &p.listen, &p.connect, p.zenoh_config.as_deref())
 }
 
-/// The Zenoh configuration of a section (`section`) of the run's: a file of the user's as it
-/// is, or a peer on the endpoints given, without multicast scouting (peers are named, not
-/// found).
+/// A Zenoh configuration: the file of the user's that setting `key` names, as it is, or a
+/// peer on the endpoints given, without multicast scouting (peers are named, not found).
 pub fn peer_config(
-    section: &'static str,
+    key: &'static str,
     listen: &[String],
     connect: &[String],
     file: Option<&std::path::Path>,
 ) -> Result<zenoh::Config, BridgeError> {
     if let Some(path) = file {
         return zenoh::Config::from_file(path).map_err(|e| BridgeError::ConfigFile {
-            section,
+            key,
             path: path.to_path_buf(),
             detail: e.to_string(),
         });
@@ -165,6 +164,32 @@ pub fn peer_config(
     set(&mut c, "listen/endpoints", json_list(listen))?;
     set(&mut c, "connect/endpoints", json_list(connect))?;
     set(&mut c, "scouting/multicast/enabled", "false".into())?;
+    Ok(c)
+}
+
+/// The variable naming a Zenoh configuration file for the clients of another host (`acrl
+/// feedback`, `status`, `list`, `watch` with `--connect`): for TLS or any other setting.
+pub const CLIENT_CONFIG_VAR: &str = "ZENOH_CONFIG";
+
+/// The Zenoh configuration of a client that joins a run's network at `endpoint`: the file
+/// [`CLIENT_CONFIG_VAR`] names, with `endpoint` as its one connect endpoint, or a plain peer.
+pub fn client_config(endpoint: &str) -> Result<zenoh::Config, BridgeError> {
+    let endpoints = [endpoint.to_string()];
+    let Some(file) = std::env::var_os(CLIENT_CONFIG_VAR) else {
+        return peer_config("--connect", &[], &endpoints, None);
+    };
+    let path = std::path::PathBuf::from(file);
+    let mut c = zenoh::Config::from_file(&path).map_err(|e| BridgeError::ConfigFile {
+        key: CLIENT_CONFIG_VAR,
+        path: path.clone(),
+        detail: e.to_string(),
+    })?;
+    let value = json_list(&endpoints);
+    c.insert_json5("connect/endpoints", &value).map_err(|e| BridgeError::Setting {
+        path: "connect/endpoints",
+        value,
+        detail: e.to_string(),
+    })?;
     Ok(c)
 }
 

@@ -4,7 +4,7 @@
 //! finds every bridged run the Zenoh network reaches. Answering only reads: a query can change
 //! nothing of the run.
 
-use crate::role::{BridgeError, peer_config};
+use crate::role::{BridgeError, client_config};
 use serde::{Deserialize, Serialize};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -112,9 +112,7 @@ impl StatusServer {
 /// The status of run `run` (every run's with `None`) that the bridges reached through
 /// `endpoint` answer, asking until one answers or `patience` has passed.
 pub fn ask(endpoint: &str, run: Option<&str>, patience: Duration) -> Result<Vec<RemoteStatus>, BridgeError> {
-    let z = zenoh::open(peer_config("--connect", &[], &[endpoint.to_string()], None)?)
-        .wait()
-        .map_err(|e| BridgeError::Open(e.to_string()))?;
+    let z = zenoh::open(client_config(endpoint)?).wait().map_err(|e| BridgeError::Open(e.to_string()))?;
     let selector = status_key(run.unwrap_or("*"));
     let until = Instant::now() + patience;
     let mut found = Vec::new();

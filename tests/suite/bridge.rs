@@ -402,7 +402,21 @@ fn a_bridge_on_tls_is_read_with_the_authoritys_certificate_and_not_without_tls()
     let over_tls = peer(&format!("tls/localhost:{port}"), Some(&path("ca.pem")), "20");
     // Plain TCP to the same port finds nothing: the bridge speaks TLS only.
     let plain = peer(&format!("tcp/localhost:{port}"), None, "3");
+    // acrl's own clients of another host take TLS from the Zenoh configuration ZENOH_CONFIG names.
+    let client = certs.join("client.json5");
+    let ca = path("ca.pem");
+    std::fs::write(
+        &client,
+        format!("{{ transport: {{ link: {{ tls: {{ root_ca_certificate: {ca:?} }} }} }} }}\n"),
+    )
+    .unwrap();
+    let asked = acrl(&["status", "--run", name, "--connect", &format!("tls/localhost:{port}")])
+        .env("ZENOH_CONFIG", &client)
+        .output()
+        .unwrap();
+    let status = String::from_utf8_lossy(&asked.stdout).to_string();
     stop(name, run);
+    assert!(status.starts_with(&format!("run {name} (via tls/localhost:{port}): realtime")), "{asked:?}");
     assert_eq!(over_tls["received"], 5, "{over_tls}");
     assert_eq!(over_tls["samples"][0]["name"], serde_json::json!(["elbow"]), "{over_tls}");
     assert_eq!((&plain["token"], &plain["received"]), (&Value::Null, &Value::from(0)), "{plain}");
