@@ -171,11 +171,13 @@ fn the_arm_role_drives_a_simulated_servo_through_a_realtime_run() {
     }
     assert!((theta[0] - cfg.arm.theta_0).abs() <= acrl::devices::HOME_TOLERANCE, "homed: {}", theta[0]);
 
-    // Each tick the servo goes where the action sends it (to the nearest tick), or holds.
+    // Each tick the servo goes where the action sends it (to the nearest tick), or holds. The
+    // closing sample is read at once after the last goal, before the servo has had a tick to
+    // get there, so the last tick is not judged by it.
     let joint = acrl_arm::Joint::new(&cfg.arm);
     let half_tick = std::f64::consts::PI / 4096.0 + 1e-9;
     let (mut followed, mut held) = (0u64, 0u64);
-    for k in 0..steps {
+    for k in 0..steps - 1 {
         let goal = joint.command(theta[k], a[k]);
         if hold[k] == 0.0 && (theta[k + 1] - goal).abs() <= half_tick {
             followed += 1;
@@ -184,7 +186,9 @@ fn the_arm_role_drives_a_simulated_servo_through_a_realtime_run() {
             held += 1;
         }
     }
-    assert_eq!(held, results(&dir, "arm")["held_ticks"].as_u64().unwrap(), "held ticks");
+    // The arm's count has the last tick too, if that one held.
+    let arm_held = results(&dir, "arm")["held_ticks"].as_u64().unwrap();
+    assert!(arm_held == held || arm_held == held + 1, "{held} held ticks seen, {arm_held} counted");
     assert!(followed >= steps as u64 * 9 / 10, "only {followed} of {steps} ticks followed");
     let (lo, hi) = theta.iter().fold((f64::MAX, f64::MIN), |(l, h), t| (l.min(*t), h.max(*t)));
     assert!(tick_of(hi) - tick_of(lo) >= 10.0, "the joint moved: {lo}..{hi}");
