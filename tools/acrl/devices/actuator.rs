@@ -1,6 +1,6 @@
 //! What moves the arm's joints: the simulated arm (its model kept in the arm's saved state), a
-//! chain of Dynamixel servos, a Nao's arm or a ros2_control arm, behind one interface the arm role drives the same
-//! way, every joint at once.
+//! chain of Dynamixel servos, a Nao's arm or a ros2_control arm, behind one interface the arm
+//! role drives the same way, every joint at once.
 
 use super::dynamixel::DynamixelChain;
 use super::nao::NaoArm;
