@@ -23,6 +23,12 @@ use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::CongestionControl;
 
+/// The Zenoh session of the devices on ROS 2 (`[devices.ros2]`): the arm's, the remote EMG's.
+pub fn device_session(p: &Ros2ArmParams) -> Result<zenoh::Session, BridgeError> {
+    let c = peer_config("devices.ros2.zenoh_config", &p.listen, &p.connect, p.zenoh_config.as_deref())?;
+    zenoh::open(c).wait().map_err(|e| BridgeError::Open(e.to_string()))
+}
+
 /// The ROS 2 node the arm announces.
 pub const NODE_NAME: &str = "acrl_arm";
 /// The topic the angles come on.
@@ -87,14 +93,7 @@ impl Ros2Arm {
     /// Call it from a thread of the kernel's ordinary scheduling: Zenoh's threads, started
     /// here, inherit the caller's.
     pub fn open(controller: &str, names: &[String], p: &Ros2ArmParams) -> Result<Self, Ros2ArmError> {
-        let z = zenoh::open(peer_config(
-            "devices.ros2.zenoh_config",
-            &p.listen,
-            &p.connect,
-            p.zenoh_config.as_deref(),
-        )?)
-        .wait()
-        .map_err(|e| BridgeError::Open(e.to_string()))?;
+        let z = device_session(p)?;
         let zid = z.zid();
         let commands_topic = format!("{controller}/commands");
         let commands_key = ros2::topic_keyexpr(p.domain_id, &commands_topic, &FLOAT64_MULTI_ARRAY);

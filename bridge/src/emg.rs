@@ -6,9 +6,9 @@
 //! wait: the samples come again when the link does. Another type, a malformed message or a
 //! duplicate is dropped and counted.
 
-use crate::arm::decode_float64_multi_array;
+use crate::arm::{decode_float64_multi_array, device_session};
 use crate::inbound::{Seen, TopicCounts, attachment_of, type_of_key};
-use crate::role::{BridgeError, peer_config};
+use crate::role::BridgeError;
 use crate::ros2::{self, FLOAT64_MULTI_ARRAY, NodeTokenParts};
 use acrl_node::device_report::RemoteEmgReport;
 use acrl_shared::devices::Ros2ArmParams;
@@ -61,14 +61,7 @@ impl RemoteEmg {
     /// Opens the session of `p` and subscribes to `topic`. Call it from a thread of the
     /// kernel's ordinary scheduling: Zenoh's threads, started here, inherit the caller's.
     pub fn open(topic: &str, p: &Ros2ArmParams) -> Result<Self, BridgeError> {
-        let z = zenoh::open(peer_config(
-            "devices.ros2.zenoh_config",
-            &p.listen,
-            &p.connect,
-            p.zenoh_config.as_deref(),
-        )?)
-        .wait()
-        .map_err(|e| BridgeError::Open(e.to_string()))?;
+        let z = device_session(p)?;
         let key = ros2::topic_keyexpr(p.domain_id, topic, &FLOAT64_MULTI_ARRAY);
         let (tx, samples) = sync_channel(QUEUE);
         let counts = Arc::new(Mutex::new(Counts::default()));
