@@ -9,6 +9,7 @@ pub mod emg;
 pub mod inbound;
 pub mod mirror;
 pub mod remote;
+pub mod reward;
 pub mod role;
 pub mod ros2;
 pub mod rosout;

@@ -4,19 +4,28 @@
 //! and answers `acrl/<run>/config` with the run's resolved configuration. The type name in
 //! the key (`acrl::JointState.v3`) is the layout's: a watcher of another build refuses a topic
 //! whose type it does not have, naming both. acrl's own key space, beside ROS 2's.
+//!
+//! The same joint states, actions and rewards go to ROS 2 as well, as the recording has them:
+//! `acrl_msgs` messages (CDR, the `ros2/acrl_msgs` package) on `/acrl/joint_state`,
+//! `/acrl/action` and `/acrl/reward`, announced as publishers of the bridge's node. The warm-up
+//! and end marks are acrl's own and stay out of them.
 
 use crate::role::{BridgeError, client_config};
+use crate::ros2::{self, MessageType, NodeTokenParts, acrl_msgs_type};
 use acrl_node::ipc::Reader;
 use acrl_node::runtime::{RoleError, Session};
 use acrl_shared::Config;
+use acrl_shared::clock::{now_ns, wall_time_of};
 use acrl_shared::messages::{Action, JointState, Reward, RoleStatus};
+use acrl_shared::ros2::acrl_msgs::Recordable;
 use acrl_shared::services::Topic;
 use iceoryx2::prelude::ZeroCopySend;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
+use std::cell::Cell;
 use std::fmt::Debug;
 use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
-use std::time::Duration;
+use std::time::{Duration, UNIX_EPOCH};
 use zenoh::Wait;
 use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::CongestionControl;
@@ -43,27 +52,61 @@ fn type_name<T: ZeroCopySend>() -> &'static str {
     unsafe { <T as ZeroCopySend>::type_name() }
 }
 
+/// The ROS 2 topic of a watched topic's `acrl_msgs` copy: `/acrl/<topic>`.
+pub fn ros2_topic(topic: Topic) -> String {
+    format!("/acrl/{}", topic.name())
+}
+
+/// Where a topic goes to ROS 2, as its `acrl_msgs` message.
+struct Ros2Copy {
+    publisher: Publisher<'static>,
+    key: String,
+    gid: [u8; 16],
+    sent: Cell<i64>,
+}
+
+/// Publisher entity numbers of the `acrl_msgs` copies in the bridge's node, after its own.
+const FIRST_ENTITY: u32 = 10;
+
 /// One topic carried to Zenoh, read from `reader` (the joint states: handed over by the
 /// bridge, which reads them already).
 struct Mirrored<T: Debug + ZeroCopySend + Copy + 'static> {
     reader: Option<Reader<T>>,
     publisher: Publisher<'static>,
     key: String,
+    ros2: Option<Ros2Copy>,
 }
 
-impl<T: Debug + ZeroCopySend + Copy + Serialize + 'static> Mirrored<T> {
+impl<T: Debug + ZeroCopySend + Copy + Serialize + Recordable + 'static> Mirrored<T> {
+    /// The mirror of `topic`; with `ros2` (the domain and the entity number), its `acrl_msgs`
+    /// copy too.
     fn open(
         z: &zenoh::Session,
         run: &str,
         topic: Topic,
         reader: Option<Reader<T>>,
+        ros2: Option<(u32, u32)>,
     ) -> Result<Self, BridgeError> {
+        let declare = |key: &str| {
+            z.declare_publisher(key.to_string()).congestion_control(CongestionControl::Drop).wait().map_err(
+                |e| BridgeError::Declare {
+                    what: "the publisher",
+                    key: key.to_string(),
+                    detail: e.to_string(),
+                },
+            )
+        };
         let key = watch_key(run, topic, type_name::<T>());
-        let publisher =
-            z.declare_publisher(key.clone()).congestion_control(CongestionControl::Drop).wait().map_err(
-                |e| BridgeError::Declare { what: "the publisher", key: key.clone(), detail: e.to_string() },
-            )?;
-        Ok(Self { reader, publisher, key })
+        let publisher = declare(&key)?;
+        let ros2 = match ros2 {
+            Some((domain, entity)) => {
+                let key = ros2::topic_keyexpr(domain, &ros2_topic(topic), &acrl_msgs_type::<T>());
+                let gid = ros2::gid_of(z.zid().to_le_bytes(), entity);
+                Some(Ros2Copy { publisher: declare(&key)?, key, gid, sent: Cell::new(0) })
+            }
+            None => None,
+        };
+        Ok(Self { reader, publisher, key, ros2 })
     }
 
     /// Publishes one sample, without waiting for the network.
@@ -72,7 +115,23 @@ impl<T: Debug + ZeroCopySend + Copy + Serialize + 'static> Mirrored<T> {
         self.publisher
             .put(bytes)
             .wait()
-            .map_err(|e| BridgeError::Publish { key: self.key.clone(), detail: e.to_string() })
+            .map_err(|e| BridgeError::Publish { key: self.key.clone(), detail: e.to_string() })?;
+        match &self.ros2 {
+            Some(copy) if sample.header().flags == 0 => {
+                let mut cdr = Vec::with_capacity(256);
+                sample.encode_cdr(&mut cdr);
+                let seq = copy.sent.get() + 1;
+                copy.sent.set(seq);
+                let wall =
+                    wall_time_of(now_ns()).duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos() as i64);
+                copy.publisher
+                    .put(cdr)
+                    .attachment(ros2::attachment(seq, wall, &copy.gid))
+                    .wait()
+                    .map_err(|e| BridgeError::Publish { key: copy.key.clone(), detail: e.to_string() })
+            }
+            _ => Ok(()),
+        }
     }
 
     /// Publishes every sample pending on the reader; returns how many.
@@ -96,9 +155,26 @@ pub struct Mirror {
 }
 
 impl Mirror {
+    /// The ROS 2 topics of the `acrl_msgs` copies, each with its type and publisher entity.
+    fn ros2_copies() -> [(Topic, MessageType, u32); 3] {
+        [
+            (Topic::JointState, acrl_msgs_type::<JointState>(), FIRST_ENTITY),
+            (Topic::Action, acrl_msgs_type::<Action>(), FIRST_ENTITY + 1),
+            (Topic::Reward, acrl_msgs_type::<Reward>(), FIRST_ENTITY + 2),
+        ]
+    }
+
+    /// The liveliness tokens of the `acrl_msgs` publishers, for the bridge's node to announce.
+    pub fn tokens(node: &NodeTokenParts) -> Vec<String> {
+        Self::ros2_copies()
+            .iter()
+            .map(|(topic, ty, entity)| node.publisher_token(*entity, &ros2_topic(*topic), ty))
+            .collect()
+    }
+
     /// Opens the watch copies of the run of `session` and declares their publishers.
     pub fn open(session: &Session, z: &zenoh::Session) -> Result<Self, RoleError> {
-        let (ipc, run) = (&session.ipc, session.ipc.run());
+        let (ipc, run, domain) = (&session.ipc, session.ipc.run(), session.cfg.bridge.domain_id);
         let key = config_key(run);
         let (toml, reply_key) = (session.cfg.to_toml(), key.clone());
         let config = z
@@ -108,11 +184,18 @@ impl Mirror {
             })
             .wait()
             .map_err(|e| BridgeError::Declare { what: "the queryable", key, detail: e.to_string() })?;
+        let [joints, actions, rewards] = Self::ros2_copies().map(|(_, _, entity)| Some((domain, entity)));
         Ok(Self {
-            joints: Mirrored::open(z, run, Topic::JointState, None)?,
-            actions: Mirrored::open(z, run, Topic::Action, Some(ipc.watch_reader(Topic::Action)?))?,
-            rewards: Mirrored::open(z, run, Topic::Reward, Some(ipc.watch_reader(Topic::Reward)?))?,
-            status: Mirrored::open(z, run, Topic::Status, Some(ipc.reader(Topic::Status, STATUS_BUFFER)?))?,
+            joints: Mirrored::open(z, run, Topic::JointState, None, joints)?,
+            actions: Mirrored::open(z, run, Topic::Action, Some(ipc.watch_reader(Topic::Action)?), actions)?,
+            rewards: Mirrored::open(z, run, Topic::Reward, Some(ipc.watch_reader(Topic::Reward)?), rewards)?,
+            status: Mirrored::open(
+                z,
+                run,
+                Topic::Status,
+                Some(ipc.reader(Topic::Status, STATUS_BUFFER)?),
+                None,
+            )?,
             _config: config,
         })
     }

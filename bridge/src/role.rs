@@ -221,6 +221,7 @@ impl Bridge {
             node.publisher_token(diagnostics::ENTITY, DIAGNOSTICS, &DIAGNOSTIC_ARRAY),
             node.publisher_token(rosout::ENTITY, ROSOUT, &LOG),
         ];
+        announced.extend(crate::mirror::Mirror::tokens(&node));
         let teacher = if p.feedback {
             let (teacher, token) = RemoteTeacher::open(session, &z, &node)?;
             announced.push(token);

@@ -4,6 +4,7 @@
 //! are those of rmw_zenoh for ROS 2 Jazzy and later (its design document and liveliness code).
 
 use crate::role::BridgeError;
+use acrl_shared::ros2::acrl_msgs::Recordable;
 use zenoh::Wait;
 use zenoh::bytes::ZBytes;
 use zenoh::liveliness::LivelinessToken;
@@ -47,6 +48,11 @@ pub const FLOAT64_MULTI_ARRAY: MessageType = MessageType {
     dds_name: "std_msgs::msg::dds_::Float64MultiArray_",
     hash: "RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f",
 };
+
+/// The `acrl_msgs` type of payload `T` (the recording's message types, `ros2/acrl_msgs`).
+pub const fn acrl_msgs_type<T: Recordable>() -> MessageType {
+    MessageType { dds_name: T::DDS_NAME, hash: T::TYPE_HASH }
+}
 
 /// The publisher QoS in a liveliness token: reliable, volatile, keep last 10, as ROS 2's
 /// default publisher (each field empty where it is rmw_zenoh's default).

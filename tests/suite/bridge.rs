@@ -101,6 +101,7 @@ fn a_ros2_peer_finds_the_runs_joint_states_by_its_tokens_and_decodes_them() {
     let (run, endpoint) = start_bridged_run(name, &dir);
     let (found, peer) = ros2_peer(&endpoint, 20);
     let (health, health_peer) = ros2_peer_of(&endpoint, "/diagnostics", 2);
+    let (rewards, rewards_peer) = ros2_peer_of(&endpoint, "/acrl/reward", 5);
     let logs = rosout_after_a_swap(&endpoint, name);
     // Another host asks the run's status and lists it through the bridge: the swap shows.
     let mut remote = String::new();
@@ -152,6 +153,19 @@ fn a_ros2_peer_finds_the_runs_joint_states_by_its_tokens_and_decodes_them() {
     assert_eq!(seqs.len(), 20);
     assert!(seqs.windows(2).all(|w| w[1] == w[0] + 1), "{seqs:?}");
     assert!(attachments.iter().all(|a| a["gid_len"] == 16), "{attachments:?}");
+
+    // The rewards as acrl_msgs, as the recording has them: the type hash the one ROS 2 computes
+    // from the shipped definitions, the ticks in order, one joint's reward each.
+    assert!(rewards_peer.status.success(), "{rewards}\n{}", String::from_utf8_lossy(&rewards_peer.stderr));
+    assert_eq!(rewards["hash_ok"], true, "{rewards}");
+    assert!(rewards["key"].as_str().unwrap().starts_with("0/acrl/reward/acrl_msgs::msg::dds_::Reward_/"));
+    let ticks: Vec<u64> =
+        rewards["samples"].as_array().unwrap().iter().map(|r| r["seq"].as_u64().unwrap()).collect();
+    assert!(ticks.windows(2).all(|w| w[0] < w[1]), "{ticks:?}");
+    for r in rewards["samples"].as_array().unwrap() {
+        assert_eq!((r["joints"].as_u64(), r["total"].as_array().map(Vec::len)), (Some(1), Some(1)), "{r}");
+        assert!(r["total"][0].as_f64().is_some_and(f64::is_finite), "{r}");
+    }
 
     // Each role's health on /diagnostics, as ROS 2's DiagnosticArray: the loop's roles all
     // running, none restarted.

@@ -4,11 +4,12 @@
 //! ROS 2 on another host. `--emg zenoh:TOPIC`: the EMG comes from an acquisition process on
 //! another host (`tests/python/emg_publisher.py`). Each is reached through a TCP link the test
 //! cuts and restores (`tests/python/tcp_link.py`); the arm also across a network namespace,
-//! where the machine allows one, whose veth link goes down and up.
+//! where the machine allows one, whose veth link goes down and up. `--reward ros2`: the reward
+//! of every tick comes from a ROS 2 node (`tests/python/ros2_reward.py`).
 
 use crate::common::{
-    Progress, acrl, fail, isolated, leftovers, python, repo, scratch, start_run, summary, wait_every,
-    wait_for, wait_past,
+    Progress, acrl, fail, in_process_outcome, isolated, leftovers, live_nodes, python, repo, scratch, signal,
+    start_run, summary, wait_every, wait_for, wait_past,
 };
 use acrl::record::read_topics;
 use serde_json::Value;
@@ -329,5 +330,57 @@ fn emg_from_another_host_drives_the_run_and_comes_back_after_a_cut_link() {
     for (a, b) in raw0.iter().zip(&raw5) {
         assert!((0.0..1.0).contains(a) && (b - a - 5.0).abs() < 1e-9, "{a} {b}");
     }
+    assert_eq!(leftovers(), Vec::<String>::new());
+}
+
+#[test]
+fn a_ros2_reward_node_gives_the_built_in_result_through_its_own_and_the_relays_restarts() {
+    let _g = isolated();
+    let listen = format!("tcp/127.0.0.1:{}", free_port());
+    let node = |exit_after: &str| {
+        let node = Script::start("ros2_reward.py", &["--listen", &listen, "--exit-after", exit_after]);
+        node.until("the reward node subscribed", |l| (l == "ready").then_some(()));
+        node
+    };
+    let first = node("300");
+    let (name, steps, seed) = ("ros2reward", 1200u64, 3u64);
+    let dir = scratch(name);
+    let connect = format!("devices.ros2.connect=[\"{listen}\"]");
+    let args =
+        ["--mode", "lockstep", "--steps", "1200", "--seed", "3", "--reward", "ros2", "--set", &connect];
+    let mut run = start_run(name, &dir, &args);
+    // The node ends after 300 ticks, as one that crashes: the run waits for a new one. The
+    // warm-up round is no tick: it is not offered.
+    let report: Value = first.until("the first node's report", |l| serde_json::from_str(l).ok());
+    assert_eq!((report["answered"].as_u64(), report["warmups"].as_u64()), (Some(300), Some(0)), "{report}");
+    let second = node("0");
+    // The relay killed mid-run: its next process goes on from its last tick.
+    assert_eq!(wait_past(&mut run, name, 600), Progress::Past, "the run goes on with the second node");
+    let relay = live_nodes(&format!("acrl/{name}/reward")).first().map(|&(_, pid)| pid).expect("the relay");
+    signal(relay, rustix::process::Signal::KILL);
+    let out = run.wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", crate::common::stderr(&out));
+    let s = summary(&dir);
+    let o =
+        in_process_outcome(&acrl_shared::Config::paper(), acrl_reward::RewardSource::Relative, seed, steps);
+    assert_eq!(s["learner_digest"], o.learner_digest, "{s}");
+    let reward = s["processes"].as_array().unwrap().iter().find(|p| p["role"] == "reward").unwrap();
+    assert!(reward["restarts"].as_u64() >= Some(1), "{reward}");
+    let rec = read_topics(&dir.join("recording.mcap"), &["reward"]).unwrap();
+    let sources = rec["reward"].column_u64("source").unwrap();
+    assert_eq!(sources.len() as u64, steps, "one reward per tick");
+    assert!(sources.iter().all(|&c| c == 100), "each from the user's source");
+    // What the last relay took: the ticks after its restart, each once, none refused.
+    let results: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("results").join("reward.json")).unwrap())
+            .unwrap();
+    assert_eq!(results["late"], 0, "{results}");
+    assert!(results["reward_key"].as_str().unwrap().contains("acrl_msgs::msg::dds_::Reward_/RIHS01_"));
+    let c = &results["replies"];
+    assert_eq!((c["refused"].as_u64(), c["malformed"].as_u64()), (Some(0), Some(0)), "{results}");
+    let last: Value = serde_json::from_str(&second.end()).unwrap();
+    let answered = last["answered"].as_u64().unwrap();
+    assert!(answered >= steps - 300, "the second node answered the rest: {last}");
+    assert_eq!(last["ticks"][1].as_u64(), Some(steps - 1), "{last}");
     assert_eq!(leftovers(), Vec::<String>::new());
 }

@@ -72,6 +72,10 @@ enum Command {
     Record(RoleArgs),
     /// Role: the bridge to Zenoh (acrl run --zenoh).
     Bridge(RoleArgs),
+    /// A reward node of the run that relays each tick to a ROS 2 node and its reward back
+    /// (`acrl run --reward ros2:NAMESPACE` starts it as `exec:`; see docs/zenoh.md).
+    #[command(name = "ros2-reward")]
+    Ros2Reward(Ros2RewardArgs),
     /// Print the payload layouts and service settings of this build as JSON, for a node
     /// written in another language (see docs/nodes.md).
     Layouts,
@@ -129,6 +133,14 @@ struct SimDeviceArgs {
 }
 
 #[derive(Debug, Args)]
+struct Ros2RewardArgs {
+    /// The namespace of the ROS 2 node's topics: it reads NAMESPACE/joint_state and answers
+    /// on NAMESPACE/reward.
+    #[arg(default_value = acrl_bridge::reward::DEFAULT_NAMESPACE, value_parser = parse_namespace)]
+    namespace: String,
+}
+
+#[derive(Debug, Args)]
 struct RingArgs {
     #[arg(long)]
     ring: String,
@@ -157,8 +169,9 @@ struct RunArgs {
     /// Seed of every random stream [default: run.seed, 1].
     #[arg(long)]
     seed: Option<u64>,
-    /// Reward source: fixed, relative, human, fixed+human, or exec:COMMAND, a program of your
-    /// own on the node contract (docs/nodes.md) [default: run.reward, fixed+human].
+    /// Reward source: fixed, relative, human, fixed+human, exec:COMMAND, a program of your
+    /// own on the node contract (docs/nodes.md), or ros2[:NAMESPACE], a ROS 2 node on Zenoh
+    /// (docs/zenoh.md) [default: run.reward, fixed+human].
     #[arg(long, value_name = "SOURCE", value_parser = parse_reward)]
     reward: Option<RewardArg>,
     /// Human feedback: teacher (simulated), keyboard, none, or exec:COMMAND, a teacher of your
@@ -210,11 +223,40 @@ enum RewardArg {
 }
 
 fn parse_reward(s: &str) -> Result<RewardArg, ArgError> {
+    if let Some(namespace) = s.strip_prefix(ROS2_REWARD).map(|rest| rest.strip_prefix(':').unwrap_or(rest)) {
+        return ros2_relay(namespace).map(RewardArg::Exec);
+    }
     match s.strip_prefix(acrl_shared::services::EXEC_PREFIX) {
         Some(c) if c.trim().is_empty() => Err(ArgError::NoCommand { example: "python3 my_reward.py" }),
         Some(c) => Ok(RewardArg::Exec(c.to_string())),
         None => s.parse().map(RewardArg::BuiltIn).map_err(ArgError::UnknownReward),
     }
+}
+
+/// The reward source of a ROS 2 node: `ros2` or `ros2:NAMESPACE`.
+const ROS2_REWARD: &str = "ros2";
+
+/// The command of the relay to the ROS 2 reward node on `namespace` (the default one if
+/// empty): this program's `ros2-reward`, which is a reward node of the user's to the run.
+fn ros2_relay(namespace: &str) -> Result<String, ArgError> {
+    let namespace = if namespace.is_empty() { acrl_bridge::reward::DEFAULT_NAMESPACE } else { namespace };
+    let namespace = parse_namespace(namespace)?;
+    let exe = std::env::current_exe().map_err(ArgError::NoExecutable)?;
+    let exe = exe.to_str().ok_or_else(|| ArgError::NoExecutable(std::io::Error::other("not UTF-8")))?;
+    Ok(format!("'{}' ros2-reward {namespace}", exe.replace('\'', r"'\''")))
+}
+
+/// A ROS 2 namespace: `/` and then names of letters, digits and underscores, each not starting
+/// with a digit, separated by `/`.
+fn parse_namespace(s: &str) -> Result<String, ArgError> {
+    let names = s.strip_prefix('/').map(|rest| rest.trim_end_matches('/'));
+    let valid = names.is_some_and(|n| {
+        n.split('/').all(|name| {
+            name.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+                && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+        })
+    });
+    if valid { Ok(s.trim_end_matches('/').to_string()) } else { Err(ArgError::Namespace(s.to_string())) }
 }
 
 fn parse_mode(s: &str) -> Result<Mode, ArgError> {
@@ -322,7 +364,8 @@ struct SwapArgs {
     /// The running pipeline.
     #[arg(long)]
     run: String,
-    /// What to swap: `reward` (fixed, relative, human, fixed+human, exec:COMMAND) or
+    /// What to swap: `reward` (fixed, relative, human, fixed+human, exec:COMMAND,
+    /// ros2[:NAMESPACE]) or
     /// `feedback` (teacher, keyboard, none).
     what: String,
     /// The new source.
@@ -577,6 +620,7 @@ fn run_command(command: Command) -> Result<ExitCode, CliError> {
         },
         Command::Record(a) => return Ok(run_role(Role::Record, &a)),
         Command::Bridge(a) => return Ok(run_role(Role::Bridge, &a)),
+        Command::Ros2Reward(a) => return Ok(run_ros2_reward(&a.namespace)),
         Command::Status(StatusArgs { run, json, connect: Some(endpoint) }) => {
             let found = acrl_bridge::status::ask(&endpoint, Some(&run), REMOTE_PATIENCE)?;
             let Some(status) = found.first() else {
@@ -697,6 +741,21 @@ fn run_role(role: Role, a: &RoleArgs) -> ExitCode {
             } else {
                 ExitCode::FAILURE
             }
+        }
+    }
+}
+
+/// The relay to a ROS 2 reward node, as a reward node of the run on the role runtime.
+fn run_ros2_reward(namespace: &str) -> ExitCode {
+    crate::logging::init_role(Role::Reward.name());
+    let served = acrl_node::runtime::serve(Role::Reward, |s| {
+        Ok(acrl_bridge::reward::Ros2Reward::new(&s.cfg, s.generation, namespace))
+    });
+    match served {
+        Ok(_) => ExitCode::SUCCESS,
+        Err(e) => {
+            tracing::error!("{e}");
+            ExitCode::FAILURE
         }
     }
 }
@@ -1010,7 +1069,21 @@ mod tests {
         let e = parse_human("exec: ").unwrap_err();
         assert_eq!(e.to_string(), "exec: needs a command, e.g. exec:'python3 my_teacher.py'");
         let e = parse_reward("fixd").unwrap_err();
-        assert!(e.to_string().ends_with("fixed+human), or exec:COMMAND"), "{e}");
+        assert!(e.to_string().ends_with("fixed+human), exec:COMMAND or ros2[:NAMESPACE]"), "{e}");
+    }
+
+    #[test]
+    fn a_ros2_reward_is_this_programs_relay_on_a_valid_namespace() {
+        let relay = |s| match parse_reward(s) {
+            Ok(RewardArg::Exec(c)) => c,
+            other => panic!("{s}: {other:?}"),
+        };
+        assert!(relay("ros2").ends_with("' ros2-reward /acrl_reward"), "{}", relay("ros2"));
+        assert!(relay("ros2:/lab/shaping/").ends_with(" ros2-reward /lab/shaping"));
+        for bad in ["ros2:shaping", "ros2:/1st", "ros2:/a b", "ros2:/a;rm", "ros2://"] {
+            let e = parse_reward(bad).unwrap_err().to_string();
+            assert!(e.contains("a namespace is '/' and names"), "{bad}: {e}");
+        }
     }
 
     #[test]

@@ -102,6 +102,12 @@ impl<'a> CdrReader<'a> {
         Some(if self.little { u32::from_le_bytes(b) } else { u32::from_be_bytes(b) })
     }
 
+    /// An `uint64`.
+    pub fn uint64(&mut self) -> Option<u64> {
+        let b = self.take::<8>()?;
+        Some(if self.little { u64::from_le_bytes(b) } else { u64::from_be_bytes(b) })
+    }
+
     /// An `int32`.
     pub fn int32(&mut self) -> Option<i32> {
         self.uint32().map(|v| v as i32)

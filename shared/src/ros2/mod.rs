@@ -3,6 +3,7 @@
 //! that the recording holds and the bridge to Zenoh publishes, and the roles' health as
 //! diagnostics.
 
+pub mod acrl_msgs;
 pub mod cdr;
 pub mod health;
 pub mod standard;

@@ -27,8 +27,16 @@ pub enum ArgError {
     #[error("unknown mode '{0}' (expected lockstep or realtime)")]
     UnknownMode(String),
     /// A reward source that is neither built in nor `exec:`.
-    #[error("{0}, or exec:COMMAND")]
+    #[error("{0}, exec:COMMAND or ros2[:NAMESPACE]")]
     UnknownReward(#[source] UnknownSource),
+    /// A `ros2:NAMESPACE` reward source whose namespace is not a ROS 2 one.
+    #[error(
+        "ros2:{0}: a namespace is '/' and names of letters, digits and underscores, e.g. ros2:/acrl_reward"
+    )]
+    Namespace(String),
+    /// This program's own path, for the relay's command.
+    #[error("cannot find this program's path for the ROS 2 reward relay: {0}")]
+    NoExecutable(#[source] std::io::Error),
     /// A human feedback source that is neither built in nor `exec:`.
     #[error("unknown human feedback source '{0}' (expected teacher, keyboard, none or exec:COMMAND)")]
     UnknownHuman(String),

@@ -2,8 +2,8 @@
 //! every sample it receives into one MCAP file that Foxglove or Lichtblick open directly, and
 //! reads such files back for the tests and for `acrl report`.
 //!
-//! - [`schema`]: the [`Recordable`] payloads, each a ROS 2 message (`ros2msg` schema, `cdr`
-//!   messages) with the header flattened into `seq`, `t_origin_ns`, `t_pub_ns`;
+//! - [`schema`]: the [`Recordable`] payloads (each a ROS 2 message of `acrl_msgs`, from
+//!   [`acrl_shared::ros2::acrl_msgs`], which the bridge shares) and the recording's gap message;
 //! - [`writer`]: [`Recording`], the file being written, with the run's configuration as
 //!   metadata, per-topic sequence-gap counting, and a summary section on finish;
 //! - [`standard`]: the standard ROS 2 messages beside them (`/joint_states`, `/diagnostics`,
