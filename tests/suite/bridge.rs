@@ -371,6 +371,71 @@ fn make_certificates(dir: &Path) {
     }
 }
 
+/// The Zenoh configuration of docs/zenoh.md's access control: a bridge on `endpoint` that takes
+/// no press from the network (`put` on `*/feedback/**` denied on the loopback interface).
+fn no_presses_config(endpoint: &str) -> String {
+    format!(
+        "{{ mode: \"peer\", listen: {{ endpoints: [\"{endpoint}\"] }},\n  \
+         scouting: {{ multicast: {{ enabled: false }} }},\n  access_control: {{ enabled: true, \
+         default_permission: \"allow\",\n    rules: [{{ id: \"no presses\", permission: \"deny\", \
+         flows: [\"ingress\"], messages: [\"put\"], key_exprs: [\"*/feedback/**\"] }}],\n    \
+         subjects: [{{ id: \"loopback\", interfaces: [\"lo\"] }}],\n    \
+         policies: [{{ rules: [\"no presses\"], subjects: [\"loopback\"] }}] }} }}\n"
+    )
+}
+
+#[test]
+fn access_control_keeps_a_ros2_teachers_presses_out_and_the_run_readable() {
+    let _g = isolated();
+    let name = "zenoh-acl";
+    let dir = scratch(name);
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let config = dir.with_file_name("zenoh-acl.json5");
+    std::fs::write(&config, no_presses_config(&endpoint)).unwrap();
+    let args = [
+        "--mode",
+        "realtime",
+        "--steps",
+        "100000",
+        "--rate",
+        "100",
+        "--human",
+        "keyboard",
+        "--reward",
+        "human",
+        "--zenoh",
+        config.to_str().unwrap(),
+        "--set",
+        "bridge.feedback=true",
+    ];
+    let mut run = start_run(name, &dir, &args);
+    if wait_past(&mut run, name, 10) != Progress::Past {
+        fail(run, &dir, "the run did not tick");
+    }
+    // The teacher of the test above, whose four presses the bridge takes without the rule: it
+    // still finds the bridge's subscription, and sends all it sends.
+    let teacher = Command::new(python())
+        .arg(repo().join("tests").join("python").join("ros2_teacher.py"))
+        .args(["--connect", &endpoint, "--presses", "4"])
+        .output()
+        .unwrap();
+    let sent: Value = serde_json::from_slice(&teacher.stdout).unwrap_or_else(|e| panic!("{e}: {teacher:?}"));
+    assert_eq!(sent["sent"]["press"], 4, "{sent}");
+    // The joint states still go out, after the presses on the same kind of link.
+    let (found, peer) = ros2_peer(&endpoint, 3);
+    stop(name, run);
+    assert!(peer.status.success(), "{found}");
+    let results: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("results").join("bridge.json")).unwrap())
+            .unwrap();
+    let f = &results["feedback"];
+    let counted = ["taken", "duplicate", "malformed", "old", "refused"].map(|k| f[k].as_u64());
+    assert_eq!(counted, [Some(0); 5], "no sample on /feedback reached the bridge: {results}");
+    let rec = read_topics(&dir.join("recording.mcap"), &["reward"]).unwrap();
+    assert_eq!(rec["reward"].column_u64("presses").unwrap().iter().sum::<u64>(), 0);
+    assert_eq!(leftovers(), Vec::<String>::new());
+}
+
 #[test]
 fn a_bridge_on_tls_is_read_with_the_authoritys_certificate_and_not_without_tls() {
     if !openssl_or_skip("a_bridge_on_tls_is_read_with_the_authoritys_certificate_and_not_without_tls") {
