@@ -172,8 +172,9 @@ impl Mirror {
             .collect()
     }
 
-    /// Opens the watch copies of the run of `session` and declares their publishers.
-    pub fn open(session: &Session, z: &zenoh::Session) -> Result<Self, RoleError> {
+    /// Opens the watch copies of the run of `session` and declares their publishers, with
+    /// `acrl_msgs` copies too if `ros2`.
+    pub fn open(session: &Session, z: &zenoh::Session, ros2: bool) -> Result<Self, RoleError> {
         let (ipc, run, domain) = (&session.ipc, session.ipc.run(), session.cfg.bridge.domain_id);
         let key = config_key(run);
         let (toml, reply_key) = (session.cfg.to_toml(), key.clone());
@@ -184,7 +185,8 @@ impl Mirror {
             })
             .wait()
             .map_err(|e| BridgeError::Declare { what: "the queryable", key, detail: e.to_string() })?;
-        let [joints, actions, rewards] = Self::ros2_copies().map(|(_, _, entity)| Some((domain, entity)));
+        let [joints, actions, rewards] =
+            Self::ros2_copies().map(|(_, _, entity)| ros2.then_some((domain, entity)));
         Ok(Self {
             joints: Mirrored::open(z, run, Topic::JointState, None, joints)?,
             actions: Mirrored::open(z, run, Topic::Action, Some(ipc.watch_reader(Topic::Action)?), actions)?,

@@ -20,7 +20,7 @@ use crate::teacher::RemoteTeacher;
 use acrl_node::ipc::Reader;
 use acrl_node::runtime::reader::{Ending, Next, ReaderRole, Turn};
 use acrl_node::runtime::{RoleError, Session};
-use acrl_shared::bridge::BridgeParams;
+use acrl_shared::bridge::{BridgeParams, BridgedTopic};
 use acrl_shared::clock::{now_ns, wall_time_of};
 use acrl_shared::latency::LatencyHistogram;
 use acrl_shared::messages::JointState;
@@ -121,6 +121,8 @@ pub struct Bridge {
     _tokens: Vec<LivelinessToken>,
     diagnostics: Diagnostics,
     rosout: RosOut,
+    /// Which of its ROS 2 topics it publishes (`bridge.topics`).
+    publishes: Publishes,
     mirror: crate::mirror::Mirror,
     /// With `bridge.feedback`, the teacher on ROS 2.
     teacher: Option<RemoteTeacher>,
@@ -134,6 +136,14 @@ pub struct Bridge {
     hop: LatencyHistogram,
     ended: bool,
     buf: Vec<u8>,
+}
+
+/// Which of the bridge's own ROS 2 topics it publishes (the `acrl_msgs` ones are the mirror's).
+#[derive(Debug, Clone, Copy)]
+struct Publishes {
+    joint_states: bool,
+    diagnostics: bool,
+    rosout: bool,
 }
 
 /// The Zenoh configuration of the run's `[bridge]` section.
@@ -214,14 +224,25 @@ impl Bridge {
             )?;
         let diagnostics = Diagnostics::open(session, &z)?;
         let rosout = RosOut::open(&z, p.domain_id, &session.dir.join("logs"), &st.log_offsets)?;
-        let mirror = crate::mirror::Mirror::open(session, &z)?;
-        let mut announced = vec![
-            node.node_token(),
-            node.publisher_token(1, topic, &JOINT_STATE),
-            node.publisher_token(diagnostics::ENTITY, DIAGNOSTICS, &DIAGNOSTIC_ARRAY),
-            node.publisher_token(rosout::ENTITY, ROSOUT, &LOG),
-        ];
-        announced.extend(crate::mirror::Mirror::tokens(&node));
+        let mirror = crate::mirror::Mirror::open(session, &z, p.publishes(BridgedTopic::AcrlMsgs))?;
+        let mut announced = vec![node.node_token()];
+        let publishes = Publishes {
+            joint_states: p.publishes(BridgedTopic::JointStates),
+            diagnostics: p.publishes(BridgedTopic::Diagnostics),
+            rosout: p.publishes(BridgedTopic::Rosout),
+        };
+        if publishes.joint_states {
+            announced.push(node.publisher_token(1, topic, &JOINT_STATE));
+        }
+        if publishes.diagnostics {
+            announced.push(node.publisher_token(diagnostics::ENTITY, DIAGNOSTICS, &DIAGNOSTIC_ARRAY));
+        }
+        if publishes.rosout {
+            announced.push(node.publisher_token(rosout::ENTITY, ROSOUT, &LOG));
+        }
+        if p.publishes(BridgedTopic::AcrlMsgs) {
+            announced.extend(crate::mirror::Mirror::tokens(&node));
+        }
         let teacher = if p.feedback {
             let (teacher, token) = RemoteTeacher::open(session, &z, &node)?;
             announced.push(token);
@@ -238,6 +259,7 @@ impl Bridge {
             _tokens: tokens,
             diagnostics,
             rosout,
+            publishes,
             mirror,
             teacher,
             session: z,
@@ -270,6 +292,9 @@ impl Bridge {
             self.hop.record(now_ns().saturating_sub(h.t_pub_ns));
             st.missed += self.last_tick.map_or(0, |t| h.seq - t - 1);
             self.last_tick = Some(h.seq);
+            if !self.publishes.joint_states {
+                continue;
+            }
             let wall_ns =
                 wall_time_of(h.t_origin_ns).duration_since(UNIX_EPOCH).unwrap_or_default().as_nanos();
             let joints = (js.joints as usize).min(self.names.len());
@@ -305,10 +330,14 @@ impl ReaderRole for Bridge {
 
     fn woken(&mut self, st: &mut BridgeState, stop: bool) -> Result<Turn, RoleError> {
         let n = self.publish_pending(st)?;
-        self.diagnostics.publish()?;
+        if self.publishes.diagnostics {
+            self.diagnostics.publish()?;
+        }
         self.mirror.publish()?;
         let lines = st.rosout;
-        self.rosout.publish(&mut st.rosout, &mut st.log_offsets, false)?;
+        if self.publishes.rosout {
+            self.rosout.publish(&mut st.rosout, &mut st.log_offsets, false)?;
+        }
         let before = st.feedback;
         if let Some(teacher) = &mut self.teacher {
             teacher.take(&mut st.feedback)?;
@@ -320,7 +349,10 @@ impl ReaderRole for Bridge {
 
     fn closing(&mut self, st: &mut BridgeState, _wait: &mut dyn FnMut(Duration)) -> Result<(), RoleError> {
         self.publish_pending(st)?;
-        Ok(self.rosout.publish(&mut st.rosout, &mut st.log_offsets, true)?)
+        if self.publishes.rosout {
+            self.rosout.publish(&mut st.rosout, &mut st.log_offsets, true)?;
+        }
+        Ok(())
     }
 
     fn finish(self, st: &mut BridgeState) -> Result<Ending<BridgeResults>, RoleError> {

@@ -10,6 +10,25 @@ use std::path::PathBuf;
 /// interface only, so that opening a run to a network is always an explicit setting.
 pub const DEFAULT_LISTEN: &str = "tcp/127.0.0.1:7447";
 
+/// A ROS 2 topic the bridge can publish.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BridgedTopic {
+    /// The joints as `sensor_msgs/msg/JointState` on `/joint_states`.
+    JointStates,
+    /// Each role's health as `diagnostic_msgs/msg/DiagnosticArray` on `/diagnostics`.
+    Diagnostics,
+    /// The roles' log lines as `rcl_interfaces/msg/Log` on `/rosout`.
+    Rosout,
+    /// The joint states, actions and rewards as the recording's `acrl_msgs` messages on
+    /// `/acrl/joint_state`, `/acrl/action` and `/acrl/reward`.
+    AcrlMsgs,
+}
+
+fn default_topics() -> Vec<BridgedTopic> {
+    vec![BridgedTopic::JointStates, BridgedTopic::Diagnostics, BridgedTopic::Rosout, BridgedTopic::AcrlMsgs]
+}
+
 /// The `[bridge]` section.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -30,6 +49,9 @@ pub struct BridgeParams {
     /// access control or any other setting of Zenoh's.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub zenoh_config: Option<PathBuf>,
+    /// The ROS 2 topics it publishes (each announced in the ROS 2 graph): every one by default.
+    #[serde(default = "default_topics")]
+    pub topics: Vec<BridgedTopic>,
     /// Whether a person's presses come from ROS 2 (`std_msgs/msg/Float64` on `/feedback`, the
     /// value `r_h`), taken as the keyboard's are while the run's feedback is a person's.
     #[serde(default)]
@@ -56,6 +78,7 @@ impl Default for BridgeParams {
             connect: Vec::new(),
             domain_id: 0,
             zenoh_config: None,
+            topics: default_topics(),
             feedback: false,
             feedback_max_age_ms: default_max_age_ms(),
         }
@@ -67,6 +90,11 @@ impl BridgeParams {
     /// configuration, which stays as it was before the bridge existed).
     pub fn is_default(&self) -> bool {
         *self == Self::default()
+    }
+
+    /// Whether it publishes `topic`.
+    pub fn publishes(&self, topic: BridgedTopic) -> bool {
+        self.topics.contains(&topic)
     }
 
     /// Whether a person's presses come from ROS 2 through the bridge (no keyboard process then).
@@ -97,6 +125,16 @@ impl BridgeParams {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_topics_are_named_as_the_docs_name_them_and_every_one_by_default() {
+        let p: BridgeParams = toml::from_str("topics = [\"joint_states\", \"acrl_msgs\"]").unwrap();
+        assert!(p.publishes(BridgedTopic::AcrlMsgs) && !p.publishes(BridgedTopic::Rosout));
+        let all = BridgeParams::default();
+        assert!(all.publishes(BridgedTopic::Diagnostics) && all.publishes(BridgedTopic::Rosout));
+        let e = toml::from_str::<BridgeParams>("topics = [\"tf\"]").unwrap_err().to_string();
+        assert!(e.contains("unknown variant `tf`") && e.contains("acrl_msgs"), "{e}");
+    }
 
     #[test]
     fn presses_from_ros2_need_the_bridge_and_a_realtime_run() {

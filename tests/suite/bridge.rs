@@ -385,7 +385,7 @@ fn no_presses_config(endpoint: &str) -> String {
 }
 
 #[test]
-fn access_control_keeps_a_ros2_teachers_presses_out_and_the_run_readable() {
+fn access_control_keeps_presses_out_and_only_the_chosen_topics_go_out() {
     let _g = isolated();
     let name = "zenoh-acl";
     let dir = scratch(name);
@@ -407,6 +407,8 @@ fn access_control_keeps_a_ros2_teachers_presses_out_and_the_run_readable() {
         config.to_str().unwrap(),
         "--set",
         "bridge.feedback=true",
+        "--set",
+        "bridge.topics=[\"joint_states\"]",
     ];
     let mut run = start_run(name, &dir, &args);
     if wait_past(&mut run, name, 10) != Progress::Past {
@@ -421,9 +423,17 @@ fn access_control_keeps_a_ros2_teachers_presses_out_and_the_run_readable() {
         .unwrap();
     let sent: Value = serde_json::from_slice(&teacher.stdout).unwrap_or_else(|e| panic!("{e}: {teacher:?}"));
     assert_eq!(sent["sent"]["press"], 4, "{sent}");
-    // The joint states still go out, after the presses on the same kind of link.
+    // The joint states still go out, after the presses on the same kind of link; the topics
+    // not chosen (`bridge.topics`) are not in the graph.
     let (found, peer) = ros2_peer(&endpoint, 3);
+    let unchosen = Command::new(python())
+        .arg(repo().join("tests").join("python").join("ros2_peer.py"))
+        .args(["--connect", &endpoint, "--topic", "/rosout", "--count", "1", "--timeout", "2"])
+        .output()
+        .unwrap();
     stop(name, run);
+    let unchosen: Value = serde_json::from_slice(&unchosen.stdout).unwrap();
+    assert_eq!(unchosen["token"], Value::Null, "{unchosen}");
     assert!(peer.status.success(), "{found}");
     let results: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("results").join("bridge.json")).unwrap())
