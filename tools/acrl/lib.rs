@@ -8,12 +8,12 @@
 pub mod bench;
 pub mod cli;
 pub mod dashboard;
-pub mod devices;
+pub use acrl_devices as devices;
 pub mod experiment;
 pub mod logging;
 pub mod pipeline;
 pub mod plots;
-pub mod record;
+pub use acrl_record as record;
 pub mod reference;
 pub mod report;
 pub mod study;

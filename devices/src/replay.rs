@@ -5,7 +5,7 @@
 //! recording's first sample; the role paces them at the recorded times or by the ticks
 //! (`devices.replay.pace`), optionally over and over (`devices.replay.repeat`).
 
-use crate::record::RecordError;
+use acrl_record::RecordError;
 use acrl_shared::devices::{ReplayPace, ReplayParams};
 use std::path::{Path, PathBuf};
 
@@ -222,8 +222,8 @@ impl EmgRecording {
     /// A run's first segment (`recording.mcap`) stands for the whole run: its segments are read
     /// as one recording.
     pub fn from_mcap(path: &Path) -> Result<Self, ReplayError> {
-        let segments = crate::record::run_segments(path);
-        let mut data = crate::record::read_segments(&segments, &["emg"])?;
+        let segments = acrl_record::run_segments(path);
+        let mut data = acrl_record::read_segments(&segments, &["emg"])?;
         let data = data.remove("emg").expect("read_segments returns every topic asked for");
         let no = |field: &str| ReplayError::NoField { path: path.to_path_buf(), field: field.to_string() };
         let seqs = data.column_u64("seq").ok_or_else(|| no("seq"))?;
@@ -278,8 +278,8 @@ impl EmgRecording {
 /// The EMG rate of a recording made in lockstep mode, from the configuration stored in it;
 /// `None` for a realtime run or a file without it.
 fn lockstep_emg_rate(path: &Path) -> Option<f64> {
-    let summary = crate::record::read_summary(path).ok()?;
-    let text = summary.metadata.get(crate::record::CONFIG_METADATA)?.get("toml")?;
+    let summary = acrl_record::read_summary(path).ok()?;
+    let text = summary.metadata.get(acrl_record::CONFIG_METADATA)?.get("toml")?;
     let table: toml::Table = text.parse().ok()?;
     let mode = table.get("run")?.get("mode")?.as_str()?;
     let rate = table.get("emg")?.get("sample_rate_hz")?.as_float()?;
@@ -346,7 +346,7 @@ impl Iterator for Replay {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::record::Recording;
+    use acrl_record::Recording;
     use acrl_shared::messages::{EmgSample, Header};
     use std::collections::BTreeMap;
 

@@ -686,9 +686,9 @@ impl Drop for DynamixelChain {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::devices::dynamixel_protocol::error;
-    use crate::devices::pty::{Ending, SimThread};
-    use crate::devices::sim_servo::{self, Fault, SimBusOptions, SimBusReport, SimServoOptions};
+    use crate::dynamixel_protocol::error;
+    use crate::pty::{Ending, SimThread};
+    use crate::sim_servo::{self, Fault, SimBusOptions, SimBusReport, SimServoOptions};
     use acrl_shared::Config;
 
     fn params() -> (DynamixelParams, ArmParams) {
@@ -705,7 +705,7 @@ mod tests {
 
     /// The five joints of the shipped chain, ids 1 to 5.
     fn chain_joints() -> Vec<JointSpec> {
-        let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/dynamixel_chain.toml");
+        let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/dynamixel_chain.toml");
         Config::load(Some(&file), &[]).unwrap().joints()
     }
 

@@ -670,15 +670,15 @@ fn a_killed_recorder_leaves_what_it_flushed_readable() {
     assert_eq!(data.messages.len(), 500);
     check_prefix(&data);
     // Finished as the next recorder finishes it: the complete chunk kept, the open one not.
-    let finished = crate::record::segment::finish(copy.path()).unwrap();
-    let crate::record::segment::Finished::Recovered(recovery) = finished else { panic!("{finished:?}") };
+    let finished = crate::segment::finish(copy.path()).unwrap();
+    let crate::segment::Finished::Recovered(recovery) = finished else { panic!("{finished:?}") };
     assert_eq!((recovery.chunks, recovery.messages), (1, 500));
     assert!(recovery.lost_bytes > 0 && recovery.stopped.is_some(), "{recovery:?}");
     let data = read_topic(copy.path(), "features").unwrap();
     assert!(data.complete);
     assert_eq!(data.messages.len(), 500);
     check_prefix(&data);
-    let segment = crate::record::segment::read_segment(copy.path()).unwrap();
+    let segment = crate::segment::read_segment(copy.path()).unwrap();
     assert!(!segment.complete, "a recovered segment lost its open chunk");
     // The samples' flags are `seq % 3`: 499 is an end mark, 498 the newest data sample.
     let facts = segment.facts.topics["features"];
@@ -687,10 +687,10 @@ fn a_killed_recorder_leaves_what_it_flushed_readable() {
         (500, Some((0, 0)), Some((0, 498)), Some(499))
     );
     assert_eq!(read_summary(copy.path()).unwrap().metadata["run"], run, "its metadata kept");
-    assert_eq!(crate::record::segment::finish(copy.path()).unwrap(), crate::record::segment::Finished::Whole);
+    assert_eq!(crate::segment::finish(copy.path()).unwrap(), crate::segment::Finished::Whole);
     // A writer killed before its first write leaves a file without a header: it goes.
     std::fs::write(copy.path(), &std::fs::read(copy.path()).unwrap()[..5]).unwrap();
-    assert_eq!(crate::record::segment::finish(copy.path()).unwrap(), crate::record::segment::Finished::Empty);
+    assert_eq!(crate::segment::finish(copy.path()).unwrap(), crate::segment::Finished::Empty);
     assert!(!copy.path().exists());
     // The original still finishes normally.
     let summary = rec.finish().unwrap();
@@ -804,7 +804,7 @@ fn a_recording_goes_on_in_a_new_file_with_the_same_topics_and_its_gap_count() {
         assert_eq!(back.metadata["run"], run, "every file has the run's metadata");
         assert_eq!(back.schemas["joint_state"], "acrl_msgs/msg/JointState");
     }
-    let facts = crate::record::segment::read_segment(second.path()).unwrap().facts;
+    let facts = crate::segment::read_segment(second.path()).unwrap().facts;
     let js_facts = facts.topics["joint_state"];
     // Flags are `seq % 3`: 310 is an end mark and 311 a warm-up sample; 312 and 399 are data.
     assert_eq!(

@@ -36,7 +36,7 @@ mod tests {
     /// Set ACRL_BLESS=1 to write the files from the definitions after changing a message.
     #[test]
     fn the_shipped_package_holds_every_recorded_definition() {
-        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join(PACKAGE_DIR);
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(PACKAGE_DIR);
         let bless = std::env::var_os("ACRL_BLESS").is_some();
         let cmake = std::fs::read_to_string(dir.join("CMakeLists.txt")).unwrap();
         for (schema, definition) in messages() {

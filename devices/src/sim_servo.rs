@@ -498,7 +498,7 @@ pub fn serve_pty(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::devices::dynamixel_protocol::{instruction_packet, status_packet};
+    use crate::dynamixel_protocol::{instruction_packet, status_packet};
 
     fn ask(servo: &mut SimServo, instruction: u8, params: &[u8]) -> Option<Packet> {
         let bytes = instruction_packet(1, instruction, params);

@@ -489,9 +489,9 @@ fn refused(what: &str, result: u16) -> DeviceError {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::devices::pty::SimThread;
-    use crate::devices::sim_dongle::{self, SimDongleOptions, SimDongleReport};
-    use crate::devices::sim_servo;
+    use crate::pty::SimThread;
+    use crate::sim_dongle::{self, SimDongleOptions, SimDongleReport};
+    use crate::sim_servo;
 
     fn params() -> MyoParams {
         let mut p = acrl_shared::Config::paper().devices.myo;
