@@ -98,28 +98,21 @@ impl Ros2Arm {
         let commands_topic = format!("{controller}/commands");
         let commands_key = ros2::topic_keyexpr(p.domain_id, &commands_topic, &FLOAT64_MULTI_ARRAY);
         let joint_states_key = ros2::topic_keyexpr(p.domain_id, JOINT_STATES, &JOINT_STATE);
-        let declare = |what: &'static str, key: &str, e: zenoh::Error| BridgeError::Declare {
-            what,
-            key: key.to_string(),
-            detail: e.to_string(),
-        };
         let commands = z
             .declare_publisher(commands_key.clone())
             .congestion_control(CongestionControl::Drop)
             .wait()
-            .map_err(|e| declare("the publisher", &commands_key, e))?;
+            .map_err(|e| BridgeError::Declare {
+                what: "the publisher",
+                key: commands_key.clone(),
+                detail: e.to_string(),
+            })?;
         let sensed = Arc::new(Mutex::new(Sensed { theta: vec![None; names.len()], ..Sensed::default() }));
-        let every_type = format!("{}/{}/**", p.domain_id, JOINT_STATES.trim_matches('/'));
         let (into, wanted) = (Arc::clone(&sensed), names.to_vec());
-        let subscriber = z
-            .declare_subscriber(every_type.clone())
-            .callback(move |sample| {
-                let payload = sample.payload().to_bytes();
-                let attachment = sample.attachment().map(|a| a.to_bytes().to_vec());
-                take(&mut lock(&into), &wanted, sample.key_expr().as_str(), &payload, attachment.as_deref());
-            })
-            .wait()
-            .map_err(|e| declare("the subscriber", &every_type, e))?;
+        let subscriber =
+            ros2::subscribe_every_type(&z, p.domain_id, JOINT_STATES, move |key, payload, at| {
+                take(&mut lock(&into), &wanted, key, payload, at);
+            })?;
         let node = NodeTokenParts::of_session(p.domain_id, &z, NODE_NAME);
         let tokens = ros2::announce(
             &z,

@@ -66,26 +66,9 @@ impl RemoteEmg {
         let (tx, samples) = sync_channel(QUEUE);
         let counts = Arc::new(Mutex::new(Counts::default()));
         let into = Arc::clone(&counts);
-        let every_type = format!("{}/{}/**", p.domain_id, topic.trim_matches('/'));
-        let subscriber = z
-            .declare_subscriber(every_type.clone())
-            .callback(move |sample| {
-                let attachment = sample.attachment().map(|a| a.to_bytes().to_vec());
-                let mut c = into.lock().unwrap_or_else(|p| p.into_inner());
-                take(
-                    &mut c,
-                    &tx,
-                    sample.key_expr().as_str(),
-                    &sample.payload().to_bytes(),
-                    attachment.as_deref(),
-                );
-            })
-            .wait()
-            .map_err(|e| BridgeError::Declare {
-                what: "the subscriber",
-                key: every_type,
-                detail: e.to_string(),
-            })?;
+        let subscriber = ros2::subscribe_every_type(&z, p.domain_id, topic, move |key, payload, at| {
+            take(&mut into.lock().unwrap_or_else(|p| p.into_inner()), &tx, key, payload, at);
+        })?;
         let node = NodeTokenParts::of_session(p.domain_id, &z, NODE_NAME);
         let tokens =
             ros2::announce(&z, [node.node_token(), node.subscriber_token(1, topic, &FLOAT64_MULTI_ARRAY)])?;

@@ -92,27 +92,17 @@ impl RewardLink {
         let (ticks_topic, reward_topic) = topics(namespace);
         let ticks_key = ros2::topic_keyexpr(p.domain_id, &ticks_topic, &ACRL_JOINT_STATE);
         let reward_key = ros2::topic_keyexpr(p.domain_id, &reward_topic, &ACRL_REWARD);
-        let declare = |what: &'static str, key: &str, e: zenoh::Error| BridgeError::Declare {
-            what,
-            key: key.to_string(),
+        let ticks = z.declare_publisher(ticks_key.clone()).wait().map_err(|e| BridgeError::Declare {
+            what: "the publisher",
+            key: ticks_key.clone(),
             detail: e.to_string(),
-        };
-        let ticks = z
-            .declare_publisher(ticks_key.clone())
-            .wait()
-            .map_err(|e| declare("the publisher", &ticks_key, e))?;
+        })?;
         let replies = Arc::new(Mutex::new(Replies::default()));
         let into = Arc::clone(&replies);
-        let every_type = format!("{}/{}/**", p.domain_id, reward_topic.trim_matches('/'));
-        let subscriber = z
-            .declare_subscriber(every_type.clone())
-            .callback(move |sample| {
-                let attachment = sample.attachment().map(|a| a.to_bytes().to_vec());
-                let key = sample.key_expr().as_str();
-                take(&mut lock(&into), joints, key, &sample.payload().to_bytes(), attachment.as_deref());
-            })
-            .wait()
-            .map_err(|e| declare("the subscriber", &every_type, e))?;
+        let subscriber =
+            ros2::subscribe_every_type(&z, p.domain_id, &reward_topic, move |key, payload, at| {
+                take(&mut lock(&into), joints, key, payload, at);
+            })?;
         let node = NodeTokenParts::of_session(p.domain_id, &z, NODE_NAME);
         let tokens = ros2::announce(
             &z,

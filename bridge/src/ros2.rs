@@ -8,6 +8,7 @@ use acrl_shared::ros2::acrl_msgs::Recordable;
 use zenoh::Wait;
 use zenoh::bytes::ZBytes;
 use zenoh::liveliness::LivelinessToken;
+use zenoh::pubsub::Subscriber;
 
 /// A ROS 2 message type as rmw_zenoh names it: its DDS name and its type hash (REP 2011).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -129,6 +130,25 @@ impl NodeTokenParts {
             mangle(ty.hash)
         )
     }
+}
+
+/// Subscribes to `topic` in `domain` whatever its type, so that a sample of another type or
+/// type hash reaches `take` too, to be refused and counted by name; `take` gets each sample's
+/// key expression, payload and rmw_zenoh attachment, on Zenoh's thread.
+pub fn subscribe_every_type(
+    z: &zenoh::Session,
+    domain: u32,
+    topic: &str,
+    take: impl Fn(&str, &[u8], Option<&[u8]>) + Send + Sync + 'static,
+) -> Result<Subscriber<()>, BridgeError> {
+    let every_type = format!("{domain}/{}/**", topic.trim_matches('/'));
+    z.declare_subscriber(every_type.clone())
+        .callback(move |sample| {
+            let attachment = sample.attachment().map(|a| a.to_bytes().to_vec());
+            take(sample.key_expr().as_str(), &sample.payload().to_bytes(), attachment.as_deref());
+        })
+        .wait()
+        .map_err(|e| BridgeError::Declare { what: "the subscriber", key: every_type, detail: e.to_string() })
 }
 
 /// Declares each of `tokens` in the ROS 2 graph; each stays for as long as its handle.

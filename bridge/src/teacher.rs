@@ -22,7 +22,6 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, TrySendError, sync_channel};
 use std::time::{SystemTime, UNIX_EPOCH};
-use zenoh::Wait;
 use zenoh::pubsub::Subscriber;
 
 /// The ROS 2 topic of the presses.
@@ -57,29 +56,21 @@ impl RemoteTeacher {
     ) -> Result<(Self, String), RoleError> {
         let p = &session.cfg.bridge;
         let key = ros2::topic_keyexpr(p.domain_id, FEEDBACK, &FLOAT64);
-        let every_type = format!("{}/{}/**", p.domain_id, FEEDBACK.trim_matches('/'));
         let (tx, queue) = sync_channel(QUEUE);
         let overflow = Arc::new(AtomicU64::new(0));
         let lost = Arc::clone(&overflow);
-        let subscriber = z
-            .declare_subscriber(every_type.clone())
-            .callback(move |sample| {
+        let subscriber =
+            ros2::subscribe_every_type(z, p.domain_id, FEEDBACK, move |key, payload, attachment| {
                 let r = Received {
-                    key: sample.key_expr().to_string(),
-                    payload: sample.payload().to_bytes().to_vec(),
-                    attachment: sample.attachment().map(|a| a.to_bytes().to_vec()),
+                    key: key.to_string(),
+                    payload: payload.to_vec(),
+                    attachment: attachment.map(<[u8]>::to_vec),
                     at_ns: now_ns(),
                     wall_ns: wall_ns(),
                 };
                 if let Err(TrySendError::Full(_)) = tx.try_send(r) {
                     lost.fetch_add(1, Ordering::Relaxed);
                 }
-            })
-            .wait()
-            .map_err(|e| crate::role::BridgeError::Declare {
-                what: "the subscriber",
-                key: every_type.clone(),
-                detail: e.to_string(),
             })?;
         let presses = Presses::open(session, 0, 0, HumanFeedback::REMOTE)?;
         let teacher = Self {

@@ -18,8 +18,9 @@ import threading
 import time
 
 import numpy
-import zenoh
 from rosbags.typesys import Stores, get_typestore
+
+from ros2_graph import dds_name, listening_peer
 
 MSGTYPE = "std_msgs/msg/Float64MultiArray"
 
@@ -37,12 +38,8 @@ def main():
     store = get_typestore(Stores.ROS2_JAZZY)
     Array, Layout = store.types[MSGTYPE], store.types["std_msgs/msg/MultiArrayLayout"]
     type_hash = store.hash_rihs01(MSGTYPE)
-    dds = "std_msgs::msg::dds_::Float64MultiArray_"
-    conf = zenoh.Config()
-    conf.insert_json5("mode", '"peer"')
-    conf.insert_json5("listen/endpoints", json.dumps([args.listen]))
-    conf.insert_json5("scouting/multicast/enabled", "false")
-    session = zenoh.open(conf)
+    dds = dds_name(MSGTYPE)
+    session = listening_peer(args.listen)
     zid = str(session.info.zid())
     topic = args.topic.strip("/")
     mangled = args.topic.replace("/", "%")

@@ -24,16 +24,12 @@ import sys
 import threading
 import time
 
-import zenoh
 from rosbags.typesys import Stores, get_typestore
+
+from ros2_graph import dds_name, listening_peer
 
 COMMANDS_TYPE = "std_msgs/msg/Float64MultiArray"
 STATE_TYPE = "sensor_msgs/msg/JointState"
-
-
-def dds_name(msgtype):
-    pkg, kind, name = msgtype.split("/")
-    return f"{pkg}::{kind}::dds_::{name}_"
 
 
 def main():
@@ -57,11 +53,7 @@ def main():
                                                           "builtin_interfaces/msg/Time"))
     numpy = __import__("numpy")
 
-    conf = zenoh.Config()
-    conf.insert_json5("mode", '"peer"')
-    conf.insert_json5("listen/endpoints", json.dumps([args.listen]))
-    conf.insert_json5("scouting/multicast/enabled", "false")
-    session = zenoh.open(conf)
+    session = listening_peer(args.listen)
     zid = str(session.info.zid())
 
     def key(topic, msgtype):

@@ -21,6 +21,21 @@ def open_peer(endpoint, root_ca=None):
     return zenoh.open(conf)
 
 
+def listening_peer(endpoint):
+    """A Zenoh session in peer mode listening on `endpoint`, as a ROS 2 host's router does."""
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"peer"')
+    conf.insert_json5("listen/endpoints", json.dumps([endpoint]))
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    return zenoh.open(conf)
+
+
+def dds_name(msgtype):
+    """The DDS name rmw_zenoh gives a ROS 2 type: `pkg/msg/Name` is `pkg::msg::dds_::Name_`."""
+    pkg, kind, name = msgtype.split("/")
+    return f"{pkg}::{kind}::dds_::{name}_"
+
+
 def find_entity(session, domain, kind, topic, limit):
     """The first liveliness token of an entity of `kind` (`MP` a publisher, `MS` a subscription)
     on `topic`, and every node token seen, asking the graph until `limit` seconds pass."""

@@ -24,17 +24,13 @@ import sys
 import threading
 
 import numpy
-import zenoh
 from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+
+from ros2_graph import dds_name, listening_peer
 
 STATE_TYPE = "acrl_msgs/msg/JointState"
 REWARD_TYPE = "acrl_msgs/msg/Reward"
 WARMUP = 2
-
-
-def dds_name(msgtype):
-    pkg, kind, name = msgtype.split("/")
-    return f"{pkg}::{kind}::dds_::{name}_"
 
 
 def main():
@@ -53,11 +49,7 @@ def main():
         store.register(get_types_from_msg(f.read_text(), f"acrl_msgs/msg/{f.stem}"))
     Reward = store.types[REWARD_TYPE]
 
-    conf = zenoh.Config()
-    conf.insert_json5("mode", '"peer"')
-    conf.insert_json5("listen/endpoints", json.dumps([args.listen]))
-    conf.insert_json5("scouting/multicast/enabled", "false")
-    session = zenoh.open(conf)
+    session = listening_peer(args.listen)
     zid = str(session.info.zid())
     ns = args.namespace.rstrip("/")
 
