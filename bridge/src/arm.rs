@@ -17,7 +17,7 @@ use acrl_node::device_report::Ros2ArmReport;
 use acrl_shared::devices::Ros2ArmParams;
 use acrl_shared::ros2::cdr::{CdrReader, CdrWriter};
 use std::sync::{Arc, Mutex, MutexGuard};
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 use zenoh::Wait;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
@@ -183,10 +183,9 @@ impl Ros2Arm {
     pub fn command(&mut self, goals: &[f64]) -> Result<(), Ros2ArmError> {
         self.buf.clear();
         encode_float64_multi_array(&mut self.buf, goals);
-        let now_ns = SystemTime::now().duration_since(UNIX_EPOCH).unwrap_or_default().as_nanos() as i64;
         self.commands
             .put(self.buf.as_slice())
-            .attachment(ros2::attachment(self.sent as i64 + 1, now_ns, &self.gid))
+            .attachment(ros2::attachment(self.sent as i64 + 1, ros2::source_time_ns(), &self.gid))
             .wait()
             .map_err(|e| Ros2ArmError::Send { key: self.commands_key.clone(), detail: e.to_string() })?;
         self.sent += 1;

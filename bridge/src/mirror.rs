@@ -15,7 +15,6 @@ use crate::ros2::{self, MessageType, NodeTokenParts, acrl_msgs_type};
 use acrl_node::ipc::Reader;
 use acrl_node::runtime::{RoleError, Session};
 use acrl_shared::Config;
-use acrl_shared::clock::{now_ns, wall_time_of};
 use acrl_shared::messages::{Action, JointState, Reward, RoleStatus};
 use acrl_shared::ros2::acrl_msgs::Recordable;
 use acrl_shared::services::Topic;
@@ -25,7 +24,7 @@ use serde::de::DeserializeOwned;
 use std::cell::Cell;
 use std::fmt::Debug;
 use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
-use std::time::{Duration, UNIX_EPOCH};
+use std::time::Duration;
 use zenoh::Wait;
 use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::CongestionControl;
@@ -122,11 +121,9 @@ impl<T: Debug + ZeroCopySend + Copy + Serialize + Recordable + 'static> Mirrored
                 sample.encode_cdr(&mut cdr);
                 let seq = copy.sent.get() + 1;
                 copy.sent.set(seq);
-                let wall =
-                    wall_time_of(now_ns()).duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos() as i64);
                 copy.publisher
                     .put(cdr)
-                    .attachment(ros2::attachment(seq, wall, &copy.gid))
+                    .attachment(ros2::attachment(seq, ros2::source_time_ns(), &copy.gid))
                     .wait()
                     .map_err(|e| BridgeError::Publish { key: copy.key.clone(), detail: e.to_string() })
             }

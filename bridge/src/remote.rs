@@ -9,7 +9,7 @@ use crate::role::{BridgeError, client_config};
 use crate::ros2::{self, FLOAT64, JOINT_STATE, NodeTokenParts};
 use crate::teacher::FEEDBACK;
 use std::sync::{Arc, Mutex, MutexGuard};
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 use zenoh::Wait;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
@@ -117,10 +117,9 @@ impl RemoteKeyboard {
         let mut payload = Vec::with_capacity(12);
         let mut w = acrl_shared::ros2::cdr::CdrWriter::begin(&mut payload);
         w.float64(r_h);
-        let now_ns = SystemTime::now().duration_since(UNIX_EPOCH).unwrap_or_default().as_nanos() as i64;
         self.publisher
             .put(payload)
-            .attachment(ros2::attachment(self.sent as i64 + 1, now_ns, &self.gid))
+            .attachment(ros2::attachment(self.sent as i64 + 1, ros2::source_time_ns(), &self.gid))
             .wait()
             .map_err(|e| BridgeError::Publish { key: self.key.clone(), detail: e.to_string() })?;
         self.sent += 1;

@@ -8,16 +8,15 @@
 //! for a tick already rewarded, a second reply for a tick, one of another type, joint count or
 //! shape is dropped and counted. While it waits, the relay offers the tick again every
 //! quarter second, so a ROS 2 node that starts (or restarts) late still sees it. In lockstep
-//! the run waits for the reply as long as it takes; in realtime until the tick's deadline,
-//! after which the tick goes without a reward (counted `late`), as the learner's own grace
-//! rule has it.
+//! the run waits for the reply as long as it takes; in realtime as long as the learner waits
+//! for a late reward, after which the tick goes without one (counted `late`).
 
 use crate::arm::device_session;
 use crate::inbound::{Seen, TopicCounts, attachment_of, type_of_key};
 use crate::role::BridgeError;
 use crate::ros2::{self, MessageType, NodeTokenParts, acrl_msgs_type};
 use acrl_node::runtime::{Emit, Ready, RoleError, Tick, TickRole, Wiring};
-use acrl_shared::clock::{now_ns, wall_time_of};
+use acrl_shared::clock::now_ns;
 use acrl_shared::devices::Ros2ArmParams;
 use acrl_shared::messages::{HumanFeedback, JointState, Reward};
 use acrl_shared::ros2::acrl_msgs::{Recordable, decode_reward};
@@ -26,7 +25,6 @@ use serde::{Deserialize, Serialize};
 use std::cell::Cell;
 use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex, MutexGuard};
-use std::time::UNIX_EPOCH;
 use tracing::warn;
 use zenoh::Wait;
 use zenoh::liveliness::LivelinessToken;
@@ -132,10 +130,9 @@ impl RewardLink {
         js.encode_cdr(&mut payload);
         let seq = self.offered.get() + 1;
         self.offered.set(seq);
-        let source_ns = wall_time_of(now_ns()).duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos() as i64);
         self.ticks
             .put(payload)
-            .attachment(ros2::attachment(seq, source_ns, &self.gid))
+            .attachment(ros2::attachment(seq, ros2::source_time_ns(), &self.gid))
             .wait()
             .map_err(|e| BridgeError::Publish { key: self.ticks_key.clone(), detail: e.to_string() })
     }
@@ -234,8 +231,9 @@ pub struct Ros2Reward {
     params: Ros2ArmParams,
     joints: u32,
     generation: u32,
-    /// In realtime, how long after its joint state a tick waits for its reply.
-    deadline_ns: Option<u64>,
+    /// In realtime, how long after its joint state a tick waits for its reply: the learner's
+    /// grace, after which a reward would come too late to be learned from.
+    grace_ns: Option<u64>,
     link: Option<RewardLink>,
     /// The tick last offered and when.
     offered: Cell<Option<(u64, u64)>>,
@@ -251,7 +249,7 @@ impl Ros2Reward {
             params: cfg.devices.ros2.clone(),
             joints: cfg.joint_count() as u32,
             generation,
-            deadline_ns: realtime.then_some((cfg.run.deadline_ms * 1e6) as u64),
+            grace_ns: realtime.then(|| acrl_shared::world::reward_grace_ns(cfg)),
             link: None,
             offered: Cell::new(None),
         }
@@ -291,7 +289,7 @@ impl TickRole for Ros2Reward {
     }
 
     /// Offers the tick (again every quarter second) until its reply has come, or in realtime
-    /// its deadline has passed.
+    /// the learner's grace has passed.
     fn ready(&self, _st: &RelayState, tick: &Tick<JointState>) -> Ready {
         let link = self.link();
         if link.has(tick.k) {
@@ -308,7 +306,7 @@ impl TickRole for Ros2Reward {
             }
             self.offered.set(Some((tick.k, now)));
         }
-        match self.deadline_ns {
+        match self.grace_ns {
             Some(d) => Ready::Wait(Some((now + POLL_NS).min(tick.arrived_ns + d))),
             None => Ready::Wait(Some(now + POLL_NS)),
         }

@@ -174,6 +174,11 @@ pub fn attachment(seq: i64, source_ns: i64, gid: &[u8; 16]) -> ZBytes {
     zenoh_ext::z_serialize(&(seq, source_ns, *gid))
 }
 
+/// The wall clock now, in ns since the epoch: the source time rmw_zenoh's attachment carries.
+pub fn source_time_ns() -> i64 {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos() as i64)
+}
+
 /// A publisher's 16-byte id: its session's id (16 bytes, of which Zenoh's random ids use the
 /// first ones) with the publisher's number in the last four, unique per publisher and stable
 /// for its life, which is all a subscriber relies on.

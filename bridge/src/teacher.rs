@@ -21,7 +21,6 @@ use std::collections::HashSet;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, TrySendError, sync_channel};
-use std::time::{SystemTime, UNIX_EPOCH};
 use zenoh::pubsub::Subscriber;
 
 /// The ROS 2 topic of the presses.
@@ -66,7 +65,7 @@ impl RemoteTeacher {
                     payload: payload.to_vec(),
                     attachment: attachment.map(<[u8]>::to_vec),
                     at_ns: now_ns(),
-                    wall_ns: wall_ns(),
+                    wall_ns: ros2::source_time_ns(),
                 };
                 if let Err(TrySendError::Full(_)) = tx.try_send(r) {
                     lost.fetch_add(1, Ordering::Relaxed);
@@ -144,8 +143,4 @@ impl RemoteTeacher {
             tracing::warn!("{}", message());
         }
     }
-}
-
-fn wall_ns() -> i64 {
-    SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos() as i64)
 }

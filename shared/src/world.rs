@@ -159,6 +159,12 @@ pub fn human_decay(cfg: &Config) -> f64 {
     }
 }
 
+/// In realtime, how long after a tick's features the learner waits for a late reward before
+/// it acts without an update: a quarter of the deadline, ours, so the action still leaves in time.
+pub fn reward_grace_ns(cfg: &Config) -> u64 {
+    (cfg.run.deadline_ms * 1e6 * 0.25) as u64
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -17,8 +17,6 @@ use serde::{Deserialize, Serialize};
 
 /// Rewards kept by tick, waiting for their features.
 const REWARDS: usize = 64;
-/// In realtime, how much of the deadline the learner waits for a late reward.
-const REWARD_GRACE_SHARE: f64 = 0.25;
 
 /// All the learner must not lose.
 #[derive(Serialize, Deserialize)]
@@ -54,7 +52,7 @@ impl LearnerRole {
             initial: world::learner(cfg, cfg.run.seed),
             cfg: cfg.clone(),
             realtime: cfg.run.mode == Mode::Realtime,
-            grace_ns: (cfg.run.deadline_ms * 1e6 * REWARD_GRACE_SHARE) as u64,
+            grace_ns: world::reward_grace_ns(cfg),
             stale_ticks: (cfg.run.emg_stale_ms * 1e-3 * cfg.run.rate_hz).ceil() as u32,
             by_tick: [None; REWARDS],
         })
