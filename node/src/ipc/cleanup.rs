@@ -190,6 +190,41 @@ pub(super) fn remove_half_created_services(cfg: &Config) -> usize {
         .count()
 }
 
+/// Removes the services whose static description is complete but whose dynamic part (the
+/// shared memory that every port connects through) does not exist: iceoryx2 completes the
+/// description first, so a process killed right after that leaves such a service, which nobody
+/// can open or create. iceoryx2 removes it only while it cleans the dead creator's node, and
+/// that node's files may already be gone ([`remove_node_files`]). As for unfinished
+/// descriptions, only those unchanged for half the creation timeout are touched: a live
+/// creator adds the dynamic part right after. Returns how many were removed.
+pub(super) fn remove_services_without_dynamic_part(cfg: &Config) -> usize {
+    use iceoryx2::service::internal::ServiceInternal;
+    let min_age = cfg.global.creation_timeout / 2;
+    let mut broken = Vec::new();
+    let _ = Svc::list(cfg, |details| {
+        if details.dynamic_details.is_none() {
+            broken.push(details.static_details);
+        }
+        CallbackProgression::Continue
+    });
+    let description = |hash: &str| {
+        let g = &cfg.global;
+        PathBuf::from(g.service_dir().to_string())
+            .join(format!("{}{hash}{}", g.prefix, g.service.static_config_storage_suffix))
+    };
+    broken
+        .into_iter()
+        .filter(|s| {
+            std::fs::metadata(description(s.service_hash().as_str()))
+                .and_then(|m| m.modified())
+                .is_ok_and(|t| t.elapsed().is_ok_and(|age| age > min_age))
+        })
+        // SAFETY: without its dynamic part no port can be connected to the service, and a
+        // creator that is still alive would have added it long ago.
+        .filter(|s| unsafe { <Svc as ServiceInternal<Svc>>::__internal_remove_service(s, cfg) }.is_ok())
+        .count()
+}
+
 /// Whether `path` was last changed longer ago than iceoryx2 gives any creation.
 fn older_than_creation(cfg: &Config, path: &FsPath) -> bool {
     let limit = cfg.global.creation_timeout;
@@ -337,6 +372,9 @@ fn remove_empty_dirs(dir: &FsPath) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use iceoryx2::service::builder::publish_subscribe::{
+        PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
+    };
 
     #[test]
     fn empty_segments_of_the_domain_go_and_sized_or_foreign_ones_stay() {
@@ -358,5 +396,50 @@ mod tests {
         for f in [sized, foreign] {
             std::fs::remove_file(f).unwrap();
         }
+    }
+
+    #[test]
+    fn a_service_left_without_its_dynamic_part_is_removed_and_can_be_created_again() {
+        let pid = std::process::id();
+        let prefix = format!("iox2_nodyn{pid}_");
+        let root = std::env::temp_dir().join(format!("acrl-nodyn-{pid}"));
+        let mut cfg = crate::ipc::domain_config(root.to_str(), Some(&prefix)).unwrap();
+        // No waiting for a creation: the service below is broken from the start.
+        cfg.global.creation_timeout = Duration::ZERO;
+        let node = |name: &str| {
+            NodeBuilder::new().name(&NodeName::new(name).unwrap()).config(&cfg).create::<Svc>().unwrap()
+        };
+        let name = ServiceName::new("broken").unwrap();
+        let (creator, opener) = (node("creator"), node("opener"));
+        let created = creator.service_builder(&name).publish_subscribe::<u64>().create().unwrap();
+        // What a creator killed between the description and the dynamic part leaves.
+        let dynamic_suffix = cfg.global.service.dynamic_config_storage_suffix.to_string();
+        let dynamic: Vec<_> = std::fs::read_dir("/dev/shm")
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().to_string())
+            .filter(|n| n.starts_with(&prefix) && n.ends_with(&dynamic_suffix))
+            .collect();
+        assert_eq!(dynamic.len(), 1, "one dynamic part: {dynamic:?}");
+        std::fs::remove_file(FsPath::new("/dev/shm").join(&dynamic[0])).unwrap();
+        let open = || opener.service_builder(&name).publish_subscribe::<u64>().open_or_create();
+        assert!(matches!(
+            open(),
+            Err(PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+                PublishSubscribeOpenError::HangsInCreation
+            ))
+        ));
+        assert_eq!(remove_services_without_dynamic_part(&cfg), 1);
+        let reopened = open().expect("created again");
+        assert_eq!(remove_services_without_dynamic_part(&cfg), 0, "a whole service stays");
+        drop((reopened, created, opener, creator));
+        assert!(remove_idle_iceoryx2_files_in(&cfg), "no node is left");
+        let left: Vec<_> = std::fs::read_dir("/dev/shm")
+            .unwrap()
+            .flatten()
+            .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
+            .collect();
+        let _ = std::fs::remove_dir_all(&root);
+        assert!(left.is_empty(), "left in /dev/shm: {left:?}");
     }
 }

@@ -45,8 +45,9 @@ const MAX_PORTS: usize = 32;
 const MAX_SUBSCRIBERS: usize = 16;
 /// The most nodes on one service.
 const MAX_NODES: usize = 32;
-/// How often a service found but gone before it could be opened is tried again (a crashed
-/// process's clean-up removed it meanwhile): each try either opens or creates it.
+/// How often opening a service is tried again after a crashed process got in its way: found
+/// but gone before it could be opened (the crashed process's clean-up removed it meanwhile), or
+/// hanging in a creation whose remains were then removed.
 const RACES_RETRIED: u32 = 3;
 /// How many samples a topic keeps for a subscriber that connects late: a restarted recorder
 /// gets again what its dead predecessor had not made durable (see `pace::record_window`).
@@ -318,7 +319,10 @@ impl Ipc {
         match opened {
             Err(PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
                 PublishSubscribeOpenError::HangsInCreation,
-            )) if self.cleared_half_created_services() => self.pubsub_named(name, qos),
+            )) if retries > 0 => {
+                self.clear_half_created_services();
+                self.pubsub_attempt(name, qos, retries - 1)
+            }
             // Found, then gone before it was opened: the last process that held it died in
             // between and its clean-up removed it. Creating it is then this process's part.
             Err(PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
@@ -351,10 +355,9 @@ impl Ipc {
             .max_nodes(MAX_NODES)
             .open_or_create();
         match opened {
-            Err(EventOpenOrCreateError::EventOpenError(EventOpenError::HangsInCreation))
-                if self.cleared_half_created_services() =>
-            {
-                self.event(topic)
+            Err(EventOpenOrCreateError::EventOpenError(EventOpenError::HangsInCreation)) if retries > 0 => {
+                self.clear_half_created_services();
+                self.event_attempt(topic, retries - 1)
             }
             // As for a publish-subscribe service: gone between finding and opening it.
             Err(EventOpenOrCreateError::EventOpenError(EventOpenError::DoesNotExist)) if retries > 0 => {
@@ -364,12 +367,16 @@ impl Ipc {
         }
     }
 
-    /// After iceoryx2 gave up on a service that hangs in its creation: whether the unfinished
-    /// descriptions of services left by processes killed while creating them were removed, so
-    /// that opening it again can succeed.
-    fn cleared_half_created_services(&self) -> bool {
-        cleanup_dead_nodes_in(self.node.config());
-        remove_half_created_services(self.node.config()) > 0
+    /// After iceoryx2 gave up on a service that hangs in its creation: removes what processes
+    /// killed while creating a service leave (their dead nodes, which iceoryx2's cleanup takes
+    /// the service with, unfinished descriptions, descriptions without their dynamic part), so
+    /// that opening it again can succeed. Remains too young to be judged are removed at the
+    /// next try, after iceoryx2 has waited for them once more.
+    fn clear_half_created_services(&self) {
+        let cfg = self.node.config();
+        cleanup_dead_nodes_in(cfg);
+        remove_half_created_services(cfg);
+        remove_services_without_dynamic_part(cfg);
     }
 
     /// A publisher on `topic` with its notifier.
