@@ -83,6 +83,8 @@ def main():
             if msgtype.startswith("acrl_msgs/"):
                 decoded = {"received_ns": received_ns}
                 for field in dataclasses.fields(msg):
+                    if field.name.startswith("__"):  # rosbags' own, such as __msgtype__
+                        continue
                     v = getattr(msg, field.name)
                     decoded[field.name] = [float(x) for x in v] if hasattr(v, "__len__") else int(v)
             elif msgtype == "rcl_interfaces/msg/Log":

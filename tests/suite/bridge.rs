@@ -46,11 +46,24 @@ fn ros2_peer(endpoint: &str, count: usize) -> (Value, Output) {
 
 /// What `tests/python/ros2_peer.py` found on `endpoint` once it had `count` samples of `topic`.
 fn ros2_peer_of(endpoint: &str, topic: &str, count: usize) -> (Value, Output) {
-    let peer = Command::new(python())
+    peer_found(spawn_peer(endpoint, topic, count))
+}
+
+/// `tests/python/ros2_peer.py` started on `endpoint`, to read `count` samples of `topic`; its
+/// findings are [`peer_found`]. Peers of several topics run side by side.
+fn spawn_peer(endpoint: &str, topic: &str, count: usize) -> Child {
+    Command::new(python())
         .arg(repo().join("tests").join("python").join("ros2_peer.py"))
         .args(["--connect", endpoint, "--topic", topic, "--count", &count.to_string()])
-        .output()
-        .unwrap();
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// What the peer found, once it ended.
+fn peer_found(peer: Child) -> (Value, Output) {
+    let peer = peer.wait_with_output().unwrap();
     let printed = String::from_utf8_lossy(&peer.stdout).to_string();
     let found = serde_json::from_str(&printed)
         .unwrap_or_else(|e| panic!("{e}: {printed}\n{}", String::from_utf8_lossy(&peer.stderr)));
@@ -99,10 +112,12 @@ fn a_ros2_peer_finds_the_runs_joint_states_by_its_tokens_and_decodes_them() {
     let name = "zenoh";
     let dir = scratch(name);
     let (run, endpoint) = start_bridged_run(name, &dir);
-    let (found, peer) = ros2_peer(&endpoint, 20);
-    let (health, health_peer) = ros2_peer_of(&endpoint, "/diagnostics", 2);
-    let (rewards, rewards_peer) = ros2_peer_of(&endpoint, "/acrl/reward", 5);
+    let [states, health, rewards] = [("/joint_states", 20), ("/diagnostics", 2), ("/acrl/reward", 5)]
+        .map(|(topic, count)| spawn_peer(&endpoint, topic, count));
+    // The health as it is before the swap below, which restarts the reward role.
+    let (health, health_peer) = peer_found(health);
     let logs = rosout_after_a_swap(&endpoint, name);
+    let [(found, peer), (rewards, rewards_peer)] = [states, rewards].map(peer_found);
     // Another host asks the run's status and lists it through the bridge: the swap shows.
     let mut remote = String::new();
     let swapped = wait_for(Duration::from_secs(10), || {
@@ -161,6 +176,7 @@ fn a_ros2_peer_finds_the_runs_joint_states_by_its_tokens_and_decodes_them() {
     assert!(rewards["key"].as_str().unwrap().starts_with("0/acrl/reward/acrl_msgs::msg::dds_::Reward_/"));
     let ticks: Vec<u64> =
         rewards["samples"].as_array().unwrap().iter().map(|r| r["seq"].as_u64().unwrap()).collect();
+    assert_eq!(ticks.len(), 5, "{rewards}");
     assert!(ticks.windows(2).all(|w| w[0] < w[1]), "{ticks:?}");
     for r in rewards["samples"].as_array().unwrap() {
         assert_eq!((r["joints"].as_u64(), r["total"].as_array().map(Vec::len)), (Some(1), Some(1)), "{r}");

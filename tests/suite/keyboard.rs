@@ -14,7 +14,10 @@ use acrl::record::{TopicData, read_topics};
 use acrl_shared::Config;
 use acrl_shared::messages::HumanFeedback;
 use common::tmux::{Pane, dashboard_step, has_line, tmux_or_skip};
-use common::{TimerProbe, TimerStalls, acrl, isolated, leftovers, misses_allowed, scratch, stderr, wait_for};
+use common::{
+    TimerProbe, TimerStalls, acrl, isolated, leftovers, misses_allowed, scratch, status_tick, stderr,
+    wait_for,
+};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Stdio;
@@ -304,16 +307,16 @@ fn a_swap_to_the_teacher_gives_an_attached_keyboard_its_terminal_back() {
     let _g = isolated();
     let name = "kb-swap";
     let dir = scratch(name);
-    // The run, with the simulated teacher, in the background; 30 s at 33 Hz.
+    // The run, with the simulated teacher, in the background, until it is stopped below. The
+    // teacher has no lapses of attention, so it presses (at 2 Hz) in the seconds waited for.
     let mut run = Background(Some(
-        acrl(&[
-            "run", "--quiet", "--mode", "realtime", "--rate", "33", "--steps", "990", "--name", name, "--out",
-        ])
-        .arg(&dir)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap(),
+        acrl(&["run", "--quiet", "--mode", "realtime", "--rate", "33", "--steps", "100000", "--name", name])
+            .args(["--set", "feedback.teacher.lapse_s=0", "--out"])
+            .arg(&dir)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
     ));
     let running = wait_for(Duration::from_secs(30), || {
         acrl(&["status", "--run", name]).output().is_ok_and(|o| o.status.success())
@@ -351,8 +354,14 @@ fn a_swap_to_the_teacher_gives_an_attached_keyboard_its_terminal_back() {
     );
     assert!(said("1 positive and 0 negative presses from this keyboard"), "{screen}");
     assert_eq!(pane.format("#{alternate_on} #{cursor_flag}"), "0 1", "main screen, cursor shown");
+    // The run goes on with the teacher for 200 ticks (6 s), then is stopped.
+    let at = status_tick(name).unwrap_or(0);
+    let went_on = wait_for(Duration::from_secs(60), || status_tick(name).is_some_and(|t| t > at + 200));
+    assert!(went_on, "the run did not go on after the swap: {}", run.interrupt());
+    let stopped = acrl(&["stop", "--run", name]).output().unwrap();
+    assert!(stopped.status.success(), "{}", stderr(&stopped));
     let finished = run.0.take().unwrap().wait_with_output().unwrap();
-    assert!(finished.status.success(), "{}", stderr(&finished));
+    assert_eq!(finished.status.code(), Some(130), "stopped: {}", stderr(&finished));
     // The teacher gave feedback after the keyboard: both are in the recording.
     let sources: Vec<u64> = column_u64(&dir, "feedback", "source");
     assert!(sources.contains(&u64::from(HumanFeedback::KEYBOARD)), "the keyboard's press is recorded");

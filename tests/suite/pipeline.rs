@@ -364,7 +364,7 @@ fn a_second_run_with_a_running_name_is_refused() {
         "--mode",
         "realtime",
         "--steps",
-        "300",
+        "100000",
         "--out",
         dir.to_str().unwrap(),
     ])
@@ -390,7 +390,10 @@ fn a_second_run_with_a_running_name_is_refused() {
     .unwrap();
     assert!(!out.status.success());
     assert!(stderr(&out).contains("a run named 'busy' is already running"), "{}", stderr(&out));
-    assert!(first.wait().unwrap().success());
+    // The first run went on through both: it is still there to be stopped.
+    let stopped = acrl(&["stop", "--run", "busy"]).output().unwrap();
+    assert!(stopped.status.success(), "{}", stderr(&stopped));
+    assert_eq!(first.wait().unwrap().code(), Some(130));
     assert_eq!(leftovers(), Vec::<String>::new());
 }
 
