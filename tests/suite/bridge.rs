@@ -6,7 +6,7 @@
 
 use crate::common::{
     Progress, acrl, fail, isolated, kill9, leftovers, python, repo, role_processes, scratch, start_run,
-    summary, wait_for, wait_past,
+    summary, wait_for, wait_past, wait_status,
 };
 use acrl::record::read_topics;
 use acrl_shared::messages::HumanFeedback;
@@ -120,7 +120,7 @@ fn a_ros2_peer_finds_the_runs_joint_states_by_its_tokens_and_decodes_them() {
     let [(found, peer), (rewards, rewards_peer)] = [states, rewards].map(peer_found);
     // Another host asks the run's status and lists it through the bridge: the swap shows.
     let mut remote = String::new();
-    let swapped = wait_for(Duration::from_secs(10), || {
+    let swapped = wait_status(Duration::from_secs(10), || {
         let o = acrl(&["status", "--run", name, "--connect", &endpoint]).output().unwrap();
         remote = String::from_utf8_lossy(&o.stdout).to_string();
         o.status.success() && remote.contains("reward relative")

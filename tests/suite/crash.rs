@@ -10,7 +10,7 @@ use acrl_shared::Config;
 use common::{
     Lcg, PROGRESS_LIMIT, Progress, acrl, fail, isolated, kill9, leftovers, live_nodes, process_alive,
     role_processes, scratch, start_run, status_tick, stderr, summary, wait_every, wait_for, wait_past,
-    with_longer_runs,
+    wait_status, with_longer_runs,
 };
 use serde_json::Value;
 
@@ -212,7 +212,7 @@ fn a_killed_learner_in_realtime_leaves_the_arm_holding_and_resumes() {
     let run = start_run(name, &dir, &["--mode", "realtime", "--rate", "33", "--steps", "330"]);
     assert!(wait_for(Duration::from_secs(30), || pid_of(name, "arm").is_some()), "the run started");
     // Two seconds in (tick 66 at 33 Hz), the learner dies.
-    assert!(wait_for(PROGRESS_LIMIT, || status_tick(name).is_some_and(|k| k >= 66)), "the run ticked");
+    assert!(wait_status(PROGRESS_LIMIT, || status_tick(name).is_some_and(|k| k >= 66)), "the run ticked");
     kill9(pid_of(name, "learner").expect("a learner"));
     let out = run.wait_with_output().unwrap();
     assert!(out.status.success(), "{}", stderr(&out));
@@ -462,7 +462,7 @@ fn swap_reward_and_teacher(source: &str, sets: &[&str], label: &str) {
     let mut args = vec!["--mode", "lockstep", "--steps", "3000000", "--seed", "3"];
     args.extend(common::option_args(source, sets));
     let run = start_run(&name, &dir, &args);
-    if !wait_for(PROGRESS_LIMIT, || status_tick(&name).is_some_and(|t| t > 2000)) {
+    if !wait_status(PROGRESS_LIMIT, || status_tick(&name).is_some_and(|t| t > 2000)) {
         fail(run, &dir, &format!("{sets:?}: the run did not tick"));
     }
     // The reward away and back, the teacher out and in again: the learner keeps its
@@ -486,7 +486,7 @@ fn swap_reward_and_teacher(source: &str, sets: &[&str], label: &str) {
         }
     }
     let at = status_tick(&name).unwrap_or(0);
-    if !wait_for(PROGRESS_LIMIT, || status_tick(&name).is_some_and(|t| t > at + 2000)) {
+    if !wait_status(PROGRESS_LIMIT, || status_tick(&name).is_some_and(|t| t > at + 2000)) {
         fail(run, &dir, &format!("{sets:?}: the run did not go on after the swaps"));
     }
     let stop = acrl(&["stop", "--run", &name]).output().unwrap();

@@ -10,7 +10,7 @@ use acrl_reward::RewardSource;
 use acrl_shared::Config;
 use common::{
     Lcg, PROGRESS_LIMIT, Progress, acrl, fail, isolated, kill9, leftovers, python, repo, role_processes,
-    scratch, start_run, status_tick, stderr, summary, wait_for, wait_past, with_longer_runs,
+    scratch, start_run, status_tick, stderr, summary, wait_for, wait_past, wait_status, with_longer_runs,
 };
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -423,7 +423,7 @@ fn a_run_on_a_full_disk_stops_with_one_message_and_keeps_its_state() {
     let args = ["--mode", "realtime", "--rate", "100", "--steps", "600"];
     let run = start_run(name, &out, &args);
     let mut before = 0;
-    if !wait_for(PROGRESS_LIMIT, || status_tick(name).inspect(|t| before = *t).is_some_and(|t| t > 50)) {
+    if !wait_status(PROGRESS_LIMIT, || status_tick(name).inspect(|t| before = *t).is_some_and(|t| t > 50)) {
         fail(run, &out, "the run did not tick");
     }
     let filler = fill(&disk.dir);

@@ -16,7 +16,7 @@ use acrl_shared::messages::HumanFeedback;
 use common::tmux::{Pane, dashboard_step, has_line, tmux_or_skip};
 use common::{
     TimerProbe, TimerStalls, acrl, isolated, leftovers, misses_allowed, scratch, status_tick, stderr,
-    wait_for,
+    wait_status,
 };
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -275,20 +275,23 @@ fn without_a_terminal_keyboard_mode_is_refused_and_suggests_the_teacher() {
 
     // Attached to a running pipeline from somewhere without a terminal.
     let run = acrl(&[
-        "run", "--quiet", "--mode", "realtime", "--human", "none", "--steps", "200", "--name", "kb-notty",
+        "run", "--quiet", "--mode", "realtime", "--human", "none", "--steps", "100000", "--name", "kb-notty",
         "--out", out,
     ])
     .stdout(Stdio::null())
     .stderr(Stdio::piped())
     .spawn()
     .unwrap();
-    let running = wait_for(Duration::from_secs(30), || {
+    let running = wait_status(Duration::from_secs(30), || {
         acrl(&["status", "--run", "kb-notty"]).output().is_ok_and(|o| o.status.success())
     });
     let o = acrl(&["feedback", "--run", "kb-notty", "--keyboard"]).output().unwrap();
+    // The refusal leaves the run going: it is there to be stopped.
+    let stopped = acrl(&["stop", "--run", "kb-notty"]).output().unwrap();
     let finished = run.wait_with_output().unwrap();
     assert!(running, "the run did not start: {}", stderr(&finished));
-    assert!(finished.status.success(), "{}", stderr(&finished));
+    assert!(stopped.status.success(), "{}", stderr(&stopped));
+    assert_eq!(finished.status.code(), Some(130), "{}", stderr(&finished));
     assert!(!o.status.success());
     let e = stderr(&o);
     assert!(
@@ -318,7 +321,7 @@ fn a_swap_to_the_teacher_gives_an_attached_keyboard_its_terminal_back() {
             .spawn()
             .unwrap(),
     ));
-    let running = wait_for(Duration::from_secs(30), || {
+    let running = wait_status(Duration::from_secs(30), || {
         acrl(&["status", "--run", name]).output().is_ok_and(|o| o.status.success())
     });
     assert!(running, "the run did not start: {}", run.interrupt());
@@ -356,7 +359,7 @@ fn a_swap_to_the_teacher_gives_an_attached_keyboard_its_terminal_back() {
     assert_eq!(pane.format("#{alternate_on} #{cursor_flag}"), "0 1", "main screen, cursor shown");
     // The run goes on with the teacher for 200 ticks (6 s), then is stopped.
     let at = status_tick(name).unwrap_or(0);
-    let went_on = wait_for(Duration::from_secs(60), || status_tick(name).is_some_and(|t| t > at + 200));
+    let went_on = wait_status(Duration::from_secs(60), || status_tick(name).is_some_and(|t| t > at + 200));
     assert!(went_on, "the run did not go on after the swap: {}", run.interrupt());
     let stopped = acrl(&["stop", "--run", name]).output().unwrap();
     assert!(stopped.status.success(), "{}", stderr(&stopped));

@@ -15,7 +15,7 @@ use acrl_shared::Config;
 use acrl_shared::messages::{Action, Reward};
 use common::{
     PROGRESS_LIMIT, Progress, acrl, isolated, leftovers, live_nodes, process_alive, python, repo, signal,
-    status_tick, stderr, summary, wait_for, wait_past, with_longer_runs,
+    status_tick, stderr, summary, wait_for, wait_past, wait_status, with_longer_runs,
 };
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -190,7 +190,7 @@ fn a_python_reward_swapped_in_and_killed_twice_leaves_every_tick_one_reward() {
     // Longer than the test needs, however slowly the Python processes start: the built-in source
     // goes on at full speed until the swap completes. The run is stopped with Ctrl-C below.
     let run = start(name, &dir, &["--mode", "lockstep", "--steps", "2000000", "--seed", "4"]);
-    assert!(wait_for(PROGRESS_LIMIT, || status_tick(name).is_some_and(|t| t > 2000)), "the run ticks");
+    assert!(wait_status(PROGRESS_LIMIT, || status_tick(name).is_some_and(|t| t > 2000)), "the run ticks");
     let swap =
         acrl_py(&["swap", "--run", name, "reward", &exec_source("presses_reward.py")]).output().unwrap();
     assert!(swap.status.success(), "{}", stderr(&swap));
@@ -215,7 +215,7 @@ fn a_python_reward_swapped_in_and_killed_twice_leaves_every_tick_one_reward() {
                 common::fail(run, &dir, "the swap did not complete");
             }
             let at = status_tick(name).unwrap_or(0);
-            if !wait_for(PROGRESS_LIMIT, || status_tick(name).is_some_and(|t| t > at + 1000)) {
+            if !wait_status(PROGRESS_LIMIT, || status_tick(name).is_some_and(|t| t > at + 1000)) {
                 common::fail(run, &dir, "the run did not go on with the Python reward");
             }
         }
@@ -225,7 +225,7 @@ fn a_python_reward_swapped_in_and_killed_twice_leaves_every_tick_one_reward() {
     }
     // The restarted Python process delivers and the run goes on; then Ctrl-C ends it.
     let at = status_tick(name).unwrap_or(0);
-    assert!(wait_for(PROGRESS_LIMIT, || status_tick(name).is_some_and(|t| t > at + 1000)));
+    assert!(wait_status(PROGRESS_LIMIT, || status_tick(name).is_some_and(|t| t > at + 1000)));
     signal(run.id(), rustix::process::Signal::INT);
     let out = run.wait_with_output().unwrap();
     assert_eq!(out.status.code(), Some(130), "{}", stderr(&out));

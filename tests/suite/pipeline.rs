@@ -10,7 +10,7 @@ use acrl_reward::{RewardParts, RewardSource};
 use acrl_shared::Config;
 use common::{
     PROGRESS_LIMIT, TimerProbe, acrl, isolated, leftovers, live_nodes, misses_allowed, scratch, status_tick,
-    stderr, summary, wait_for,
+    stderr, summary, wait_for, wait_status,
 };
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -421,7 +421,7 @@ fn ctrl_c(child: &std::process::Child) {
 fn ctrl_c_and_sigterm_stop_every_role_and_keep_what_the_run_did() {
     let _g = isolated();
     let (child, dir) = start_long_run("ctrl-c");
-    let ticking = wait_for(PROGRESS_LIMIT, || status_tick("ctrl-c").is_some_and(|t| t > 2000));
+    let ticking = wait_status(PROGRESS_LIMIT, || status_tick("ctrl-c").is_some_and(|t| t > 2000));
     assert!(ticking, "the run started ticking");
     ctrl_c(&child);
     let o = child.wait_with_output().unwrap();
@@ -452,7 +452,7 @@ fn ctrl_c_and_sigterm_stop_every_role_and_keep_what_the_run_did() {
     // SIGTERM to `acrl run` alone (as `kill` or a service manager sends it) stops the run the
     // same way, with the shell's code for SIGTERM.
     let (child, dir) = start_long_run("sigterm");
-    let ticking = wait_for(PROGRESS_LIMIT, || status_tick("sigterm").is_some_and(|t| t > 1000));
+    let ticking = wait_status(PROGRESS_LIMIT, || status_tick("sigterm").is_some_and(|t| t > 1000));
     assert!(ticking, "the run started ticking");
     common::signal(child.id(), rustix::process::Signal::TERM);
     let o = child.wait_with_output().unwrap();

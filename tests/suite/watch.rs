@@ -8,7 +8,9 @@
 use crate::common;
 
 use common::tmux::{Pane, dashboard_step, has_line, tmux_or_skip};
-use common::{PROGRESS_LIMIT, acrl, isolated, leftovers, live_nodes, status_tick, stderr, wait_for};
+use common::{
+    PROGRESS_LIMIT, acrl, isolated, leftovers, live_nodes, status_tick, stderr, wait_for, wait_status,
+};
 use serde_json::Value;
 use std::path::PathBuf;
 use std::process::{Child, Stdio};
@@ -27,7 +29,7 @@ fn start_run(name: &str) -> (Child, PathBuf) {
         .spawn()
         .unwrap();
     assert!(
-        wait_for(PROGRESS_LIMIT, || status_tick(name).is_some_and(|k| k > 0)),
+        wait_status(PROGRESS_LIMIT, || status_tick(name).is_some_and(|k| k > 0)),
         "run {name} does not tick"
     );
     (run, dir)
@@ -106,12 +108,12 @@ fn a_watcher_follows_the_tick_leaves_on_q_and_the_run_goes_on_to_its_stop() {
     assert!(run.try_wait().unwrap().is_none(), "leaving the watcher stopped the run");
     // The status may trail the dashboard's last sample by a tick; it reaches it.
     assert!(
-        wait_for(Duration::from_secs(5), || status_tick(name).is_some_and(|k| k >= seen)),
+        wait_status(Duration::from_secs(5), || status_tick(name).is_some_and(|k| k >= seen)),
         "the run is no longer past tick {seen}"
     );
     let after = status_tick(name).expect("the run answers");
     assert!(
-        wait_for(Duration::from_secs(10), || status_tick(name).is_some_and(|k| k > after)),
+        wait_status(Duration::from_secs(10), || status_tick(name).is_some_and(|k| k > after)),
         "the run's tick no longer advances after the watcher left"
     );
 

@@ -233,6 +233,15 @@ pub fn signal(pid: u32, sig: rustix::process::Signal) {
     }
 }
 
+/// How often a test asks `acrl status`: each request costs a process, which a test polling
+/// faster would take from the runs it watches.
+pub const STATUS_EVERY: Duration = Duration::from_millis(50);
+
+/// [`wait_for`] of a condition that asks `acrl status`, looking every [`STATUS_EVERY`].
+pub fn wait_status(limit: Duration, cond: impl FnMut() -> bool) -> bool {
+    wait_every(STATUS_EVERY, limit, cond)
+}
+
 /// The tick `acrl status` gives for run `name`, if it answers.
 pub fn status_tick(name: &str) -> Option<u64> {
     let o = acrl(&["status", "--run", name]).output().ok()?;
@@ -274,7 +283,7 @@ pub enum Progress {
 }
 
 /// Waits until `acrl status` reports run `name` (process `run`) past tick `mark`, looking
-/// every 50 ms (a status request costs a process), and no longer than the run lasts.
+/// every [`STATUS_EVERY`], and no longer than the run lasts.
 pub fn wait_past(run: &mut Child, name: &str, mark: u64) -> Progress {
     let until = Instant::now() + PROGRESS_LIMIT;
     loop {
@@ -287,7 +296,7 @@ pub fn wait_past(run: &mut Child, name: &str, mark: u64) -> Progress {
         if Instant::now() >= until {
             return Progress::Late;
         }
-        std::thread::sleep(Duration::from_millis(50));
+        std::thread::sleep(STATUS_EVERY);
     }
 }
 
