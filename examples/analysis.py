@@ -139,7 +139,7 @@ def maes(t: pd.DataFrame, steps: int) -> dict[str, float]:
 
 
 def figure2(t: pd.DataFrame, threshold: float, title: str, path: Path) -> None:
-    """The paper's Figure 2 (the Rust one is tools/acrl/plots/figure2.rs)."""
+    """The paper's Figure 2 (the Rust one is analysis/src/plots/figure2.rs)."""
     fig, ax = plt.subplots(4, 1, figsize=(12, 14), sharex=True)
     ax[0].plot(t.index, t["reward"].fillna(0).cumsum(), color="tab:blue")
     ax[0].set(title="Total accumulated reward", ylabel="reward")

@@ -5,6 +5,7 @@
 //! nothing of the run.
 
 use crate::role::{BridgeError, client_config};
+use acrl_shared::status_table::{StatusRow, status_table};
 use serde::{Deserialize, Serialize};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -51,28 +52,26 @@ impl RemoteStatus {
 
     /// The status as `acrl status` prints a local run's.
     pub fn format(&self, via: &str) -> String {
-        let mut s = format!(
-            "run {} (via {via}): {}, tick {}/{}, reward {}, human feedback {}\n{:<10} {:>8} {:>5} {:>9} {:<9} {:>8}\n",
+        let heading = format!(
+            "run {} (via {via}): {}, tick {}/{}, reward {}, human feedback {}",
             self.run,
             self.mode,
             self.tick(),
             self.steps,
             self.reward,
-            self.human_feedback,
-            "role",
-            "pid",
-            "gen",
-            "restarts",
-            "state",
-            "tick"
+            self.human_feedback
         );
-        for r in &self.roles {
-            s += &format!(
-                "{:<10} {:>8} {:>5} {:>9} {:<9} {:>8}\n",
-                r.role, r.pid, r.generation, r.restarts, r.state, r.tick
-            );
-        }
-        s
+        status_table(
+            &heading,
+            self.roles.iter().map(|r| StatusRow {
+                role: &r.role,
+                pid: Some(r.pid),
+                generation: r.generation,
+                restarts: r.restarts,
+                state: &r.state,
+                tick: r.tick,
+            }),
+        )
     }
 }
 

@@ -19,6 +19,7 @@ pub mod ros2;
 pub mod seeds;
 pub mod services;
 pub mod state_file;
+pub mod status_table;
 pub mod storage;
 pub mod world;
 

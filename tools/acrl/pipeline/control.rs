@@ -6,6 +6,7 @@ use acrl_reward::RewardSource;
 use acrl_shared::HumanSource;
 use acrl_shared::messages::{COMMAND_LEN, ControlRequest, ControlResponse, EXTERNAL_SOURCE, ProcessRow};
 use acrl_shared::services::{Role, RunNameError, Topic, check_run_name, service_name};
+use acrl_shared::status_table::{StatusRow, status_table};
 use iceoryx2::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::time::{Duration, Instant};
@@ -236,28 +237,21 @@ impl StatusReport {
 /// The status as a table.
 pub fn format_status(run: &str, r: &ControlResponse) -> String {
     let report = StatusReport::new(run, r);
-    let mut s = format!(
-        "run {run}: {}, tick {}/{}, reward {}, human feedback {}\n{:<10} {:>8} {:>5} {:>9} {:<9} {:>8}\n",
-        report.mode,
-        report.tick,
-        report.steps,
-        report.reward,
-        report.human_feedback,
-        "role",
-        "pid",
-        "gen",
-        "restarts",
-        "state",
-        "tick"
+    let heading = format!(
+        "run {run}: {}, tick {}/{}, reward {}, human feedback {}",
+        report.mode, report.tick, report.steps, report.reward, report.human_feedback
     );
-    for p in &report.processes {
-        let pid = p.pid.map_or_else(|| "-".to_string(), |pid| pid.to_string());
-        s += &format!(
-            "{:<10} {pid:>8} {:>5} {:>9} {:<9} {:>8}\n",
-            p.role, p.generation, p.restarts, p.state, p.tick
-        );
-    }
-    s
+    status_table(
+        &heading,
+        report.processes.iter().map(|p| StatusRow {
+            role: &p.role,
+            pid: p.pid,
+            generation: p.generation,
+            restarts: p.restarts,
+            state: &p.state,
+            tick: p.tick,
+        }),
+    )
 }
 
 /// The iceoryx2 flavour, for callers that name it.
