@@ -21,7 +21,6 @@ use std::time::{Duration, Instant};
 use zenoh::Wait;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
-use zenoh::qos::CongestionControl;
 
 /// The Zenoh session of the devices on ROS 2 (`[devices.ros2]`): the arm's, the remote EMG's.
 pub fn device_session(p: &Ros2ArmParams) -> Result<zenoh::Session, BridgeError> {
@@ -98,15 +97,7 @@ impl Ros2Arm {
         let commands_topic = format!("{controller}/commands");
         let commands_key = ros2::topic_keyexpr(p.domain_id, &commands_topic, &FLOAT64_MULTI_ARRAY);
         let joint_states_key = ros2::topic_keyexpr(p.domain_id, JOINT_STATES, &JOINT_STATE);
-        let commands = z
-            .declare_publisher(commands_key.clone())
-            .congestion_control(CongestionControl::Drop)
-            .wait()
-            .map_err(|e| BridgeError::Declare {
-                what: "the publisher",
-                key: commands_key.clone(),
-                detail: e.to_string(),
-            })?;
+        let commands = ros2::lossy_publisher(&z, &commands_key)?;
         let sensed = Arc::new(Mutex::new(Sensed { theta: vec![None; names.len()], ..Sensed::default() }));
         let (into, wanted) = (Arc::clone(&sensed), names.to_vec());
         let subscriber =

@@ -19,7 +19,6 @@ use acrl_shared::services::Topic;
 use std::time::UNIX_EPOCH;
 use zenoh::Wait;
 use zenoh::pubsub::Publisher;
-use zenoh::qos::CongestionControl;
 
 /// The ROS 2 topic of the roles' health.
 pub const DIAGNOSTICS: &str = "/diagnostics";
@@ -49,10 +48,7 @@ impl Diagnostics {
     /// Declares the publisher (the caller announces it in the graph, entity [`ENTITY`]).
     pub fn open(session: &Session, z: &zenoh::Session) -> Result<Self, RoleError> {
         let key = ros2::topic_keyexpr(session.cfg.bridge.domain_id, DIAGNOSTICS, &DIAGNOSTIC_ARRAY);
-        let publisher =
-            z.declare_publisher(key.clone()).congestion_control(CongestionControl::Drop).wait().map_err(
-                |e| BridgeError::Declare { what: "the publisher", key: key.clone(), detail: e.to_string() },
-            )?;
+        let publisher = ros2::lossy_publisher(z, &key)?;
         let cfg = &session.cfg;
         let run = RemoteStatus {
             schema_version: STATUS_SCHEMA,

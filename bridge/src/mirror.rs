@@ -27,7 +27,6 @@ use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 use std::time::Duration;
 use zenoh::Wait;
 use zenoh::pubsub::{Publisher, Subscriber};
-use zenoh::qos::CongestionControl;
 use zenoh::query::Queryable;
 
 /// The announcements held between two turns of the bridge.
@@ -86,22 +85,13 @@ impl<T: Debug + ZeroCopySend + Copy + Serialize + Recordable + 'static> Mirrored
         reader: Option<Reader<T>>,
         ros2: Option<(u32, u32)>,
     ) -> Result<Self, BridgeError> {
-        let declare = |key: &str| {
-            z.declare_publisher(key.to_string()).congestion_control(CongestionControl::Drop).wait().map_err(
-                |e| BridgeError::Declare {
-                    what: "the publisher",
-                    key: key.to_string(),
-                    detail: e.to_string(),
-                },
-            )
-        };
         let key = watch_key(run, topic, type_name::<T>());
-        let publisher = declare(&key)?;
+        let publisher = ros2::lossy_publisher(z, &key)?;
         let ros2 = match ros2 {
             Some((domain, entity)) => {
                 let key = ros2::topic_keyexpr(domain, &ros2_topic(topic), &acrl_msgs_type::<T>());
                 let gid = ros2::gid_of(z.zid().to_le_bytes(), entity);
-                Some(Ros2Copy { publisher: declare(&key)?, key, gid, sent: Cell::new(0) })
+                Some(Ros2Copy { publisher: ros2::lossy_publisher(z, &key)?, key, gid, sent: Cell::new(0) })
             }
             None => None,
         };

@@ -31,7 +31,6 @@ use std::time::{Duration, UNIX_EPOCH};
 use zenoh::Wait;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::Publisher;
-use zenoh::qos::CongestionControl;
 
 /// The ROS 2 topic of the joints.
 pub const JOINT_STATES: &str = "/joint_states";
@@ -218,10 +217,7 @@ impl Bridge {
         let node = NodeTokenParts::of_session(p.domain_id, &z, NODE_NAME);
         let topic = joint_states_topic(&session.cfg);
         let key = ros2::topic_keyexpr(p.domain_id, topic, &JOINT_STATE);
-        let publisher =
-            z.declare_publisher(key.clone()).congestion_control(CongestionControl::Drop).wait().map_err(
-                |e| BridgeError::Declare { what: "the publisher", key: key.clone(), detail: e.to_string() },
-            )?;
+        let publisher = ros2::lossy_publisher(&z, &key)?;
         let diagnostics = Diagnostics::open(session, &z)?;
         let rosout = RosOut::open(&z, p.domain_id, &session.dir.join("logs"), &st.log_offsets)?;
         let mirror = crate::mirror::Mirror::open(session, &z, p.publishes(BridgedTopic::AcrlMsgs))?;

@@ -8,7 +8,8 @@ use acrl_shared::ros2::acrl_msgs::Recordable;
 use zenoh::Wait;
 use zenoh::bytes::ZBytes;
 use zenoh::liveliness::LivelinessToken;
-use zenoh::pubsub::Subscriber;
+use zenoh::pubsub::{Publisher, Subscriber};
+use zenoh::qos::CongestionControl;
 
 /// A ROS 2 message type as rmw_zenoh names it: its DDS name and its type hash (REP 2011).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -130,6 +131,14 @@ impl NodeTokenParts {
             mangle(ty.hash)
         )
     }
+}
+
+/// A publisher on `key` that drops a sample rather than wait on a congested link: what the
+/// bridge sends is the newest state, and a slow network must never hold the loop's roles up.
+pub fn lossy_publisher(z: &zenoh::Session, key: &str) -> Result<Publisher<'static>, BridgeError> {
+    z.declare_publisher(key.to_string()).congestion_control(CongestionControl::Drop).wait().map_err(|e| {
+        BridgeError::Declare { what: "the publisher", key: key.to_string(), detail: e.to_string() }
+    })
 }
 
 /// Subscribes to `topic` in `domain` whatever its type, so that a sample of another type or

@@ -14,7 +14,6 @@ use std::path::Path;
 use std::time::{SystemTime, UNIX_EPOCH};
 use zenoh::Wait;
 use zenoh::pubsub::Publisher;
-use zenoh::qos::CongestionControl;
 
 /// The ROS 2 topic of the log lines.
 pub const ROSOUT: &str = "/rosout";
@@ -43,10 +42,7 @@ impl RosOut {
         offsets: &BTreeMap<String, u64>,
     ) -> Result<Self, BridgeError> {
         let key = ros2::topic_keyexpr(domain, ROSOUT, &LOG);
-        let publisher =
-            z.declare_publisher(key.clone()).congestion_control(CongestionControl::Drop).wait().map_err(
-                |e| BridgeError::Declare { what: "the publisher", key: key.clone(), detail: e.to_string() },
-            )?;
+        let publisher = ros2::lossy_publisher(z, &key)?;
         Ok(Self {
             tail: LogTail::new(logs, offsets),
             publisher,
