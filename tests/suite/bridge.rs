@@ -6,7 +6,7 @@
 
 use crate::common::{
     Progress, acrl, fail, isolated, kill9, leftovers, python, repo, role_processes, scratch, start_run,
-    summary, wait_for, wait_past, wait_status,
+    status_tick, summary, wait_for, wait_past, wait_status,
 };
 use acrl::record::read_topics;
 use acrl_shared::messages::HumanFeedback;
@@ -351,6 +351,11 @@ fn a_keyboard_on_another_zenoh_session_rewards_the_arm() {
     });
     assert!(screen.contains("acrl feedback: left after 2 positive and 1 negative presses"), "{screen}");
     pane.assert_terminal_restored();
+    // A press reaches a tick's reward once the feedback mark has closed that tick, some ticks
+    // after the bridge took it: the run goes on a second (33 ticks) before it is stopped.
+    let at = status_tick(name).unwrap_or(0);
+    let went_on = wait_status(Duration::from_secs(30), || status_tick(name).is_some_and(|t| t > at + 33));
+    assert!(went_on, "the run did not go on after the presses");
     stop(name, run);
 
     let rec = read_topics(&dir.join("recording.mcap"), &["feedback", "reward"]).unwrap();
